@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavplan.cost import VIOLATION_KINDS, CostModel
+from uavplan.cost import MIN_THREAT_DISTANCE, VIOLATION_KINDS, CostModel, segment_distance2
+from uavplan.heap import retain_freed_memory
 from uavplan.problem import PathProblem
 from uavplan.scenario import load_scenario, parse_scenario
 
@@ -160,3 +161,73 @@ def test_encoding_round_trip_and_bounds_inside_area():
     assert problem.evaluate(extremes).violations["area"].max() <= 1e-9
     straight = problem.decode(problem.encoding.straight()[None])[0]
     assert np.allclose(straight[:, 1], straight[:, 0] * 100 / 80)
+
+
+def brute_segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """Distance from point c to segment ab, written out (the reference for the fast kernels)."""
+    ab, ac = b - a, c - a
+    denom = float(ab @ ab)
+    t = 0.0 if denom == 0 else min(1.0, max(0.0, float(ac @ ab) / denom))
+    return float(np.linalg.norm(a + t * ab - c))
+
+
+@pytest.mark.parametrize("width", [2, 3])
+def test_segment_distance2_matches_the_direct_formula(width):
+    rng = np.random.default_rng(width)
+    starts = rng.uniform(-50, 50, (width, 400))
+    steps = rng.uniform(-30, 30, (width, 400))
+    steps[:, :5] = 0.0  # zero-length segments are points
+    centers = rng.uniform(-50, 50, (7, width))
+    starts[:, 5] = centers[0] - 0.5 * steps[:, 5]  # a segment through a center
+    d2 = segment_distance2(starts, steps, centers)
+    want = np.array([[brute_segment_distance(starts[:, m], starts[:, m] + steps[:, m], c) ** 2
+                      for m in range(starts.shape[1])] for c in centers])
+    assert d2.shape == (7, 400)
+    np.testing.assert_allclose(d2, want, rtol=1e-9, atol=1e-9)
+    assert d2[0, 5] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_no_fly_is_exact_far_from_the_origin():
+    """Kilometre coordinates: a tangent segment stays feasible, a cut is measured to 1e-9 m."""
+    x0, y0, r = 4.0e6, 3.0e6, 750.0
+    scn = parse_scenario({"start": [x0 - 5000, y0], "goal": [x0 + 5000, y0],
+                          "area": [[x0 - 6000, x0 + 6000], [y0 - 6000, y0 + 6000]],
+                          "threat": [{"center": [x0, y0 + r], "radius": r, "factor": 1},
+                                     {"center": [x0 + 3000, y0 - 2000], "radius": 300,
+                                      "factor": 1}]})
+    model = CostModel(scn)
+    tangent = np.array([[[x0 - 5000, y0], [x0 + 5000, y0]]])
+    assert model.evaluate(tangent).violations["no_fly"][0] == 0.0
+    assert model.evaluate(tangent).feasible[0]
+    cut = tangent + [0.0, 1e-3]
+    assert model.evaluate(cut).violations["no_fly"][0] == pytest.approx(1e-3, abs=1e-9)
+
+
+def test_threat_clamp_is_the_documented_minimum_distance():
+    """A sample on a center scores t / MIN_THREAT_DISTANCE⁴ for that center, like Eq. 7 clamped."""
+    scn = parse_scenario(TWO_D)
+    path = np.array([[0, 0], [5, 3], [5, 7], [10, 0]], dtype=float)
+    threat = CostModel(scn).evaluate(path[None]).threat[0]
+    want = 0.0
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        for s in range(1, 6):
+            q = a + (2 * s - 1) / 10 * (b - a)
+            for center, factor in (((5, 5), 2), ((8, -4), 3)):
+                d = max(math.dist(q, center), MIN_THREAT_DISTANCE)
+                want += np.linalg.norm(b - a) / 5 * factor / d ** 4
+    assert threat == pytest.approx(want, rel=1e-9)
+
+
+def test_batch_evaluation_does_not_page_fault_after_warm_up():
+    """Freed batch temporaries stay mapped (uavplan.heap): evaluating again costs no page faults."""
+    resource = pytest.importorskip("resource")
+    problem = PathProblem(load_scenario("paper-2d"))
+    assert retain_freed_memory()
+    X = np.random.default_rng(0).uniform(problem.lower, problem.upper, (90, problem.dims))
+    for _ in range(5):
+        problem(X)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(50):
+        problem(X)
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    assert faults < 50  # without it: about 200 per evaluation of 90 paths

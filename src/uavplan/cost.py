@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .heap import retain_freed_memory
 from .scenario import Scenario
 from .terrain import Terrain, low_segments
 
@@ -22,6 +23,8 @@ FEASIBILITY_TOL = 1e-9
 MIN_THREAT_DISTANCE = 1e-6
 #: Elements of one temporary block (rows × segments × threats); small enough to stay in cache.
 _CHUNK_ELEMENTS = 2 ** 16
+#: Relative rounding bound of the matrix-product squared distances (many times machine epsilon).
+_D2_ROUNDING = 1e-12
 #: At least this many steps per segment in the dense terrain-clearance check.
 MIN_CLEARANCE_STEPS = 20
 
@@ -77,6 +80,7 @@ class CostModel:
     """The scenario's cost and constraints as arrays, ready for batch evaluation."""
 
     def __init__(self, scenario: Scenario) -> None:
+        retain_freed_memory()  # batch temporaries stay mapped between evaluations
         self.dim = scenario.dim
         c = scenario.cost
         self.k1, self.k2, self.k3 = c.k1, c.k2, c.k3
@@ -97,12 +101,31 @@ class CostModel:
         self.sphere_centers = np.array([t.center for t in spheres], dtype=float).reshape(-1, 3)
         self.sphere_radii = np.array([t.radius for t in spheres], dtype=float)
         self.sphere_factors = np.array([t.factor for t in spheres], dtype=float)
-        self._threat_terms = [
-            (np.vstack([-2.0 * c.T, np.ones(len(f)), np.einsum("kd,kd->k", c, c)]), f, c.shape[1])
-            for c, f in ((self.disk_centers, self.disk_factors),
-                         (self.sphere_centers, self.sphere_factors)) if len(f)]
+        # Geometry runs in a frame centred on the zones, which keeps |q|² − 2q·c + |c|² accurate.
+        self.origin = np.zeros(self.dim)
+        if len(scenario.threats):
+            self.origin[:2] = np.vstack([self.disk_centers, self.sphere_centers[:, :2]]).mean(0)
+        if self.dim == 3 and len(spheres):
+            self.origin[2] = self.sphere_centers[:, 2].mean()
+        self.zone_groups = [(c, r, w, pair_weights(c)) for c, r, w in (
+            (self.disk_centers - self.origin[:2], self.disk_radii, 2),
+            (self.sphere_centers[:, :self.dim] - self.origin, self.sphere_radii, 3)) if len(r)]
+        # All zones stacked (cylinders first), centred; a cylinder's z is 0 and masked out.
+        self.zone_radii = np.concatenate([self.disk_radii, self.sphere_radii])
+        self.zone_centers = np.zeros((len(self.zone_radii), self.dim))
+        self.zone_centers[:, :2] = np.vstack([self.disk_centers, self.sphere_centers[:, :2]])
+        self.zone_centers -= self.origin
+        self.zone_centers[len(self.disk_radii):, 2:] = self.sphere_centers[:, 2:] - self.origin[2:]
+        self.zone_vertical = np.repeat([0.0, 1.0], [len(self.disk_radii), len(self.sphere_radii)])
+        self._threat_weights = _threat_weights(self.dim, self.disk_centers - self.origin[:2],
+                                               self.sphere_centers[:, :self.dim] - self.origin)
+        self.threat_factors = np.concatenate([self.disk_factors, self.sphere_factors])
+        # Any d_k below MIN_THREAT_DISTANCE (with t_k > 0) makes Σ t_k/d_k⁴ exceed this.
+        positive = self.threat_factors[self.threat_factors > 0]
+        self._threat_limit = (positive.min() if len(positive) else 0.0) / MIN_THREAT_DISTANCE ** 4
         s = np.arange(1, self.samples + 1)
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
+        self._samplers: dict[int, np.ndarray] = {}
 
     def evaluate(self, paths: np.ndarray) -> Evaluation:
         """Cost breakdown and violations of a batch of paths (N, P, dim)."""
@@ -123,26 +146,54 @@ class CostModel:
     def threat_cost(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
         """JT of Eq. 7: Σ_i l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴ with midpoint samples q_is."""
         N, S = seg.shape[:2]
-        frac = self.sample_fractions
-        # Rows of monomials of the sample points q: q_x, q_y[, q_z], |q|², 1 (one column each).
-        mono = np.empty((self.dim + 2, N * S * self.samples))
-        for j in range(self.dim):
-            mono[j] = (paths[:, :-1, j, None] + seg[:, :, j, None] * frac).ravel()
+        if len(self.threat_factors) == 0:
+            return np.zeros(N)
+        q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
+        inv4 = np.empty(q.shape[1])
+        with np.errstate(all="ignore"):  # a sample on a center: caught below, then clamped
+            for cols in _chunks(q.shape[1], len(self.threat_factors)):
+                mono = self._monomials(q[:, cols])
+                inv4[cols] = self._inverse_fourth(mono, clamp=False)
+                # Only a sample closer than MIN_THREAT_DISTANCE to a center reaches the limit.
+                if not np.all(inv4[cols] < self._threat_limit):
+                    inv4[cols] = self._inverse_fourth(mono, clamp=True)
+        inv4 = inv4.reshape(N, self.samples, S)
+        return np.einsum("nqs,ns->n", inv4, seg_len) / self.samples
+
+    def _monomials(self, q: np.ndarray) -> np.ndarray:
+        """Rows x, y[, z], x² + y²[, z²], 1 of sample points q (dim, M): d² to every threat
+        center is then one matrix product with the threat weights."""
+        mono = np.empty((self._threat_weights.shape[1], q.shape[1]))
+        mono[:self.dim] = q
+        np.multiply(q[0], q[0], out=mono[self.dim])
+        mono[self.dim] += q[1] * q[1]
+        if self.dim == 3:
+            np.multiply(q[2], q[2], out=mono[4])
         mono[-1] = 1.0
-        inv4 = np.zeros(mono.shape[1])
-        for weights, factors, width in self._threat_terms:
-            # d² = |q|² − 2 q·c + |c|² for every center and sample in one matrix product.
-            rows = [*range(width), self.dim, self.dim + 1]
-            mono[self.dim] = np.einsum("jm,jm->m", mono[:width], mono[:width])
-            for cols in _chunks(mono.shape[1], len(factors)):
-                d2 = weights.T @ mono[rows, cols.start:cols.stop]  # (K, M)
-                np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
-                np.multiply(d2, d2, out=d2)
-                np.divide(1.0, d2, out=d2)
-                inv4[cols] += factors @ d2
-        inv4 = inv4.reshape(N, S * self.samples)
-        per_segment = inv4.reshape(N, S, self.samples).sum(axis=2)
-        return np.sum(seg_len / self.samples * per_segment, axis=1)
+        return mono
+
+    def _inverse_fourth(self, mono: np.ndarray, clamp: bool) -> np.ndarray:
+        """Σ_k t_k / d_k⁴ per sample point; with clamp, d_k is at least MIN_THREAT_DISTANCE."""
+        d2 = self._threat_weights @ mono  # (K, M)
+        if clamp:
+            np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
+        np.multiply(d2, d2, out=d2)
+        np.divide(1.0, d2, out=d2)
+        return self.threat_factors @ d2
+
+    def _sample_points(self, paths: np.ndarray) -> np.ndarray:
+        """Eq. 7's sample points of every segment, centred, one coordinate per row (dim, M)."""
+        N, P, dim = paths.shape
+        sampler = self._samplers.get(P)
+        if sampler is None:  # (P, samples·S): q_is = (1 − f_s) p_i + f_s p_{i+1}
+            S, f = P - 1, self.sample_fractions
+            sampler = np.zeros((P, self.samples, S))
+            seg_index = np.arange(S)
+            sampler[seg_index, :, seg_index] = 1.0 - f
+            sampler[seg_index + 1, :, seg_index] = f
+            sampler = self._samplers[P] = sampler.reshape(P, -1)
+        coords = np.moveaxis(paths - self.origin, -1, 0).reshape(dim * N, P)
+        return (coords @ sampler).reshape(dim, -1)
 
     def violations(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray
                    ) -> dict[str, np.ndarray]:
@@ -155,8 +206,8 @@ class CostModel:
         x, y = paths[..., 0], paths[..., 1]
         out["area"] = np.sum(np.maximum(xmin - x, 0) + np.maximum(x - xmax, 0)
                              + np.maximum(ymin - y, 0) + np.maximum(y - ymax, 0), axis=1)
-        horizontal = np.hypot(seg[..., 0], seg[..., 1])
         if self.dim == 3:
+            horizontal = np.hypot(seg[..., 0], seg[..., 1])
             out["ceiling"] = np.sum(np.maximum(paths[..., 2] - self.ceiling, 0), axis=1)
             if self.climb_slope is not None:
                 excess = np.abs(seg[..., 2]) - self.climb_slope * horizontal
@@ -167,24 +218,47 @@ class CostModel:
         return out
 
     def no_fly(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
-        """Σ over segments and threats of how deep the segment cuts into the no-fly zone."""
+        """Σ over segments and zones of how deep the segment cuts into the no-fly zone.
+
+        A fast pass (matrix products) finds the segment–zone pairs that may touch; their depth is
+        then computed directly, so rounding of the fast pass never changes the result.
+        """
         N, S = seg.shape[:2]
-        total = np.zeros(N)
-        for centers, radii, width in ((self.disk_centers, self.disk_radii, 2),
-                                      (self.sphere_centers, self.sphere_radii, 3)):
-            if len(radii) == 0:
-                continue
-            ab2 = np.maximum(np.sum(seg[..., :width] ** 2, axis=-1), 1e-300)[..., None]
-            for rows in _chunks(N, S * len(radii)):
-                # Closest point of each segment to each center: a + t·(b − a), t clipped to [0, 1].
-                ac = [centers[:, j] - paths[rows, :-1, j, None] for j in range(width)]  # (n, S, K)
-                ab = [seg[rows, :, j, None] for j in range(width)]
-                t = sum(ac[j] * ab[j] for j in range(width)) / ab2[rows]
-                np.clip(t, 0.0, 1.0, out=t)
-                dist2 = sum((ac[j] - t * ab[j]) ** 2 for j in range(width))
-                depth = radii - np.sqrt(dist2)
-                total[rows] += np.sum(np.maximum(depth, 0.0), axis=(1, 2))
-        return total
+        starts, steps = self.segment_rows(paths, seg)
+        segments, depths = [], []
+        for centers, radii, width, weights in self.zone_groups:
+            a, ab = starts[:width], steps[:width]
+            # Bound on the fast pass's rounding in d² (relative 1e-12 of the magnitudes involved).
+            slack = _D2_ROUNDING * (np.max(np.einsum("jm,jm->m", a, a))
+                                    + np.max(np.einsum("jm,jm->m", ab, ab))
+                                    + np.max(np.einsum("kj,kj->k", centers, centers)))
+            reach = radii[:, None] ** 2 + slack
+            for cols in _chunks(N * S, len(radii)):
+                d2 = segment_distance2(a[:, cols], ab[:, cols], centers, weights)
+                near = np.flatnonzero((d2 < reach).any(axis=0))
+                zone, column = np.nonzero(d2[:, near] < reach)
+                seg_index = near[column] + cols.start
+                dist = segment_distance(a[:, seg_index], ab[:, seg_index], centers[zone])
+                segments.append(seg_index)
+                depths.append(np.maximum(radii[zone] - dist, 0.0))
+        if not segments:
+            return np.zeros(N)
+        per_segment = np.bincount(np.concatenate(segments), np.concatenate(depths), N * S)
+        return per_segment.reshape(N, S).sum(axis=1)
+
+    def segment_rows(self, paths: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Segment starts (centred) and steps as coordinate rows (dim, N·S), segments in path order."""
+        dim = paths.shape[-1]
+        rows = np.ascontiguousarray(np.moveaxis(paths, -1, 0))  # (dim, N, P)
+        starts = rows[:, :, :-1] - self.origin[:, None, None]
+        return starts.reshape(dim, -1), np.ascontiguousarray(np.moveaxis(seg, -1, 0)).reshape(dim, -1)
+
+    def zone_distance2(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """Squared distance (fast pass) from every zone to every segment, (K, M), zones stacked as
+        in ``zone_centers``; a cylinder measures only the horizontal distance."""
+        d2 = [segment_distance2(starts[:width], steps[:width], centers, weights)
+              for centers, _, width, weights in self.zone_groups]
+        return d2[0] if len(d2) == 1 else np.vstack(d2)
 
     def clearance(self, paths: np.ndarray, seg: np.ndarray, horizontal: np.ndarray) -> np.ndarray:
         """Σ over segments of the worst shortfall below ground + h_min along the whole segment.
@@ -249,6 +323,66 @@ def _chunks(rows: int, elements_per_row: int) -> list[slice]:
     """Row slices that keep one block below _CHUNK_ELEMENTS elements."""
     step = max(1, _CHUNK_ELEMENTS // max(1, elements_per_row))
     return [slice(i, min(rows, i + step)) for i in range(0, rows, step)]
+
+
+def segment_distance2(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
+                      weights: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Squared distance from each of K centers (K, w) to each of M segments a + t·ab, t ∈ [0, 1]
+    (starts a and steps ab as rows (w, M)), shape (K, M); ``weights`` = pair_weights(centers).
+
+    Two matrix products over all pairs give |a − c|² and u = (c − a)·ab / |ab|; with the
+    closest point's τ = clip(u, 0, |ab|) (its distance from a), d² = |a − c|² − τ (2u − τ).
+    """
+    to_start, to_axis = pair_weights(centers) if weights is None else weights
+    w = len(starts)
+    length = np.sqrt(sum(steps[j] * steps[j] for j in range(w)))
+    lhs = np.empty((w + 2, starts.shape[1]))
+    lhs[:w] = starts
+    lhs[w] = sum(starts[j] * starts[j] for j in range(w))
+    lhs[w + 1] = 1.0
+    d2 = to_start @ lhs
+    np.multiply(steps, 1.0 / np.maximum(length, 1e-300), out=lhs[:w])
+    lhs[w] = -sum(starts[j] * lhs[j] for j in range(w))
+    u = to_axis @ lhs[:w + 1]
+    tau = np.maximum(u, 0.0)
+    np.minimum(tau, length, out=tau)
+    u *= 2.0
+    u -= tau
+    u *= tau
+    d2 -= u
+    return np.maximum(d2, 0.0, out=d2)
+
+
+def pair_weights(centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two matrices of segment_distance2 for these centers (K, w): rows that map
+    (a, |a|², 1) to |a − c|² and (ab/|ab|, −a·ab/|ab|) to (c − a)·ab/|ab|."""
+    ones = np.ones(len(centers))
+    return (np.column_stack([-2.0 * centers, ones, np.einsum("kj,kj->k", centers, centers)]),
+            np.column_stack([centers, ones]))
+
+
+def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    """Distance from center k to segment k, computed directly (starts, steps (w, n); centers (n, w))."""
+    ac = centers.T - starts
+    t = np.einsum("jn,jn->n", ac, steps) / np.maximum(np.einsum("jn,jn->n", steps, steps), 1e-300)
+    np.clip(t, 0.0, 1.0, out=t)
+    ac -= t * steps
+    return np.sqrt(np.einsum("jn,jn->n", ac, ac))
+
+
+def _threat_weights(dim: int, disks: np.ndarray, spheres: np.ndarray) -> np.ndarray:
+    """Rows (one per threat) that turn the monomials of a sample point into d² to the threat.
+
+    2D monomials: x, y, x² + y², 1; 3D: x, y, z, x² + y², z², 1 (a cylinder ignores z).
+    """
+    if dim == 2:
+        return np.column_stack([-2.0 * disks, np.ones(len(disks)),
+                                np.einsum("kj,kj->k", disks, disks)])
+    rows = [np.column_stack([-2.0 * disks, np.zeros(len(disks)), np.ones(len(disks)),
+                             np.zeros(len(disks)), np.einsum("kj,kj->k", disks, disks)]),
+            np.column_stack([-2.0 * spheres, np.ones(len(spheres)), np.ones(len(spheres)),
+                             np.einsum("kj,kj->k", spheres, spheres)])]
+    return np.vstack(rows)
 
 
 def evaluate_paths(scenario: Scenario, paths: np.ndarray) -> Evaluation:

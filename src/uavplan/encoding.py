@@ -66,7 +66,9 @@ class Encoding:
         paths = np.empty((N, D + 2, self.dim))
         paths[:, 0] = self.start
         paths[:, -1] = self.goal
-        paths[:, 1:-1, :2] = self.stations + X[:, :D, None] * self.normal
+        for j in range(2):  # one coordinate at a time: a size-2 trailing axis is slow to broadcast
+            np.multiply(X[:, :D], self.normal[j], out=paths[:, 1:-1, j])
+            paths[:, 1:-1, j] += self.stations[:, j]
         if self.dim == 3:
             paths[:, 1:-1, 2] = X[:, D:]
         return paths

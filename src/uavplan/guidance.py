@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .cost import _chunks
 from .terrain import low_segments
 
 if TYPE_CHECKING:
@@ -85,56 +86,49 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
     enc, cost = problem.encoding, problem.cost
     N, D = X.shape[0], enc.count
     paths = enc.decode(X)
-    n = enc.normal
     seg = np.diff(paths, axis=1)  # (N, S, dim)
     push_n = np.zeros((N, D + 1))  # per segment: signed move along the normal
     push_z = np.zeros((N, D + 1))  # per segment: move up/down (spheres)
-    centers, radii, vertical = _zones(cost)
-    if len(radii):
-        width = 3 if vertical is not None else 2
-        # One pass over every zone; a cylinder's z difference is masked out (vertical = 0).
-        ac = [centers[:, j] - paths[:, :-1, j, None] for j in range(width)]  # (N, S, K)
-        ab = [seg[:, :, j, None] for j in range(width)]
-        if vertical is not None:
-            ac[2] = ac[2] * vertical
-            ab[2] = ab[2] * vertical
-        ab2 = np.maximum(sum(v * v for v in ab), 1e-300)
-        t = np.clip(sum(ac[j] * ab[j] for j in range(width)) / ab2, 0.0, 1.0)
-        away = [t * ab[j] - ac[j] for j in range(width)]  # center → closest point
-        depth = radii * (1 + _MARGIN) - np.sqrt(sum(v * v for v in away))
-        # Only the deepest zone of each segment matters: reduce to (N, S) before the geometry.
-        worst = np.argmax(depth, axis=2)[..., None]
-        depth = np.maximum(np.take_along_axis(depth, worst, 2)[..., 0], 0.0)
-        away = [np.take_along_axis(v, worst, 2)[..., 0] for v in away]
-        dist = np.sqrt(sum(v * v for v in away))
-        unit = [v / np.maximum(dist, 1e-12) for v in away]
+    if len(cost.zone_radii):
+        starts, steps = cost.segment_rows(paths, seg)  # (dim, M), centred
+        # Only segments inside some zone move; each takes the deepest zone's geometry.
+        reach = cost.zone_radii[:, None] * (1 + _MARGIN)
+        inside, worst, depth = [], [], []
+        for cols in _chunks(starts.shape[1], len(cost.zone_radii)):
+            d2 = cost.zone_distance2(starts[:, cols], steps[:, cols])
+            hit = np.flatnonzero((d2 < reach ** 2).any(axis=0))
+            d = reach - np.sqrt(d2[:, hit])
+            inside.append(hit + cols.start)
+            worst.append(np.argmax(d, axis=0))
+            depth.append(d[worst[-1], np.arange(len(hit))])
+        inside, worst, depth = (np.concatenate(v) for v in (inside, worst, depth))
+        a, ab = starts[:, inside], steps[:, inside]
+        ac = cost.zone_centers[worst].T - a  # segment start → zone center
+        if enc.dim == 3:  # a cylinder ignores the vertical
+            vertical = cost.zone_vertical[worst]
+            ac[2] *= vertical
+            ab[2] *= vertical
+        t = np.einsum("jm,jm->m", ac, ab) / np.maximum(np.einsum("jm,jm->m", ab, ab), 1e-300)
+        np.clip(t, 0.0, 1.0, out=t)
+        away = t * ab - ac  # center → closest point
+        dist = np.sqrt(np.einsum("jm,jm->m", away, away))
+        unit = away / np.maximum(dist, 1e-12)
+        n = enc.normal
         # Degenerate case (segment through the center): push along the normal.
         along_n = np.where(dist > 1e-12, unit[0] * n[0] + unit[1] * n[1], 1.0)
-        along_z = unit[2] if width == 3 else np.zeros_like(along_n)
+        along_z = unit[2] if enc.dim == 3 else 0.0
         scale = depth / np.maximum(along_n ** 2 + along_z ** 2, _MIN_COSINE ** 2)
-        push_n, push_z = scale * along_n, scale * along_z
+        push_n.ravel()[inside] = scale * along_n
+        push_z.ravel()[inside] = scale * along_z
     # Each interior waypoint takes the larger push of its two adjacent segments.
-    left_bigger = np.abs(push_n[:, :-1]) + np.abs(push_z[:, :-1]) >= (np.abs(push_n[:, 1:])
-                                                                      + np.abs(push_z[:, 1:]))
+    size = np.abs(push_n) + np.abs(push_z)
+    left_bigger = size[:, :-1] >= size[:, 1:]
     step_n = np.where(left_bigger, push_n[:, :-1], push_n[:, 1:])
     if enc.dim == 2:
         return step_n
     step_z = np.where(left_bigger, push_z[:, :-1], push_z[:, 1:])
     step_z = step_z + _ground_push(problem, paths, seg)
     return np.concatenate([step_n, step_z], axis=1)
-
-
-def _zones(cost) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """All no-fly zones as (centers (K, dim), radii, vertical mask or None in 2D).
-
-    In 3D a cylinder gets the center height 0 and vertical 0 (its z distance is ignored).
-    """
-    if cost.dim == 2:
-        return cost.disk_centers, cost.disk_radii, None
-    cylinders = np.column_stack([cost.disk_centers, np.zeros(len(cost.disk_radii))])
-    centers = np.vstack([cylinders, cost.sphere_centers])
-    vertical = np.concatenate([np.zeros(len(cost.disk_radii)), np.ones(len(cost.sphere_radii))])
-    return centers, np.concatenate([cost.disk_radii, cost.sphere_radii]), vertical
 
 
 def _ground_push(problem: PathProblem, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
