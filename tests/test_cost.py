@@ -9,7 +9,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavplan.cost import MIN_THREAT_DISTANCE, VIOLATION_KINDS, CostModel, segment_distance2
+from uavplan.cost import (
+    MIN_THREAT_DISTANCE,
+    VIOLATION_KINDS,
+    CostModel,
+    segment_distance,
+    segment_distance2,
+)
 from uavplan.heap import retain_freed_memory
 from uavplan.problem import PathProblem
 from uavplan.scenario import load_scenario, parse_scenario
@@ -172,7 +178,7 @@ def brute_segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float
 
 
 @pytest.mark.parametrize("width", [2, 3])
-def test_segment_distance2_matches_the_direct_formula(width):
+def test_both_segment_distance_kernels_match_the_direct_formula(width):
     rng = np.random.default_rng(width)
     starts = rng.uniform(-50, 50, (width, 400))
     steps = rng.uniform(-30, 30, (width, 400))
@@ -185,6 +191,8 @@ def test_segment_distance2_matches_the_direct_formula(width):
     assert d2.shape == (7, 400)
     np.testing.assert_allclose(d2, want, rtol=1e-9, atol=1e-9)
     assert d2[0, 5] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(segment_distance(starts, steps, centers) ** 2, want, rtol=1e-12,
+                               atol=1e-12)
 
 
 def test_no_fly_is_exact_far_from_the_origin():

@@ -14,7 +14,7 @@ from PIL import Image
 
 from uavplan.cli import main
 from uavplan.optimize import ALGORITHMS
-from uavplan.report import MAX_GRID, terrain_grid
+from uavplan.report import MAX_GRID, terrain_grid, vertical_scale
 from uavplan.scenario import load_scenario
 
 ALGORITHM = next(a for a in ("cpfiba", "deba", "ba") if a in ALGORITHMS)
@@ -206,6 +206,13 @@ def newplot_data(page: str, div: str) -> list[dict]:
     return json.loads(call[call.index("["):call.index("],                        {") + 1])
 
 
+def newplot_layout(page: str, div: str) -> dict:
+    """The layout a page passes to Plotly.newPlot for one div (the object after the traces)."""
+    call = page[page.index(f'Plotly.newPlot(                        "{div}"'):]
+    start = call.index("{", call.index("],                        {"))
+    return json.JSONDecoder().raw_decode(call[start:])[0]
+
+
 def test_compare_report_from_the_store_draws_curves_costs_and_median_paths(
         capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     folder = make_real_compare_folder(capsys, tmp_path, "paper-3d")
@@ -255,3 +262,24 @@ def test_bad_folders_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], tm
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("uavplan: error: ") and message in err
     assert not (folder / "report.html").exists()
+
+
+@pytest.mark.parametrize(("ratio", "height", "label"), [
+    (1.0, 1.0, "altitude"),  # paper-3d-like: true scale, spheres stay round
+    (0.02, 0.15, "altitude (vertical ×7.5)"),  # jacksboro-like: a flat box would hide the relief
+    (5.0, 2.0, "altitude (vertical ×0.4)"),
+])
+def test_3d_box_is_true_scale_unless_that_would_be_unreadable(ratio, height, label):
+    assert vertical_scale(ratio) == (pytest.approx(height), label)
+
+
+def test_paper_3d_report_draws_the_vertical_at_true_scale(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    folder = quick_plan(capsys, "paper-3d", tmp_path / "p")
+    assert run_cli(capsys, "report", str(folder))[0] == 0
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    layout = newplot_layout(page, "map3d")["scene"]
+    (xmin, xmax), _ = load_scenario("paper-3d").area
+    zmin, zmax = layout["zaxis"]["range"]
+    assert layout["aspectratio"]["z"] == pytest.approx((zmax - zmin) / (xmax - xmin))
+    assert layout["zaxis"]["title"]["text"] == "altitude"

@@ -23,8 +23,6 @@ FEASIBILITY_TOL = 1e-9
 MIN_THREAT_DISTANCE = 1e-6
 #: Elements of one temporary block (rows × segments × threats); small enough to stay in cache.
 _CHUNK_ELEMENTS = 2 ** 16
-#: Relative rounding bound of the matrix-product squared distances (many times machine epsilon).
-_D2_ROUNDING = 1e-12
 #: At least this many steps per segment in the dense terrain-clearance check.
 MIN_CLEARANCE_STEPS = 20
 
@@ -43,7 +41,10 @@ class Evaluation:
     @property
     def violation(self) -> np.ndarray:
         """Sum of all violation measures (N,)."""
-        return np.sum([self.violations[k] for k in VIOLATION_KINDS], axis=0)
+        total = self.violations[VIOLATION_KINDS[0]]
+        for kind in VIOLATION_KINDS[1:]:
+            total = total + self.violations[kind]
+        return total
 
     @property
     def feasible(self) -> np.ndarray:
@@ -120,9 +121,6 @@ class CostModel:
         self._threat_weights = _threat_weights(self.dim, self.disk_centers - self.origin[:2],
                                                self.sphere_centers[:, :self.dim] - self.origin)
         self.threat_factors = np.concatenate([self.disk_factors, self.sphere_factors])
-        # Any d_k below MIN_THREAT_DISTANCE (with t_k > 0) makes Σ t_k/d_k⁴ exceed this.
-        positive = self.threat_factors[self.threat_factors > 0]
-        self._threat_limit = (positive.min() if len(positive) else 0.0) / MIN_THREAT_DISTANCE ** 4
         s = np.arange(1, self.samples + 1)
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
         self._samplers: dict[int, np.ndarray] = {}
@@ -150,13 +148,12 @@ class CostModel:
             return np.zeros(N)
         q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
         inv4 = np.empty(q.shape[1])
-        with np.errstate(all="ignore"):  # a sample on a center: caught below, then clamped
-            for cols in _chunks(q.shape[1], len(self.threat_factors)):
-                mono = self._monomials(q[:, cols])
-                inv4[cols] = self._inverse_fourth(mono, clamp=False)
-                # Only a sample closer than MIN_THREAT_DISTANCE to a center reaches the limit.
-                if not np.all(inv4[cols] < self._threat_limit):
-                    inv4[cols] = self._inverse_fourth(mono, clamp=True)
+        for cols in _chunks(q.shape[1], len(self.threat_factors)):
+            d2 = self._threat_weights @ self._monomials(q[:, cols])  # (K, M)
+            np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
+            np.multiply(d2, d2, out=d2)
+            np.divide(1.0, d2, out=d2)
+            inv4[cols] = self.threat_factors @ d2
         inv4 = inv4.reshape(N, self.samples, S)
         return np.einsum("nqs,ns->n", inv4, seg_len) / self.samples
 
@@ -172,15 +169,6 @@ class CostModel:
         mono[-1] = 1.0
         return mono
 
-    def _inverse_fourth(self, mono: np.ndarray, clamp: bool) -> np.ndarray:
-        """Σ_k t_k / d_k⁴ per sample point; with clamp, d_k is at least MIN_THREAT_DISTANCE."""
-        d2 = self._threat_weights @ mono  # (K, M)
-        if clamp:
-            np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
-        np.multiply(d2, d2, out=d2)
-        np.divide(1.0, d2, out=d2)
-        return self.threat_factors @ d2
-
     def _sample_points(self, paths: np.ndarray) -> np.ndarray:
         """Eq. 7's sample points of every segment, centred, one coordinate per row (dim, M)."""
         N, P, dim = paths.shape
@@ -192,7 +180,7 @@ class CostModel:
             sampler[seg_index, :, seg_index] = 1.0 - f
             sampler[seg_index + 1, :, seg_index] = f
             sampler = self._samplers[P] = sampler.reshape(P, -1)
-        coords = np.moveaxis(paths - self.origin, -1, 0).reshape(dim * N, P)
+        coords = (paths - self.origin).transpose(2, 0, 1).reshape(dim * N, P)
         return (coords @ sampler).reshape(dim, -1)
 
     def violations(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray
@@ -202,10 +190,9 @@ class CostModel:
         zero = np.zeros(N)
         out = {k: zero for k in VIOLATION_KINDS}
         out["no_fly"] = self.no_fly(paths, seg)
-        (xmin, xmax), (ymin, ymax) = self.area
-        x, y = paths[..., 0], paths[..., 1]
-        out["area"] = np.sum(np.maximum(xmin - x, 0) + np.maximum(x - xmax, 0)
-                             + np.maximum(ymin - y, 0) + np.maximum(y - ymax, 0), axis=1)
+        horizontal_points = paths[..., :2]  # distance outside the rectangle, per coordinate
+        outside = horizontal_points - np.clip(horizontal_points, self.area[:, 0], self.area[:, 1])
+        out["area"] = np.abs(outside).sum(axis=(1, 2))
         if self.dim == 3:
             horizontal = np.hypot(seg[..., 0], seg[..., 1])
             out["ceiling"] = np.sum(np.maximum(paths[..., 2] - self.ceiling, 0), axis=1)
@@ -218,44 +205,30 @@ class CostModel:
         return out
 
     def no_fly(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
-        """Σ over segments and zones of how deep the segment cuts into the no-fly zone.
-
-        A fast pass (matrix products) finds the segment–zone pairs that may touch; their depth is
-        then computed directly, so rounding of the fast pass never changes the result.
-        """
+        """Σ over segments and zones of how deep the segment cuts into the no-fly zone."""
         N, S = seg.shape[:2]
         starts, steps = self.segment_rows(paths, seg)
-        segments, depths = [], []
-        for centers, radii, width, weights in self.zone_groups:
+        per_segment = np.zeros(N * S)
+        for centers, radii, width, _ in self.zone_groups:
             a, ab = starts[:width], steps[:width]
-            # Bound on the fast pass's rounding in d² (relative 1e-12 of the magnitudes involved).
-            slack = _D2_ROUNDING * (np.max(np.einsum("jm,jm->m", a, a))
-                                    + np.max(np.einsum("jm,jm->m", ab, ab))
-                                    + np.max(np.einsum("kj,kj->k", centers, centers)))
-            reach = radii[:, None] ** 2 + slack
+            inverse = 1.0 / np.maximum(np.einsum("jm,jm->m", ab, ab), 1e-300)
             for cols in _chunks(N * S, len(radii)):
-                d2 = segment_distance2(a[:, cols], ab[:, cols], centers, weights)
-                near = np.flatnonzero((d2 < reach).any(axis=0))
-                zone, column = np.nonzero(d2[:, near] < reach)
-                seg_index = near[column] + cols.start
-                dist = segment_distance(a[:, seg_index], ab[:, seg_index], centers[zone])
-                segments.append(seg_index)
-                depths.append(np.maximum(radii[zone] - dist, 0.0))
-        if not segments:
-            return np.zeros(N)
-        per_segment = np.bincount(np.concatenate(segments), np.concatenate(depths), N * S)
+                dist = segment_distance(a[:, cols], ab[:, cols], centers, inverse[cols])
+                np.subtract(radii.reshape(-1, 1), dist, out=dist)
+                np.maximum(dist, 0.0, out=dist)
+                per_segment[cols] += dist.sum(axis=0)
         return per_segment.reshape(N, S).sum(axis=1)
 
     def segment_rows(self, paths: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Segment starts (centred) and steps as coordinate rows (dim, N·S), segments in path order."""
         dim = paths.shape[-1]
-        rows = np.ascontiguousarray(np.moveaxis(paths, -1, 0))  # (dim, N, P)
+        rows = paths.transpose(2, 0, 1)  # (dim, N, P), a view
         starts = rows[:, :, :-1] - self.origin[:, None, None]
-        return starts.reshape(dim, -1), np.ascontiguousarray(np.moveaxis(seg, -1, 0)).reshape(dim, -1)
+        return starts.reshape(dim, -1), np.subtract(rows[:, :, 1:], rows[:, :, :-1]).reshape(dim, -1)
 
     def zone_distance2(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """Squared distance (fast pass) from every zone to every segment, (K, M), zones stacked as
-        in ``zone_centers``; a cylinder measures only the horizontal distance."""
+        """Squared distance (fast, matrix products) from every zone to every segment, (K, M),
+        zones stacked as in ``zone_centers``; a cylinder measures only the horizontal distance."""
         d2 = [segment_distance2(starts[:width], steps[:width], centers, weights)
               for centers, _, width, weights in self.zone_groups]
         return d2[0] if len(d2) == 1 else np.vstack(d2)
@@ -332,6 +305,8 @@ def segment_distance2(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray
 
     Two matrix products over all pairs give |a − c|² and u = (c − a)·ab / |ab|; with the
     closest point's τ = clip(u, 0, |ab|) (its distance from a), d² = |a − c|² − τ (2u − τ).
+    Fast, but it loses digits to cancellation far from the origin: the exact measure is
+    ``segment_distance``.
     """
     to_start, to_axis = pair_weights(centers) if weights is None else weights
     w = len(starts)
@@ -361,13 +336,24 @@ def pair_weights(centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.column_stack([centers, ones]))
 
 
-def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray) -> np.ndarray:
-    """Distance from center k to segment k, computed directly (starts, steps (w, n); centers (n, w))."""
-    ac = centers.T - starts
-    t = np.einsum("jn,jn->n", ac, steps) / np.maximum(np.einsum("jn,jn->n", steps, steps), 1e-300)
+def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
+                     inverse: np.ndarray | None = None) -> np.ndarray:
+    """Distance from each of K centers (K, w) to each of M segments a + t·ab, t ∈ [0, 1], (K, M),
+    computed directly (exact to rounding); starts and steps are rows (w, M), ``inverse`` 1/|ab|²."""
+    if inverse is None:
+        inverse = 1.0 / np.maximum(np.einsum("jm,jm->m", steps, steps), 1e-300)
+    ac = [centers[:, j, None] - starts[j] for j in range(len(starts))]  # (K, M) each
+    t = ac[0] * steps[0]
+    for j in range(1, len(starts)):
+        t += ac[j] * steps[j]
+    t *= inverse
     np.clip(t, 0.0, 1.0, out=t)
-    ac -= t * steps
-    return np.sqrt(np.einsum("jn,jn->n", ac, ac))
+    d2 = np.zeros_like(t)
+    for j in range(len(starts)):
+        ac[j] -= t * steps[j]  # closest point → center
+        ac[j] *= ac[j]
+        d2 += ac[j]
+    return np.sqrt(d2, out=d2)
 
 
 def _threat_weights(dim: int, disks: np.ndarray, spheres: np.ndarray) -> np.ndarray:

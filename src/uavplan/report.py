@@ -42,6 +42,8 @@ RAW_COLOR = "#404040"
 SMOOTH_COLOR = "#1f77b4"
 ALGO_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
 MAP_HEIGHT = 600
+#: Height of the 3D box in horizontal spans: outside this range the vertical is rescaled.
+MIN_BOX_HEIGHT, MAX_BOX_HEIGHT = 0.15, 2.0
 PLOT_CONFIG = {"displaylogo": False, "responsive": True}
 
 
@@ -227,16 +229,30 @@ def map3d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
                                    marker={"color": color, "size": 7, "symbol": symbol}))
     (xmin, xmax), (ymin, ymax) = scenario.area
     span = max(xmax - xmin, ymax - ymin)
+    zaspect, zlabel = vertical_scale((ztop - zbottom) / span)
     fig.update_layout(
         title={"text": title}, template="plotly_white", height=700,
         legend={"orientation": "h", "y": 0.0}, margin={"l": 0, "r": 0, "t": 60, "b": 0},
         scene={"xaxis": {"title": {"text": "x"}, "range": [xmin, xmax]},
                "yaxis": {"title": {"text": "y"}, "range": [ymin, ymax]},
-               "zaxis": {"title": {"text": "altitude"}, "range": [zbottom, ztop]},
+               "zaxis": {"title": {"text": zlabel}, "range": [zbottom, ztop]},
                "aspectmode": "manual",
-               "aspectratio": {"x": (xmax - xmin) / span, "y": (ymax - ymin) / span, "z": 0.45},
+               "aspectratio": {"x": (xmax - xmin) / span, "y": (ymax - ymin) / span,
+                               "z": zaspect},
                "camera": {"eye": {"x": -1.05, "y": -1.25, "z": 0.75}}})
     return fig
+
+
+def vertical_scale(true_ratio: float) -> tuple[float, str]:
+    """The 3D box's height (horizontal span = 1) and the altitude axis title.
+
+    True scale (spheres look round) when the height is between 0.15 and 2 spans; otherwise the
+    height is clamped there and the axis says by how much the vertical is stretched.
+    """
+    shown = min(max(true_ratio, MIN_BOX_HEIGHT), MAX_BOX_HEIGHT)
+    if true_ratio <= 0 or math.isclose(shown, true_ratio):
+        return shown, "altitude"
+    return shown, f"altitude (vertical ×{shown / true_ratio:.2g})"
 
 
 def convergence_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
