@@ -190,9 +190,9 @@ class CostModel:
         zero = np.zeros(N)
         out = {k: zero for k in VIOLATION_KINDS}
         out["no_fly"] = self.no_fly(paths, seg)
-        horizontal_points = paths[..., :2]  # distance outside the rectangle, per coordinate
-        outside = horizontal_points - np.clip(horizontal_points, self.area[:, 0], self.area[:, 1])
-        out["area"] = np.abs(outside).sum(axis=(1, 2))
+        rows = paths.transpose(2, 0, 1)[:2]  # (2, N, P): distance outside the rectangle
+        low, high = self.area[:, :1, None], self.area[:, 1:, None]
+        out["area"] = (np.maximum(low - rows, 0.0) + np.maximum(rows - high, 0.0)).sum(axis=(0, 2))
         if self.dim == 3:
             horizontal = np.hypot(seg[..., 0], seg[..., 1])
             out["ceiling"] = np.sum(np.maximum(paths[..., 2] - self.ceiling, 0), axis=1)
@@ -347,7 +347,8 @@ def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
     for j in range(1, len(starts)):
         t += ac[j] * steps[j]
     t *= inverse
-    np.clip(t, 0.0, 1.0, out=t)
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
     d2 = np.zeros_like(t)
     for j in range(len(starts)):
         ac[j] -= t * steps[j]  # closest point → center

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .cost import _chunks
+from .optimize.bounds import clip
 from .terrain import low_segments
 
 if TYPE_CHECKING:
@@ -76,8 +77,8 @@ def _band_displacement(problem: PathProblem, X: np.ndarray, attract: float,
         fuel = cost.k3 * cost.hover_energy / cost.ceiling
         target = (stiff_prev * z[:, :-2] + stiff_next * z[:, 2:]) / (stiff_prev + stiff_next + fuel)
         relaxed.append(X[:, D:] + attract * (target - X[:, D:]))
-    Y = np.clip(np.concatenate(relaxed, axis=1), enc.lower, enc.upper)
-    Y = np.clip(Y + repel * _exit_push(problem, Y), enc.lower, enc.upper)
+    Y = clip(np.concatenate(relaxed, axis=1), enc.lower, enc.upper)
+    Y = clip(Y + repel * _exit_push(problem, Y), enc.lower, enc.upper)
     return Y - X
 
 
@@ -109,7 +110,8 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
             ac[2] *= vertical
             ab[2] *= vertical
         t = np.einsum("jm,jm->m", ac, ab) / np.maximum(np.einsum("jm,jm->m", ab, ab), 1e-300)
-        np.clip(t, 0.0, 1.0, out=t)
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, 1.0, out=t)
         away = t * ab - ac  # center → closest point
         dist = np.sqrt(np.einsum("jm,jm->m", away, away))
         unit = away / np.maximum(dist, 1e-12)

@@ -11,7 +11,7 @@ BoundaryHandler = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 def clip(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Project every coordinate onto [lower, upper] (the usual bat-algorithm choice)."""
-    return np.clip(X, lower, upper)
+    return np.minimum(np.maximum(X, lower), upper)  # np.clip, without its Python-level wrapper
 
 
 def reflect(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:

@@ -26,10 +26,8 @@ def degenerate_points(mu: float = 4.0) -> tuple[float, ...]:
 
 def _bad(x: np.ndarray, mu: float) -> np.ndarray:
     """Mask of values outside (0, 1), not finite, or within 1e-10 of a degenerate point."""
-    bad = ~((x > _TOL) & (x < 1.0 - _TOL))
-    for p in degenerate_points(mu):
-        bad |= np.abs(x - p) < _TOL
-    return bad
+    near = np.abs(x[..., None] - np.asarray(degenerate_points(mu))) < _TOL
+    return ~((x > _TOL) & (x < 1.0 - _TOL)) | near.any(axis=-1)
 
 
 def guard(x: np.ndarray | float, mu: float = 4.0) -> np.ndarray:
