@@ -265,15 +265,15 @@ def test_bad_folders_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], tm
 
 
 @pytest.mark.parametrize(("ratio", "height", "label"), [
-    (1.0, 1.0, "altitude"),  # paper-3d-like: true scale, spheres stay round
+    (0.6, 0.6, "altitude"),  # true scale: spheres stay round
     (0.02, 0.15, "altitude (vertical ×7.5)"),  # jacksboro-like: a flat box would hide the relief
-    (5.0, 2.0, "altitude (vertical ×0.4)"),
+    (2.0, 1.0, "altitude (vertical ×0.5)"),  # paper-3d: 200 m of altitude band over 100 m
 ])
 def test_3d_box_is_true_scale_unless_that_would_be_unreadable(ratio, height, label):
     assert vertical_scale(ratio) == (pytest.approx(height), label)
 
 
-def test_paper_3d_report_draws_the_vertical_at_true_scale(
+def test_paper_3d_report_says_how_the_vertical_is_scaled(
         capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     folder = quick_plan(capsys, "paper-3d", tmp_path / "p")
     assert run_cli(capsys, "report", str(folder))[0] == 0
@@ -281,5 +281,7 @@ def test_paper_3d_report_draws_the_vertical_at_true_scale(
     layout = newplot_layout(page, "map3d")["scene"]
     (xmin, xmax), _ = load_scenario("paper-3d").area
     zmin, zmax = layout["zaxis"]["range"]
-    assert layout["aspectratio"]["z"] == pytest.approx((zmax - zmin) / (xmax - xmin))
-    assert layout["zaxis"]["title"]["text"] == "altitude"
+    true_ratio = (zmax - zmin) / (xmax - xmin)
+    shown = layout["aspectratio"]["z"]
+    assert shown == pytest.approx(min(true_ratio, 1.0))
+    assert layout["zaxis"]["title"]["text"] == f"altitude (vertical ×{shown / true_ratio:.2g})"

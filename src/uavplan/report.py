@@ -42,8 +42,9 @@ RAW_COLOR = "#404040"
 SMOOTH_COLOR = "#1f77b4"
 ALGO_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
 MAP_HEIGHT = 600
-#: Height of the 3D box in horizontal spans: outside this range the vertical is rescaled.
-MIN_BOX_HEIGHT, MAX_BOX_HEIGHT = 0.15, 2.0
+#: Height of the 3D box in horizontal spans: outside this range the vertical is rescaled (a
+#: taller box no longer fits the default camera's view).
+MIN_BOX_HEIGHT, MAX_BOX_HEIGHT = 0.15, 1.0
 PLOT_CONFIG = {"displaylogo": False, "responsive": True}
 
 
@@ -246,7 +247,7 @@ def map3d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
 def vertical_scale(true_ratio: float) -> tuple[float, str]:
     """The 3D box's height (horizontal span = 1) and the altitude axis title.
 
-    True scale (spheres look round) when the height is between 0.15 and 2 spans; otherwise the
+    True scale (spheres look round) when the height is between 0.15 and 1 span; otherwise the
     height is clamped there and the axis says by how much the vertical is stretched.
     """
     shown = min(max(true_ratio, MIN_BOX_HEIGHT), MAX_BOX_HEIGHT)
