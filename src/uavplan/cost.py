@@ -148,7 +148,7 @@ class CostModel:
             return np.zeros(N)
         q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
         inv4 = np.empty(q.shape[1])
-        for cols in _chunks(q.shape[1], len(self.threat_factors)):
+        for cols in row_blocks(q.shape[1], len(self.threat_factors)):
             d2 = self._threat_weights @ self._monomials(q[:, cols])  # (K, M)
             np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
             np.multiply(d2, d2, out=d2)
@@ -212,7 +212,7 @@ class CostModel:
         for centers, radii, width, _ in self.zone_groups:
             a, ab = starts[:width], steps[:width]
             inverse = 1.0 / np.maximum(np.einsum("jm,jm->m", ab, ab), 1e-300)
-            for cols in _chunks(N * S, len(radii)):
+            for cols in row_blocks(N * S, len(radii)):
                 dist = segment_distance(a[:, cols], ab[:, cols], centers, inverse[cols])
                 np.subtract(radii.reshape(-1, 1), dist, out=dist)
                 np.maximum(dist, 0.0, out=dist)
@@ -254,7 +254,7 @@ class CostModel:
         regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
         t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
         # Blocks of segments keep the (segments, peaks, samples) temporaries in cache.
-        for rows in _chunks(len(regular), len(t) * getattr(self.terrain, "complexity", 1)):
+        for rows in row_blocks(len(regular), len(t) * getattr(self.terrain, "complexity", 1)):
             idx = regular[rows]
             todo, ground = low_segments(self.terrain, a[idx, :2], d[idx, :2], lowest[idx],
                                         self.min_clearance, t)
@@ -292,7 +292,7 @@ class CostModel:
         return np.sum(np.maximum(need - room, 0), axis=1)
 
 
-def _chunks(rows: int, elements_per_row: int) -> list[slice]:
+def row_blocks(rows: int, elements_per_row: int) -> list[slice]:
     """Row slices that keep one block below _CHUNK_ELEMENTS elements."""
     step = max(1, _CHUNK_ELEMENTS // max(1, elements_per_row))
     return [slice(i, min(rows, i + step)) for i in range(0, rows, step)]

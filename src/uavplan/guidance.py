@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .cost import _chunks
+from .cost import row_blocks
 from .optimize.bounds import clip
 from .terrain import low_segments
 
@@ -95,7 +95,7 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
         # Only segments inside some zone move; each takes the deepest zone's geometry.
         reach = cost.zone_radii[:, None] * (1 + _MARGIN)
         inside, worst, depth = [], [], []
-        for cols in _chunks(starts.shape[1], len(cost.zone_radii)):
+        for cols in row_blocks(starts.shape[1], len(cost.zone_radii)):
             d2 = cost.zone_distance2(starts[:, cols], steps[:, cols])
             hit = np.flatnonzero((d2 < reach ** 2).any(axis=0))
             d = reach - np.sqrt(d2[:, hit])
