@@ -15,6 +15,7 @@ from uavplan.cost import (
     CostModel,
     segment_distance,
     segment_distance2,
+    segment_offsets,
 )
 from uavplan.heap import retain_freed_memory
 from uavplan.problem import PathProblem
@@ -177,22 +178,55 @@ def brute_segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float
     return float(np.linalg.norm(a + t * ab - c))
 
 
-@pytest.mark.parametrize("width", [2, 3])
-def test_both_segment_distance_kernels_match_the_direct_formula(width):
+def brute_closest_point(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Closest point of segment ab to c, written out."""
+    ab, ac = b - a, c - a
+    denom = float(ab @ ab)
+    return a + (0.0 if denom == 0 else min(1.0, max(0.0, float(ac @ ab) / denom))) * ab
+
+
+def random_segments(width: int, count: int = 400) -> tuple[np.ndarray, ...]:
+    """Segments as rows (width, count) with the awkward cases: points and one through a center."""
     rng = np.random.default_rng(width)
-    starts = rng.uniform(-50, 50, (width, 400))
-    steps = rng.uniform(-30, 30, (width, 400))
+    starts = rng.uniform(-50, 50, (width, count))
+    steps = rng.uniform(-30, 30, (width, count))
     steps[:, :5] = 0.0  # zero-length segments are points
     centers = rng.uniform(-50, 50, (7, width))
     starts[:, 5] = centers[0] - 0.5 * steps[:, 5]  # a segment through a center
+    return starts, steps, centers
+
+
+@pytest.mark.parametrize("width", [2, 3])
+def test_segment_distance_kernel_matches_the_direct_formula(width):
+    starts, steps, centers = random_segments(width)
     d2 = segment_distance2(starts, steps, centers)
     want = np.array([[brute_segment_distance(starts[:, m], starts[:, m] + steps[:, m], c) ** 2
                       for m in range(starts.shape[1])] for c in centers])
     assert d2.shape == (7, 400)
-    np.testing.assert_allclose(d2, want, rtol=1e-9, atol=1e-9)
-    assert d2[0, 5] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(d2, want, rtol=1e-12, atol=1e-12)
+    assert d2[0, 5] == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose(segment_distance(starts, steps, centers) ** 2, want, rtol=1e-12,
                                atol=1e-12)
+
+
+@pytest.mark.parametrize("width", [2, 3])
+def test_segment_offsets_locate_the_closest_point(width):
+    """−(u − τ)·û − û × ((c − a) × û) is the vector center → closest point (what the APF uses)."""
+    starts, steps, centers = random_segments(width)
+    K = len(centers)
+    offsets, frames = segment_offsets(starts, steps, centers)
+    unit = frames[:width]
+    for k in (0, 3, 6):
+        along = offsets[k]
+        if width == 2:  # perpendicular unit p = (u_y, −u_x), (c − a) × û = (c − a)·p
+            cross = offsets[K + k]
+            away = -along * unit - cross * np.array([unit[1], -unit[0]])
+        else:
+            w = np.array([offsets[K + k], offsets[2 * K + k], offsets[3 * K + k]])
+            away = -along * unit - np.cross(unit.T, w.T).T
+        want = np.array([brute_closest_point(starts[:, m], starts[:, m] + steps[:, m], centers[k])
+                         - centers[k] for m in range(starts.shape[1])]).T
+        np.testing.assert_allclose(away, want, rtol=1e-10, atol=1e-10)
 
 
 def test_no_fly_is_exact_far_from_the_origin():

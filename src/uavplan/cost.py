@@ -108,7 +108,7 @@ class CostModel:
             self.origin[:2] = np.vstack([self.disk_centers, self.sphere_centers[:, :2]]).mean(0)
         if self.dim == 3 and len(spheres):
             self.origin[2] = self.sphere_centers[:, 2].mean()
-        self.zone_groups = [(c, r, w, pair_weights(c)) for c, r, w in (
+        self.zone_groups = [(c, r, w, frame_weights(c)) for c, r, w in (
             (self.disk_centers - self.origin[:2], self.disk_radii, 2),
             (self.sphere_centers[:, :self.dim] - self.origin, self.sphere_radii, 3)) if len(r)]
         # All zones stacked (cylinders first), centred; a cylinder's z is 0 and masked out.
@@ -207,31 +207,34 @@ class CostModel:
     def no_fly(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
         """Σ over segments and zones of how deep the segment cuts into the no-fly zone."""
         N, S = seg.shape[:2]
-        starts, steps = self.segment_rows(paths, seg)
+        starts, steps = self.segment_rows(paths)
         per_segment = np.zeros(N * S)
-        for centers, radii, width, _ in self.zone_groups:
-            a, ab = starts[:width], steps[:width]
-            inverse = 1.0 / np.maximum(np.einsum("jm,jm->m", ab, ab), 1e-300)
-            for cols in row_blocks(N * S, len(radii)):
-                dist = segment_distance(a[:, cols], ab[:, cols], centers, inverse[cols])
+        for centers, radii, width, weights in self.zone_groups:
+            for cols in row_blocks(N * S, weights.shape[0]):
+                dist = segment_distance(starts[:width, cols], steps[:width, cols], centers, weights)
                 np.subtract(radii.reshape(-1, 1), dist, out=dist)
                 np.maximum(dist, 0.0, out=dist)
                 per_segment[cols] += dist.sum(axis=0)
         return per_segment.reshape(N, S).sum(axis=1)
 
-    def segment_rows(self, paths: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def segment_rows(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Segment starts (centred) and steps as coordinate rows (dim, N·S), segments in path order."""
         dim = paths.shape[-1]
         rows = paths.transpose(2, 0, 1)  # (dim, N, P), a view
         starts = rows[:, :, :-1] - self.origin[:, None, None]
         return starts.reshape(dim, -1), np.subtract(rows[:, :, 1:], rows[:, :, :-1]).reshape(dim, -1)
 
-    def zone_distance2(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """Squared distance (fast, matrix products) from every zone to every segment, (K, M),
-        zones stacked as in ``zone_centers``; a cylinder measures only the horizontal distance."""
-        d2 = [segment_distance2(starts[:width], steps[:width], centers, weights)
-              for centers, _, width, weights in self.zone_groups]
-        return d2[0] if len(d2) == 1 else np.vstack(d2)
+    def zone_offsets(self, starts: np.ndarray, steps: np.ndarray
+                     ) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
+        """segment_offsets of every zone group for these segments (centred rows (dim, M)):
+        (index of the group's first zone in ``zone_centers``, its zone count, offsets, frames)
+        per group; a cylinder measures only the horizontal."""
+        groups, first = [], 0
+        for centers, _, width, weights in self.zone_groups:
+            offsets, frames = segment_offsets(starts[:width], steps[:width], centers, weights)
+            groups.append((first, len(centers), offsets, frames))
+            first += len(centers)
+        return groups
 
     def clearance(self, paths: np.ndarray, seg: np.ndarray, horizontal: np.ndarray) -> np.ndarray:
         """Σ over segments of the worst shortfall below ground + h_min along the whole segment.
@@ -298,63 +301,91 @@ def row_blocks(rows: int, elements_per_row: int) -> list[slice]:
     return [slice(i, min(rows, i + step)) for i in range(0, rows, step)]
 
 
-def segment_distance2(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                      weights: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-    """Squared distance from each of K centers (K, w) to each of M segments a + t·ab, t ∈ [0, 1]
-    (starts a and steps ab as rows (w, M)), shape (K, M); ``weights`` = pair_weights(centers).
+def segment_frames(starts: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each segment's frame as rows (w, M) → rows (û, a × û, a · û) and its length |ab|.
 
-    Two matrix products over all pairs give |a − c|² and u = (c − a)·ab / |ab|; with the
-    closest point's τ = clip(u, 0, |ab|) (its distance from a), d² = |a − c|² − τ (2u − τ).
-    Fast, but it loses digits to cancellation far from the origin: the exact measure is
-    ``segment_distance``.
+    û = ab/|ab| is the unit direction (x̂ for a zero-length segment, which is then a point);
+    a × û is a scalar in 2D and a vector in 3D. With these rows the projection u = (c − a)·û
+    and the perpendicular (c − a) × û of every center c are one matrix product.
     """
-    to_start, to_axis = pair_weights(centers) if weights is None else weights
     w = len(starts)
-    length = np.sqrt(sum(steps[j] * steps[j] for j in range(w)))
-    lhs = np.empty((w + 2, starts.shape[1]))
-    lhs[:w] = starts
-    lhs[w] = sum(starts[j] * starts[j] for j in range(w))
-    lhs[w + 1] = 1.0
-    d2 = to_start @ lhs
-    np.multiply(steps, 1.0 / np.maximum(length, 1e-300), out=lhs[:w])
-    lhs[w] = -sum(starts[j] * lhs[j] for j in range(w))
-    u = to_axis @ lhs[:w + 1]
+    length = np.sqrt(np.einsum("jm,jm->m", steps, steps))
+    rows = np.empty((4 if w == 2 else 7, starts.shape[1]))
+    unit = rows[:w]
+    np.divide(steps, np.where(length > 0.0, length, 1.0), out=unit)
+    unit[0][length == 0.0] = 1.0
+    if w == 2:
+        np.multiply(starts[0], unit[1], out=rows[2])
+        rows[2] -= starts[1] * unit[0]
+    else:
+        for j in range(3):  # (a × û)_j
+            k, m = (j + 1) % 3, (j + 2) % 3
+            np.multiply(starts[k], unit[m], out=rows[3 + j])
+            rows[3 + j] -= starts[m] * unit[k]
+    np.einsum("jm,jm->m", starts, unit, out=rows[-1])
+    return rows, length
+
+
+def frame_weights(centers: np.ndarray) -> np.ndarray:
+    """Rows that map segment_frames' rows to (u; perpendicular components) for every center:
+    shape (2K, 4) in 2D (u, then (c − a) × û), (4K, 7) in 3D (u, then the cross product's x, y, z)."""
+    K, w = centers.shape
+    W = np.zeros(((2 if w == 2 else 4) * K, 4 if w == 2 else 7))
+    W[:K, :w], W[:K, -1] = centers, -1.0  # u = c·û − a·û
+    if w == 2:  # c × û − a × û = c_x û_y − c_y û_x − a × û
+        W[K:, 0], W[K:, 1], W[K:, 2] = -centers[:, 1], centers[:, 0], -1.0
+        return W
+    for j in range(3):  # (c × û)_j − (a × û)_j = c_k û_m − c_m û_k − (a × û)_j
+        k, m = (j + 1) % 3, (j + 2) % 3
+        block = W[(j + 1) * K:(j + 2) * K]
+        block[:, m], block[:, k], block[:, 3 + j] = centers[:, k], -centers[:, m], -1.0
+    return W
+
+
+def segment_offsets(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
+                    weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Where each of K centers (K, w) lies from the closest point of each of M segments a + t·ab,
+    t ∈ [0, 1] (starts a and steps ab as rows (w, M)), in the segment's frame; ``weights`` =
+    frame_weights(centers). Returns (offsets, frames), frames from segment_frames.
+
+    offsets has K rows of u − τ (the center's projection u = (c − a)·û on the segment's line,
+    less the closest point's τ = clip(u, 0, |ab|)), then one (2D) or three (3D) blocks of K rows
+    of the perpendicular (c − a) × û. The distance is the norm over the blocks. One matrix product
+    gives u and the perpendicular for every pair, and no squares of coordinates are differenced,
+    so the error is a few ulps of the coordinates (exact to rounding, like the direct formula).
+    """
+    K = len(centers)
+    frames, length = segment_frames(starts, steps)
+    offsets = (frame_weights(centers) if weights is None else weights) @ frames
+    u = offsets[:K]
     tau = np.maximum(u, 0.0)
     np.minimum(tau, length, out=tau)
-    u *= 2.0
     u -= tau
-    u *= tau
-    d2 -= u
-    return np.maximum(d2, 0.0, out=d2)
+    return offsets, frames
 
 
-def pair_weights(centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The two matrices of segment_distance2 for these centers (K, w): rows that map
-    (a, |a|², 1) to |a − c|² and (ab/|ab|, −a·ab/|ab|) to (c − a)·ab/|ab|."""
-    ones = np.ones(len(centers))
-    return (np.column_stack([-2.0 * centers, ones, np.einsum("kj,kj->k", centers, centers)]),
-            np.column_stack([centers, ones]))
+def segment_distance2(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
+                      weights: np.ndarray | None = None) -> np.ndarray:
+    """Squared distance from each of K centers to each of M segments, (K, M) (segment_offsets'
+    arguments): the squared norm of the offsets."""
+    return offset_norm2(segment_offsets(starts, steps, centers, weights)[0], len(centers))
+
+
+def offset_norm2(offsets: np.ndarray, K: int, out: np.ndarray | None = None) -> np.ndarray:
+    """Σ over the blocks of K rows of segment_offsets' offsets, squared: (K, M); in place when
+    ``out`` is ``offsets`` (the offsets are then squared)."""
+    squares = np.multiply(offsets, offsets, out=out)
+    total = squares[:K]
+    for j in range(1, len(offsets) // K):
+        total += squares[j * K:(j + 1) * K]
+    return total
 
 
 def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                     inverse: np.ndarray | None = None) -> np.ndarray:
-    """Distance from each of K centers (K, w) to each of M segments a + t·ab, t ∈ [0, 1], (K, M),
-    computed directly (exact to rounding); starts and steps are rows (w, M), ``inverse`` 1/|ab|²."""
-    if inverse is None:
-        inverse = 1.0 / np.maximum(np.einsum("jm,jm->m", steps, steps), 1e-300)
-    ac = [centers[:, j, None] - starts[j] for j in range(len(starts))]  # (K, M) each
-    t = ac[0] * steps[0]
-    for j in range(1, len(starts)):
-        t += ac[j] * steps[j]
-    t *= inverse
-    np.maximum(t, 0.0, out=t)
-    np.minimum(t, 1.0, out=t)
-    d2 = np.zeros_like(t)
-    for j in range(len(starts)):
-        ac[j] -= t * steps[j]  # closest point → center
-        ac[j] *= ac[j]
-        d2 += ac[j]
-    return np.sqrt(d2, out=d2)
+                     weights: np.ndarray | None = None) -> np.ndarray:
+    """Distance from each of K centers (K, w) to each of M segments, (K, M): √segment_distance2."""
+    offsets = segment_offsets(starts, steps, centers, weights)[0]
+    return np.sqrt(offset_norm2(offsets, len(centers), out=offsets))
 
 
 def _threat_weights(dim: int, disks: np.ndarray, spheres: np.ndarray) -> np.ndarray:

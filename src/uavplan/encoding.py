@@ -60,18 +60,22 @@ class Encoding:
         return cls(start, goal, D, axis, normal, stations, lo, hi)
 
     def decode(self, X: np.ndarray) -> np.ndarray:
-        """Decision vectors (N, dims) → paths (N, D+2, dim), start and goal included."""
+        """Decision vectors (N, dims) → paths (N, D+2, dim), start and goal included.
+
+        The paths are a view of a coordinate-major (dim, N, D+2) array, the layout the batch
+        kernels read one coordinate row at a time.
+        """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         N, D = X.shape[0], self.count
-        paths = np.empty((N, D + 2, self.dim))
-        paths[:, 0] = self.start
-        paths[:, -1] = self.goal
-        for j in range(2):  # one coordinate at a time: a size-2 trailing axis is slow to broadcast
-            np.multiply(X[:, :D], self.normal[j], out=paths[:, 1:-1, j])
-            paths[:, 1:-1, j] += self.stations[:, j]
+        rows = np.empty((self.dim, N, D + 2))
+        rows[:, :, 0] = self.start[:, None]
+        rows[:, :, -1] = self.goal[:, None]
+        for j in range(2):
+            np.multiply(X[:, :D], self.normal[j], out=rows[j, :, 1:-1])
+            rows[j, :, 1:-1] += self.stations[:, j]
         if self.dim == 3:
-            paths[:, 1:-1, 2] = X[:, D:]
-        return paths
+            rows[2, :, 1:-1] = X[:, D:]
+        return rows.transpose(1, 2, 0)
 
     def encode(self, paths: np.ndarray) -> np.ndarray:
         """Paths (N, D+2, dim) → decision vectors: each interior waypoint projected on its normal."""

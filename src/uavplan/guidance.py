@@ -23,11 +23,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .cost import row_blocks
+from .cost import offset_norm2, row_blocks
 from .optimize.bounds import clip
 from .terrain import low_segments
 
 if TYPE_CHECKING:
+    from .cost import CostModel
     from .problem import PathProblem
 
 GUIDANCE_MODES = ("band", "paper")
@@ -87,50 +88,64 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
     enc, cost = problem.encoding, problem.cost
     N, D = X.shape[0], enc.count
     paths = enc.decode(X)
-    seg = np.diff(paths, axis=1)  # (N, S, dim)
-    push_n = np.zeros((N, D + 1))  # per segment: signed move along the normal
-    push_z = np.zeros((N, D + 1))  # per segment: move up/down (spheres)
+    push = np.zeros((enc.dim - 1, N, D + 1))  # per segment: signed move along the normal[, up]
     if len(cost.zone_radii):
-        starts, steps = cost.segment_rows(paths, seg)  # (dim, M), centred
-        # Only segments inside some zone move; each takes the deepest zone's geometry.
+        starts, steps = cost.segment_rows(paths)  # (dim, M), centred
         reach = cost.zone_radii[:, None] * (1 + _MARGIN)
-        inside, worst, depth = [], [], []
-        for cols in row_blocks(starts.shape[1], len(cost.zone_radii)):
-            d2 = cost.zone_distance2(starts[:, cols], steps[:, cols])
-            hit = np.flatnonzero((d2 < reach ** 2).any(axis=0))
-            d = reach - np.sqrt(d2[:, hit])
-            inside.append(hit + cols.start)
-            worst.append(np.argmax(d, axis=0))
-            depth.append(d[worst[-1], np.arange(len(hit))])
-        inside, worst, depth = (np.concatenate(v) for v in (inside, worst, depth))
-        a, ab = starts[:, inside], steps[:, inside]
-        ac = cost.zone_centers[worst].T - a  # segment start → zone center
-        if enc.dim == 3:  # a cylinder ignores the vertical
-            vertical = cost.zone_vertical[worst]
-            ac[2] *= vertical
-            ab[2] *= vertical
-        t = np.einsum("jm,jm->m", ac, ab) / np.maximum(np.einsum("jm,jm->m", ab, ab), 1e-300)
-        np.maximum(t, 0.0, out=t)
-        np.minimum(t, 1.0, out=t)
-        away = t * ab - ac  # center → closest point
-        dist = np.sqrt(np.einsum("jm,jm->m", away, away))
-        unit = away / np.maximum(dist, 1e-12)
-        n = enc.normal
-        # Degenerate case (segment through the center): push along the normal.
-        along_n = np.where(dist > 1e-12, unit[0] * n[0] + unit[1] * n[1], 1.0)
-        along_z = unit[2] if enc.dim == 3 else 0.0
-        scale = depth / np.maximum(along_n ** 2 + along_z ** 2, _MIN_COSINE ** 2)
-        push_n.ravel()[inside] = scale * along_n
-        push_z.ravel()[inside] = scale * along_z
+        offset_rows = sum(len(weights) for *_, weights in cost.zone_groups)
+        flat = push.reshape(enc.dim - 1, -1)
+        for cols in row_blocks(starts.shape[1], offset_rows):
+            inside, moves = _deepest_zone_push(cost, enc.normal, reach, starts[:, cols],
+                                               steps[:, cols])
+            flat[:, inside + cols.start] = moves
     # Each interior waypoint takes the larger push of its two adjacent segments.
-    size = np.abs(push_n) + np.abs(push_z)
+    size = np.abs(push[0]) if enc.dim == 2 else np.abs(push[0]) + np.abs(push[1])
     left_bigger = size[:, :-1] >= size[:, 1:]
-    step_n = np.where(left_bigger, push_n[:, :-1], push_n[:, 1:])
+    step = np.where(left_bigger, push[..., :-1], push[..., 1:])
     if enc.dim == 2:
-        return step_n
-    step_z = np.where(left_bigger, push_z[:, :-1], push_z[:, 1:])
-    step_z = step_z + _ground_push(problem, paths, seg)
-    return np.concatenate([step_n, step_z], axis=1)
+        return step[0]
+    step[1] += _ground_push(problem, paths, np.diff(paths, axis=1))
+    return np.concatenate([step[0], step[1]], axis=1)
+
+
+def _deepest_zone_push(cost: CostModel, normal: np.ndarray, reach: np.ndarray, starts: np.ndarray,
+                       steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The segments inside some zone (within the margin) and, for each, the move that takes it
+    out of the deepest one: (segment indices, moves (dim − 1, n): along the normal[, up])."""
+    groups = cost.zone_offsets(starts, steps)
+    d2 = [offset_norm2(off, K) for _, K, off, _ in groups]
+    d2 = d2[0] if len(d2) == 1 else np.vstack(d2)
+    inside = np.flatnonzero((d2 < reach * reach).any(axis=0))
+    d = np.sqrt(d2[:, inside])
+    worst = np.argmax(reach - d, axis=0)
+    dist = d[worst, np.arange(len(inside))]
+    away = np.zeros((len(starts), len(inside)))  # center → closest point, world axes
+    for first, K, off, frames in groups:
+        sel = slice(None) if len(groups) == 1 else (worst >= first) & (worst < first + K)
+        k, m = worst[sel] - first, inside[sel]
+        along = off[k, m]  # u − τ: the closest point is along·û short of the center's foot
+        if len(frames) == 4:  # disk / cylinder: horizontal, perpendicular (c − a) × û scalar
+            ux, uy, cross = frames[0, m], frames[1, m], off[K + k, m]
+            away[0, sel] = -along * ux - cross * uy
+            away[1, sel] = -along * uy + cross * ux
+        else:  # sphere: away = −along·û − û × w with w = (c − a) × û
+            unit = frames[:3, m]
+            w = off[K + k, m], off[2 * K + k, m], off[3 * K + k, m]
+            for j in range(3):
+                i, n = (j + 1) % 3, (j + 2) % 3
+                away[j, sel] = -along * unit[j] - (unit[i] * w[n] - unit[n] * w[i])
+    through = dist <= 1e-12  # segment through the center: push along the normal
+    dist[through] = 1.0
+    moves = np.empty((len(starts) - 1, len(inside)))
+    np.divide(away[0] * normal[0] + away[1] * normal[1], dist, out=moves[0])
+    moves[0][through] = 1.0
+    cos2 = moves[0] * moves[0]
+    if len(moves) == 2:
+        np.divide(away[2], dist, out=moves[1])
+        cos2 += moves[1] * moves[1]
+    dist[through] = 0.0
+    moves *= (reach[worst, 0] - dist) / np.maximum(cos2, _MIN_COSINE ** 2)
+    return inside, moves
 
 
 def _ground_push(problem: PathProblem, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
