@@ -111,13 +111,8 @@ class CostModel:
         self.zone_groups = [(c, r, w, frame_weights(c)) for c, r, w in (
             (self.disk_centers - self.origin[:2], self.disk_radii, 2),
             (self.sphere_centers[:, :self.dim] - self.origin, self.sphere_radii, 3)) if len(r)]
-        # All zones stacked (cylinders first), centred; a cylinder's z is 0 and masked out.
+        # Radii of all zones, stacked in zone_groups' order (cylinders / disks first).
         self.zone_radii = np.concatenate([self.disk_radii, self.sphere_radii])
-        self.zone_centers = np.zeros((len(self.zone_radii), self.dim))
-        self.zone_centers[:, :2] = np.vstack([self.disk_centers, self.sphere_centers[:, :2]])
-        self.zone_centers -= self.origin
-        self.zone_centers[len(self.disk_radii):, 2:] = self.sphere_centers[:, 2:] - self.origin[2:]
-        self.zone_vertical = np.repeat([0.0, 1.0], [len(self.disk_radii), len(self.sphere_radii)])
         self._threat_weights = _threat_weights(self.dim, self.disk_centers - self.origin[:2],
                                                self.sphere_centers[:, :self.dim] - self.origin)
         self.threat_factors = np.concatenate([self.disk_factors, self.sphere_factors])
@@ -227,7 +222,7 @@ class CostModel:
     def zone_offsets(self, starts: np.ndarray, steps: np.ndarray
                      ) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
         """segment_offsets of every zone group for these segments (centred rows (dim, M)):
-        (index of the group's first zone in ``zone_centers``, its zone count, offsets, frames)
+        (index of the group's first zone in ``zone_radii``, its zone count, offsets, frames)
         per group; a cylinder measures only the horizontal."""
         groups, first = [], 0
         for centers, _, width, weights in self.zone_groups:
