@@ -14,7 +14,6 @@ from uavplan.cost import (
     VIOLATION_KINDS,
     CostModel,
     segment_distance,
-    segment_distance2,
     segment_offsets,
 )
 from uavplan.heap import retain_freed_memory
@@ -199,14 +198,12 @@ def random_segments(width: int, count: int = 400) -> tuple[np.ndarray, ...]:
 @pytest.mark.parametrize("width", [2, 3])
 def test_segment_distance_kernel_matches_the_direct_formula(width):
     starts, steps, centers = random_segments(width)
-    d2 = segment_distance2(starts, steps, centers)
-    want = np.array([[brute_segment_distance(starts[:, m], starts[:, m] + steps[:, m], c) ** 2
+    d = segment_distance(starts, steps, centers)
+    want = np.array([[brute_segment_distance(starts[:, m], starts[:, m] + steps[:, m], c)
                       for m in range(starts.shape[1])] for c in centers])
-    assert d2.shape == (7, 400)
-    np.testing.assert_allclose(d2, want, rtol=1e-12, atol=1e-12)
-    assert d2[0, 5] == pytest.approx(0.0, abs=1e-12)
-    np.testing.assert_allclose(segment_distance(starts, steps, centers) ** 2, want, rtol=1e-12,
-                               atol=1e-12)
+    assert d.shape == (7, 400)
+    np.testing.assert_allclose(d ** 2, want ** 2, rtol=1e-12, atol=1e-12)
+    assert d[0, 5] == pytest.approx(0.0, abs=1e-6)  # through the center
 
 
 @pytest.mark.parametrize("width", [2, 3])

@@ -359,13 +359,6 @@ def segment_offsets(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
     return offsets, frames
 
 
-def segment_distance2(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                      weights: np.ndarray | None = None) -> np.ndarray:
-    """Squared distance from each of K centers to each of M segments, (K, M) (segment_offsets'
-    arguments): the squared norm of the offsets."""
-    return offset_norm2(segment_offsets(starts, steps, centers, weights)[0], len(centers))
-
-
 def offset_norm2(offsets: np.ndarray, K: int, out: np.ndarray | None = None) -> np.ndarray:
     """Σ over the blocks of K rows of segment_offsets' offsets, squared: (K, M); in place when
     ``out`` is ``offsets`` (the offsets are then squared)."""
@@ -378,7 +371,8 @@ def offset_norm2(offsets: np.ndarray, K: int, out: np.ndarray | None = None) -> 
 
 def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
                      weights: np.ndarray | None = None) -> np.ndarray:
-    """Distance from each of K centers (K, w) to each of M segments, (K, M): √segment_distance2."""
+    """Distance from each of K centers (K, w) to each of M segments, (K, M): the norm of
+    segment_offsets' offsets (same arguments)."""
     offsets = segment_offsets(starts, steps, centers, weights)[0]
     return np.sqrt(offset_norm2(offsets, len(centers), out=offsets))
 
