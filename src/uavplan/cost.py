@@ -313,12 +313,14 @@ def segment_frames(starts: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, n
         np.multiply(starts[0], unit[1], out=rows[2])
         rows[2] -= starts[1] * unit[0]
     else:
-        for j in range(3):  # (a × û)_j
-            k, m = (j + 1) % 3, (j + 2) % 3
-            np.multiply(starts[k], unit[m], out=rows[3 + j])
-            rows[3 + j] -= starts[m] * unit[k]
+        rows[3:6] = cross_rows(starts, unit)
     np.einsum("jm,jm->m", starts, unit, out=rows[-1])
     return rows, length
+
+
+def cross_rows(a: np.ndarray | tuple, b: np.ndarray | tuple) -> list[np.ndarray]:
+    """The cross product a × b of 3-vectors given as rows (3, M): its three component rows."""
+    return [a[(j + 1) % 3] * b[(j + 2) % 3] - a[(j + 2) % 3] * b[(j + 1) % 3] for j in range(3)]
 
 
 def frame_weights(centers: np.ndarray) -> np.ndarray:

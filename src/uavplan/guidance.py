@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .cost import offset_norm2, row_blocks
+from .cost import cross_rows, offset_norm2, row_blocks
 from .optimize.bounds import clip
 from .terrain import low_segments
 
@@ -130,20 +130,17 @@ def _deepest_zone_push(cost: CostModel, normal: np.ndarray, reach: np.ndarray, s
             away[1, sel] = -along * uy + cross * ux
         else:  # sphere: away = −along·û − û × w with w = (c − a) × û
             unit = frames[:3, m]
-            w = off[K + k, m], off[2 * K + k, m], off[3 * K + k, m]
-            for j in range(3):
-                i, n = (j + 1) % 3, (j + 2) % 3
-                away[j, sel] = -along * unit[j] - (unit[i] * w[n] - unit[n] * w[i])
+            perpendicular = cross_rows(unit, (off[K + k, m], off[2 * K + k, m], off[3 * K + k, m]))
+            away[:, sel] = -along * unit - perpendicular
     through = dist <= 1e-12  # segment through the center: push along the normal
-    dist[through] = 1.0
+    safe = np.where(through, 1.0, dist)
     moves = np.empty((len(starts) - 1, len(inside)))
-    np.divide(away[0] * normal[0] + away[1] * normal[1], dist, out=moves[0])
+    np.divide(away[0] * normal[0] + away[1] * normal[1], safe, out=moves[0])
     moves[0][through] = 1.0
     cos2 = moves[0] * moves[0]
     if len(moves) == 2:
-        np.divide(away[2], dist, out=moves[1])
+        np.divide(away[2], safe, out=moves[1])
         cos2 += moves[1] * moves[1]
-    dist[through] = 0.0
     moves *= (reach[worst, 0] - dist) / np.maximum(cos2, _MIN_COSINE ** 2)
     return inside, moves
 
