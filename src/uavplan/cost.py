@@ -145,7 +145,8 @@ class CostModel:
         inv4 = np.empty(q.shape[1])
         for cols in row_blocks(q.shape[1], len(self.threat_factors)):
             d2 = self._threat_weights @ self._monomials(q[:, cols])  # (K, M)
-            np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
+            if d2.min() < MIN_THREAT_DISTANCE ** 2:  # a sample (nearly) on a center: rare
+                np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
             np.multiply(d2, d2, out=d2)
             np.divide(1.0, d2, out=d2)
             inv4[cols] = self.threat_factors @ d2

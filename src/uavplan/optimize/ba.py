@@ -73,13 +73,14 @@ class BA(Optimizer):
 
     def _local_moves(self) -> np.ndarray:
         """Eq. 11: random walk around the best, scaled by the mean loudness and the box width."""
-        return ops.random_walk(self.rng, self._best_x, self.population,
-                               float(self.loudness.mean()), self.span, self.params["walk_scale"])
+        mean_loudness = float(self.loudness.sum()) / len(self.loudness)
+        return ops.random_walk(self.rng, self._best_x, self.population, mean_loudness, self.span,
+                               self.params["walk_scale"])
 
     def _update(self, X: np.ndarray, f: np.ndarray) -> None:
         """Accept where f_new <= f_i and rand < A_i; accepted bats get Eqs. 12-13."""
         p = self.params
-        self.success_rate = float(np.mean(f < self.fx))
+        self.success_rate = np.count_nonzero(f < self.fx) / len(f)
         accept = (f <= self.fx) & (self.rng.random(self.population) < self.loudness)
         self.x[accept] = X[accept]
         self.fx[accept] = f[accept]

@@ -25,9 +25,19 @@ def degenerate_points(mu: float = 4.0) -> tuple[float, ...]:
 
 
 def _bad(x: np.ndarray, mu: float) -> np.ndarray:
-    """Mask of values outside (0, 1), not finite, or within 1e-10 of a degenerate point."""
-    near = np.abs(x[..., None] - np.asarray(degenerate_points(mu))) < _TOL
-    return ~((x > _TOL) & (x < 1.0 - _TOL)) | near.any(axis=-1)
+    """Mask of values outside (0, 1), not finite, or within 1e-10 of a degenerate point.
+
+    The quarters 0.25, 0.5, 0.75 take one test: near k/4 both x − k/4 and 4x − k are exact and
+    scaling by 4 is exact, so |x − k/4| < tol exactly when |4x − k| < 4 tol.
+    """
+    with np.errstate(invalid="ignore"):  # ±inf − rint(±inf); such values are bad anyway
+        quarters = 4.0 * x
+        bad = np.abs(quarters - np.rint(quarters)) < 4.0 * _TOL
+    bad |= ~((x > _TOL) & (x < 1.0 - _TOL))
+    fixed = 1.0 - 1.0 / mu
+    if fixed > 0.0 and (4.0 * fixed) % 1.0:  # the fixed point, when it is not a quarter
+        bad |= np.abs(x - fixed) < _TOL
+    return bad
 
 
 def guard(x: np.ndarray | float, mu: float = 4.0) -> np.ndarray:
@@ -41,8 +51,9 @@ def guard(x: np.ndarray | float, mu: float = 4.0) -> np.ndarray:
 
 
 def logistic_map(x: np.ndarray | float, mu: float = 4.0) -> np.ndarray:
-    """One guarded step of the logistic map, elementwise; output stays in (0, 1)."""
-    x = guard(np.asarray(x, dtype=float), mu)
+    """One step of the logistic map, elementwise, guarded: the output stays in (0, 1), off the
+    degenerate points, whatever the input."""
+    x = np.asarray(x, dtype=float)
     return guard(mu * x * (1.0 - x), mu)
 
 
