@@ -8,6 +8,7 @@ altitude z_i. The decision vector is (o_1..o_D) in 2D and (o_1..o_D, z_1..z_D) i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -59,21 +60,30 @@ class Encoding:
             hi = np.concatenate([hi, np.full(D, float(ceiling))])
         return cls(start, goal, D, axis, normal, stations, lo, hi)
 
+    @cached_property
+    def _anchors(self) -> np.ndarray:
+        """The horizontal points of the zero decision vector (start, stations, goal), rows (2, 1, D+2)."""
+        rows = np.empty((2, 1, self.count + 2))
+        rows[:, 0, 0], rows[:, 0, -1] = self.start[:2], self.goal[:2]
+        rows[:, 0, 1:-1] = self.stations.T
+        return rows
+
     def decode(self, X: np.ndarray) -> np.ndarray:
         """Decision vectors (N, dims) → paths (N, D+2, dim), start and goal included.
 
         The paths are a view of a coordinate-major (dim, N, D+2) array, the layout the batch
-        kernels read one coordinate row at a time.
+        kernels read one coordinate row at a time. Start and goal take offset 0 (0·normal + start
+        is start exactly), so each coordinate is one whole-array product and sum.
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         N, D = X.shape[0], self.count
+        offsets = np.zeros((N, D + 2))
+        offsets[:, 1:-1] = X[:, :D]
         rows = np.empty((self.dim, N, D + 2))
-        rows[:, :, 0] = self.start[:, None]
-        rows[:, :, -1] = self.goal[:, None]
-        for j in range(2):
-            np.multiply(X[:, :D], self.normal[j], out=rows[j, :, 1:-1])
-            rows[j, :, 1:-1] += self.stations[:, j]
+        np.multiply(offsets, self.normal[:, None, None], out=rows[:2])
+        rows[:2] += self._anchors
         if self.dim == 3:
+            rows[2, :, 0], rows[2, :, -1] = self.start[2], self.goal[2]
             rows[2, :, 1:-1] = X[:, D:]
         return rows.transpose(1, 2, 0)
 
