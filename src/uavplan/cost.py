@@ -185,7 +185,7 @@ class CostModel:
         N = paths.shape[0]
         zero = np.zeros(N)
         out = {k: zero for k in VIOLATION_KINDS}
-        out["no_fly"] = self.no_fly(paths, seg)
+        out["no_fly"] = self.no_fly(paths, seg, seg_len)
         rows = paths.transpose(2, 0, 1)[:2]  # (2, N, P): distance outside the rectangle
         low, high = self.area[:, :1, None], self.area[:, 1:, None]
         out["area"] = (np.maximum(low - rows, 0.0) + np.maximum(rows - high, 0.0)).sum(axis=(0, 2))
@@ -200,25 +200,32 @@ class CostModel:
             out["turn"] = self.turn(seg, seg_len)
         return out
 
-    def no_fly(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
-        """Σ over segments and zones of how deep the segment cuts into the no-fly zone."""
+    def no_fly(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray | None = None
+               ) -> np.ndarray:
+        """Σ over segments and zones of how deep the segment cuts into the no-fly zone (seg_len:
+        the segment lengths, when known, for the zones measured in all dimensions)."""
         N, S = seg.shape[:2]
-        starts, steps = self.segment_rows(paths)
+        starts, steps = self.segment_rows(paths, seg)
         per_segment = np.zeros(N * S)
         for centers, radii, width, weights in self.zone_groups:
+            length = seg_len.reshape(-1) if seg_len is not None and width == self.dim else None
             for cols in row_blocks(N * S, weights.shape[0]):
-                dist = segment_distance(starts[:width, cols], steps[:width, cols], centers, weights)
+                dist = segment_distance(starts[:width, cols], steps[:width, cols], centers, weights,
+                                        None if length is None else length[cols])
                 np.subtract(radii.reshape(-1, 1), dist, out=dist)
                 np.maximum(dist, 0.0, out=dist)
                 per_segment[cols] += dist.sum(axis=0)
         return per_segment.reshape(N, S).sum(axis=1)
 
-    def segment_rows(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Segment starts (centred) and steps as coordinate rows (dim, N·S), segments in path order."""
+    def segment_rows(self, paths: np.ndarray, seg: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Segment starts (centred) and steps as coordinate rows (dim, N·S), segments in path order
+        (seg: the steps np.diff(paths, axis=1), when known)."""
         dim = paths.shape[-1]
         rows = paths.transpose(2, 0, 1)  # (dim, N, P), a view
         starts = rows[:, :, :-1] - self.origin[:, None, None]
-        return starts.reshape(dim, -1), np.subtract(rows[:, :, 1:], rows[:, :, :-1]).reshape(dim, -1)
+        steps = np.subtract(rows[:, :, 1:], rows[:, :, :-1]) if seg is None else seg.transpose(2, 0, 1)
+        return starts.reshape(dim, -1), steps.reshape(dim, -1)
 
     def zone_offsets(self, starts: np.ndarray, steps: np.ndarray
                      ) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
@@ -297,15 +304,18 @@ def row_blocks(rows: int, elements_per_row: int) -> list[slice]:
     return [slice(i, min(rows, i + step)) for i in range(0, rows, step)]
 
 
-def segment_frames(starts: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each segment's frame as rows (w, M) → rows (û, a × û, a · û) and its length |ab|.
+def segment_frames(starts: np.ndarray, steps: np.ndarray, length: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Each segment's frame as rows (w, M) → rows (û, a × û, a · û) and its length |ab| (given
+    or computed).
 
     û = ab/|ab| is the unit direction (x̂ for a zero-length segment, which is then a point);
     a × û is a scalar in 2D and a vector in 3D. With these rows the projection u = (c − a)·û
     and the perpendicular (c − a) × û of every center c are one matrix product.
     """
     w = len(starts)
-    length = np.sqrt(np.einsum("jm,jm->m", steps, steps))
+    if length is None:
+        length = np.sqrt(np.einsum("jm,jm->m", steps, steps))
     rows = np.empty((4 if w == 2 else 7, starts.shape[1]))
     unit = rows[:w]
     np.divide(steps, np.where(length > 0.0, length, 1.0), out=unit)
@@ -341,10 +351,12 @@ def frame_weights(centers: np.ndarray) -> np.ndarray:
 
 
 def segment_offsets(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                    weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                    weights: np.ndarray | None = None, length: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Where each of K centers (K, w) lies from the closest point of each of M segments a + t·ab,
     t ∈ [0, 1] (starts a and steps ab as rows (w, M)), in the segment's frame; ``weights`` =
-    frame_weights(centers). Returns (offsets, frames), frames from segment_frames.
+    frame_weights(centers); ``length`` = the segments' lengths, when known. Returns (offsets,
+    frames), frames from segment_frames.
 
     offsets has K rows of u − τ (the center's projection u = (c − a)·û on the segment's line,
     less the closest point's τ = clip(u, 0, |ab|)), then one (2D) or three (3D) blocks of K rows
@@ -353,7 +365,7 @@ def segment_offsets(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
     so the error is a few ulps of the coordinates (exact to rounding, like the direct formula).
     """
     K = len(centers)
-    frames, length = segment_frames(starts, steps)
+    frames, length = segment_frames(starts, steps, length)
     offsets = (frame_weights(centers) if weights is None else weights) @ frames
     u = offsets[:K]
     tau = np.maximum(u, 0.0)
@@ -373,10 +385,11 @@ def offset_norm2(offsets: np.ndarray, K: int, out: np.ndarray | None = None) -> 
 
 
 def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                     weights: np.ndarray | None = None) -> np.ndarray:
+                     weights: np.ndarray | None = None, length: np.ndarray | None = None
+                     ) -> np.ndarray:
     """Distance from each of K centers (K, w) to each of M segments, (K, M): the norm of
     segment_offsets' offsets (same arguments)."""
-    offsets = segment_offsets(starts, steps, centers, weights)[0]
+    offsets = segment_offsets(starts, steps, centers, weights, length)[0]
     return np.sqrt(offset_norm2(offsets, len(centers), out=offsets))
 
 

@@ -63,9 +63,7 @@ def _band_displacement(problem: PathProblem, X: np.ndarray, attract: float,
     """Elastic-band relaxation, then a fraction σ of the exit push out of every no-fly zone."""
     enc, cost = problem.encoding, problem.cost
     N, D = X.shape[0], enc.count
-    zeros = np.zeros((N, 1))
-    offsets = np.concatenate([zeros, X[:, :D], zeros], axis=1)
-    relaxed = [X[:, :D] + attract * (0.5 * (offsets[:, :-2] + offsets[:, 2:]) - X[:, :D])]
+    relaxed = [_relaxed_offsets(X[:, :D], attract)]
     if enc.dim == 3:
         z = np.concatenate([np.full((N, 1), enc.start[2]), X[:, D:], np.full((N, 1), enc.goal[2])],
                            axis=1)
@@ -78,9 +76,30 @@ def _band_displacement(problem: PathProblem, X: np.ndarray, attract: float,
         fuel = cost.k3 * cost.hover_energy / cost.ceiling
         target = (stiff_prev * z[:, :-2] + stiff_next * z[:, 2:]) / (stiff_prev + stiff_next + fuel)
         relaxed.append(X[:, D:] + attract * (target - X[:, D:]))
-    Y = clip(np.concatenate(relaxed, axis=1), enc.lower, enc.upper)
+    Y = clip(relaxed[0] if len(relaxed) == 1 else np.concatenate(relaxed, axis=1), enc.lower,
+             enc.upper)
     Y = clip(Y + repel * _exit_push(problem, Y), enc.lower, enc.upper)
     return Y - X
+
+
+def _relaxed_offsets(offsets: np.ndarray, attract: float) -> np.ndarray:
+    """o + ε·((o_prev + o_next)/2 − o) per waypoint (start and goal have offset 0), shape (N, D).
+
+    The paths are laid end to end in one zero-padded row, so each step is one contiguous array
+    operation; the two values that straddle two paths are computed and dropped.
+    """
+    N, D = offsets.shape
+    padded = np.zeros((N, D + 2))
+    padded[:, 1:-1] = offsets
+    flat = padded.reshape(-1)
+    moved = np.empty(N * (D + 2))
+    step = moved[:-2]
+    np.add(flat[:-2], flat[2:], out=step)
+    step *= 0.5
+    step -= flat[1:-1]
+    step *= attract
+    step += flat[1:-1]
+    return moved.reshape(N, D + 2)[:, :D]
 
 
 def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
