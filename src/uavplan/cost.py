@@ -23,6 +23,8 @@ FEASIBILITY_TOL = 1e-9
 MIN_THREAT_DISTANCE = 1e-6
 #: Elements of one temporary block (rows × segments × threats); small enough to stay in cache.
 _CHUNK_ELEMENTS = 2 ** 16
+#: Cached column blocks per CostModel (a few per population size are in use at a time).
+_MAX_COLUMN_BLOCKS = 32
 #: At least this many steps per segment in the dense terrain-clearance check.
 MIN_CLEARANCE_STEPS = 20
 
@@ -119,6 +121,7 @@ class CostModel:
         s = np.arange(1, self.samples + 1)
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
         self._samplers: dict[int, np.ndarray] = {}
+        self._column_blocks: dict[tuple[bytes, int], np.ndarray] = {}
 
     def evaluate(self, paths: np.ndarray) -> Evaluation:
         """Cost breakdown and violations of a batch of paths (N, P, dim)."""
@@ -212,7 +215,7 @@ class CostModel:
             for cols in row_blocks(N * S, weights.shape[0]):
                 dist = segment_distance(starts[:width, cols], steps[:width, cols], centers, weights,
                                         None if length is None else length[cols])
-                np.subtract(radii.reshape(-1, 1), dist, out=dist)
+                np.subtract(self.column_block(radii, dist.shape[1]), dist, out=dist)
                 np.maximum(dist, 0.0, out=dist)
                 per_segment[cols] += dist.sum(axis=0)
         return per_segment.reshape(N, S).sum(axis=1)
@@ -226,6 +229,20 @@ class CostModel:
         starts = rows[:, :, :-1] - self.origin[:, None, None]
         steps = np.subtract(rows[:, :, 1:], rows[:, :, :-1]) if seg is None else seg.transpose(2, 0, 1)
         return starts.reshape(dim, -1), steps.reshape(dim, -1)
+
+    def column_block(self, values: np.ndarray, width: int) -> np.ndarray:
+        """The column ``values`` (K,) repeated ``width`` times, (K, width), read-only and cached:
+        NumPy runs an elementwise operation with a whole array several times faster than with a
+        broadcast (K, 1) column."""
+        key = (values.tobytes(), width)
+        block = self._column_blocks.get(key)
+        if block is None:
+            if len(self._column_blocks) >= _MAX_COLUMN_BLOCKS:
+                self._column_blocks.clear()
+            block = np.repeat(np.asarray(values, dtype=float)[:, None], width, axis=1)
+            block.flags.writeable = False
+            self._column_blocks[key] = block
+        return block
 
     def zone_offsets(self, starts: np.ndarray, steps: np.ndarray
                      ) -> list[tuple[int, int, np.ndarray, np.ndarray]]:

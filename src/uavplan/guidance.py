@@ -110,7 +110,7 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
     push = np.zeros((enc.dim - 1, N, D + 1))  # per segment: signed move along the normal[, up]
     if len(cost.zone_radii):
         starts, steps = cost.segment_rows(paths)  # (dim, M), centred
-        reach = cost.zone_radii[:, None] * (1 + _MARGIN)
+        reach = cost.zone_radii * (1 + _MARGIN)
         offset_rows = sum(len(weights) for *_, weights in cost.zone_groups)
         flat = push.reshape(enc.dim - 1, -1)
         for cols in row_blocks(starts.shape[1], offset_rows):
@@ -134,9 +134,9 @@ def _deepest_zone_push(cost: CostModel, normal: np.ndarray, reach: np.ndarray, s
     groups = cost.zone_offsets(starts, steps)
     d2 = [offset_norm2(off, K) for _, K, off, _ in groups]
     d2 = d2[0] if len(d2) == 1 else np.vstack(d2)
-    inside = np.flatnonzero((d2 < reach * reach).any(axis=0))
+    inside = np.flatnonzero((d2 < cost.column_block(reach * reach, d2.shape[1])).any(axis=0))
     d = np.sqrt(d2[:, inside])
-    worst = np.argmax(reach - d, axis=0)
+    worst = np.argmax(reach[:, None] - d, axis=0)
     dist = d[worst, np.arange(len(inside))]
     away = np.zeros((len(starts), len(inside)))  # center → closest point, world axes
     for first, K, off, frames in groups:
@@ -160,7 +160,7 @@ def _deepest_zone_push(cost: CostModel, normal: np.ndarray, reach: np.ndarray, s
     if len(moves) == 2:
         np.divide(away[2], safe, out=moves[1])
         cos2 += moves[1] * moves[1]
-    moves *= (reach[worst, 0] - dist) / np.maximum(cos2, _MIN_COSINE ** 2)
+    moves *= (reach[worst] - dist) / np.maximum(cos2, _MIN_COSINE ** 2)
     return inside, moves
 
 
