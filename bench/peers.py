@@ -226,11 +226,17 @@ class Harness:
         name, budget = meta["scenario"], meta["budget"]
         seeds = list(range(self.args.runs))
         self.append(self.out / "evalcost.jsonl", {**meta, **eval_cost(problem)})
+        todo = {m.name: [s for s in seeds if (m.name, name, budget, s, fp) not in self.done]
+                for m in local}
         for m in local:
-            todo = [s for s in seeds if (m.name, name, budget, s, fp) not in self.done]
-            if todo:
-                note(f"{name}: {m.name} x {len(todo)} runs, budget {budget}")
-            for seed in todo:
+            if todo[m.name]:
+                note(f"{name}: {m.name} x {len(todo[m.name])} runs, budget {budget}")
+        # Seed by seed, every method in turn: a slow spell of this shared machine then falls on
+        # all methods alike instead of on whichever ran during it, so the time ratios hold.
+        for seed in seeds:
+            for m in local:
+                if seed not in todo[m.name]:
+                    continue
                 obj = CountingObjective(problem, budget)
                 try:
                     rec = timed_run(obj, m.run, seed)
