@@ -56,3 +56,17 @@ def test_chaotic_population_fills_the_box_along_logistic_orbits() -> None:
     z = (X - lower) / (upper - lower)
     np.testing.assert_allclose(z[1:], 4.0 * z[:-1] * (1.0 - z[:-1]), atol=1e-9)
     np.testing.assert_allclose(last, z[-1])
+
+
+def test_guard_moves_exactly_the_values_within_tolerance_of_a_degenerate_point() -> None:
+    """Just inside 1e-10 of any degenerate point (for several mu) is moved off; just outside is kept."""
+    for mu in (4.0, 3.7, 2.0, 4.0 / 3.0, 3.0):
+        for p in degenerate_points(mu):
+            inside = np.array([p - 0.5e-10, p + 0.5e-10])
+            outside = np.array([p - 2e-10, p + 2e-10])
+            inside = inside[(inside > 0.0) & (inside < 1.0)]
+            outside = outside[(outside > 1e-10) & (outside < 1.0 - 1e-10)]
+            assert np.all(guard(inside, mu) != inside), (mu, p)
+            np.testing.assert_array_equal(guard(outside, mu), outside)
+    moved = guard(np.array([np.inf, -np.inf, np.nan, 2.0, -1.0]))
+    assert np.all((moved > 0.0) & (moved < 1.0))
