@@ -232,7 +232,7 @@ class CostModel:
 
     def column_block(self, values: np.ndarray, width: int) -> np.ndarray:
         """The column ``values`` (K,) repeated ``width`` times, (K, width), read-only and cached:
-        NumPy runs an elementwise operation with a whole array several times faster than with a
+        NumPy runs an elementwise operation with a whole array 1.5–3× faster than with a
         broadcast (K, 1) column."""
         key = (values.tobytes(), width)
         block = self._column_blocks.get(key)
