@@ -27,16 +27,16 @@ def degenerate_points(mu: float = 4.0) -> tuple[float, ...]:
 def _bad(x: np.ndarray, mu: float) -> np.ndarray:
     """Mask of values outside (0, 1), not finite, or within 1e-10 of a degenerate point.
 
-    The quarters 0.25, 0.5, 0.75 take one test: near k/4 both x − k/4 and 4x − k are exact and
-    scaling by 4 is exact, so |x − k/4| < tol exactly when |4x − k| < 4 tol.
+    The quarters among degenerate_points take one test: near k/4 both x − k/4 and 4x − k are
+    exact and scaling by 4 is exact, so |x − k/4| < tol exactly when |4x − k| < 4 tol.
     """
     with np.errstate(invalid="ignore"):  # ±inf − rint(±inf); such values are bad anyway
         quarters = 4.0 * x
         bad = np.abs(quarters - np.rint(quarters)) < 4.0 * _TOL
     bad |= ~((x > _TOL) & (x < 1.0 - _TOL))
-    fixed = 1.0 - 1.0 / mu
-    if fixed > 0.0 and (4.0 * fixed) % 1.0:  # the fixed point, when it is not a quarter
-        bad |= np.abs(x - fixed) < _TOL
+    for point in degenerate_points(mu):
+        if (4.0 * point) % 1.0:  # not a quarter: the fixed point 1 − 1/mu for most mu
+            bad |= np.abs(x - point) < _TOL
     return bad
 
 
