@@ -55,6 +55,23 @@ def test_band_field_shortens_and_clears_paths():
     assert np.all((Y >= problem.lower - 1e-12) & (Y <= problem.upper + 1e-12))
 
 
+@pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])
+def test_band_field_without_repulsion_is_the_relaxation_alone(name):
+    """σ = 0: the paths are drawn taut and not pushed; σ > 0 on the same paths also clears them."""
+    problem = PathProblem(load_scenario(name))
+    X = np.random.default_rng(1).uniform(problem.lower, problem.upper, (30, problem.dims))
+    taut = X + problem.guidance(X, 0.8, 0.0)
+    pushed = X + problem.guidance(X, 0.8, 1.0)
+    D = problem.waypoints
+    expected = X[:, :D] + 0.8 * ((np.pad(X[:, :D], ((0, 0), (1, 1)))[:, :-2]
+                                  + np.pad(X[:, :D], ((0, 0), (1, 1)))[:, 2:]) / 2 - X[:, :D])
+    np.testing.assert_allclose(taut[:, :D], np.clip(expected, problem.lower[:D], problem.upper[:D]),
+                               atol=1e-9)
+    no_fly = problem.evaluate(taut).violations["no_fly"]
+    assert no_fly.max() > 0  # random paths drawn taut still cross zones...
+    assert problem.evaluate(pushed).violations["no_fly"].sum() < 0.7 * no_fly.sum()  # ...pushed, less
+
+
 def test_band_field_lifts_3d_paths_out_of_the_ground():
     problem = PathProblem(load_scenario("paper-3d"))
     D = problem.waypoints

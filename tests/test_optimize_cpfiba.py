@@ -65,7 +65,7 @@ def test_inertia_stays_within_bounds_during_a_run() -> None:
 def test_guidance_hook_is_called_and_added_to_the_move() -> None:
     prob = Guided()
     opt = started(CPFIBA(population=12, r0=1.0, gamma=1e6, attract=0.3, repel=0.1,
-                         guidance_to="position", guide_init=0), prob)
+                         guidance_to="position", guide_init=0, push_every=1), prob)
     for _ in range(3):
         x_old = opt.x.copy()
         X = opt.ask()
@@ -91,6 +91,18 @@ def test_guidance_on_candidates_and_initial_population() -> None:
     moved = np.clip(x_old + opt.v, prob.lower, prob.upper)  # BA's move, every bat global (r0 = 1)
     np.testing.assert_allclose(prob.calls[-1][0], moved)
     np.testing.assert_allclose(X, np.clip(moved - 0.3 * moved, prob.lower, prob.upper))
+
+
+@pytest.mark.parametrize("guidance_to", ["candidate", "position"])
+def test_taut_initial_steps_and_the_repulsion_every_few_iterations(guidance_to: str) -> None:
+    """The first taut_init initial steps ask for repel 0, then sigma; in the iterations sigma
+    comes every push_every-th time (the first included), 0 otherwise; attract is always eps."""
+    prob = Guided()
+    opt = CPFIBA(population=12, attract=0.3, repel=0.1, guide_init=4, taut_init=3, push_every=3,
+                 guidance_to=guidance_to)
+    opt.run(prob, Termination(max_iter=6), np.random.default_rng(0))
+    asked = [(a, r) for _, a, r in prob.calls]
+    assert asked == [(0.3, 0.0)] * 3 + [(0.3, 0.1)] + [(0.3, 0.1), (0.3, 0.0), (0.3, 0.0)] * 2
 
 
 def test_guidance_changes_the_trajectory_and_can_be_switched_off() -> None:
@@ -155,10 +167,11 @@ def test_chaos_modes() -> None:
 def test_cpfiba_parameters() -> None:
     p = CPFIBA().params
     assert (p["w_min"], p["w_max"], p["attract"], p["repel"], p["mu"]) == (0.4, 0.9, 0.8, 1.0, 4)
-    assert (p["guidance_to"], p["guide_init"]) == ("candidate", 10)
+    assert (p["guidance_to"], p["guide_init"], p["taut_init"], p["push_every"]) == (
+        "candidate", 17, 15, 2)
     paper = CPFIBA(**PAPER_VARIANT).params
-    assert (paper["attract"], paper["repel"], paper["guidance_to"], paper["guide_init"]) == (
-        0.2, 0.2, "position", 0)
+    assert (paper["attract"], paper["repel"], paper["guidance_to"], paper["guide_init"],
+            paper["push_every"]) == (0.2, 0.2, "position", 0, 1)
     with pytest.raises(ParameterError, match="w_min"):
         CPFIBA(w_min=0.9, w_max=0.4)
     with pytest.raises(ParameterError, match="mu"):

@@ -78,7 +78,8 @@ def _band_displacement(problem: PathProblem, X: np.ndarray, attract: float,
         relaxed.append(X[:, D:] + attract * (target - X[:, D:]))
     Y = clip(relaxed[0] if len(relaxed) == 1 else np.concatenate(relaxed, axis=1), enc.lower,
              enc.upper)
-    Y = clip(Y + repel * _exit_push(problem, Y), enc.lower, enc.upper)
+    if repel:  # σ = 0 leaves the relaxed paths as they are: no push to compute
+        Y = clip(Y + repel * _exit_push(problem, Y), enc.lower, enc.upper)
     return Y - X
 
 

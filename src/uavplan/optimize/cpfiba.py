@@ -16,8 +16,8 @@ from uavplan.optimize.params import Param, ParameterError, choice, flag, integer
 
 #: The paper-faithful settings (Algorithm 1 as printed, with the misprints resolved); the
 #: defaults are our improved variant (docs/algorithms.md gives both, with measured numbers).
-PAPER_VARIANT: dict[str, Any] = {"guidance_to": "position", "guide_init": 0, "attract": 0.2,
-                                 "repel": 0.2}
+PAPER_VARIANT: dict[str, Any] = {"guidance_to": "position", "guide_init": 0, "taut_init": 0,
+                                 "push_every": 1, "attract": 0.2, "repel": 0.2}
 
 
 class CPFIBA(BA):
@@ -25,8 +25,9 @@ class CPFIBA(BA):
 
     * guidance: G = problem.guidance(x, attract=eps, repel=sigma) (Eqs. 14-17), when the
       problem offers it: by default applied to every candidate after its move, y + G(y), and
-      guide_init times to the initial population (our improvement); guidance_to="position"
-      gives the paper's x + v + G(x) ("velocity" puts G into v);
+      guide_init times to the initial population, the first taut_init of them with the
+      attraction alone; the repulsion acts every push_every-th iteration (our improvement);
+      guidance_to="position" gives the paper's x + v + G(x) ("velocity" puts G into v);
     * inertia: v <- w v + (x - x*) f, w = w_min + (w_max - w_min) P_success (Eqs. 18-21),
       P_success = share of bats whose candidate beat their own value in the last iteration;
     * chaos (Eq. 22, logistic map): 'init' draws the initial population from logistic orbits;
@@ -47,8 +48,13 @@ class CPFIBA(BA):
                               doc="where the APF displacement goes: onto each candidate after its"
                                   " move (improved), onto the position x + v + G(x) (paper), or"
                                   " into the velocity"),
-        "guide_init": integer(10, 0, doc="APF steps applied to the initial population before it"
+        "guide_init": integer(17, 0, doc="APF steps applied to the initial population before it"
                                          " is evaluated (0 in the paper)"),
+        "taut_init": integer(15, 0, doc="how many of the guide_init steps come first with the"
+                                        " attraction alone (repel 0): they draw the paths taut"
+                                        " without the cost of the repulsion (0 in the paper)"),
+        "push_every": integer(2, 1, doc="the repulsion acts in every push_every-th iteration,"
+                                        " the attraction in every one (1 in the paper)"),
         "attract": real(0.8, 0.0, doc="APF attraction scale epsilon (Eq. 14; paper 0.2)"),
         "repel": real(1.0, 0.0, doc="APF repulsion scale sigma (Eq. 15; paper 0.2)"),
         "chaos": choice("perturb", "perturb", "init", "both", "none", doc="where chaos is used"),
@@ -75,8 +81,9 @@ class CPFIBA(BA):
         else:
             self._z = guard(self.rng.random(self.dims), self.params["mu"])
             X = super()._initial()
-        for _ in range(self.params["guide_init"] if self._guide() else 0):
-            X = self.boundary(X + self._field(X), self.lower, self.upper)
+        for step in range(self.params["guide_init"] if self._guide() else 0):
+            repel = 0.0 if step < self.params["taut_init"] else self.params["repel"]
+            X = self.boundary(X + self._field(X, repel), self.lower, self.upper)
         return X
 
     def _guide(self):
@@ -84,13 +91,17 @@ class CPFIBA(BA):
         guide = getattr(self._problem, "guidance", None)
         return guide if self.params["guidance"] and callable(guide) else None
 
-    def _field(self, X: np.ndarray) -> np.ndarray:
-        """The APF displacement at X, checked for shape."""
-        G = np.asarray(self._guide()(X, attract=self.params["attract"],
-                                     repel=self.params["repel"]), dtype=float)
+    def _field(self, X: np.ndarray, repel: float) -> np.ndarray:
+        """The APF displacement at X with repulsion scale ``repel``, checked for shape."""
+        G = np.asarray(self._guide()(X, attract=self.params["attract"], repel=repel), dtype=float)
         if G.shape != X.shape:
             raise ValueError(f"problem.guidance returned {G.shape}, expected {X.shape}")
         return G
+
+    def _repel_now(self) -> float:
+        """The repulsion scale for this iteration's field: sigma every push_every-th iteration
+        (the first included), else 0 — the repulsion is the costly part of the field."""
+        return self.params["repel"] if self.nit % self.params["push_every"] == 0 else 0.0
 
     def _init_state(self, X: np.ndarray, f: np.ndarray) -> None:
         """BA's state plus the inertia weight and the stagnation counter."""
@@ -116,7 +127,7 @@ class CPFIBA(BA):
             chaotic[worst] = True
         self.last_chaotic = chaotic
         if self.params["guidance_to"] == "candidate" and self._guide():
-            self.last_guidance = self._field(cand)
+            self.last_guidance = self._field(cand, self._repel_now())
             cand = self.boundary(cand + self.last_guidance, self.lower, self.upper)
         return cand
 
@@ -131,7 +142,7 @@ class CPFIBA(BA):
         self.last_guidance = None
         if self.params["guidance_to"] == "candidate" or not self._guide():
             return self.x + self.v
-        G = self._field(self.x)
+        G = self._field(self.x, self._repel_now())
         self.last_guidance = G
         if self.params["guidance_to"] == "velocity":
             self.v = self.v + G
