@@ -17,6 +17,8 @@ sys.path.insert(0, str(BENCH))
 from peers_methods import METHODS  # noqa: E402
 from peers_objective import CountingObjective, build_problem, fingerprint  # noqa: E402
 
+from uavplan.optimize import Termination, make_optimizer  # noqa: E402
+
 SMOKE_BUDGET = 900
 VENV = BENCH / ".venv-mealpy"
 
@@ -98,3 +100,22 @@ def test_counting_wrapper_ignores_evaluations_past_the_budget() -> None:
     assert obj.summary()["nfev_counted"] == 10
     times = [row[0] for row in obj.trace]
     assert times == sorted(times) and [row[1] for row in obj.trace][-1] <= 10
+
+
+def test_cpfiba_settings_reports_each_setting_against_the_first() -> None:
+    """bench/cpfiba_settings.py: one quality line and one time line per setting, the first the
+    baseline (p 1.00, ratio 1.000), and the median J it prints is the one a direct run gives."""
+    cmd = [sys.executable, str(BENCH / "cpfiba_settings.py"), "--runs", "3", "--rounds", "1",
+           "{}", '{"push_every": 1}']
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 4
+    assert lines[0].startswith("paper-2d {}: feasible ") and lines[0].endswith("p 1.00")
+    assert lines[1].startswith('paper-2d {"push_every": 1}: feasible ')
+    assert lines[2].endswith("(1.000 x the first)") and "ms per run" in lines[3]
+    problem = build_problem("paper-2d", 20)
+    J = [make_optimizer("cpfiba", population=90).run(problem, Termination(max_evals=2700),
+                                                     rng=np.random.default_rng(s)).fun
+         for s in range(3)]
+    assert f"median J {np.median(J):.3f} " in lines[0]
