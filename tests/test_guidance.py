@@ -63,8 +63,8 @@ def test_band_field_without_repulsion_is_the_relaxation_alone(name):
     taut = X + problem.guidance(X, 0.8, 0.0)
     pushed = X + problem.guidance(X, 0.8, 1.0)
     D = problem.waypoints
-    expected = X[:, :D] + 0.8 * ((np.pad(X[:, :D], ((0, 0), (1, 1)))[:, :-2]
-                                  + np.pad(X[:, :D], ((0, 0), (1, 1)))[:, 2:]) / 2 - X[:, :D])
+    padded = np.pad(X[:, :D], ((0, 0), (1, 1)))  # start and goal have offset 0
+    expected = X[:, :D] + 0.8 * ((padded[:, :-2] + padded[:, 2:]) / 2 - X[:, :D])
     np.testing.assert_allclose(taut[:, :D], np.clip(expected, problem.lower[:D], problem.upper[:D]),
                                atol=1e-9)
     no_fly = problem.evaluate(taut).violations["no_fly"]
