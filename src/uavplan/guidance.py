@@ -108,9 +108,10 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
     enc, cost = problem.encoding, problem.cost
     N, D = X.shape[0], enc.count
     paths = enc.decode(X)
+    seg = np.diff(paths, axis=1) if enc.dim == 3 else None  # the ground push needs them too
     push = np.zeros((enc.dim - 1, N, D + 1))  # per segment: signed move along the normal[, up]
     if len(cost.zone_radii):
-        starts, steps = cost.segment_rows(paths)  # (dim, M), centred
+        starts, steps = cost.segment_rows(paths, seg)  # (dim, M), centred
         reach = cost.zone_radii * (1 + _MARGIN)
         offset_rows = sum(len(weights) for *_, weights in cost.zone_groups)
         flat = push.reshape(enc.dim - 1, -1)
@@ -124,7 +125,7 @@ def _exit_push(problem: PathProblem, X: np.ndarray) -> np.ndarray:
     step = np.where(left_bigger, push[..., :-1], push[..., 1:])
     if enc.dim == 2:
         return step[0]
-    step[1] += _ground_push(problem, paths, np.diff(paths, axis=1))
+    step[1] += _ground_push(problem, paths, seg)
     return np.concatenate([step[0], step[1]], axis=1)
 
 
