@@ -14,38 +14,38 @@ __version__ = "0.1.0"
 __all__ = ["PathProblem", "Plan", "Scenario", "compare", "evaluate", "load_scenario", "plan"]
 
 if TYPE_CHECKING:
-    from .planner import Plan
-    from .problem import PathProblem
-    from .scenario import Scenario
+    from .model.problem import PathProblem
+    from .model.scenario import Scenario
+    from .planning.planner import Plan
 
 
 def load_scenario(spec: Any) -> Scenario:
     """A built-in scenario by name, or a TOML file by path, validated."""
-    from .scenario import load_scenario as _load
+    from .model.scenario_file import load_scenario as _load
 
     return _load(spec)
 
 
 def plan(scenario: Any, **kwargs: Any) -> Plan:
-    """Optimise and smooth one path (see uavplan.planner.plan)."""
-    from .planner import plan as _plan
+    """Optimise and smooth one path (see uavplan.planning.planner.plan)."""
+    from .planning.planner import plan as _plan
 
     return _plan(scenario, **kwargs)
 
 
 def evaluate(scenario: Any, paths: Any) -> Any:
     """Cost breakdown, violations and feasibility of paths (N, P, dim) or one path (P, dim)."""
-    from .cost import evaluate_paths
+    from .model.cost import evaluate_paths
 
     if not hasattr(scenario, "start"):
         scenario = load_scenario(scenario)
     return evaluate_paths(scenario, paths)
 
 
-def compare(scenario: Any, out_dir: Any, **kwargs: Any) -> list[dict[str, Any]]:
+def compare(scenario: Any, out_dir: Any, **kwargs: Any) -> list[Any]:
     """Run (or resume) a campaign into out_dir, write its tables and figures, return the runs
-    (see uavplan.experiment.compare for the options)."""
-    from .experiment import compare as _compare
+    (see uavplan.experiment.campaign.compare for the options)."""
+    from .experiment.campaign import compare as _compare
 
     return _compare(scenario, out_dir, **kwargs)
 
@@ -53,15 +53,15 @@ def compare(scenario: Any, out_dir: Any, **kwargs: Any) -> list[dict[str, Any]]:
 def __getattr__(name: str) -> Any:
     """Lazy access to the main classes without importing numpy at package import."""
     if name == "PathProblem":
-        from .problem import PathProblem
+        from .model.problem import PathProblem
 
         return PathProblem
     if name == "Plan":
-        from .planner import Plan
+        from .planning.planner import Plan
 
         return Plan
     if name == "Scenario":
-        from .scenario import Scenario
+        from .model.scenario import Scenario
 
         return Scenario
     raise AttributeError(name)

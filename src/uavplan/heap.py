@@ -1,5 +1,8 @@
 """Keep freed heap memory in the process (glibc), so batch evaluations do not page-fault.
 
+An explicit opt-in, called by the command line's and the benchmarks' entry points only:
+importing uavplan or building its objects never changes process state.
+
 A batch evaluation allocates and frees temporaries of a few hundred kilobytes. With glibc's
 default adaptive thresholds the freed memory is often handed back to the kernel (heap trim or
 munmap), and the next evaluation faults it back in page by page: measured on paper-2d at N = 90,

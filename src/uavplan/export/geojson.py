@@ -7,21 +7,17 @@ threat circles are closed, counter-clockwise exterior rings.  No time stamps: de
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..geo import Origin
-from .common import ThreatSpec, check_origin, geo_path, threat_rings
+from .common import geo_path, threat_rings
+from .options import Route
 
 
-def geojson_document(points: np.ndarray, origin: Origin, threats: Sequence[ThreatSpec] = (),
-                     name: str = "uavplan path") -> dict[str, Any]:
-    """The FeatureCollection for a local path (M, 3), z AMSL, and threats (centre, radius)."""
-    origin = check_origin(origin)
-    g = geo_path(points, origin)
+def geojson_document(route: Route) -> dict[str, Any]:
+    """The FeatureCollection of a route: its path and its threats (centre, radius)."""
+    g = geo_path(route)
+    name, threats = route.name, route.threats
     coords = [[float(a), float(b), float(c)] for a, b, c in zip(g.lon, g.lat, g.alt, strict=True)]
     features: list[dict[str, Any]] = [{
         "type": "Feature",
@@ -30,7 +26,7 @@ def geojson_document(points: np.ndarray, origin: Origin, threats: Sequence[Threa
                        "waypoints": len(coords)},
     }]
     for k, ((lat, lon), (centre, radius)) in enumerate(
-            zip(threat_rings(threats, origin), threats, strict=True), start=1):
+            zip(threat_rings(threats, route.origin), threats, strict=True), start=1):
         ring = [[float(a), float(b)] for a, b in zip(lon, lat, strict=True)]
         features.append({
             "type": "Feature",
@@ -41,10 +37,9 @@ def geojson_document(points: np.ndarray, origin: Origin, threats: Sequence[Threa
     return {"type": "FeatureCollection", "features": features}
 
 
-def write_geojson(path: str | Path, points: np.ndarray, origin: Origin,
-                  threats: Sequence[ThreatSpec] = (), name: str = "uavplan path") -> Path:
-    """Write the path and threats as a GeoJSON FeatureCollection; returns the path."""
+def write_geojson(path: str | Path, route: Route, options: object = None) -> Path:
+    """Write a route's path and threats as a GeoJSON FeatureCollection; returns the path."""
     p = Path(path)
-    doc = geojson_document(points, origin, threats, name)
+    doc = geojson_document(route)
     p.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
     return p

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from ..geo import Origin
-from .common import ThreatSpec, check_origin, geo_path, threat_rings
+from .common import geo_path, threat_rings
+from .options import Route
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 
@@ -33,11 +30,10 @@ def _style(doc: ET.Element, ident: str, line: str, width: str, fill: str | None)
         _sub(_sub(st, "PolyStyle"), "color", fill)
 
 
-def kml_document(points: np.ndarray, origin: Origin, threats: Sequence[ThreatSpec] = (),
-                 name: str = "uavplan path") -> ET.ElementTree:
+def kml_document(route: Route) -> ET.ElementTree:
     """KML tree: one LineString (altitudeMode absolute: metres AMSL) and one polygon per threat."""
-    origin = check_origin(origin)
-    g = geo_path(points, origin)
+    g = geo_path(route)
+    name = route.name
     root = ET.Element(f"{{{KML_NS}}}kml")
     doc = _sub(root, "Document")
     _sub(doc, "name", name)
@@ -51,7 +47,7 @@ def kml_document(points: np.ndarray, origin: Origin, threats: Sequence[ThreatSpe
     _sub(ls, "coordinates", " ".join(f"{a!r},{b!r},{c!r}" for a, b, c in
                                      zip(g.lon.tolist(), g.lat.tolist(), g.alt.tolist(),
                                          strict=True)))
-    for k, (lat, lon) in enumerate(threat_rings(threats, origin), start=1):
+    for k, (lat, lon) in enumerate(threat_rings(route.threats, route.origin), start=1):
         tp = _sub(doc, "Placemark")
         _sub(tp, "name", f"threat {k}")
         _sub(tp, "styleUrl", "#threat")
@@ -64,9 +60,8 @@ def kml_document(points: np.ndarray, origin: Origin, threats: Sequence[ThreatSpe
     return tree
 
 
-def write_kml(path: str | Path, points: np.ndarray, origin: Origin,
-              threats: Sequence[ThreatSpec] = (), name: str = "uavplan path") -> Path:
-    """Write the path and threats as a KML 2.2 document; returns the path."""
+def write_kml(path: str | Path, route: Route, options: object = None) -> Path:
+    """Write a route's path and threats as a KML 2.2 document; returns the path."""
     p = Path(path)
-    kml_document(points, origin, threats, name).write(p, encoding="UTF-8", xml_declaration=True)
+    kml_document(route).write(p, encoding="UTF-8", xml_declaration=True)
     return p

@@ -2,7 +2,7 @@
 
 Tab-separated columns: INDEX CURRENT_WP COORD_FRAME COMMAND PARAM1..4 LAT LON ALT AUTOCONTINUE.
 Row 0 is home (frame 0, AMSL altitude, current = 1); the items follow (see
-:mod:`uavplan.export.mission`), all with autocontinue 1.  NaN parameters (free yaw) are
+:mod:`uavplan.export.items`), all with autocontinue 1.  NaN parameters (free yaw) are
 written as 0, the value Mission Planner and ArduPilot expect in this format.
 """
 
@@ -11,10 +11,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-
-from ..geo import Origin
-from .mission import CMD_WAYPOINT, FRAME_GLOBAL, Mission, build_mission
+from .items import CMD_WAYPOINT, FRAME_GLOBAL, Mission, build_mission
+from .options import ExportOptions, Route
 
 
 def _fmt(v: float) -> str:
@@ -35,9 +33,8 @@ def waypoints_text(mission: Mission) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_mavlink_waypoints(path: str | Path, points: np.ndarray, origin: Origin, *,
-                            home_alt: float, altitude_mode: str = "relative") -> Path:
-    """Write a "QGC WPL 110" mission for a local path (M, 3), z AMSL; returns the path."""
+def write_mavlink_waypoints(path: str | Path, route: Route, options: ExportOptions) -> Path:
+    """Write a "QGC WPL 110" mission for a route; returns the path."""
     p = Path(path)
-    p.write_text(waypoints_text(build_mission(points, origin, home_alt, altitude_mode)))
+    p.write_text(waypoints_text(build_mission(route, options.altitude_mode or "relative")))
     return p

@@ -1,75 +1,102 @@
-"""The MAVLink mission both autopilot formats carry: takeoff, the waypoints, land at the goal.
+"""From a plan to the files an autopilot flies: pick the path, thin it safely, export it.
 
-Item 1 is MAV_CMD_NAV_TAKEOFF (22) at the start position, climbing to the path's first altitude;
-every later path point is a MAV_CMD_NAV_WAYPOINT (16); the last item is MAV_CMD_NAV_LAND (21) at
-the goal.  LAND rather than RTL (20): RTL flies a straight line home at the autopilot's own
-return altitude, outside the planned, terrain- and threat-checked corridor.
-
-Altitudes: ``"relative"`` writes MAV_FRAME_GLOBAL_RELATIVE_ALT (3), altitude − ``home_alt``
-(the AMSL ground height at take-off); ``"amsl"`` writes MAV_FRAME_GLOBAL (0), altitude AMSL.
-The LAND item always uses frame 3 with altitude 0 (land at the ground, as QGC writes it).
+The smoothed path is exported when it is feasible, else the optimised polyline. The dense path is
+thinned (Douglas–Peucker) to a stated cross-track tolerance; the thinned path is re-checked with
+the scenario's own cost model and the tolerance halved until it is feasible again, so thinning
+never trades away a constraint.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import UserError
-from ..geo import Origin
-from .common import ALT_DECIMALS, geo_path
+from ..model.cost import CostModel
+from ..model.scenario import Scenario
+from ..model.wgs84 import NEEDS_ORIGIN
+from . import export_route
+from .options import ExportOptions, Route
+from .thin import thin_path
 
-CMD_WAYPOINT, CMD_LAND, CMD_TAKEOFF = 16, 21, 22
-FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT = 0, 3
-ALTITUDE_FRAMES = {"relative": FRAME_GLOBAL_RELATIVE_ALT, "amsl": FRAME_GLOBAL}
+if TYPE_CHECKING:
+    from ..planning.planner import Plan
 
-
-@dataclass(frozen=True)
-class MissionItem:
-    """One MAVLink mission item: command, frame and its seven parameters (lat, lon, alt last)."""
-
-    command: int
-    frame: int
-    params: tuple[float, float, float, float, float, float, float]
-
-    @property
-    def altitude(self) -> float:
-        """The item's altitude in its frame (param 7)."""
-        return self.params[6]
+#: Default horizontal cross-track tolerance, as a fraction of the start–goal distance.
+TOLERANCE_FRACTION = 0.005
+#: Vertical tolerance as a fraction of the horizontal one.
+VERTICAL_FRACTION = 0.2
 
 
 @dataclass(frozen=True)
-class Mission:
-    """Home (lat, lon, AMSL alt) and the items after it, ready to serialise."""
+class MissionPath:
+    """The points handed to the exporters and how they were chosen."""
 
-    home: tuple[float, float, float]
-    items: tuple[MissionItem, ...]
-    altitude_mode: str
+    points: np.ndarray  # (M, 3) local x, y and altitude AMSL
+    source: str  # "smoothed" or "polyline"
+    tolerance: float  # cross-track tolerance actually used (metres)
+    feasible: bool
 
 
-def build_mission(points: np.ndarray, origin: Origin, home_alt: float,
-                  altitude_mode: str = "relative") -> Mission:
-    """Takeoff, waypoints and land for a local path (M, 3), z AMSL; yaw params are NaN (free)."""
-    if altitude_mode not in ALTITUDE_FRAMES:
-        raise UserError(f"altitude mode must be one of {sorted(ALTITUDE_FRAMES)}, got "
-                        f"{altitude_mode!r}")
-    if not math.isfinite(home_alt):
-        raise UserError(f"home altitude must be a finite AMSL height, got {home_alt}")
-    g = geo_path(points, origin)
-    frame = ALTITUDE_FRAMES[altitude_mode]
-    offset = home_alt if altitude_mode == "relative" else 0.0
-    alt = np.round(g.alt - offset, ALT_DECIMALS)
-    nan = math.nan
+def home_altitude(scenario: Scenario) -> float:
+    """Ground height (AMSL) at the start: the home position of the mission."""
+    if scenario.dim == 2:
+        return 0.0
+    return float(scenario.ground.height(np.array(scenario.start[0]), np.array(scenario.start[1])))
 
-    def item(command: int, k: int, fr: int, z: float) -> MissionItem:
-        """A positioned item at path point k."""
-        return MissionItem(command, fr, (0.0, 0.0, 0.0, nan, float(g.lat[k]), float(g.lon[k]),
-                                         float(z)))
 
-    items = [item(CMD_TAKEOFF, 0, frame, alt[0])]
-    items += [item(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, len(alt))]
-    items.append(item(CMD_LAND, len(alt) - 1, FRAME_GLOBAL_RELATIVE_ALT, 0.0))
-    home = (float(g.lat[0]), float(g.lon[0]), round(float(home_alt), ALT_DECIMALS))
-    return Mission(home, tuple(items), altitude_mode)
+def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, float]:
+    """The WGS84 origin of the export: the option's, else the scenario's; UserError if none."""
+    origin = options.origin or scenario.origin
+    if origin is None:
+        raise UserError(f"{scenario.name}: geographic export {NEEDS_ORIGIN}")
+    return origin
+
+
+def mission_path(scenario: Scenario, polyline: np.ndarray, smoothed: np.ndarray,
+                 smoothed_feasible: bool, tolerance: float | None = None,
+                 altitude: float = 0.0) -> MissionPath:
+    """Choose the path to fly and thin it to the tolerance without losing feasibility
+    (``altitude``: the AMSL height a 2D path flies at)."""
+    source = "smoothed" if smoothed_feasible else "polyline"
+    pts = np.asarray(smoothed if smoothed_feasible else polyline, dtype=float)
+    if tolerance is None:
+        tolerance = TOLERANCE_FRACTION * math.dist(scenario.start[:2], scenario.goal[:2])
+    model = CostModel(scenario)
+    feasible = bool(model.evaluate(pts[None]).feasible[0])
+    chosen, used = pts, 0.0
+    tol = tolerance
+    while tol > 1e-6 * max(1.0, tolerance):
+        idx = thin_path(_as_3d(pts, altitude), tol, vertical_tolerance=VERTICAL_FRACTION * tol)
+        candidate = pts[idx]
+        if not feasible or bool(model.evaluate(candidate[None]).feasible[0]):
+            chosen, used = candidate, tol
+            break
+        tol /= 2
+    return MissionPath(_as_3d(chosen, altitude), source, used, feasible)
+
+
+def _as_3d(points: np.ndarray, altitude: float) -> np.ndarray:
+    """2D paths fly at a constant altitude; 3D paths are already (x, y, z AMSL)."""
+    if points.shape[1] == 3:
+        return points
+    return np.column_stack([points, np.full(len(points), altitude)])
+
+
+def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions
+                ) -> tuple[dict[str, Path], MissionPath]:
+    """Write the mission files of one plan; returns {format: path} and the exported path."""
+    scenario = plan.scenario
+    options = options.for_dimension(scenario.dim)
+    origin = mission_origin(scenario, options)
+    home = home_altitude(scenario)
+    path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
+                        options.tolerance,
+                        home + options.altitude if scenario.dim == 2 else 0.0)
+    threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    route = Route(path.points, origin, home, threats, scenario.name)
+    return export_route(out_dir, route, options), path

@@ -16,14 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UserError
-from ..geo import Origin, local_to_geodetic
-from .common import LATLON_DECIMALS, ThreatSpec, check_origin
-from .mission import Mission, build_mission
+from ..model.wgs84 import Origin, local_to_geodetic
+from .common import LATLON_DECIMALS
+from .items import Mission, build_mission
+from .options import FIRMWARE, VEHICLE, ExportOptions, Route, ThreatSpec
 
-#: MAV_AUTOPILOT and MAV_TYPE values QGC stores.
-FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
-VEHICLE = {"multirotor": 2, "fixedwing": 1, "vtol": 20}
 #: QGC AltitudeMode for each export mode (1 = relative to home, 2 = AMSL).
 QGC_ALTITUDE_MODE = {"relative": 1, "amsl": 2}
 
@@ -46,8 +43,7 @@ def _fence_circles(threats: Sequence[ThreatSpec], origin: Origin) -> list[dict[s
     return out
 
 
-def plan_document(mission: Mission, *, firmware: str = "px4", vehicle: str = "multirotor",
-                  cruise_speed: float = 15.0, hover_speed: float = 5.0,
+def plan_document(mission: Mission, options: ExportOptions,
                   fence_circles: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """The .plan JSON object for a mission."""
     mode = QGC_ALTITUDE_MODE[mission.altitude_mode]
@@ -69,13 +65,13 @@ def plan_document(mission: Mission, *, firmware: str = "px4", vehicle: str = "mu
         "geoFence": {"circles": fence_circles or [], "polygons": [], "version": 2},
         "groundStation": "QGroundControl",
         "mission": {
-            "cruiseSpeed": cruise_speed,
-            "firmwareType": FIRMWARE[firmware],
+            "cruiseSpeed": options.cruise_speed,
+            "firmwareType": FIRMWARE[options.firmware],
             "globalPlanAltitudeMode": mode,
-            "hoverSpeed": hover_speed,
+            "hoverSpeed": options.hover_speed,
             "items": items,
             "plannedHomePosition": list(mission.home),
-            "vehicleType": VEHICLE[vehicle],
+            "vehicleType": VEHICLE[options.vehicle],
             "version": 2,
         },
         "rallyPoints": {"points": [], "version": 2},
@@ -83,20 +79,11 @@ def plan_document(mission: Mission, *, firmware: str = "px4", vehicle: str = "mu
     }
 
 
-def write_qgc_plan(path: str | Path, points: np.ndarray, origin: Origin, *, home_alt: float,
-                   altitude_mode: str = "relative", threats: Sequence[ThreatSpec] = (),
-                   fence_threats: bool = False, firmware: str = "px4",
-                   vehicle: str = "multirotor", cruise_speed: float = 15.0,
-                   hover_speed: float = 5.0) -> Path:
-    """Write a QGroundControl .plan for a local path (M, 3), z AMSL; returns the path."""
-    if firmware not in FIRMWARE or vehicle not in VEHICLE:
-        raise UserError(f"firmware must be one of {sorted(FIRMWARE)} and vehicle one of "
-                        f"{sorted(VEHICLE)}, got {firmware!r}, {vehicle!r}")
-    origin = check_origin(origin)
-    mission = build_mission(points, origin, home_alt, altitude_mode)
-    circles = _fence_circles(threats, origin) if fence_threats else []
-    doc = plan_document(mission, firmware=firmware, vehicle=vehicle, cruise_speed=cruise_speed,
-                        hover_speed=hover_speed, fence_circles=circles)
+def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Path:
+    """Write a QGroundControl .plan for a route; returns the path."""
+    mission = build_mission(route, options.altitude_mode or "relative")
+    circles = _fence_circles(route.threats, route.origin) if options.fence else []
+    doc = plan_document(mission, options, circles)
     p = Path(path)
     p.write_text(json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
     return p

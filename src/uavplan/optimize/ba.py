@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from uavplan.optimize import operators as ops
-from uavplan.optimize.base import Optimizer
+from uavplan.optimize.base import DEFAULT_POPULATION, Optimizer
 from uavplan.optimize.params import Param, ParameterError, flag, real
 
 
@@ -35,7 +35,7 @@ class BA(Optimizer):
         "adapt": flag(True, doc="update A and r on acceptance (Eqs. 12-13); False keeps them"),
     }
 
-    def __init__(self, population: int = 90, **params: Any) -> None:
+    def __init__(self, population: int = DEFAULT_POPULATION, **params: Any) -> None:
         """Validate as the base does, plus f_min <= f_max."""
         super().__init__(population, **params)
         if self.params["f_min"] > self.params["f_max"]:

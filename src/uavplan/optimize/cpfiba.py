@@ -11,6 +11,7 @@ import numpy as np
 
 from uavplan.optimize import operators as ops
 from uavplan.optimize.ba import BA
+from uavplan.optimize.base import DEFAULT_POPULATION
 from uavplan.optimize.chaos import chaotic_population, guard, logistic_map, logistic_sequence
 from uavplan.optimize.params import Param, ParameterError, choice, flag, integer, real
 
@@ -66,7 +67,7 @@ class CPFIBA(BA):
                              doc="chaotic search radius around the best, fraction of box width"),
     }
 
-    def __init__(self, population: int = 90, **params: Any) -> None:
+    def __init__(self, population: int = DEFAULT_POPULATION, **params: Any) -> None:
         """Validate as BA does, plus w_min <= w_max."""
         super().__init__(population, **params)
         if self.params["w_min"] > self.params["w_max"]:

@@ -1,0 +1,57 @@
+"""The `uavplan` command line: a thin layer over the Python API.
+
+Exit codes: 0 success, 2 bad input (file, flag or scenario; one line on stderr), 3 no feasible
+path found, 1 only for a bug.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from .. import __version__
+from ..errors import UserError
+from .compare import compare_cmd
+from .info import algorithms_cmd, evaluate_cmd, info_cmd, scenarios_cmd
+from .plan import export_cmd, plan_cmd
+from .reference import reference_cmd
+from .report import report_cmd
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="uavplan")
+def cli() -> None:
+    """UAV path planning with BA, DEBA and CPFIBA (Lin et al. 2019) and beyond."""
+
+
+for command in (scenarios_cmd, algorithms_cmd, info_cmd, evaluate_cmd, plan_cmd, export_cmd,
+                compare_cmd, reference_cmd, report_cmd):
+    cli.add_command(command)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: run the CLI, mapping bad input to exit 2 with one line on stderr."""
+    from ..heap import retain_freed_memory
+
+    retain_freed_memory()  # opt-in process tuning, here at the entry point (see uavplan.heap)
+    try:
+        cli.main(args=argv, prog_name="uavplan", standalone_mode=False)
+    except UserError as exc:
+        click.echo(f"uavplan: error: {exc}", err=True)
+        raise SystemExit(2) from None
+    except click.exceptions.UsageError as exc:
+        where = f" {exc.ctx.command_path.split(' ', 1)[-1]}" if exc.ctx and exc.ctx.parent else ""
+        click.echo(f"uavplan{where}: error: {exc.format_message()}", err=True)
+        raise SystemExit(2) from None
+    except click.exceptions.ClickException as exc:
+        click.echo(f"uavplan: error: {exc.format_message()}", err=True)
+        raise SystemExit(2) from None
+    except click.exceptions.Abort:
+        click.echo("uavplan: interrupted", err=True)
+        raise SystemExit(130) from None
+    except click.exceptions.Exit as exc:
+        raise SystemExit(exc.exit_code) from None
+    except BrokenPipeError:
+        raise SystemExit(0) from None
+    sys.exit(0)

@@ -1,0 +1,97 @@
+"""`uavplan scenarios`, `uavplan info`, `uavplan evaluate` and `uavplan algorithms`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import click
+
+from ..model.scenario import Scenario
+from ..model.scenario_file import builtin_names, load_scenario
+from .common import echo_json, print_summary
+
+
+@click.command("scenarios")
+def scenarios_cmd() -> None:
+    """List the built-in scenarios."""
+    for name in builtin_names():
+        click.echo(f"{name:12s} {load_scenario(name).description}")
+
+
+@click.command("algorithms")
+@click.option("--markdown", is_flag=True, help="The table docs/algorithms.md shows.")
+def algorithms_cmd(markdown: bool) -> None:
+    """List the registered algorithms and their variants (the labels plan and compare take)."""
+    from ..optimize import algorithms
+    from ..optimize.registry import markdown_table
+
+    if markdown:
+        click.echo(markdown_table(), nl=False)
+        return
+    for spec in algorithms().values():
+        click.echo(f"{spec.name:14s} {spec.doc}")
+        for v in spec.variants[1:]:
+            click.echo(f"{spec.name + ':' + v.name:14s} {v.doc}")
+
+
+def scenario_info(scn: Scenario) -> dict[str, Any]:
+    """The facts `uavplan info` reports."""
+    from ..model.geodesic import scenario_geodesic
+
+    return {
+        "name": scn.name,
+        "description": scn.description,
+        "dimension": scn.dim,
+        "start": list(scn.start),
+        "goal": list(scn.goal),
+        "threats": len(scn.threats),
+        "waypoints": scn.waypoints,
+        "area": [list(scn.area[0]), list(scn.area[1])],
+        "straight_length": math.dist(scn.start, scn.goal),
+        "geodesic_length": scenario_geodesic(scn),
+        "reference_cost": scn.reference_cost,
+        "origin": list(scn.origin) if scn.origin else None,
+    }
+
+
+@click.command("info")
+@click.argument("scenario")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def info_cmd(scenario: str, as_json: bool) -> None:
+    """Describe a scenario: geometry, straight-line and exact shortest lengths."""
+    info = scenario_info(load_scenario(scenario))
+    if as_json:
+        echo_json(info)
+        return
+    for key, value in info.items():
+        if isinstance(value, float):
+            value = f"{value:.3f}"
+        click.echo(f"{key:16s} {value if value is not None else '-'}")
+
+
+@click.command("evaluate")
+@click.argument("scenario")
+@click.option("--path", "path_file", required=True, type=click.Path(),
+              help="CSV with header x,y (or x,y,z); first row start, last row goal.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--smooth", is_flag=True, help="Also smooth the path (Section 3.4) and report it.")
+def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> None:
+    """Score a path: cost breakdown, violations and feasibility."""
+    from ..files import read_path_csv
+    from ..model.cost import CostModel
+
+    scn = load_scenario(scenario)
+    points = read_path_csv(path_file, scn)
+    model = CostModel(scn)
+    out = model.evaluate(points[None]).row(0)
+    if smooth:
+        from ..planning.smoothing import smooth_path
+
+        s = smooth_path(model, points)
+        out["smoothed"] = {"points": s.points.tolist(), "length": s.length,
+                           "feasible": s.feasible, "method": s.method}
+    if as_json:
+        echo_json(out)
+    else:
+        print_summary(out)

@@ -1,0 +1,51 @@
+"""`uavplan report DIR`: the interactive HTML report of a plan or compare folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import ModuleType
+
+import click
+
+from ..errors import UserError
+
+
+def report_module() -> ModuleType:
+    """uavplan.viz.report, or a one-line error when plotly is missing."""
+    try:
+        from ..viz import report
+    except ImportError as exc:
+        raise UserError(f"reports need plotly (pip install 'uavplan[report]'): {exc}") from None
+    return report
+
+
+def write_folder_report(directory: str | Path) -> Path:
+    """DIR/report.html for a plan folder (plan.json) or a compare folder (campaign.sqlite)."""
+    from ..experiment.campaign import load_campaign
+    from ..experiment.outputs import CampaignResults
+    from ..experiment.store import STORE_NAME
+    from ..files import write_atomic
+    from ..planning.planfile import read_plan
+
+    folder = Path(directory)
+    if not folder.is_dir():
+        raise UserError(f"{folder}: no such folder")
+    report = report_module()
+    if (folder / "plan.json").is_file():
+        page = report.plan_report(read_plan(folder / "plan.json"))
+    elif (folder / STORE_NAME).is_file():
+        page = report.campaign_report(CampaignResults.of(*load_campaign(folder)))
+    else:
+        raise UserError(f"{folder}: not a plan folder (plan.json) nor a compare folder"
+                        f" ({STORE_NAME})")
+    out = folder / "report.html"
+    write_atomic(out, page)
+    return out
+
+
+@click.command("report")
+@click.argument("directory", metavar="DIR", type=click.Path())
+def report_cmd(directory: str) -> None:
+    """Write DIR/report.html (self-contained, opens offline) for a plan or compare folder."""
+    out = write_folder_report(directory)
+    click.echo(f"written      {out} ({out.stat().st_size / 1e6:.1f} MB)")

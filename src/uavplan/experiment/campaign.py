@@ -1,0 +1,242 @@
+"""Campaigns: many runs of several algorithms on one scenario, stored as they finish, resumable.
+
+Run r of every algorithm uses seed ``seed + r``; a run's result depends only on (scenario,
+algorithm, seed, population, iterations, waypoints), never on the executor that ran it. Every
+finished run is committed at once to the store (:mod:`.store`), so an interrupted campaign
+resumes where it stopped. Executors: in-process, local processes or Dask (:mod:`.executors`).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import tomllib
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..errors import UserError
+from ..model.scenario import Scenario
+from ..model.scenario_file import load_scenario, parse_scenario
+from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, parse_label
+from .executors import run_dask, run_pool, run_serial
+from .records import RunRecord
+from .store import STORE_NAME, Store, open_store
+
+#: A run is a success when feasible and J ≤ SUCCESS_FACTOR × the scenario's reference_cost.
+SUCCESS_FACTOR = 1.01
+#: The algorithms `compare` runs when none are named.
+DEFAULT_ALGORITHMS = ("ba", "deba", "cpfiba")
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """Everything a worker needs for one run (plain data, cheap to pickle to any executor)."""
+
+    scenario_text: str
+    scenario_file: str
+    algorithm: str
+    seed: int
+    population: int
+    iterations: int
+    waypoints: int
+
+
+@functools.lru_cache(maxsize=4)
+def _parse(text: str, file: str) -> Scenario:
+    """The scenario of a stored file text (cached per worker process)."""
+    return parse_scenario(tomllib.loads(text), source=file)
+
+
+def execute_run(task: RunTask) -> RunRecord:
+    """Run one (algorithm, seed) and return its record."""
+    from ..planning.planner import plan
+
+    scenario = _parse(task.scenario_text, task.scenario_file)
+    result = plan(scenario, algorithm=task.algorithm, seed=task.seed, population=task.population,
+                  iterations=task.iterations, waypoints=task.waypoints, smooth=False)
+    ev = result.evaluation
+    return RunRecord(
+        algorithm=task.algorithm, seed=task.seed, feasible=result.feasible,
+        total=float(ev.total[0]), length=float(ev.length[0]), threat=float(ev.threat[0]),
+        fuel=float(ev.fuel[0]), path_length=float(ev.path_length[0]),
+        evaluations=result.evaluations, time_s=float(result.time_s),
+        convergence_time_s=float(result.convergence_time_s), success=None,
+        objective=float(ev.objective[0]), history=result.history, path=result.path)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """The settings of a campaign and the scenario file they refer to."""
+
+    scenario_text: str
+    scenario_file: str
+    algorithms: tuple[str, ...]
+    runs: int
+    seed: int
+    population: int
+    iterations: int
+    waypoints: int
+    version: str = __version__
+    code_hash: str = ""
+
+    @property
+    def scenario_hash(self) -> str:
+        """SHA-256 of the scenario file's text (any edit, even a comment, is a new scenario)."""
+        return hashlib.sha256(self.scenario_text.encode("utf-8")).hexdigest()
+
+    @property
+    def scenario(self) -> Scenario:
+        """The parsed scenario."""
+        return _parse(self.scenario_text, self.scenario_file)
+
+    def settings(self) -> dict[str, Any]:
+        """The settings recorded in the store (JSON-friendly)."""
+        d = asdict(self)
+        d["algorithms"] = list(self.algorithms)
+        d["scenario_hash"] = self.scenario_hash
+        d["scenario_name"] = self.scenario.name
+        return d
+
+    @classmethod
+    def from_settings(cls, d: dict[str, Any]) -> Campaign:
+        """Rebuild a campaign from the settings a store holds."""
+        return cls(d["scenario_text"], d["scenario_file"], tuple(d["algorithms"]), int(d["runs"]),
+                   int(d["seed"]), int(d["population"]), int(d["iterations"]),
+                   int(d["waypoints"]), d["version"], d.get("code_hash", ""))
+
+    def seeds(self) -> range:
+        """The seeds of this campaign: seed, seed + 1, ..., seed + runs − 1."""
+        return range(self.seed, self.seed + self.runs)
+
+    def tasks(self) -> list[RunTask]:
+        """All runs, seed-major so that partial results cover every algorithm evenly."""
+        return [RunTask(self.scenario_text, self.scenario_file, a, s, self.population,
+                        self.iterations, self.waypoints)
+                for s in self.seeds() for a in self.algorithms]
+
+    def success(self, record: RunRecord) -> bool | None:
+        """Feasible and J ≤ 1.01 × reference_cost; None when the scenario has no reference."""
+        ref = self.scenario.reference_cost
+        if ref is None:
+            return None
+        return bool(record.feasible) and record.total <= SUCCESS_FACTOR * ref
+
+
+def make_campaign(scenario: str | Path, algorithms: Iterable[str] = DEFAULT_ALGORITHMS,
+                  runs: int = 30, seed: int = 0, population: int = DEFAULT_POPULATION,
+                  iterations: int = DEFAULT_ITERATIONS, waypoints: int | None = None
+                  ) -> Campaign:
+    """Load and validate the scenario and the settings of a campaign."""
+    scn = load_scenario(scenario)
+    labels = []
+    for given in algorithms:
+        if not given.strip():
+            continue
+        try:
+            method = parse_label(given)
+            method.algorithm.make(population, method.variant.name)  # bad settings fail now
+        except UserError as exc:
+            raise UserError(f"--algorithms: {exc}") from None
+        labels.append(method.label)
+    if not labels:
+        raise UserError("--algorithms: give at least one algorithm")
+    if len(set(labels)) != len(labels):
+        raise UserError("--algorithms: an algorithm is listed twice")
+    if runs < 1:
+        raise UserError(f"--runs: must be >= 1, got {runs}")
+    text = Path(scn.source).read_text(encoding="utf-8")
+    return Campaign(text, scn.source, tuple(labels), runs, seed, population, iterations,
+                    waypoints if waypoints is not None else scn.waypoints,
+                    code_hash=source_hash())
+
+
+@functools.lru_cache(maxsize=1)
+def source_hash() -> str:
+    """SHA-256 over the package's Python sources: which code made a run, finer than the version."""
+    digest = hashlib.sha256()
+    root = Path(__file__).resolve().parent.parent
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+OnResult = Callable[[RunRecord, int, int], None]
+
+
+def run_campaign(campaign: Campaign, out_dir: str | Path, workers: int = 1,
+                 dask: str | None = None, force: bool = False,
+                 on_result: OnResult | None = None) -> list[RunRecord]:
+    """Run the missing runs of a campaign, committing each as it finishes; return all records.
+
+    dask: None for local execution, "" for an embedded LocalCluster, else a scheduler address.
+    on_result(record, done, total) is called in this process after each commit.
+    """
+    store = open_store(Path(out_dir), campaign.settings(), force)
+    try:
+        done = store.done()
+        todo = [t for t in campaign.tasks() if (t.algorithm, t.seed) not in done]
+        total = campaign.runs * len(campaign.algorithms)
+        count = total - len(todo)
+
+        def commit(record: RunRecord) -> None:
+            nonlocal count
+            record = record.with_success(campaign.success(record))
+            if store.add(record):
+                count += 1
+            if on_result is not None:
+                on_result(record, count, total)
+
+        if todo:
+            if dask is not None:
+                run_dask(todo, execute_run, dask, workers, commit)
+            elif workers > 1:
+                run_pool(todo, execute_run, workers, commit)
+            else:
+                run_serial(todo, execute_run, commit)
+        return campaign_records(store, campaign)
+    finally:
+        store.close()
+
+
+def campaign_records(store: Store, campaign: Campaign) -> list[RunRecord]:
+    """The stored runs belonging to this campaign's algorithms and seeds, in a stable order."""
+    seeds = set(campaign.seeds())
+    order = {a: i for i, a in enumerate(campaign.algorithms)}
+    recs = [r for r in store.records() if r.algorithm in order and r.seed in seeds]
+    return sorted(recs, key=lambda r: (order[r.algorithm], r.seed))
+
+
+def load_campaign(out_dir: str | Path) -> tuple[Campaign, list[RunRecord]]:
+    """The campaign and its records from an existing store (for --report-only and reports)."""
+    path = Path(out_dir) / STORE_NAME
+    if not path.exists():
+        raise UserError(f"{path}: no campaign store here (run `uavplan compare SCENARIO --out"
+                        f" {out_dir}` first)")
+    store = Store(path)
+    try:
+        settings = store.settings()
+        if settings is None:
+            raise UserError(f"{path}: the store holds no campaign settings")
+        campaign = Campaign.from_settings(settings)
+        return campaign, campaign_records(store, campaign)
+    finally:
+        store.close()
+
+
+def compare(scenario: str | Path, out: str | Path, algorithms: Iterable[str] = DEFAULT_ALGORITHMS,
+            runs: int = 30, seed: int = 0, population: int = DEFAULT_POPULATION,
+            iterations: int = DEFAULT_ITERATIONS, waypoints: int | None = None, workers: int = 1,
+            dask: str | None = None, force: bool = False,
+            on_result: OnResult | None = None) -> list[RunRecord]:
+    """The Python API of `uavplan compare`: run (or resume) a campaign, write every output."""
+    from .outputs import write_outputs
+
+    campaign = make_campaign(scenario, algorithms, runs, seed, population, iterations,
+                             waypoints)
+    records = run_campaign(campaign, out, workers=workers, dask=dask, force=force,
+                           on_result=on_result)
+    write_outputs(campaign, records, out)
+    return records

@@ -1,0 +1,106 @@
+"""Export settings in one object: which files, which frame and altitudes, which vehicle."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import UserError
+from ..model.wgs84 import Origin, check_origin
+
+#: Export format → file name inside the output directory.
+FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",
+             "geojson": "path.geojson", "kml": "path.kml"}
+#: MAV_AUTOPILOT and MAV_TYPE values QGC stores.
+FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
+VEHICLE = {"multirotor": 2, "fixedwing": 1, "vtol": 20}
+ALTITUDE_MODES = ("relative", "amsl")
+#: Default flight altitude above home for 2D scenarios (metres).
+DEFAULT_2D_ALTITUDE = 50.0
+#: A threat as (centre (x, y[, z]) in the local frame, radius in metres).
+ThreatSpec = tuple[Sequence[float], float]
+
+
+def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
+    """Formats from "plan,kml" or an iterable, in canonical order; UserError on unknown ones."""
+    items = formats.split(",") if isinstance(formats, str) else list(formats)
+    wanted = {f.strip().lower() for f in items if f.strip()}
+    unknown = sorted(wanted - FILENAMES.keys())
+    if unknown or not wanted:
+        raise UserError(f"--export: unknown export format(s) {', '.join(unknown) or '(none given)'};"
+                        f" choose from {', '.join(FILENAMES)}")
+    return tuple(f for f in FILENAMES if f in wanted)
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """How a plan becomes mission files. ``altitude_mode`` None means AMSL in 3D and relative
+    to home in 2D; ``origin`` None means the scenario's."""
+
+    formats: tuple[str, ...] = ("plan",)
+    origin: Origin | None = None
+    altitude_mode: str | None = None
+    tolerance: float | None = None  # cross-track tolerance of the thinned path (m)
+    altitude: float = DEFAULT_2D_ALTITUDE  # 2D: flight altitude above home (m)
+    firmware: str = "px4"
+    vehicle: str = "multirotor"
+    cruise_speed: float = 15.0
+    hover_speed: float = 5.0
+    fence: bool = False  # threats as exclusion circles in the .plan geofence
+
+    def __post_init__(self) -> None:
+        """Normalise the formats and reject values no writer could use, naming the flag."""
+        object.__setattr__(self, "formats", parse_formats(self.formats))
+        if self.origin is not None:
+            object.__setattr__(self, "origin", check_origin(*self.origin, where="--origin"))
+        if self.altitude_mode is not None and self.altitude_mode not in ALTITUDE_MODES:
+            raise UserError(f"--altitude-mode: must be one of {', '.join(ALTITUDE_MODES)}, got"
+                            f" {self.altitude_mode!r}")
+        if self.tolerance is not None and not (math.isfinite(self.tolerance)
+                                               and self.tolerance >= 0):
+            raise UserError(f"--tolerance: must be a finite number >= 0, got {self.tolerance}")
+        if not math.isfinite(self.altitude):
+            raise UserError(f"--altitude: must be a finite number, got {self.altitude}")
+        if self.firmware not in FIRMWARE:
+            raise UserError(f"--firmware: must be one of {', '.join(FIRMWARE)}, got"
+                            f" {self.firmware!r}")
+        if self.vehicle not in VEHICLE:
+            raise UserError(f"--vehicle: must be one of {', '.join(VEHICLE)}, got"
+                            f" {self.vehicle!r}")
+        for name in ("cruise_speed", "hover_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise UserError(f"--speed: {name.replace('_', ' ')} must be > 0 m/s, got {value}")
+
+    def for_dimension(self, dim: int) -> ExportOptions:
+        """A copy with the altitude mode resolved for a 2D or 3D scenario."""
+        if self.altitude_mode is not None:
+            return self
+        return replace(self, altitude_mode="amsl" if dim == 3 else "relative")
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """What every mission file carries: waypoints (M, 3) in the local frame (x east, y north, z
+    AMSL in the DEM's datum), the frame's WGS84 origin, the AMSL height of home (the take-off
+    point) and the no-fly threats to draw or fence."""
+
+    points: np.ndarray
+    origin: Origin
+    home_alt: float
+    threats: tuple[ThreatSpec, ...] = field(default=())
+    name: str = "uavplan path"
+
+    def __post_init__(self) -> None:
+        """Check the points and the origin once, for every writer."""
+        p = np.asarray(self.points, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 2 or not np.isfinite(p).all():
+            raise UserError(f"mission export needs a finite (M, 3) path with M ≥ 2, got shape"
+                            f" {p.shape}")
+        object.__setattr__(self, "points", p)
+        object.__setattr__(self, "origin", check_origin(*self.origin))
+        if not math.isfinite(self.home_alt):
+            raise UserError(f"home altitude must be a finite AMSL height, got {self.home_alt}")

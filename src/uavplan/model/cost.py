@@ -1,0 +1,328 @@
+"""Batch flight cost (paper Eqs. 1–4, 7), constraint violations (Eqs. 5–6, altitude band) and the
+one penalised objective that every optimizer — ours and other libraries' — minimises.
+
+All functions take paths of shape (N, P, dim): N candidate paths of P points each (start and goal
+included) and return arrays of shape (N,).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import CHUNK_ELEMENTS, RoundZones, row_blocks, segment_distance
+from .scenario import Scenario
+from .terrain import SegmentBounds, Terrain, complexity, low_segments
+
+VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn")
+#: A constraint counts as met when its violation measure is at most this (metres).
+FEASIBILITY_TOL = 1e-9
+#: Distances below this are clamped in the threat term t/d⁴ so that it stays finite.
+MIN_THREAT_DISTANCE = 1e-6
+#: Cached column blocks per CostModel (a few per population size are in use at a time).
+_MAX_COLUMN_BLOCKS = 32
+#: At least this many steps per segment in the dense terrain-clearance check.
+MIN_CLEARANCE_STEPS = 20
+
+
+@dataclass
+class Evaluation:
+    """Cost breakdown, violations and feasibility of N paths."""
+
+    total: np.ndarray
+    length: np.ndarray
+    threat: np.ndarray
+    fuel: np.ndarray
+    violations: dict[str, np.ndarray]
+    penalty: float
+
+    @property
+    def violation(self) -> np.ndarray:
+        """Sum of all violation measures (N,)."""
+        total = self.violations[VIOLATION_KINDS[0]]
+        for kind in VIOLATION_KINDS[1:]:
+            total = total + self.violations[kind]
+        return total
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """True where every constraint is met (N,)."""
+        return np.all([self.violations[k] <= FEASIBILITY_TOL for k in VIOLATION_KINDS], axis=0)
+
+    @property
+    def path_length(self) -> np.ndarray:
+        """Geometric length of each path (the same as the length cost JL)."""
+        return self.length
+
+    @property
+    def objective(self) -> np.ndarray:
+        """The penalised objective J + penalty · Σ violations (what optimizers minimise)."""
+        return penalised_objective(self.total, self.violation, self.penalty)
+
+    def row(self, i: int = 0) -> dict:
+        """One path's figures as plain Python values (the JSON layout of `uavplan evaluate`)."""
+        return {
+            "feasible": bool(self.feasible[i]),
+            "cost": {"total": float(self.total[i]), "length": float(self.length[i]),
+                     "threat": float(self.threat[i]), "fuel": float(self.fuel[i])},
+            "violations": {k: float(self.violations[k][i]) for k in VIOLATION_KINDS},
+            "path_length": float(self.length[i]),
+        }
+
+
+def penalised_objective(total: np.ndarray, violation: np.ndarray, penalty: float) -> np.ndarray:
+    """J + ρ·V: the single objective of every optimizer (ρ = the scenario's cost.penalty)."""
+    return total + penalty * violation
+
+
+class CostModel:
+    """The scenario's cost and constraints as arrays, ready for batch evaluation."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.dim = scenario.dim
+        c = scenario.cost
+        self.k1, self.k2, self.k3 = c.k1, c.k2, c.k3
+        self.fuel_per_length, self.hover_energy = c.fuel_per_length, c.hover_energy
+        self.samples, self.penalty = c.samples, c.penalty
+        k = scenario.constraints
+        self.ceiling = k.ceiling
+        self.min_clearance = k.min_clearance
+        self.climb_slope = math.tan(math.radians(k.max_climb_deg)) if k.max_climb_deg < 90 else None
+        self.min_turn_radius = k.min_turn_radius
+        self.area = np.array(scenario.area, dtype=float)  # (2, 2)
+        self.terrain: Terrain | None = scenario.ground if self.dim == 3 else None
+        # The terrain's optional segment fast paths, looked up once (isinstance on a Protocol
+        # costs microseconds, and the clearance check runs on every evaluation).
+        self._bounded = isinstance(self.terrain, SegmentBounds)
+        self._complexity = complexity(self.terrain) if self.terrain is not None else 1
+        planar = [t for t in scenario.threats if not t.is_sphere]
+        spheres = [t for t in scenario.threats if t.is_sphere]
+        self.disk_centers = np.array([t.center[:2] for t in planar], dtype=float).reshape(-1, 2)
+        self.disk_radii = np.array([t.radius for t in planar], dtype=float)
+        self.disk_factors = np.array([t.factor for t in planar], dtype=float)
+        self.sphere_centers = np.array([t.center for t in spheres], dtype=float).reshape(-1, 3)
+        self.sphere_radii = np.array([t.radius for t in spheres], dtype=float)
+        self.sphere_factors = np.array([t.factor for t in spheres], dtype=float)
+        # Geometry runs in a frame centred on the zones, which keeps |q|² − 2q·c + |c|² accurate.
+        self.origin = np.zeros(self.dim)
+        if len(scenario.threats):
+            self.origin[:2] = np.vstack([self.disk_centers, self.sphere_centers[:, :2]]).mean(0)
+        if self.dim == 3 and len(spheres):
+            self.origin[2] = self.sphere_centers[:, 2].mean()
+        groups = [(self.disk_centers - self.origin[:2], self.disk_radii),
+                  (self.sphere_centers[:, :self.dim] - self.origin, self.sphere_radii)]
+        firsts = (0, len(self.disk_radii))
+        #: The round no-fly zones, disks / cylinders first, each group measured in its width.
+        self.zone_groups = [RoundZones(c, r, first) for (c, r), first in zip(groups, firsts,
+                                                                              strict=True) if len(r)]
+        # Radii of all zones, stacked in zone_groups' order (cylinders / disks first).
+        self.zone_radii = np.concatenate([self.disk_radii, self.sphere_radii])
+        self._threat_weights = _threat_weights(self.dim, self.disk_centers - self.origin[:2],
+                                               self.sphere_centers[:, :self.dim] - self.origin)
+        self.threat_factors = np.concatenate([self.disk_factors, self.sphere_factors])
+        s = np.arange(1, self.samples + 1)
+        self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
+        self._samplers: dict[int, np.ndarray] = {}
+        self._column_blocks: dict[tuple[bytes, int], np.ndarray] = {}
+
+    def evaluate(self, paths: np.ndarray) -> Evaluation:
+        """Cost breakdown and violations of a batch of paths (N, P, dim)."""
+        paths = np.asarray(paths, dtype=float)
+        if paths.ndim == 2:
+            paths = paths[None]
+        seg = np.diff(paths, axis=1)  # (N, S, dim)
+        seg_len = np.sqrt(np.einsum("nsd,nsd->ns", seg, seg))
+        length = seg_len.sum(axis=1)
+        threat = self.threat_cost(paths, seg, seg_len)
+        fuel = self.fuel_per_length * length
+        if self.dim == 3:
+            fuel = fuel + self.hover_energy * np.sum(paths[..., 2] ** 2, axis=1) / (2 * self.ceiling)
+        total = self.k1 * length + self.k2 * threat + self.k3 * fuel
+        return Evaluation(total, length, threat, fuel, self.violations(paths, seg, seg_len),
+                          self.penalty)
+
+    def threat_cost(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+        """JT of Eq. 7: Σ_i l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴ with midpoint samples q_is."""
+        N, S = seg.shape[:2]
+        if len(self.threat_factors) == 0:
+            return np.zeros(N)
+        q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
+        inv4 = np.empty(q.shape[1])
+        for cols in row_blocks(q.shape[1], len(self.threat_factors)):
+            d2 = self._threat_weights @ self._monomials(q[:, cols])  # (K, M)
+            if d2.min() < MIN_THREAT_DISTANCE ** 2:  # a sample (nearly) on a center: rare
+                np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
+            np.multiply(d2, d2, out=d2)
+            np.divide(1.0, d2, out=d2)
+            inv4[cols] = self.threat_factors @ d2
+        inv4 = inv4.reshape(N, self.samples, S)
+        return np.einsum("nqs,ns->n", inv4, seg_len) / self.samples
+
+    def _monomials(self, q: np.ndarray) -> np.ndarray:
+        """Rows x, y[, z], x² + y²[, z²], 1 of sample points q (dim, M): d² to every threat
+        center is then one matrix product with the threat weights."""
+        mono = np.empty((self._threat_weights.shape[1], q.shape[1]))
+        mono[:self.dim] = q
+        np.multiply(q[0], q[0], out=mono[self.dim])
+        mono[self.dim] += q[1] * q[1]
+        if self.dim == 3:
+            np.multiply(q[2], q[2], out=mono[4])
+        mono[-1] = 1.0
+        return mono
+
+    def _sample_points(self, paths: np.ndarray) -> np.ndarray:
+        """Eq. 7's sample points of every segment, centred, one coordinate per row (dim, M)."""
+        N, P, dim = paths.shape
+        sampler = self._samplers.get(P)
+        if sampler is None:  # (P, samples·S): q_is = (1 − f_s) p_i + f_s p_{i+1}
+            S, f = P - 1, self.sample_fractions
+            sampler = np.zeros((P, self.samples, S))
+            seg_index = np.arange(S)
+            sampler[seg_index, :, seg_index] = 1.0 - f
+            sampler[seg_index + 1, :, seg_index] = f
+            sampler = self._samplers[P] = sampler.reshape(P, -1)
+        coords = (paths - self.origin).transpose(2, 0, 1).reshape(dim * N, P)
+        return (coords @ sampler).reshape(dim, -1)
+
+    def violations(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray
+                   ) -> dict[str, np.ndarray]:
+        """Non-negative violation measure per constraint kind (metres; 0 when met)."""
+        N = paths.shape[0]
+        zero = np.zeros(N)
+        out = {k: zero for k in VIOLATION_KINDS}
+        out["no_fly"] = self.no_fly(paths, seg, seg_len)
+        rows = paths.transpose(2, 0, 1)[:2]  # (2, N, P): distance outside the rectangle
+        low, high = self.area[:, :1, None], self.area[:, 1:, None]
+        out["area"] = (np.maximum(low - rows, 0.0) + np.maximum(rows - high, 0.0)).sum(axis=(0, 2))
+        if self.dim == 3:
+            horizontal = np.hypot(seg[..., 0], seg[..., 1])
+            out["ceiling"] = np.sum(np.maximum(paths[..., 2] - self.ceiling, 0), axis=1)
+            if self.climb_slope is not None:
+                excess = np.abs(seg[..., 2]) - self.climb_slope * horizontal
+                out["climb"] = np.sum(np.maximum(excess, 0), axis=1)
+            out["clearance"] = self.clearance(paths, seg, horizontal)
+        if self.min_turn_radius > 0 and paths.shape[1] > 2:
+            out["turn"] = self.turn(seg, seg_len)
+        return out
+
+    def no_fly(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray | None = None
+               ) -> np.ndarray:
+        """Σ over segments and zones of how deep the segment cuts into the no-fly zone (seg_len:
+        the segment lengths, when known, for the zones measured in all dimensions)."""
+        N, S = seg.shape[:2]
+        starts, steps = self.segment_rows(paths, seg)
+        per_segment = np.zeros(N * S)
+        for zones in self.zone_groups:
+            width = zones.width
+            length = seg_len.reshape(-1) if seg_len is not None and width == self.dim else None
+            for cols in row_blocks(N * S, zones.weights.shape[0]):
+                dist = segment_distance(starts[:width, cols], steps[:width, cols], zones.centers,
+                                        zones.weights, None if length is None else length[cols])
+                np.subtract(self.column_block(zones.radii, dist.shape[1]), dist, out=dist)
+                np.maximum(dist, 0.0, out=dist)
+                per_segment[cols] += dist.sum(axis=0)
+        return per_segment.reshape(N, S).sum(axis=1)
+
+    def segment_rows(self, paths: np.ndarray, seg: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Segment starts (centred) and steps as coordinate rows (dim, N·S), segments in path order
+        (seg: the steps np.diff(paths, axis=1), when known)."""
+        dim = paths.shape[-1]
+        rows = paths.transpose(2, 0, 1)  # (dim, N, P), a view
+        starts = rows[:, :, :-1] - self.origin[:, None, None]
+        steps = np.subtract(rows[:, :, 1:], rows[:, :, :-1]) if seg is None else seg.transpose(2, 0, 1)
+        return starts.reshape(dim, -1), steps.reshape(dim, -1)
+
+    def column_block(self, values: np.ndarray, width: int) -> np.ndarray:
+        """The column ``values`` (K,) repeated ``width`` times, (K, width), read-only and cached:
+        NumPy runs an elementwise operation with a whole array 1.5–3× faster than with a
+        broadcast (K, 1) column."""
+        key = (values.tobytes(), width)
+        block = self._column_blocks.get(key)
+        if block is None:
+            if len(self._column_blocks) >= _MAX_COLUMN_BLOCKS:
+                self._column_blocks.clear()
+            block = np.repeat(np.asarray(values, dtype=float)[:, None], width, axis=1)
+            block.flags.writeable = False
+            self._column_blocks[key] = block
+        return block
+
+    def clearance(self, paths: np.ndarray, seg: np.ndarray, horizontal: np.ndarray) -> np.ndarray:
+        """Σ over segments of the worst shortfall below ground + h_min along the whole segment.
+
+        Each segment is sampled at a spacing no coarser than min(length/20, terrain resolution);
+        the step count depends only on the segment, so one path scores the same in any batch.
+        Segments that a terrain's upper bound (when it has one) proves clear are skipped: their
+        sampled shortfall could only be ≤ 0, so the result is the same.
+        """
+        assert self.terrain is not None
+        N, S = seg.shape[:2]
+        a = paths[:, :-1].reshape(N * S, 3)
+        d = seg.reshape(N * S, 3)
+        res = self.terrain.resolution
+        steps = np.full(N * S, MIN_CLEARANCE_STEPS, dtype=np.int64)
+        if math.isfinite(res):
+            steps = np.maximum(steps, np.ceil(horizontal.ravel() / res).astype(np.int64))
+        worst = np.zeros(N * S)
+        lowest = np.minimum(a[:, 2], a[:, 2] + d[:, 2])  # z is linear along a segment
+        regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
+        t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
+        # Blocks of segments keep the (segments, peaks, samples) temporaries in cache.
+        for rows in row_blocks(len(regular), len(t) * self._complexity):
+            idx = regular[rows]
+            todo, ground = low_segments(self.terrain, a[idx, :2], d[idx, :2], lowest[idx],
+                                        self.min_clearance, t)
+            todo = idx[todo]
+            z = a[todo, None, 2] + t * d[todo, None, 2]
+            worst[todo] = np.max(ground + self.min_clearance - z, axis=1)
+        longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)  # finer than 20 steps: ragged
+        if self._bounded and len(longer):
+            bound = self.terrain.upper_bound_along(a[longer, :2], d[longer, :2])
+            keep = lowest[longer] < bound + self.min_clearance
+            longer = longer[keep]
+        # Blocks of about the same number of sample points as the regular blocks.
+        points_per_block = max(1, CHUNK_ELEMENTS // self._complexity)
+        block = np.cumsum(steps[longer] + 1) // points_per_block
+        for b in np.unique(block):
+            group = longer[block == b]
+            counts = steps[group] + 1  # sample points per segment, both ends included
+            first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            seg_index = np.repeat(group, counts)
+            t_long = (np.arange(counts.sum()) - np.repeat(first, counts)) / np.repeat(steps[group],
+                                                                                     counts)
+            pts = a[seg_index] + t_long[:, None] * d[seg_index]
+            shortfall = self.terrain.height(pts[:, 0], pts[:, 1]) + self.min_clearance - pts[:, 2]
+            worst[group] = np.maximum.reduceat(shortfall, first)
+        return np.maximum(worst, 0).reshape(N, S).sum(axis=1)
+
+    def turn(self, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+        """Eq. 6: r_min·tan(Δψ/2) ≤ min(l_{i−1}, l_i)/2 at every interior waypoint, summed excess."""
+        u, v = seg[:, :-1, :2], seg[:, 1:, :2]
+        cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+        dot = np.einsum("nsd,nsd->ns", u, v)
+        dpsi = np.minimum(np.abs(np.arctan2(cross, dot)), math.pi - 1e-9)
+        need = self.min_turn_radius * np.tan(dpsi / 2)
+        room = np.minimum(seg_len[:, :-1], seg_len[:, 1:]) / 2
+        return np.sum(np.maximum(need - room, 0), axis=1)
+
+
+def _threat_weights(dim: int, disks: np.ndarray, spheres: np.ndarray) -> np.ndarray:
+    """Rows (one per threat) that turn the monomials of a sample point into d² to the threat.
+
+    2D monomials: x, y, x² + y², 1; 3D: x, y, z, x² + y², z², 1 (a cylinder ignores z).
+    """
+    if dim == 2:
+        return np.column_stack([-2.0 * disks, np.ones(len(disks)),
+                                np.einsum("kj,kj->k", disks, disks)])
+    rows = [np.column_stack([-2.0 * disks, np.zeros(len(disks)), np.ones(len(disks)),
+                             np.zeros(len(disks)), np.einsum("kj,kj->k", disks, disks)]),
+            np.column_stack([-2.0 * spheres, np.ones(len(spheres)), np.ones(len(spheres)),
+                             np.einsum("kj,kj->k", spheres, spheres)])]
+    return np.vstack(rows)
+
+
+def evaluate_paths(scenario: Scenario, paths: np.ndarray) -> Evaluation:
+    """Convenience: evaluate paths against a scenario (builds the CostModel each call)."""
+    return CostModel(scenario).evaluate(paths)

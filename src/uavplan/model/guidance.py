@@ -1,0 +1,203 @@
+"""Artificial potential field (paper Eqs. 14–17) in path space, returned in decision space.
+
+CPFIBA moves each bat by the APF acting on its waypoints; this module computes that displacement
+for a whole population at once. Two designs are selectable (docs/algorithms.md has the reasons):
+
+``mode="paper"`` — the paper's field, with the true negative gradients of its potentials (its
+printed Eqs. 16–17 are not the gradients of Eqs. 14–15):
+  * attraction, Eq. 14, U_att = ½ ε ρ²(q, q_goal) → F = −ε (q − q_goal);
+  * repulsion, Eq. 15, U_rep = ½ σ (1/ρ − 1/ρ0)² for ρ ≤ ρ0 → F = σ (1/ρ − 1/ρ0) / ρ² · ∇ρ, with
+    ρ the distance to the no-fly boundary in units of the threat radius and ρ0 = 1.
+
+``mode="band"`` (default; our improvement within the same idea) — the attractive potential is the
+path's own length (an elastic band: each waypoint is pulled a fraction ε of the way to the point
+that minimises the cost with its neighbours fixed, including the altitude/fuel term in 3D), and
+the repulsive potential is taken to its hard-wall limit: a fraction σ of the smallest move along
+the waypoint's own decision axes that takes every segment out of every no-fly zone (and above
+ground + clearance). The bats then land on taut, collision-free paths in a few iterations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .cost import CostModel
+from .encoding import Encoding
+from .geometry import row_blocks
+from .terrain import low_segments
+
+GUIDANCE_MODES = ("band", "paper")
+#: Smallest normalised boundary distance in the paper's repulsive force (inside a zone → this).
+_RHO_FLOOR = 0.05
+#: Influence distance ρ0 in threat radii (paper mode).
+_RHO0 = 1.0
+#: Largest displacement per step, as a fraction of each decision variable's range.
+_MAX_STEP = 0.1
+#: Band mode keeps this relative margin outside no-fly radii, so a pushed path is strictly clear.
+_MARGIN = 0.01
+#: A push is never amplified by more than 1/this when the zone lies nearly along the axis.
+_MIN_COSINE = 0.3
+#: Terrain samples per segment in the band mode's ground push (the cost uses a denser check).
+_GROUND_SAMPLES = 6
+_GROUND_T = np.linspace(0.0, 1.0, _GROUND_SAMPLES + 1)
+
+
+def _clip(X: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Project every coordinate onto [lower, upper]."""
+    return np.minimum(np.maximum(X, lower), upper)
+
+
+class PotentialField:
+    """The APF of one encoding and cost model: ``field(X, attract, repel)`` is the displacement
+    of the interior waypoints of each decision vector, shape (N, dims)."""
+
+    def __init__(self, encoding: Encoding, cost: CostModel, mode: str = "band") -> None:
+        """Bind the geometry; ``mode`` is "band" (default) or "paper" (see the module doc)."""
+        if mode not in GUIDANCE_MODES:
+            raise ValueError(f"guidance mode must be one of {GUIDANCE_MODES}, got {mode!r}")
+        self.encoding, self.cost, self.mode = encoding, cost, mode
+
+    def __call__(self, X: np.ndarray, attract: float, repel: float) -> np.ndarray:
+        """The displacement at X (N, dims) with attraction ε and repulsion σ."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if self.mode == "band":
+            return _band_displacement(self.encoding, self.cost, X, attract, repel)
+        return _paper_displacement(self.encoding, self.cost, X, attract, repel)
+
+
+def _band_displacement(enc: Encoding, cost: CostModel, X: np.ndarray, attract: float,
+                       repel: float) -> np.ndarray:
+    """Elastic-band relaxation, then a fraction σ of the exit push out of every no-fly zone."""
+    N, D = X.shape[0], enc.count
+    relaxed = [_relaxed_offsets(X[:, :D], attract)]
+    if enc.dim == 3:
+        z = np.concatenate([np.full((N, 1), enc.start[2]), X[:, D:], np.full((N, 1), enc.goal[2])],
+                           axis=1)
+        paths = enc.decode(X)
+        h = np.hypot(*np.moveaxis(np.diff(paths[..., :2], axis=1), -1, 0))  # (N, D+1)
+        # Newton point of k_len·(l_{i-1} + l_i) + k_fuel·W0·z²/(2H) in z_i, neighbours fixed.
+        k_len = cost.k1 + cost.k3 * cost.fuel_per_length
+        stiff_prev = k_len / np.maximum(h[:, :-1], 1e-9)
+        stiff_next = k_len / np.maximum(h[:, 1:], 1e-9)
+        fuel = cost.k3 * cost.hover_energy / cost.ceiling
+        target = (stiff_prev * z[:, :-2] + stiff_next * z[:, 2:]) / (stiff_prev + stiff_next + fuel)
+        relaxed.append(X[:, D:] + attract * (target - X[:, D:]))
+    Y = _clip(relaxed[0] if len(relaxed) == 1 else np.concatenate(relaxed, axis=1), enc.lower,
+             enc.upper)
+    if repel:  # σ = 0 leaves the relaxed paths as they are: no push to compute
+        Y = _clip(Y + repel * _exit_push(enc, cost, Y), enc.lower, enc.upper)
+    return Y - X
+
+
+def _relaxed_offsets(offsets: np.ndarray, attract: float) -> np.ndarray:
+    """o + ε·((o_prev + o_next)/2 − o) per waypoint (start and goal have offset 0), shape (N, D).
+
+    The paths are laid end to end in one zero-padded row, so each step is one contiguous array
+    operation; the two values that straddle two paths are computed and dropped.
+    """
+    N, D = offsets.shape
+    padded = np.zeros((N, D + 2))
+    padded[:, 1:-1] = offsets
+    flat = padded.reshape(-1)
+    moved = np.empty(N * (D + 2))
+    step = moved[:-2]
+    np.add(flat[:-2], flat[2:], out=step)
+    step *= 0.5
+    step -= flat[1:-1]
+    step *= attract
+    step += flat[1:-1]
+    return moved.reshape(N, D + 2)[:, :D]
+
+
+def _exit_push(enc: Encoding, cost: CostModel, X: np.ndarray) -> np.ndarray:
+    """Per waypoint, the move along its decision axes that takes adjacent segments out of zones."""
+    N, D = X.shape[0], enc.count
+    paths = enc.decode(X)
+    seg = np.diff(paths, axis=1) if enc.dim == 3 else None  # the ground push needs them too
+    push = np.zeros((enc.dim - 1, N, D + 1))  # per segment: signed move along the normal[, up]
+    if len(cost.zone_radii):
+        starts, steps = cost.segment_rows(paths, seg)  # (dim, M), centred
+        reach = cost.zone_radii * (1 + _MARGIN)
+        offset_rows = sum(len(zones.weights) for zones in cost.zone_groups)
+        flat = push.reshape(enc.dim - 1, -1)
+        for cols in row_blocks(starts.shape[1], offset_rows):
+            inside, moves = _deepest_zone_push(cost, enc.normal, reach, starts[:, cols],
+                                               steps[:, cols])
+            flat[:, inside + cols.start] = moves
+    # Each interior waypoint takes the larger push of its two adjacent segments.
+    size = np.abs(push[0]) if enc.dim == 2 else np.abs(push[0]) + np.abs(push[1])
+    left_bigger = size[:, :-1] >= size[:, 1:]
+    step = np.where(left_bigger, push[..., :-1], push[..., 1:])
+    if enc.dim == 2:
+        return step[0]
+    step[1] += _ground_push(cost, paths, seg)
+    return np.concatenate([step[0], step[1]], axis=1)
+
+
+def _deepest_zone_push(cost: CostModel, normal: np.ndarray, reach: np.ndarray, starts: np.ndarray,
+                       steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The segments inside some zone (within the margin) and, for each, the move that takes it
+    out of the deepest one: (segment indices, moves (dim − 1, n): along the normal[, up])."""
+    groups = [zones.offsets(starts, steps) for zones in cost.zone_groups]
+    d2 = [g.norm2() for g in groups]
+    d2 = d2[0] if len(d2) == 1 else np.vstack(d2)
+    inside = np.flatnonzero((d2 < cost.column_block(reach * reach, d2.shape[1])).any(axis=0))
+    d = np.sqrt(d2[:, inside])
+    worst = np.argmax(reach[:, None] - d, axis=0)
+    dist = d[worst, np.arange(len(inside))]
+    away = np.zeros((len(starts), len(inside)))  # center → closest point, world axes
+    for g in groups:
+        first, K = g.zones.first, len(g.zones)
+        sel = slice(None) if len(groups) == 1 else (worst >= first) & (worst < first + K)
+        rows = g.away(worst[sel] - first, inside[sel])
+        for j, row in enumerate(rows):
+            away[j, sel] = row
+    through = dist <= 1e-12  # segment through the center: push along the normal
+    safe = np.where(through, 1.0, dist)
+    moves = np.empty((len(starts) - 1, len(inside)))
+    np.divide(away[0] * normal[0] + away[1] * normal[1], safe, out=moves[0])
+    moves[0][through] = 1.0
+    cos2 = moves[0] * moves[0]
+    if len(moves) == 2:
+        np.divide(away[2], safe, out=moves[1])
+        cos2 += moves[1] * moves[1]
+    moves *= (reach[worst] - dist) / np.maximum(cos2, _MIN_COSINE ** 2)
+    return inside, moves
+
+
+def _ground_push(cost: CostModel, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Upward move of each interior waypoint that lifts its segments to ground + clearance."""
+    N, S = seg.shape[:2]
+    a = paths[:, :-1].reshape(N * S, 3)
+    d = seg.reshape(N * S, 3)
+    lowest = np.minimum(a[:, 2], a[:, 2] + d[:, 2]) / (1 + _MARGIN)
+    todo, ground = low_segments(cost.terrain, a[:, :2], d[:, :2], lowest, cost.min_clearance,
+                                _GROUND_T)
+    short = np.zeros(N * S)
+    floor = (ground + cost.min_clearance) * (1 + _MARGIN)
+    short[todo] = np.max(floor - (a[todo, None, 2] + _GROUND_T * d[todo, None, 2]), axis=1)
+    short = np.maximum(short, 0.0).reshape(N, S)
+    return np.maximum(short[:, :-1], short[:, 1:])
+
+
+def _paper_displacement(enc: Encoding, cost: CostModel, X: np.ndarray, attract: float,
+                        repel: float) -> np.ndarray:
+    """The paper's field: goal attraction and boundary-distance repulsion, projected."""
+    paths = enc.decode(X)
+    inner = paths[:, 1:-1]
+    force = -attract * (inner - enc.goal)
+    for centers, radii, width in ((cost.disk_centers, cost.disk_radii, 2),
+                                  (cost.sphere_centers, cost.sphere_radii, 3)):
+        if len(radii) == 0:
+            continue
+        diff = inner[..., None, :width] - centers  # (N, D, K, w)
+        dist = np.sqrt(np.einsum("ndkw,ndkw->ndk", diff, diff))
+        rho = np.maximum(dist / radii - 1.0, _RHO_FLOOR)
+        magnitude = np.where(rho < _RHO0, (1.0 / rho - 1.0 / _RHO0) / rho ** 2, 0.0) * radii
+        direction = diff / np.maximum(dist, 1e-12)[..., None]
+        force[..., :width] += repel * np.einsum("ndk,ndkw->ndw", magnitude, direction)
+    step = force[..., :2] @ enc.normal
+    if enc.dim == 3:
+        step = np.concatenate([step, force[..., 2]], axis=1)
+    limit = _MAX_STEP * (enc.upper - enc.lower)
+    return np.clip(step, -limit, limit)

@@ -1,0 +1,84 @@
+"""Scenario types: the frozen planning data (start, goal, threats, terrain, cost weights,
+constraints) every later stage reads. Files are parsed and validated in :mod:`.scenario_file`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from .terrain import FlatTerrain, Terrain
+
+Area = tuple[tuple[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class Threat:
+    """A no-fly zone with a threat factor: a disk (2D), a vertical cylinder or a sphere (3D)."""
+
+    center: tuple[float, ...]
+    radius: float
+    factor: float
+
+    @property
+    def is_sphere(self) -> bool:
+        """True for a 3-coordinate center (a sphere); otherwise a disk or an infinite cylinder."""
+        return len(self.center) == 3
+
+
+@dataclass(frozen=True)
+class CostSettings:
+    """Weights of Eq. (1) and the parameters of Eqs. (4) and (7)."""
+
+    k1: float = 0.5
+    k2: float = 0.3
+    fuel_per_length: float = 1.0
+    hover_energy: float = 1.0
+    samples: int = 5
+    penalty: float = 1000.0
+
+    @property
+    def k3(self) -> float:
+        """The fuel weight 1 − k1 − k2."""
+        return 1.0 - self.k1 - self.k2
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Flight constraints: the ceiling H, clearance h_min, climb angle θ (Eq. 5), turn radius (Eq. 6)."""
+
+    ceiling: float | None = None
+    min_clearance: float = 0.0
+    max_climb_deg: float = 90.0
+    min_turn_radius: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """Everything a planning problem needs, already validated."""
+
+    name: str
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    area: Area
+    waypoints: int = 20
+    threats: tuple[Threat, ...] = ()
+    cost: CostSettings = field(default_factory=CostSettings)
+    constraints: Constraints = field(default_factory=Constraints)
+    terrain: Terrain | None = None
+    description: str = ""
+    reference_cost: float | None = None
+    origin: tuple[float, float] | None = None
+    source: str = ""
+
+    @property
+    def dim(self) -> int:
+        """2 for a planar scenario, 3 over terrain."""
+        return len(self.start)
+
+    @property
+    def ground(self) -> Terrain:
+        """The terrain, or flat ground at 0 for 3D scenarios without one."""
+        return self.terrain if self.terrain is not None else FlatTerrain(0.0)
+
+    def with_waypoints(self, count: int) -> Scenario:
+        """A copy with another number of interior waypoints."""
+        return replace(self, waypoints=int(count))

@@ -1,0 +1,2 @@
+"""Planning: the stages that turn a scenario into a flown path (search, smoothing) and the
+Plan they produce."""

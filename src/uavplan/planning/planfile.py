@@ -1,0 +1,127 @@
+"""plan.json back into a Plan: the scenario it names, and its paths re-checked against it.
+
+Nothing recorded about feasibility is trusted: the polyline and the smoothed path are evaluated
+again with the scenario's own cost model, so an edited or stale file cannot pass a violation on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UserError
+from ..model.cost import CostModel
+from ..model.scenario import Scenario
+from ..model.scenario_file import load_scenario
+from .planner import Plan
+from .smoothing import Smoothed
+
+
+def read_plan_json(path: str | Path) -> dict[str, Any]:
+    """A plan.json (the layout of `uavplan plan --json`) as a dict; UserError if unreadable."""
+    path = Path(path)
+    if path.exists() and not path.is_file():
+        raise UserError(f"{path}: not a regular file")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read plan: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise UserError(f"{path}: malformed JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{path}: expected a JSON object (the layout of `uavplan plan --json`)")
+    return data
+
+
+def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
+    """The scenario a plan.json was made on: its recorded file, else its (built-in) name."""
+    recorded = data.get("scenario_file")
+    if recorded is not None and not isinstance(recorded, str):
+        raise UserError(f"{plan_file}: scenario_file: must be a string, got"
+                        f" {type(recorded).__name__}")
+    if recorded:
+        path = Path(recorded)
+        if not path.is_absolute():
+            path = Path(plan_file).parent / path
+        if path.is_file():
+            return load_scenario(path)
+    name = data.get("scenario")
+    if not isinstance(name, str):
+        raise UserError(f"{plan_file}: scenario: missing (not written by `uavplan plan --out`?)")
+    return load_scenario(name)
+
+
+def _points(data: dict[str, Any], key: str, value: Any, dim: int, file: Path,
+            scenario: str) -> np.ndarray:
+    """A (P, dim) finite array from a JSON list, or UserError naming the key."""
+    try:
+        pts = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        pts = None
+    if pts is None or pts.ndim != 2 or pts.shape[1] != dim or len(pts) < 2:
+        raise UserError(f"{file}: {key}: expected a list of at least 2 points of {dim}"
+                        f" coordinates (the {dim}D scenario {scenario})")
+    if not np.isfinite(pts).all():
+        raise UserError(f"{file}: {key}: coordinates must be finite")
+    return pts
+
+
+def _number(data: dict[str, Any], key: str, default: float, file: Path) -> float:
+    value = data.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise UserError(f"{file}: {key}: must be a finite number")
+    return float(value)
+
+
+def read_plan(path: str | Path) -> Plan:
+    """A Plan from plan.json, its paths re-evaluated against the scenario it names."""
+    file = Path(path)
+    data = read_plan_json(file)
+    for key in ("path", "smoothed"):
+        if key not in data:
+            raise UserError(f"{file}: {key}: missing (not written by `uavplan plan --out`?)")
+    scenario = scenario_of_plan(data, file)
+    if data.get("waypoints") is not None and isinstance(data["waypoints"], int):
+        scenario = scenario.with_waypoints(max(1, data["waypoints"]))
+    path_pts = _points(data, "path", data["path"], scenario.dim, file, scenario.name)
+    smoothed = data["smoothed"]
+    if not isinstance(smoothed, dict) or "points" not in smoothed:
+        raise UserError(f"{file}: smoothed: must be an object with 'points' (the layout of"
+                        " `uavplan plan --json`)")
+    smooth_pts = _points(data, "smoothed.points", smoothed["points"], scenario.dim, file,
+                         scenario.name)
+    for key, pts in (("path", path_pts), ("smoothed.points", smooth_pts)):
+        for end, want in ((0, scenario.start), (-1, scenario.goal)):
+            if np.max(np.abs(pts[end] - np.asarray(want))) > 1e-6 * max(1.0, np.abs(pts).max()):
+                label = "start" if end == 0 else "goal"
+                raise UserError(f"{file}: {key}: does not {'begin' if end == 0 else 'end'} at"
+                                f" the scenario's {label} {tuple(want)}")
+    model = CostModel(scenario)
+    evaluation = model.evaluate(path_pts[None])
+    smooth_ev = model.evaluate(smooth_pts[None])
+    method = smoothed.get("method", "polyline")
+    history = data.get("history", [])
+    try:
+        history = np.asarray(history, dtype=float).reshape(-1)
+        history_time = np.asarray(data.get("history_time", np.zeros(len(history))),
+                                  dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise UserError(f"{file}: history: must be a list of numbers") from None
+    if len(history_time) != len(history):
+        history_time = np.zeros(len(history))
+    params = data.get("params") if isinstance(data.get("params"), dict) else {}
+    return Plan(
+        scenario=scenario, algorithm=str(data.get("algorithm", "unknown")),
+        seed=int(_number(data, "seed", 0, file)),
+        population=int(_number(data, "population", 0, file)),
+        iterations=int(_number(data, "iterations", 0, file)), path=path_pts,
+        evaluation=evaluation,
+        smoothed=Smoothed(smooth_pts, float(smooth_ev.length[0]), bool(smooth_ev.feasible[0]),
+                          str(method)),
+        history=history, history_time=history_time,
+        evaluations=int(_number(data, "evaluations", 0, file)),
+        time_s=_number(data, "time_s", 0.0, file), params=params)

@@ -1,0 +1,71 @@
+"""B-spline smoothing of a planned polyline (paper Section 3.4) that never breaks feasibility.
+
+The waypoints are the control polygon of a clamped cubic B-spline, which stays inside the
+polygon's convex hull and cuts each corner. If the smooth curve violates a constraint, the cut is
+reduced by adding control points on each leg close to every corner (the curve then hugs the
+polyline more tightly) until it is feasible again; if no reduction works, the polyline is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+from ..model.cost import CostModel
+
+#: Corner-cut reductions tried in order: fraction of each leg kept free of extra control points.
+CUT_FRACTIONS = (None, 0.25, 0.1, 0.04, 0.015)
+#: Dense samples per polyline segment.
+SAMPLES_PER_SEGMENT = 12
+
+
+@dataclass(frozen=True)
+class Smoothed:
+    """The smoothed path and how it was obtained."""
+
+    points: np.ndarray  # (M, dim)
+    length: float
+    feasible: bool
+    method: str  # "bspline", "bspline-reduced(cut=…)" or "polyline"
+
+
+def bspline_curve(control: np.ndarray, samples: int) -> np.ndarray:
+    """Dense points (samples, dim) of the clamped cubic B-spline with these control points."""
+    n = len(control)
+    k = min(3, n - 1)
+    inner = np.linspace(0.0, 1.0, n - k + 1)[1:-1]
+    knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
+    return BSpline(knots, control, k)(np.linspace(0.0, 1.0, samples))
+
+
+def tightened_control(polyline: np.ndarray, cut: float) -> np.ndarray:
+    """Control polygon with extra points at `cut` of each leg from every interior corner."""
+    pts = [polyline[0]]
+    for i in range(1, len(polyline) - 1):
+        prev, corner, nxt = polyline[i - 1], polyline[i], polyline[i + 1]
+        pts += [corner + cut * (prev - corner), corner, corner + cut * (nxt - corner)]
+    pts.append(polyline[-1])
+    return np.array(pts)
+
+
+def smooth_path(cost: CostModel, polyline: np.ndarray) -> Smoothed:
+    """Smooth a polyline (P, dim); fall back step by step until the result is feasible."""
+    polyline = np.asarray(polyline, dtype=float)
+    samples = SAMPLES_PER_SEGMENT * (len(polyline) - 1) + 1
+    if len(polyline) < 3:
+        ev = cost.evaluate(polyline[None])
+        return Smoothed(polyline, float(ev.length[0]), bool(ev.feasible[0]), "polyline")
+    candidates = []
+    for cut in CUT_FRACTIONS:
+        control = polyline if cut is None else tightened_control(polyline, cut)
+        candidates.append(bspline_curve(control, samples))
+    evaluation = cost.evaluate(np.stack(candidates))
+    for cut, pts, ok, length in zip(CUT_FRACTIONS, candidates, evaluation.feasible,
+                                    evaluation.length, strict=True):
+        if ok:
+            method = "bspline" if cut is None else f"bspline-reduced(cut={cut:g})"
+            return Smoothed(pts, float(length), True, method)
+    ev = cost.evaluate(polyline[None])
+    return Smoothed(polyline, float(ev.length[0]), bool(ev.feasible[0]), "polyline")
