@@ -1,11 +1,11 @@
 """CPFIBA settings side by side: quality over seeded runs and CPU time, in one process.
 
-    python bench/cpfiba_settings.py --scenario paper-2d '{}' '{"push_every": 1}' ...
+    python -m bench.cpfiba_settings --scenario paper-2d '{}' '{"push_every": 1}' ...
 
 Each argument is a JSON object of CPFIBA parameters (``{}`` is the default); the first is the
 baseline. Per setting: feasible runs, runs within 1 % of the scenario's reference J, median and
 IQR of J, the rank-sum p of its J against the baseline's (seeds 0..runs-1 at the paper budget,
-2 700 evaluations), and the CPU time per run. The settings take turns, round after round, on
+2 790 evaluations), and the CPU time per run. The settings take turns, round after round, on
 seeds 0..9, and each keeps its fastest round, so a slow spell of the machine falls on all of them.
 """
 
@@ -13,15 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
-from peers_objective import build_problem, build_scenario
 from scipy.stats import mannwhitneyu
 
 from uavplan.optimize import Termination, make_optimizer
 
-BUDGET = 2700
+from .harness import PAPER_BUDGET, POPULATION, build_problem, build_scenario, cpu_time, setup_process
+
 TIMED_SEEDS = 10
 
 
@@ -33,13 +32,14 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()
+    setup_process()
     settings = [json.loads(text) for text in args.settings]
     scenario = build_scenario(args.scenario)
     problem = build_problem(args.scenario, scenario.waypoints)
 
     def run(params: dict, seed: int):
-        return make_optimizer("cpfiba", population=90, **params).run(
-            problem, Termination(max_evals=BUDGET), rng=np.random.default_rng(seed))
+        return make_optimizer("cpfiba", population=POPULATION, **params).run(
+            problem, Termination(max_evals=PAPER_BUDGET), rng=np.random.default_rng(seed))
 
     baseline = None
     for params in settings:
@@ -59,10 +59,10 @@ def main() -> None:
     fastest = [np.inf] * len(settings)
     for _ in range(args.rounds):
         for i, params in enumerate(settings):
-            t = time.process_time()
+            t = cpu_time()
             for seed in range(TIMED_SEEDS):
                 run(params, seed)
-            fastest[i] = min(fastest[i], (time.process_time() - t) / TIMED_SEEDS)
+            fastest[i] = min(fastest[i], (cpu_time() - t) / TIMED_SEEDS)
     for params, seconds in zip(settings, fastest, strict=True):
         print(f"{args.scenario} {json.dumps(params)}: {1e3 * seconds:.1f} ms per run "
               f"({seconds / fastest[0]:.3f} x the first)")

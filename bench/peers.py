@@ -1,20 +1,21 @@
 """Benchmark uavplan's bat algorithms against the libraries a user would pick instead.
 
-    python bench/peers.py --scenario paper-2d --runs 30 --budget paper
-    python bench/peers.py --scenario paper-3d --scenario family --budget long --runs 10
-    python bench/peers.py --quick                      # < 2 minutes, for checks
-    python bench/peers.py --tables-only --out DIR      # re-render DIR/tables.md
+    python -m bench.peers --scenario paper-2d --runs 30 --budget paper
+    python -m bench.peers --scenario paper-3d --scenario family --budget long --runs 10
+    python -m bench.peers --quick                      # < 2 minutes, for checks
+    python -m bench.peers --tables-only --out DIR      # re-render DIR/tables.md
 
 Every method minimises the same PathProblem (same bounds, same budget) through a counting
-wrapper (bench/peers_objective.py); each run is one JSON line in OUT/runs.jsonl, OMPL runs go
+wrapper (bench/harness.py); each run is one JSON line in OUT/runs.jsonl, OMPL runs go
 to OUT/ompl.jsonl, and OUT/tables.md holds the tables over every record in OUT. Re-running
 with the same OUT resumes: runs already recorded are skipped. Runs are sequential so that
 wall times do not compete for cores.
 
-Budgets count every evaluation, the initial population included (the paper's N = 90 × NC = 30
-= 2700). mealpy runs in its own virtual environment (bench/.venv-mealpy, created on first use
-unless --no-create-venv) because mealpy 3.0.3 pins numpy <= 1.26.0; its worker builds the same
-problem from this checkout's source, and the fingerprint column proves the objective is the same.
+Budgets count every evaluation, the initial population included (the paper's N = 90 and
+NC = 30: 90 · 31 = 2 790, see bench/harness.py). mealpy runs in its own virtual environment
+(bench/.venv-mealpy, created on first use unless --no-create-venv) because mealpy 3.0.3 pins
+numpy <= 1.26.0; its worker builds the same problem from this checkout's source, and the
+fingerprint column proves the objective is the same.
 """
 
 from __future__ import annotations
@@ -29,25 +30,29 @@ import time
 from pathlib import Path
 from typing import Any
 
-BENCH = Path(__file__).resolve().parent
-REPO = BENCH.parent
-sys.path.insert(0, str(BENCH))
+import numpy as np
 
-import numpy as np  # noqa: E402
-from peers_family import family  # noqa: E402
-from peers_methods import METHODS, POPULATION, Method, unavailable_reason  # noqa: E402
-from peers_objective import (  # noqa: E402
+from uavplan.model.cost import evaluate_paths
+
+from .harness import (
+    BUDGETS,
+    POPULATION,
+    REPO,
+    RESULTS,
     CountingObjective,
     build_problem,
     build_scenario,
+    cpu_time,
     fingerprint,
+    setup_process,
+    source_version,
     timed_run,
 )
-from peers_tables import read_jsonl, render  # noqa: E402
+from .peers_family import family
+from .peers_methods import METHODS, Method, unavailable_reason
+from .peers_tables import read_jsonl, render
 
-from uavplan.cost import evaluate_paths  # noqa: E402
-
-BUDGETS = {"paper": 2700, "long": 25_000}
+BENCH = REPO / "bench"
 OMPL_TIMES = (0.05, 0.2, 1.0)
 MEALPY_PIN = "mealpy==3.0.3"
 DEFAULT_VENV = BENCH / ".venv-mealpy"
@@ -59,7 +64,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--scenario", action="append", help="built-in name, TOML path or 'family'"
                    " (repeatable; default paper-2d)")
     p.add_argument("--runs", type=int, default=30, help="seeds per method and scenario")
-    p.add_argument("--budget", default="paper", help="paper (2700), long (25000) or an integer")
+    p.add_argument("--budget", default="paper", help="paper (2790), long (25000) or an integer")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated subset")
     p.add_argument("--family-size", type=int, default=10, help="maps of the generated family")
     p.add_argument("--waypoints", type=int, default=None, help="interior waypoints D")
@@ -70,7 +75,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-create-venv", action="store_true",
                    help="skip mealpy instead of creating its virtual environment")
     p.add_argument("--quick", action="store_true", help="2 runs, 2 family maps, short OMPL times")
-    p.add_argument("--out", type=Path, default=BENCH / "results", help="output folder")
+    p.add_argument("--out", type=Path, default=RESULTS / "peers", help="output folder")
     p.add_argument("--force", default="", help="comma-separated methods (or OMPL planners) to"
                    " run again even where OUT already has their runs (the newest record wins)")
     p.add_argument("--tables-only", action="store_true", help="only re-render OUT/tables.md")
@@ -90,18 +95,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def source_version() -> str:
-    """The checkout's commit, with '+dirty' when src/ has uncommitted changes (or 'unknown')."""
-    try:
-        head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                              capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--", "src"],
-                               capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + ("+dirty" if dirty else "")
-
-
 def note(msg: str) -> None:
     """Progress and skip notices go to stderr; stdout carries the tables."""
     print(msg, file=sys.stderr, flush=True)
@@ -117,7 +110,7 @@ def scenario_specs(names: list[str], family_size: int) -> list[str | dict[str, A
 
 def geodesic_of(spec: str | dict[str, Any]) -> float | None:
     """Exact shortest collision-free length for 2D scenarios (None in 3D or if unavailable)."""
-    from uavplan.geodesic import scenario_geodesic
+    from uavplan.model.geodesic import scenario_geodesic
 
     return scenario_geodesic(build_scenario(spec))
 
@@ -129,7 +122,7 @@ def mealpy_python(venv: Path, create: bool, log: Path) -> tuple[Path | None, str
     if python.exists() and subprocess.run(probe, capture_output=True).returncode == 0:
         return python, ""
     if not create:
-        return None, f"no mealpy environment at {venv} (run bench/peers.py without" \
+        return None, f"no mealpy environment at {venv} (run python -m bench.peers without" \
                      " --no-create-venv once to create it)"
     note(f"creating {venv} with {MEALPY_PIN} (log: {log}) ...")
     log.parent.mkdir(parents=True, exist_ok=True)
@@ -147,14 +140,14 @@ def eval_cost(problem: Any, batches: int = 10) -> dict[str, float]:
     """CPU µs per path: the batch objective (N = 90) against one-at-a-time objective_single."""
     X = np.random.default_rng(0).uniform(problem.lower, problem.upper,
                                          (batches * POPULATION, problem.dims))
-    t = time.process_time()
+    t = cpu_time()
     for k in range(batches):
         problem(X[k * POPULATION:(k + 1) * POPULATION])
-    batch = (time.process_time() - t) / len(X)
-    t = time.process_time()
+    batch = (cpu_time() - t) / len(X)
+    t = cpu_time()
     for x in X:
         problem.objective_single(x)
-    single = (time.process_time() - t) / len(X)
+    single = (cpu_time() - t) / len(X)
     return {"batch_us": 1e6 * batch, "single_us": 1e6 * single}
 
 
@@ -260,8 +253,8 @@ class Harness:
             note(f"{name}: {m.name} x {len(todo)} runs, budget {budget} (mealpy venv)")
             job = {"scenario": spec, "waypoints": problem.waypoints, "budget": budget,
                    "methods": [m.name], "seeds": todo}
-            env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO / "src"), str(BENCH)])}
-            proc = subprocess.Popen([str(python), str(BENCH / "peers_mealpy_worker.py")],
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO / "src"), str(REPO)])}
+            proc = subprocess.Popen([str(python), "-m", "bench.peers_mealpy_worker"], cwd=REPO,
                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE, text=True, env=env)
             assert proc.stdin is not None and proc.stdout is not None
@@ -276,7 +269,7 @@ class Harness:
 
     def run_ompl(self, problem: Any, meta: dict[str, Any]) -> None:
         """OMPL planners by planning time, and CPFIBA stopped at the same wall time."""
-        import peers_ompl
+        from . import peers_ompl
         reason = peers_ompl.unavailable_reason()
         if reason:
             self.skip("ompl", reason)
@@ -331,6 +324,7 @@ def write_tables(args: argparse.Namespace, skipped: dict[str, str]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark (or only re-render), write the tables, print them."""
+    setup_process()
     args = parse_args(argv)
     skipped: dict[str, str] = {}
     if not args.tables_only:

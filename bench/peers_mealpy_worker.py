@@ -13,8 +13,9 @@ import sys
 from typing import Any
 
 import numpy as np
-from peers_methods import BAT_PAPER, POPULATION
-from peers_objective import CountingObjective, build_problem, fingerprint, timed_run
+
+from .harness import POPULATION, CountingObjective, build_problem, fingerprint, timed_run
+from .peers_methods import BAT_PAPER
 
 BIG_EPOCH = 100_000  # mealpy's largest epoch count; the evaluation budget (max_fe) stops it
 

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from peers_objective import CountingObjective
 
-POPULATION = 90
+from .harness import POPULATION, CountingObjective
+
 BAT_PAPER = {"loudness": 0.95, "pulse_rate": 0.6, "alpha": 0.9, "gamma": 0.9,
              "f_min": 0.0, "f_max": 2.0}
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from uavplan.scenario import Scenario
+from uavplan.model.scenario import Scenario
 
 PLANNERS = ("RRTstar", "InformedRRTstar")
 RESOLUTION = 0.002  # motion-check step as a fraction of the area's extent (OMPL default 0.01)

@@ -1,120 +1,93 @@
 """Quality and overhead of BA, DEBA and CPFIBA at the paper's budget, over many seeds.
 
-    python bench/quality.py [--runs 30] [--scenarios paper-2d,paper-3d] [--out bench/results]
+    python -m bench.quality [--runs 30] [--scenarios paper-2d,paper-3d]
 
 For every scenario and algorithm: feasible count, median / best / worst J, median path length and
-its ratio to the exact geodesic (2D), median run and convergence time, and the overhead ratio —
-a run's wall time over the time spent inside the objective on the very same batches. Then a
-one-sided Wilcoxon rank-sum test that CPFIBA's J is lower than each other algorithm's.
+its ratio to the exact geodesic (2D), median CPU time per run and its split into the objective,
+the potential field and the rest. Then a one-sided Wilcoxon rank-sum test that CPFIBA's J is
+lower than each other algorithm's.
 """
 
 from __future__ import annotations
 
-import os
+import argparse
+import json
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
+from scipy.stats import mannwhitneyu
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+from uavplan.model.geodesic import scenario_geodesic
+from uavplan.optimize import Termination, make_optimizer
 
-import numpy as np  # noqa: E402
-from scipy.stats import ranksums  # noqa: E402
+from .harness import (
+    PAPER_BUDGET,
+    POPULATION,
+    RESULTS,
+    CountingObjective,
+    build_problem,
+    setup_process,
+    timed_run,
+    write_result,
+)
 
-from uavplan.geodesic import scenario_geodesic  # noqa: E402
-from uavplan.optimize import Termination, make_optimizer  # noqa: E402
-from uavplan.planner import convergence_time  # noqa: E402
-from uavplan.problem import PathProblem  # noqa: E402
-from uavplan.scenario import load_scenario  # noqa: E402
-
-
-class TimedProblem:
-    """The planning problem, timing every batch evaluation (for the overhead ratio)."""
-
-    def __init__(self, problem: PathProblem) -> None:
-        self.problem = problem
-        self.lower, self.upper = problem.lower, problem.upper
-        self.eval_time = 0.0
-
-    def __call__(self, X: np.ndarray) -> np.ndarray:
-        start = time.perf_counter()
-        out = self.problem(X)
-        self.eval_time += time.perf_counter() - start
-        return out
-
-    def guidance(self, X: np.ndarray, attract: float, repel: float) -> np.ndarray:
-        return self.problem.guidance(X, attract, repel)
+ALGORITHMS = ("ba", "deba", "cpfiba")
 
 
-def one_run(scenario_name: str, algorithm: str, seed: int) -> dict:
-    """One paper-budget run (N = 90, NC = 30, D = 20), measured."""
-    problem = PathProblem(load_scenario(scenario_name))
-    timed = TimedProblem(problem)
-    opt = make_optimizer(algorithm, population=90)
-    start = time.perf_counter()
-    res = opt.run(timed, Termination(max_iter=30), rng=np.random.default_rng(seed))
-    wall = time.perf_counter() - start
-    ev = problem.evaluate(res.x[None])
-    return {"scenario": scenario_name, "algorithm": algorithm, "seed": seed,
-            "feasible": bool(ev.feasible[0]), "J": float(ev.total[0]),
-            "length": float(ev.length[0]), "time_s": wall,
-            "convergence_time_s": convergence_time(res.history, res.history_time),
-            "eval_time_s": timed.eval_time, "evaluations": int(res.nfev)}
+def one_run(problem, algorithm: str, seed: int) -> dict:
+    """One paper-budget run, measured by the counting objective."""
+    def run(obj: CountingObjective, s: int) -> dict:
+        res = make_optimizer(algorithm, population=POPULATION).run(
+            obj, Termination(max_evals=PAPER_BUDGET), rng=np.random.default_rng(s))
+        return {"nit": res.nit}
+
+    rec = timed_run(CountingObjective(problem, PAPER_BUDGET), run, seed)
+    return {"algorithm": algorithm, **{k: rec[k] for k in ("seed", "feasible", "J", "path_length",
+                                                           "cpu_s", "eval_s", "field_s", "nfev")}}
 
 
 def table(rows: list[dict], geodesic: float | None) -> list[str]:
     """Markdown rows, one per algorithm."""
-    out = ["| algorithm | feasible | median J | best J | worst J | median length | length / geodesic"
-           " | median time (s) | median conv. time (s) | overhead ratio |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for alg in ("ba", "deba", "cpfiba"):
+    out = ["| algorithm | feasible | median J + ρ·V | best | worst | median length |"
+           " length / geodesic | CPU ms per run | objective | field | rest |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for alg in ALGORITHMS:
         r = [x for x in rows if x["algorithm"] == alg]
-        if not r:
-            continue
         J = np.array([x["J"] for x in r])
-        L = np.median([x["length"] for x in r])
+        L = np.median([x["path_length"] for x in r])
         ratio = f"{L / geodesic:.4f}" if geodesic else "–"
-        overhead = np.median([x["time_s"] / x["eval_time_s"] for x in r])
-        out.append(f"| {alg.upper()} | {sum(x['feasible'] for x in r)}/{len(r)} | {np.median(J):.3f}"
-                   f" | {J.min():.3f} | {J.max():.3f} | {L:.2f} | {ratio}"
-                   f" | {np.median([x['time_s'] for x in r]):.3f}"
-                   f" | {np.median([x['convergence_time_s'] for x in r]):.3f} | {overhead:.2f} |")
+        cpu, ev, fi = (1e3 * np.median([x[k] for x in r]) for k in ("cpu_s", "eval_s", "field_s"))
+        out.append(f"| {alg.upper()} | {sum(x['feasible'] for x in r)}/{len(r)} |"
+                   f" {np.median(J):.3f} | {J.min():.3f} | {J.max():.3f} | {L:.2f} | {ratio} |"
+                   f" {cpu:.1f} | {ev:.1f} | {fi:.1f} | {cpu - ev - fi:.1f} |")
     return out
 
 
 def main() -> None:
+    """Run, write bench/results/quality.md and quality.jsonl."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--scenarios", default="paper-2d,paper-3d")
-    parser.add_argument("--out", type=Path, default=Path("bench/results"))
     args = parser.parse_args()
-    lines = [f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python"
-             f" {platform.python_version()}, NumPy {np.__version__}; {time.strftime('%Y-%m-%d')};"
-             f" `python bench/quality.py --runs {args.runs}`; N = 90, NC = 30, D = 20, seeds"
-             f" 0..{args.runs - 1}", ""]
+    setup_process()
+    lines = [f"N = {POPULATION}, budget {PAPER_BUDGET} evaluations, D = 20, seeds"
+             f" 0..{args.runs - 1}; medians over the runs.", ""]
     all_rows = []
     for name in args.scenarios.split(","):
-        scn = load_scenario(name)
-        geodesic = scenario_geodesic(scn)
-        rows = [one_run(name, alg, seed) for alg in ("ba", "deba", "cpfiba")
-                for seed in range(args.runs)]
-        all_rows += rows
+        problem = build_problem(name)
+        geodesic = scenario_geodesic(problem.scenario)
+        # seed by seed, each algorithm in turn, so a slow spell of the machine hits all alike
+        rows = [one_run(problem, alg, seed) for seed in range(args.runs) for alg in ALGORITHMS]
+        all_rows += [{"scenario": name, **r} for r in rows]
         lines += [f"### {name}" + (f" (exact geodesic {geodesic:.3f})" if geodesic else ""), ""]
         lines += table(rows, geodesic)
         cp = [x["J"] for x in rows if x["algorithm"] == "cpfiba"]
         for other in ("ba", "deba"):
             o = [x["J"] for x in rows if x["algorithm"] == other]
-            p = ranksums(cp, o, alternative="less").pvalue
-            lines.append(f"\nWilcoxon rank-sum, CPFIBA J < {other.upper()} J: p = {p:.3g}")
+            p = mannwhitneyu(cp, o, alternative="less").pvalue
+            lines.append(f"\nMann–Whitney U, CPFIBA J < {other.upper()} J: p = {p:.3g}")
         lines.append("")
-    text = "\n".join(lines)
-    print(text)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "quality.md").write_text(text + "\n")
-    (args.out / "quality.jsonl").write_text("".join(json.dumps(r) + "\n" for r in all_rows))
+    write_result("quality", "\n".join(lines))
+    (RESULTS / "quality.jsonl").write_text("".join(json.dumps(r) + "\n" for r in all_rows))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,1 @@
+"""uavplan benchmarks: run from the repository root as `python -m bench.NAME` (see BENCHMARKS.md)."""

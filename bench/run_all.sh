@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Regenerate every table of BENCHMARKS.md into bench/results/ (each file starts with the machine,
+# date, commit and command that made it). Run from anywhere; takes hours in full.
+#
+#   bench/run_all.sh           # the full set, as BENCHMARKS.md reports it
+#   bench/run_all.sh --quick   # every benchmark in its smallest form (a few minutes): checks the
+#                              # harness works, the figures are not for quoting
+set -euo pipefail
+cd "$(dirname "$0")/.."
+quick=0
+[[ "${1:-}" == "--quick" ]] && quick=1
+
+run() { echo "+ $*" >&2; "$@"; }
+
+if (( quick )); then
+  run python -m bench.throughput --quick
+  run python -m bench.quality --runs 2
+  run python -m bench.peers --quick --out bench/results/peers-quick --no-create-venv
+else
+  run python -m bench.throughput --repeats 7
+  run python -m bench.quality --runs 30
+  run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 30 --budget paper \
+      --out bench/results/peers-paper
+  run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 10 --budget long \
+      --no-ompl --out bench/results/peers-long
+  run python -m bench.peers --scenario family --family-size 50 --runs 1 --budget paper \
+      --no-ompl --out bench/results/peers-family
+fi
+echo "results in bench/results/" >&2
