@@ -1,16 +1,47 @@
-"""Shared test helpers: run the real command line."""
+"""Shared test helpers: run the real command line, in a new process or in this one."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import subprocess
 import sys
 from pathlib import Path
 
 
-def run_cli(*args: str, cwd: str | Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run `python -m uavplan ARGS` as a user would; capture stdout and stderr."""
+def run_cli(*args: str, cwd: str | Path | None = None, timeout: float = 300,
+            env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run `python -m uavplan ARGS` as a user would; capture stdout and stderr.
+
+    For what only a real process shows: exit codes of a crash, everything a process writes on
+    stderr (warnings at import, messages at exit), workers, entry points, signals.
+    """
     return subprocess.run([sys.executable, "-m", "uavplan", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=timeout)
+                          text=True, cwd=cwd, timeout=timeout, env=env)
+
+
+def run_main(*args: str, cwd: str | Path | None = None) -> subprocess.CompletedProcess:
+    """Run the real entry point ``uavplan.cli.main(ARGS)`` in this process, as run_cli does in
+    a new one: the exit code it raises, and what it writes on stdout and stderr.
+
+    An exception other than SystemExit is a bug of the command line and propagates (with its
+    traceback) instead of being turned into exit code 1.
+    """
+    from uavplan.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    code: int | str | None = None
+    where = contextlib.chdir(cwd) if cwd is not None else contextlib.nullcontext()
+    with where, contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code
+        else:  # main() always ends with SystemExit
+            raise AssertionError(f"uavplan.cli.main{tuple(args)} returned without SystemExit")
+    returncode = code if isinstance(code, int) else (0 if code is None else 1)
+    return subprocess.CompletedProcess(["uavplan", *map(str, args)], returncode, out.getvalue(),
+                                       err.getvalue())
 
 
 def assert_user_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:

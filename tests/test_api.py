@@ -6,16 +6,22 @@ import json
 import stat
 
 import numpy as np
-from helpers import run_cli
+import pytest
+from helpers import run_main
 
 import uavplan
+from uavplan.experiment.records import RunRecord
 
 
+@pytest.mark.e2e
 def test_plan_api_matches_cli():
     plan = uavplan.plan("paper-2d", seed=5)
-    out = json.loads(run_cli("plan", "paper-2d", "--seed", "5", "--json").stdout)
+    proc = run_main("plan", "paper-2d", "--seed", "5", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
     assert plan.to_dict()["path"] == out["path"]
     assert plan.feasible is out["feasible"]
+    assert plan.algorithm == out["algorithm"] == "cpfiba"
 
 
 def test_problem_and_evaluate_api():
@@ -26,18 +32,34 @@ def test_problem_and_evaluate_api():
     ev = uavplan.evaluate(scn, problem.decode(X))
     np.testing.assert_array_equal(J, ev.objective)
     assert J.shape == (7,) and np.all(ev.objective >= ev.total)
+    # by name too, and one path (P, dim) as a batch of one
+    one = uavplan.evaluate("paper-3d", problem.decode(X)[3])
+    assert one.objective.shape == (1,) and one.objective[0] == J[3]
+
+
+def test_lazy_names_of_the_package():
+    from uavplan.model.problem import PathProblem
+    from uavplan.model.scenario import Scenario
+    from uavplan.planning.planner import Plan
+
+    assert (uavplan.PathProblem, uavplan.Plan, uavplan.Scenario) == (PathProblem, Plan, Scenario)
+    with pytest.raises(AttributeError):
+        uavplan.NoSuchThing  # noqa: B018
 
 
 def test_compare_api_writes_outputs(tmp_path):
     records = uavplan.compare("paper-2d", tmp_path, algorithms=("ba", "cpfiba"), runs=2,
                               population=10, iterations=2)
-    assert sorted((r["algorithm"], r["seed"]) for r in records) == [
+    assert all(isinstance(r, RunRecord) for r in records)
+    assert sorted((r.algorithm, r.seed) for r in records) == [
         ("ba", 0), ("ba", 1), ("cpfiba", 0), ("cpfiba", 1)]
+    assert all(r.evaluations == 10 * 3 for r in records)
     assert (tmp_path / "summary.md").exists()
 
 
+@pytest.mark.e2e
 def test_plan_report_flag_writes_a_readable_page(tmp_path):
-    proc = run_cli("plan", "paper-2d", "--out", tmp_path, "--report", "--iterations", "3")
+    proc = run_main("plan", "paper-2d", "--out", tmp_path, "--report", "--iterations", "3")
     assert proc.returncode in (0, 3), proc.stderr
     page = tmp_path / "report.html"
     assert page.stat().st_size > 100_000 and "plotly" in page.read_text()[:200_000].lower()

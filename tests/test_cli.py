@@ -1,4 +1,8 @@
-"""The command line as users meet it: info, evaluate, plan (JSON layout, files, exit codes)."""
+"""The command line as users meet it: info, evaluate, plan (JSON layout, files, exit codes).
+
+The commands run in this process (helpers.run_main); what only a real process shows (its exit
+code and everything on its stderr) is checked by launching `python -m uavplan` a few times.
+"""
 
 from __future__ import annotations
 
@@ -6,31 +10,50 @@ import json
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_cli
+from helpers import assert_user_error, run_cli, run_main
 
 from uavplan import __version__
-from uavplan.cost import VIOLATION_KINDS, CostModel
-from uavplan.scenario import load_scenario
-from uavplan.smoothing import smooth_path
+from uavplan.model.cost import VIOLATION_KINDS, CostModel
+from uavplan.model.scenario_file import load_scenario
+from uavplan.planning.smoothing import smooth_path
 
-PLAN_KEYS = {"scenario", "algorithm", "seed", "population", "iterations", "waypoints",
-             "evaluations", "time_s", "convergence_time_s", "feasible", "cost", "violations",
-             "path_length", "path", "smoothed", "history"}
+PLAN_KEYS = {"scenario", "scenario_file", "algorithm", "seed", "population", "iterations",
+             "waypoints", "evaluations", "time_s", "convergence_time_s", "feasible", "cost",
+             "violations", "path_length", "path", "smoothed", "history", "history_time",
+             "params"}
+
+e2e = pytest.mark.e2e
 
 
+@e2e
 def test_version():
-    proc = run_cli("--version")
+    proc = run_main("--version")
     assert proc.returncode == 0 and __version__ in proc.stdout
 
 
+@e2e
+def test_a_real_process_exits_with_the_documented_codes():
+    """`python -m uavplan`: 0 on success, 2 with exactly one stderr line on bad input, 3 when
+    no feasible path was found (stdout still the JSON of the best path)."""
+    proc = run_cli("--version")
+    assert proc.returncode == 0 and __version__ in proc.stdout and proc.stderr == ""
+    assert_user_error(run_cli("plan", "paper-2d", "--bogus"), "--bogus")
+    assert_user_error(run_cli("info", "paper-2e"), "paper-2e", "did you mean 'paper-2d'")
+    proc = run_cli("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
+                   "--population", "5", "--json")
+    assert proc.returncode == 3 and proc.stderr == ""
+    assert json.loads(proc.stdout)["feasible"] is False
+
+
+@e2e
 def test_info_reports_the_exact_geodesic():
-    proc = run_cli("info", "paper-2d", "--json")
+    proc = run_main("info", "paper-2d", "--json")
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout)
     assert info["dimension"] == 2 and info["threats"] == 10
     assert round(info["geodesic_length"], 3) == 132.318
     assert info["straight_length"] == pytest.approx(np.hypot(80, 100))
-    info3 = json.loads(run_cli("info", "paper-3d", "--json").stdout)
+    info3 = json.loads(run_main("info", "paper-3d", "--json").stdout)
     assert info3["geodesic_length"] is None and info3["dimension"] == 3
 
 
@@ -39,9 +62,10 @@ def write_csv(path, rows, header="x,y"):
     return path
 
 
+@e2e
 def test_evaluate_scores_a_path_file(tmp_path):
     f = write_csv(tmp_path / "p.csv", [(0, 0), (40, 20), (70, 40), (80, 100)])
-    proc = run_cli("evaluate", "paper-2d", "--path", f, "--json")
+    proc = run_main("evaluate", "paper-2d", "--path", f, "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     expect = CostModel(load_scenario("paper-2d")).evaluate(
@@ -49,14 +73,16 @@ def test_evaluate_scores_a_path_file(tmp_path):
     assert out["cost"] == pytest.approx(expect["cost"])
     assert set(out["violations"]) == set(VIOLATION_KINDS)
     assert out["feasible"] is expect["feasible"]
-    human = run_cli("evaluate", "paper-2d", "--path", f)
+    human = run_main("evaluate", "paper-2d", "--path", f)
     assert human.returncode == 0 and "cost J" in human.stdout
 
 
+@e2e
 def test_evaluate_smooth_reports_method(tmp_path):
-    plan = json.loads(run_cli("plan", "paper-2d", "--json", "--no-smooth").stdout)
+    plan = json.loads(run_main("plan", "paper-2d", "--json", "--no-smooth").stdout)
     f = write_csv(tmp_path / "best.csv", plan["path"])
-    out = json.loads(run_cli("evaluate", "paper-2d", "--path", f, "--json", "--smooth").stdout)
+    out = json.loads(run_main("evaluate", "paper-2d", "--path", f, "--json",
+                              "--smooth").stdout)
     assert out["feasible"] is True
     assert out["smoothed"]["feasible"] is True
     assert out["smoothed"]["method"].startswith("bspline")
@@ -70,23 +96,29 @@ def test_evaluate_smooth_reports_method(tmp_path):
     ([(0, 0, 1), (80, 100, 1)], "x,y,z", "header"),
     ([(0, "a"), (80, 100)], "x,y", "not a number"),
 ])
+@e2e
 def test_evaluate_rejects_bad_path_files(tmp_path, rows, header, fragment):
     f = write_csv(tmp_path / "bad.csv", rows, header)
-    assert_user_error(run_cli("evaluate", "paper-2d", "--path", f), str(f), fragment)
+    assert_user_error(run_main("evaluate", "paper-2d", "--path", f), str(f), fragment)
 
 
+@e2e
 def test_evaluate_missing_file():
-    assert_user_error(run_cli("evaluate", "paper-2d", "--path", "/nonexistent.csv"),
+    assert_user_error(run_main("evaluate", "paper-2d", "--path", "/nonexistent.csv"),
                       "/nonexistent.csv")
 
 
+@e2e
 def test_plan_json_layout_and_files(tmp_path):
-    proc = run_cli("plan", "paper-2d", "--json", "--out", tmp_path, "--seed", "3")
+    proc = run_main("plan", "paper-2d", "--json", "--out", tmp_path, "--seed", "3")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert PLAN_KEYS <= set(out)
     assert (out["algorithm"], out["seed"], out["population"], out["iterations"],
             out["waypoints"]) == ("cpfiba", 3, 90, 30, 20)
+    assert out["params"] == {"variant": "improved", "guidance_mode": "band"}
+    assert out["scenario_file"] == str(load_scenario("paper-2d").source)
+    assert len(out["history_time"]) == 31 and np.all(np.diff(out["history_time"]) >= 0)
     assert out["evaluations"] == 90 * 31 and len(out["history"]) == 31
     assert np.all(np.diff(out["history"]) <= 0)  # best-so-far never gets worse
     assert 0 <= out["convergence_time_s"] <= out["time_s"]
@@ -95,23 +127,26 @@ def test_plan_json_layout_and_files(tmp_path):
     saved = json.loads((tmp_path / "plan.json").read_text())
     assert saved["path"] == out["path"] and saved["cost"] == out["cost"]
     # path.csv is what `evaluate` reads, and scores the same.
-    again = json.loads(run_cli("evaluate", "paper-2d", "--path", tmp_path / "path.csv",
+    again = json.loads(run_main("evaluate", "paper-2d", "--path", tmp_path / "path.csv",
                                "--json").stdout)
     assert again["cost"]["total"] == pytest.approx(out["cost"]["total"], rel=1e-12)
     assert (tmp_path / "smoothed.csv").read_text().startswith("x,y\n")
     assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@e2e
 def test_plan_is_reproducible_from_the_seed():
-    a = json.loads(run_cli("plan", "paper-3d", "--json", "--iterations", "5").stdout)
-    b = json.loads(run_cli("plan", "paper-3d", "--json", "--iterations", "5").stdout)
+    a = json.loads(run_main("plan", "paper-3d", "--json", "--iterations", "5").stdout)
+    b = json.loads(run_main("plan", "paper-3d", "--json", "--iterations", "5").stdout)
     assert a["path"] == b["path"] and a["history"] == b["history"]
-    c = json.loads(run_cli("plan", "paper-3d", "--json", "--iterations", "5", "--seed", "1").stdout)
+    c = json.loads(run_main("plan", "paper-3d", "--json", "--iterations", "5", "--seed",
+                            "1").stdout)
     assert c["path"] != a["path"]
 
 
+@e2e
 def test_plan_exit_3_when_infeasible():
-    proc = run_cli("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
+    proc = run_main("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
                    "--population", "5", "--json")
     assert proc.returncode == 3
     out = json.loads(proc.stdout)
@@ -124,12 +159,13 @@ def test_plan_exit_3_when_infeasible():
     (["--iterations", "x"], "--iterations"),
     (["--bogus"], "--bogus"),
 ])
+@e2e
 def test_plan_rejects_bad_flags(args, fragment):
-    assert_user_error(run_cli("plan", "paper-2d", *args), fragment)
+    assert_user_error(run_main("plan", "paper-2d", *args), fragment)
 
 
 def test_smoothing_keeps_feasibility_or_falls_back():
-    from uavplan.planner import plan
+    from uavplan.planning.planner import plan
 
     scn = load_scenario("paper-2d")
     model = CostModel(scn)

@@ -15,9 +15,14 @@ from pathlib import Path
 import pytest
 
 from uavplan.cli import main
-from uavplan.experiment import RUN_COLUMNS, STORE_NAME, _cell, make_campaign, run_campaign
-from uavplan.planner import plan
-from uavplan.scenario import builtin_path, load_scenario
+from uavplan.experiment.campaign import make_campaign, run_campaign
+from uavplan.experiment.records import RUN_COLUMNS, RunRecord, _cell
+from uavplan.experiment.store import STORE_NAME
+from uavplan.model.scenario_file import builtin_path, load_scenario
+from uavplan.planning.planner import plan
+
+#: every test here runs `uavplan compare` (in this process or a new one), some with workers/Dask
+pytestmark = pytest.mark.e2e
 
 TINY = ["--algorithms", "ba,deba", "--population", "10", "--iterations", "3", "-q"]
 TIMING = {"time_s", "convergence_time_s"}
@@ -176,7 +181,11 @@ def test_changed_sources_resume_with_a_warning(campaign: Path, tmp_path: Path, c
 
 def test_bad_input_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
     for args, needle in ((["paper-2d", "--algorithms", "ba,nope"], "unknown algorithm 'nope'"),
-                         (["paper-2d", "--algorithms", "cpfiba:wild"], "unknown variant"),
+                         (["paper-2d", "--algorithms", "cpfiba:wild"],
+                          "cpfiba has no variant 'wild' (variants: improved, paper)"),
+                         (["paper-2d", "--algorithms", "ba:paper"],
+                          "ba has no variant 'paper' (variants: default)"),
+                         (["paper-2d", "--algorithms", "ba,BA"], "listed twice"),
                          (["no-such-scenario"], "no such scenario"),
                          ([], "missing SCENARIO")):
         code, _, err = run_cli(["compare", *args, "--out", str(tmp_path / "x")], capsys)
@@ -189,7 +198,7 @@ def test_bad_input_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
 
 
 def test_variant_labels_run_the_papers_cpfiba(tmp_path: Path, capsys) -> None:
-    code, _, _ = run_cli(["compare", "paper-2d", "--algorithms", "cpfiba,cpfiba:paper",
+    code, _, _ = run_cli(["compare", "paper-2d", "--algorithms", "cpfiba,CPFIBA:Paper",
                           "--population", "10", "--iterations", "3", "--runs", "1", "-q",
                           "--out", str(tmp_path)], capsys)
     assert code == 0
@@ -273,7 +282,9 @@ def test_killed_worker_then_kill_9_then_resume_loses_and_duplicates_nothing(
     rows = read_runs(out)
     assert len(rows) == SLOW_RUNS == stored_count(out)
     assert len({(r["algorithm"], r["seed"]) for r in rows}) == SLOW_RUNS
-    expected = [{k: _cell(r[k]) for k in RUN_COLUMNS if k not in TIMING} for r in reference]
+    assert all(isinstance(r, RunRecord) for r in reference)
+    expected = [{k: _cell(getattr(r, k)) for k in RUN_COLUMNS if k not in TIMING}
+                for r in reference]
     assert untimed(rows) == untimed(expected)
 
 

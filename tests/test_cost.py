@@ -3,22 +3,20 @@
 from __future__ import annotations
 
 import math
+import platform
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavplan.cost import (
-    MIN_THREAT_DISTANCE,
-    VIOLATION_KINDS,
-    CostModel,
-    segment_distance,
-    segment_offsets,
-)
 from uavplan.heap import retain_freed_memory
-from uavplan.problem import PathProblem
-from uavplan.scenario import load_scenario, parse_scenario
+from uavplan.model.cost import MIN_THREAT_DISTANCE, VIOLATION_KINDS, CostModel
+from uavplan.model.geometry import segment_distance, segment_offsets
+from uavplan.model.problem import PathProblem
+from uavplan.model.scenario_file import load_scenario, parse_scenario
+
+GLIBC = platform.libc_ver()[0] == "glibc"
 
 TWO_D = {"start": [0, 0], "goal": [10, 0], "area": [[-5, 15], [-10, 10]],
          "threat": [{"center": [5, 5], "radius": 1, "factor": 2},
@@ -119,6 +117,22 @@ def test_3d_violations_each_kind():
     # Leaving the area by 7 m in y at one waypoint.
     p = np.array([[[0, 0, 40], [50, 57, 40], [100, 0, 20]]], dtype=float)
     assert model.evaluate(p).violations["area"][0] == pytest.approx(7.0)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "src/uavplan/model/cost.py:305 CostModel.turn takes the heading change at a waypoint"
+    " between its two adjacent legs; a zero-length leg (a repeated waypoint) gives"
+    " atan2(0, 0) = 0 on both sides, so repeating the waypoint of a sharp turn hides the"
+    " turn violation (76 -> 0 here) and the path passes as feasible"))
+def test_a_repeated_waypoint_does_not_hide_a_sharp_turn():
+    scn = parse_scenario({"start": [0, 0], "goal": [0, 10], "area": [[-10, 60], [-10, 20]],
+                          "constraints": {"min_turn_radius": 10}})
+    model = CostModel(scn)
+    u_turn = model.evaluate(np.array([[[0, 0], [50, 0], [0, 10]]], dtype=float))
+    assert u_turn.violations["turn"][0] > 70 and not u_turn.feasible[0]
+    repeated = model.evaluate(np.array([[[0, 0], [50, 0], [50, 0], [0, 10]]], dtype=float))
+    assert repeated.violations["turn"][0] >= u_turn.violations["turn"][0]
+    assert not repeated.feasible[0]
 
 
 def test_clearance_checks_between_waypoints():
@@ -257,6 +271,8 @@ def test_threat_clamp_is_the_documented_minimum_distance():
     assert threat == pytest.approx(want, rel=1e-9)
 
 
+@pytest.mark.skipif(not GLIBC, reason="uavplan.heap tunes glibc's malloc; this libc is"
+                    f" {platform.libc_ver()[0] or 'unknown'}")
 def test_batch_evaluation_does_not_page_fault_after_warm_up():
     """Freed batch temporaries stay mapped (uavplan.heap): evaluating again costs no page faults."""
     resource = pytest.importorskip("resource")

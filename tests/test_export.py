@@ -12,15 +12,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uavplan import dem, geo
 from uavplan.errors import UserError
-from uavplan.export import FILENAMES, export_mission, thin_path, write_qgc_plan
+from uavplan.export import (
+    FILENAMES,
+    ExportOptions,
+    Route,
+    export_route,
+    parse_formats,
+    thin_path,
+    write_qgc_plan,
+)
+from uavplan.export.mission import mission_origin
+from uavplan.model import dem
+from uavplan.model import wgs84 as geo
+from uavplan.model.scenario_file import load_scenario
 
 ORIGIN = (36.60, -84.25)
 HOME_ALT = 380.0
 POINTS = np.array([[0.0, 0.0, 400.0], [500.0, 200.0, 450.5], [1500.0, 800.0, 512.25],
                    [2200.0, 650.0, 480.0], [3000.0, 1000.0, 420.0]])
-THREATS = [((1000.0, 500.0), 200.0), ((2000.0, -300.0, 450.0), 150.0)]
+THREATS = ((1000.0, 500.0), 200.0), ((2000.0, -300.0, 450.0), 150.0)
+ROUTE = Route(POINTS, ORIGIN, HOME_ALT, THREATS)
+BARE = Route(POINTS, ORIGIN, HOME_ALT)  # no threats
 
 
 def _expected_geo() -> tuple[np.ndarray, np.ndarray]:
@@ -33,8 +46,7 @@ def _expected_geo() -> tuple[np.ndarray, np.ndarray]:
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """All four formats of POINTS, relative altitudes."""
     out = tmp_path_factory.mktemp("mission")
-    return export_mission(out, POINTS, ORIGIN, "plan,waypoints,geojson,kml", home_alt=HOME_ALT,
-                          threats=THREATS)
+    return export_route(out, ROUTE, ExportOptions(formats="plan,waypoints,geojson,kml"))
 
 
 def _is_num(v: object) -> bool:
@@ -83,8 +95,7 @@ def _check_plan_schema(doc: dict) -> None:
 def test_qgc_plan_matches_documented_schema(tmp_path: Path, mode: str, frame: int,
                                             qgc_mode: int) -> None:
     """Schema, takeoff first / waypoints / land last, altitudes in the chosen frame."""
-    path = write_qgc_plan(tmp_path / "m.plan", POINTS, ORIGIN, home_alt=HOME_ALT,
-                          altitude_mode=mode)
+    path = write_qgc_plan(tmp_path / "m.plan", BARE, ExportOptions(altitude_mode=mode))
     doc = json.loads(path.read_text())
     _check_plan_schema(doc)
     m = doc["mission"]
@@ -102,15 +113,34 @@ def test_qgc_plan_matches_documented_schema(tmp_path: Path, mode: str, frame: in
 
 
 def test_qgc_plan_is_deterministic_and_can_fence_threats(tmp_path: Path) -> None:
-    """Same input, same bytes; threats as exclusion circles on request."""
-    a = write_qgc_plan(tmp_path / "a.plan", POINTS, ORIGIN, home_alt=HOME_ALT, threats=THREATS,
-                       fence_threats=True)
-    b = write_qgc_plan(tmp_path / "b.plan", POINTS, ORIGIN, home_alt=HOME_ALT, threats=THREATS,
-                       fence_threats=True)
+    """Same input, same bytes; threats as exclusion circles on request (fence=True) only."""
+    fence = ExportOptions(fence=True)
+    a = write_qgc_plan(tmp_path / "a.plan", ROUTE, fence)
+    b = write_qgc_plan(tmp_path / "b.plan", ROUTE, fence)
     assert a.read_bytes() == b.read_bytes()
     doc = json.loads(a.read_text())
     _check_plan_schema(doc)
     assert [c["circle"]["radius"] for c in doc["geoFence"]["circles"]] == [200.0, 150.0]
+    lat, lon, _ = geo.local_to_geodetic(np.array([1000.0, 2000.0]), np.array([500.0, -300.0]),
+                                        0.0, ORIGIN)
+    assert [c["circle"]["center"] for c in doc["geoFence"]["circles"]] == [
+        [round(float(la), 7), round(float(lo), 7)] for la, lo in zip(lat, lon, strict=True)]
+    unfenced = json.loads(write_qgc_plan(tmp_path / "c.plan", ROUTE, ExportOptions()).read_text())
+    _check_plan_schema(unfenced)
+    assert unfenced["geoFence"]["circles"] == []  # threats alone do not fence
+    assert unfenced["mission"] == doc["mission"]
+
+
+def test_qgc_plan_carries_vehicle_firmware_and_speeds(tmp_path: Path) -> None:
+    """The options' firmware, vehicle and speeds are QGC's MAV_AUTOPILOT / MAV_TYPE codes."""
+    options = ExportOptions(firmware="ardupilot", vehicle="fixedwing", cruise_speed=22.5,
+                            hover_speed=3.0)
+    m = json.loads(write_qgc_plan(tmp_path / "m.plan", BARE, options).read_text())["mission"]
+    assert (m["firmwareType"], m["vehicleType"], m["cruiseSpeed"], m["hoverSpeed"]) == (
+        3, 1, 22.5, 3.0)
+    default = json.loads(write_qgc_plan(tmp_path / "d.plan", BARE,
+                                        ExportOptions()).read_text())["mission"]
+    assert (default["firmwareType"], default["vehicleType"]) == (12, 2)  # PX4 multirotor
 
 
 _MAVSDK_IMPORT = r"""
@@ -142,8 +172,8 @@ def _free_udp_port() -> int:
 def test_qgc_plan_imports_in_mavsdk(tmp_path: Path, mode: str) -> None:
     """MAVSDK's mission_raw QGC importer (a GCS and an autopilot over loopback UDP) reads it."""
     pytest.importorskip("mavsdk")
-    path = write_qgc_plan(tmp_path / "m.plan", POINTS, ORIGIN, home_alt=HOME_ALT,
-                          altitude_mode=mode, threats=THREATS, fence_threats=True)
+    path = write_qgc_plan(tmp_path / "m.plan", ROUTE, ExportOptions(altitude_mode=mode,
+                                                                     fence=True))
     run = subprocess.run([sys.executable, "-c", _MAVSDK_IMPORT, str(path),
                           str(_free_udp_port())], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr[-2000:]
@@ -239,39 +269,55 @@ def test_kml_is_valid_kml22(files: dict[str, Path]) -> None:
 
 def test_export_writes_only_the_chosen_formats(tmp_path: Path) -> None:
     """A subset writes exactly those files under their fixed names."""
-    written = export_mission(tmp_path / "out", POINTS, ORIGIN, ["kml", "plan"],
-                             home_alt=HOME_ALT)
+    written = export_route(tmp_path / "out", BARE, ExportOptions(formats=["kml", "plan"]))
     assert written == {"plan": tmp_path / "out" / "mission.plan",
                        "kml": tmp_path / "out" / "path.kml"}
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["mission.plan", "path.kml"]
     assert set(FILENAMES.values()) == {"mission.plan", "mission.waypoints", "path.geojson",
                                        "path.kml"}
+    assert list(written) == ["plan", "kml"]  # canonical order, whatever order was asked
+    assert parse_formats(" KML, plan,plan ") == ("plan", "kml")
 
 
 def test_export_is_deterministic(tmp_path: Path) -> None:
     """Two exports of the same path are byte-identical in every format."""
-    a = export_mission(tmp_path / "a", POINTS, ORIGIN, FILENAMES, home_alt=HOME_ALT,
-                       threats=THREATS)
-    b = export_mission(tmp_path / "b", POINTS, ORIGIN, FILENAMES, home_alt=HOME_ALT,
-                       threats=THREATS)
+    a = export_route(tmp_path / "a", ROUTE, ExportOptions(formats=FILENAMES, fence=True))
+    b = export_route(tmp_path / "b", ROUTE, ExportOptions(formats=FILENAMES, fence=True))
     assert all(a[f].read_bytes() == b[f].read_bytes() for f in FILENAMES)
 
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"formats": "plan,shp"}, "unknown export format.*shp"),
-    ({"origin": None}, "needs an origin"),
-    ({"origin": (95.0, 0.0)}, "not a WGS84"),
+    ({"formats": ""}, r"unknown export format.*\(none given\)"),
+    ({"origin": (95.0, 0.0)}, "must be a WGS84 latitude"),
+    ({"origin": (36.6, 181.0)}, "must be a WGS84 latitude"),
     ({"points": POINTS[:1]}, r"\(M, 3\) path"),
-    ({"altitude_mode": "terrain"}, "altitude mode"),
+    ({"points": POINTS[:, :2]}, r"\(M, 3\) path"),
+    ({"points": np.where(POINTS == 450.5, np.nan, POINTS)}, r"finite \(M, 3\) path"),
+    ({"home_alt": float("inf")}, "home altitude"),
+    ({"altitude_mode": "terrain"}, "--altitude-mode"),
+    ({"firmware": "betaflight"}, "--firmware"),
+    ({"tolerance": -1.0}, "--tolerance"),
 ])
 def test_bad_export_input_is_a_user_error(tmp_path: Path, kwargs: dict, match: str) -> None:
-    """Unknown formats, a missing origin, bad points or mode raise UserError, write nothing."""
-    args = {"formats": "plan,waypoints", "origin": ORIGIN, "points": POINTS,
-            "altitude_mode": "relative"} | kwargs
+    """Unknown formats, a bad origin, bad points or options raise UserError, write nothing."""
+    route_args = {"points": POINTS, "origin": ORIGIN, "home_alt": HOME_ALT}
+    option_args = {"formats": "plan,waypoints", "altitude_mode": "relative"}
+    for key, value in kwargs.items():
+        (route_args if key in route_args else option_args)[key] = value
     with pytest.raises(UserError, match=match):
-        export_mission(tmp_path / "x", args["points"], args["origin"], args["formats"],
-                       home_alt=HOME_ALT, altitude_mode=args["altitude_mode"])
-    assert not (tmp_path / "x" / "mission.waypoints").exists()
+        export_route(tmp_path / "x", Route(**route_args), ExportOptions(**option_args))
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_scenario_without_origin_needs_one_for_export() -> None:
+    """paper-2d has no WGS84 origin: export asks for one (in the scenario or --origin)."""
+    scn = load_scenario("paper-2d")
+    with pytest.raises(UserError, match="paper-2d: geographic export needs a WGS84 origin"):
+        mission_origin(scn, ExportOptions())
+    assert mission_origin(scn, ExportOptions(origin=(45.5, 7.1))) == (45.5, 7.1)
+    jb = load_scenario("jacksboro")
+    assert mission_origin(jb, ExportOptions()) == jb.origin
 
 
 def test_terrain_following_path_over_jacksboro_exports_safely(tmp_path: Path) -> None:
@@ -286,8 +332,8 @@ def test_terrain_following_path_over_jacksboro_exports_safely(tmp_path: Path) ->
     idx = thin_path(dense, 10.0, vertical_tolerance=2.0)
     pts = dense[idx]
     home = float(terrain.height(x[0], y[0]))
-    written = export_mission(tmp_path, pts, ORIGIN, "waypoints,plan", home_alt=home,
-                             altitude_mode="amsl")
+    written = export_route(tmp_path, Route(pts, ORIGIN, home),
+                           ExportOptions(formats="waypoints,plan", altitude_mode="amsl"))
     loader = mavwp.MAVWPLoader()
     loader.load(str(written["waypoints"]))
     wps = [loader.wp(k) for k in range(2, loader.count() - 1)]  # the NAV_WAYPOINT items

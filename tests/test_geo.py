@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from pyproj import Transformer
 
-from uavplan import geo
+from uavplan.errors import UserError
+from uavplan.model import wgs84 as geo
 
 ORIGINS = [(36.5896, -84.2458), (-33.87, 151.21), (0.0, 0.0), (78.2, 15.6), (51.5, -179.99)]
 
@@ -72,3 +73,24 @@ def test_local_frame_differs_from_enu_only_by_curvature() -> None:
     e, n, u = geo.geodetic_to_enu(lat, lon, h, o)
     assert e[0] == pytest.approx(5000.0, abs=1e-6)
     assert u[0] == pytest.approx(-5000.0**2 / (2 * 6.38e6), rel=0.01)
+
+
+def test_check_origin_accepts_wgs84_degrees_and_names_the_source() -> None:
+    """(lat, lon) in (−90, 90) × [−180, 180] as floats; anything else a UserError naming where."""
+    assert geo.check_origin(36, "-84.25") == (36.0, -84.25)
+    assert geo.check_origin(-89.9, 180) == (-89.9, 180.0)
+    for lat, lon in ((90, 0), (-90, 0), (0, 180.5), (0, -181), (float("nan"), 0), ("x", 0),
+                     (None, 0), (0, float("inf"))):
+        with pytest.raises(UserError, match=r"^scenario origin: must be a WGS84 latitude"):
+            geo.check_origin(lat, lon, "scenario origin")
+
+
+def test_parse_origin_reads_lat_comma_lon() -> None:
+    assert geo.parse_origin("36.6,-84.25") == (36.6, -84.25)
+    assert geo.parse_origin(" 45.5 , 7.1 ") == (45.5, 7.1)
+    for text in ("36.6", "1,2,3", "north,east", ""):
+        with pytest.raises(UserError, match=r"^--origin: expected LAT,LON in degrees"):
+            geo.parse_origin(text)
+    with pytest.raises(UserError, match=r"^--origin: must be a WGS84 latitude"):
+        geo.parse_origin("95,2")
+    assert "--origin LAT,LON" in geo.NEEDS_ORIGIN and "origin = [lat, lon]" in geo.NEEDS_ORIGIN

@@ -13,7 +13,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from uavplan.errors import UserError
-from uavplan.geodesic import Geodesic, shortest_length, shortest_path
+from uavplan.model.geodesic import Geodesic, shortest_length, shortest_path
 
 PAPER_CENTERS = np.array(
     [(10, 50), (30, 80), (90, 80), (20, 20), (50, 55), (65, 38), (60, 80), (30, 42), (60, 10),

@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uavplan.problem import PathProblem
-from uavplan.scenario import load_scenario, parse_scenario
+from uavplan.model.guidance import PotentialField
+from uavplan.model.problem import PathProblem
+from uavplan.model.scenario_file import load_scenario, parse_scenario
 
 EPS, SIGMA = 0.2, 0.2
 
@@ -82,7 +83,20 @@ def test_band_field_lifts_3d_paths_out_of_the_ground():
     assert before > 0 and problem.evaluate(Y).violations["clearance"][0] < 0.5 * before
 
 
-def test_unknown_mode_is_rejected():
-    problem = PathProblem(load_scenario("paper-2d"), guidance_mode="magnetic")
-    with pytest.raises(ValueError, match="guidance mode"):
-        problem.guidance(np.zeros((1, problem.dims)), 0.2, 0.2)
+def test_unknown_mode_is_rejected_when_the_field_is_built():
+    with pytest.raises(ValueError, match="guidance mode must be one of"):
+        PathProblem(load_scenario("paper-2d"), guidance_mode="magnetic")
+    problem = PathProblem(load_scenario("paper-2d"))
+    with pytest.raises(ValueError, match="'magnetic'"):
+        PotentialField(problem.encoding, problem.cost, "magnetic")
+
+
+@pytest.mark.parametrize("mode", ["band", "paper"])
+def test_the_problem_guidance_is_its_potential_field(mode):
+    """PathProblem.guidance is PotentialField(encoding, cost, mode) called on the population."""
+    problem = PathProblem(load_scenario("paper-3d"), guidance_mode=mode)
+    field = PotentialField(problem.encoding, problem.cost, mode)
+    X = np.random.default_rng(2).uniform(problem.lower, problem.upper, (9, problem.dims))
+    np.testing.assert_array_equal(problem.guidance(X, 0.8, 1.0), field(X, 0.8, 1.0))
+    np.testing.assert_array_equal(field(X[4], 0.8, 1.0), field(X, 0.8, 1.0)[4:5])  # one row
+    assert field.mode == mode and problem.field.mode == mode

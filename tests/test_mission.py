@@ -8,18 +8,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_cli
+from helpers import assert_user_error, run_main
 
-from uavplan.geo import geodetic_to_local
-from uavplan.scenario import builtin_path, load_scenario
+from uavplan.model.scenario_file import builtin_path, load_scenario
+from uavplan.model.wgs84 import geodetic_to_local
 
 pytest.importorskip("rasterio")
+
+#: every test plans or exports through the real command line (in this process)
+pytestmark = pytest.mark.e2e
 
 
 @pytest.fixture(scope="module")
 def jacksboro_plan(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("jb")
-    proc = run_cli("plan", "jacksboro", "--out", out, "--export", "plan,waypoints,geojson,kml")
+    proc = run_main("plan", "jacksboro", "--out", out, "--export", "plan,waypoints,geojson,kml")
     assert proc.returncode == 0, proc.stderr
     assert "exported" in proc.stdout
     return out
@@ -64,10 +67,14 @@ def test_jacksboro_geojson_and_plan_are_valid(jacksboro_plan):
     plan = json.loads((jacksboro_plan / "mission.plan").read_text())
     assert plan["fileType"] == "Plan" and plan["mission"]["version"] == 2
     assert plan["mission"]["items"][0]["command"] == 22
+    # the threats are drawn in the GeoJSON, but fence the .plan only on request
+    threats = [f for f in obj["features"] if f["properties"]["kind"] == "threat"]
+    assert len(threats) == len(load_scenario("jacksboro").threats) > 0
+    assert plan["geoFence"]["circles"] == []
 
 
 def test_export_command_matches_plan_export(jacksboro_plan, tmp_path):
-    proc = run_cli("export", jacksboro_plan / "plan.json", "--format", "waypoints,kml",
+    proc = run_main("export", jacksboro_plan / "plan.json", "--format", "waypoints,kml",
                    "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "mission.waypoints").read_text() == (
@@ -77,7 +84,7 @@ def test_export_command_matches_plan_export(jacksboro_plan, tmp_path):
 
 def test_plan_on_a_geotiff_scenario(tmp_path):
     """The same DEM written as a GeoTIFF, read back through rasterio by a scenario file."""
-    from uavplan import dem
+    from uavplan.model import dem
 
     dem.write_geotiff(tmp_path / "jacksboro.tif", dem.load_matplotlib_jacksboro())
     text = builtin_path("jacksboro").read_text().replace('"matplotlib:jacksboro"',
@@ -88,27 +95,27 @@ def test_plan_on_a_geotiff_scenario(tmp_path):
     x = np.linspace(-7000, 9000, 50)
     y = np.linspace(-6000, 11000, 50)
     np.testing.assert_allclose(tif.ground.height(x, y), builtin.ground.height(x, y), atol=1e-6)
-    proc = run_cli("plan", tmp_path / "jb.toml", "--json", "--iterations", "10")
+    proc = run_main("plan", tmp_path / "jb.toml", "--json", "--iterations", "10")
     assert proc.returncode in (0, 3), proc.stderr
     assert json.loads(proc.stdout)["scenario"] == "jacksboro"
 
 
 def test_export_errors(tmp_path, jacksboro_plan):
-    assert_user_error(run_cli("plan", "paper-2d", "--out", tmp_path, "--export", "kml"),
+    assert_user_error(run_main("plan", "paper-2d", "--out", tmp_path, "--export", "kml"),
                       "origin", "--origin")
-    assert_user_error(run_cli("plan", "paper-2d", "--export", "kml", "--origin", "1,2"),
+    assert_user_error(run_main("plan", "paper-2d", "--export", "kml", "--origin", "1,2"),
                       "--export", "--out")
-    assert_user_error(run_cli("export", jacksboro_plan / "plan.json", "--format", "gpx"),
+    assert_user_error(run_main("export", jacksboro_plan / "plan.json", "--format", "gpx"),
                       "unknown export format", "gpx")
-    assert_user_error(run_cli("plan", "paper-2d", "--out", tmp_path, "--export", "kml",
+    assert_user_error(run_main("plan", "paper-2d", "--out", tmp_path, "--export", "kml",
                               "--origin", "95,2"), "--origin", "latitude")
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    assert_user_error(run_cli("export", bad, "--format", "kml"), str(bad), "malformed JSON")
+    assert_user_error(run_main("export", bad, "--format", "kml"), str(bad), "malformed JSON")
 
 
 def test_2d_export_with_origin_flies_at_altitude(tmp_path):
-    proc = run_cli("plan", "paper-2d", "--out", tmp_path, "--export", "waypoints",
+    proc = run_main("plan", "paper-2d", "--out", tmp_path, "--export", "waypoints",
                    "--origin", "45.5,7.1", "--altitude", "60")
     assert proc.returncode == 0, proc.stderr
     rows = [r.split("\t") for r in (tmp_path / "mission.waypoints").read_text().splitlines()[1:]]

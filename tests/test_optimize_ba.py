@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uavplan.optimize import BA, Termination
-from uavplan.optimize.benchmarks import Rastrigin, Sphere
+from uavplan.optimize.testfunctions import Rastrigin, Sphere
 
 
 def started(opt: BA, problem, seed: int = 0) -> BA:

@@ -9,15 +9,15 @@ import pytest
 
 from uavplan.errors import UserError
 from uavplan.optimize import (
-    ALGORITHMS,
     ParameterError,
     Termination,
+    algorithms,
     make_optimizer,
 )
-from uavplan.optimize.benchmarks import Rastrigin, Sphere
 from uavplan.optimize.bounds import clip, reflect
+from uavplan.optimize.testfunctions import Rastrigin, Sphere
 
-NAMES = sorted(ALGORITHMS)
+NAMES = sorted(algorithms())
 
 
 class Recording:
@@ -50,7 +50,7 @@ def rng(seed: int = 0) -> np.random.Generator:
 
 
 def test_registry_names_and_factory() -> None:
-    assert set(ALGORITHMS) >= {"ba"}
+    assert set(algorithms()) >= {"ba", "deba", "cpfiba"}
     opt = make_optimizer("BA", population=12)
     assert opt.population == 12 and opt.name == "ba"
     with pytest.raises(UserError, match="unknown algorithm"):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from uavplan.optimize import Termination, make_optimizer
-from uavplan.optimize.benchmarks import Rastrigin, Sphere
+from uavplan.optimize.testfunctions import Rastrigin, Sphere
 
 SEEDS = range(5)
 #: largest allowed median of final best / best of the initial population

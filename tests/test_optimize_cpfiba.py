@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from uavplan.optimize import CPFIBA, ParameterError, Termination
-from uavplan.optimize.benchmarks import Rastrigin, Sphere
 from uavplan.optimize.cpfiba import PAPER_VARIANT
+from uavplan.optimize.testfunctions import Rastrigin, Sphere
 
 
 class Guided(Sphere):

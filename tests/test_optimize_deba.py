@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from uavplan.optimize import DEBA, ParameterError
-from uavplan.optimize.benchmarks import Sphere
 from uavplan.optimize.operators import binomial_crossover, de_mutation, distinct_indices
+from uavplan.optimize.testfunctions import Sphere
 
 
 def started(opt: DEBA, problem, seed: int = 0) -> DEBA:

@@ -1,4 +1,5 @@
-"""The peer benchmark harness (bench/peers.py): quick smoke run, same objective and budget."""
+"""The peer benchmark harness (python -m bench.peers): quick smoke run, same objective and
+budget; and bench.cpfiba_settings."""
 
 from __future__ import annotations
 
@@ -12,11 +13,17 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"
-sys.path.insert(0, str(BENCH))
+if str(REPO) not in sys.path:  # the bench package lives at the repository root
+    sys.path.insert(0, str(REPO))
 
-from peers_methods import METHODS  # noqa: E402
-from peers_objective import CountingObjective, build_problem, fingerprint  # noqa: E402
-
+from bench.harness import (  # noqa: E402
+    PAPER_BUDGET,
+    POPULATION,
+    CountingObjective,
+    build_problem,
+    fingerprint,
+)
+from bench.peers_methods import METHODS  # noqa: E402
 from uavplan.optimize import Termination, make_optimizer  # noqa: E402
 
 SMOKE_BUDGET = 900
@@ -27,7 +34,7 @@ VENV = BENCH / ".venv-mealpy"
 def smoke(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """One --quick run of the harness (small budget); mealpy only if its venv already exists."""
     out = tmp_path_factory.mktemp("peers")
-    cmd = [sys.executable, str(BENCH / "peers.py"), "--quick", "--runs", "1",
+    cmd = [sys.executable, "-m", "bench.peers", "--quick", "--runs", "1",
            "--budget", str(SMOKE_BUDGET),
            "--out", str(out), "--no-create-venv", "--venv", str(VENV)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
@@ -51,6 +58,7 @@ def table_rows(markdown: str, header_start: str) -> list[list[str]]:
     return rows
 
 
+@pytest.mark.e2e  # runs the bench harness as a command line
 def test_quick_mode_runs_and_tables_parse(smoke: dict) -> None:
     proc = smoke["proc"]
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -74,6 +82,7 @@ def test_quick_mode_runs_and_tables_parse(smoke: dict) -> None:
         assert {r[1] for r in ompl} >= {"RRTstar", "InformedRRTstar"}
 
 
+@pytest.mark.e2e  # runs the bench harness as a command line
 def test_all_methods_share_objective_and_budget(smoke: dict) -> None:
     runs = [r for r in smoke["runs"] if "error" not in r]
     assert {r["method"] for r in runs} >= {"scipy-de", "niapy-ba"}
@@ -102,10 +111,12 @@ def test_counting_wrapper_ignores_evaluations_past_the_budget() -> None:
     assert times == sorted(times) and [row[1] for row in obj.trace][-1] <= 10
 
 
+@pytest.mark.e2e  # runs the bench harness as a command line
 def test_cpfiba_settings_reports_each_setting_against_the_first() -> None:
-    """bench/cpfiba_settings.py: one quality line and one time line per setting, the first the
-    baseline (p 1.00, ratio 1.000), and the median J it prints is the one a direct run gives."""
-    cmd = [sys.executable, str(BENCH / "cpfiba_settings.py"), "--runs", "3", "--rounds", "1",
+    """bench.cpfiba_settings: one quality line and one time line per setting, the first the
+    baseline (p 1.00, ratio 1.000), and the median J it prints is the one a direct run gives
+    (at the paper budget N·(NC + 1) = 2 790)."""
+    cmd = [sys.executable, "-m", "bench.cpfiba_settings", "--runs", "3", "--rounds", "1",
            "{}", '{"push_every": 1}']
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
@@ -115,7 +126,8 @@ def test_cpfiba_settings_reports_each_setting_against_the_first() -> None:
     assert lines[1].startswith('paper-2d {"push_every": 1}: feasible ')
     assert lines[2].endswith("(1.000 x the first)") and "ms per run" in lines[3]
     problem = build_problem("paper-2d", 20)
-    J = [make_optimizer("cpfiba", population=90).run(problem, Termination(max_evals=2700),
-                                                     rng=np.random.default_rng(s)).fun
+    assert PAPER_BUDGET == 2790
+    J = [make_optimizer("cpfiba", population=POPULATION).run(
+        problem, Termination(max_evals=PAPER_BUDGET), rng=np.random.default_rng(s)).fun
          for s in range(3)]
     assert f"median J {np.median(J):.3f} " in lines[0]

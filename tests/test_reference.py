@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from uavplan.cli import main
-from uavplan.cost import CostModel
-from uavplan.geodesic import shortest_length
-from uavplan.reference import set_reference_cost_text
-from uavplan.scenario import builtin_path, load_scenario
+from uavplan.experiment.reference import set_reference_cost_text
+from uavplan.model.cost import CostModel
+from uavplan.model.geodesic import shortest_length
+from uavplan.model.scenario_file import builtin_path, load_scenario
 
 QUICK = ["--restarts", "1", "--evals", "1500"]
 
@@ -35,6 +35,7 @@ def geodesic_bound(name: str) -> float:
     return (c.k1 + (1 - c.k1 - c.k2) * c.fuel_per_length) * length
 
 
+@pytest.mark.e2e
 def test_reference_is_feasible_above_the_geodesic_bound(capsys) -> None:
     code, out, _ = run_cli(["reference", "paper-2d", *QUICK, "--json"], capsys)
     assert code == 0
@@ -58,6 +59,7 @@ def test_shipped_reference_costs_are_feasible_values_above_the_bound() -> None:
     assert load_scenario("paper-3d").reference_cost is not None
 
 
+@pytest.mark.e2e
 def test_write_inserts_then_replaces_one_line_only(tmp_path: Path, capsys) -> None:
     original = builtin_path("paper-2d").read_text(encoding="utf-8")
     lines = [ln for ln in original.splitlines(keepends=True) if
@@ -92,6 +94,7 @@ def test_text_edit_keeps_toml_structure() -> None:
     assert set_reference_cost_text(crlf, "4.0") == 'reference_cost = 4.0\r\nname = "x"\r\n'
 
 
+@pytest.mark.e2e
 def test_bad_write_file_is_one_line_exit_2(tmp_path: Path, capsys) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("name = \n", encoding="utf-8")

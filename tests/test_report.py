@@ -10,29 +10,33 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import run_main
 from PIL import Image
 
-from uavplan.cli import main
-from uavplan.optimize import ALGORITHMS
-from uavplan.report import MAX_GRID, terrain_grid, vertical_scale
-from uavplan.scenario import load_scenario
+from uavplan.experiment.campaign import load_campaign
+from uavplan.experiment.outputs import CampaignResults
+from uavplan.model.scenario_file import load_scenario
+from uavplan.optimize import algorithms
+from uavplan.planning.planfile import read_plan
+from uavplan.planning.planner import plan as make_plan
+from uavplan.viz.figures import MAX_GRID, terrain_grid, vertical_scale
+from uavplan.viz.report import campaign_report, plan_report
 
-ALGORITHM = next(a for a in ("cpfiba", "deba", "ba") if a in ALGORITHMS)
+ALGORITHM = next(a for a in ("cpfiba", "deba", "ba") if a in algorithms())
 LIMIT = 10_000_000  # bytes: the page must stay under about 10 MB
 ALGOS = ("ba", "deba", "cpfiba")
+e2e = pytest.mark.e2e
 
 
-def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+def run_cli(*args: str) -> tuple[int, str, str]:
     """Run the real entry point in-process: exit code, stdout, stderr."""
-    with pytest.raises(SystemExit) as done:
-        main(list(args))
-    out = capsys.readouterr()
-    return int(done.value.code or 0), out.out, out.err
+    proc = run_main(*args)
+    return proc.returncode, proc.stdout, proc.stderr
 
 
-def quick_plan(capsys: pytest.CaptureFixture[str], scenario: str, folder: Path) -> Path:
+def quick_plan(scenario: str, folder: Path) -> Path:
     """A small-budget `uavplan plan --out` folder."""
-    code, _, err = run_cli(capsys, "plan", scenario, "-a", ALGORITHM, "--population", "10",
+    code, _, err = run_cli("plan", scenario, "-a", ALGORITHM, "--population", "10",
                            "--iterations", "3", "--out", str(folder))
     assert code in (0, 3), err
     return folder
@@ -43,10 +47,10 @@ def script_sources(page: str) -> list[str]:
     return re.findall(r"<script[^>]*\ssrc=", page) + re.findall(r"<link[^>]*\shref=", page)
 
 
-def test_plan_2d_report_is_one_offline_file_and_deterministic(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    folder = quick_plan(capsys, "paper-2d", tmp_path / "a")
-    code, out, err = run_cli(capsys, "report", str(folder))
+@e2e
+def test_plan_2d_report_is_one_offline_file_and_deterministic(tmp_path: Path) -> None:
+    folder = quick_plan("paper-2d", tmp_path / "a")
+    code, out, err = run_cli("report", str(folder))
     assert code == 0, err
     report = folder / "report.html"
     assert str(report) in out
@@ -60,19 +64,19 @@ def test_plan_2d_report_is_one_offline_file_and_deterministic(
     plan = json.loads((folder / "plan.json").read_text())
     assert f"{plan['cost']['total']:.6g}" in page
     first = report.read_bytes()
-    run_cli(capsys, "report", str(folder))
+    run_cli("report", str(folder))
     assert report.read_bytes() == first
     moved = tmp_path / "elsewhere"
     shutil.copytree(folder, moved)
     (moved / "report.html").unlink()
-    run_cli(capsys, "report", str(moved))
+    run_cli("report", str(moved))
     assert (moved / "report.html").read_bytes() == first
 
 
-def test_plan_3d_report_has_terrain_threat_solids_and_paths(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    folder = quick_plan(capsys, "paper-3d", tmp_path / "p")
-    code, _, err = run_cli(capsys, "report", str(folder))
+@e2e
+def test_plan_3d_report_has_terrain_threat_solids_and_paths(tmp_path: Path) -> None:
+    folder = quick_plan("paper-3d", tmp_path / "p")
+    code, _, err = run_cli("report", str(folder))
     assert code == 0, err
     page = (folder / "report.html").read_text(encoding="utf-8")
     assert len(page.encode()) < LIMIT
@@ -89,13 +93,13 @@ def test_plan_3d_report_has_terrain_threat_solids_and_paths(
                if t["type"] == "scatter3d" and t.get("name") not in ("start", "goal"))
 
 
-def test_plan_json_with_a_moved_scenario_file_falls_back_to_the_builtin(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    folder = quick_plan(capsys, "paper-2d", tmp_path / "p")
+@e2e
+def test_plan_json_with_a_moved_scenario_file_falls_back_to_the_builtin(tmp_path: Path) -> None:
+    folder = quick_plan("paper-2d", tmp_path / "p")
     plan = json.loads((folder / "plan.json").read_text())
     plan["scenario_file"] = str(tmp_path / "gone" / "paper-2d.toml")
     (folder / "plan.json").write_text(json.dumps(plan))
-    code, _, err = run_cli(capsys, "report", str(folder))
+    code, _, err = run_cli("report", str(folder))
     assert code == 0, err
     assert "paper-2d" in (folder / "report.html").read_text(encoding="utf-8")
 
@@ -117,8 +121,8 @@ spread = 0.5
 """
 
 
-def test_fine_terrain_is_downsampled_so_the_page_stays_small(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+@e2e
+def test_fine_terrain_is_downsampled_so_the_page_stays_small(tmp_path: Path) -> None:
     scenario_file = tmp_path / "fine.toml"
     scenario_file.write_text(FINE_TERRAIN)
     scenario = load_scenario(scenario_file)
@@ -134,13 +138,14 @@ def test_fine_terrain_is_downsampled_so_the_page_stays_small(
     folder = tmp_path / "plan"
     folder.mkdir()
     (folder / "plan.json").write_text(json.dumps(plan))
-    code, _, err = run_cli(capsys, "report", str(folder))
+    code, _, err = run_cli("report", str(folder))
     assert code == 0, err
     assert (folder / "report.html").stat().st_size < LIMIT
 
 
 def make_compare_folder(root: Path) -> Path:
-    """A compare folder in the pinned layout of `uavplan compare --out` (issue 4)."""
+    """The files of a compare folder in the pinned layout of `uavplan compare --out` (issue 4),
+    without its campaign store."""
     folder = root / "cmp"
     folder.mkdir()
     rng = np.random.default_rng(1)
@@ -170,31 +175,41 @@ def make_compare_folder(root: Path) -> Path:
     return folder
 
 
-def test_compare_report_from_the_files_alone_shows_tables_boxplot_and_pngs(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+@e2e
+def test_compare_files_without_their_store_are_refused_in_one_line(tmp_path: Path) -> None:
+    """The report no longer parses a compare folder's Markdown and CSV files: without its
+    campaign.sqlite a folder is not a compare folder (exit 2, one line, nothing written)."""
     folder = make_compare_folder(tmp_path)
-    code, _, err = run_cli(capsys, "report", str(folder))
-    assert code == 0, err
-    page = (folder / "report.html").read_text(encoding="utf-8")
-    assert script_sources(page) == []
-    assert "Drawn from the folder's files only (no campaign store" in page
-    assert "<td>140.123</td>" in page  # summary.csv, 6 significant digits
-    assert "<th>p_holm</th>" in page and "<td>ba vs cpfiba</td>" in page  # stats.md table
-    assert "<h3>Pairwise Wilcoxon rank-sum tests</h3>" in page
-    assert "<li>effect: Vargha-Delaney A</li>" in page
-    assert 'id="boxplot"' in page
-    assert len(re.findall(r'<img alt="[^"]*" src="data:image/png;base64,', page)) == 2
-    data = newplot_data(page, "boxplot")
-    assert [t["name"] for t in data] == list(ALGOS)
-    assert all(t["type"] == "box" for t in data)
+    code, out, err = run_cli("report", str(folder))
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("uavplan: error: ")
+    assert f"{folder}: not a plan folder (plan.json) nor a compare folder (campaign.sqlite)" in err
+    assert not (folder / "report.html").exists()
 
 
-def make_real_compare_folder(capsys: pytest.CaptureFixture[str], root: Path, scenario: str
-                             ) -> Path:
+@pytest.fixture(scope="module")
+def real_3d_campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One small paper-3d campaign folder, shared (the tests copy it before changing it)."""
+    return make_real_compare_folder(tmp_path_factory.mktemp("campaign"), "paper-3d")
+
+
+@e2e
+def test_a_compare_folder_whose_store_was_removed_is_refused(real_3d_campaign: Path,
+                                                             tmp_path: Path) -> None:
+    folder = tmp_path / "copy"
+    shutil.copytree(real_3d_campaign, folder)
+    for name in ("campaign.sqlite", "campaign.sqlite-wal", "campaign.sqlite-shm"):
+        (folder / name).unlink(missing_ok=True)
+    assert (folder / "runs.csv").exists() and (folder / "summary.md").exists()
+    code, _, err = run_cli("report", str(folder))
+    assert code == 2 and err.count("\n") == 1 and "nor a compare folder (campaign.sqlite)" in err
+    assert not (folder / "report.html").exists()
+
+
+def make_real_compare_folder(root: Path, scenario: str) -> Path:
     """A small `uavplan compare --out` folder with its campaign store."""
-    pytest.importorskip("uavplan.experiment", reason="uavplan compare is not available yet")
     folder = root / "real"
-    code, _, err = run_cli(capsys, "compare", scenario, "--runs", "3", "--population", "10",
+    code, _, err = run_cli("compare", scenario, "--runs", "3", "--population", "10",
                            "--iterations", "4", "--out", str(folder), "--quiet")
     assert code == 0, err
     return folder
@@ -213,17 +228,29 @@ def newplot_layout(page: str, div: str) -> dict:
     return json.JSONDecoder().raw_decode(call[start:])[0]
 
 
+@e2e
 def test_compare_report_from_the_store_draws_curves_costs_and_median_paths(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    folder = make_real_compare_folder(capsys, tmp_path, "paper-3d")
+        real_3d_campaign: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "copy"
+    shutil.copytree(real_3d_campaign, folder)
     before = sorted(p.name for p in folder.iterdir())
-    code, _, err = run_cli(capsys, "report", str(folder))
+    code, _, err = run_cli("report", str(folder))
     assert code == 0, err
     assert sorted(p.name for p in folder.iterdir()) == sorted(before + ["report.html"])
     page = (folder / "report.html").read_text(encoding="utf-8")
+    assert page == campaign_report(CampaignResults.of(*load_campaign(folder)))  # from data
     assert "uavplan compare report — paper-3d" in page
     assert "<h2>Statistics</h2>" in page and "<h2>Summary</h2>" in page
     assert "<img alt=" not in page  # interactive figures instead of the PNGs
+    results = CampaignResults.of(*load_campaign(folder))
+    # the tables are the data's own cells (experiment.tables), the summary.md ones
+    for table in (results.summary(), results.feasible(), results.tests()):
+        assert "<tr>" + "".join(f"<th>{h}</th>" for h in table.header) + "</tr>" in page
+        for row in table.rows:
+            assert "<tr>" + "".join(f"<td>{c}</td>" for c in row) + "</tr>" in page
+            assert "| " + " | ".join(row) + " |" in (folder / "summary.md").read_text() + (
+                folder / "stats.md").read_text()
+    assert len(results.tests().rows) == 3  # every pair of the three algorithms
     curves = newplot_data(page, "convergence")
     medians = [t["name"] for t in curves if t.get("mode") == "lines+markers"]
     assert medians == [f"{a} (median of 3)" for a in ALGOS]
@@ -244,10 +271,12 @@ def test_compare_report_from_the_store_draws_curves_costs_and_median_paths(
     ("empty", "not a plan folder (plan.json) nor a compare folder"),
     ("bad-json", "plan.json: malformed JSON"),
     ("no-path", "plan.json: path: missing"),
-    ("bad-runs", "runs.csv: header: needs the columns algorithm and total"),
+    ("files-only", "not a plan folder (plan.json) nor a compare folder (campaign.sqlite)"),
+    ("bad-store", "campaign.sqlite: not a campaign store"),
+    ("empty-store", "campaign.sqlite: the store holds no campaign settings"),
 ])
-def test_bad_folders_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                                          setup: str, message: str) -> None:
+@e2e
+def test_bad_folders_exit_2_with_one_line(tmp_path: Path, setup: str, message: str) -> None:
     folder = tmp_path / "d"
     if setup != "missing":
         folder.mkdir()
@@ -256,9 +285,14 @@ def test_bad_folders_exit_2_with_one_line(capsys: pytest.CaptureFixture[str], tm
     if setup == "no-path":
         (folder / "plan.json").write_text(json.dumps({"scenario": "paper-2d", "algorithm": "ba",
                                                       "history": [], "cost": {}}))
-    if setup == "bad-runs":
+    if setup == "files-only":
         (folder / "runs.csv").write_text("alg,J\nba,1\n")
-    code, out, err = run_cli(capsys, "report", str(folder))
+        (folder / "summary.md").write_text("| algorithm |\n|---|\n| ba |\n")
+    if setup == "bad-store":
+        (folder / "campaign.sqlite").write_bytes(b"not a database, " * 64)
+    if setup == "empty-store":
+        (folder / "campaign.sqlite").write_bytes(b"")
+    code, out, err = run_cli("report", str(folder))
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("uavplan: error: ") and message in err
     assert not (folder / "report.html").exists()
@@ -273,10 +307,10 @@ def test_3d_box_is_true_scale_unless_that_would_be_unreadable(ratio, height, lab
     assert vertical_scale(ratio) == (pytest.approx(height), label)
 
 
-def test_paper_3d_report_says_how_the_vertical_is_scaled(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    folder = quick_plan(capsys, "paper-3d", tmp_path / "p")
-    assert run_cli(capsys, "report", str(folder))[0] == 0
+@e2e
+def test_paper_3d_report_says_how_the_vertical_is_scaled(tmp_path: Path) -> None:
+    folder = quick_plan("paper-3d", tmp_path / "p")
+    assert run_cli("report", str(folder))[0] == 0
     page = (folder / "report.html").read_text(encoding="utf-8")
     layout = newplot_layout(page, "map3d")["scene"]
     (xmin, xmax), _ = load_scenario("paper-3d").area
@@ -285,3 +319,18 @@ def test_paper_3d_report_says_how_the_vertical_is_scaled(
     shown = layout["aspectratio"]["z"]
     assert shown == pytest.approx(min(true_ratio, 1.0))
     assert layout["zaxis"]["title"]["text"] == f"altitude (vertical ×{shown / true_ratio:.2g})"
+
+
+def test_plan_report_is_drawn_from_the_plan_object_alone(tmp_path: Path) -> None:
+    """plan_report(Plan) is a pure function of the plan: the same page for the Plan in memory
+    and for the one read back from its plan.json, and the same page twice."""
+    p = make_plan("paper-3d", algorithm="cpfiba:paper", population=10, iterations=3)
+    (tmp_path / "plan.json").write_text(json.dumps(p.to_dict(), indent=1))
+    page = plan_report(p)
+    assert page == plan_report(p) == plan_report(read_plan(tmp_path / "plan.json"))
+    assert "uavplan plan report — paper-3d, CPFIBA:PAPER seed 0" in page
+    assert script_sources(page) == []
+    for div in ("map2d", "map3d", "convergence"):
+        assert f'id="{div}"' in page
+    assert f"<td>{p.evaluation.total[0]:.6g}</td>" in page
+    assert f"<td>{p.smoothed.method}</td>" in page

@@ -2,8 +2,9 @@
 
 Chromium is driven through the DevTools protocol over ``--remote-debugging-pipe`` (JSON messages
 separated by NUL bytes on file descriptors 3 and 4), so no driver, websocket library or network
-port is needed. Chromium comes from Debian (packages chromium and chromium-driver), installed here
-with apt-get when it is missing and we are root; elsewhere the tests skip and say why.
+port is needed. Chromium comes from Debian (packages chromium and chromium-driver), which
+scripts/setup-test-env.sh installs; this module never installs anything and skips, saying why,
+when no Chromium is found.
 
 Set UAVPLAN_SCREENSHOT_DIR=docs/img to also write the README screenshots report-2d.png and
 report-3d.png (paper-2d and paper-3d plans at the paper budget).
@@ -19,7 +20,6 @@ import os
 import select
 import shutil
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -27,17 +27,21 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers import run_main
 from PIL import Image
 
-from uavplan.optimize import ALGORITHMS
-from uavplan.scenario import load_scenario
+from uavplan.model.scenario_file import load_scenario
+from uavplan.optimize import algorithms
+
+#: a browser, and the real command line to make what it shows
+pytestmark = pytest.mark.e2e
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
          "--enable-unsafe-swiftshader"]
 CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser", "google-chrome")
 #: The strongest algorithm available, for plans that look like the README's.
-ALGORITHM = next(a for a in ("cpfiba", "deba", "ba") if a in ALGORITHMS)
+ALGORITHM = next(a for a in ("cpfiba", "deba", "ba") if a in algorithms())
 VIEWPORT = {"width": 1280, "height": 900, "deviceScaleFactor": 1, "mobile": False}
 TIMEOUT = 90.0
 
@@ -49,19 +53,6 @@ def find_chromium() -> str | None:
         if found:
             return found
     return None
-
-
-def install_chromium() -> str:
-    """Debian's chromium and chromium-driver via apt-get (the project's own set-up), as root."""
-    if os.geteuid() != 0 or shutil.which("apt-get") is None:
-        return "needs root and apt-get to install Debian's chromium"
-    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for cmd in (["apt-get", "update"],
-                ["apt-get", "install", "-y", "chromium", "chromium-driver"]):
-        done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
-        if done.returncode != 0:
-            return f"{' '.join(cmd)} failed: {done.stderr.strip().splitlines()[-1:]}"
-    return ""
 
 
 class Chromium:
@@ -240,13 +231,12 @@ class Page:
 
 @pytest.fixture(scope="module")
 def chromium(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Chromium]:
-    """A running headless Chromium (installed from Debian if missing and possible)."""
+    """A running headless Chromium; the tests skip, saying why, when there is none."""
     binary = find_chromium()
     if binary is None:
-        why = install_chromium()
-        binary = find_chromium()
-        if binary is None:
-            pytest.skip(f"no Chromium for the browser test: {why or 'not found after install'}")
+        pytest.skip(f"no Chromium for the browser test (looked for {', '.join(CANDIDATES)});"
+                    " install Debian's chromium and chromium-driver, e.g. as root with"
+                    " scripts/setup-test-env.sh")
     browser = Chromium(binary, tmp_path_factory.mktemp("chromium"))
     try:
         yield browser
@@ -255,9 +245,8 @@ def chromium(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Chromium]:
 
 
 def uavplan(*args: str) -> subprocess.CompletedProcess[str]:
-    """Run the real command line."""
-    return subprocess.run([sys.executable, "-m", "uavplan", *args], capture_output=True,
-                          text=True, timeout=600)
+    """Run the real command line (its entry point, in this process)."""
+    return run_main(*args)
 
 
 @pytest.fixture(scope="module")
@@ -347,17 +336,12 @@ def test_3d_report_draws_webgl_terrain_and_hover_clearance(chromium: Chromium,
     save_for_readme(image, "report-3d.png")
 
 
-@pytest.mark.parametrize("source", ["files", "store"])
-def test_compare_report_renders_without_console_errors(chromium: Chromium, tmp_path: Path,
-                                                       capsys: pytest.CaptureFixture[str],
-                                                       source: str) -> None:
-    from test_report import make_compare_folder, make_real_compare_folder
+def test_compare_report_renders_without_console_errors(chromium: Chromium,
+                                                       tmp_path: Path) -> None:
+    from test_report import make_real_compare_folder
 
-    if source == "files":
-        folder, ids, images = make_compare_folder(tmp_path), ["boxplot"], 2
-    else:
-        folder = make_real_compare_folder(capsys, tmp_path, "paper-2d")
-        ids, images = ["convergence", "boxplot", "map2d"], 0
+    folder = make_real_compare_folder(tmp_path, "paper-2d")
+    ids, images = ["convergence", "boxplot", "map2d"], 0
     assert uavplan("report", str(folder)).returncode == 0
     page = Page(chromium)
     page.open((folder / "report.html").as_uri())

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_cli
+from helpers import assert_user_error, run_cli, run_main
 
 from uavplan.errors import ScenarioError
-from uavplan.scenario import load_scenario, parse_scenario
+from uavplan.model.scenario_file import load_scenario, parse_scenario
 
 BASE_2D = """
 start = [0, 0]
@@ -72,8 +72,9 @@ def test_default_area_is_padded_bounding_box():
     assert scn.area == ((0 - pad, 55 + pad), (0 - pad, 40 + pad))
 
 
+@pytest.mark.e2e
 def test_cli_scenarios_lists_builtins():
-    proc = run_cli("scenarios")
+    proc = run_main("scenarios")
     assert proc.returncode == 0
     assert "paper-2d" in proc.stdout and "paper-3d" in proc.stdout
 
@@ -108,23 +109,38 @@ def test_cli_scenarios_lists_builtins():
     (BASE_3D.replace('kind = "peaks"', 'kind = "peak"'), "terrain.kind", "did you mean 'peaks'"),
     (BASE_3D.replace("spread = 10", "spread = -1"), "terrain.peak[0].spread", "> 0"),
     (BASE_3D + "[constraints.extra]\n", "constraints", "unknown key"),
+    ("origin = [95, 0]\n" + BASE_2D, "origin", "must be a WGS84 latitude in (-90, 90)"),
+    ("origin = [36.6]\n" + BASE_2D, "origin", "must have 2 numbers"),
 ])
+@pytest.mark.e2e
 def test_cli_rejects_bad_scenario(tmp_path, text, key, reason):
     f = tmp_path / "bad.toml"
     f.write_text(text)
-    proc = run_cli("info", f)
+    proc = run_main("info", f)
     assert_user_error(proc, str(f), key, reason)
 
 
+@pytest.mark.e2e
 def test_cli_rejects_malformed_toml_with_line(tmp_path):
     f = tmp_path / "broken.toml"
     f.write_text("start = [0, 0]\ngoal = [1, 1\nname = 'x'\n")
-    proc = run_cli("info", f)
+    proc = run_main("info", f)
     assert_user_error(proc, str(f), "malformed TOML", "line")
 
 
+@pytest.mark.e2e
 def test_cli_rejects_missing_scenario():
-    assert_user_error(run_cli("info", "paper-2e"), "paper-2e", "did you mean 'paper-2d'")
+    assert_user_error(run_main("info", "paper-2e"), "paper-2e", "did you mean 'paper-2d'")
+
+
+@pytest.mark.e2e
+def test_a_real_process_reports_a_bad_scenario_in_one_line(tmp_path):
+    """`python -m uavplan info` on a bad file: exit 2 and one stderr line, nothing else."""
+    f = tmp_path / "bad.toml"
+    f.write_text(BASE_2D.replace("radius = 5", "raduis = 5"))
+    assert_user_error(run_cli("info", f), str(f), "threat[0].raduis", "did you mean 'radius'")
+    f.write_text("start = [0, 0]\ngoal = [1, 1\n")
+    assert_user_error(run_cli("info", f), str(f), "malformed TOML")
 
 
 def test_parse_error_names_file_key_reason():

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from uavplan.stats import (
+from uavplan.experiment import stats
+from uavplan.experiment.records import RunRecord, by_algorithm, median_run, padded_histories
+from uavplan.experiment.stats import (
     average_ranks,
     holm,
-    median_index,
     pairwise,
     rank_biserial,
     ranksum,
@@ -97,5 +98,32 @@ def test_summary_and_median_run() -> None:
     assert s.path_length_ratio == pytest.approx(5.5 / 2.0)
     rate = summarize("x", [1.0, 2.0], [True, True], [True, False], [1, 1], [1, 1], [1, 1])
     assert rate.success_rate == 0.5 and rate.path_length_ratio is None
-    assert median_index([3.0, 1.0, 2.0, 10.0]) == 2  # lower median 2.0
-    assert median_index([5.0, 4.0, 6.0]) == 0
+    runs = [record("ba", seed, objective) for seed, objective in enumerate([3.0, 1.0, 2.0, 10.0])]
+    assert median_run(runs) is runs[2]  # lower median 2.0
+    runs = [record("ba", seed, objective) for seed, objective in enumerate([5.0, 4.0, 6.0])]
+    assert median_run(runs) is runs[0]
+    tied = [record("ba", seed, 1.0) for seed in range(4)]
+    assert median_run(tied) is tied[1]  # stable: the first of the tied lower median
+
+
+def test_median_index_is_gone_from_the_pure_statistics() -> None:
+    """Picking a representative run is about records (records.median_run), not statistics."""
+    assert not hasattr(stats, "median_index")
+
+
+def record(algorithm: str, seed: int, objective: float, history=(3.0, 2.0)) -> RunRecord:
+    """A minimal finished run."""
+    return RunRecord(algorithm=algorithm, seed=seed, feasible=True, total=objective,
+                     length=objective, threat=0.0, fuel=objective, path_length=objective,
+                     evaluations=10, time_s=0.1, convergence_time_s=0.05, success=None,
+                     objective=objective, history=np.asarray(history, dtype=float),
+                     path=np.zeros((3, 2)))
+
+
+def test_records_group_and_pad_their_histories() -> None:
+    a = record("ba", 0, 1.0, history=(5.0, 4.0, 1.0))
+    b = record("ba", 1, 2.0, history=(6.0, 2.0))
+    c = record("deba", 0, 3.0)
+    groups = by_algorithm([a, c, b], ("deba", "cpfiba", "ba"))
+    assert list(groups) == ["deba", "ba"] and groups["ba"] == [a, b]  # order given, empty gone
+    np.testing.assert_array_equal(padded_histories([a, b]), [[5.0, 4.0, 1.0], [6.0, 2.0, 2.0]])

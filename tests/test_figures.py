@@ -1,0 +1,166 @@
+"""The matplotlib figures show the data they are given: the lines of plan.png and paths.png are
+the plan's and the median runs' paths, and the decoded PNG has the path's colour along the
+projected path (not just PNG magic bytes)."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from matplotlib import image as mpimg  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from uavplan.experiment.campaign import make_campaign  # noqa: E402
+from uavplan.experiment.outputs import CampaignResults  # noqa: E402
+from uavplan.experiment.records import RunRecord, median_run, padded_histories  # noqa: E402
+from uavplan.planning.planner import plan  # noqa: E402
+from uavplan.viz import mapplot, plots  # noqa: E402
+from uavplan.viz.style import algorithm_colors  # noqa: E402
+
+DPI = 110  # what png_bytes renders at
+
+
+@pytest.fixture(scope="module")
+def plan_2d():
+    return plan("paper-2d", algorithm="cpfiba", seed=1, population=30, iterations=10)
+
+
+def captured(monkeypatch: pytest.MonkeyPatch, module, name: str) -> list[Figure]:
+    """Keep every Figure that module.name (a PNG writer) renders."""
+    figures: list[Figure] = []
+    real = getattr(module, name)
+
+    def keep(fig: Figure, *args, **kwargs) -> bytes:
+        figures.append(fig)
+        return real(fig, *args, **kwargs)
+
+    monkeypatch.setattr(module, name, keep)
+    return figures
+
+
+def line(ax, label_start: str):
+    """The one line of an axes whose legend label starts with label_start."""
+    found = [ln for ln in ax.get_lines() if ln.get_label().startswith(label_start)]
+    assert len(found) == 1, [ln.get_label() for ln in ax.get_lines()]
+    return found[0]
+
+
+def test_plan_figure_draws_the_plans_paths_threats_and_history(monkeypatch, plan_2d) -> None:
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    png = mapplot.plan_figure(plan_2d)
+    assert len(figures) == 1 and png[:8] == b"\x89PNG\r\n\x1a\n"
+    ax_map, ax_conv = figures[0].axes
+    raw = line(ax_map, "optimised polyline")
+    np.testing.assert_array_equal(np.column_stack(raw.get_data()), plan_2d.path)
+    smooth = line(ax_map, f"smoothed ({plan_2d.smoothed.method})")
+    np.testing.assert_array_equal(np.column_stack(smooth.get_data()), plan_2d.smoothed.points)
+    assert to_rgb(smooth.get_color()) == to_rgb("tab:blue")
+    np.testing.assert_array_equal(line(ax_map, "start").get_data(), ([0.0], [0.0]))
+    np.testing.assert_array_equal(line(ax_map, "goal").get_data(), ([80.0], [100.0]))
+    circles = [p for p in ax_map.patches if isinstance(p, Circle)]
+    assert [(tuple(c.center), c.radius) for c in circles] == [
+        (t.center, t.radius) for t in plan_2d.scenario.threats]
+    (history,) = ax_conv.get_lines()
+    np.testing.assert_array_equal(history.get_ydata(), plan_2d.history)
+    np.testing.assert_array_equal(history.get_xdata(), np.arange(len(plan_2d.history)))
+    assert (ax_map.get_xlim(), ax_map.get_ylim()) == plan_2d.scenario.area
+    assert "CPFIBA seed 1" in ax_map.get_title()
+    assert f"length {plan_2d.evaluation.length[0]:.2f}" in ax_map.get_title()
+
+
+def blue_mask(img: np.ndarray, colour: str = "tab:blue", tol: float = 0.08) -> np.ndarray:
+    """Pixels of the image (H, W, 3|4 floats) within tol of the colour in every channel."""
+    return np.all(np.abs(img[..., :3] - np.array(to_rgb(colour))) < tol, axis=-1)
+
+
+def test_plan_png_has_the_path_colour_along_the_projected_path(monkeypatch, plan_2d) -> None:
+    """Decode plan.png and look at its pixels: the smoothed path's blue lies along the path's
+    projection into the map, and (outside the legend) nowhere far from it."""
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    img = mpimg.imread(io.BytesIO(mapplot.plan_figure(plan_2d)), format="png")
+    fig = figures[0]
+    width, height = fig.get_size_inches() * DPI
+    assert img.shape[:2] == (round(height), round(width))
+    fig.set_dpi(DPI)  # the transforms below then map data to the PNG's pixels
+    ax_map = fig.axes[0]
+    pts = plan_2d.smoothed.points
+    dense = np.concatenate([np.linspace(a, b, 6, endpoint=False) for a, b in
+                            zip(pts[:-1], pts[1:], strict=True)])
+    px = ax_map.transData.transform(dense)
+    cols, rows = px[:, 0], img.shape[0] - px[:, 1]  # PNG rows run top-down
+    blue = blue_mask(img)
+    inner = slice(len(px) // 20, -len(px) // 20)  # the start and goal markers sit on the ends
+    hits = [blue[int(r) - 2:int(r) + 3, int(c) - 2:int(c) + 3].any()
+            for r, c in zip(rows[inner], cols[inner], strict=True)]
+    assert np.mean(hits) > 0.9, np.mean(hits)
+    # blue pixels inside the map axes are on the path, or in the legend (its line sample)
+    box = ax_map.get_window_extent()
+    legend = ax_map.get_legend().get_window_extent()
+    r, c = np.nonzero(blue)
+    y = img.shape[0] - r
+    inside = (c > box.x0) & (c < box.x1) & (y > box.y0) & (y < box.y1)
+    in_legend = (c >= legend.x0 - 2) & (c <= legend.x1 + 2) & (y >= legend.y0 - 2) & (
+        y <= legend.y1 + 2)
+    r, c = r[inside & ~in_legend], c[inside & ~in_legend]
+    assert len(r) > 200  # a visible line
+    far = np.min(np.hypot(r[:, None] - rows[None], c[:, None] - cols[None]), axis=1) > 4
+    assert far.mean() < 0.01, far.mean()
+
+
+def synthetic_results(tmp_path: Path) -> CampaignResults:
+    """A 2-algorithm, 3-run campaign's results from hand-made records (no optimisation)."""
+    campaign = make_campaign("paper-2d", ["ba", "deba"], runs=3, population=10, iterations=3)
+    rng = np.random.default_rng(0)
+    records = []
+    for algorithm in campaign.algorithms:
+        for seed in campaign.seeds():
+            path = np.zeros((22, 2))
+            path[-1] = (80.0, 100.0)
+            path[1:-1] = rng.uniform(0, 100, (20, 2))
+            objective = float(rng.uniform(100, 5000))
+            history = np.sort(rng.uniform(objective, 3 * objective, 3 + seed))[::-1]
+            history[-1] = objective
+            records.append(RunRecord(algorithm=algorithm, seed=seed, feasible=False,
+                                     total=objective / 2, length=150.0, threat=1.0, fuel=150.0,
+                                     path_length=150.0, evaluations=40, time_s=0.1,
+                                     convergence_time_s=0.05, success=False,
+                                     objective=objective, history=history, path=path))
+    return CampaignResults.of(campaign, records)
+
+
+def test_paths_png_draws_each_algorithms_median_run(monkeypatch, tmp_path) -> None:
+    figures = captured(monkeypatch, plots, "_png")
+    results = synthetic_results(tmp_path)
+    assert plots.paths_png(results)[:8] == b"\x89PNG\r\n\x1a\n"
+    (ax,) = figures[0].axes
+    colors = algorithm_colors(results.campaign.algorithms)
+    for algorithm, runs in results.groups.items():
+        median = median_run(runs)
+        drawn = line(ax, f"{algorithm.upper()} seed {median.seed}:")
+        np.testing.assert_array_equal(np.column_stack(drawn.get_data()), median.path)
+        assert to_rgb(drawn.get_color()) == to_rgb(colors[algorithm])
+        assert f"J + ρ·V {median.objective:.2f}" in drawn.get_label()
+        assert "infeasible" in drawn.get_label()
+
+
+def test_convergence_and_boxplot_show_the_records(monkeypatch, tmp_path) -> None:
+    figures = captured(monkeypatch, plots, "_png")
+    results = synthetic_results(tmp_path)
+    plots.convergence_png(results)
+    plots.boxplot_png(results)
+    conv, box = figures[0].axes[0], figures[1].axes[0]
+    for algorithm, runs in results.groups.items():
+        median = line(conv, f"{algorithm.upper()} (median of 3)")
+        np.testing.assert_array_equal(median.get_ydata(),
+                                      np.percentile(padded_histories(runs), 50, axis=0))
+    dots = [ln for ln in box.get_lines() if ln.get_marker() == "o"]
+    assert [sorted(ln.get_ydata()) for ln in dots] == [
+        sorted(r.objective for r in runs) for runs in results.groups.values()]
+    assert [t.get_text() for t in box.get_xticklabels()] == ["BA", "DEBA"]
