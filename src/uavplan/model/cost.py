@@ -12,19 +12,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import CHUNK_ELEMENTS, RoundZones, row_blocks, segment_distance
+from .geometry import RoundZones, row_blocks, segment_distance
 from .scenario import Scenario
-from .terrain import SegmentBounds, Terrain, complexity, low_segments
+from .terrain import Terrain, segment_shortfall
 
 VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn")
 #: A constraint counts as met when its violation measure is at most this (metres).
 FEASIBILITY_TOL = 1e-9
 #: Distances below this are clamped in the threat term t/d⁴ so that it stays finite.
 MIN_THREAT_DISTANCE = 1e-6
+#: Paths of up to this many points take the sample points of Eq. 7 as one matrix product with
+#: a cached (P, samples·S) sampler (20 µs against 50 µs for the direct blend at N = 90, P = 22,
+#: python -m timeit); longer ones blend directly, so memory stays linear in the points.
+SAMPLER_MAX_POINTS = 256
 #: Cached column blocks per CostModel (a few per population size are in use at a time).
 _MAX_COLUMN_BLOCKS = 32
-#: At least this many steps per segment in the dense terrain-clearance check.
-MIN_CLEARANCE_STEPS = 20
+#: Segments shorter than this (metres, horizontally) carry no heading for the turn check.
+MIN_HEADING_LENGTH = 1e-9
+#: Heading changes below this (radians) are no corners: the vertex splits a straight leg.
+COLLINEAR_ANGLE = 1e-9
 
 
 @dataclass
@@ -37,6 +43,7 @@ class Evaluation:
     fuel: np.ndarray
     violations: dict[str, np.ndarray]
     penalty: float
+    altitude_term: str = "waypoints"  # which form of Eq. 4's altitude term the fuel holds
 
     @property
     def violation(self) -> np.ndarray:
@@ -62,11 +69,15 @@ class Evaluation:
         return penalised_objective(self.total, self.violation, self.penalty)
 
     def row(self, i: int = 0) -> dict:
-        """One path's figures as plain Python values (the JSON layout of `uavplan evaluate`)."""
+        """One path's figures as plain Python values (the JSON layout of `uavplan evaluate`):
+        ``cost.total`` is the flight cost J of Eq. (1); ``objective`` is J + ρ·V, the penalised
+        value the optimizers minimise (equal to J when feasible)."""
         return {
             "feasible": bool(self.feasible[i]),
             "cost": {"total": float(self.total[i]), "length": float(self.length[i]),
-                     "threat": float(self.threat[i]), "fuel": float(self.fuel[i])},
+                     "threat": float(self.threat[i]), "fuel": float(self.fuel[i]),
+                     "altitude_term": self.altitude_term},
+            "objective": float(self.objective[i]),
             "violations": {k: float(self.violations[k][i]) for k in VIOLATION_KINDS},
             "path_length": float(self.length[i]),
         }
@@ -80,12 +91,20 @@ def penalised_objective(total: np.ndarray, violation: np.ndarray, penalty: float
 class CostModel:
     """The scenario's cost and constraints as arrays, ready for batch evaluation."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, altitude_term: str | None = None) -> None:
+        """Arrays of the scenario's cost; ``altitude_term`` overrides the scenario's form of
+        Eq. 4's altitude term ("integral" compares paths of different point counts fairly)."""
         self.dim = scenario.dim
         c = scenario.cost
         self.k1, self.k2, self.k3 = c.k1, c.k2, c.k3
         self.fuel_per_length, self.hover_energy = c.fuel_per_length, c.hover_energy
         self.samples, self.penalty = c.samples, c.penalty
+        self.altitude_term = altitude_term or c.altitude_term
+        if self.altitude_term not in ("waypoints", "integral"):
+            raise ValueError(f"altitude_term must be 'waypoints' or 'integral', got"
+                             f" {self.altitude_term!r}")
+        #: Points of the scenario's default path (D + 2): the integral form's weight.
+        self.default_points = scenario.waypoints + 2
         k = scenario.constraints
         self.ceiling = k.ceiling
         self.min_clearance = k.min_clearance
@@ -93,10 +112,6 @@ class CostModel:
         self.min_turn_radius = k.min_turn_radius
         self.area = np.array(scenario.area, dtype=float)  # (2, 2)
         self.terrain: Terrain | None = scenario.ground if self.dim == 3 else None
-        # The terrain's optional segment fast paths, looked up once (isinstance on a Protocol
-        # costs microseconds, and the clearance check runs on every evaluation).
-        self._bounded = isinstance(self.terrain, SegmentBounds)
-        self._complexity = complexity(self.terrain) if self.terrain is not None else 1
         planar = [t for t in scenario.threats if not t.is_sphere]
         spheres = [t for t in scenario.threats if t.is_sphere]
         self.disk_centers = np.array([t.center[:2] for t in planar], dtype=float).reshape(-1, 2)
@@ -138,10 +153,28 @@ class CostModel:
         threat = self.threat_cost(paths, seg, seg_len)
         fuel = self.fuel_per_length * length
         if self.dim == 3:
-            fuel = fuel + self.hover_energy * np.sum(paths[..., 2] ** 2, axis=1) / (2 * self.ceiling)
+            fuel = fuel + self.hover_energy * self.altitude_sum(paths, seg_len) / (2 * self.ceiling)
         total = self.k1 * length + self.k2 * threat + self.k3 * fuel
         return Evaluation(total, length, threat, fuel, self.violations(paths, seg, seg_len),
-                          self.penalty)
+                          self.penalty, self.altitude_term)
+
+    def altitude_sum(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+        """Σ z² of Eq. 4 (N,): over the path's points ("waypoints", as printed), or (D + 2) times
+        the length-weighted mean of z² along the path ("integral"; z is linear on a segment,
+        so the mean over one is (z_a² + z_a·z_b + z_b²)/3). The two agree for a constant
+        altitude; only the integral is unchanged when collinear points are inserted."""
+        z = paths[..., 2]
+        if self.altitude_term == "waypoints":
+            return np.sum(z ** 2, axis=1)
+        za, zb = z[:, :-1], z[:, 1:]
+        mean_sq = (za * za + za * zb + zb * zb) / 3.0
+        total = seg_len.sum(axis=1)
+        weighted = np.einsum("ns,ns->n", mean_sq, seg_len)
+        # a path of zero length: the mean of its endpoints' squares
+        ends = (z[:, 0] ** 2 + z[:, -1] ** 2) / 2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(total > 0, weighted / np.where(total > 0, total, 1.0), ends)
+        return self.default_points * mean
 
     def threat_cost(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
         """JT of Eq. 7: Σ_i l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴ with midpoint samples q_is."""
@@ -173,8 +206,14 @@ class CostModel:
         return mono
 
     def _sample_points(self, paths: np.ndarray) -> np.ndarray:
-        """Eq. 7's sample points of every segment, centred, one coordinate per row (dim, M)."""
+        """Eq. 7's sample points of every segment, centred, one coordinate per row (dim, M),
+        columns ordered (path, sample, segment)."""
         N, P, dim = paths.shape
+        if P > SAMPLER_MAX_POINTS:  # long paths: memory linear in the points
+            rows = (paths - self.origin).transpose(2, 0, 1)  # (dim, N, P)
+            f = self.sample_fractions[:, None]
+            q = rows[:, :, None, :-1] * (1.0 - f) + rows[:, :, None, 1:] * f
+            return q.reshape(dim, -1)
         sampler = self._samplers.get(P)
         if sampler is None:  # (P, samples·S): q_is = (1 − f_s) p_i + f_s p_{i+1}
             S, f = P - 1, self.sample_fractions
@@ -202,7 +241,7 @@ class CostModel:
             if self.climb_slope is not None:
                 excess = np.abs(seg[..., 2]) - self.climb_slope * horizontal
                 out["climb"] = np.sum(np.maximum(excess, 0), axis=1)
-            out["clearance"] = self.clearance(paths, seg, horizontal)
+            out["clearance"] = self.clearance(paths, seg)
         if self.min_turn_radius > 0 and paths.shape[1] > 2:
             out["turn"] = self.turn(seg, seg_len)
         return out
@@ -249,63 +288,50 @@ class CostModel:
             self._column_blocks[key] = block
         return block
 
-    def clearance(self, paths: np.ndarray, seg: np.ndarray, horizontal: np.ndarray) -> np.ndarray:
-        """Σ over segments of the worst shortfall below ground + h_min along the whole segment.
-
-        Each segment is sampled at a spacing no coarser than min(length/20, terrain resolution);
-        the step count depends only on the segment, so one path scores the same in any batch.
-        Segments that a terrain's upper bound (when it has one) proves clear are skipped: their
-        sampled shortfall could only be ≤ 0, so the result is the same.
-        """
+    def clearance(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        """Σ over segments of the worst shortfall below ground + h_min anywhere along the
+        segment: exact over flat ground and bilinear rasters, provably conservative over
+        analytic peaks (terrain.segment_shortfall); the answer depends only on the segment, so
+        one path scores the same in any batch."""
         assert self.terrain is not None
         N, S = seg.shape[:2]
-        a = paths[:, :-1].reshape(N * S, 3)
-        d = seg.reshape(N * S, 3)
-        res = self.terrain.resolution
-        steps = np.full(N * S, MIN_CLEARANCE_STEPS, dtype=np.int64)
-        if math.isfinite(res):
-            steps = np.maximum(steps, np.ceil(horizontal.ravel() / res).astype(np.int64))
-        worst = np.zeros(N * S)
-        lowest = np.minimum(a[:, 2], a[:, 2] + d[:, 2])  # z is linear along a segment
-        regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
-        t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
-        # Blocks of segments keep the (segments, peaks, samples) temporaries in cache.
-        for rows in row_blocks(len(regular), len(t) * self._complexity):
-            idx = regular[rows]
-            todo, ground = low_segments(self.terrain, a[idx, :2], d[idx, :2], lowest[idx],
-                                        self.min_clearance, t)
-            todo = idx[todo]
-            z = a[todo, None, 2] + t * d[todo, None, 2]
-            worst[todo] = np.max(ground + self.min_clearance - z, axis=1)
-        longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)  # finer than 20 steps: ragged
-        if self._bounded and len(longer):
-            bound = self.terrain.upper_bound_along(a[longer, :2], d[longer, :2])
-            keep = lowest[longer] < bound + self.min_clearance
-            longer = longer[keep]
-        # Blocks of about the same number of sample points as the regular blocks.
-        points_per_block = max(1, CHUNK_ELEMENTS // self._complexity)
-        block = np.cumsum(steps[longer] + 1) // points_per_block
-        for b in np.unique(block):
-            group = longer[block == b]
-            counts = steps[group] + 1  # sample points per segment, both ends included
-            first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-            seg_index = np.repeat(group, counts)
-            t_long = (np.arange(counts.sum()) - np.repeat(first, counts)) / np.repeat(steps[group],
-                                                                                     counts)
-            pts = a[seg_index] + t_long[:, None] * d[seg_index]
-            shortfall = self.terrain.height(pts[:, 0], pts[:, 1]) + self.min_clearance - pts[:, 2]
-            worst[group] = np.maximum.reduceat(shortfall, first)
-        return np.maximum(worst, 0).reshape(N, S).sum(axis=1)
+        worst = segment_shortfall(self.terrain, paths[:, :-1].reshape(N * S, 3),
+                                  seg.reshape(N * S, 3), self.min_clearance)
+        return np.maximum(worst, 0.0).reshape(N, S).sum(axis=1)
 
     def turn(self, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
-        """Eq. 6: r_min·tan(Δψ/2) ≤ min(l_{i−1}, l_i)/2 at every interior waypoint, summed excess."""
-        u, v = seg[:, :-1, :2], seg[:, 1:, :2]
+        """Eq. 6 at every corner of the horizontal track: r_min·tan(Δψ/2) ≤ min(L_before,
+        L_after)/2, summed excess.
+
+        A corner is where the heading changes; its legs L are the straight runs of segments on
+        either side. Segments without horizontal length (a repeated waypoint, a vertical climb)
+        carry no heading, and collinear vertices are no corners, so neither repeating a waypoint
+        nor splitting a leg into collinear pieces changes the result (for a path with a corner
+        at every vertex this is Eq. 6 as printed, segment by segment).
+        """
+        N, S = seg_len.shape
+        horizontal = np.hypot(seg[..., 0], seg[..., 1])
+        valid = horizontal > MIN_HEADING_LENGTH
+        index = np.broadcast_to(np.arange(S), (N, S))
+        last = np.maximum.accumulate(np.where(valid, index, -1), axis=1)
+        prev = np.concatenate([np.full((N, 1), -1), last[:, :-1]], axis=1)  # last valid before j
+        rows = np.arange(N)[:, None]
+        u = seg[rows, np.maximum(prev, 0), :2]
+        v = seg[..., :2]
         cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
         dot = np.einsum("nsd,nsd->ns", u, v)
         dpsi = np.minimum(np.abs(np.arctan2(cross, dot)), math.pi - 1e-9)
-        need = self.min_turn_radius * np.tan(dpsi / 2)
-        room = np.minimum(seg_len[:, :-1], seg_len[:, 1:]) / 2
-        return np.sum(np.maximum(need - room, 0), axis=1)
+        corner = valid & (prev >= 0) & (dpsi > COLLINEAR_ANGLE)
+        if not corner.any():
+            return np.zeros(N)
+        leg = np.cumsum(corner, axis=1)  # leg number of each segment; a corner starts a leg
+        flat = rows * (S + 1) + leg
+        leg_len = np.bincount(flat.ravel(), weights=seg_len.ravel(), minlength=N * (S + 1))
+        n, j = np.nonzero(corner)
+        key = n * (S + 1) + leg[n, j]
+        room = np.minimum(leg_len[key - 1], leg_len[key]) / 2
+        need = self.min_turn_radius * np.tan(dpsi[n, j] / 2)
+        return np.bincount(n, weights=np.maximum(need - room, 0.0), minlength=N)
 
 
 def _threat_weights(dim: int, disks: np.ndarray, spheres: np.ndarray) -> np.ndarray:

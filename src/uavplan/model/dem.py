@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -211,6 +212,143 @@ class RasterTerrain:
         a += b
         a += c
         return a
+
+    def segment_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                          ) -> np.ndarray:
+        """Exact largest ground + offset − z along each segment start + t·delta (M, 3).
+
+        The bilinear surface is a quadratic in t between the segment's crossings of the grid
+        lines, and z is linear, so the largest shortfall sits at a crossing, an end, or the
+        stationary point of one of those quadratics. The segment is cut into steps of at most
+        one cell, each treated as straight in pixel space (the local frame maps to the raster's
+        grid slightly nonlinearly: over a cell the chord misses the true image by ~1e-6 px, a
+        few micrometres), so every step crosses at most one column and one row line. Segments
+        that clear the max-pyramid's bound (upper_bound_along) are not cut at all.
+        """
+        lowest = np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
+        worst = self.upper_bound_along(start[:, :2], delta[:, :2]) + offset - lowest
+        todo = np.flatnonzero(worst > 0.0)  # the others clear the highest cell they pass
+        if len(todo) == 0:
+            return worst
+        a, d = start[todo], delta[todo]
+        horizontal = np.hypot(d[:, 0], d[:, 1])
+        steps = np.maximum(1, np.ceil(horizontal / self.resolution).astype(np.int64))
+        block = np.cumsum(steps) // _BLOCK
+        for b in np.unique(block):
+            group = np.flatnonzero(block == b)
+            worst[todo[group]] = self._shortfall_block(a[group], d[group], steps[group], offset)
+        return worst
+
+    def upper_bound_along(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """An upper bound of the ground anywhere on each segment (M, 2): the largest cell of a
+        max-pyramid level at which the segment's pixel box spans at most 2 × 2 blocks."""
+        c0, r0 = self.pixel(start[:, 0], start[:, 1])
+        c1, r1 = self.pixel(start[:, 0] + delta[:, 0], start[:, 1] + delta[:, 1])
+        lo_c = np.clip(np.floor(np.minimum(c0, c1)) - 1, 0, self._cols - 1).astype(np.intp)
+        hi_c = np.clip(np.floor(np.maximum(c0, c1)) + 2, 0, self._cols - 1).astype(np.intp)
+        lo_r = np.clip(np.floor(np.minimum(r0, r1)) - 1, 0, self._rows - 1).astype(np.intp)
+        hi_r = np.clip(np.floor(np.maximum(r0, r1)) + 2, 0, self._rows - 1).astype(np.intp)
+        span = np.maximum(hi_c - lo_c, hi_r - lo_r) + 1
+        level = np.ceil(np.log2(np.maximum(span, 1))).astype(np.intp)
+        bound = np.full(len(start), -np.inf)
+        for lev in np.unique(level):
+            sel = np.flatnonzero(level == lev)
+            grid = self._pyramid[min(lev, len(self._pyramid) - 1)]
+            shift = min(lev, len(self._pyramid) - 1)
+            for rr in (lo_r[sel] >> shift, hi_r[sel] >> shift):
+                for cc in (lo_c[sel] >> shift, hi_c[sel] >> shift):
+                    bound[sel] = np.maximum(bound[sel], grid[np.minimum(rr, grid.shape[0] - 1),
+                                                            np.minimum(cc, grid.shape[1] - 1)])
+        return bound
+
+    @cached_property
+    def _pyramid(self) -> list[np.ndarray]:
+        """Max-pyramid of the elevation: level 0 holds, per cell (i, j), the maximum of the
+        3 × 3 cell centres from (i, j), so it bounds the bilinear surface anywhere in the two
+        bilinear cells each way from (i, j) (a step of at most one cell starting in cell
+        (i, j) stays there); level k + 1 the maximum of 2 × 2 blocks of level k."""
+        z = np.pad(np.asarray(self.raster.elevation, dtype=float), ((0, 2), (0, 2)), mode="edge")
+        rows, cols = self._rows, self._cols
+        top = np.max([z[a:a + rows, b:b + cols] for a in range(3) for b in range(3)], axis=0)
+        levels = [top]
+        while max(levels[-1].shape) > 1:
+            g = levels[-1]
+            g = np.pad(g, ((0, g.shape[0] % 2), (0, g.shape[1] % 2)), mode="edge")
+            levels.append(np.maximum.reduce([g[0::2, 0::2], g[1::2, 0::2], g[0::2, 1::2],
+                                             g[1::2, 1::2]]))
+        return levels
+
+    def _shortfall_block(self, start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
+                         offset: float) -> np.ndarray:
+        """segment_shortfall of a block of segments cut into ``steps`` straight pieces each."""
+        counts = steps + 1
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        index = np.repeat(np.arange(len(start)), counts)
+        t = (np.arange(counts.sum()) - np.repeat(first, counts)) / np.repeat(steps, counts)
+        col, row = self.pixel(start[index, 0] + t * delta[index, 0],
+                              start[index, 1] + t * delta[index, 1])
+        np.minimum(np.maximum(col, 0.0, out=col), self._cols - 1.0, out=col)
+        np.minimum(np.maximum(row, 0.0, out=row), self._rows - 1.0, out=row)
+        # one straight step per consecutive pair of points of the same segment
+        keep = np.ones(counts.sum(), dtype=bool)
+        keep[first + counts - 1] = False
+        k0 = np.flatnonzero(keep)
+        seg = index[k0]
+        ta, tb = t[k0], t[k0 + 1]
+        z = start[seg, 2] + ta * delta[seg, 2], start[seg, 2] + tb * delta[seg, 2]
+        # a step of at most one cell stays within the 3 × 3 cell centres from its least cell:
+        # its shortfall is at most their highest (the pyramid's level 0) + offset − its lowest
+        # altitude; only the steps where that bound is positive are solved exactly
+        i0 = np.floor(np.minimum(row[k0], row[k0 + 1])).astype(np.intp)
+        j0 = np.floor(np.minimum(col[k0], col[k0 + 1])).astype(np.intp)
+        step_worst = self._pyramid[0][i0, j0] + offset - np.minimum(*z)
+        close = np.flatnonzero(step_worst > 0.0)
+        if len(close):
+            step_worst[close] = self._steps_exact(
+                col[k0[close]], col[k0[close] + 1], row[k0[close]], row[k0[close] + 1],
+                z[0][close], z[1][close], offset)
+        out = np.full(len(start), -np.inf)
+        np.maximum.at(out, seg, step_worst)
+        return out
+
+    def _steps_exact(self, c0: np.ndarray, c1: np.ndarray, r0: np.ndarray, r1: np.ndarray,
+                     za: np.ndarray, zb: np.ndarray, offset: float) -> np.ndarray:
+        """Exact largest ground + offset − z on straight pixel steps (c0, r0) → (c1, r1), z
+        linear from za to zb, each step crossing at most one column and one row line."""
+        cuts = [np.zeros(len(c0)), np.ones(len(c0))]
+        for a0, a1 in ((c0, c1), (r0, r1)):
+            line = np.maximum(np.floor(a0), np.floor(a1))
+            crosses = (np.floor(a0) != np.floor(a1)) & (a1 != a0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                f = np.where(crosses, (line - a0) / np.where(crosses, a1 - a0, 1.0), 0.0)
+            cuts.append(np.clip(f, 0.0, 1.0))
+        fr = np.sort(np.stack(cuts, axis=1), axis=1)  # (n, 4) fractions of the step
+        fa, fb = fr[:, :-1].ravel(), fr[:, 1:].ravel()  # three pieces per step (some empty)
+        rep = np.repeat(np.arange(len(c0)), 3)
+        dc, dr = (c1 - c0)[rep], (r1 - r0)[rep]
+        ca, ra = c0[rep] + fa * dc, r0[rep] + fa * dr
+        cb, rb = c0[rep] + fb * dc, r0[rep] + fb * dr
+        # the piece's cell, from its midpoint (at an edge cell the padded grid repeats values)
+        j = np.minimum(np.floor((ca + cb) / 2), self._cols - 1).astype(np.intp)
+        i = np.minimum(np.floor((ra + rb) / 2), self._rows - 1).astype(np.intp)
+        flat = i * self._width + j
+        z00, z01, z10, z11 = (np.take(z, flat, mode="clip") for z in self._corners)
+        u0, du = ca - j, cb - ca
+        v0, dv = ra - i, rb - ra
+        ex, ey, exy = z01 - z00, z10 - z00, z11 - z10 - z01 + z00
+        dz = (zb - za)[rep]
+        z_a = za[rep] + fa * dz
+        # s(τ) = h(τ) + offset − z(τ), τ ∈ [0, 1] over the piece: s0 + s1 τ + s2 τ²
+        s0 = z00 + ex * u0 + ey * v0 + exy * u0 * v0 + offset - z_a
+        s1 = ex * du + ey * dv + exy * (u0 * dv + v0 * du) - (fb - fa) * dz
+        s2 = exy * du * dv
+        best = np.maximum(s0, s0 + s1 + s2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tau = np.where(s2 < 0.0, -s1 / np.where(s2 < 0.0, 2.0 * s2, 1.0), -1.0)
+        inner = (tau > 0.0) & (tau < 1.0)
+        best[inner] = np.maximum(best[inner],
+                                 s0[inner] + tau[inner] * (s1[inner] + s2[inner] * tau[inner]))
+        return best.reshape(-1, 3).max(axis=1)
 
     # ---- coverage ------------------------------------------------------------------------
     def _pixel_box(self, xmin: float, xmax: float, ymin: float, ymax: float

@@ -34,6 +34,9 @@ class CostSettings:
     hover_energy: float = 1.0
     samples: int = 5
     penalty: float = 1000.0
+    #: Eq. 4's altitude term: "waypoints" (Σ over the path's points, as printed) or "integral"
+    #: (the same for a constant altitude, but independent of how finely the path is sampled).
+    altitude_term: str = "waypoints"
 
     @property
     def k3(self) -> float:

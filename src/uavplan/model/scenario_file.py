@@ -63,7 +63,9 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 
 TOP_KEYS = ("name", "description", "start", "goal", "area", "waypoints", "reference_cost",
             "threat", "cost", "constraints", "terrain", "origin")
-COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty")
+COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty",
+             "altitude_term")
+ALTITUDE_TERMS = ("waypoints", "integral")
 CONSTRAINT_KEYS = ("ceiling", "min_clearance", "max_climb_deg", "min_turn_radius")
 CONSTRAINTS_3D = ("ceiling", "min_clearance", "max_climb_deg")
 
@@ -112,6 +114,13 @@ class _Parser:
             raise self.fail(key, f"must have {' or '.join(map(str, lengths))} numbers,"
                                  f" got {len(value)}")
         return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+    def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
+        """One of the named options."""
+        if value not in options:
+            raise self.fail(key, f"must be one of {', '.join(repr(o) for o in options)}, got"
+                                 f" {value!r}")
+        return value
 
     def text(self, value: Any, key: str) -> str:
         if not isinstance(value, str):
@@ -193,6 +202,8 @@ class _Parser:
             samples=self.integer(table.get("samples", d.samples), "cost.samples", lo=1),
             penalty=self.number(table.get("penalty", d.penalty), "cost.penalty", lo=0.0,
                                 lo_open=True),
+            altitude_term=self.choice(table.get("altitude_term", d.altitude_term),
+                                      "cost.altitude_term", ALTITUDE_TERMS),
         )
 
     def constraints(self, table: Any, dim: int) -> Constraints:

@@ -45,6 +45,61 @@ class SegmentBounds(Protocol):
         ...
 
 
+@runtime_checkable
+class SegmentClearance(Protocol):
+    """Terrains that answer the clearance of whole segments themselves: exactly (flat ground,
+    bilinear rasters) or provably conservatively (analytic peaks)."""
+
+    def segment_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                          ) -> np.ndarray:
+        """For segments start + t·delta (M, 3), t ∈ [0, 1]: the largest ground + offset − z
+        anywhere along each (M,); ≤ 0 when the segment clears the ground by offset."""
+        ...
+
+
+#: At least this many steps per segment where the clearance is sampled.
+MIN_CLEARANCE_STEPS = 20
+#: Refinement factor of the samples of a segment whose conservative bound is undecided.
+REFINE = 8
+
+
+def segment_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
+                      ) -> np.ndarray:
+    """The largest ground + offset − z along each segment (M, 3): the terrain's own answer when
+    it declares SegmentClearance, else samples at a spacing ≤ min(length/20, resolution)
+    (exact only at the samples)."""
+    if isinstance(terrain, SegmentClearance):
+        return terrain.segment_shortfall(start, delta, offset)
+    steps = clearance_steps(np.hypot(delta[:, 0], delta[:, 1]), terrain.resolution)
+    return sampled_shortfall(terrain, start, delta, offset, steps)
+
+
+def clearance_steps(horizontal: np.ndarray, resolution: float) -> np.ndarray:
+    """Sample steps per segment: MIN_CLEARANCE_STEPS, more where the terrain's resolution asks."""
+    steps = np.full(len(horizontal), MIN_CLEARANCE_STEPS, dtype=np.int64)
+    if math.isfinite(resolution):
+        steps = np.maximum(steps, np.ceil(horizontal / resolution).astype(np.int64))
+    return steps
+
+
+def sampled_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float,
+                      steps: np.ndarray, block_points: int = 2 ** 16) -> np.ndarray:
+    """max over steps + 1 evenly spaced samples (ends included) of ground + offset − z, per
+    segment; ragged step counts are laid end to end in blocks of about block_points samples."""
+    worst = np.empty(len(start))
+    block = np.cumsum(steps + 1) // max(1, block_points)
+    for b in np.unique(block):
+        group = np.flatnonzero(block == b)
+        counts = steps[group] + 1
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        index = np.repeat(group, counts)
+        t = (np.arange(counts.sum()) - np.repeat(first, counts)) / np.repeat(steps[group], counts)
+        pts = start[index] + t[:, None] * delta[index]
+        shortfall = terrain.height(pts[:, 0], pts[:, 1]) + offset - pts[:, 2]
+        worst[group] = np.maximum.reduceat(shortfall, first)
+    return worst
+
+
 def complexity(terrain: Terrain) -> int:
     """Work per sample point of a terrain (1 unless it declares SegmentBounds)."""
     return terrain.complexity if isinstance(terrain, SegmentBounds) else 1
@@ -62,6 +117,11 @@ class FlatTerrain:
         """Constant height, shaped like the broadcast of x and y."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         return np.full(x.shape, self.base)
+
+    def segment_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                          ) -> np.ndarray:
+        """Exact: a segment is lowest at one of its ends."""
+        return self.base + offset - np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,6 +213,71 @@ class PeaksTerrain:
         quad = self._quadratic(start, delta)
         todo = np.flatnonzero(lowest < self._bound(quad) + offset)
         return todo, self._profile(tuple(q[todo] for q in quad), t)
+
+    def curvature_bound(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """An upper bound of |d²h/ds²| along each segment (M,), s the horizontal arc length.
+
+        For one peak h = H·exp(−q), q = u² + v² quadratic along the segment with q'' = 2γ,
+        γ = (e_x/s_x)² + (e_y/s_y)² (e the unit direction): h'' = H·e^{−q}(q'² − q'') and
+        q'² ≤ 4qγ, so |h''| ≤ |H|·γ·e^{−q}·max(4q, 2) ≤ |H|·γ·g(q_min) with g = 2 for q_min ≤ 1
+        and 4·q_min·e^{−q_min} beyond (where 4q·e^{−q} decreases), q_min the least q on the
+        segment. Summed over the peaks.
+        """
+        A, B, C = self._quadratic(start, delta)
+        t = np.clip(-B / np.maximum(2.0 * A, 1e-300), 0.0, 1.0)
+        q_min = np.maximum(np.minimum(C + t * (B + A * t), np.minimum(C, A + B + C)), 0.0)
+        g = np.where(q_min <= 1.0, 2.0, 4.0 * q_min * np.exp(-q_min))
+        length2 = delta[:, 0] ** 2 + delta[:, 1] ** 2
+        gamma = A / np.maximum(length2, 1e-300)[:, None]  # A = |delta|²·γ
+        return (gamma * g) @ np.abs(self.heights)
+
+    def segment_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                          ) -> np.ndarray:
+        """Provably conservative: where the samples show no shortfall, the largest sampled
+        value plus the linear-interpolation error bound M2·Δ²/8 (M2 from curvature_bound, Δ the
+        horizontal sample spacing), with the samples refined REFINE-fold where that bound
+        leaves the verdict open; where a sample already falls short, that largest sample (the
+        segment is infeasible either way). Segments the peaks' upper bound proves clear take
+        that bound's (negative) value. So a positive shortfall anywhere on the segment never
+        comes out ≤ 0."""
+        if len(self.heights) == 0:
+            return self.base + offset - np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
+        horizontal = np.hypot(delta[:, 0], delta[:, 1])
+        lowest = np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
+        out = self.upper_bound_along(start[:, :2], delta[:, :2]) + offset - lowest
+        todo = np.flatnonzero(out > 0.0)
+        if len(todo) == 0:
+            return out
+        a, d = start[todo], delta[todo]
+        steps = clearance_steps(horizontal[todo], self.resolution)
+        m2 = self.curvature_bound(a[:, :2], d[:, :2])
+        error = m2 * (horizontal[todo] / steps) ** 2 / 8.0
+        worst = self._sampled(a, d, offset, steps)
+        open_ = np.flatnonzero((worst < 0.0) & (worst + error >= 0.0))
+        if len(open_):
+            steps[open_] *= REFINE
+            error[open_] /= REFINE ** 2
+            worst[open_] = self._sampled(a[open_], d[open_], offset, steps[open_])
+        out[todo] = np.where(worst >= 0.0, worst, worst + error)
+        return out
+
+    def _sampled(self, start: np.ndarray, delta: np.ndarray, offset: float, steps: np.ndarray
+                 ) -> np.ndarray:
+        """sampled_shortfall, with the common 20-step segments through the quadratic profile."""
+        worst = np.empty(len(start))
+        regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
+        t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
+        step = max(1, 2 ** 16 // (len(t) * self.complexity))
+        for s in range(0, len(regular), step):  # blocks keep (segments, peaks, t) in cache
+            idx = regular[s:s + step]
+            ground = self.height_along(start[idx, :2], delta[idx, :2], t)
+            worst[idx] = np.max(ground + offset - (start[idx, None, 2] + t * delta[idx, None, 2]),
+                                axis=1)
+        longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)
+        if len(longer):
+            worst[longer] = sampled_shortfall(self, start[longer], delta[longer], offset,
+                                              steps[longer], 2 ** 16 // self.complexity)
+        return worst
 
 
 def low_segments(terrain: Terrain, start: np.ndarray, delta: np.ndarray, lowest: np.ndarray,
