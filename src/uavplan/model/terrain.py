@@ -124,6 +124,10 @@ class FlatTerrain:
         return self.base + offset - np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
 
 
+#: Elements of one (points, peaks) temporary in PeaksTerrain.height.
+_PEAK_BLOCK = 2 ** 18
+
+
 @dataclass(frozen=True, eq=False)
 class PeaksTerrain:
     """Sum of Gaussian peaks: z = base + Σ h·exp(−((x−cx)/sx)² − ((y−cy)/sy)²)."""
@@ -142,9 +146,23 @@ class PeaksTerrain:
         return float(np.min(self.spreads)) / 5.0
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Ground height, vectorised over any shape (peaks on a trailing axis)."""
-        x = np.asarray(x, dtype=float)[..., None]
-        y = np.asarray(y, dtype=float)[..., None]
+        """Ground height at points of any broadcastable shapes; the (points, peaks) temporaries
+        are taken in blocks, so memory stays linear in the points whatever the peak count."""
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        shape = x.shape
+        xf, yf = x.ravel(), y.ravel()
+        if xf.size * max(1, len(self.heights)) <= _PEAK_BLOCK:
+            return self._height(xf, yf).reshape(shape)
+        out = np.empty(xf.size)
+        step = max(1, _PEAK_BLOCK // max(1, len(self.heights)))
+        for s in range(0, xf.size, step):
+            out[s:s + step] = self._height(xf[s:s + step], yf[s:s + step])
+        return out.reshape(shape)
+
+    def _height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Ground height at flat arrays of points (peaks on a trailing axis)."""
+        x = x[:, None]
+        y = y[:, None]
         u = (x - self.centers[:, 0]) * (1.0 / self.spreads[:, 0])
         v = (y - self.centers[:, 1]) * (1.0 / self.spreads[:, 1])
         # In place: this runs on every clearance sample of every candidate path.
@@ -297,14 +315,20 @@ def low_segments(terrain: Terrain, start: np.ndarray, delta: np.ndarray, lowest:
 
 def ground_range(terrain: Terrain, area: tuple[tuple[float, float], tuple[float, float]],
                  samples: int = 201) -> tuple[float, float]:
-    """Minimum and maximum ground height over the area, on a grid fine enough for the terrain."""
+    """Minimum and maximum ground height over the area, on a grid fine enough for the terrain
+    (at most 2001 × 2001 points, taken a few rows at a time)."""
     (xmin, xmax), (ymin, ymax) = area
     res = terrain.resolution
 
     def count(span: float) -> int:
         return samples if not math.isfinite(res) else min(2001, max(samples, int(span / res) + 1))
 
-    nx, ny = count(xmax - xmin), count(ymax - ymin)
-    gx, gy = np.meshgrid(np.linspace(xmin, xmax, nx), np.linspace(ymin, ymax, ny))
-    z = terrain.height(gx, gy)
-    return float(np.min(z)), float(np.max(z))
+    xs = np.linspace(xmin, xmax, count(xmax - xmin))
+    ys = np.linspace(ymin, ymax, count(ymax - ymin))
+    lo, hi = math.inf, -math.inf
+    rows = max(1, 2 ** 16 // len(xs))
+    for s in range(0, len(ys), rows):
+        gx, gy = np.meshgrid(xs, ys[s:s + rows])
+        z = terrain.height(gx, gy)
+        lo, hi = min(lo, float(np.min(z))), max(hi, float(np.max(z)))
+    return lo, hi
