@@ -119,11 +119,6 @@ def test_3d_violations_each_kind():
     assert model.evaluate(p).violations["area"][0] == pytest.approx(7.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "src/uavplan/model/cost.py:305 CostModel.turn takes the heading change at a waypoint"
-    " between its two adjacent legs; a zero-length leg (a repeated waypoint) gives"
-    " atan2(0, 0) = 0 on both sides, so repeating the waypoint of a sharp turn hides the"
-    " turn violation (76 -> 0 here) and the path passes as feasible"))
 def test_a_repeated_waypoint_does_not_hide_a_sharp_turn():
     scn = parse_scenario({"start": [0, 0], "goal": [0, 10], "area": [[-10, 60], [-10, 20]],
                           "constraints": {"min_turn_radius": 10}})

@@ -11,20 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench.harness import PAPER_BUDGET, POPULATION, CountingObjective, build_problem, fingerprint
+from bench.peers_methods import METHODS
+from uavplan.optimize import Termination, make_optimizer
+
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"
-if str(REPO) not in sys.path:  # the bench package lives at the repository root
-    sys.path.insert(0, str(REPO))
-
-from bench.harness import (  # noqa: E402
-    PAPER_BUDGET,
-    POPULATION,
-    CountingObjective,
-    build_problem,
-    fingerprint,
-)
-from bench.peers_methods import METHODS  # noqa: E402
-from uavplan.optimize import Termination, make_optimizer  # noqa: E402
 
 SMOKE_BUDGET = 900
 VENV = BENCH / ".venv-mealpy"

@@ -326,3 +326,15 @@ def test_an_entry_point_algorithm_runs_in_a_real_process(toy_distribution: dict[
         rows = list(csv.DictReader(fh))
     assert sorted((r["algorithm"], r["seed"], r["evaluations"]) for r in rows) == [
         ("ba", "0", "40"), ("ba", "1", "40"), ("toy", "0", "40"), ("toy", "1", "40")]
+
+
+def test_the_docs_show_the_registry_as_it_is() -> None:
+    """docs/algorithms.md holds exactly `uavplan algorithms --markdown` between its markers."""
+    from pathlib import Path
+
+    from uavplan.optimize.registry import markdown_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "algorithms.md").read_text()
+    begin = text.index("<!-- registry:begin")
+    inner = text[text.index("\n", begin) + 1:text.index("<!-- registry:end -->")]
+    assert inner == markdown_table()

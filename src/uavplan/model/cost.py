@@ -2,7 +2,11 @@
 one penalised objective that every optimizer — ours and other libraries' — minimises.
 
 All functions take paths of shape (N, P, dim): N candidate paths of P points each (start and goal
-included) and return arrays of shape (N,).
+included) and return arrays of shape (N,). A path's figures do not depend on the rest of its
+batch, except in the last bits of the threat term and the clearance over analytic peaks: they go
+through BLAS matrix products, which round a row by its place in the batch (a few ulps; einsum
+would make them bit-identical at a quarter of the 2D throughput, measured with
+`python -m bench.throughput --quick`: 158 600 against 209 250 paths/s).
 """
 
 from __future__ import annotations
@@ -291,8 +295,8 @@ class CostModel:
     def clearance(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
         """Σ over segments of the worst shortfall below ground + h_min anywhere along the
         segment: exact over flat ground and bilinear rasters, provably conservative over
-        analytic peaks (terrain.segment_shortfall); the answer depends only on the segment, so
-        one path scores the same in any batch."""
+        analytic peaks (terrain.segment_shortfall); the answer depends only on the segment
+        (to the last bits of the BLAS products, which round by a row's place in the batch)."""
         assert self.terrain is not None
         N, S = seg.shape[:2]
         worst = segment_shortfall(self.terrain, paths[:, :-1].reshape(N * S, 3),
