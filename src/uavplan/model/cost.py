@@ -182,9 +182,20 @@ class CostModel:
 
     def threat_cost(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
         """JT of Eq. 7: Σ_i l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴ with midpoint samples q_is."""
-        N, S = seg.shape[:2]
         if len(self.threat_factors) == 0:
-            return np.zeros(N)
+            return np.zeros(seg.shape[0])
+        return np.einsum("nqs,ns->n", self._inverse_fourth(paths), seg_len) / self.samples
+
+    def threat_segments(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray
+                        ) -> np.ndarray:
+        """Eq. 7's threat term of every segment (N, S): l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴."""
+        if len(self.threat_factors) == 0:
+            return np.zeros(seg.shape[:2])
+        return self._inverse_fourth(paths).sum(axis=1) * seg_len / self.samples
+
+    def _inverse_fourth(self, paths: np.ndarray) -> np.ndarray:
+        """Σ_k t_k / d_k⁴ at every sample point, (N, samples, S)."""
+        N, P = paths.shape[:2]
         q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
         inv4 = np.empty(q.shape[1])
         for cols in row_blocks(q.shape[1], len(self.threat_factors)):
@@ -194,8 +205,7 @@ class CostModel:
             np.multiply(d2, d2, out=d2)
             np.divide(1.0, d2, out=d2)
             inv4[cols] = self.threat_factors @ d2
-        inv4 = inv4.reshape(N, self.samples, S)
-        return np.einsum("nqs,ns->n", inv4, seg_len) / self.samples
+        return inv4.reshape(N, self.samples, P - 1)
 
     def _monomials(self, q: np.ndarray) -> np.ndarray:
         """Rows x, y[, z], x² + y²[, z²], 1 of sample points q (dim, M): d² to every threat

@@ -1,27 +1,27 @@
-"""Exact length of the shortest collision-free planar path among circular no-fly disks.
+"""Exact length of the shortest collision-free planar path among disks and polygons.
 
-Method (tangent visibility graph). A shortest path among disks is a taut string: straight
-segments that are tangent to the disks they leave and meet, joined by arcs along the circles.
-So the graph has these nodes and edges:
+Method (tangent visibility graph). A shortest path among disks and polygons is a taut string:
+straight segments that are tangent to the disks they leave and meet or end at polygon
+vertices, joined by arcs along the circles. So the graph has these nodes and edges:
 
-* nodes: the start, the goal, and tangent points on the circles -- the two tangent points from
-  the start and from the goal to every circle, and the endpoints of the (up to) four bitangents
-  of every pair of circles (two outer; two inner when the disks are apart);
-* segment edges: start-goal, start/goal-to-circle tangents and the bitangents, weighted by
-  length, kept only if no disk's interior meets them (centre-to-segment distance >= radius).
-  A segment whose tangent point lies inside another disk fails this test too;
-* arc edges: on each circle, between tangent points adjacent in angle, weighted by ``r * angle``
-  and kept only if the arc does not cross the angular interval that any overlapping disk cuts
-  out of that circle.
+* nodes: the "points" -- start, goal and every polygon vertex -- and tangent points on the
+  circles: the two tangent points from every point to every circle, and the endpoints of the
+  (up to) four bitangents of every pair of circles (two outer; two inner when apart);
+* segment edges: point-point, point-to-circle tangents and the bitangents, weighted by length,
+  kept only if they enter no disk interior (centre-to-segment distance >= radius), cross no
+  polygon edge and do not run through a polygon's interior;
+* arc edges: on each circle, between tangent points adjacent in angle, weighted by
+  ``r * angle`` and kept only if the arc crosses neither the angular interval that an
+  overlapping disk cuts out of that circle nor a polygon edge.
 
-Dijkstra (scipy.sparse.csgraph) on this graph gives the exact length. Touching a disk is
-allowed (tolerance ``1e-9`` times the scene size); disks contained in another disk are dropped.
-Tangents and all collision tests are vectorised with NumPy over edges and disks: O(K^2) nodes
-and edges, O(K^3) segment-disk tests (about 1 ms for K = 10, 15 ms for K = 40).
+Dijkstra (scipy.sparse.csgraph) on this graph gives the exact length. Touching a disk or a
+polygon edge is allowed (tolerance ``1e-9`` times the scene size); disks contained in another
+disk are dropped. Every test is vectorised with NumPy over edges and obstacles.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -39,6 +39,8 @@ TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
 ANGLE_TOL = 1e-9
 TINY_WEIGHT = 1e-300  # stands in for zero-length edges, which sparse graphs would drop
+#: Candidate segments tested against the obstacles per block (bounds the temporaries).
+_BLOCK = 4096
 
 
 @dataclass(frozen=True)
@@ -50,16 +52,50 @@ class Geodesic:
 
 
 @dataclass(frozen=True)
-class _Graph:
-    """Tangent-graph nodes and candidate edges (segments and arcs) before the search."""
+class Polygons:
+    """Polygonal obstacles as flat arrays: every edge, which polygon it belongs to, and the
+    vertices. Polygons are lists of rings (exterior, then holes; the interior is the even-odd
+    rule); walls are open polylines with no interior (edges that may not be crossed)."""
 
-    xy: np.ndarray  # (n, 2) node positions; 0 = start, 1 = goal
-    circle: np.ndarray  # (n,) circle index of each node, -1 for start/goal
-    angle: np.ndarray  # (n,) angle of each node on its circle, in [0, 2pi)
-    u: np.ndarray  # (E,) edge endpoints, u < v
-    v: np.ndarray
-    weight: np.ndarray  # (E,) true edge length
-    sweep: np.ndarray  # (E,) signed arc angle from u to v (0 for segments)
+    edges_a: np.ndarray  # (E, 2)
+    edges_b: np.ndarray  # (E, 2)
+    edge_polygon: np.ndarray  # (E,) polygon of each edge; -1 for wall edges
+    vertices: np.ndarray  # (V, 2)
+
+    @classmethod
+    def of(cls, polygons: Sequence[Sequence[ArrayLike]] = (),
+           walls: Sequence[ArrayLike] = ()) -> Polygons:
+        """From polygons (lists of rings (V_i, 2)) and walls (polylines (V_i, 2))."""
+        a, b, owner, verts = [], [], [], []
+        for k, rings in enumerate(polygons):
+            for ring in rings:
+                r = np.asarray(ring, dtype=float).reshape(-1, 2)
+                if len(r) > 1 and np.array_equal(r[0], r[-1]):
+                    r = r[:-1]
+                a.append(r)
+                b.append(np.roll(r, -1, axis=0))
+                owner.append(np.full(len(r), k))
+                verts.append(r)
+        for wall in walls:
+            w = np.asarray(wall, dtype=float).reshape(-1, 2)
+            a.append(w[:-1])
+            b.append(w[1:])
+            owner.append(np.full(len(w) - 1, -1))
+            verts.append(w)
+        if not a:
+            z = np.zeros((0, 2))
+            return cls(z, z, np.zeros(0, dtype=int), z)
+        return cls(np.concatenate(a), np.concatenate(b), np.concatenate(owner),
+                   np.concatenate(verts))
+
+    def __len__(self) -> int:
+        """The number of edges."""
+        return len(self.edges_a)
+
+    @property
+    def has_interior(self) -> bool:
+        """True when some edge belongs to a polygon (walls have no interior)."""
+        return bool(np.any(self.edge_polygon >= 0))
 
 
 def _unit(theta: np.ndarray) -> np.ndarray:
@@ -67,9 +103,12 @@ def _unit(theta: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(theta), np.sin(theta)], axis=-1)
 
 
-def _validate(
-    start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _validate(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Check shapes and values; return float arrays start (2,), goal (2,), centers, radii."""
     s = np.asarray(start, dtype=float).reshape(-1)
     g = np.asarray(goal, dtype=float).reshape(-1)
@@ -87,31 +126,39 @@ def _validate(
 
 
 def _drop_contained(c: np.ndarray, r: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Remove disks lying inside another disk (and duplicates), which never shape the path."""
-    d = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)
-    inside = d + r[:, None] <= r[None, :] + tol  # [i, j]: disk i within disk j
-    same = inside & inside.T
-    idx = np.arange(len(r))
-    later_duplicate = same & (idx[:, None] > idx[None, :])
-    strictly = inside & ~same
-    np.fill_diagonal(later_duplicate, False)
-    np.fill_diagonal(strictly, False)
-    keep = ~(strictly.any(axis=1) | later_duplicate.any(axis=1))
-    return c[keep], r[keep]
+    """Remove disks lying inside another disk (and duplicates), which never shape the path.
+
+    Only pairs closer than the largest radius can nest; a k-d tree finds them, so memory stays
+    linear in the number of disks for scattered fields.
+    """
+    if len(r) < 2:
+        return c, r
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(c).query_pairs(float(r.max()) + tol, output_type="ndarray")
+    a, b = pairs[:, 0], pairs[:, 1]  # a < b
+    d = np.linalg.norm(c[a] - c[b], axis=1)
+    a_in_b = d + r[a] <= r[b] + tol
+    b_in_a = d + r[b] <= r[a] + tol
+    same = a_in_b & b_in_a
+    drop = np.zeros(len(r), dtype=bool)
+    drop[a[a_in_b & ~same]] = True
+    drop[b[b_in_a & ~same]] = True
+    drop[b[same]] = True  # of two equal disks, keep the first given
+    return c[~drop], r[~drop]
 
 
 def _point_tangents(p: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Angles (K, 2) of the two tangent points from point p to each circle."""
-    rel = p - c
-    d = np.linalg.norm(rel, axis=1)
-    theta = np.arctan2(rel[:, 1], rel[:, 0])
+    """Angles (P, K, 2) of the two tangent points from each point p (P, 2) to each circle."""
+    rel = p[:, None, :] - c[None]
+    d = np.linalg.norm(rel, axis=-1)
+    theta = np.arctan2(rel[..., 1], rel[..., 0])
     alpha = np.arccos(np.clip(r / np.maximum(d, 1e-300), -1.0, 1.0))
-    return np.stack([theta + alpha, theta - alpha], axis=1)
+    return np.stack([theta + alpha, theta - alpha], axis=-1)
 
 
-def _bitangents(
-    c: np.ndarray, r: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _bitangents(c: np.ndarray, r: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Bitangents of all circle pairs: circle i, circle j, angle on i, angle on j (each (B,))."""
     i, j = np.triu_indices(len(r), k=1)
     rel = c[j] - c[i]
@@ -130,19 +177,69 @@ def _bitangents(
     return ii, jj, np.concatenate([outer_i, inner_i]), np.concatenate([outer_j, inner_j])
 
 
+def _inside_polygons(p: np.ndarray, polys: Polygons) -> np.ndarray:
+    """Mask (M,): points strictly inside some polygon (even-odd rule over its rings)."""
+    out = np.zeros(len(p), dtype=bool)
+    if not polys.has_interior or len(p) == 0:
+        return out
+    ring = polys.edge_polygon >= 0
+    a, b, owner = polys.edges_a[ring], polys.edges_b[ring], polys.edge_polygon[ring]
+    n_poly = int(owner.max()) + 1
+    step = max(1, _BLOCK * 16 // len(a))
+    for s in range(0, len(p), step):
+        q = p[s:s + step]
+        y, x = q[:, None, 1], q[:, None, 0]
+        straddle = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xs = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+                b[None, :, 1] - a[None, :, 1])
+        rows, cols = np.nonzero(straddle & (xs > x))
+        counts = np.bincount(rows * n_poly + owner[cols], minlength=len(q) * n_poly)
+        out[s:s + len(q)] = (counts.reshape(len(q), n_poly) % 2 == 1).any(axis=1)
+    return out
+
+
 def _segments_clear(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
-                    tol: float) -> np.ndarray:
-    """Mask (E,): segments a-b that enter no disk interior (touching allowed)."""
-    if len(r) == 0:
-        return np.ones(len(a), dtype=bool)
+                    polys: Polygons, tol: float) -> np.ndarray:
+    """Mask (E,): segments a-b that enter no disk interior and no polygon (touching allowed)."""
+    ok = np.ones(len(a), dtype=bool)
+    step = max(1, _BLOCK * 16 // max(1, len(r) + len(polys)))
+    for s in range(0, len(a), step):
+        sl = slice(s, s + step)
+        ok[sl] = _block_clear(a[sl], b[sl], c, r, polys, tol)
+    return ok
+
+
+def _block_clear(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
+                 polys: Polygons, tol: float) -> np.ndarray:
+    ok = np.ones(len(a), dtype=bool)
     ab = b - a
-    len2 = np.einsum("ij,ij->i", ab, ab)
-    ac = c[None, :, :] - a[:, None, :]  # (E, K, 2)
-    t = np.einsum("ekd,ed->ek", ac, ab) / np.maximum(len2, 1e-300)[:, None]
-    t = np.clip(t, 0.0, 1.0)
-    nearest = a[:, None, :] + t[..., None] * ab[:, None, :]
-    dist = np.linalg.norm(nearest - c[None, :, :], axis=-1)
-    return np.all(dist >= r[None, :] - tol, axis=1)
+    if len(r):
+        len2 = np.einsum("ij,ij->i", ab, ab)
+        ac = c[None, :, :] - a[:, None, :]  # (E, K, 2)
+        t = np.einsum("ekd,ed->ek", ac, ab) / np.maximum(len2, 1e-300)[:, None]
+        t = np.clip(t, 0.0, 1.0)
+        nearest = a[:, None, :] + t[..., None] * ab[:, None, :]
+        dist = np.linalg.norm(nearest - c[None, :, :], axis=-1)
+        ok &= np.all(dist >= r[None, :] - tol, axis=1)
+    if len(polys):
+        pa, pb = polys.edges_a, polys.edges_b
+        e = pb - pa
+        # proper crossings: each segment's endpoints strictly on opposite sides of the edge's
+        # line and vice versa (touching at a vertex or along an edge is allowed)
+        d1 = _cross(e[None], a[:, None] - pa[None])
+        d2 = _cross(e[None], b[:, None] - pa[None])
+        d3 = _cross(ab[:, None], pa[None] - a[:, None])
+        d4 = _cross(ab[:, None], pb[None] - a[:, None])
+        scale = tol * (np.linalg.norm(e, axis=1)[None] + np.linalg.norm(ab, axis=1)[:, None])
+        cross = ((d1 > scale) & (d2 < -scale) | (d1 < -scale) & (d2 > scale)) & (
+            (d3 > scale) & (d4 < -scale) | (d3 < -scale) & (d4 > scale))
+        ok &= ~cross.any(axis=1)
+        # a segment between vertices may cross no edge and still run through the interior
+        if polys.has_interior:
+            for f in (0.5, 0.25, 0.75):
+                ok[ok] &= ~_inside_polygons(a[ok] + f * ab[ok], polys)
+    return ok
 
 
 def _blocked_intervals(c: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -157,14 +254,41 @@ def _blocked_intervals(c: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def _arcs_clear(circle: np.ndarray, a: np.ndarray, length: np.ndarray,
-                c: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Mask (A,): ccw arcs [a, a + length] on `circle` that pass through no other disk."""
+                c: np.ndarray, r: np.ndarray, polys: Polygons) -> np.ndarray:
+    """Mask (A,): ccw arcs [a, a + length] on `circle` that pass through no other disk and
+    cross no polygon edge."""
     start, width = _blocked_intervals(c, r)
     s, w = start[circle], width[circle]  # (A, K)
     enters = np.mod(s - a[:, None], TWO_PI) < length[:, None] - ANGLE_TOL
     # an arc whose start sits on the blocked interval's edge may round to just inside it
     begins_inside = np.mod(a[:, None] - s, TWO_PI) < w - ANGLE_TOL
-    return ~np.any((w > 0) & (enters | begins_inside), axis=1)
+    ok = ~np.any((w > 0) & (enters | begins_inside), axis=1)
+    if len(polys) and len(circle):
+        ok &= ~_arcs_cross_edges(c[circle], r[circle], a, length, polys)
+    return ok
+
+
+def _arcs_cross_edges(cc: np.ndarray, rr: np.ndarray, a: np.ndarray, length: np.ndarray,
+                      polys: Polygons) -> np.ndarray:
+    """Mask (A,): arcs (centre cc, radius rr, from angle a over length) meeting a polygon edge
+    strictly inside the arc."""
+    pa, e = polys.edges_a, polys.edges_b - polys.edges_a
+    f = pa[None] - cc[:, None]  # (A, E, 2)
+    ee = np.einsum("ed,ed->e", e, e)
+    fe = np.einsum("aed,ed->ae", f, e)
+    ff = np.einsum("aed,aed->ae", f, f)
+    disc = fe * fe - ee[None] * (ff - rr[:, None] ** 2)
+    hit = np.zeros(len(a), dtype=bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        for sign in (-1.0, 1.0):
+            t = (-fe + sign * root) / ee[None]
+            valid = (disc > 0) & (t > 0) & (t < 1)
+            p = f + t[..., None] * e[None]
+            ang = np.arctan2(p[..., 1], p[..., 0])
+            inside = np.mod(ang - a[:, None], TWO_PI)
+            hit |= (valid & (inside > ANGLE_TOL) & (inside < length[:, None] - ANGLE_TOL)).any(1)
+    return hit
 
 
 def _arc_edges(circle: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -182,32 +306,45 @@ def _arc_edges(circle: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, ...]:
     return u[keep], v[keep], sweep[keep]
 
 
-def _build_graph(s: np.ndarray, g: np.ndarray, c: np.ndarray, r: np.ndarray,
+@dataclass(frozen=True)
+class _Graph:
+    """Tangent-graph nodes and candidate edges (segments and arcs) before the search."""
+
+    xy: np.ndarray  # (n, 2) node positions; 0 = start, 1 = goal, then polygon vertices
+    circle: np.ndarray  # (n,) circle index of each node, -1 for points
+    angle: np.ndarray  # (n,) angle of each node on its circle, in [0, 2pi)
+    u: np.ndarray  # (E,) edge endpoints, u < v
+    v: np.ndarray
+    weight: np.ndarray  # (E,) true edge length
+    sweep: np.ndarray  # (E,) signed arc angle from u to v (0 for segments)
+
+
+def _build_graph(points: np.ndarray, c: np.ndarray, r: np.ndarray, polys: Polygons,
                  tol: float) -> _Graph:
-    """Nodes, valid segments and valid arcs of the tangent graph."""
-    k = len(r)
-    ks = np.arange(k)
-    st, gt = _point_tangents(s, c, r), _point_tangents(g, c, r)
+    """Nodes, valid segments and valid arcs of the tangent graph over points (start, goal,
+    polygon vertices) and circles."""
+    n_pts, k = len(points), len(r)
+    tan = _point_tangents(points, c, r)  # (P, K, 2)
     bi, bj, ai, aj = _bitangents(c, r)
     nb = len(bi)
-    circle = np.concatenate([[-1, -1], np.repeat(ks, 2), np.repeat(ks, 2), bi, bj])
-    angle = np.mod(np.concatenate([[0.0, 0.0], st.ravel(), gt.ravel(), ai, aj]), TWO_PI)
+    circle = np.concatenate([np.full(n_pts, -1), np.tile(np.repeat(np.arange(k), 2), n_pts),
+                             bi, bj])
+    angle = np.mod(np.concatenate([np.zeros(n_pts), tan.ravel(), ai, aj]), TWO_PI)
     on = circle >= 0
     xy = np.empty((len(circle), 2))
-    xy[0], xy[1] = s, g
+    xy[:n_pts] = points
     xy[on] = c[circle[on]] + r[circle[on], None] * _unit(angle[on])
-    first_bi = 2 + 4 * k
-    su = np.concatenate([[0], np.zeros(2 * k, int), np.ones(2 * k, int),
-                         first_bi + np.arange(nb)])
-    sv = np.concatenate([[1], 2 + np.arange(2 * k), 2 + 2 * k + np.arange(2 * k),
-                         first_bi + nb + np.arange(nb)])
-    ok = _segments_clear(xy[su], xy[sv], c, r, tol)
+    pi, pj = np.triu_indices(n_pts, k=1)
+    first_tan, first_bi = n_pts, n_pts + 2 * k * n_pts
+    su = np.concatenate([pi, np.repeat(np.arange(n_pts), 2 * k), first_bi + np.arange(nb)])
+    sv = np.concatenate([pj, first_tan + np.arange(2 * k * n_pts), first_bi + nb + np.arange(nb)])
+    ok = _segments_clear(xy[su], xy[sv], c, r, polys, tol)
     su, sv = su[ok], sv[ok]
     used = np.zeros(len(circle), dtype=bool)
     used[su] = used[sv] = True
     circle = np.where(used, circle, -2)  # unused tangent points get no arcs
     au, av, alen = _arc_edges(np.where(circle >= 0, circle, -1), angle)
-    ok = _arcs_clear(circle[au], angle[au], alen, c, r)
+    ok = _arcs_clear(circle[au], angle[au], alen, c, r, polys)
     au, av, alen = au[ok], av[ok], alen[ok]
     seg_w = np.linalg.norm(xy[sv] - xy[su], axis=1)
     u = np.concatenate([su, au])
@@ -251,7 +388,6 @@ def _polyline(graph: _Graph, nodes: list[int], edges: np.ndarray,
         pts[-1] = graph.xy[b]
         parts.append(pts)
     points = np.concatenate(parts)
-    # zero-length hops (e.g. from a start on a circle) vanish; start and goal stay exact
     keep = np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > tol]
     if not keep[-1] and len(points) > 2:
         keep[np.flatnonzero(keep[:-1])[-1]] = len(np.flatnonzero(keep)) == 1
@@ -259,11 +395,19 @@ def _polyline(graph: _Graph, nodes: list[int], edges: np.ndarray,
     return points[keep]
 
 
-def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike,
-                  radii: ArrayLike) -> Geodesic:
-    """Exact shortest path from start to goal that enters no disk interior."""
+def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
+                  polygons: Sequence[Sequence[ArrayLike]] = (),
+                  walls: Sequence[ArrayLike] = ()) -> Geodesic:
+    """Exact shortest path from start to goal that enters no disk interior and no polygon and
+    crosses no wall.
+
+    ``polygons``: each a list of rings (V, 2), the exterior first, then holes; ``walls``: open
+    polylines (V, 2) that may be touched but not crossed (they force a homotopy class).
+    """
     s, g, c, r = _validate(start, goal, centers, radii)
-    scale = max(1.0, float(np.max(np.abs(np.concatenate([s, g, c.ravel(), r])))))
+    polys = Polygons.of(polygons, walls)
+    extent = [s, g, c.ravel(), r, polys.vertices.ravel()]
+    scale = max(1.0, float(np.max(np.abs(np.concatenate(extent)))))
     tol = 1e-9 * scale
     for name, p in (("start", s), ("goal", g)):
         inside = np.linalg.norm(c - p, axis=1) < r - tol
@@ -271,8 +415,15 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike,
             k = int(np.flatnonzero(inside)[0])
             raise UserError(f"geodesic: {name} {tuple(p)} lies inside no-fly disk {k} "
                             f"(centre {tuple(c[k])}, radius {r[k]:g})")
+        if _inside_polygons(p[None], polys)[0]:
+            raise UserError(f"geodesic: {name} {tuple(p)} lies inside a no-fly polygon")
     c, r = _drop_contained(c, r, tol)
-    graph = _build_graph(s, g, c, r, tol)
+    verts = polys.vertices
+    if len(verts):  # vertices inside a disk or another polygon never shape the path
+        dist = np.linalg.norm(verts[:, None] - c[None], axis=2) if len(r) else None
+        free = np.ones(len(verts), dtype=bool) if dist is None else np.all(dist >= r - tol, 1)
+        verts = verts[free]
+    graph = _build_graph(np.concatenate([[s, g], verts]), c, r, polys, tol)
     n = len(graph.circle)
     keys, best = _cheapest_edges(graph)
     matrix = csr_matrix((np.maximum(graph.weight[best], TINY_WEIGHT), (keys // n, keys % n)),
@@ -280,7 +431,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike,
     dist, pred = dijkstra(matrix, directed=False, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
         raise UserError("geodesic: no collision-free path from start to goal "
-                        "(one of them is enclosed by overlapping disks)")
+                        "(one of them is enclosed by no-fly zones)")
     nodes = [1]
     while nodes[-1] != 0:
         nodes.append(int(pred[nodes[-1]]))
@@ -291,10 +442,10 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike,
     return Geodesic(length=length, points=_polyline(graph, nodes, edges, c, r, tol))
 
 
-def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike,
-                    radii: ArrayLike) -> float:
+def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
+                    polygons: Sequence[Sequence[ArrayLike]] = ()) -> float:
     """Exact length of the shortest collision-free path (see shortest_path)."""
-    return shortest_path(start, goal, centers, radii).length
+    return shortest_path(start, goal, centers, radii, polygons).length
 
 
 def scenario_geodesic(scenario: Scenario) -> float | None:

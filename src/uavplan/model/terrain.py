@@ -74,6 +74,26 @@ def segment_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, of
     return sampled_shortfall(terrain, start, delta, offset, steps)
 
 
+def smooth_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
+                     ) -> np.ndarray:
+    """A stand-in for segment_shortfall that local refinement can follow: the exact answer
+    where the terrain gives one without jumps (flat ground, bilinear rasters), over analytic
+    peaks the largest of fixed samples plus the interpolation error bound (never below the
+    conservative check, without its refinements and shortcuts, which jump), else samples at
+    a spacing ≤ min(length/20, resolution/2)."""
+    horizontal = np.hypot(delta[:, 0], delta[:, 1])
+    if isinstance(terrain, PeaksTerrain):
+        if len(terrain.heights) == 0:
+            return terrain.segment_shortfall(start, delta, offset)
+        steps = clearance_steps(horizontal, terrain.resolution)
+        m2 = terrain.curvature_bound(start[:, :2], delta[:, :2])
+        return terrain._sampled(start, delta, offset, steps) + m2 * (horizontal / steps) ** 2 / 8
+    if isinstance(terrain, SegmentClearance):
+        return terrain.segment_shortfall(start, delta, offset)
+    steps = clearance_steps(horizontal, terrain.resolution / 2)
+    return sampled_shortfall(terrain, start, delta, offset, steps)
+
+
 def clearance_steps(horizontal: np.ndarray, resolution: float) -> np.ndarray:
     """Sample steps per segment: MIN_CLEARANCE_STEPS, more where the terrain's resolution asks."""
     steps = np.full(len(horizontal), MIN_CLEARANCE_STEPS, dtype=np.int64)

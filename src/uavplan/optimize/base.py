@@ -94,6 +94,10 @@ class Optimizer:
 
     name: ClassVar[str] = "optimizer"
     min_population: ClassVar[int] = 1
+    #: The parameter (an integer count of steps) of the optimizer's own guided start of the
+    #: population, if it has one; a planning pipeline that prepares the initial population
+    #: itself sets it to 0.
+    guided_start: ClassVar[str | None] = None
     PARAMS: ClassVar[dict[str, Param]] = {
         "boundary": choice("clip", "clip", "reflect", callable_ok=True,
                            doc="how candidates outside the box are brought back"),
@@ -118,8 +122,11 @@ class Optimizer:
 
     # -- ask/tell core -----------------------------------------------------------------------
 
-    def setup(self, problem: Problem, rng: np.random.Generator) -> None:
-        """Bind a problem and the run's generator and forget any previous state."""
+    def setup(self, problem: Problem, rng: np.random.Generator,
+              initial: np.ndarray | None = None) -> None:
+        """Bind a problem and the run's generator and forget any previous state; ``initial``
+        (k, dims) are the first k rows of the initial population (a warm start: seed routes,
+        or a whole prepared population when k = population)."""
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator")
         lower = np.asarray(problem.lower, dtype=float).ravel()
@@ -141,6 +148,13 @@ class Optimizer:
         self._best_f = np.inf
         self._asked: np.ndarray | None = None
         self._started = False
+        self._initial_rows = None
+        if initial is not None:
+            rows = np.atleast_2d(np.asarray(initial, dtype=float))
+            if rows.shape[1] != self.dims or len(rows) > self.population:
+                raise ParameterError(f"initial population: expected at most {self.population}"
+                                     f" rows of {self.dims} values, got {rows.shape}")
+            self._initial_rows = np.minimum(np.maximum(rows, lower), upper)
 
     def ask(self) -> np.ndarray:
         """The next batch of candidates to evaluate, shape (n, dims); tell() must follow."""
@@ -188,8 +202,17 @@ class Optimizer:
     # -- hooks for subclasses ----------------------------------------------------------------
 
     def _initial(self) -> np.ndarray:
-        """Initial population: uniform in the box."""
-        return self.lower + self.rng.random((self.population, self.dims)) * self.span
+        """Initial population: the warm-start rows, the rest uniform in the box."""
+        return self._warm_start(lambda n: self.lower + self.rng.random((n, self.dims)) * self.span)
+
+    def _warm_start(self, draw: Callable[[int], np.ndarray]) -> np.ndarray:
+        """The warm-start rows followed by draw(n) for the n rows still to fill; the draw
+        always covers the whole population, so a warm start leaves the generator's stream as it
+        is without one."""
+        X = draw(self.population)
+        if self._initial_rows is not None:
+            X[:len(self._initial_rows)] = self._initial_rows
+        return X
 
     def _init_state(self, X: np.ndarray, f: np.ndarray) -> None:
         """Build the algorithm's state from the evaluated initial population."""
@@ -206,14 +229,15 @@ class Optimizer:
     # -- convenience loop --------------------------------------------------------------------
 
     def run(self, problem: Problem, termination: Termination, rng: np.random.Generator,
-            callback: Callback | None = None) -> OptimizeResult:
+            callback: Callback | None = None, initial: np.ndarray | None = None
+            ) -> OptimizeResult:
         """Ask, evaluate the whole batch once, tell, until a termination criterion or callback.
 
         max_evals is never exceeded: a batch that would cross it is not evaluated, so the
         budget is used in whole batches. An empty Termination means the paper's 30 iterations.
         """
         term = Termination(max_iter=DEFAULT_ITERATIONS) if termination.is_empty() else termination
-        self.setup(problem, rng)
+        self.setup(problem, rng, initial)
         start = time.perf_counter()
         nfev, stall = 0, 0
         hist_f: list[float] = []

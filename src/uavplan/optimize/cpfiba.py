@@ -40,6 +40,9 @@ class CPFIBA(BA):
     """
 
     name: ClassVar[str] = "cpfiba"
+    #: The parameter of its own guided start, switched off when a pipeline's band stage has
+    #: already drawn the initial population taut (Optimizer.guided_start).
+    guided_start: ClassVar[str | None] = "guide_init"
     PARAMS: ClassVar[dict[str, Param]] = {
         **BA.PARAMS,
         "w_min": real(0.4, 0.0, doc="inertia at zero success rate (Eq. 19)"),
@@ -75,10 +78,15 @@ class CPFIBA(BA):
 
     def _initial(self) -> np.ndarray:
         """Chaotic (logistic-orbit) initial population when chaos is 'init' or 'both', then
-        guide_init potential-field steps (no evaluations: the field is geometry)."""
+        guide_init potential-field steps (no evaluations: the field is geometry); warm-start
+        rows take the first places before the steps."""
         if self.params["chaos"] in ("init", "both"):
-            X, self._z = chaotic_population(self.rng, self.population, self.lower, self.upper,
-                                            self.params["mu"])
+            def draw(n: int) -> np.ndarray:
+                X, self._z = chaotic_population(self.rng, n, self.lower, self.upper,
+                                                self.params["mu"])
+                return X
+
+            X = self._warm_start(draw)
         else:
             self._z = guard(self.rng.random(self.dims), self.params["mu"])
             X = super()._initial()

@@ -176,7 +176,7 @@ register(Algorithm("deba", DEBA, "BA whose local search is DE mutation and cross
                                  " (Wang et al. 2016)"))
 register(Algorithm("cpfiba", CPFIBA, "BA + potential field + success-rate inertia + chaos"
                                      " (the paper's Algorithm 1), with our field settings",
-                   (Variant("improved", {}, "band",
+                   (Variant("improved", {}, "jacobi",
                             "band field on every candidate (our settings)"),
                     Variant("paper", PAPER_VARIANT, "paper",
                             "the paper's Algorithm 1 and field as printed"))))

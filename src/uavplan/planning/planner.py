@@ -1,47 +1,94 @@
-"""plan(): scenario → problem → optimizer → smoothing → Plan (the one-call Python API)."""
+"""plan(): the planning pipeline, one named stage after the other, every stage accounted for.
+
+    seed (distinct routes) → band (the initial population drawn taut) → search (any registered
+    optimizer) → polish (local refinement on the exact J) → smooth → flown path
+
+Each optional stage is switchable (planning/stages.py); the search is the registered algorithm
+itself, unchanged. Work the evaluation counter does not see (the seed graph, the potential
+field) is reported in CPU time beside the evaluations, and every stage's time is also expressed
+in evaluations at the search's own cost per evaluation. Randomness comes from one generator
+made from the seed, so the same seed gives the same plan, bit for bit.
+"""
 
 from __future__ import annotations
 
+import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..model.cost import Evaluation
+from ..model.guidance import PotentialField
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
-from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Termination, parse_label
+from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
+from .flown import Flown, flown_path
+from .polish import polish
+from .seed import seed_routes, side_signature
 from .smoothing import Smoothed, smooth_path
+from .stages import PlanMethod, StageReport, Stages, parse_method
 
-#: The best-so-far counts as converged once within this relative distance of its final value.
-CONVERGENCE_TOLERANCE = 1e-3
+#: Time-to-target thresholds: J + ρ·V ≤ factor × the scenario's reference cost.
+TARGETS = {"1%": 1.01, "0.1%": 1.001}
+#: Exact band steps (ε = σ = 1) applied to the initial population by the band stage.
+BAND_STEPS = 3
+#: Distinct paths the polish stage refines at most (the search's best first).
+POLISH_STARTS = 3
+
+
+@dataclass(frozen=True)
+class Trace:
+    """The best J + ρ·V of the polyline so far against CPU time and evaluations, across every
+    stage: what time-to-target is read from."""
+
+    cpu_s: np.ndarray
+    evaluations: np.ndarray
+    objective: np.ndarray
+
+    def first_below(self, value: float) -> float | None:
+        """CPU seconds until the best first came to ≤ value (None: never)."""
+        hit = np.flatnonzero(self.objective <= value)
+        return float(self.cpu_s[hit[0]]) if len(hit) else None
 
 
 @dataclass(frozen=True, eq=False)
 class Plan:
-    """A planned path with its cost breakdown, feasibility, smoothing, timings and history."""
+    """A planned path: the D-waypoint polyline the optimizers score, the path that is flown,
+    their evaluations, the stages with what each cost, and the search's history."""
 
     scenario: Scenario
-    algorithm: str  # the method's label, e.g. "cpfiba" or "cpfiba:paper"
+    algorithm: str  # the method's label, e.g. "cpfiba+seed+band+polish" or "cpfiba:paper"
     seed: int
     population: int
     iterations: int
-    path: np.ndarray  # (D+2, dim)
-    evaluation: Evaluation  # of the single best path
+    path: np.ndarray  # the polyline (D+2, dim)
+    evaluation: Evaluation  # of the polyline, with the scenario's altitude term
     smoothed: Smoothed
-    history: np.ndarray  # best-so-far after each batch (index 0: the initial population)
-    history_time: np.ndarray  # seconds since the start at each history entry
-    evaluations: int
-    time_s: float
+    history: np.ndarray  # the search's best-so-far after each batch (index 0: the initial one)
+    history_time: np.ndarray  # wall seconds since the search's start at each history entry
+    evaluations: int  # every evaluation of every stage
+    time_s: float  # wall seconds of the whole pipeline
     params: Mapping[str, Any] = field(default_factory=dict)
-    x: np.ndarray | None = None  # the best decision vector (None for a plan read from a file)
+    x: np.ndarray | None = None  # the polyline's decision vector (None when read from a file)
+    flown: Flown | None = None  # None for a plan read from a file without one
+    stages: tuple[StageReport, ...] = ()
+    trace: Trace | None = None
+    cpu_s: float = 0.0
 
     @property
     def feasible(self) -> bool:
-        """Whether the optimised polyline meets every constraint."""
+        """Whether the path that is flown meets every constraint."""
+        if self.flown is not None:
+            return self.flown.feasible
+        return bool(self.evaluation.feasible[0])
+
+    @property
+    def polyline_feasible(self) -> bool:
+        """Whether the D-waypoint polyline meets every constraint."""
         return bool(self.evaluation.feasible[0])
 
     @property
@@ -49,15 +96,18 @@ class Plan:
         """Number D of interior waypoints."""
         return int(self.path.shape[0] - 2)
 
-    @property
-    def convergence_time_s(self) -> float:
-        """Time until the best-so-far first came within 0.1% of its final value."""
-        return convergence_time(self.history, self.history_time)
+    def time_to_target(self) -> dict[str, float | None]:
+        """CPU seconds until J + ρ·V ≤ 1.01 × and ≤ 1.001 × the reference cost (None: not
+        reached, or no reference)."""
+        ref = self.scenario.reference_cost
+        if ref is None or self.trace is None:
+            return {k: None for k in TARGETS}
+        return {k: self.trace.first_below(f * ref) for k, f in TARGETS.items()}
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON layout of `uavplan plan --json` (and plan.json)."""
         row = self.evaluation.row(0)
-        return {
+        out = {
             "scenario": self.scenario.name,
             "scenario_file": self.scenario.source,
             "algorithm": self.algorithm,
@@ -67,60 +117,242 @@ class Plan:
             "waypoints": self.waypoints,
             "evaluations": self.evaluations,
             "time_s": self.time_s,
-            "convergence_time_s": self.convergence_time_s,
-            "feasible": row["feasible"],
+            "cpu_s": self.cpu_s,
+            "time_to_target_s": self.time_to_target(),
+            "feasible": self.feasible,
+            "notes": {"cost": "J, the flight cost of Eq. (1): k1·length + k2·threat + k3·fuel",
+                      "objective": "J + ρ·V: J plus the penalty ρ times the summed violations,"
+                                   " what the optimizers minimise (= J when feasible)",
+                      "feasible": "of the flown path (flown.points), the path exported"},
             "cost": row["cost"],
+            "objective": row["objective"],
             "violations": row["violations"],
             "path_length": row["path_length"],
             "path": self.path.tolist(),
+            "polyline_feasible": row["feasible"],
             "smoothed": {"points": self.smoothed.points.tolist(), "length": self.smoothed.length,
                          "feasible": self.smoothed.feasible, "method": self.smoothed.method},
             "history": [float(v) for v in self.history],
             "history_time": [float(v) for v in self.history_time],
+            "stages": [s.to_dict() for s in self.stages],
             "params": dict(self.params),
         }
-
-
-def convergence_time(history: np.ndarray, times: np.ndarray) -> float:
-    """First time at which the best-so-far is within CONVERGENCE_TOLERANCE of its final value."""
-    history = np.asarray(history, dtype=float)
-    if history.size == 0:
-        return 0.0
-    final = history[-1]
-    close = np.abs(history - final) <= CONVERGENCE_TOLERANCE * max(abs(final), 1e-300)
-    return float(np.asarray(times)[int(np.argmax(close))])
+        if self.flown is not None:
+            f = self.flown.evaluation.row(0)
+            out["flown"] = {"source": self.flown.source, "points": self.flown.points.tolist(),
+                            "feasible": f["feasible"], "cost": f["cost"],
+                            "objective": f["objective"], "violations": f["violations"],
+                            "path_length": f["path_length"]}
+        return out
 
 
 def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
          population: int = DEFAULT_POPULATION, iterations: int = DEFAULT_ITERATIONS,
          waypoints: int | None = None, smooth: bool = True, max_evals: int | None = None,
-         variant: str | None = None, callback=None, **params: Any) -> Plan:
-    """Plan a path: optimise the penalised cost with one algorithm from one seed, then smooth.
+         time_limit: float | None = None, variant: str | None = None,
+         stages: Stages | None = None, callback: Callable[[Progress], Any] | None = None,
+         **params: Any) -> Plan:
+    """Plan a path through the pipeline.
 
-    ``algorithm`` is a registered label (``ALGO`` or ``ALGO:VARIANT``, case-insensitive);
-    ``variant`` names the variant instead (CPFIBA: "improved", the default, or "paper").
+    ``algorithm`` is a label: ``ALGO[:VARIANT][+seed][+band][+polish]`` (case-insensitive); a
+    label without stages runs ``Stages.default()`` unless ``stages`` says otherwise (compare
+    passes its labels' stages exactly). ``max_evals`` bounds the evaluations of all stages
+    together; ``time_limit`` (wall seconds) the whole pipeline. ``params`` go to the search.
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
     if waypoints is not None:
         scenario = scenario.with_waypoints(waypoints)
-    method = parse_label(algorithm if variant is None else f"{algorithm}:{variant}")
-    guidance_mode = params.pop("guidance_mode", method.variant.guidance)
-    problem = PathProblem(scenario, guidance_mode=guidance_mode)
-    optimizer = method.algorithm.make(population, method.variant.name, **params)
-    termination = Termination(max_iter=iterations, max_evals=max_evals)
-    started = time.perf_counter()
-    result = optimizer.run(problem, termination, rng=np.random.default_rng(seed),
-                           callback=callback)
-    elapsed = time.perf_counter() - started
-    path = problem.decode(result.x[None])[0]
-    evaluation = problem.cost.evaluate(path[None])
-    if smooth:
-        smoothed = smooth_path(problem.cost, path)
-    else:
-        smoothed = Smoothed(path, float(evaluation.length[0]), bool(evaluation.feasible[0]),
-                            "polyline")
-    return Plan(scenario, method.label, seed, population, iterations, path, evaluation, smoothed,
-                result.history, result.history_time, int(result.nfev), elapsed,
-                {"variant": method.variant.name, "guidance_mode": guidance_mode, **params},
-                x=result.x)
+    base, *extra = algorithm.split("+")
+    if variant is not None:
+        base = f"{base.partition(':')[0]}:{variant}"
+    method = parse_method("+".join([base, *extra]), stages)
+    if stages is None and not extra:
+        method = PlanMethod(method.search, Stages.default())
+    return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
+                     time_limit, callback, params).run()
+
+
+class _Pipeline:
+    """One run of the pipeline: the stages in order, their reports, the trace."""
+
+    def __init__(self, scenario: Scenario, method: PlanMethod, seed: int, population: int,
+                 iterations: int, smooth: bool, max_evals: int | None, time_limit: float | None,
+                 callback: Callable[[Progress], Any] | None, params: dict[str, Any]) -> None:
+        self.scenario, self.method, self.seed = scenario, method, seed
+        self.population, self.iterations, self.smooth = population, iterations, smooth
+        self.max_evals, self.callback = max_evals, callback
+        self.guidance_mode = params.pop("guidance_mode", method.search.variant.guidance)
+        self.params = params
+        self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
+        self.rng = np.random.default_rng(seed)
+        self.cpu0, self.wall0 = time.process_time(), time.perf_counter()
+        self.deadline = None if time_limit is None else self.wall0 + time_limit
+        self.reports: list[StageReport] = []
+        self.trace: list[tuple[float, int, float]] = []
+        self.evaluations = 0
+
+    def cpu(self) -> float:
+        """CPU seconds since the pipeline began."""
+        return time.process_time() - self.cpu0
+
+    def left(self) -> float | None:
+        """Wall seconds left before the time limit (None: no limit)."""
+        return None if self.deadline is None else self.deadline - time.perf_counter()
+
+    def note(self, objective: float) -> None:
+        """Add a point to the trace when the best improves."""
+        best = self.trace[-1][2] if self.trace else math.inf
+        self.trace.append((self.cpu(), self.evaluations, min(best, objective)))
+
+    def run(self) -> Plan:
+        """Every stage in order, then the Plan."""
+        stages, problem = self.method.stages, self.problem
+        seeds = self.seed_stage() if stages.seed else np.zeros((0, problem.dims))
+        initial = self.band_stage(seeds) if stages.band else (seeds if len(seeds) else None)
+        result, search_cpu = self.search_stage(initial, guided=not stages.band)
+        x, objective = result.x, float(result.fun)
+        if stages.polish:
+            x, objective = self.polish_stage(x, objective, seeds)
+        per_eval = search_cpu / max(result.nfev, 1)
+        self.reports = [StageReport(r.name, r.evaluations, r.field_steps, r.cpu_s, r.note,
+                                    r.cpu_s / per_eval if per_eval > 0 else None)
+                        for r in self.reports]
+        path = problem.decode(x[None])[0]
+        evaluation = problem.cost.evaluate(path[None])
+        started = self.cpu()
+        if self.smooth:
+            smoothed = smooth_path(problem.cost, path)
+        else:
+            smoothed = Smoothed(path, float(evaluation.length[0]),
+                                bool(evaluation.feasible[0]), "polyline")
+        flown = flown_path(self.scenario, path, smoothed, taut=self.smooth)
+        self.reports.append(StageReport("smooth", 0, 0, self.cpu() - started,
+                                        f"flown: {flown.source}"))
+        trace = Trace(*(np.array(v) for v in zip(*self.trace))) if self.trace else None
+        params = {"variant": self.method.search.variant.name, "guidance_mode": self.guidance_mode,
+                  **self.params}
+        return Plan(self.scenario, self.method.label, self.seed, self.population,
+                    self.iterations, path, evaluation, smoothed, result.history,
+                    result.history_time, self.evaluations, time.perf_counter() - self.wall0,
+                    params, x=x, flown=flown, stages=tuple(self.reports), trace=trace,
+                    cpu_s=self.cpu())
+
+    def seed_stage(self) -> np.ndarray:
+        """Seed routes as decision vectors (at most the population)."""
+        started = self.cpu()
+        seeds = seed_routes(self.problem)
+        X = seeds.X[:self.population]
+        note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}"
+        if seeds.segments_scored:
+            note += f"; {seeds.segments_scored} graph edges scored"
+        self.reports.append(StageReport("seed", 0, 0, self.cpu() - started, note))
+        return X
+
+    def band_stage(self, seeds: np.ndarray) -> np.ndarray:
+        """The whole initial population (seeds, then uniform draws) after BAND_STEPS exact
+        band steps."""
+        started = self.cpu()
+        problem = self.problem
+        X = problem.lower + self.rng.random((self.population, problem.dims)) * (
+            problem.upper - problem.lower)
+        X[:len(seeds)] = seeds
+        band = PotentialField(problem.encoding, problem.cost, "band")
+        for _ in range(BAND_STEPS):
+            X = X + band(X, 1.0, 1.0)
+        self.reports.append(StageReport("band", 0, BAND_STEPS * len(X), self.cpu() - started,
+                                        f"{BAND_STEPS} exact band steps on {len(X)} paths"))
+        return np.minimum(np.maximum(X, problem.lower), problem.upper)
+
+    def search_stage(self, initial: np.ndarray | None, guided: bool):
+        """The registered algorithm on the problem, from the prepared initial population."""
+        started = self.cpu()
+        spec = self.method.search
+        params = dict(self.params)
+        if not guided and spec.algorithm.cls.guided_start:
+            params.setdefault(spec.algorithm.cls.guided_start, 0)
+        optimizer = spec.algorithm.make(self.population, spec.variant.name, **params)
+        budget = None if self.max_evals is None else self.max_evals - self.evaluations
+        left = self.left()
+        termination = Termination(max_iter=self.iterations, max_evals=budget,
+                                  max_time=None if left is None else max(left * 0.7, 1e-3))
+        counted = _FieldCounter(self.problem)
+
+        def record(progress: Progress) -> Any:
+            self.evaluations = base + progress.nfev
+            self.note(progress.best_f)
+            return self.callback(progress) if self.callback is not None else None
+
+        base = self.evaluations
+        result = optimizer.run(counted, termination, self.rng, callback=record, initial=initial)
+        cpu = self.cpu() - started
+        self.reports.append(StageReport("search", int(result.nfev), counted.steps, cpu,
+                                        f"{spec.label}: {result.message}"))
+        return result, cpu
+
+    def polish_stage(self, x: np.ndarray, objective: float, seeds: np.ndarray
+                     ) -> tuple[np.ndarray, float]:
+        """Refine the search's best and the best distinct seeds; keep the best of all."""
+        started = self.cpu()
+        problem = self.problem
+        starts = [x]
+        evaluations = 0
+        if len(seeds):
+            f_seeds = problem(seeds)
+            evaluations += len(seeds)
+            starts += [seeds[i] for i in np.argsort(f_seeds, kind="stable")]
+        starts = _distinct(problem, starts)[:POLISH_STARTS]
+        best_x, best_f = x, objective
+        for x0 in starts:
+            left = self.left()
+            if left is not None and left <= 0:
+                break
+            if self.max_evals is not None and self.evaluations + evaluations >= self.max_evals:
+                break
+            result = polish(problem, x0, time_limit=left)
+            evaluations += result.evaluations
+            if result.objective < best_f:
+                best_x, best_f = result.x, result.objective
+        self.evaluations += evaluations
+        self.note(best_f)
+        self.reports.append(StageReport("polish", evaluations, 0, self.cpu() - started,
+                                        f"{len(starts)} starts"))
+        return best_x, best_f
+
+
+class _FieldCounter:
+    """The problem as the search sees it (bounds, objective, potential field), counting the
+    field steps it takes: they are geometry, not evaluations, but they are work."""
+
+    def __init__(self, problem: PathProblem) -> None:
+        self.problem, self.steps = problem, 0
+        self.lower, self.upper = problem.lower, problem.upper
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """The penalised objective (N,)."""
+        return self.problem(X)
+
+    def guidance(self, X: np.ndarray, attract: float, repel: float) -> np.ndarray:
+        """The problem's potential field, counted per path."""
+        self.steps += len(X)
+        return self.problem.guidance(X, attract, repel)
+
+
+def _distinct(problem: PathProblem, starts: list[np.ndarray]) -> list[np.ndarray]:
+    """The starts in order, without those in the same class as an earlier one: in 2D the same
+    side of every disk, in 3D the same side of the axis and altitude band."""
+    enc, scn = problem.encoding, problem.scenario
+    seen, out = set(), []
+    for x in starts:
+        path = enc.decode(x[None])[0]
+        if enc.dim == 2:
+            centers = np.array([t.center[:2] for t in scn.threats], float).reshape(-1, 2)
+            key = tuple(side_signature(path[:, :2], centers, enc.normal))
+        else:
+            D = enc.count
+            key = (bool(np.mean(x[:D]) >= 0), bool(np.mean(x[D:]) >= np.mean(
+                [enc.lower[D], enc.upper[D]])))
+        if key not in seen:
+            seen.add(key)
+            out.append(x)
+    return out

@@ -1,0 +1,119 @@
+"""The flight cost and the constraints of a path split into local pieces, for local refinement.
+
+A path's cost J is a sum of per-segment terms (length, threat, fuel per length) and per-point
+terms (Eq. 4's altitude term, waypoint form); each constraint is a signed margin (≥ 0 when met)
+of one segment (a no-fly zone near it, the climb limit, the ground clearance) or one corner (the
+turn radius). Each piece depends on at most three consecutive points, which lets the polish
+take every derivative from a handful of batch evaluations (planning/polish.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cost import CostModel
+from .geometry import segment_distance
+from .terrain import smooth_shortfall
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """Cost and margins of N paths: per-segment cost (N, S), per-point cost (N, P), margins
+    (N, C) in the layout's order."""
+
+    segment_cost: np.ndarray
+    point_cost: np.ndarray
+    margins: np.ndarray
+
+    @property
+    def cost(self) -> np.ndarray:
+        """J of each path (N,)."""
+        return self.segment_cost.sum(axis=1) + self.point_cost.sum(axis=1)
+
+
+class MarginLayout:
+    """Which constraints a path of P points is held to, and which points each one reads.
+
+    No-fly margins are kept for the (segment, zone) pairs whose distance was below ``reach``
+    on the path the layout was made from; climb and clearance (terrain.smooth_shortfall, a
+    smooth stand-in for the exact check) for every segment in 3D; the
+    turn margin r·tan(Δψ/2) ≤ min(l_{i−1}, l_i)/2 at every interior point when a turn radius is
+    set. ``support`` (C, 3) lists each margin's points (−1 for none).
+    """
+
+    def __init__(self, cost: CostModel, path: np.ndarray, reach: float) -> None:
+        """Select the zone pairs near ``path`` (P, dim) and lay out every margin."""
+        self.cost = cost
+        P = len(path)
+        S = P - 1
+        self.pairs: list[tuple[np.ndarray, np.ndarray]] = []  # per zone group: segments, zones
+        support = []
+        starts, steps = cost.segment_rows(path[None])
+        for zones in cost.zone_groups:
+            w = zones.width
+            dist = segment_distance(starts[:w], steps[:w], zones.centers, zones.weights)
+            k, s = np.nonzero(dist - zones.radii[:, None] < reach)
+            self.pairs.append((s, k))
+            support.append(np.stack([s, s + 1, np.full_like(s, -1)], axis=1))
+        seg = np.arange(S)
+        self.climb = cost.dim == 3 and cost.climb_slope is not None
+        self.clearance = cost.dim == 3
+        for present in (self.climb, self.clearance):
+            if present:
+                support.append(np.stack([seg, seg + 1, np.full(S, -1)], axis=1))
+        self.turn = cost.min_turn_radius > 0 and P > 2
+        if self.turn:
+            i = np.arange(1, P - 1)
+            support.append(np.stack([i - 1, i, i + 1], axis=1))
+        self.support = (np.concatenate(support) if support
+                        else np.zeros((0, 3), dtype=np.int64)).astype(np.int64)
+
+    def __len__(self) -> int:
+        """The number of margins."""
+        return len(self.support)
+
+    def evaluate(self, paths: np.ndarray) -> Pieces:
+        """The pieces of N paths (N, P, dim)."""
+        c = self.cost
+        N, P, dim = paths.shape
+        seg = np.diff(paths, axis=1)
+        length = np.sqrt(np.einsum("nsd,nsd->ns", seg, seg))
+        threat = c.threat_segments(paths, seg, length)
+        segment_cost = (c.k1 + c.k3 * c.fuel_per_length) * length + c.k2 * threat
+        point_cost = np.zeros((N, P))
+        if dim == 3:
+            point_cost = c.k3 * c.hover_energy * paths[..., 2] ** 2 / (2 * c.ceiling)
+        margins = []
+        starts, steps = c.segment_rows(paths, seg)
+        starts, steps = starts.reshape(dim, N, -1), steps.reshape(dim, N, -1)
+        for zones, (s, k) in zip(c.zone_groups, self.pairs, strict=True):
+            if len(s) == 0:
+                continue
+            w = zones.width
+            a, d = starts[:w][:, :, s], steps[:w][:, :, s]  # (w, N, n)
+            centre = zones.centers[k].T[:, None, :]
+            dd = np.einsum("wnm,wnm->nm", d, d)
+            t = np.einsum("wnm,wnm->nm", centre - a, d) / np.maximum(dd, 1e-300)
+            np.clip(t, 0.0, 1.0, out=t)
+            gap = a + t * d - centre
+            margins.append(np.sqrt(np.einsum("wnm,wnm->nm", gap, gap)) - zones.radii[k])
+        if self.climb or self.clearance:
+            horizontal = np.hypot(seg[..., 0], seg[..., 1])
+        if self.climb:
+            margins.append(c.climb_slope * horizontal - np.abs(seg[..., 2]))
+        if self.clearance:
+            short = smooth_shortfall(c.terrain, paths[:, :-1].reshape(-1, 3), seg.reshape(-1, 3),
+                                     c.min_clearance)
+            margins.append(-short.reshape(N, -1))
+        if self.turn:
+            u, v = seg[:, :-1, :2], seg[:, 1:, :2]
+            cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+            dpsi = np.minimum(np.abs(np.arctan2(cross, np.einsum("nsd,nsd->ns", u, v))),
+                              math.pi - 1e-9)
+            room = np.minimum(length[:, :-1], length[:, 1:]) / 2
+            margins.append(room - c.min_turn_radius * np.tan(dpsi / 2))
+        return Pieces(segment_cost, point_cost,
+                      np.concatenate(margins, axis=1) if margins else np.zeros((N, 0)))

@@ -1,0 +1,126 @@
+"""The flown path: the path a plan reports as final and exports, chosen among candidates.
+
+The D waypoints of the paper's encoding are what the optimizers and the paper's tables score;
+the vehicle need not fly them. Candidates for the flown path:
+
+* in 2D, the taut path of the polyline's homotopy class: the exact geodesic of that class (the
+  tangent-graph route, forced to the polyline's side of every disk by walls), its arcs flown as
+  circumscribed polygons a small margin outside the disks, so every chord clears them;
+* the B-spline smoothing of the polyline (planning/smoothing.py);
+* the polyline itself.
+
+The feasible candidate of least cost wins, its cost computed with the integral form of Eq. 4's
+altitude term, so paths with different numbers of points compare fairly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UserError
+from ..model.cost import CostModel, Evaluation
+from ..model.geodesic import shortest_path
+from ..model.scenario import Scenario
+from .seed import MAX_SEED_OBSTACLES, side_signature
+from .smoothing import Smoothed
+
+#: The taut path keeps this margin outside every disk, relative to the radius (and at least
+#: TAUT_ABSOLUTE_MARGIN times the area's extent).
+TAUT_MARGIN = 1e-4
+TAUT_ABSOLUTE_MARGIN = 1e-6
+#: Rounds of wall forcing to bring the taut route into the polyline's class.
+CLASS_ROUNDS = 4
+
+
+@dataclass(frozen=True, eq=False)
+class Flown:
+    """The flown path, where it comes from, and its evaluation (integral altitude term)."""
+
+    points: np.ndarray  # (M, dim)
+    source: str  # "taut", "smoothed" or "polyline"
+    evaluation: Evaluation
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the flown path meets every constraint."""
+        return bool(self.evaluation.feasible[0])
+
+
+def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
+               taut: bool = True) -> Flown:
+    """The feasible candidate of least cost (integral form); the polyline when none is."""
+    model = CostModel(scenario, altitude_term="integral")
+    candidates = [("polyline", polyline)]
+    if smoothed.method != "polyline":
+        candidates.append(("smoothed", smoothed.points))
+    if taut and scenario.dim == 2:
+        route = taut_route(scenario, polyline)
+        if route is not None:
+            candidates.append(("taut", route))
+    evs = [model.evaluate(p[None]) for _, p in candidates]
+    best = 0
+    for i, ev in enumerate(evs):
+        better = ev.objective[0] < evs[best].objective[0]
+        if bool(ev.feasible[0]) and (not bool(evs[best].feasible[0]) or better):
+            best = i
+    return Flown(np.asarray(candidates[best][1], dtype=float), candidates[best][0], evs[best])
+
+
+def taut_route(scenario: Scenario, polyline: np.ndarray) -> np.ndarray | None:
+    """The taut path of the polyline's homotopy class among the scenario's disks (2D), arcs as
+    circumscribed polygons just outside the disks; None when it cannot be formed."""
+    centers = np.array([t.center[:2] for t in scenario.threats], dtype=float).reshape(-1, 2)
+    radii = np.array([t.radius for t in scenario.threats], dtype=float)
+    if len(radii) > MAX_SEED_OBSTACLES:
+        return None
+    start, goal = np.asarray(scenario.start, float), np.asarray(scenario.goal, float)
+    axis = (goal - start) / np.linalg.norm(goal - start)
+    normal = np.array([-axis[1], axis[0]])
+    want = side_signature(polyline, centers, normal)
+    extent = float(np.ptp(np.asarray(scenario.area, dtype=float)))
+    walls: list[np.ndarray] = []
+    for _ in range(CLASS_ROUNDS):
+        try:
+            route = shortest_path(start, goal, centers, radii, walls=walls).points
+        except UserError:
+            return None
+        have = side_signature(route, centers, normal)
+        wrong = np.flatnonzero(have != want)
+        if len(wrong) == 0:
+            return _circumscribe(route, centers, radii, TAUT_ABSOLUTE_MARGIN * extent)
+        # a wall on the side the route passes but the polyline does not
+        walls += [np.array([centers[j], centers[j] + 10 * extent * have[j] * normal])
+                  for j in wrong]
+    return None
+
+
+def _circumscribe(points: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                  floor: float) -> np.ndarray:
+    """Move the route's points that lie on a circle outward, so that the chords between
+    consecutive arc points clear the disk: radius (r + margin) / cos(half the angular step)."""
+    if len(radii) == 0:
+        return points
+    out = points.copy()
+    rel = points[:, None, :] - centers[None]  # (M, K, 2)
+    dist = np.linalg.norm(rel, axis=2)
+    k = np.argmin(dist - radii, axis=1)
+    m = np.arange(len(points))
+    on = np.abs(dist[m, k] - radii[k]) <= 1e-6 * np.maximum(radii[k], 1.0)
+    on[[0, -1]] = False  # start and goal stay exactly where they are
+    idx = np.flatnonzero(on)
+    if len(idx) == 0:
+        return out
+    theta = np.arctan2(rel[m, k, 1], rel[m, k, 0])
+    # the larger angular step to a neighbour on the same circle bounds the chord's sag
+    step = np.zeros(len(points))
+    for shift in (-1, 1):
+        nb = np.clip(m + shift, 0, len(points) - 1)
+        same = on & on[nb] & (k == k[nb])
+        delta = np.abs(np.angle(np.exp(1j * (theta[nb] - theta))))
+        step = np.where(same, np.maximum(step, delta), step)
+    margin = np.maximum(TAUT_MARGIN * radii[k[idx]], floor)
+    scale = (radii[k[idx]] + margin) / np.cos(np.minimum(step[idx], 1.0) / 2)
+    out[idx] = centers[k[idx]] + (rel[idx, k[idx]] / dist[idx, k[idx], None]) * scale[:, None]
+    return out

@@ -1,0 +1,139 @@
+"""The polish stage: local refinement of a path on the exact flight cost J with the constraints.
+
+SLSQP (scipy.optimize) minimises J over the decision vector subject to every margin of
+model/margins.py being ≥ a small safety margin. All derivatives come from finite differences
+taken in one batch evaluation: each cost piece and margin reads at most three consecutive
+points, so perturbing every third waypoint at once (three colours per coordinate block) gives
+the whole gradient and constraint Jacobian from 1 + 3·(dim − 1) paths, whatever the number of
+waypoints. The polish never returns a path that is worse or less feasible than its start, as
+scipy's differential_evolution(polish=True) keeps the better of the two.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..model.margins import MarginLayout
+from ..model.problem import PathProblem
+
+#: Zone pairs within this fraction of the area's extent of a segment get a no-fly margin.
+PAIR_REACH = 0.1
+#: Every margin is kept this far inside its constraint, relative to the area's extent.
+SAFETY = 1e-8
+#: Finite-difference step, relative to the area's extent.
+STEP = 1e-7
+#: SLSQP's iteration limit and tolerance on J.
+MAX_ITER = 200
+TOLERANCE = 1e-10
+
+
+class _OutOfTime(Exception):
+    """Raised inside the objective when the polish's time limit is reached."""
+
+
+@dataclass(frozen=True)
+class Polished:
+    """The polish's result: the best point, its penalised objective, what it cost."""
+
+    x: np.ndarray
+    objective: float
+    improved: bool
+    evaluations: int  # paths evaluated (values and finite differences)
+    iterations: int
+    cpu_s: float
+    message: str
+
+
+def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None,
+           max_iter: int = MAX_ITER) -> Polished:
+    """Refine x0 on J with the constraints; never worse or less feasible than x0."""
+    started = time.process_time()
+    enc, cost = problem.encoding, problem.cost
+    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
+    start_ev = problem.evaluate(x0[None])
+    extent = float(np.ptp(np.asarray(problem.scenario.area, dtype=float)))
+    layout = MarginLayout(cost, enc.decode(x0[None])[0], PAIR_REACH * extent)
+    h = STEP * extent
+    D, blocks = enc.count, enc.dims // enc.count
+    perturb = np.zeros((3 * blocks, enc.dims))
+    for b in range(blocks):
+        for colour in range(3):
+            perturb[3 * b + colour, b * D + np.arange(colour, D, 3)] = h
+    # for each colour, the one interior waypoint (0-based) among a margin's support points
+    support = layout.support - 1  # path points → interior waypoint indices
+    support = np.where((support >= 0) & (support < D), support, -1)
+    member = np.full((3, len(support)), -1)
+    for colour in range(3):
+        for j in range(3):
+            hit = (support[:, j] >= 0) & (support[:, j] % 3 == colour)
+            member[colour, hit] = support[hit, j]
+    count = {"paths": 0}
+    best = {"x": x0, "f": float(start_ev.objective[0])}
+    deadline = None if time_limit is None else started + time_limit
+    safety = SAFETY * extent
+
+    def pieces(X: np.ndarray):
+        count["paths"] += len(X)
+        return layout.evaluate(enc.decode(X))
+
+    value_cache: dict[bytes, tuple[float, np.ndarray]] = {}
+    grad_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def value(x: np.ndarray) -> tuple[float, np.ndarray]:
+        key = x.tobytes()
+        if key not in value_cache:
+            if deadline is not None and time.process_time() > deadline:
+                raise _OutOfTime
+            p = pieces(x[None])
+            value_cache.clear()
+            value_cache[key] = (float(p.cost[0]), p.margins[0])
+            if (p.margins[0] >= 0).all() and p.cost[0] < best["f"]:
+                best["x"], best["f"] = x.copy(), float(p.cost[0])
+        return value_cache[key]
+
+    def derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if key not in grad_cache:
+            p = pieces(np.vstack([x, x + perturb]))
+            dseg = (p.segment_cost[1:] - p.segment_cost[0]) / h
+            dpoint = (p.point_cost[1:] - p.point_cost[0]) / h
+            dmargin = (p.margins[1:] - p.margins[0]) / h
+            grad = np.zeros(enc.dims)
+            jac = np.zeros((len(layout), enc.dims))
+            for row in range(len(perturb)):
+                b, colour = divmod(row, 3)
+                wp = np.arange(colour, D, 3)
+                grad[b * D + wp] = dseg[row, wp] + dseg[row, wp + 1] + dpoint[row, wp + 1]
+                m = np.flatnonzero(member[colour] >= 0)
+                jac[m, b * D + member[colour, m]] = dmargin[row, m]
+            grad_cache.clear()
+            grad_cache[key] = (grad, jac)
+        return grad_cache[key]
+
+    message, iterations = "", 0
+    try:
+        res = minimize(lambda x: value(x)[0], x0, jac=lambda x: derivatives(x)[0],
+                       method="SLSQP", bounds=list(zip(problem.lower, problem.upper, strict=True)),
+                       constraints=[{"type": "ineq", "fun": lambda x: value(x)[1] - safety,
+                                     "jac": lambda x: derivatives(x)[1]}],
+                       options={"maxiter": max_iter, "ftol": TOLERANCE})
+        message, iterations = str(res.message), int(res.nit)
+        end = np.clip(res.x, problem.lower, problem.upper)
+    except _OutOfTime:
+        message, end = "time limit reached", best["x"]
+    # SLSQP may end a hair outside a constraint: the points on the way back to the best
+    # feasible point seen are candidates too, all judged by the exact evaluation at once
+    candidates = [best["x"] + f * (end - best["x"]) for f in (1.0, 0.9, 0.7, 0.4, 0.0)]
+    ev = problem.evaluate(np.array(candidates))
+    count["paths"] += len(candidates)
+    i = int(np.argmin(ev.objective))
+    x, f = candidates[i], float(ev.objective[i])
+    start_f = float(start_ev.objective[0])
+    if not f < start_f:
+        x, f = x0, start_f
+    return Polished(x, f, f < start_f, count["paths"], iterations,
+                    time.process_time() - started, message)

@@ -1,0 +1,247 @@
+"""The seed stage: a few good, distinct routes to start the search from.
+
+* 2D: the exact tangent-graph geodesic and the shortest routes of other homotopy classes. A
+  class is flipped at one disk by a wall, a ray from the disk's centre along the side the
+  shortest route passes, which the route may not cross (model.geodesic takes walls); routes
+  are kept when their side signature (for every disk, which side of it the route passes) is new.
+* 3D: a coarse layered graph over (station, offset, altitude) between start and goal, scored
+  with the true cost of each edge (length, threat, the altitude term of Eq. 4, and the penalised
+  climb, clearance and no-fly violations), searched by dynamic programming forwards and
+  backwards; the best route through each (left/right, low/high) class at the middle layer is a
+  seed, so low and high, left and right routes all start.
+
+Every route is read at the encoding's stations (offset along the normal, altitude) and becomes
+a decision vector. Nothing here is counted as an evaluation: the stage reports its CPU time and
+how many segments it scored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UserError
+from ..model.geodesic import shortest_path
+from ..model.problem import PathProblem
+from ..model.terrain import sampled_shortfall
+
+#: Routes the 2D stage tries to find (distinct homotopy classes), and disks it flips at most.
+CLASS_ROUTES = 4
+MAX_FLIPS = 8
+#: More obstacles than this: the 2D stage computes only the shortest route (the tangent graph
+#: grows with the square of the obstacle count).
+MAX_SEED_OBSTACLES = 200
+#: The 3D graph: layers between start and goal, offsets and altitudes per layer, and the largest
+#: lateral jump between layers in offset steps.
+LAYERS, OFFSETS, ALTITUDES, MAX_LATERAL = 8, 9, 12, 3
+#: Least terrain sample steps per graph edge, one per terrain cell beyond (the seeds' clearance
+#: is sampled, a heuristic; plans are checked exactly).
+EDGE_SAMPLES = 8
+
+
+@dataclass(frozen=True)
+class Seeds:
+    """The stage's routes as decision vectors, with what they cost to find."""
+
+    X: np.ndarray  # (k, dims)
+    labels: tuple[str, ...]
+    segments_scored: int  # edges of the 3D graph scored with the true cost (0 in 2D)
+
+
+def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES) -> Seeds:
+    """Seeds for the problem: class geodesics in 2D, graph routes in 3D."""
+    if problem.encoding.dim == 2:
+        return _planar_seeds(problem, count)
+    return _graph_seeds(problem)
+
+
+def side_signature(points: np.ndarray, centers: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Per disk, +1 when the route passes on its +normal side, −1 otherwise: the parity of the
+    route's crossings with the ray from the centre along +normal. (K,) of int."""
+    if len(centers) == 0:
+        return np.zeros(0, dtype=int)
+    a, d = points[:-1], np.diff(points, axis=0)  # (S, 2)
+    rel = centers[:, None, :] - a[None]  # (K, S, 2)
+    den = d[None, :, 0] * normal[1] - d[None, :, 1] * normal[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rel[..., 0] * normal[1] - rel[..., 1] * normal[0]) / den  # along the segment
+        s = (rel[..., 0] * d[None, :, 1] - rel[..., 1] * d[None, :, 0]) / den  # along the ray
+    hit = (t >= 0) & (t < 1) & (s > 0) & np.isfinite(t)
+    return np.where(hit.sum(axis=1) % 2 == 1, 1, -1)
+
+
+def class_geodesics(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
+                    radii: np.ndarray, count: int = CLASS_ROUTES, reach: float = 1e4
+                    ) -> list[np.ndarray]:
+    """The shortest route and the shortest routes of up to count − 1 other homotopy classes,
+    each flipped at one of the disks nearest the shortest route; polylines (M, 2)."""
+    first = shortest_path(start, goal, centers, radii).points
+    routes = [first]
+    if len(radii) > MAX_SEED_OBSTACLES or count <= 1:
+        return routes
+    axis = (goal - start) / np.linalg.norm(goal - start)
+    normal = np.array([-axis[1], axis[0]])
+    seen = {tuple(side_signature(first, centers, normal))}
+    side = side_signature(first, centers, normal)
+    gap = np.min(np.linalg.norm(first[None] - centers[:, None], axis=2), axis=1) - radii
+    for j in np.argsort(gap, kind="stable")[:MAX_FLIPS]:
+        if len(routes) >= count:
+            break
+        wall = np.array([centers[j], centers[j] + reach * side[j] * normal])
+        try:
+            route = shortest_path(start, goal, centers, radii, walls=[wall]).points
+        except UserError:  # no route on the other side of this disk
+            continue
+        signature = tuple(side_signature(route, centers, normal))
+        if signature not in seen:
+            seen.add(signature)
+            routes.append(route)
+    return routes
+
+
+def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
+    """A route (M, 2 or 3) read at the encoding's stations: offsets along the normal (and
+    altitudes) by linear interpolation in the axial coordinate, clipped into the bounds."""
+    enc = problem.encoding
+    rel = points[:, :2] - enc.start[:2]
+    along = rel @ enc.axis
+    order = np.argsort(along, kind="stable")  # a route that turns back is read monotonically
+    along, pts = np.maximum.accumulate(along[order]), points[order]
+    stations = (enc.stations - enc.start[:2]) @ enc.axis
+    x = [np.interp(stations, along, rel[order] @ enc.normal)]
+    if enc.dim == 3:
+        x.append(np.interp(stations, along, pts[:, 2]))
+    return np.clip(np.concatenate(x), problem.lower, problem.upper)
+
+
+def _planar_seeds(problem: PathProblem, count: int) -> Seeds:
+    scn = problem.scenario
+    centers = np.array([t.center[:2] for t in scn.threats], dtype=float).reshape(-1, 2)
+    radii = np.array([t.radius for t in scn.threats], dtype=float)
+    try:
+        routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
+                                 centers, radii, count)
+    except UserError:  # enclosed start or goal: no geodesic, no seed
+        routes = []
+    X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
+    labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
+    return Seeds(X, labels, 0)
+
+
+def _graph_seeds(problem: PathProblem) -> Seeds:
+    """Dynamic programming over the coarse (station, offset, altitude) graph."""
+    graph = _LayeredGraph(problem)
+    forward, back = graph.sweep(reverse=False)
+    backward, ahead = graph.sweep(reverse=True)
+    middle = LAYERS // 2
+    through = forward[middle] + backward[middle]
+    states = graph.states[middle]
+    offsets, altitudes = states[:, 3], states[:, 2]
+    classes = {"left": offsets >= 0, "right": offsets < 0}
+    low = altitudes <= np.median(altitudes)
+    routes, labels = [], []
+    for side, on_side in classes.items():
+        for band, in_band in (("low", low), ("high", ~low)):
+            mask = on_side & in_band & np.isfinite(through)
+            if not mask.any():
+                continue
+            k = int(np.flatnonzero(mask)[np.argmin(through[mask])])
+            routes.append(graph.route(middle, k, back, ahead))
+            labels.append(f"graph {band} {side}")
+    order = np.argsort([graph.route_cost(r) for r in routes], kind="stable")
+    X = np.array([route_decision(problem, routes[i]) for i in order]).reshape(-1, problem.dims)
+    return Seeds(X, tuple(labels[i] for i in order), graph.scored)
+
+
+class _LayeredGraph:
+    """States (x, y, z, offset) on LAYERS − 1 coarse stations, start and goal at the ends, and
+    the true cost of every edge between consecutive layers that the climb limit allows."""
+
+    def __init__(self, problem: PathProblem) -> None:
+        enc, cost = problem.encoding, problem.cost
+        self.cost, D = cost, enc.count
+        frac = np.arange(1, LAYERS) / LAYERS
+        fine = np.arange(1, D + 1) / (D + 1)
+        o_lo, o_hi = np.interp(frac, fine, enc.lower[:D]), np.interp(frac, fine, enc.upper[:D])
+        z_levels = np.linspace(enc.lower[D], enc.upper[D], ALTITUDES)
+        delta = enc.goal[:2] - enc.start[:2]
+        share = np.linspace(0.0, 1.0, OFFSETS)
+        self.states = [np.array([[*enc.start, 0.0]])]
+        for k, f in enumerate(frac):
+            o, z = np.meshgrid(o_lo[k] + share * (o_hi[k] - o_lo[k]), z_levels, indexing="ij")
+            xy = enc.start[:2] + f * delta + o.ravel()[:, None] * enc.normal
+            self.states.append(np.column_stack([xy, z.ravel(), o.ravel()]))
+        self.states.append(np.array([[*enc.goal, 0.0]]))
+        # Eq. 4's altitude term, summed over the fine waypoints an edge stands for
+        self.altitude_weight = (cost.k3 * cost.hover_energy / (2 * cost.ceiling)
+                                * (D + 2) / LAYERS)
+        self.edges = [self._edges(a, b) for a, b in zip(self.states[:-1], self.states[1:])]
+        self.scored = sum(int(np.isfinite(w).sum()) for w in self.edges)
+
+    def _edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(len(a), len(b)) true cost of every allowed edge, inf for the others."""
+        ia, ib = np.meshgrid(np.arange(len(a)), np.arange(len(b)), indexing="ij")
+        h = np.hypot(b[ib, 0] - a[ia, 0], b[ib, 1] - a[ia, 1])
+        allowed = np.ones(ia.shape, dtype=bool)
+        if self.cost.climb_slope is not None:  # half again the limit: the polish repairs
+            allowed &= np.abs(b[ib, 2] - a[ia, 2]) <= 1.5 * self.cost.climb_slope * h
+        if len(a) > 1 and len(b) > 1:
+            allowed &= np.abs(ia // ALTITUDES - ib // ALTITUDES) <= MAX_LATERAL
+        sa, sb = ia[allowed], ib[allowed]
+        weight = self._edge_cost(a[sa, :3], b[sb, :3])
+        out = np.full(ia.shape, np.inf)
+        out[sa, sb] = weight
+        return out
+
+    def _edge_cost(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The true cost of straight edges a → b (M, 3): length, threat, altitude term, and the
+        penalised no-fly, climb and clearance violations (clearance sampled)."""
+        c = self.cost
+        paths = np.stack([a, b], axis=1)
+        seg = b[:, None] - a[:, None]
+        length = np.sqrt(np.einsum("nsd,nsd->ns", seg, seg))
+        violation = c.no_fly(paths, seg, length)
+        h = np.hypot(seg[:, 0, 0], seg[:, 0, 1])
+        if c.climb_slope is not None:
+            violation += np.maximum(np.abs(seg[:, 0, 2]) - c.climb_slope * h, 0.0)
+        steps = np.full(len(a), EDGE_SAMPLES, dtype=np.int64)
+        if np.isfinite(c.terrain.resolution):
+            steps = np.maximum(steps, np.ceil(h / c.terrain.resolution).astype(np.int64))
+        shortfall = sampled_shortfall(c.terrain, a, b - a, c.min_clearance, steps)
+        violation += np.maximum(shortfall, 0.0)
+        za, zb = a[:, 2], b[:, 2]
+        return ((c.k1 + c.k3 * c.fuel_per_length) * length[:, 0]
+                + c.k2 * c.threat_cost(paths, seg, length)
+                + self.altitude_weight * (za * za + za * zb + zb * zb) / 3
+                + c.penalty * violation)
+
+    def sweep(self, reverse: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Best cost from the start (or to the goal) of every state, and the argmin links."""
+        edges = [w.T for w in reversed(self.edges)] if reverse else self.edges
+        cost = [np.zeros(1)]
+        links = []
+        for w in edges:
+            total = cost[-1][:, None] + w
+            arg = np.argmin(total, axis=0)
+            links.append(arg)
+            cost.append(total[arg, np.arange(w.shape[1])])
+        if reverse:
+            return cost[::-1], links[::-1]
+        return cost, links
+
+    def route(self, layer: int, state: int, back: list[np.ndarray], ahead: list[np.ndarray]
+              ) -> np.ndarray:
+        """The best route through (layer, state): points (LAYERS + 1, 3)."""
+        before = [state]
+        for k in range(layer, 0, -1):
+            before.append(int(back[k - 1][before[-1]]))
+        after = [state]
+        for k in range(layer, LAYERS):
+            after.append(int(ahead[k][after[-1]]))
+        index = before[::-1] + after[1:]
+        return np.array([self.states[k][i, :3] for k, i in enumerate(index)])
+
+    def route_cost(self, points: np.ndarray) -> float:
+        """The penalised objective of a coarse route as a path."""
+        return float(self.cost.evaluate(points[None]).objective[0])
