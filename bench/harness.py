@@ -39,10 +39,11 @@ PROBE_COUNT = 8
 
 def setup_process() -> None:
     """One BLAS thread (the figures are per core) and the heap tuning the CLI also applies."""
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    from threadpoolctl import threadpool_limits
+
     from uavplan.heap import retain_freed_memory
 
+    threadpool_limits(limits=1, user_api="blas")
     retain_freed_memory()
 
 

@@ -53,3 +53,54 @@ def family_map(index: int) -> dict[str, Any]:
 def family(size: int) -> list[dict[str, Any]]:
     """The first `size` maps of the family."""
     return [family_map(i) for i in range(size)]
+
+
+FAMILY3D_SEED = 7000
+CEILING, CLEARANCE = 200.0, 5.0
+
+
+def family3d_map(index: int) -> dict[str, Any]:
+    """3D scenario mapping #index: 6–12 Gaussian peaks (60–150 high), one to three threats
+    (spheres or cylinders), start and goal at opposite corners 90 m up; the paper-3d rules."""
+    rng = np.random.default_rng(FAMILY3D_SEED + index)
+    peaks = []
+    for _ in range(int(rng.integers(6, 13))):
+        peaks.append({"center": [float(v) for v in rng.uniform(10.0, 90.0, 2)],
+                      "height": float(rng.uniform(60.0, 150.0)),
+                      "spread": [float(v) for v in rng.uniform(7.0, 12.0, 2)]})
+    start, goal = [0.0, 0.0, 90.0], [SIDE, SIDE, 90.0]
+    threats: list[dict[str, Any]] = []
+    while len(threats) < int(rng.integers(1, 4)):
+        center = rng.uniform(20.0, 80.0, 2)
+        radius = float(rng.uniform(5.0, 12.0))
+        if rng.random() < 0.5:
+            center = np.append(center, rng.uniform(50.0, 130.0))
+        ends = [np.array(p[:len(center)]) for p in (start, goal)]
+        if min(np.linalg.norm(center - e) for e in ends) > radius + 10.0:
+            threats.append({"center": [float(c) for c in center], "radius": radius,
+                            "factor": int(rng.integers(1, 11))})
+    return {"name": f"peaks-{index:02d}",
+            "description": f"generated: {len(peaks)} peaks, {len(threats)} threats"
+                           f" (seed {FAMILY3D_SEED + index})",
+            "start": start, "goal": goal, "area": [[0.0, SIDE], [0.0, SIDE]], "waypoints": 20,
+            "constraints": {"ceiling": CEILING, "min_clearance": CLEARANCE, "max_climb_deg": 45.0,
+                            "min_turn_radius": 3.0},
+            "threat": threats, "terrain": {"kind": "peaks", "base": 0.0, "peak": peaks}}
+
+
+def family3d(size: int) -> list[dict[str, Any]]:
+    """The first `size` maps of the 3D family (maps whose start or goal the ground would bury
+    are skipped, so the indices may jump)."""
+    from uavplan.errors import UserError
+    from uavplan.model.scenario_file import parse_scenario
+
+    out, index = [], 0
+    while len(out) < size:
+        spec = family3d_map(index)
+        index += 1
+        try:
+            parse_scenario(spec, source=f"<generated {spec['name']}>")
+        except UserError:
+            continue
+        out.append(spec)
+    return out

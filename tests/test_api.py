@@ -11,17 +11,32 @@ from helpers import run_main
 
 import uavplan
 from uavplan.experiment.records import RunRecord
+from uavplan.planning.stages import Stages
 
 
 @pytest.mark.e2e
 def test_plan_api_matches_cli():
+    """Both run the default pipeline (seed, band, search, polish) and name it in the label."""
     plan = uavplan.plan("paper-2d", seed=5)
     proc = run_main("plan", "paper-2d", "--seed", "5", "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert plan.to_dict()["path"] == out["path"]
-    assert plan.feasible is out["feasible"]
-    assert plan.algorithm == out["algorithm"] == "cpfiba"
+    mine = plan.to_dict()
+    assert mine["path"] == out["path"]
+    assert mine["flown"]["points"] == out["flown"]["points"]
+    assert [s["name"] for s in mine["stages"]] == [s["name"] for s in out["stages"]] == [
+        "seed", "band", "search", "polish", "smooth"]
+    assert plan.evaluations == out["evaluations"]
+    assert plan.feasible is out["feasible"] is out["flown"]["feasible"]
+    assert plan.algorithm == out["algorithm"] == "cpfiba+seed+band+polish"
+
+
+def test_bare_stages_api_run_the_search_alone():
+    """stages=Stages(): the bare search, the label without stages."""
+    plan = uavplan.plan("paper-2d", seed=5, population=10, iterations=2, stages=Stages())
+    assert plan.algorithm == "cpfiba"
+    assert [s.name for s in plan.stages] == ["search", "smooth"]
+    assert plan.evaluations == 10 * 3
 
 
 def test_problem_and_evaluate_api():

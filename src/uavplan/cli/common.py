@@ -34,5 +34,16 @@ def print_summary(out: dict[str, Any]) -> None:
     if "evaluations" in out:
         click.echo(f"algorithm    {out['algorithm']} (seed {out['seed']}, N {out['population']},"
                    f" NC {out['iterations']}, D {out['waypoints']})")
-        click.echo(f"evaluations  {out['evaluations']} in {out['time_s']:.3f} s"
-                   f" (converged at {out['convergence_time_s']:.3f} s)")
+        target = out.get("time_to_target_s", {}).get("1%")
+        reached = f"within 1 % at {target:.3f} CPU s" if target is not None else (
+            "1 % of the reference not reached" if out.get("reference_cost") else "no reference")
+        click.echo(f"evaluations  {out['evaluations']} in {out['time_s']:.3f} s ({reached})")
+        for stage in out.get("stages", []):
+            click.echo(f"  {stage['name']:10s} {stage['evaluations']:6d} evaluations,"
+                       f" {stage['field_steps']:6d} field steps, {stage['cpu_s']:.3f} CPU s"
+                       f"{'  ' + stage['note'] if stage['note'] else ''}")
+        if "flown" in out:
+            f = out["flown"]
+            click.echo(f"flown        {f['source']} path, length {f['path_length']:.3f},"
+                       f" J {f['cost']['total']:.4f} ({f['cost']['altitude_term']} altitude term),"
+                       f" {'feasible' if f['feasible'] else 'INFEASIBLE'}")

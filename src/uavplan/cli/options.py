@@ -12,8 +12,8 @@ from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, labels, parse_lab
 
 
 class AlgorithmLabel(click.ParamType):
-    """ALGO or ALGO:VARIANT, any case, checked against the registry; converts to the canonical
-    label."""
+    """ALGO[:VARIANT][+stage…], any case, checked against the registry; converts to the
+    canonical label."""
 
     name = "algorithm"
 
@@ -24,8 +24,12 @@ class AlgorithmLabel(click.ParamType):
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None
                 ) -> str:
         """The canonical label, or a usage error listing the registered ones."""
+        from ..planning.stages import parse_method
+
         try:
-            return parse_label(value).label
+            name, *stages = str(value).split("+")
+            parse_method(value)
+            return "+".join([parse_label(name).label, *(s.strip().lower() for s in stages)])
         except UserError as exc:
             self.fail(str(exc), param, ctx)
 

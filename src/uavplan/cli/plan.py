@@ -79,6 +79,14 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
               help="Also write mission files into --out: any of plan,waypoints,geojson,kml.")
 @click.option("--report", "with_report", is_flag=True,
               help="Also write the interactive DIR/report.html (needs --out).")
+@click.option("--no-seed", is_flag=True, help="Skip the seed stage (distinct start routes).")
+@click.option("--no-band", is_flag=True,
+              help="Skip the band stage (the initial population drawn taut).")
+@click.option("--no-polish", is_flag=True, help="Skip the polish stage (local refinement).")
+@click.option("--max-evals", type=click.IntRange(min=1), default=None,
+              help="Evaluation budget of all stages together.")
+@click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
+              metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
 @export_options
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
@@ -93,12 +101,19 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     if opt["export_formats"] is not None:
         options = export_settings(scn, opt["export_formats"], opt["origin"],
                                   opt["altitude_mode"], opt["tolerance"], opt["altitude"])
+    from ..planning.stages import Stages, parse_method
+
     algorithm = opt["algorithm"]
+    base, *given = algorithm.split("+")
     if opt["variant"] is not None:
-        algorithm = f"{algorithm.partition(':')[0]}:{opt['variant']}"
-    result = plan(scn, algorithm=algorithm, seed=opt["seed"], population=opt["population"],
+        base = f"{base.partition(':')[0]}:{opt['variant']}"
+    stages = parse_method("+".join([base, *given])).stages if given else Stages.default()
+    stages = stages.without(*(name for name in ("seed", "band", "polish")
+                              if opt[f"no_{name}"]))
+    result = plan(scn, algorithm=base, seed=opt["seed"], population=opt["population"],
                   iterations=opt["iterations"], waypoints=opt["waypoints"],
-                  smooth=not opt["no_smooth"])
+                  smooth=not opt["no_smooth"], stages=stages, max_evals=opt["max_evals"],
+                  time_limit=opt["time_limit"])
     out = result.to_dict()
     lines = []
     if out_dir is not None:

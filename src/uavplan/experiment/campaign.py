@@ -20,7 +20,8 @@ from .. import __version__
 from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario, parse_scenario
-from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, parse_label
+from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION
+from ..planning.stages import parse_method
 from .executors import run_dask, run_pool, run_serial
 from .records import RunRecord
 from .store import STORE_NAME, Store, open_store
@@ -55,15 +56,21 @@ def execute_run(task: RunTask) -> RunRecord:
     from ..planning.planner import plan
 
     scenario = _parse(task.scenario_text, task.scenario_file)
+    method = parse_method(task.algorithm)
     result = plan(scenario, algorithm=task.algorithm, seed=task.seed, population=task.population,
-                  iterations=task.iterations, waypoints=task.waypoints, smooth=False)
+                  iterations=task.iterations, waypoints=task.waypoints, stages=method.stages,
+                  smooth=method.stages.polish)
     ev = result.evaluation
+    targets = result.time_to_target()
+    flown = result.flown
     return RunRecord(
-        algorithm=task.algorithm, seed=task.seed, feasible=result.feasible,
+        algorithm=task.algorithm, seed=task.seed, feasible=result.polyline_feasible,
         total=float(ev.total[0]), length=float(ev.length[0]), threat=float(ev.threat[0]),
         fuel=float(ev.fuel[0]), path_length=float(ev.path_length[0]),
-        evaluations=result.evaluations, time_s=float(result.time_s),
-        convergence_time_s=float(result.convergence_time_s), success=None,
+        evaluations=result.evaluations, time_s=float(result.time_s), cpu_s=float(result.cpu_s),
+        time_to_1pct_s=targets["1%"], time_to_01pct_s=targets["0.1%"],
+        flown_length=float(flown.evaluation.length[0]) if flown else float(ev.length[0]),
+        flown_feasible=flown.feasible if flown else result.polyline_feasible, success=None,
         objective=float(ev.objective[0]), history=result.history, path=result.path)
 
 
@@ -136,8 +143,8 @@ def make_campaign(scenario: str | Path, algorithms: Iterable[str] = DEFAULT_ALGO
         if not given.strip():
             continue
         try:
-            method = parse_label(given)
-            method.algorithm.make(population, method.variant.name)  # bad settings fail now
+            method = parse_method(given)
+            method.search.algorithm.make(population, method.search.variant.name)  # fail now
         except UserError as exc:
             raise UserError(f"--algorithms: {exc}") from None
         labels.append(method.label)

@@ -32,7 +32,9 @@ class CampaignResults:
         groups = by_algorithm(records, campaign.algorithms)
         rows = [stats.summarize(a, [r.objective for r in rs], [r.feasible for r in rs],
                                 [r.success for r in rs], [r.path_length for r in rs],
-                                [r.time_s for r in rs], [r.convergence_time_s for r in rs],
+                                [r.time_s for r in rs],
+                                None if campaign.scenario.reference_cost is None
+                                else [r.time_to_1pct_s for r in rs],
                                 geodesic) for a, rs in groups.items()]
         comparisons = stats.pairwise({a: [r.objective for r in rs] for a, rs in groups.items()})
         return cls(campaign, records, geodesic, rows, comparisons)
@@ -67,8 +69,10 @@ class CampaignResults:
         scn = self.campaign.scenario
         out = ["J is the final penalised cost J + ρ·V of the optimised polyline (ρ ="
                f" {scn.cost.penalty:g}); it equals the flight cost J of Eq. (1) for feasible runs."
-               " Times are the optimiser's wall time per run; the convergence time is when the"
-               " best-so-far first came within 0.1% of its final value."]
+               " Times are the pipeline's wall time per run; the time to target is the CPU time"
+               " until the best J + ρ·V first came within 1% of the reference cost (median over"
+               " every run, those that never did counting as infinite; '–' when that median is"
+               " not reached)."]
         if self.geodesic is not None:
             out.append(f"The exact shortest collision-free length (geodesic) is"
                        f" {self.geodesic:.3f}; 'length / geodesic' is the median path length"

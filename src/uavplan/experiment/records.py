@@ -29,8 +29,12 @@ class RunRecord:
     fuel: float = _column("REAL")
     path_length: float = _column("REAL")
     evaluations: int = _column("INTEGER")
-    time_s: float = _column("REAL")
-    convergence_time_s: float = _column("REAL")
+    time_s: float = _column("REAL")  # wall seconds of the whole pipeline
+    cpu_s: float = _column("REAL")  # CPU seconds of the whole pipeline
+    time_to_1pct_s: float | None = _column("REAL")  # CPU s until J + ρ·V ≤ 1.01 × reference
+    time_to_01pct_s: float | None = _column("REAL")  # ... ≤ 1.001 × reference (None: never)
+    flown_length: float = _column("REAL")  # length of the flown path
+    flown_feasible: bool = _column("INTEGER")
     success: bool | None = _column("INTEGER")
     objective: float = _column("REAL", csv=False)  # J + ρ·V, what the optimizer minimised
     history: np.ndarray = _column("TEXT NOT NULL", csv=False)  # best-so-far J + ρ·V per batch
@@ -57,6 +61,7 @@ class RunRecord:
         """A record from a store row (column name → value)."""
         values = dict(row)
         values["feasible"] = bool(values["feasible"])
+        values["flown_feasible"] = bool(values["flown_feasible"])
         values["success"] = None if values["success"] is None else bool(values["success"])
         for name in JSON_COLUMNS:
             values[name] = np.asarray(json.loads(values[name]), dtype=float)

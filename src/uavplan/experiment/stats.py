@@ -159,12 +159,13 @@ class Summary:
     median_path_length: float
     path_length_ratio: float | None  # median path length / exact geodesic (2D only)
     median_time_s: float
-    median_convergence_time_s: float
+    reached: int | None  # runs that came within 1 % of the reference cost (None: no reference)
+    median_time_to_target_s: float | None  # over every run, the unreached counting as infinite
 
 
 def summarize(algorithm: str, scores: Sequence[float], feasible: Sequence[bool],
               success: Sequence[bool | None], path_length: Sequence[float],
-              time_s: Sequence[float], convergence_time_s: Sequence[float],
+              time_s: Sequence[float], time_to_target_s: Sequence[float | None] | None,
               geodesic: float | None = None) -> Summary:
     """Summary of one algorithm's runs; std is the sample standard deviation (ddof 1)."""
     s = np.asarray(scores, dtype=float)
@@ -180,5 +181,15 @@ def summarize(algorithm: str, scores: Sequence[float], feasible: Sequence[bool],
         median_path_length=median_length,
         path_length_ratio=median_length / geodesic if geodesic else None,
         median_time_s=float(np.median(time_s)),
-        median_convergence_time_s=float(np.median(convergence_time_s)),
+        reached=None if time_to_target_s is None else sum(t is not None for t in time_to_target_s),
+        median_time_to_target_s=_median_time(time_to_target_s),
     )
+
+
+def _median_time(times: Sequence[float | None] | None) -> float | None:
+    """Median time-to-target over all runs, the runs that never reached it counting as infinite
+    (None when the median itself is unreached or there is no target)."""
+    if times is None or len(times) == 0:
+        return None
+    value = float(np.median([np.inf if t is None else t for t in times]))
+    return value if np.isfinite(value) else None

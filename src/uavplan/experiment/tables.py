@@ -15,7 +15,7 @@ from .stats import ALPHA, Comparison, Summary
 #: Columns of summary.csv.
 SUMMARY_COLUMNS = ("algorithm", "runs", "feasible", "success_rate", "mean_J", "std_J",
                    "median_J", "best_J", "worst_J", "median_path_length", "path_length_ratio",
-                   "median_time_s", "median_convergence_time_s")
+                   "median_time_s", "reached_target", "median_time_to_target_s")
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ def _summary_cells(s: Summary, digits: int | None) -> list[str]:
             number(s.mean, digits), number(s.std, digits), number(s.median, digits),
             number(s.best, digits), number(s.worst, digits), number(s.median_path_length, digits),
             number(s.path_length_ratio, short), number(s.median_time_s, short),
-            number(s.median_convergence_time_s, short)]
+            number(s.reached), number(s.median_time_to_target_s, short)]
 
 
 def summary_csv(rows: Sequence[Summary]) -> str:
@@ -62,7 +62,7 @@ def summary_table(rows: Sequence[Summary], digits: int = 2) -> Table:
     """The summary in the layout of the paper's Tables 2–3."""
     head = ("algorithm", "runs", "feasible", "success", "mean J", "std J", "median J", "best J",
             "worst J", "median length", "length / geodesic", "median time (s)",
-            "median conv. time (s)")
+            "within 1 %", "median time to 1 % (CPU s)")
     body = []
     for s in rows:
         cells = _summary_cells(s, digits)

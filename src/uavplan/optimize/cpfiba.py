@@ -48,10 +48,10 @@ class CPFIBA(BA):
         "w_min": real(0.4, 0.0, doc="inertia at zero success rate (Eq. 19)"),
         "w_max": real(0.9, 0.0, doc="inertia at full success rate (Eq. 19)"),
         "guidance": flag(True, doc="use problem.guidance when the problem has it"),
-        "guidance_to": choice("candidate", "candidate", "position", "velocity",
+        "guidance_to": choice("candidate", "candidate", "position", "velocity", "init",
                               doc="where the APF displacement goes: onto each candidate after its"
-                                  " move (improved), onto the position x + v + G(x) (paper), or"
-                                  " into the velocity"),
+                                  " move (improved), onto the position x + v + G(x) (paper), into"
+                                  " the velocity, or only onto the initial population (init)"),
         "guide_init": integer(17, 0, doc="APF steps applied to the initial population before it"
                                          " is evaluated (0 in the paper)"),
         "taut_init": integer(15, 0, doc="how many of the guide_init steps come first with the"
@@ -149,7 +149,7 @@ class CPFIBA(BA):
     def _global_moves(self) -> np.ndarray:
         """x + v; in the paper variant plus G(x) (position) or with G folded into v (velocity)."""
         self.last_guidance = None
-        if self.params["guidance_to"] == "candidate" or not self._guide():
+        if self.params["guidance_to"] in ("candidate", "init") or not self._guide():
             return self.x + self.v
         G = self._field(self.x, self._repel_now())
         self.last_guidance = G

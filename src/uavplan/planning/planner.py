@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..model.cost import Evaluation
 from ..model.guidance import PotentialField
@@ -34,10 +35,14 @@ from .stages import PlanMethod, StageReport, Stages, parse_method
 
 #: Time-to-target thresholds: J + ρ·V ≤ factor × the scenario's reference cost.
 TARGETS = {"1%": 1.01, "0.1%": 1.001}
-#: Exact band steps (ε = σ = 1) applied to the initial population by the band stage.
+#: Band steps (ε = σ = 1) the band stage applies to the drawn initial paths, and their field
+#: ("band": the exact solve; "jacobi" for the ablation's comparison).
 BAND_STEPS = 3
-#: Distinct paths the polish stage refines at most (the search's best first).
-POLISH_STARTS = 3
+BAND_MODE = "band"
+#: Distinct paths the polish stage screens at most (the search's best first), and the SLSQP
+#: iterations of each screening polish before the best is refined to the end.
+POLISH_STARTS = 6
+SCREEN_ITERATIONS = 25
 
 
 @dataclass(frozen=True)
@@ -119,6 +124,7 @@ class Plan:
             "time_s": self.time_s,
             "cpu_s": self.cpu_s,
             "time_to_target_s": self.time_to_target(),
+            "reference_cost": self.scenario.reference_cost,
             "feasible": self.feasible,
             "notes": {"cost": "J, the flight cost of Eq. (1): k1·length + k2·threat + k3·fuel",
                       "objective": "J + ρ·V: J plus the penalty ρ times the summed violations,"
@@ -157,7 +163,8 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     ``algorithm`` is a label: ``ALGO[:VARIANT][+seed][+band][+polish]`` (case-insensitive); a
     label without stages runs ``Stages.default()`` unless ``stages`` says otherwise (compare
     passes its labels' stages exactly). ``max_evals`` bounds the evaluations of all stages
-    together; ``time_limit`` (wall seconds) the whole pipeline. ``params`` go to the search.
+    together; ``time_limit`` (wall seconds) the whole pipeline; ``iterations=0`` has the search
+    evaluate its initial population only. ``params`` go to the search.
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
@@ -169,8 +176,12 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     method = parse_method("+".join([base, *extra]), stages)
     if stages is None and not extra:
         method = PlanMethod(method.search, Stages.default())
-    return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
-                     time_limit, callback, params).run()
+    # One BLAS thread while planning: every product here is small, and OpenBLAS's threads
+    # make the polish's SLSQP 70× slower on a busy 2-core machine (1.1 s against 0.015 s per
+    # polish of paper-2d, measured); the limit is lifted again on return.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
+                         time_limit, callback, params).run()
 
 
 class _Pipeline:
@@ -183,6 +194,7 @@ class _Pipeline:
         self.population, self.iterations, self.smooth = population, iterations, smooth
         self.max_evals, self.callback = max_evals, callback
         self.guidance_mode = params.pop("guidance_mode", method.search.variant.guidance)
+        self.band_mode = params.pop("band_mode", BAND_MODE)
         self.params = params
         self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
         self.rng = np.random.default_rng(seed)
@@ -229,8 +241,9 @@ class _Pipeline:
         flown = flown_path(self.scenario, path, smoothed, taut=self.smooth)
         self.reports.append(StageReport("smooth", 0, 0, self.cpu() - started,
                                         f"flown: {flown.source}"))
-        trace = Trace(*(np.array(v) for v in zip(*self.trace))) if self.trace else None
+        trace = Trace(*(np.array(v) for v in zip(*self.trace, strict=False))) if self.trace else None
         params = {"variant": self.method.search.variant.name, "guidance_mode": self.guidance_mode,
+                  **({"band_mode": self.band_mode} if self.method.stages.band else {}),
                   **self.params}
         return Plan(self.scenario, self.method.label, self.seed, self.population,
                     self.iterations, path, evaluation, smoothed, result.history,
@@ -250,18 +263,21 @@ class _Pipeline:
         return X
 
     def band_stage(self, seeds: np.ndarray) -> np.ndarray:
-        """The whole initial population (seeds, then uniform draws) after BAND_STEPS exact
-        band steps."""
+        """The initial population: the seeds as they are, then uniform draws after BAND_STEPS
+        exact band steps (the seeds are routes already; the band would only bend them)."""
         started = self.cpu()
         problem = self.problem
         X = problem.lower + self.rng.random((self.population, problem.dims)) * (
             problem.upper - problem.lower)
-        X[:len(seeds)] = seeds
-        band = PotentialField(problem.encoding, problem.cost, "band")
+        rest = X[len(seeds):]
+        band = PotentialField(problem.encoding, problem.cost, self.band_mode)
         for _ in range(BAND_STEPS):
-            X = X + band(X, 1.0, 1.0)
-        self.reports.append(StageReport("band", 0, BAND_STEPS * len(X), self.cpu() - started,
-                                        f"{BAND_STEPS} exact band steps on {len(X)} paths"))
+            rest = rest + band(rest, 1.0, 1.0)
+        X[len(seeds):] = rest
+        X[:len(seeds)] = seeds
+        self.reports.append(StageReport("band", 0, BAND_STEPS * len(rest), self.cpu() - started,
+                                        f"{BAND_STEPS} {self.band_mode} steps on {len(rest)}"
+                                        " paths"))
         return np.minimum(np.maximum(X, problem.lower), problem.upper)
 
     def search_stage(self, initial: np.ndarray | None, guided: bool):
@@ -273,8 +289,10 @@ class _Pipeline:
             params.setdefault(spec.algorithm.cls.guided_start, 0)
         optimizer = spec.algorithm.make(self.population, spec.variant.name, **params)
         budget = None if self.max_evals is None else self.max_evals - self.evaluations
+        if self.iterations == 0:  # the initial population only
+            budget = min(budget or self.population, self.population)
         left = self.left()
-        termination = Termination(max_iter=self.iterations, max_evals=budget,
+        termination = Termination(max_iter=self.iterations or None, max_evals=budget,
                                   max_time=None if left is None else max(left * 0.7, 1e-3))
         counted = _FieldCounter(self.problem)
 
@@ -292,32 +310,37 @@ class _Pipeline:
 
     def polish_stage(self, x: np.ndarray, objective: float, seeds: np.ndarray
                      ) -> tuple[np.ndarray, float]:
-        """Refine the search's best and the best distinct seeds; keep the best of all."""
+        """Refine the search's best and the distinct seeds: a short polish of each (a seed's
+        own objective says little of where its polish ends), then a full one of the best."""
         started = self.cpu()
         problem = self.problem
-        starts = [x]
+        starts = _distinct(problem, [x, *seeds])[:POLISH_STARTS]
         evaluations = 0
-        if len(seeds):
-            f_seeds = problem(seeds)
-            evaluations += len(seeds)
-            starts += [seeds[i] for i in np.argsort(f_seeds, kind="stable")]
-        starts = _distinct(problem, starts)[:POLISH_STARTS]
-        best_x, best_f = x, objective
-        for x0 in starts:
-            left = self.left()
-            if left is not None and left <= 0:
+        screened: list[tuple[float, np.ndarray]] = [(objective, x)]
+        for x0 in starts if len(starts) > 1 else []:
+            if self.out_of_budget(evaluations):
                 break
-            if self.max_evals is not None and self.evaluations + evaluations >= self.max_evals:
-                break
-            result = polish(problem, x0, time_limit=left)
+            result = polish(problem, x0, time_limit=self.left(), max_iter=SCREEN_ITERATIONS)
+            evaluations += result.evaluations
+            screened.append((result.objective, result.x))
+        best_f, best_x = min(screened, key=lambda item: item[0])
+        if not self.out_of_budget(evaluations):
+            result = polish(problem, best_x, time_limit=self.left())
             evaluations += result.evaluations
             if result.objective < best_f:
                 best_x, best_f = result.x, result.objective
         self.evaluations += evaluations
         self.note(best_f)
         self.reports.append(StageReport("polish", evaluations, 0, self.cpu() - started,
-                                        f"{len(starts)} starts"))
+                                        f"{len(starts)} starts screened, the best refined"))
         return best_x, best_f
+
+    def out_of_budget(self, pending: int = 0) -> bool:
+        """True once the time limit or the evaluation budget is spent."""
+        left = self.left()
+        if left is not None and left <= 0:
+            return True
+        return self.max_evals is not None and self.evaluations + pending >= self.max_evals
 
 
 class _FieldCounter:

@@ -22,8 +22,9 @@ from ..model.problem import PathProblem
 
 #: Zone pairs within this fraction of the area's extent of a segment get a no-fly margin.
 PAIR_REACH = 0.1
-#: Every margin is kept this far inside its constraint, relative to the area's extent.
-SAFETY = 1e-8
+#: Every margin is kept this far inside its constraint, relative to the area's extent (SLSQP
+#: meets its constraints only to its own tolerance).
+SAFETY = 1e-6
 #: Finite-difference step, relative to the area's extent.
 STEP = 1e-7
 #: SLSQP's iteration limit and tolerance on J.
@@ -73,6 +74,7 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
             member[colour, hit] = support[hit, j]
     count = {"paths": 0}
     best = {"x": x0, "f": float(start_ev.objective[0])}
+    iterates: list[np.ndarray] = []  # the points SLSQP took derivatives at: its iterates
     deadline = None if time_limit is None else started + time_limit
     safety = SAFETY * extent
 
@@ -98,6 +100,7 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
     def derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = x.tobytes()
         if key not in grad_cache:
+            iterates.append(x.copy())
             p = pieces(np.vstack([x, x + perturb]))
             dseg = (p.segment_cost[1:] - p.segment_cost[0]) / h
             dpoint = (p.point_cost[1:] - p.point_cost[0]) / h
@@ -125,9 +128,11 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
         end = np.clip(res.x, problem.lower, problem.upper)
     except _OutOfTime:
         message, end = "time limit reached", best["x"]
-    # SLSQP may end a hair outside a constraint: the points on the way back to the best
-    # feasible point seen are candidates too, all judged by the exact evaluation at once
+    # SLSQP may end a hair outside a constraint, and the margins here are a little stricter than
+    # the exact check: every iterate and the points on the way back to the best margin-feasible
+    # point are candidates too, all judged by the exact evaluation in one batch
     candidates = [best["x"] + f * (end - best["x"]) for f in (1.0, 0.9, 0.7, 0.4, 0.0)]
+    candidates += iterates
     ev = problem.evaluate(np.array(candidates))
     count["paths"] += len(candidates)
     i = int(np.argmin(ev.objective))

@@ -176,7 +176,7 @@ class _LayeredGraph:
         # Eq. 4's altitude term, summed over the fine waypoints an edge stands for
         self.altitude_weight = (cost.k3 * cost.hover_energy / (2 * cost.ceiling)
                                 * (D + 2) / LAYERS)
-        self.edges = [self._edges(a, b) for a, b in zip(self.states[:-1], self.states[1:])]
+        self.edges = [self._edges(a, b) for a, b in zip(self.states[:-1], self.states[1:], strict=False)]
         self.scored = sum(int(np.isfinite(w).sum()) for w in self.edges)
 
     def _edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

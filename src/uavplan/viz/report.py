@@ -126,7 +126,8 @@ def _plan_summary(plan: Plan) -> str:
             ("path length", row["path_length"]), ("smoothed", smoothed.method),
             ("smoothed length", smoothed.length), ("smoothed feasible", smoothed.feasible),
             ("evaluations", plan.evaluations), ("time (s)", plan.time_s),
-            ("convergence time (s)", plan.convergence_time_s)]
+            ("CPU time (s)", plan.cpu_s),
+            ("time to 1 % (CPU s)", plan.time_to_target()["1%"] or "-")]
     parts = ["<h2>Summary</h2>", table_html(["quantity", "value"], rows),
              "<h2>Constraint violations</h2>",
              table_html(["constraint", "amount"], list(row["violations"].items()))]

@@ -1,0 +1,256 @@
+"""What each stage and mechanism adds: the default pipeline against it with one part switched
+off or replaced, seed for seed, with rank-sum p-values against the default.
+
+    python -m bench.ablation --runs 30                       # every row, the built-in maps
+    python -m bench.ablation --family 10 --family3d 10       # the held-out generated families
+    python -m bench.ablation --quick                         # 2 seeds, for checks
+
+Each run is one JSON line in OUT/runs.jsonl (re-running with the same OUT resumes); OUT/
+ablation.md holds the tables over every record. J is the D-waypoint polyline's J + ρ·V (what
+the optimizers minimise; the references are in its terms); success is J ≤ 1.01 × reference
+with a feasible flown path; L/L* is the flown path's length over the exact 2D geodesic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from scipy.stats import mannwhitneyu
+
+from uavplan.model.geodesic import scenario_geodesic
+from uavplan.optimize import Algorithm, Optimizer, register
+from uavplan.optimize.registry import algorithms
+from uavplan.planning.planner import plan
+from uavplan.planning.stages import Stages
+
+from .harness import RESULTS, build_scenario, setup_process, source_version, write_result
+from .peers_family import family, family3d
+
+#: Success: the polyline's J + ρ·V within this factor of the reference.
+TARGET = 1.01
+#: CMA-ES's initial step from the guided best, as a fraction of the box.
+SIGMA0 = 0.03
+
+
+class BandMultiStart(Optimizer):
+    """No bat moves: every iteration a fresh uniform population drawn taut by the problem's
+    potential field (guide steps with ε, σ as CPFIBA's), then evaluated; the best is kept."""
+
+    name: ClassVar[str] = "bandrestart"
+
+    def _fresh(self) -> np.ndarray:
+        X = self.lower + self.rng.random((self.population, self.dims)) * self.span
+        guide = getattr(self._problem, "guidance", None)
+        for _ in range(17 if guide else 0):
+            X = np.minimum(np.maximum(X + guide(X, 0.8, 1.0), self.lower), self.upper)
+        return X
+
+    def _initial(self) -> np.ndarray:
+        return self._fresh()
+
+    def _init_state(self, X: np.ndarray, f: np.ndarray) -> None:
+        pass
+
+    def _propose(self) -> np.ndarray:
+        return self._fresh()
+
+    def _update(self, X: np.ndarray, f: np.ndarray) -> None:
+        pass
+
+
+class GuidedCMA(Optimizer):
+    """CPFIBA's guided initial population (one batch), then CMA-ES (cma) from its best with
+    σ0 = SIGMA0 of the box, batch by batch, in the unit cube."""
+
+    name: ClassVar[str] = "guidedcma"
+    min_population = 2
+
+    def _initial(self) -> np.ndarray:
+        from uavplan.optimize import CPFIBA
+
+        cp = CPFIBA(self.population)
+        cp.setup(self._problem, self.rng)
+        return cp._initial()
+
+    def _init_state(self, X: np.ndarray, f: np.ndarray) -> None:
+        import cma
+
+        best = (X[int(np.argmin(f))] - self.lower) / np.where(self.span > 0, self.span, 1.0)
+        self.es = cma.CMAEvolutionStrategy(best, SIGMA0, {"bounds": [0.0, 1.0], "verbose": -9,
+                                                      "seed": int(self.rng.integers(1, 2**31)),
+                                                      "popsize": self.population})
+
+    def _propose(self) -> np.ndarray:
+        self._u = np.clip(np.asarray(self.es.ask()), 0.0, 1.0)
+        return self.lower + self._u * self.span
+
+    def _update(self, X: np.ndarray, f: np.ndarray) -> None:
+        self.es.tell(list(self._u), list(f))
+
+
+@dataclass(frozen=True)
+class Row:
+    """One configuration: a label and what it passes to plan()."""
+
+    name: str
+    kwargs: dict[str, Any]
+    note: str
+
+
+BARE = Stages()
+DEFAULT = Stages.default()
+ROWS = [
+    Row("default", {}, "the planner's default: cpfiba+seed+band+polish"),
+    Row("no seed", {"stages": DEFAULT.without("seed")}, "default without the seed stage"),
+    Row("no band", {"stages": DEFAULT.without("band")},
+        "default without the band stage (CPFIBA's own guided start instead)"),
+    Row("no polish", {"stages": DEFAULT.without("polish")}, "default without the polish"),
+    Row("no search", {"iterations": 0},
+        "default, the search only evaluating its initial population"),
+    Row("jacobi band", {"band_mode": "jacobi"}, "default, the band stage's Jacobi steps"),
+    Row("default chaos none", {"chaos": "none"}, "default, CPFIBA's chaos off"),
+    Row("default constant inertia", {"w_min": 0.9, "w_max": 0.9},
+        "default, CPFIBA's inertia constant"),
+    Row("bare cpfiba", {"stages": BARE}, "the search alone (the paper's tables)"),
+    Row("guided initial only", {"stages": BARE, "iterations": 0},
+        "bare CPFIBA's guided initial population, no iterations"),
+    Row("loop without field", {"stages": BARE, "guidance_to": "init"},
+        "bare CPFIBA with the field on its initial population only"),
+    Row("chaos none", {"stages": BARE, "chaos": "none"}, "bare CPFIBA without chaos"),
+    Row("constant inertia", {"stages": BARE, "w_min": 0.9, "w_max": 0.9},
+        "bare CPFIBA, w_min = w_max"),
+    Row("band multi-start", {"stages": BARE, "algorithm": "bandrestart"},
+        "fresh guided populations each iteration, no bat moves"),
+    Row("cma from guided best", {"stages": BARE, "algorithm": "guidedcma"},
+        "CMA-ES from the best of CPFIBA's guided initial population"),
+    Row("paper variant", {"stages": BARE, "algorithm": "cpfiba:paper"},
+        "the paper's CPFIBA as printed, alone"),
+]
+
+
+def register_rows() -> None:
+    """The ablation's own methods in the registry (run through the same plan())."""
+    for cls, doc in ((BandMultiStart, "band multi-start (ablation)"),
+                     (GuidedCMA, "CMA-ES from the guided best (ablation)")):
+        if cls.name not in algorithms():
+            register(Algorithm(cls.name, cls, doc))
+
+
+def one_run(spec: Any, row: Row, seed: int) -> dict[str, Any]:
+    """One plan of one row, measured."""
+    scenario = build_scenario(spec)
+    kwargs = dict(row.kwargs)
+    algorithm = kwargs.pop("algorithm", "cpfiba")
+    try:
+        p = plan(scenario, algorithm=algorithm, seed=seed, **kwargs)
+    except Exception as exc:  # a configuration's failure is a result, not a crash
+        return {"error": f"{type(exc).__name__}: {exc}"}
+    geodesic = scenario_geodesic(scenario)
+    flown = p.flown.evaluation if p.flown is not None else p.evaluation
+    return {"J": float(p.evaluation.objective[0]), "feasible": bool(p.polyline_feasible),
+            "flown_feasible": bool(p.feasible), "flown_J": float(flown.total[0]),
+            "flown_length": float(flown.length[0]),
+            "L_ratio": None if geodesic is None else float(flown.length[0]) / geodesic,
+            "cpu_s": p.cpu_s, "evaluations": p.evaluations,
+            "field_steps": sum(s.field_steps for s in p.stages),
+            "equivalent": sum(s.equivalent or 0.0 for s in p.stages if s.name != "search"),
+            "stages": {s.name: s.cpu_s for s in p.stages},
+            "time_to_target": p.time_to_target()["1%"]}
+
+
+def scenario_specs(args: argparse.Namespace) -> list[Any]:
+    """The maps of this run: built-in names, then the generated families."""
+    return [*args.scenario, *family(args.family), *family3d(args.family3d)]
+
+
+def references(path: Path) -> dict[str, float]:
+    """Best-known J per generated map (bench/references.py writes them), if computed."""
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def table(records: list[dict[str, Any]], name: str, reference: float | None) -> list[str]:
+    """The markdown rows of one scenario."""
+    base = [r["J"] for r in records if r["row"] == "default" and "J" in r]
+    lines = [f"### {name}" + (f" (reference {reference:.4f})" if reference else ""), "",
+             "| row | runs | flown feasible | success | median J | best J | p vs default |"
+             " median L/L* | median CPU s | evaluations | field steps | what |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for row in ROWS:
+        rs = [r for r in records if r["row"] == row.name and "J" in r]
+        if not rs:
+            continue
+        J = np.array([r["J"] for r in rs])
+        ok = sum(r["flown_feasible"] for r in rs)
+        success = "–" if reference is None else str(
+            sum(r["flown_feasible"] and r["J"] <= TARGET * reference for r in rs))
+        p = "–" if row.name == "default" or len(base) < 2 else (
+            f"{mannwhitneyu(J, base, alternative='two-sided').pvalue:.2g}")
+        ratios = [r["L_ratio"] for r in rs if r["L_ratio"] is not None and r["flown_feasible"]]
+        ratio = f"{np.median(ratios):.5f}" if ratios else "–"
+        lines.append(f"| {row.name} | {len(rs)} | {ok} | {success} | {np.median(J):.4f} |"
+                     f" {J.min():.4f} | {p} | {ratio} | {np.median([r['cpu_s'] for r in rs]):.3f} |"
+                     f" {int(np.median([r['evaluations'] for r in rs]))} |"
+                     f" {int(np.median([r['field_steps'] for r in rs]))} | {row.note} |")
+    return lines
+
+
+def render(records: list[dict[str, Any]], refs: dict[str, float]) -> str:
+    """Every scenario's table, then the family's pooled success rates."""
+    out = []
+    for name in dict.fromkeys(r["scenario"] for r in records):
+        rs = [r for r in records if r["scenario"] == name]
+        out += table(rs, name, rs[0].get("reference") or refs.get(name)) + [""]
+    return "\n".join(out)
+
+
+def main() -> None:
+    """Run the missing runs, then write OUT/ablation.md."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", action="append", help="built-in name or TOML path"
+                   " (repeatable; default paper-2d, paper-3d, jacksboro)")
+    p.add_argument("--family", type=int, default=0, help="maps of the generated 2D family")
+    p.add_argument("--family3d", type=int, default=0, help="maps of the generated 3D family")
+    p.add_argument("--runs", type=int, default=30)
+    p.add_argument("--rows", default=",".join(r.name for r in ROWS))
+    p.add_argument("--quick", action="store_true", help="2 runs")
+    p.add_argument("--out", type=Path, default=RESULTS / "ablation")
+    args = p.parse_args()
+    args.scenario = args.scenario or ([] if (args.family or args.family3d) else
+                                      ["paper-2d", "paper-3d", "jacksboro"])
+    if args.quick:
+        args.runs = min(args.runs, 2)
+    setup_process()
+    register_rows()
+    wanted = [r for r in ROWS if r.name in args.rows.split(",")]
+    args.out.mkdir(parents=True, exist_ok=True)
+    runs_path = args.out / "runs.jsonl"
+    source = source_version()
+    records = ([json.loads(line) for line in runs_path.read_text().splitlines() if line.strip()]
+               if runs_path.exists() else [])
+    done = {(r["scenario"], r["row"], r["seed"]) for r in records if r.get("source") == source}
+    refs = references(Path(__file__).with_name("references.json"))
+    for spec in scenario_specs(args):
+        scenario = build_scenario(spec)
+        for seed in range(args.runs):  # seed by seed, every row in turn: noise falls alike
+            for row in wanted:
+                if (scenario.name, row.name, seed) in done:
+                    continue
+                rec = {"scenario": scenario.name, "row": row.name, "seed": seed,
+                       "source": source,
+                       "reference": scenario.reference_cost or refs.get(scenario.name),
+                       **one_run(spec, row, seed)}
+                records.append(rec)
+                with runs_path.open("a") as fh:
+                    fh.write(json.dumps(rec) + "\n")
+    current = [r for r in records if r.get("source") == source]
+    write_result("ablation", render(current, refs), args.out)
+
+
+if __name__ == "__main__":
+    main()
+
