@@ -18,9 +18,13 @@ from uavplan.model.scenario_file import load_scenario
 from uavplan.planning.smoothing import smooth_path
 
 PLAN_KEYS = {"scenario", "scenario_file", "algorithm", "seed", "population", "iterations",
-             "waypoints", "evaluations", "time_s", "convergence_time_s", "feasible", "cost",
-             "violations", "path_length", "path", "smoothed", "history", "history_time",
+             "waypoints", "evaluations", "time_s", "cpu_s", "time_to_target_s", "reference_cost",
+             "feasible", "polyline_feasible", "notes", "cost", "objective", "violations",
+             "path_length", "path", "smoothed", "flown", "stages", "history", "history_time",
              "params"}
+STAGE_KEYS = {"name", "evaluations", "field_steps", "cpu_s", "evaluations_equivalent", "note"}
+#: The bare search: no seed, band or polish stage (what compares with a direct optimizer run).
+BARE = ("--no-seed", "--no-band", "--no-polish")
 
 e2e = pytest.mark.e2e
 
@@ -40,9 +44,10 @@ def test_a_real_process_exits_with_the_documented_codes():
     assert_user_error(run_cli("plan", "paper-2d", "--bogus"), "--bogus")
     assert_user_error(run_cli("info", "paper-2e"), "paper-2e", "did you mean 'paper-2d'")
     proc = run_cli("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
-                   "--population", "5", "--json")
+                   "--population", "5", *BARE, "--no-smooth", "--json")
     assert proc.returncode == 3 and proc.stderr == ""
-    assert json.loads(proc.stdout)["feasible"] is False
+    out = json.loads(proc.stdout)
+    assert out["feasible"] is out["flown"]["feasible"] is False
 
 
 @e2e
@@ -113,17 +118,34 @@ def test_plan_json_layout_and_files(tmp_path):
     proc = run_main("plan", "paper-2d", "--json", "--out", tmp_path, "--seed", "3")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert PLAN_KEYS <= set(out)
+    assert PLAN_KEYS <= set(out) and "convergence_time_s" not in out
     assert (out["algorithm"], out["seed"], out["population"], out["iterations"],
-            out["waypoints"]) == ("cpfiba", 3, 90, 30, 20)
-    assert out["params"] == {"variant": "improved", "guidance_mode": "band"}
+            out["waypoints"]) == ("cpfiba+seed+band+polish", 3, 90, 30, 20)
+    assert out["params"] == {"variant": "improved", "guidance_mode": "jacobi"}
     assert out["scenario_file"] == str(load_scenario("paper-2d").source)
+    assert out["reference_cost"] == load_scenario("paper-2d").reference_cost
+    # the search's history: the initial batch and 30 iterations
     assert len(out["history_time"]) == 31 and np.all(np.diff(out["history_time"]) >= 0)
-    assert out["evaluations"] == 90 * 31 and len(out["history"]) == 31
+    assert len(out["history"]) == 31
     assert np.all(np.diff(out["history"]) <= 0)  # best-so-far never gets worse
-    assert 0 <= out["convergence_time_s"] <= out["time_s"]
+    stages = out["stages"]
+    assert [s["name"] for s in stages] == ["seed", "band", "search", "polish", "smooth"]
+    assert all(set(s) == STAGE_KEYS and s["cpu_s"] >= 0 for s in stages)
+    by_name = {s["name"]: s for s in stages}
+    assert by_name["search"]["evaluations"] == 90 * 31
+    assert out["evaluations"] == sum(s["evaluations"] for s in stages)
+    assert 0 <= out["cpu_s"] and 0 <= out["time_s"]
+    assert set(out["time_to_target_s"]) == {"1%", "0.1%"}
+    one, tenth = out["time_to_target_s"]["1%"], out["time_to_target_s"]["0.1%"]
+    assert one is not None and 0 <= one <= out["cpu_s"]  # the pipeline reaches 1 % here
+    assert tenth is None or one <= tenth <= out["cpu_s"]
     assert len(out["path"]) == 22 and out["path"][0] == [0.0, 0.0]
     assert set(out["smoothed"]) >= {"points", "length", "feasible", "method"}
+    flown = out["flown"]
+    assert flown["source"] in ("taut", "smoothed", "polyline")
+    assert out["feasible"] is flown["feasible"] and out["polyline_feasible"] is True
+    assert flown["points"][0] == [0.0, 0.0] and flown["points"][-1] == [80.0, 100.0]
+    assert out["objective"] == pytest.approx(out["cost"]["total"])  # feasible: J + ρ·V = J
     saved = json.loads((tmp_path / "plan.json").read_text())
     assert saved["path"] == out["path"] and saved["cost"] == out["cost"]
     # path.csv is what `evaluate` reads, and scores the same.
@@ -136,21 +158,45 @@ def test_plan_json_layout_and_files(tmp_path):
 
 @e2e
 def test_plan_is_reproducible_from_the_seed():
-    a = json.loads(run_main("plan", "paper-3d", "--json", "--iterations", "5").stdout)
-    b = json.loads(run_main("plan", "paper-3d", "--json", "--iterations", "5").stdout)
+    """The default pipeline: the same seed, the same plan bit for bit. Another seed gives
+    another bare search; with the default stages the plan may well be the same for every seed
+    (here the seed routes, which use no random numbers, are best from the first batch on)."""
+    args = ("plan", "paper-3d", "--json", "--iterations", "5")
+    a = json.loads(run_main(*args).stdout)
+    b = json.loads(run_main(*args).stdout)
     assert a["path"] == b["path"] and a["history"] == b["history"]
-    c = json.loads(run_main("plan", "paper-3d", "--json", "--iterations", "5", "--seed",
-                            "1").stdout)
-    assert c["path"] != a["path"]
+    assert a["flown"]["points"] == b["flown"]["points"]
+    assert [(s["name"], s["evaluations"]) for s in a["stages"]] == [
+        (s["name"], s["evaluations"]) for s in b["stages"]]
+    bare = [json.loads(run_main(*args, *BARE, "--seed", seed).stdout)["path"]
+            for seed in ("0", "1")]
+    assert bare[0] != bare[1]
 
 
 @e2e
 def test_plan_exit_3_when_infeasible():
+    """Exit 3 means the flown path is infeasible: the bare search's polyline flown as it is."""
     proc = run_main("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
-                   "--population", "5", "--json")
+                    "--population", "5", *BARE, "--no-smooth", "--json")
     assert proc.returncode == 3
     out = json.loads(proc.stdout)
     assert out["feasible"] is False and out["violations"]["no_fly"] > 0
+    assert out["flown"]["source"] == "polyline" and out["flown"]["feasible"] is False
+    assert out["flown"]["points"] == out["path"] and out["polyline_feasible"] is False
+
+
+@e2e
+def test_plan_exit_code_follows_the_flown_path_not_the_polyline():
+    """The same infeasible polyline with smoothing on: the taut path of its class is flown,
+    feasible, so the plan succeeds (exit 0) and says the polyline is not."""
+    proc = run_main("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
+                    "--population", "5", *BARE, "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["polyline_feasible"] is False and out["violations"]["no_fly"] > 0
+    assert out["feasible"] is True and out["flown"]["feasible"] is True
+    assert out["flown"]["source"] == "taut"
+    assert all(v == 0 for v in out["flown"]["violations"].values())
 
 
 @pytest.mark.parametrize("args, fragment", [

@@ -220,12 +220,12 @@ class _Pipeline:
     def run(self) -> Plan:
         """Every stage in order, then the Plan."""
         stages, problem = self.method.stages, self.problem
-        seeds = self.seed_stage() if stages.seed else np.zeros((0, problem.dims))
+        seeds, promising = self.seed_stage() if stages.seed else (np.zeros((0, problem.dims)), 0)
         initial = self.band_stage(seeds) if stages.band else (seeds if len(seeds) else None)
         result, search_cpu = self.search_stage(initial, guided=not stages.band)
         x, objective = result.x, float(result.fun)
         if stages.polish:
-            x, objective = self.polish_stage(x, objective, seeds)
+            x, objective = self.polish_stage(x, objective, seeds[:promising])
         per_eval = search_cpu / max(result.nfev, 1)
         self.reports = [StageReport(r.name, r.evaluations, r.field_steps, r.cpu_s, r.note,
                                     r.cpu_s / per_eval if per_eval > 0 else None)
@@ -251,8 +251,9 @@ class _Pipeline:
                     params, x=x, flown=flown, stages=tuple(self.reports), trace=trace,
                     cpu_s=self.cpu())
 
-    def seed_stage(self) -> np.ndarray:
-        """Seed routes as decision vectors (at most the population)."""
+    def seed_stage(self) -> tuple[np.ndarray, int]:
+        """Seed routes as decision vectors (at most the population), and how many of the first
+        are worth polishing."""
         started = self.cpu()
         seeds = seed_routes(self.problem)
         X = seeds.X[:self.population]
@@ -260,7 +261,7 @@ class _Pipeline:
         if seeds.segments_scored:
             note += f"; {seeds.segments_scored} graph edges scored"
         self.reports.append(StageReport("seed", 0, 0, self.cpu() - started, note))
-        return X
+        return X, min(seeds.promising, len(X))
 
     def band_stage(self, seeds: np.ndarray) -> np.ndarray:
         """The initial population: the seeds as they are, then uniform draws after BAND_STEPS

@@ -26,9 +26,11 @@ from ..model.geodesic import shortest_path
 from ..model.problem import PathProblem
 from ..model.terrain import sampled_shortfall
 
-#: Routes the 2D stage tries to find (distinct homotopy classes), and disks it flips at most.
+#: Routes the 2D stage tries to find (distinct homotopy classes), disks it flips at most, and
+#: how much longer than the shortest a class's route may be to be refined.
 CLASS_ROUTES = 4
 MAX_FLIPS = 8
+CLASS_SLACK = 0.02
 #: More obstacles than this: the 2D stage computes only the shortest route (the tangent graph
 #: grows with the square of the obstacle count).
 MAX_SEED_OBSTACLES = 200
@@ -47,6 +49,8 @@ class Seeds:
     X: np.ndarray  # (k, dims)
     labels: tuple[str, ...]
     segments_scored: int  # edges of the 3D graph scored with the true cost (0 in 2D)
+    promising: int = 0  # the first this many are worth refining (2D: routes within
+    # CLASS_SLACK of the shortest's length; 3D: all, a coarse route's cost says little)
 
 
 def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES) -> Seeds:
@@ -126,7 +130,9 @@ def _planar_seeds(problem: PathProblem, count: int) -> Seeds:
         routes = []
     X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
     labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
-    return Seeds(X, labels, 0)
+    lengths = [float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in routes]
+    promising = sum(length <= (1 + CLASS_SLACK) * lengths[0] for length in lengths)
+    return Seeds(X, labels, 0, promising)
 
 
 def _graph_seeds(problem: PathProblem) -> Seeds:
@@ -151,7 +157,7 @@ def _graph_seeds(problem: PathProblem) -> Seeds:
             labels.append(f"graph {band} {side}")
     order = np.argsort([graph.route_cost(r) for r in routes], kind="stable")
     X = np.array([route_decision(problem, routes[i]) for i in order]).reshape(-1, problem.dims)
-    return Seeds(X, tuple(labels[i] for i in order), graph.scored)
+    return Seeds(X, tuple(labels[i] for i in order), graph.scored, len(X))
 
 
 class _LayeredGraph:
