@@ -121,7 +121,9 @@ def test_plan_json_layout_and_files(tmp_path):
     assert PLAN_KEYS <= set(out) and "convergence_time_s" not in out
     assert (out["algorithm"], out["seed"], out["population"], out["iterations"],
             out["waypoints"]) == ("cpfiba+seed+band+polish", 3, 90, 30, 20)
-    assert out["params"] == {"variant": "improved", "guidance_mode": "jacobi"}
+    # the variant and its field (the band stage may add the field mode it used)
+    assert {k: out["params"][k] for k in ("variant", "guidance_mode")} == {
+        "variant": "improved", "guidance_mode": "jacobi"}
     assert out["scenario_file"] == str(load_scenario("paper-2d").source)
     assert out["reference_cost"] == load_scenario("paper-2d").reference_cost
     # the search's history: the initial batch and 30 iterations

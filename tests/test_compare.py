@@ -20,12 +20,15 @@ from uavplan.experiment.records import RUN_COLUMNS, RunRecord, _cell
 from uavplan.experiment.store import STORE_NAME
 from uavplan.model.scenario_file import builtin_path, load_scenario
 from uavplan.planning.planner import plan
+from uavplan.planning.stages import Stages
 
 #: every test here runs `uavplan compare` (in this process or a new one), some with workers/Dask
 pytestmark = pytest.mark.e2e
 
 TINY = ["--algorithms", "ba,deba", "--population", "10", "--iterations", "3", "-q"]
-TIMING = {"time_s", "convergence_time_s"}
+TIMING = {"time_s", "cpu_s"}
+#: CPU seconds to the target: whether it was reached is deterministic, the time is not.
+TARGET_TIMES = ("time_to_1pct_s", "time_to_01pct_s")
 REFERENCE = load_scenario("paper-2d").reference_cost
 OUTPUTS = ("runs.csv", "summary.csv", "summary.md", "stats.md", "convergence.png",
            "boxplot.png", "paths.png")
@@ -45,8 +48,10 @@ def read_runs(folder: Path) -> list[dict[str, str]]:
 
 
 def untimed(rows: list[dict[str, str]]) -> list[dict[str, str]]:
-    """Rows without the timing columns, sorted by (algorithm, seed)."""
-    keep = [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
+    """Rows without the timing columns (the times to target reduced to whether they were
+    reached), sorted by (algorithm, seed)."""
+    keep = [{k: ("reached" if v else "") if k in TARGET_TIMES else v for k, v in r.items()
+             if k not in TIMING} for r in rows]
     return sorted(keep, key=lambda r: (r["algorithm"], int(r["seed"])))
 
 
@@ -83,18 +88,36 @@ def test_every_output_is_written_and_parseable(campaign: Path) -> None:
         rows = list(reader)
     assert sorted((r[0], int(r[1])) for r in rows) == [(a, s) for a in ("ba", "deba")
                                                        for s in range(3)]
+    assert "convergence_time_s" not in RUN_COLUMNS
+    reached = {"ba": 0, "deba": 0}
     for r in read_runs(campaign):
-        assert r["feasible"] in ("true", "false")
+        assert r["feasible"] in ("true", "false") and r["flown_feasible"] in ("true", "false")
         assert float(r["total"]) > 0 and int(r["evaluations"]) == 10 * 4
         expected = r["feasible"] == "true" and float(r["total"]) <= 1.01 * REFERENCE
         assert r["success"] == ("true" if expected else "false")
+        assert float(r["time_s"]) >= 0 and float(r["cpu_s"]) >= 0
+        # the bare search flies its polyline: the flown path is the polyline
+        assert float(r["flown_length"]) == float(r["length"])
+        assert r["flown_feasible"] == r["feasible"]
+        # J + ρ·V ≤ 1.01 × reference exactly when the run succeeded (ρ·V is never that small)
+        one, tenth = r["time_to_1pct_s"], r["time_to_01pct_s"]
+        assert (one != "") == (r["success"] == "true")
+        assert one == "" or 0 <= float(one) <= float(r["cpu_s"])
+        assert tenth == "" or (one != "" and float(one) <= float(tenth) <= float(r["cpu_s"]))
+        reached[r["algorithm"]] += one != ""
     with (campaign / "summary.csv").open(newline="") as fh:
-        summary = list(csv.DictReader(fh))
+        reader = csv.DictReader(fh)
+        summary = list(reader)
+    assert "reached_target" in reader.fieldnames and "median_time_to_target_s" in reader.fieldnames
+    assert "median_convergence_time_s" not in reader.fieldnames
     assert [s["algorithm"] for s in summary] == ["ba", "deba"]
     for s in summary:
         assert int(s["runs"]) == 3
         assert float(s["best_J"]) <= float(s["median_J"]) <= float(s["worst_J"])
         assert float(s["path_length_ratio"]) >= 1.0  # never shorter than the exact geodesic
+        assert int(s["reached_target"]) == reached[s["algorithm"]]
+        # the median over 3 runs, the unreached counting as infinite: set iff 2 reached
+        assert (s["median_time_to_target_s"] != "") == (reached[s["algorithm"]] >= 2)
     md = (campaign / "summary.md").read_text()
     assert "| ba | 3 |" in md and "132.318" in md and "J ≤ 1.01 × reference_cost" in md
     stats = (campaign / "stats.md").read_text()
@@ -122,8 +145,9 @@ def test_a_run_equals_a_single_plan_with_seed_plus_r(tmp_path: Path, capsys) -> 
     rows = {(r["algorithm"], int(r["seed"])): r for r in read_runs(tmp_path)}
     assert set(rows) == {("ba", 5), ("ba", 6), ("deba", 5), ("deba", 6)}
     single = plan("paper-2d", algorithm="deba", seed=6, population=10, iterations=3,
-                  smooth=False)
+                  smooth=False, stages=Stages())  # a bare label is the bare search
     assert float(rows["deba", 6]["total"]) == float(single.evaluation.total[0])
+    assert int(rows["deba", 6]["evaluations"]) == single.evaluations == 10 * 4
 
 
 def test_rerun_skips_stored_runs_and_report_only_regenerates(campaign: Path, capsys) -> None:
@@ -204,9 +228,41 @@ def test_variant_labels_run_the_papers_cpfiba(tmp_path: Path, capsys) -> None:
     assert code == 0
     rows = {r["algorithm"]: r for r in read_runs(tmp_path)}
     paper = plan("paper-2d", algorithm="cpfiba", seed=0, population=10, iterations=3,
-                 smooth=False, variant="paper")
+                 smooth=False, variant="paper", stages=Stages())
     assert float(rows["cpfiba:paper"]["total"]) == float(paper.evaluation.total[0])
     assert rows["cpfiba:paper"]["total"] != rows["cpfiba"]["total"]
+
+
+def test_labels_with_stages_run_exactly_those_stages(tmp_path: Path, capsys) -> None:
+    """"cpfiba+seed+polish" in compare is plan() with those stages (and the flown path it
+    smooths); the bare "cpfiba" beside it is the bare search."""
+    code, _, err = run_cli(["compare", "paper-2d", "--algorithms", "cpfiba,CPFIBA+Polish+seed",
+                            "--population", "10", "--iterations", "2", "--runs", "1", "-q",
+                            "--out", str(tmp_path)], capsys)
+    assert code == 0, err
+    rows = {r["algorithm"]: r for r in read_runs(tmp_path)}
+    assert set(rows) == {"cpfiba", "cpfiba+seed+polish"}  # canonical labels
+    staged = plan("paper-2d", algorithm="cpfiba+seed+polish", seed=0, population=10,
+                  iterations=2)
+    assert staged.algorithm == "cpfiba+seed+polish"
+    assert [s.name for s in staged.stages] == ["seed", "search", "polish", "smooth"]
+    row = rows["cpfiba+seed+polish"]
+    assert float(row["total"]) == float(staged.evaluation.total[0])
+    assert int(row["evaluations"]) == staged.evaluations > 10 * 3  # the polish evaluates too
+    assert row["feasible"] == ("true" if staged.polyline_feasible else "false")
+    assert row["flown_feasible"] == ("true" if staged.feasible else "false")
+    assert float(row["flown_length"]) == float(staged.flown.evaluation.length[0])
+    # the polished seed route comes within 1 % of the reference (paper-2d's optimum)
+    assert row["success"] == "true" and staged.time_to_target()["1%"] is not None
+    assert 0 <= float(row["time_to_1pct_s"]) <= float(row["cpu_s"])
+    bare = plan("paper-2d", algorithm="cpfiba", seed=0, population=10, iterations=2,
+                smooth=False, stages=Stages())
+    assert float(rows["cpfiba"]["total"]) == float(bare.evaluation.total[0])
+    assert int(rows["cpfiba"]["evaluations"]) == bare.evaluations == 10 * 3
+    code, _, err = run_cli(["compare", "paper-2d", "--algorithms", "cpfiba+wild",
+                            "--out", str(tmp_path / "bad")], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "--algorithms" in err and "unknown stage(s) wild" in err
 
 
 def test_results_do_not_depend_on_worker_count(campaign: Path, tmp_path: Path, capsys) -> None:
@@ -283,8 +339,7 @@ def test_killed_worker_then_kill_9_then_resume_loses_and_duplicates_nothing(
     assert len(rows) == SLOW_RUNS == stored_count(out)
     assert len({(r["algorithm"], r["seed"]) for r in rows}) == SLOW_RUNS
     assert all(isinstance(r, RunRecord) for r in reference)
-    expected = [{k: _cell(getattr(r, k)) for k in RUN_COLUMNS if k not in TIMING}
-                for r in reference]
+    expected = [{k: _cell(getattr(r, k)) for k in RUN_COLUMNS} for r in reference]
     assert untimed(rows) == untimed(expected)
 
 

@@ -71,7 +71,7 @@ def test_plan_figure_draws_the_plans_paths_threats_and_history(monkeypatch, plan
     np.testing.assert_array_equal(history.get_ydata(), plan_2d.history)
     np.testing.assert_array_equal(history.get_xdata(), np.arange(len(plan_2d.history)))
     assert (ax_map.get_xlim(), ax_map.get_ylim()) == plan_2d.scenario.area
-    assert "CPFIBA seed 1" in ax_map.get_title()
+    assert "paper-2d: CPFIBA+SEED+BAND+POLISH seed 1" in ax_map.get_title()  # the pipeline's label
     assert f"length {plan_2d.evaluation.length[0]:.2f}" in ax_map.get_title()
 
 
@@ -130,7 +130,8 @@ def synthetic_results(tmp_path: Path) -> CampaignResults:
             records.append(RunRecord(algorithm=algorithm, seed=seed, feasible=False,
                                      total=objective / 2, length=150.0, threat=1.0, fuel=150.0,
                                      path_length=150.0, evaluations=40, time_s=0.1,
-                                     convergence_time_s=0.05, success=False,
+                                     cpu_s=0.1, time_to_1pct_s=None, time_to_01pct_s=None,
+                                     flown_length=150.0, flown_feasible=False, success=False,
                                      objective=objective, history=history, path=path))
     return CampaignResults.of(campaign, records)
 

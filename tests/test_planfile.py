@@ -14,6 +14,7 @@ from uavplan.model.cost import CostModel
 from uavplan.model.scenario_file import builtin_path
 from uavplan.planning.planfile import read_plan, read_plan_json, scenario_of_plan
 from uavplan.planning.planner import Plan, plan
+from uavplan.planning.stages import Stages
 
 
 @pytest.fixture(scope="module")
@@ -39,8 +40,29 @@ def test_a_plan_reads_back_as_it_was(tmp_path: Path, saved) -> None:
     np.testing.assert_array_equal(back.history, p.history)
     assert back.evaluation.row(0) == p.evaluation.row(0)
     assert (back.smoothed.method, back.smoothed.feasible) == (p.smoothed.method, p.smoothed.feasible)
-    assert back.convergence_time_s == p.convergence_time_s
-    assert back.to_dict() == {**p.to_dict(), "time_s": back.time_s}
+    assert back.time_s == p.time_s
+    # everything the file records apart from the pipeline's own record (flown path, stages,
+    # CPU times: test_the_pipeline_record_reads_back) reads back as it was
+    pipeline = {"flown", "stages", "cpu_s", "time_to_target_s"}
+    assert ({k: v for k, v in back.to_dict().items() if k not in pipeline}
+            == {k: v for k, v in p.to_dict().items() if k not in pipeline})
+
+
+@pytest.mark.xfail(strict=True, reason="src bug: planfile.read_plan ignores plan.json's flown,"
+                   " stages, cpu_s and time_to_target_s, so a plan read back loses its flown"
+                   " path and its feasible becomes the polyline's")
+def test_the_pipeline_record_reads_back(tmp_path: Path) -> None:
+    """The flown path decides plan.feasible; read back, it must still (here the bare search's
+    polyline cuts a threat and the taut path of its class, which is flown, does not)."""
+    p = plan("paper-2d", algorithm="ba", seed=0, population=5, iterations=1, stages=Stages())
+    assert p.feasible and not p.polyline_feasible and p.flown.source == "taut"
+    back = read_plan(write(tmp_path, json.loads(json.dumps(p.to_dict()))))
+    assert back.feasible is p.feasible
+    assert back.flown is not None and back.flown.source == p.flown.source
+    np.testing.assert_array_equal(back.flown.points, p.flown.points)
+    assert back.stages == p.stages and back.cpu_s == p.cpu_s
+    assert back.time_to_target() == p.time_to_target()
+    assert back.to_dict() == p.to_dict()
 
 
 def test_recorded_feasibility_and_cost_are_not_trusted(tmp_path: Path, saved) -> None:

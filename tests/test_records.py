@@ -19,6 +19,7 @@ from uavplan.experiment.records import (
 )
 from uavplan.experiment.store import STORE_NAME, CodeChangedWarning, Store, open_store
 from uavplan.planning.planner import plan
+from uavplan.planning.stages import Stages
 
 
 @pytest.fixture(scope="module")
@@ -35,13 +36,20 @@ def test_a_task_runs_to_the_record_of_the_same_plan(campaign: Campaign, record: 
     task = campaign.tasks()[1]
     assert (task.algorithm, task.seed) == ("cpfiba:paper", 0)  # seed-major order
     single = plan("paper-2d", algorithm="cpfiba:paper", seed=0, population=10, iterations=2,
-                  smooth=False)
+                  smooth=False, stages=Stages())  # a bare label in a campaign: the bare search
     assert record.algorithm == "cpfiba:paper" and record.seed == 0
     assert record.total == float(single.evaluation.total[0])
     assert record.objective == float(single.evaluation.objective[0])
     assert record.evaluations == single.evaluations == 30 and record.success is None
     np.testing.assert_array_equal(record.path, single.path)
     np.testing.assert_array_equal(record.history, single.history)
+    assert record.feasible is single.polyline_feasible  # the polyline's, as in the paper
+    assert record.flown_feasible is single.feasible
+    assert record.flown_length == float(single.flown.evaluation.length[0]) == record.length
+    assert record.cpu_s >= 0 and record.time_s >= 0
+    # J + ρ·V of this tiny run stays above 1.01 × the reference: never reached
+    assert record.objective > 1.01 * campaign.scenario.reference_cost
+    assert record.time_to_1pct_s is None and record.time_to_01pct_s is None
 
 
 def test_records_are_frozen_with_typed_fields(record: RunRecord) -> None:
@@ -58,8 +66,8 @@ def test_columns_follow_the_fields() -> None:
     names = tuple(f.name for f in dataclasses.fields(RunRecord))
     assert STORE_COLUMNS == names
     assert RUN_COLUMNS == ("algorithm", "seed", "feasible", "total", "length", "threat", "fuel",
-                           "path_length", "evaluations", "time_s", "convergence_time_s",
-                           "success")
+                           "path_length", "evaluations", "time_s", "cpu_s", "time_to_1pct_s",
+                           "time_to_01pct_s", "flown_length", "flown_feasible", "success")
     assert set(STORE_COLUMNS) - set(RUN_COLUMNS) == {"objective", "history", "path"}
 
 

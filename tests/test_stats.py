@@ -91,13 +91,25 @@ def test_pairwise_names_the_better_algorithm_after_holm() -> None:
 def test_summary_and_median_run() -> None:
     s = summarize("ba", [3.0, 1.0, 2.0, 10.0], [True, True, False, True],
                   [True, False, False, None], [4.0, 5.0, 6.0, 7.0], [1, 2, 3, 4],
-                  [0.5, 1, 1, 1], geodesic=2.0)
+                  [0.5, None, 2.0, 1.0], geodesic=2.0)
     assert (s.runs, s.feasible, s.best, s.worst, s.median) == (4, 3, 1.0, 10.0, 2.5)
     assert s.mean == 4.0 and s.std == pytest.approx(np.std([3, 1, 2, 10], ddof=1))
     assert s.success_rate is None  # one run without a verdict: no rate at all
     assert s.path_length_ratio == pytest.approx(5.5 / 2.0)
-    rate = summarize("x", [1.0, 2.0], [True, True], [True, False], [1, 1], [1, 1], [1, 1])
+    assert s.median_time_s == 2.5
+    # time to target: the median over every run, the unreached (None) counting as infinite
+    assert s.reached == 3 and s.median_time_to_target_s == 1.5  # median of 0.5, 1, 2, inf
+    rate = summarize("x", [1.0, 2.0], [True, True], [True, False], [1, 1], [1, 1], [1, None])
     assert rate.success_rate == 0.5 and rate.path_length_ratio is None
+    assert rate.reached == 1 and rate.median_time_to_target_s is None  # median (1 + inf) / 2
+    never = summarize("x", [1.0, 2.0, 3.0], [True] * 3, [False] * 3, [1] * 3, [1] * 3,
+                      [None, None, 0.25])
+    assert never.reached == 1 and never.median_time_to_target_s is None
+    odd = summarize("x", [1.0, 2.0, 3.0], [True] * 3, [True] * 3, [1] * 3, [1] * 3,
+                    [None, 0.75, 0.25])
+    assert odd.reached == 2 and odd.median_time_to_target_s == 0.75
+    unknown = summarize("x", [1.0], [True], [None], [1], [1], None)  # no reference cost
+    assert unknown.reached is None and unknown.median_time_to_target_s is None
     runs = [record("ba", seed, objective) for seed, objective in enumerate([3.0, 1.0, 2.0, 10.0])]
     assert median_run(runs) is runs[2]  # lower median 2.0
     runs = [record("ba", seed, objective) for seed, objective in enumerate([5.0, 4.0, 6.0])]
@@ -115,7 +127,9 @@ def record(algorithm: str, seed: int, objective: float, history=(3.0, 2.0)) -> R
     """A minimal finished run."""
     return RunRecord(algorithm=algorithm, seed=seed, feasible=True, total=objective,
                      length=objective, threat=0.0, fuel=objective, path_length=objective,
-                     evaluations=10, time_s=0.1, convergence_time_s=0.05, success=None,
+                     evaluations=10, time_s=0.1, cpu_s=0.1, time_to_1pct_s=0.05,
+                     time_to_01pct_s=None, flown_length=objective, flown_feasible=True,
+                     success=None,
                      objective=objective, history=np.asarray(history, dtype=float),
                      path=np.zeros((3, 2)))
 

@@ -49,14 +49,16 @@ class Flown:
 
 
 def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
-               taut: bool = True) -> Flown:
-    """The feasible candidate of least cost (integral form); the polyline when none is."""
+               taut: bool = True, routes: tuple[np.ndarray, ...] = ()) -> Flown:
+    """The feasible candidate of least cost (integral form); the polyline when none is.
+    ``routes``: class geodesics already known (the seed stage's), reused when one is of the
+    polyline's class."""
     model = CostModel(scenario, altitude_term="integral")
     candidates = [("polyline", polyline)]
     if smoothed.method != "polyline":
         candidates.append(("smoothed", smoothed.points))
     if taut and scenario.dim == 2:
-        route = taut_route(scenario, polyline)
+        route = taut_route(scenario, polyline, routes)
         if route is not None:
             candidates.append(("taut", route))
     evs = [model.evaluate(p[None]) for _, p in candidates]
@@ -68,7 +70,8 @@ def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
     return Flown(np.asarray(candidates[best][1], dtype=float), candidates[best][0], evs[best])
 
 
-def taut_route(scenario: Scenario, polyline: np.ndarray) -> np.ndarray | None:
+def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarray, ...] = ()
+               ) -> np.ndarray | None:
     """The taut path of the polyline's homotopy class among the scenario's disks (2D), arcs as
     circumscribed polygons just outside the disks; None when it cannot be formed."""
     centers = np.array([t.center[:2] for t in scenario.threats], dtype=float).reshape(-1, 2)
@@ -80,6 +83,9 @@ def taut_route(scenario: Scenario, polyline: np.ndarray) -> np.ndarray | None:
     normal = np.array([-axis[1], axis[0]])
     want = side_signature(polyline, centers, normal)
     extent = float(np.ptp(np.asarray(scenario.area, dtype=float)))
+    for route in routes:  # a known class geodesic of the same class
+        if np.array_equal(side_signature(route, centers, normal), want):
+            return _circumscribe(route, centers, radii, TAUT_ABSOLUTE_MARGIN * extent)
     walls: list[np.ndarray] = []
     for _ in range(CLASS_ROUNDS):
         try:

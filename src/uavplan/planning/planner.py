@@ -39,6 +39,13 @@ TARGETS = {"1%": 1.01, "0.1%": 1.001}
 #: ("band": the exact solve; "jacobi" for the ablation's comparison).
 BAND_STEPS = 3
 BAND_MODE = "band"
+#: Under a time limit: the share kept back for smoothing and the flown path, and the shares of
+#: what is left that the seed stage and (before a polish) the search may take; the band stage
+#: runs only while that much is left.
+RESERVE = 0.3
+SEED_SHARE = 0.3
+SEARCH_SHARE = 0.5
+BAND_SHARE = 0.5
 #: Distinct paths the polish stage screens at most (the search's best first), and the SLSQP
 #: iterations of each screening polish before the best is refined to the end.
 POLISH_STARTS = 6
@@ -200,17 +207,27 @@ class _Pipeline:
         self.rng = np.random.default_rng(seed)
         self.cpu0, self.wall0 = time.process_time(), time.perf_counter()
         self.deadline = None if time_limit is None else self.wall0 + time_limit
+        self.limit = time_limit
         self.reports: list[StageReport] = []
         self.trace: list[tuple[float, int, float]] = []
         self.evaluations = 0
+        self.routes: tuple[np.ndarray, ...] = ()
 
     def cpu(self) -> float:
         """CPU seconds since the pipeline began."""
         return time.process_time() - self.cpu0
 
-    def left(self) -> float | None:
-        """Wall seconds left before the time limit (None: no limit)."""
-        return None if self.deadline is None else self.deadline - time.perf_counter()
+    def left(self, reserve: bool = False) -> float | None:
+        """Wall seconds left before the time limit (None: no limit), less the reserve for the
+        flown path when ``reserve``."""
+        if self.deadline is None:
+            return None
+        return self.deadline - time.perf_counter() - (RESERVE * self.limit if reserve else 0.0)
+
+    def short_of_time(self, share: float) -> bool:
+        """True when less than ``share`` of the time limit (beyond the reserve) is left."""
+        left = self.left(reserve=True)
+        return left is not None and left < share * self.limit
 
     def note(self, objective: float) -> None:
         """Add a point to the trace when the best improves."""
@@ -221,8 +238,9 @@ class _Pipeline:
         """Every stage in order, then the Plan."""
         stages, problem = self.method.stages, self.problem
         seeds, promising = self.seed_stage() if stages.seed else (np.zeros((0, problem.dims)), 0)
-        initial = self.band_stage(seeds) if stages.band else (seeds if len(seeds) else None)
-        result, search_cpu = self.search_stage(initial, guided=not stages.band)
+        band = stages.band and not self.short_of_time(BAND_SHARE)
+        initial = self.band_stage(seeds) if band else (seeds if len(seeds) else None)
+        result, search_cpu = self.search_stage(initial, guided=not band)
         x, objective = result.x, float(result.fun)
         if stages.polish:
             x, objective = self.polish_stage(x, objective, seeds[:promising])
@@ -233,12 +251,13 @@ class _Pipeline:
         path = problem.decode(x[None])[0]
         evaluation = problem.cost.evaluate(path[None])
         started = self.cpu()
-        if self.smooth:
+        if self.smooth and not (problem.encoding.dim == 2 and self.short_of_time(0.0)):
             smoothed = smooth_path(problem.cost, path)
-        else:
+        else:  # out of time in 2D: the taut path is the one flown anyway
             smoothed = Smoothed(path, float(evaluation.length[0]),
                                 bool(evaluation.feasible[0]), "polyline")
-        flown = flown_path(self.scenario, path, smoothed, taut=self.smooth)
+        flown = flown_path(self.scenario, path, smoothed, taut=self.smooth,
+                           routes=self.routes)
         self.reports.append(StageReport("smooth", 0, 0, self.cpu() - started,
                                         f"flown: {flown.source}"))
         trace = Trace(*(np.array(v) for v in zip(*self.trace, strict=False))) if self.trace else None
@@ -255,7 +274,10 @@ class _Pipeline:
         """Seed routes as decision vectors (at most the population), and how many of the first
         are worth polishing."""
         started = self.cpu()
-        seeds = seed_routes(self.problem)
+        left = self.left(reserve=True)
+        seeds = seed_routes(self.problem, deadline=None if left is None else
+                            time.perf_counter() + SEED_SHARE * left)
+        self.routes = seeds.routes
         X = seeds.X[:self.population]
         note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}"
         if seeds.segments_scored:
@@ -292,9 +314,10 @@ class _Pipeline:
         budget = None if self.max_evals is None else self.max_evals - self.evaluations
         if self.iterations == 0:  # the initial population only
             budget = min(budget or self.population, self.population)
-        left = self.left()
+        left = self.left(reserve=True)
+        share = SEARCH_SHARE if self.method.stages.polish else 1.0
         termination = Termination(max_iter=self.iterations or None, max_evals=budget,
-                                  max_time=None if left is None else max(left * 0.7, 1e-3))
+                                  max_time=None if left is None else max(left * share, 1e-4))
         counted = _FieldCounter(self.problem)
 
         def record(progress: Progress) -> Any:
@@ -321,12 +344,13 @@ class _Pipeline:
         for x0 in starts if len(starts) > 1 else []:
             if self.out_of_budget(evaluations):
                 break
-            result = polish(problem, x0, time_limit=self.left(), max_iter=SCREEN_ITERATIONS)
+            result = polish(problem, x0, time_limit=self.left(reserve=True),
+                            max_iter=SCREEN_ITERATIONS)
             evaluations += result.evaluations
             screened.append((result.objective, result.x))
         best_f, best_x = min(screened, key=lambda item: item[0])
         if not self.out_of_budget(evaluations):
-            result = polish(problem, best_x, time_limit=self.left())
+            result = polish(problem, best_x, time_limit=self.left(reserve=True))
             evaluations += result.evaluations
             if result.objective < best_f:
                 best_x, best_f = result.x, result.objective
@@ -338,7 +362,7 @@ class _Pipeline:
 
     def out_of_budget(self, pending: int = 0) -> bool:
         """True once the time limit or the evaluation budget is spent."""
-        left = self.left()
+        left = self.left(reserve=True)
         if left is not None and left <= 0:
             return True
         return self.max_evals is not None and self.evaluations + pending >= self.max_evals

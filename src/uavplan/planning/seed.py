@@ -17,6 +17,7 @@ how many segments it scored.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,15 +49,18 @@ class Seeds:
 
     X: np.ndarray  # (k, dims)
     labels: tuple[str, ...]
+    routes: tuple[np.ndarray, ...]  # the routes themselves (2D: the class geodesics)
     segments_scored: int  # edges of the 3D graph scored with the true cost (0 in 2D)
     promising: int = 0  # the first this many are worth refining (2D: routes within
     # CLASS_SLACK of the shortest's length; 3D: all, a coarse route's cost says little)
 
 
-def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES) -> Seeds:
-    """Seeds for the problem: class geodesics in 2D, graph routes in 3D."""
+def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES,
+                deadline: float | None = None) -> Seeds:
+    """Seeds for the problem: class geodesics in 2D (no new class after ``deadline``,
+    time.perf_counter()), graph routes in 3D."""
     if problem.encoding.dim == 2:
-        return _planar_seeds(problem, count)
+        return _planar_seeds(problem, count, deadline)
     return _graph_seeds(problem)
 
 
@@ -76,10 +80,11 @@ def side_signature(points: np.ndarray, centers: np.ndarray, normal: np.ndarray) 
 
 
 def class_geodesics(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
-                    radii: np.ndarray, count: int = CLASS_ROUTES, reach: float = 1e4
-                    ) -> list[np.ndarray]:
+                    radii: np.ndarray, count: int = CLASS_ROUTES, reach: float = 1e4,
+                    deadline: float | None = None) -> list[np.ndarray]:
     """The shortest route and the shortest routes of up to count − 1 other homotopy classes,
-    each flipped at one of the disks nearest the shortest route; polylines (M, 2)."""
+    each flipped at one of the disks nearest the shortest route; polylines (M, 2). No new
+    class is searched after ``deadline`` (time.perf_counter())."""
     first = shortest_path(start, goal, centers, radii).points
     routes = [first]
     if len(radii) > MAX_SEED_OBSTACLES or count <= 1:
@@ -90,7 +95,7 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
     side = side_signature(first, centers, normal)
     gap = np.min(np.linalg.norm(first[None] - centers[:, None], axis=2), axis=1) - radii
     for j in np.argsort(gap, kind="stable")[:MAX_FLIPS]:
-        if len(routes) >= count:
+        if len(routes) >= count or (deadline is not None and time.perf_counter() > deadline):
             break
         wall = np.array([centers[j], centers[j] + reach * side[j] * normal])
         try:
@@ -119,20 +124,20 @@ def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
     return np.clip(np.concatenate(x), problem.lower, problem.upper)
 
 
-def _planar_seeds(problem: PathProblem, count: int) -> Seeds:
+def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> Seeds:
     scn = problem.scenario
     centers = np.array([t.center[:2] for t in scn.threats], dtype=float).reshape(-1, 2)
     radii = np.array([t.radius for t in scn.threats], dtype=float)
     try:
         routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
-                                 centers, radii, count)
+                                 centers, radii, count, deadline=deadline)
     except UserError:  # enclosed start or goal: no geodesic, no seed
         routes = []
     X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
     labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
     lengths = [float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in routes]
     promising = sum(length <= (1 + CLASS_SLACK) * lengths[0] for length in lengths)
-    return Seeds(X, labels, 0, promising)
+    return Seeds(X, labels, tuple(routes), 0, promising)
 
 
 def _graph_seeds(problem: PathProblem) -> Seeds:
@@ -157,7 +162,8 @@ def _graph_seeds(problem: PathProblem) -> Seeds:
             labels.append(f"graph {band} {side}")
     order = np.argsort([graph.route_cost(r) for r in routes], kind="stable")
     X = np.array([route_decision(problem, routes[i]) for i in order]).reshape(-1, problem.dims)
-    return Seeds(X, tuple(labels[i] for i in order), graph.scored, len(X))
+    return Seeds(X, tuple(labels[i] for i in order), tuple(routes[i] for i in order),
+                 graph.scored, len(X))
 
 
 class _LayeredGraph:
