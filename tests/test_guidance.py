@@ -58,8 +58,9 @@ def test_band_field_shortens_and_clears_paths():
 
 @pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])
 def test_band_field_without_repulsion_is_the_relaxation_alone(name):
-    """σ = 0: the paths are drawn taut and not pushed; σ > 0 on the same paths also clears them."""
-    problem = PathProblem(load_scenario(name))
+    """Jacobi band (CPFIBA's field), σ = 0: one relaxation step, the paths drawn tauter and not
+    pushed; σ > 0 on the same paths also clears them."""
+    problem = PathProblem(load_scenario(name), guidance_mode="jacobi")
     X = np.random.default_rng(1).uniform(problem.lower, problem.upper, (30, problem.dims))
     taut = X + problem.guidance(X, 0.8, 0.0)
     pushed = X + problem.guidance(X, 0.8, 1.0)
@@ -71,6 +72,19 @@ def test_band_field_without_repulsion_is_the_relaxation_alone(name):
     no_fly = problem.evaluate(taut).violations["no_fly"]
     assert no_fly.max() > 0  # random paths drawn taut still cross zones...
     assert problem.evaluate(pushed).violations["no_fly"].sum() < 0.7 * no_fly.sum()  # ...pushed, less
+
+
+def test_exact_band_field_solves_the_band_in_one_step():
+    """mode="band" solves the band's system exactly: with no zone to pin a waypoint, ε = 1
+    draws any path straight in one step (the Jacobi step only relaxes it), ε = 0.5 halfway."""
+    scn = parse_scenario({"start": [0, 0], "goal": [100, 0], "area": [[0, 100], [-60, 60]],
+                          "waypoints": 6, "threat": []})
+    exact = PathProblem(scn, guidance_mode="band")
+    X = np.random.default_rng(3).uniform(exact.lower, exact.upper, (12, exact.dims))
+    np.testing.assert_allclose(X + exact.guidance(X, 1.0, 0.0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(X + exact.guidance(X, 0.5, 0.0), 0.5 * X, atol=1e-12)
+    jacobi = PathProblem(scn, guidance_mode="jacobi")
+    assert np.abs(X + jacobi.guidance(X, 1.0, 0.0)).max() > 1.0  # one relaxation step: not yet
 
 
 def test_band_field_lifts_3d_paths_out_of_the_ground():
@@ -91,7 +105,7 @@ def test_unknown_mode_is_rejected_when_the_field_is_built():
         PotentialField(problem.encoding, problem.cost, "magnetic")
 
 
-@pytest.mark.parametrize("mode", ["band", "paper"])
+@pytest.mark.parametrize("mode", ["band", "jacobi", "paper"])
 def test_the_problem_guidance_is_its_potential_field(mode):
     """PathProblem.guidance is PotentialField(encoding, cost, mode) called on the population."""
     problem = PathProblem(load_scenario("paper-3d"), guidance_mode=mode)

@@ -34,9 +34,11 @@ from uavplan.optimize import (
 from uavplan.optimize.cpfiba import PAPER_VARIANT
 from uavplan.optimize.params import Param, real
 from uavplan.optimize.registry import ENTRY_POINT_GROUP, markdown_table
+from uavplan.planning.stages import Stages
 
 e2e = pytest.mark.e2e
 TINY = ("--population", "10", "--iterations", "3")
+BARE = ("--no-seed", "--no-band", "--no-polish")  # the search alone, as a direct run
 
 
 class Toy(Optimizer):
@@ -105,7 +107,9 @@ def test_builtin_labels_and_their_variants() -> None:
                                                                               canonical)
     paper = get("cpfiba").variant("paper")
     assert dict(paper.params) == PAPER_VARIANT and paper.guidance == "paper"
-    assert get("CPFIBA").default_variant.guidance == "band"
+    # the improved variant keeps the Jacobi band field ("band" is now the exact band solve)
+    assert get("CPFIBA").default_variant.guidance == "jacobi"
+    assert get("ba").default_variant.guidance == get("deba").default_variant.guidance == "band"
 
 
 @pytest.mark.parametrize("label, message", [
@@ -131,13 +135,13 @@ def test_ba_and_deba_have_only_their_default_variant() -> None:
                 plan("paper-2d", algorithm=algorithm, variant=variant, population=10,
                      iterations=1)
     ok = plan("paper-2d", algorithm="ba", variant="default", population=10, iterations=1)
-    assert ok.algorithm == "ba" and ok.params["variant"] == "default"
+    assert ok.algorithm == "ba+seed+band+polish" and ok.params["variant"] == "default"
 
 
 def test_the_variant_argument_is_case_insensitive_like_the_label() -> None:
     """plan(algorithm="CPFIBA", variant="paper") is the paper's CPFIBA, exactly as the label
     "cpfiba:paper" (it used to run the paper's field with the improved settings)."""
-    kwargs = {"seed": 3, "population": 20, "iterations": 5, "smooth": False}
+    kwargs = {"seed": 3, "population": 20, "iterations": 5, "smooth": False, "stages": Stages()}
     by_label = plan("paper-2d", algorithm="cpfiba:paper", **kwargs)
     for algorithm, variant in (("CPFIBA", "paper"), ("Cpfiba", "PAPER"), ("CPFIBA:Paper", None)):
         other = plan("paper-2d", algorithm=algorithm, variant=variant, **kwargs)
@@ -147,6 +151,10 @@ def test_the_variant_argument_is_case_insensitive_like_the_label() -> None:
         assert other.params == by_label.params == {"variant": "paper", "guidance_mode": "paper"}
     improved = plan("paper-2d", algorithm="CPFIBA", **kwargs)
     assert improved.algorithm == "cpfiba" and not np.array_equal(improved.path, by_label.path)
+    # with the default stages the variant argument names the same method in the label
+    staged = plan("paper-2d", algorithm="CPFIBA", variant="PAPER", population=10, iterations=2)
+    assert staged.algorithm == "cpfiba:paper+seed+band+polish"
+    assert staged.params["variant"] == "paper" and staged.params["guidance_mode"] == "paper"
 
 
 def test_register_validates_names_and_duplicates() -> None:
@@ -189,12 +197,13 @@ def test_registering_an_optimizer_class_makes_a_spec(toy: Algorithm) -> None:
     assert [v.name for v in toy.variants] == ["default"]
     assert "toy" in labels() and parse_label("TOY").label == "toy"
     np.testing.assert_array_equal(plan("paper-2d", algorithm="toy", population=10, iterations=3,
-                                       smooth=False).path, direct_run("paper-2d", Toy))
+                                       smooth=False, stages=Stages()).path,
+                                  direct_run("paper-2d", Toy))
 
 
 @e2e
 def test_a_registered_toy_plans_through_the_command_line(toy: Algorithm) -> None:
-    proc = run_main("plan", "paper-2d", "-a", "TOY", *TINY, "--json", "--no-smooth")
+    proc = run_main("plan", "paper-2d", "-a", "TOY", *TINY, *BARE, "--json", "--no-smooth")
     assert proc.returncode in (0, 3), proc.stderr  # random search may well stay infeasible
     out = json.loads(proc.stdout)
     assert out["algorithm"] == "toy" and out["params"]["variant"] == "default"
@@ -226,7 +235,8 @@ def test_a_registered_toy_is_compared_with_the_bat_algorithm(toy: Algorithm,
     assert "| toy | 2 |" in (tmp_path / "summary.md").read_text()
     assert "| toy | ba |" in (tmp_path / "stats.md").read_text()
     toy_j = float(next(r for r in rows if r["algorithm"] == "toy" and r["seed"] == "1")["total"])
-    alone = plan("paper-2d", algorithm="toy", seed=1, population=10, iterations=3, smooth=False)
+    alone = plan("paper-2d", algorithm="toy", seed=1, population=10, iterations=3, smooth=False,
+                 stages=Stages())
     assert toy_j == float(alone.evaluation.total[0])
 
 
@@ -249,7 +259,7 @@ def test_a_registered_spec_with_variants() -> None:
         assert "toy:narrow" in labels()
         assert make_optimizer("toy:narrow").params["share"] == 0.1
         narrow = plan("paper-2d", algorithm="toy:narrow", population=10, iterations=3,
-                      smooth=False)
+                      smooth=False, stages=Stages())
         assert narrow.algorithm == "toy:narrow"
         np.testing.assert_array_equal(narrow.path, direct_run("paper-2d", Toy, share=0.1))
         assert "| `toy:narrow` | a tenth of the box | `share=0.1` | band |" in markdown_table()
@@ -263,8 +273,12 @@ def test_plan_variant_flag_and_label_are_the_same_run() -> None:
     by_label = run_main("plan", "paper-2d", "-a", "cpfiba:paper", *TINY, "--json")
     assert by_flag.returncode == by_label.returncode and by_flag.returncode in (0, 3)
     a, b = json.loads(by_flag.stdout), json.loads(by_label.stdout)
-    assert a["algorithm"] == b["algorithm"] == "cpfiba:paper"
+    assert a["algorithm"] == b["algorithm"] == "cpfiba:paper+seed+band+polish"
     assert a["path"] == b["path"] and a["history"] == b["history"]
+    assert a["flown"]["points"] == b["flown"]["points"]
+    bare = json.loads(run_main("plan", "paper-2d", "-a", "cpfiba", "--variant", "paper", *TINY,
+                               *BARE, "--json").stdout)
+    assert bare["algorithm"] == "cpfiba:paper"
     assert_user_error(run_main("plan", "paper-2d", "-a", "ba", "--variant", "improved"),
                       "ba has no variant 'improved' (variants: default)")
     assert_user_error(run_main("plan", "paper-2d", "-a", "ba:paper"), "--algorithm",
@@ -314,7 +328,7 @@ def test_an_entry_point_algorithm_runs_in_a_real_process(toy_distribution: dict[
     listing = run_cli("algorithms", env=toy_distribution)
     assert listing.returncode == 0, listing.stderr
     assert f"{'toy':14s} Random search from the toyalgo package." in listing.stdout.splitlines()
-    proc = run_cli("plan", "paper-2d", "-a", "toy", *TINY, "--json", env=toy_distribution)
+    proc = run_cli("plan", "paper-2d", "-a", "toy", *TINY, *BARE, "--json", env=toy_distribution)
     assert proc.returncode in (0, 3), proc.stderr
     out = json.loads(proc.stdout)
     assert out["algorithm"] == "toy" and out["evaluations"] == 10 * 4

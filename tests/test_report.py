@@ -321,16 +321,19 @@ def test_paper_3d_report_says_how_the_vertical_is_scaled(tmp_path: Path) -> None
     assert layout["zaxis"]["title"]["text"] == f"altitude (vertical ×{shown / true_ratio:.2g})"
 
 
-def _without_cpu_time(page: str) -> str:
-    """The page without its CPU-time row (which plan.json does not give back: see
-    test_plan_report_of_a_plan_read_back_is_the_same_page)."""
-    cut = re.sub(r"<tr><td>CPU time \(s\)</td><td>[^<]*</td></tr>", "", page)
-    assert cut != page  # the row was there
-    return cut
+def _without_cpu_times(page: str) -> str:
+    """The page without its rows of CPU time and time to target (which a plan read back from
+    plan.json does not have: see test_plan_report_of_a_plan_read_back_is_the_same_page)."""
+    for row in (r"CPU time \(s\)", r"time to 1 % \(CPU s\)"):
+        cut = re.sub(rf"<tr><td>{row}</td><td>[^<]*</td></tr>", "", page)
+        assert cut != page, row  # the row was there
+        page = cut
+    return page
 
 
 @pytest.mark.xfail(strict=True, reason="src bug: planfile.read_plan ignores plan.json's cpu_s"
-                   " (and flown, stages), so the report of a plan read back shows CPU time 0")
+                   " and time_to_target_s (and flown, stages): the report of a plan read back"
+                   " shows CPU time 0 and no time to target")
 def test_plan_report_of_a_plan_read_back_is_the_same_page(tmp_path: Path) -> None:
     p = make_plan("paper-2d", algorithm="ba", population=10, iterations=2)
     (tmp_path / "plan.json").write_text(json.dumps(p.to_dict(), indent=1))
@@ -344,7 +347,7 @@ def test_plan_report_is_drawn_from_the_plan_object_alone(tmp_path: Path) -> None
     (tmp_path / "plan.json").write_text(json.dumps(p.to_dict(), indent=1))
     page = plan_report(p)
     assert page == plan_report(p)
-    assert _without_cpu_time(page) == _without_cpu_time(plan_report(read_plan(tmp_path /
+    assert _without_cpu_times(page) == _without_cpu_times(plan_report(read_plan(tmp_path /
                                                                                 "plan.json")))
     assert "uavplan plan report — paper-3d, CPFIBA:PAPER+SEED+BAND+POLISH seed 0" in page
     assert f"<td>CPU time (s)</td><td>{p.cpu_s:.6g}</td>" in page
