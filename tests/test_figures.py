@@ -59,9 +59,9 @@ def test_plan_figure_draws_the_plans_paths_threats_and_history(monkeypatch, plan
     ax_map, ax_conv = figures[0].axes
     raw = line(ax_map, "optimised polyline")
     np.testing.assert_array_equal(np.column_stack(raw.get_data()), plan_2d.path)
-    smooth = line(ax_map, f"smoothed ({plan_2d.smoothed.method})")
-    np.testing.assert_array_equal(np.column_stack(smooth.get_data()), plan_2d.smoothed.points)
-    assert to_rgb(smooth.get_color()) == to_rgb("tab:blue")
+    flown = line(ax_map, f"flown ({plan_2d.flown.source})")
+    np.testing.assert_array_equal(np.column_stack(flown.get_data()), plan_2d.flown.points)
+    assert to_rgb(flown.get_color()) == to_rgb("tab:blue")
     np.testing.assert_array_equal(line(ax_map, "start").get_data(), ([0.0], [0.0]))
     np.testing.assert_array_equal(line(ax_map, "goal").get_data(), ([80.0], [100.0]))
     circles = [p for p in ax_map.patches if isinstance(p, Circle)]
@@ -81,7 +81,7 @@ def blue_mask(img: np.ndarray, colour: str = "tab:blue", tol: float = 0.08) -> n
 
 
 def test_plan_png_has_the_path_colour_along_the_projected_path(monkeypatch, plan_2d) -> None:
-    """Decode plan.png and look at its pixels: the smoothed path's blue lies along the path's
+    """Decode plan.png and look at its pixels: the flown path's blue lies along the path's
     projection into the map, and (outside the legend) nowhere far from it."""
     figures = captured(monkeypatch, mapplot, "png_bytes")
     img = mpimg.imread(io.BytesIO(mapplot.plan_figure(plan_2d)), format="png")
@@ -90,9 +90,10 @@ def test_plan_png_has_the_path_colour_along_the_projected_path(monkeypatch, plan
     assert img.shape[:2] == (round(height), round(width))
     fig.set_dpi(DPI)  # the transforms below then map data to the PNG's pixels
     ax_map = fig.axes[0]
-    pts = plan_2d.smoothed.points
-    dense = np.concatenate([np.linspace(a, b, 6, endpoint=False) for a, b in
-                            zip(pts[:-1], pts[1:], strict=True)])
+    pts = plan_2d.flown.points  # sampled every 0.2 m: a pixel or two on the figure
+    dense = np.concatenate([np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.2)),
+                                        endpoint=False)
+                            for a, b in zip(pts[:-1], pts[1:], strict=True)])
     px = ax_map.transData.transform(dense)
     cols, rows = px[:, 0], img.shape[0] - px[:, 1]  # PNG rows run top-down
     blue = blue_mask(img)

@@ -236,10 +236,6 @@ def test_max_evals_bounds_the_search_stage_of_the_pipeline() -> None:
             assert stage(p, "search").evaluations <= budget, (name, budget)
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: the polish stage checks the evaluation budget"
-                   " only before it starts a polish and gives polish() no budget, so"
-                   " plan(max_evals=...) is exceeded (paper-2d, N 20, NC 5, max_evals 50: 201"
-                   " evaluations)")
 def test_max_evals_bounds_every_stage_together() -> None:
     for name in ("paper-2d", "paper-3d"):
         for budget in (50, 200, 1000):
@@ -283,9 +279,6 @@ def test_the_label_names_the_stages_that_ran() -> None:
     assert parse_method(p.algorithm).stages == reported_stages(p) == Stages.default()
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: short of time the pipeline skips the band stage"
-                   " (planner: band = stages.band and not short_of_time(BAND_SHARE)) but"
-                   " plan.algorithm still says +band and the report has no band entry")
 def test_the_label_names_the_stages_that_ran_under_a_time_limit() -> None:
     p = plan("paper-2d", time_limit=0.001)
     assert parse_method(p.algorithm).stages == reported_stages(p), (
@@ -336,9 +329,6 @@ def test_time_to_target_is_null_in_plan_json_without_a_reference_cost(tmp_path: 
     assert "no reference" in human.stdout
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: export.mission.export_plan writes the smoothed"
-                   " path or the polyline, never plan.flown, so a plan that is feasible (its"
-                   " flown path) can export an infeasible mission")
 def test_the_exported_mission_is_the_flown_path(tmp_path: Path) -> None:
     from uavplan.export import ExportOptions
     from uavplan.export.mission import export_plan

@@ -48,9 +48,6 @@ def test_a_plan_reads_back_as_it_was(tmp_path: Path, saved) -> None:
             == {k: v for k, v in p.to_dict().items() if k not in pipeline})
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: planfile.read_plan ignores plan.json's flown,"
-                   " stages, cpu_s and time_to_target_s, so a plan read back loses its flown"
-                   " path and its feasible becomes the polyline's")
 def test_the_pipeline_record_reads_back(tmp_path: Path) -> None:
     """The flown path decides plan.feasible; read back, it must still (here the bare search's
     polyline cuts a threat and the taut path of its class, which is flown, does not)."""
@@ -71,6 +68,7 @@ def test_recorded_feasibility_and_cost_are_not_trusted(tmp_path: Path, saved) ->
     edited = json.loads(json.dumps(data))
     edited["path"][10] = [50.0, 55.0]  # the centre of threat 4
     edited["smoothed"]["points"][40] = [50.0, 55.0]
+    edited["flown"]["points"][len(edited["flown"]["points"]) // 2] = [50.0, 55.0]
     edited["cost"] = {"total": 1.0, "length": 1.0, "threat": 0.0, "fuel": 1.0}
     back = read_plan(write(tmp_path, edited))
     assert edited["feasible"] is True and back.feasible is False

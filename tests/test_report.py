@@ -88,7 +88,7 @@ def test_plan_3d_report_has_terrain_threat_solids_and_paths(tmp_path: Path) -> N
     assert kinds.count("surface") == 1 + len(scenario.threats)  # terrain + one solid per threat
     assert all(t["opacity"] < 1 for t in data[1:1 + len(scenario.threats)])
     names = [t.get("name") for t in data if t["type"] == "scatter3d"]
-    assert "optimised polyline" in names and any(n.startswith("smoothed") for n in names)
+    assert "optimised polyline" in names and any(n.startswith("flown") for n in names)
     assert all("clearance" in t["hovertemplate"] for t in data
                if t["type"] == "scatter3d" and t.get("name") not in ("start", "goal"))
 
@@ -331,9 +331,6 @@ def _without_cpu_times(page: str) -> str:
     return page
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: planfile.read_plan ignores plan.json's cpu_s"
-                   " and time_to_target_s (and flown, stages): the report of a plan read back"
-                   " shows CPU time 0 and no time to target")
 def test_plan_report_of_a_plan_read_back_is_the_same_page(tmp_path: Path) -> None:
     p = make_plan("paper-2d", algorithm="ba", population=10, iterations=2)
     (tmp_path / "plan.json").write_text(json.dumps(p.to_dict(), indent=1))

@@ -59,10 +59,11 @@ def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, f
 
 def mission_path(scenario: Scenario, polyline: np.ndarray, smoothed: np.ndarray,
                  smoothed_feasible: bool, tolerance: float | None = None,
-                 altitude: float = 0.0) -> MissionPath:
-    """Choose the path to fly and thin it to the tolerance without losing feasibility
-    (``altitude``: the AMSL height a 2D path flies at)."""
-    source = "smoothed" if smoothed_feasible else "polyline"
+                 altitude: float = 0.0, source: str = "smoothed") -> MissionPath:
+    """Choose the path to fly — ``smoothed`` (named ``source``) when feasible, else the
+    polyline — and thin it to the tolerance without losing feasibility (``altitude``: the AMSL
+    height a 2D path flies at)."""
+    source = source if smoothed_feasible else "polyline"
     pts = np.asarray(smoothed if smoothed_feasible else polyline, dtype=float)
     if tolerance is None:
         tolerance = TOLERANCE_FRACTION * math.dist(scenario.start[:2], scenario.goal[:2])
@@ -94,9 +95,15 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions
     options = options.for_dimension(scenario.dim)
     origin = mission_origin(scenario, options)
     home = home_altitude(scenario)
-    path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
-                        options.tolerance,
-                        home + options.altitude if scenario.dim == 2 else 0.0)
+    flown = plan.flown
+    if flown is not None:  # the path the plan flies (taut, smoothed or the polyline)
+        path = mission_path(scenario, plan.path, flown.points, flown.feasible, options.tolerance,
+                            home + options.altitude if scenario.dim == 2 else 0.0,
+                            source=flown.source)
+    else:
+        path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
+                            options.tolerance,
+                            home + options.altitude if scenario.dim == 2 else 0.0)
     threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
     route = Route(path.points, origin, home, threats, scenario.name)
     return export_route(out_dir, route, options), path

@@ -17,8 +17,10 @@ from ..errors import UserError
 from ..model.cost import CostModel
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
-from .planner import Plan
+from .flown import Flown
+from .planner import Plan, Trace
 from .smoothing import Smoothed
+from .stages import StageReport
 
 
 def read_plan_json(path: str | Path) -> dict[str, Any]:
@@ -114,6 +116,12 @@ def read_plan(path: str | Path) -> Plan:
     if len(history_time) != len(history):
         history_time = np.zeros(len(history))
     params = data.get("params") if isinstance(data.get("params"), dict) else {}
+    flown = None
+    if isinstance(data.get("flown"), dict) and "points" in data["flown"]:
+        pts = _points(data, "flown.points", data["flown"]["points"], scenario.dim, file,
+                      scenario.name)
+        flown = Flown(pts, str(data["flown"].get("source", "polyline")),
+                      CostModel(scenario, altitude_term="integral").evaluate(pts[None]))
     return Plan(
         scenario=scenario, algorithm=str(data.get("algorithm", "unknown")),
         seed=int(_number(data, "seed", 0, file)),
@@ -124,4 +132,35 @@ def read_plan(path: str | Path) -> Plan:
                           str(method)),
         history=history, history_time=history_time,
         evaluations=int(_number(data, "evaluations", 0, file)),
-        time_s=_number(data, "time_s", 0.0, file), params=params)
+        time_s=_number(data, "time_s", 0.0, file), params=params, flown=flown,
+        stages=_stages(data.get("stages"), file), trace=_trace(data.get("trace"), file),
+        cpu_s=_number(data, "cpu_s", 0.0, file))
+
+
+def _stages(items: Any, file: Path) -> tuple[StageReport, ...]:
+    """The stage reports of plan.json (none when absent)."""
+    if not isinstance(items, list):
+        return ()
+    out = []
+    for k, item in enumerate(items):
+        if not isinstance(item, dict) or not isinstance(item.get("name"), str):
+            raise UserError(f"{file}: stages[{k}]: must be an object with a name")
+        out.append(StageReport(item["name"], int(_number(item, "evaluations", 0, file)),
+                               int(_number(item, "field_steps", 0, file)),
+                               _number(item, "cpu_s", 0.0, file), str(item.get("note", "")),
+                               item.get("evaluations_equivalent")))
+    return tuple(out)
+
+
+def _trace(value: Any, file: Path) -> Trace | None:
+    """The best-so-far trace of plan.json (None when absent)."""
+    if not isinstance(value, dict):
+        return None
+    try:
+        arrays = [np.asarray(value[k], dtype=float).reshape(-1)
+                  for k in ("cpu_s", "evaluations", "objective")]
+    except (KeyError, TypeError, ValueError):
+        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective") from None
+    if len({len(a) for a in arrays}) != 1:
+        raise UserError(f"{file}: trace: its lists must have one length")
+    return Trace(*arrays)

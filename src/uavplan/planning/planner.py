@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -46,6 +46,8 @@ RESERVE = 0.3
 SEED_SHARE = 0.3
 SEARCH_SHARE = 0.5
 BAND_SHARE = 0.5
+#: Fewest evaluations left for a polish to start at all.
+POLISH_MINIMUM = 10
 #: Distinct paths the polish stage screens at most (the search's best first), and the SLSQP
 #: iterations of each screening polish before the best is refined to the end.
 POLISH_STARTS = 6
@@ -148,6 +150,9 @@ class Plan:
             "history": [float(v) for v in self.history],
             "history_time": [float(v) for v in self.history_time],
             "stages": [s.to_dict() for s in self.stages],
+            "trace": None if self.trace is None else {
+                "cpu_s": self.trace.cpu_s.tolist(), "evaluations": self.trace.evaluations.tolist(),
+                "objective": self.trace.objective.tolist()},
             "params": dict(self.params),
         }
         if self.flown is not None:
@@ -264,7 +269,8 @@ class _Pipeline:
         params = {"variant": self.method.search.variant.name, "guidance_mode": self.guidance_mode,
                   **({"band_mode": self.band_mode} if self.method.stages.band else {}),
                   **self.params}
-        return Plan(self.scenario, self.method.label, self.seed, self.population,
+        ran = PlanMethod(self.method.search, replace(stages, band=band))  # what actually ran
+        return Plan(self.scenario, ran.label, self.seed, self.population,
                     self.iterations, path, evaluation, smoothed, result.history,
                     result.history_time, self.evaluations, time.perf_counter() - self.wall0,
                     params, x=x, flown=flown, stages=tuple(self.reports), trace=trace,
@@ -345,12 +351,13 @@ class _Pipeline:
             if self.out_of_budget(evaluations):
                 break
             result = polish(problem, x0, time_limit=self.left(reserve=True),
-                            max_iter=SCREEN_ITERATIONS)
+                            max_iter=SCREEN_ITERATIONS, max_evals=self.evals_left(evaluations))
             evaluations += result.evaluations
             screened.append((result.objective, result.x))
         best_f, best_x = min(screened, key=lambda item: item[0])
         if not self.out_of_budget(evaluations):
-            result = polish(problem, best_x, time_limit=self.left(reserve=True))
+            result = polish(problem, best_x, time_limit=self.left(reserve=True),
+                            max_evals=self.evals_left(evaluations))
             evaluations += result.evaluations
             if result.objective < best_f:
                 best_x, best_f = result.x, result.objective
@@ -360,12 +367,17 @@ class _Pipeline:
                                         f"{len(starts)} starts screened, the best refined"))
         return best_x, best_f
 
+    def evals_left(self, pending: int = 0) -> int | None:
+        """Evaluations the budget still allows (None: no budget)."""
+        return None if self.max_evals is None else self.max_evals - self.evaluations - pending
+
     def out_of_budget(self, pending: int = 0) -> bool:
         """True once the time limit or the evaluation budget is spent."""
         left = self.left(reserve=True)
         if left is not None and left <= 0:
             return True
-        return self.max_evals is not None and self.evaluations + pending >= self.max_evals
+        return self.max_evals is not None and self.evaluations + pending + POLISH_MINIMUM > (
+            self.max_evals)
 
 
 class _FieldCounter:

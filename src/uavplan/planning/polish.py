@@ -32,8 +32,8 @@ MAX_ITER = 200
 TOLERANCE = 1e-10
 
 
-class _OutOfTime(Exception):
-    """Raised inside the objective when the polish's time limit is reached."""
+class _OutOfBudget(Exception):
+    """Raised inside the objective when the polish's time or evaluations are spent."""
 
 
 @dataclass(frozen=True)
@@ -50,9 +50,11 @@ class Polished:
 
 
 def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None,
-           max_iter: int = MAX_ITER) -> Polished:
-    """Refine x0 on J with the constraints; never worse or less feasible than x0."""
-    started = time.process_time()
+           max_iter: int = MAX_ITER, max_evals: int | None = None) -> Polished:
+    """Refine x0 on J with the constraints; never worse or less feasible than x0. Within
+    ``time_limit`` wall seconds and ``max_evals`` path evaluations (the final check of the
+    candidates included) when given."""
+    started, wall = time.process_time(), time.perf_counter()
     enc, cost = problem.encoding, problem.cost
     x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
     start_ev = problem.evaluate(x0[None])
@@ -75,10 +77,14 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
     count = {"paths": 0}
     best = {"x": x0, "f": float(start_ev.objective[0])}
     iterates: list[np.ndarray] = []  # the points SLSQP took derivatives at: its iterates
-    deadline = None if time_limit is None else started + time_limit
+    deadline = None if time_limit is None else wall + time_limit
+    # evaluations kept for the exact check at the end: the start, the end, the best seen
+    budget = None if max_evals is None else max_evals - 3
     safety = SAFETY * extent
 
     def pieces(X: np.ndarray):
+        if budget is not None and count["paths"] + len(X) > budget:
+            raise _OutOfBudget
         count["paths"] += len(X)
         return layout.evaluate(enc.decode(X))
 
@@ -88,8 +94,8 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
     def value(x: np.ndarray) -> tuple[float, np.ndarray]:
         key = x.tobytes()
         if key not in value_cache:
-            if deadline is not None and time.process_time() > deadline:
-                raise _OutOfTime
+            if deadline is not None and time.perf_counter() > deadline:
+                raise _OutOfBudget
             p = pieces(x[None])
             value_cache.clear()
             value_cache[key] = (float(p.cost[0]), p.margins[0])
@@ -126,13 +132,16 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
                        options={"maxiter": max_iter, "ftol": TOLERANCE})
         message, iterations = str(res.message), int(res.nit)
         end = np.clip(res.x, problem.lower, problem.upper)
-    except _OutOfTime:
-        message, end = "time limit reached", best["x"]
+    except _OutOfBudget:
+        message, end = "time or evaluation budget reached", best["x"]
     # SLSQP may end a hair outside a constraint, and the margins here are a little stricter than
     # the exact check: every iterate and the points on the way back to the best margin-feasible
     # point are candidates too, all judged by the exact evaluation in one batch
     candidates = [best["x"] + f * (end - best["x"]) for f in (1.0, 0.9, 0.7, 0.4, 0.0)]
     candidates += iterates
+    if max_evals is not None:  # the most recent candidates that the budget still allows
+        room = max(1, max_evals - count["paths"] - 1)
+        candidates = [end, best["x"], *iterates][:room]
     ev = problem.evaluate(np.array(candidates))
     count["paths"] += len(candidates)
     i = int(np.argmin(ev.objective))
@@ -140,5 +149,6 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
     start_f = float(start_ev.objective[0])
     if not f < start_f:
         x, f = x0, start_f
+    count["paths"] += 1  # the start, evaluated first
     return Polished(x, f, f < start_f, count["paths"], iterations,
                     time.process_time() - started, message)

@@ -51,7 +51,7 @@ def draw_map(ax: Axes, scenario: Scenario) -> None:
 
 def draw_profile(ax: Axes, plan: Plan) -> None:
     """Altitude along the smoothed path against the ground below it, the clearance and ceiling."""
-    pts = plan.smoothed.points
+    pts = plan.flown.points if plan.flown is not None else plan.smoothed.points
     dense = np.concatenate([np.linspace(a, b, 8, endpoint=False) for a, b in zip(pts[:-1], pts[1:],
                                                                                    strict=True)]
                            + [pts[-1:]])
@@ -63,7 +63,7 @@ def draw_profile(ax: Axes, plan: Plan) -> None:
             label="ground + clearance")
     if scn.constraints.ceiling is not None:
         ax.axhline(scn.constraints.ceiling, color="0.4", ls="--", lw=1, label="ceiling")
-    ax.plot(dist, dense[:, 2], color="tab:blue", lw=2, label="smoothed path")
+    ax.plot(dist, dense[:, 2], color="tab:blue", lw=2, label="flown path")
     ax.set_xlabel("horizontal distance along the path")
     ax.set_ylabel("altitude")
     ax.set_xlim(0, dist[-1])
@@ -83,10 +83,12 @@ def plan_figure(plan: Plan) -> bytes:
         fig = Figure(figsize=(12, 5.2))
         ax_map, ax_conv = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.15, 1]})
     draw_map(ax_map, plan.scenario)
-    raw, smooth = plan.path, plan.smoothed.points
+    raw = plan.path
+    flown = plan.flown.points if plan.flown is not None else plan.smoothed.points
+    source = plan.flown.source if plan.flown is not None else plan.smoothed.method
     ax_map.plot(raw[:, 0], raw[:, 1], "o--", color="0.25", ms=3, lw=1, label="optimised polyline")
-    ax_map.plot(smooth[:, 0], smooth[:, 1], "-", color="tab:blue", lw=2.2,
-                label=f"smoothed ({plan.smoothed.method})")
+    ax_map.plot(flown[:, 0], flown[:, 1], "-", color="tab:blue", lw=2.2,
+                label=f"flown ({source})")
     status = "feasible" if plan.feasible else "INFEASIBLE"
     ax_map.set_title(f"{plan.scenario.name}: {plan.algorithm.upper()} seed {plan.seed} — "
                      f"length {plan.evaluation.length[0]:.2f}, {status}")

@@ -96,7 +96,9 @@ def plan_report(plan: Plan) -> str:
     paths = [DrawnPath("optimised polyline", plan.path,
                        {"mode": "lines+markers", "marker": {"size": 5},
                         "line": {"color": RAW_COLOR, "dash": "dash", "width": 1.5}}),
-             DrawnPath(f"smoothed ({plan.smoothed.method})", plan.smoothed.points,
+             DrawnPath(f"flown ({plan.flown.source})" if plan.flown is not None
+                       else f"smoothed ({plan.smoothed.method})",
+                       plan.flown.points if plan.flown is not None else plan.smoothed.points,
                        {"mode": "lines", "line": {"color": SMOOTH_COLOR, "width": 3}},
                        unit="point")]
     status = "feasible" if plan.feasible else "INFEASIBLE"
@@ -127,7 +129,15 @@ def _plan_summary(plan: Plan) -> str:
             ("smoothed length", smoothed.length), ("smoothed feasible", smoothed.feasible),
             ("evaluations", plan.evaluations), ("time (s)", plan.time_s),
             ("CPU time (s)", plan.cpu_s),
-            ("time to 1 % (CPU s)", plan.time_to_target()["1%"] or "-")]
+            ("time to 1 % (CPU s)", "-" if plan.time_to_target()["1%"] is None
+             else plan.time_to_target()["1%"])]
+    if plan.flown is not None:
+        f = plan.flown.evaluation.row(0)
+        rows += [("flown path", plan.flown.source), ("flown length", f["path_length"]),
+                 ("flown J (integral altitude term)", f["cost"]["total"]),
+                 ("flown feasible", f["feasible"])]
+    rows += [(f"stage {s.name}", f"{s.evaluations} evaluations, {s.field_steps} field steps,"
+                                 f" {s.cpu_s:.4f} CPU s") for s in plan.stages]
     parts = ["<h2>Summary</h2>", table_html(["quantity", "value"], rows),
              "<h2>Constraint violations</h2>",
              table_html(["constraint", "amount"], list(row["violations"].items()))]
