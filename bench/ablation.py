@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -105,14 +105,17 @@ class Row:
 BARE = Stages()
 DEFAULT = Stages.default()
 ROWS = [
-    Row("default", {}, "the planner's default: cpfiba+seed+band+polish"),
+    Row("default", {}, "the planner's default (Stages.default())"),
     Row("no seed", {"stages": DEFAULT.without("seed")}, "default without the seed stage"),
-    Row("no band", {"stages": DEFAULT.without("band")},
-        "default without the band stage (CPFIBA's own guided start instead)"),
     Row("no polish", {"stages": DEFAULT.without("polish")}, "default without the polish"),
     Row("no search", {"iterations": 0},
         "default, the search only evaluating its initial population"),
-    Row("jacobi band", {"band_mode": "jacobi"}, "default, the band stage's Jacobi steps"),
+    Row("with band", {"stages": replace(DEFAULT, band=True)},
+        "default plus the band stage (exact solve) on the drawn initial paths"),
+    Row("with jacobi band", {"stages": replace(DEFAULT, band=True), "band_mode": "jacobi"},
+        "default plus the band stage by Jacobi steps"),
+    Row("exact field", {"guidance_mode": "band"},
+        "default, CPFIBA's field solved exactly instead of by Jacobi steps"),
     Row("default chaos none", {"chaos": "none"}, "default, CPFIBA's chaos off"),
     Row("default constant inertia", {"w_min": 0.9, "w_max": 0.9},
         "default, CPFIBA's inertia constant"),

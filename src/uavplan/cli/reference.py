@@ -9,22 +9,39 @@ import click
 
 @click.command("reference")
 @click.argument("scenario")
-@click.option("--restarts", type=click.IntRange(min=1), default=10, show_default=True,
-              help="Independent restarts of each method.")
+@click.option("--restarts", type=click.IntRange(min=0), default=10, show_default=True,
+              help="Pipeline runs from seeds SEED, SEED + 1, … beside the seed routes.")
 @click.option("--evals", type=click.IntRange(min=180), default=30000, show_default=True,
               help="Evaluation budget of each restart.")
+@click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
+              metavar="SECONDS", help="Stop (between polished starts) after this much wall time.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of restart 0.")
 @click.option("--write", "write_file", type=click.Path(dir_okay=False), default=None,
               help="Store the result as reference_cost in this scenario TOML file.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def reference_cmd(scenario: str, restarts: int, evals: int, seed: int, write_file: str | None,
-                  as_json: bool) -> None:
-    """Best-known cost of a scenario: many long restarts, then a local polish of the best path."""
+def reference_cmd(scenario: str, restarts: int, evals: int, time_limit: float | None,
+                  seed: int, write_file: str | None, as_json: bool) -> None:
+    """Best-known cost of a scenario: the seed routes and long pipeline restarts, each polished
+    to convergence."""
+    import sys
+
     from ..experiment.reference import compute_reference, write_reference_cost
     from ..model.scenario_file import load_scenario
 
     scn = load_scenario(scenario)
-    ref = compute_reference(scn, restarts=restarts, evals=evals, seed=seed)
+    tty = sys.stderr.isatty() and not as_json
+
+    def show(done: int, total: int, best: float) -> None:
+        bar = "#" * int(20 * done / max(total, 1))
+        sys.stderr.write(f"\r[{bar:20s}] {done}/{total} starts polished, best J {best:.6g}")
+        sys.stderr.flush()
+
+    try:
+        ref = compute_reference(scn, restarts=restarts, evals=evals, seed=seed,
+                                time_limit=time_limit, progress=show if tty else None)
+    finally:
+        if tty:
+            sys.stderr.write("\n")
     if write_file is not None:
         write_reference_cost(write_file, ref.cost)
     out = ref.to_dict()
@@ -38,8 +55,9 @@ def reference_cmd(scenario: str, restarts: int, evals: int, seed: int, write_fil
     if ref.lower_bound is not None:
         click.echo(f"lower bound    {ref.lower_bound:.6f}  ((k1 + k3*K) * geodesic"
                    f" {ref.geodesic:.4f})")
-    click.echo(f"budget         {restarts} restarts x {', '.join(ref.methods)} x {evals}"
-               f" evaluations, {ref.time_s:.1f} s")
+    click.echo(f"budget         every seed route and {restarts} pipeline restarts of {evals}"
+               f" evaluations, each polished long: {ref.evaluations} evaluations in"
+               f" {ref.time_s:.1f} s{' (' + ref.stopped + ')' if ref.stopped else ''}")
     if write_file is not None:
         click.echo(f"written        reference_cost = {ref.cost_text} to {write_file}")
     click.echo("path")

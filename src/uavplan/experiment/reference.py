@@ -1,7 +1,11 @@
-"""Reference cost of a scenario: long restarts of the strongest methods, then a local polish.
+"""Reference cost of a scenario: the planning pipeline from many seeds, and a long polish of
+every seed route and of every restart's result.
 
 The result is the best-known J of a feasible path; `uavplan reference --write` stores it as
-`reference_cost` in a scenario file, which `uavplan compare` uses to count successes.
+`reference_cost` in a scenario file, which `uavplan compare` uses to count successes. It is
+found by a longer and wider search than any single plan makes: every seed route of the seed
+stage polished to convergence, then ``restarts`` pipeline runs of ``evals`` evaluations each
+(their search spends what the polish leaves), each also polished to convergence.
 """
 
 from __future__ import annotations
@@ -9,6 +13,7 @@ from __future__ import annotations
 import re
 import time
 import tomllib
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -20,16 +25,10 @@ from ..files import write_atomic
 from ..model.geodesic import scenario_geodesic
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
-from ..optimize import DEFAULT_POPULATION, algorithms
+from ..optimize import DEFAULT_POPULATION
 
-#: The strongest methods, tried in this order (those not registered are skipped).
-REFERENCE_METHODS = ("cpfiba", "deba")
-REFERENCE_POPULATION = DEFAULT_POPULATION
-#: Candidates (best first) handed to the local polish.
-POLISH_CANDIDATES = 3
-#: Rounds of Nelder–Mead then L-BFGS-B; a round that gains less than POLISH_GAIN stops it.
-POLISH_ROUNDS = 6
-POLISH_GAIN = 1e-9
+#: SLSQP iterations of each long polish.
+LONG_POLISH = 1000
 
 
 @dataclass(frozen=True)
@@ -40,7 +39,7 @@ class Reference:
     length: float
     feasible: bool
     path: list[list[float]]
-    method: str
+    method: str  # "seed route k" or "restart (seed s)"
     seed: int
     before_polish: float
     methods: tuple[str, ...]
@@ -48,6 +47,7 @@ class Reference:
     lower_bound: float | None
     evaluations: int
     time_s: float
+    stopped: str = ""  # why it stopped early ("" when it ran its whole budget)
 
     @property
     def cost_text(self) -> str:
@@ -61,106 +61,73 @@ class Reference:
         return d
 
 
-def compute_reference(scenario: Scenario, restarts: int, evals: int, seed: int = 0
-                      ) -> Reference:
-    """Restarts of CPFIBA and DEBA with evals evaluations each, then a polish of the best few.
+Progress = Callable[[int, int, float], None]  # (done, total, best J so far)
 
-    Each polished candidate (the best POLISH_CANDIDATES runs, and in 2D the exact geodesic read
-    at the waypoint stations) gets another evals evaluations of local descent.
-    """
+
+def compute_reference(scenario: Scenario, restarts: int, evals: int, seed: int = 0,
+                      time_limit: float | None = None, progress: Progress | None = None
+                      ) -> Reference:
+    """The best feasible J over the long polish of every seed route and ``restarts`` pipeline
+    runs (seeds seed, seed + 1, …) of ``evals`` evaluations each, each polished long too.
+    ``time_limit`` (wall seconds) stops between steps; ``progress`` hears of every step."""
     from ..planning.planner import plan
+    from ..planning.polish import polish
+    from ..planning.seed import seed_routes
 
     started = time.perf_counter()
-    methods = tuple(m for m in REFERENCE_METHODS if m in algorithms())
-    if not methods:
-        raise UserError("reference: none of the methods " + ", ".join(REFERENCE_METHODS)
-                        + " is available")
-    if evals < 2 * REFERENCE_POPULATION:
-        raise UserError(f"--evals: must be >= {2 * REFERENCE_POPULATION} (two populations of"
-                        f" {REFERENCE_POPULATION}), got {evals}")
+    if evals < 2 * DEFAULT_POPULATION:
+        raise UserError(f"--evals: must be >= {2 * DEFAULT_POPULATION} (two populations of"
+                        f" {DEFAULT_POPULATION}), got {evals}")
     problem = PathProblem(scenario)
-    candidates: list[tuple[float, np.ndarray, str, int]] = []
-    nfev = 0
-    for r in range(restarts):
-        for m in methods:
-            p = plan(scenario, algorithm=m, seed=seed + r, population=REFERENCE_POPULATION,
-                     iterations=evals, max_evals=evals, smooth=False)
-            nfev += p.evaluations
-            candidates.append((float(p.history[-1]), p.x, m, seed + r))
-    candidates.sort(key=lambda c: c[0])
-    candidates = candidates[:POLISH_CANDIDATES]
-    x_geo = _geodesic_start(scenario, problem)
-    if x_geo is not None:
-        candidates.append((problem.objective_single(x_geo), x_geo, "geodesic", -1))
+    seeds = seed_routes(problem)
+    total = len(seeds.X) + restarts
     best: tuple[float, np.ndarray, str, int, float] | None = None
-    for f0, x0, m, s in candidates:
-        x, used = polish(problem, x0, evals)
-        nfev += used
-        for y in (x, x0):
-            ev = problem.evaluate(y[None])
-            if bool(ev.feasible[0]) and (best is None or ev.total[0] < best[0]):
-                best = (float(ev.total[0]), y, m, s, f0)
-    if best is None:  # nothing feasible: report the least-penalised candidate as it is
-        f0, x0, m, s = candidates[0]
-        best = (f0, x0, m, s, f0)
-    geodesic = scenario_geodesic(scenario)
-    _, x, method, run_seed, before = best
+    nfev, done, stopped = 0, 0, ""
+
+    def consider(x0: np.ndarray, method: str, run_seed: int) -> None:
+        nonlocal best, nfev, done
+        before = float(problem(x0[None])[0])
+        result = polish(problem, x0, max_iter=LONG_POLISH)
+        nfev += result.evaluations + 1
+        ev = problem.evaluate(result.x[None])
+        if bool(ev.feasible[0]) and (best is None or ev.total[0] < best[0]):
+            best = (float(ev.total[0]), result.x, method, run_seed, before)
+        done += 1
+        if progress is not None:
+            progress(done, total, best[0] if best else float("inf"))
+
+    def out_of_time() -> bool:
+        return time_limit is not None and time.perf_counter() - started > time_limit
+
+    for k, x0 in enumerate(seeds.X):
+        if out_of_time():
+            stopped = "time limit reached"
+            break
+        consider(x0, f"seed route {k} ({seeds.labels[k]})", -1)
+    for r in range(restarts):
+        if stopped or out_of_time():
+            stopped = "time limit reached"
+            break
+        p = plan(scenario, seed=seed + r, iterations=max(1, evals // DEFAULT_POPULATION - 1),
+                 max_evals=evals, smooth=False)
+        nfev += p.evaluations
+        consider(p.x, f"restart (seed {seed + r})", seed + r)
+    if best is None:
+        raise UserError(f"{scenario.name}: no feasible path found in {done} polished starts;"
+                        " try more --restarts or --evals")
+    cost, x, method, run_seed, before = best
     ev = problem.evaluate(x[None])
+    geodesic = scenario_geodesic(scenario)
     lower = None
     if geodesic is not None:
         c = scenario.cost
         lower = (c.k1 + c.k3 * c.fuel_per_length) * geodesic
     return Reference(cost=float(ev.total[0]), length=float(ev.length[0]),
                      feasible=bool(ev.feasible[0]), path=problem.decode(x[None])[0].tolist(),
-                     method=method, seed=run_seed, before_polish=before, methods=methods,
-                     geodesic=geodesic, lower_bound=lower, evaluations=nfev,
-                     time_s=time.perf_counter() - started)
-
-
-def polish(problem: Any, x: np.ndarray, budget: int) -> tuple[np.ndarray, int]:
-    """Local descent on the penalised objective: rounds of Nelder–Mead and L-BFGS-B in the box.
-
-    Returns the best point seen and the evaluations used (at most about budget). Powell was
-    tried first and left the penalty's kinks at the no-fly boundaries worse than it found them.
-    """
-    from scipy.optimize import Bounds, minimize
-
-    bounds = Bounds(problem.lower, problem.upper)
-    f = problem.objective_single(x)
-    used = 1
-    for _ in range(POLISH_ROUNDS):
-        f_round = f
-        for method in ("Nelder-Mead", "L-BFGS-B"):
-            left = budget - used
-            if left < 2 * problem.dims + 2:
-                return x, used
-            options = ({"maxfev": left, "adaptive": True, "xatol": 1e-9, "fatol": 1e-12}
-                       if method == "Nelder-Mead" else {"maxfun": left})
-            res = minimize(problem.objective_single, x, method=method, bounds=bounds,
-                           options=options)
-            used += int(res.nfev)
-            if res.fun < f:
-                x, f = np.asarray(res.x, dtype=float), float(res.fun)
-        if f > f_round - POLISH_GAIN * abs(f_round):
-            break
-    return x, used
-
-
-def _geodesic_start(scenario: Scenario, problem: Any) -> np.ndarray | None:
-    """In 2D, the exact geodesic read at the encoding's stations (a start for the polish)."""
-    if scenario.dim != 2:
-        return None
-    from ..model.geodesic import shortest_path
-
-    geo = shortest_path(scenario.start, scenario.goal, [t.center for t in scenario.threats],
-                        [t.radius for t in scenario.threats])
-    enc = problem.encoding
-    rel = geo.points - enc.start
-    along, across = rel @ enc.axis, rel @ enc.normal
-    if np.any(np.diff(along) <= 0):
-        return None  # the geodesic turns back along the axis: not expressible as offsets
-    stations = (enc.stations - enc.start) @ enc.axis
-    return np.clip(np.interp(stations, along, across), problem.lower, problem.upper)
+                     method=method, seed=run_seed, before_polish=before,
+                     methods=("seed routes", "pipeline restarts"), geodesic=geodesic,
+                     lower_bound=lower, evaluations=nfev, time_s=time.perf_counter() - started,
+                     stopped=stopped)
 
 
 _HEADER = re.compile(r"^\s*\[\[?\s*[A-Za-z0-9_\"'.\- ]+\]\]?\s*(#.*)?$")

@@ -26,7 +26,7 @@ class Stages:
     def default(cls) -> Stages:
         """What `uavplan plan` runs unless told otherwise: the combination bench/ablation.py
         shows best (docs/algorithms.md, "What carries the result")."""
-        return cls(seed=True, band=True, polish=True)
+        return cls(seed=True, band=False, polish=True)
 
     def without(self, *names: str) -> Stages:
         """A copy with these stages off."""
