@@ -33,6 +33,8 @@ ITERATIONS = 30
 PAPER_BUDGET = POPULATION * (ITERATIONS + 1)
 LONG_BUDGET = 25_000
 BUDGETS = {"paper": PAPER_BUDGET, "long": LONG_BUDGET}
+#: The evaluation cap of an equal-CPU run (its CPU limit stops it long before).
+CPU_MODE_EVALS = 10_000_000
 PROBE_SEED = 20190101  # fixed probe points for the objective fingerprint
 PROBE_COUNT = 8
 
@@ -156,17 +158,25 @@ def fingerprint(problem: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+class BudgetSpent(Exception):
+    """Raised by CountingObjective when its CPU limit is spent; timed_run ends the run there."""
+
+
 @dataclass
 class CountingObjective:
     """A problem behind a counter: evaluations, the best point within the budget, the trace of
     improvements, and CPU time split into the objective, the potential field and the rest.
 
     Feasibility checks made on each improvement are bookkeeping: timed apart and subtracted, so
-    they never count against a method.
+    they never count against a method. With ``cpu_limit`` (CPU seconds since start) a call made
+    after the limit raises BudgetSpent, and a batch that ends past it does not count: the best
+    kept is the best within the CPU budget. The first batch always counts, whenever it ends (a
+    run that has evaluated nothing has no result at all).
     """
 
     problem: Any
     budget: int
+    cpu_limit: float | None = None
     nfev: int = 0
     best_j: float = np.inf
     best_x: np.ndarray | None = None
@@ -174,6 +184,7 @@ class CountingObjective:
     eval_s: float = 0.0  # CPU seconds inside the objective
     field_s: float = 0.0  # CPU seconds inside the potential field
     field_calls: int = 0
+    late: int = 0  # evaluations that ended past the CPU limit (not counted)
     _cpu0: float = 0.0
     _wall0: float = 0.0
     _paused: float = 0.0
@@ -209,6 +220,7 @@ class CountingObjective:
     def __call__(self, X: np.ndarray) -> np.ndarray:
         """Batch objective (N, dims) → (N,), counted."""
         X = np.asarray(X, dtype=float)
+        self._check_cpu()
         t = cpu_time()
         y = np.asarray(self.problem(X), dtype=float)
         self.eval_s += cpu_time() - t
@@ -218,11 +230,17 @@ class CountingObjective:
     def single(self, x: np.ndarray) -> float:
         """One-solution objective (dims,) → float via the problem's fastest single path, counted."""
         x = np.asarray(x, dtype=float)
+        self._check_cpu()
         t = cpu_time()
         y = float(self.problem.objective_single(x))
         self.eval_s += cpu_time() - t
         self._record(x[None, :], np.array([y]))
         return y
+
+    def _check_cpu(self) -> None:
+        """Raise BudgetSpent once the CPU limit is used up."""
+        if self.cpu_limit is not None and self.nfev and self.cpu_elapsed() >= self.cpu_limit:
+            raise BudgetSpent
 
     def guidance(self, X: np.ndarray, attract: float, repel: float) -> np.ndarray:
         """CPFIBA's potential-field hook, passed through and timed (not an evaluation)."""
@@ -236,6 +254,9 @@ class CountingObjective:
         t = self.cpu_elapsed()
         within = max(0, min(len(y), self.budget - self.nfev))
         self.nfev += len(y)
+        if self.cpu_limit is not None and self.nfev > len(y) and t > self.cpu_limit:
+            self.late += len(y)
+            raise BudgetSpent  # the batch ended past the limit: it does not count
         if within == 0:
             return
         i = int(np.argmin(y[:within]))
@@ -249,7 +270,8 @@ class CountingObjective:
 
     def summary(self) -> dict[str, Any]:
         """The run's measured outcome: best within budget, its breakdown, evaluations, trace."""
-        out: dict[str, Any] = {"nfev": self.nfev, "nfev_counted": min(self.nfev, self.budget),
+        counted = min(self.nfev - self.late, self.budget)
+        out: dict[str, Any] = {"nfev": self.nfev, "nfev_counted": counted,
                                "budget": self.budget, "J": self.best_j, "eval_s": self.eval_s,
                                "field_s": self.field_s, "field_calls": self.field_calls,
                                "trace": [list(row) for row in self.trace]}
@@ -266,8 +288,12 @@ class CountingObjective:
 
 def timed_run(obj: CountingObjective, run: Callable[[CountingObjective, int], dict[str, Any]],
               seed: int) -> dict[str, Any]:
-    """Run one method on the counting objective from fresh clocks → its measured record."""
+    """Run one method on the counting objective from fresh clocks → its measured record; a run
+    stopped by the objective's CPU limit keeps its best within the limit."""
     obj.start()
-    reported = run(obj, seed)
+    try:
+        reported = run(obj, seed)
+    except BudgetSpent:
+        reported = {"stopped": "cpu limit"}
     cpu_s, wall_s = obj.cpu_elapsed(), obj.wall_elapsed()
     return {"seed": seed, "cpu_s": cpu_s, "time_s": wall_s, **reported, **obj.summary()}

@@ -3,7 +3,10 @@
 The worker builds the very same PathProblem from uavplan's source (PYTHONPATH, no install),
 wraps it in the same CountingObjective, and prints one JSON line per run, with the objective's
 fingerprint so the harness can verify that numpy 1.26 computes the same objective.
-Job (JSON on stdin): {"scenario", "waypoints", "budget", "methods", "seeds"}.
+Job (JSON on stdin): {"scenario", "waypoints", "method", "runs": [{"seed", "budget",
+"cpu_limit", "initial"}]}: per run the search's evaluation budget, its CPU limit (None: none)
+and the starting population (None: mealpy's own uniform draw; a +help run passes the pipeline's
+seeded population, built and timed by the harness, which also runs the closing polish).
 """
 
 from __future__ import annotations
@@ -34,32 +37,35 @@ def _model(name: str) -> Any:
     raise ValueError(f"unknown mealpy method {name}")
 
 
-def _runner(name: str) -> Any:
+def _runner(name: str, initial: list[list[float]] | None) -> Any:
     def run(obj: CountingObjective, seed: int) -> dict[str, Any]:
         from mealpy import FloatVar
         problem = {"obj_func": obj.single, "minmax": "min", "log_to": None,
                    "bounds": FloatVar(lb=obj.lower.tolist(), ub=obj.upper.tolist())}
-        best = _model(name).solve(problem, termination={"max_fe": obj.budget}, seed=seed)
+        start = None if initial is None else np.asarray(initial, dtype=float)
+        best = _model(name).solve(problem, termination={"max_fe": obj.budget}, seed=seed,
+                                  starting_solutions=start)
         return {"lib_best": float(best.target.fitness)}
     return run
 
 
 def main() -> int:
-    """Read the job, run every (method, seed), stream JSON lines to stdout."""
+    """Read the job, run every seed, stream JSON lines to stdout."""
     job = json.load(sys.stdin)
     import mealpy
     problem = build_problem(job["scenario"], job["waypoints"])
     fp = fingerprint(problem)
-    for name in job["methods"]:
-        for seed in job["seeds"]:
-            obj = CountingObjective(problem, int(job["budget"]))
-            try:
-                rec = timed_run(obj, _runner(name), int(seed))
-            except Exception as exc:  # one failed run must not hide the others
-                rec = {"seed": seed, "error": f"{type(exc).__name__}: {exc}"}
-            rec.update(method=name, fingerprint=fp, dims=problem.dims,
-                       library_version=f"mealpy {mealpy.__version__}, numpy {np.__version__}")
-            print(json.dumps(rec), flush=True)
+    name = job["method"]
+    for run in job["runs"]:
+        seed = int(run["seed"])
+        obj = CountingObjective(problem, int(run["budget"]), cpu_limit=run.get("cpu_limit"))
+        try:
+            rec = timed_run(obj, _runner(name, run.get("initial")), seed)
+        except Exception as exc:  # one failed run must not hide the others
+            rec = {"seed": seed, "error": f"{type(exc).__name__}: {exc}"}
+        rec.update(method=name, fingerprint=fp, dims=problem.dims,
+                   library_version=f"mealpy {mealpy.__version__}, numpy {np.__version__}")
+        print(json.dumps(rec), flush=True)
     return 0
 
 

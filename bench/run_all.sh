@@ -21,9 +21,11 @@ else
   run python -m bench.quality --runs 30
   run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 30 --budget paper \
       --out bench/results/peers-paper
-  run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 10 --budget long \
-      --no-ompl --out bench/results/peers-long
-  run python -m bench.peers --scenario family --family-size 50 --runs 1 --budget paper \
-      --no-ompl --out bench/results/peers-family
+  run python -m bench.peers --scenario paper-3d --runs 10 --budget long --no-ompl \
+      --out bench/results/peers-long
+  run python -m bench.peers --scenario family --family-size 10 --runs 3 --budget paper \
+      --out bench/results/peers-family
+  run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 10 --budget cpu \
+      --no-ompl --out bench/results/peers-cpu
 fi
 echo "results in bench/results/" >&2

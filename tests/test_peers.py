@@ -1,5 +1,5 @@
-"""The peer benchmark harness (python -m bench.peers): quick smoke run, same objective and
-budget; and bench.cpfiba_settings."""
+"""The peer benchmark harness (python -m bench.peers): quick smoke run with the pipeline rows,
+the +help rows and OMPL; same objective and budget; the CPU limit; and bench.cpfiba_settings."""
 
 from __future__ import annotations
 
@@ -11,8 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.harness import PAPER_BUDGET, POPULATION, CountingObjective, build_problem, fingerprint
-from bench.peers_methods import METHODS
+from bench.harness import (
+    PAPER_BUDGET,
+    POPULATION,
+    CountingObjective,
+    build_problem,
+    fingerprint,
+    timed_run,
+)
+from bench.peers_methods import HELP, METHODS, PIPELINES, all_names
 from uavplan.optimize import Termination, make_optimizer
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,8 +65,11 @@ def test_quick_mode_runs_and_tables_parse(smoke: dict) -> None:
     assert tables.strip() in proc.stdout
     rows = table_rows(tables, "| method | runs | feasible | success | median J")
     listed = {r[0] for r in rows}
-    for name in METHODS:
+    assert {"uavplan", "uavplan-reserve", "cpfiba+help", "scipy-de+help"} <= listed
+    for name in all_names():
         assert name in listed or name in smoke["skipped"], f"{name} neither ran nor was skipped"
+    paired = table_rows(tables, "| method | success bare → +help")
+    assert {r[0] for r in paired} >= {"ba", "deba", "cpfiba", "scipy-de"}
     for cells in rows:
         feasible, runs = cells[2].split("/")
         assert 0 <= int(feasible) <= int(runs) == 1
@@ -70,8 +80,11 @@ def test_quick_mode_runs_and_tables_parse(smoke: dict) -> None:
     if not (VENV / "bin" / "python").exists():
         assert "mealpy-ba" in smoke["skipped"]
     if "ompl" not in smoke["skipped"]:
-        ompl = table_rows(tables, "| scenario | planner | time budget s")
-        assert {r[1] for r in ompl} >= {"RRTstar", "InformedRRTstar"}
+        ompl = table_rows(tables, "| scenario | time budget s | planner |")
+        planners = {r[2] for r in ompl} | {k.removeprefix("ompl ") for k in smoke["skipped"]}
+        assert planners >= {"InformedRRTstar", "BITstar", "SORRTstar", "AORRTC", "**uavplan**"}
+        best = table_rows(tables, "| scenario | time budget s | best OMPL planner")
+        assert {r[1] for r in best} == {"0.01", "0.2"}
 
 
 @pytest.mark.e2e  # runs the bench harness as a command line
@@ -80,11 +93,18 @@ def test_all_methods_share_objective_and_budget(smoke: dict) -> None:
     assert {r["method"] for r in runs} >= {"scipy-de", "niapy-ba"}
     expected = fingerprint(build_problem("paper-2d", 20))
     for r in runs:
-        assert (r["fingerprint"], r["dims"], r["budget"]) == (expected, 20, SMOKE_BUDGET), r["method"]
-        assert r["nfev"] <= SMOKE_BUDGET + METHODS[r["method"]].overshoot, r["method"]
+        name = r["method"]
+        assert (r["fingerprint"], r["dims"], r["budget"]) == (expected, 20, SMOKE_BUDGET), name
+        base = METHODS.get(name.removesuffix(HELP)) or PIPELINES[name]
+        assert r["nfev"] <= SMOKE_BUDGET + base.overshoot, name
         assert r["nfev_counted"] <= SMOKE_BUDGET
-        assert r["trace"] and r["trace"][-1][2] == r["J"]
+        assert r["trace"] and r["trace"][-1][2] == pytest.approx(r["J"]), name
         assert all(row[1] <= SMOKE_BUDGET for row in r["trace"])
+        if name.endswith(HELP):  # the search left the polish its reserve, and the polish ran
+            assert r["search_budget"] == SMOKE_BUDGET - int(r["polish_reserve"]), name
+            assert r["seed_cpu_s"] > 0 and "polish" in r, name
+    pipeline = next(r for r in runs if r["method"] == "uavplan")
+    assert pipeline["flown_feasible"] and pipeline["flown_length"] > 0
 
 
 def test_counting_wrapper_ignores_evaluations_past_the_budget() -> None:
@@ -101,6 +121,23 @@ def test_counting_wrapper_ignores_evaluations_past_the_budget() -> None:
     assert obj.summary()["nfev_counted"] == 10
     times = [row[0] for row in obj.trace]
     assert times == sorted(times) and [row[1] for row in obj.trace][-1] <= 10
+
+
+def test_cpu_limit_stops_the_run_and_keeps_the_best_within_it() -> None:
+    """A CPU limit of 0: the first batch still counts, the next call stops the run, and the
+    record is the first batch's best."""
+    problem = build_problem("paper-2d", 20)
+    X = np.random.default_rng(2).uniform(problem.lower, problem.upper, (20, problem.dims))
+    obj = CountingObjective(problem, budget=10**6, cpu_limit=0.0)
+
+    def run(o: CountingObjective, seed: int) -> dict:
+        o(X[:10])
+        o(X[10:])  # past the limit: raises
+        raise AssertionError("not reached")
+
+    rec = timed_run(obj, run, 0)
+    assert rec["stopped"] == "cpu limit" and rec["nfev_counted"] == 10
+    assert rec["J"] == pytest.approx(problem(X[:10]).min())
 
 
 @pytest.mark.e2e  # runs the bench harness as a command line
