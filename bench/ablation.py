@@ -95,11 +95,13 @@ class GuidedCMA(Optimizer):
 
 @dataclass(frozen=True)
 class Row:
-    """One configuration: a label and what it passes to plan()."""
+    """One configuration: a label, what it passes to plan(), and the row it is tested
+    against (the default, or the bare search for the paper's own mechanisms)."""
 
     name: str
     kwargs: dict[str, Any]
     note: str
+    base: str = "default"
 
 
 BARE = Stages()
@@ -108,31 +110,42 @@ ROWS = [
     Row("default", {}, "the planner's default (Stages.default())"),
     Row("no seed", {"stages": DEFAULT.without("seed")}, "default without the seed stage"),
     Row("no polish", {"stages": DEFAULT.without("polish")}, "default without the polish"),
-    Row("no search", {"iterations": 0},
-        "default, the search only evaluating its initial population"),
+    Row("no search", {"algorithm": "seed+polish"},
+        "the seed routes polished, no search (label seed+polish)"),
     Row("with band", {"stages": replace(DEFAULT, band=True)},
         "default plus the band stage (exact solve) on the drawn initial paths"),
     Row("with jacobi band", {"stages": replace(DEFAULT, band=True), "band_mode": "jacobi"},
         "default plus the band stage by Jacobi steps"),
     Row("exact field", {"guidance_mode": "band"},
         "default, CPFIBA's field solved exactly instead of by Jacobi steps"),
-    Row("default chaos none", {"chaos": "none"}, "default, CPFIBA's chaos off"),
-    Row("default constant inertia", {"w_min": 0.9, "w_max": 0.9},
-        "default, CPFIBA's inertia constant"),
-    Row("bare cpfiba", {"stages": BARE}, "the search alone (the paper's tables)"),
-    Row("guided initial only", {"stages": BARE, "iterations": 0},
-        "bare CPFIBA's guided initial population, no iterations"),
-    Row("loop without field", {"stages": BARE, "guidance_to": "init"},
-        "bare CPFIBA with the field on its initial population only"),
-    Row("chaos none", {"stages": BARE, "chaos": "none"}, "bare CPFIBA without chaos"),
-    Row("constant inertia", {"stages": BARE, "w_min": 0.9, "w_max": 0.9},
-        "bare CPFIBA, w_min = w_max"),
+    Row("default with chaos", {"chaos": "perturb"}, "default, CPFIBA's chaos on"),
+    Row("default adaptive inertia", {"w_min": 0.4, "w_max": 0.9},
+        "default, CPFIBA's success-rate inertia (Eq. 19)"),
+    Row("default loop without field", {"guidance_to": "init"},
+        "default, CPFIBA's field on its initial population only"),
+    Row("default no guided start", {"guide_init": 0},
+        "default, CPFIBA's initial population not drawn taut"),
+    Row("default with ba", {"algorithm": "ba"}, "default stages around BA instead of CPFIBA"),
+    Row("default with deba", {"algorithm": "deba"},
+        "default stages around DEBA instead of CPFIBA"),
+    Row("bare cpfiba", {"stages": BARE, "chaos": "perturb", "w_min": 0.4, "w_max": 0.9},
+        "CPFIBA alone, all three of its ideas (the field, the inertia, the chaos)"),
+    Row("guided initial only", {"stages": BARE, "iterations": 0, "chaos": "perturb",
+                                "w_min": 0.4, "w_max": 0.9},
+        "bare CPFIBA's guided initial population, no iterations", "bare cpfiba"),
+    Row("loop without field", {"stages": BARE, "guidance_to": "init", "chaos": "perturb",
+                               "w_min": 0.4, "w_max": 0.9},
+        "bare CPFIBA with the field on its initial population only", "bare cpfiba"),
+    Row("chaos none", {"stages": BARE, "chaos": "none", "w_min": 0.4, "w_max": 0.9},
+        "bare CPFIBA without chaos", "bare cpfiba"),
+    Row("constant inertia", {"stages": BARE, "chaos": "perturb", "w_min": 0.9, "w_max": 0.9},
+        "bare CPFIBA, w_min = w_max", "bare cpfiba"),
     Row("band multi-start", {"stages": BARE, "algorithm": "bandrestart"},
-        "fresh guided populations each iteration, no bat moves"),
+        "fresh guided populations each iteration, no bat moves", "bare cpfiba"),
     Row("cma from guided best", {"stages": BARE, "algorithm": "guidedcma"},
-        "CMA-ES from the best of CPFIBA's guided initial population"),
+        "CMA-ES from the best of CPFIBA's guided initial population", "bare cpfiba"),
     Row("paper variant", {"stages": BARE, "algorithm": "cpfiba:paper"},
-        "the paper's CPFIBA as printed, alone"),
+        "the paper's CPFIBA as printed, alone", "bare cpfiba"),
 ]
 
 
@@ -177,10 +190,11 @@ def references(path: Path) -> dict[str, float]:
 
 
 def table(records: list[dict[str, Any]], name: str, reference: float | None) -> list[str]:
-    """The markdown rows of one scenario."""
-    base = [r["J"] for r in records if r["row"] == "default" and "J" in r]
+    """The markdown rows of one scenario; p against each row's base row."""
+    samples = {row.name: [r["J"] for r in records if r["row"] == row.name and "J" in r]
+               for row in ROWS}
     lines = [f"### {name}" + (f" (reference {reference:.4f})" if reference else ""), "",
-             "| row | runs | flown feasible | success | median J | best J | p vs default |"
+             "| row | runs | flown feasible | success | median J | best J | p vs base |"
              " median L/L* | median CPU s | evaluations | field steps | what |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for row in ROWS:
@@ -191,8 +205,9 @@ def table(records: list[dict[str, Any]], name: str, reference: float | None) -> 
         ok = sum(r["flown_feasible"] for r in rs)
         success = "–" if reference is None else str(
             sum(r["flown_feasible"] and r["J"] <= TARGET * reference for r in rs))
-        p = "–" if row.name == "default" or len(base) < 2 else (
-            f"{mannwhitneyu(J, base, alternative='two-sided').pvalue:.2g}")
+        base = samples.get(row.base, [])
+        p = "–" if row.name == row.base or len(base) < 2 else (
+            f"{mannwhitneyu(J, base, alternative='two-sided').pvalue:.2g} ({row.base})")
         ratios = [r["L_ratio"] for r in rs if r["L_ratio"] is not None and r["flown_feasible"]]
         ratio = f"{np.median(ratios):.5f}" if ratios else "–"
         lines.append(f"| {row.name} | {len(rs)} | {ok} | {success} | {np.median(J):.4f} |"

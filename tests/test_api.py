@@ -25,10 +25,10 @@ def test_plan_api_matches_cli():
     assert mine["path"] == out["path"]
     assert mine["flown"]["points"] == out["flown"]["points"]
     assert [s["name"] for s in mine["stages"]] == [s["name"] for s in out["stages"]] == [
-        "seed", "band", "search", "polish", "smooth"]
+        "seed", "search", "polish", "smooth"]
     assert plan.evaluations == out["evaluations"]
     assert plan.feasible is out["feasible"] is out["flown"]["feasible"]
-    assert plan.algorithm == out["algorithm"] == "cpfiba+seed+band+polish"
+    assert plan.algorithm == out["algorithm"] == "cpfiba+seed+polish"
 
 
 def test_bare_stages_api_run_the_search_alone():

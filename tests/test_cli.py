@@ -120,7 +120,7 @@ def test_plan_json_layout_and_files(tmp_path):
     out = json.loads(proc.stdout)
     assert PLAN_KEYS <= set(out) and "convergence_time_s" not in out
     assert (out["algorithm"], out["seed"], out["population"], out["iterations"],
-            out["waypoints"]) == ("cpfiba+seed+band+polish", 3, 90, 30, 20)
+            out["waypoints"]) == ("cpfiba+seed+polish", 3, 90, 30, 20)
     # the variant and its field (the band stage may add the field mode it used)
     assert {k: out["params"][k] for k in ("variant", "guidance_mode")} == {
         "variant": "improved", "guidance_mode": "jacobi"}
@@ -131,7 +131,7 @@ def test_plan_json_layout_and_files(tmp_path):
     assert len(out["history"]) == 31
     assert np.all(np.diff(out["history"]) <= 0)  # best-so-far never gets worse
     stages = out["stages"]
-    assert [s["name"] for s in stages] == ["seed", "band", "search", "polish", "smooth"]
+    assert [s["name"] for s in stages] == ["seed", "search", "polish", "smooth"]
     assert all(set(s) == STAGE_KEYS and s["cpu_s"] >= 0 for s in stages)
     by_name = {s["name"]: s for s in stages}
     assert by_name["search"]["evaluations"] == 90 * 31

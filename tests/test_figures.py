@@ -71,7 +71,7 @@ def test_plan_figure_draws_the_plans_paths_threats_and_history(monkeypatch, plan
     np.testing.assert_array_equal(history.get_ydata(), plan_2d.history)
     np.testing.assert_array_equal(history.get_xdata(), np.arange(len(plan_2d.history)))
     assert (ax_map.get_xlim(), ax_map.get_ylim()) == plan_2d.scenario.area
-    assert "paper-2d: CPFIBA+SEED+BAND+POLISH seed 1" in ax_map.get_title()  # the pipeline's label
+    assert "paper-2d: CPFIBA+SEED+POLISH seed 1" in ax_map.get_title()  # the pipeline's label
     assert f"length {plan_2d.evaluation.length[0]:.2f}" in ax_map.get_title()
 
 

@@ -22,7 +22,7 @@ from uavplan.planning.stages import STAGE_NAMES, PlanMethod, Stages, parse_metho
 
 e2e = pytest.mark.e2e
 SMALL = {"population": 10, "iterations": 2}
-DEFAULT_STAGES = ["seed", "band", "search", "polish", "smooth"]
+DEFAULT_STAGES = ["seed", "search", "polish", "smooth"]
 BARE = ("--no-seed", "--no-band", "--no-polish")
 STAGE_KEYS = {"name", "evaluations", "field_steps", "cpu_s", "evaluations_equivalent", "note"}
 
@@ -38,8 +38,10 @@ def stage(p, name: str):
 @pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])
 def test_the_default_stages_run_and_are_reported(name: str) -> None:
     p = plan(name, seed=1, **SMALL)
-    assert p.algorithm == "cpfiba+seed+band+polish"
+    assert p.algorithm == "cpfiba+seed+polish"
     assert [s.name for s in p.stages] == DEFAULT_STAGES
+    banded = plan(name, algorithm="cpfiba+seed+band+polish", seed=1, **SMALL)
+    assert [s.name for s in banded.stages] == ["seed", "band", "search", "polish", "smooth"]
     for s in p.stages:
         assert isinstance(s.evaluations, int) and s.evaluations >= 0
         assert isinstance(s.field_steps, int) and s.field_steps >= 0
@@ -51,8 +53,8 @@ def test_the_default_stages_run_and_are_reported(name: str) -> None:
     if search.equivalent is not None:  # the search's time in its own evaluations: itself
         assert search.equivalent == pytest.approx(search.evaluations, rel=1e-9)
     # the seed routes and the band are geometry: no evaluations, the band's field steps counted
-    assert stage(p, "seed").evaluations == stage(p, "band").evaluations == 0
-    assert stage(p, "band").field_steps > 0
+    assert stage(p, "seed").evaluations == stage(banded, "band").evaluations == 0
+    assert stage(banded, "band").field_steps > 0
     assert stage(p, "polish").evaluations > 0
     assert stage(p, "seed").note and stage(p, "smooth").note == f"flown: {p.flown.source}"
     assert 0 <= sum(s.cpu_s for s in p.stages) <= p.cpu_s + 1e-9
@@ -86,7 +88,9 @@ def test_a_label_with_stages_runs_exactly_those_stages() -> None:
     ("cpfiba", "cpfiba", Stages()),
     ("CPFIBA+Seed", "cpfiba+seed", Stages(seed=True)),
     (" ba+polish+seed ", "ba+seed+polish", Stages(seed=True, polish=True)),  # pipeline order
-    ("cpfiba:PAPER+band+polish+seed", "cpfiba:paper+seed+band+polish", Stages.default()),
+    ("cpfiba:PAPER+band+polish+seed", "cpfiba:paper+seed+band+polish",
+     Stages(seed=True, band=True, polish=True)),
+    ("Seed+Polish", "seed+polish", Stages(seed=True, polish=True, search=False)),
     ("deba+band", "deba+band", Stages(band=True)),
 ])
 def test_labels_with_stages_parse_and_round_trip(label: str, canonical: str,
@@ -94,17 +98,18 @@ def test_labels_with_stages_parse_and_round_trip(label: str, canonical: str,
     method = parse_method(label)
     assert isinstance(method, PlanMethod)
     assert method.stages == stages and method.label == canonical
-    assert method.search == parse_label(label.split("+")[0])
+    if stages.search:
+        assert method.search == parse_label(label.split("+")[0])
     again = parse_method(method.label)
     assert again == method and again.label == canonical
-    assert canonical.endswith(stages.suffix) and (stages.suffix == "") == (stages == Stages())
+    assert canonical.endswith(stages.suffix[1:]) and (stages.suffix == "") == (stages == Stages())
 
 
 def test_stages_default_suffix_and_without() -> None:
     assert STAGE_NAMES == ("seed", "band", "polish")
-    assert Stages.default() == Stages(seed=True, band=True, polish=True)
-    assert Stages.default().suffix == "+seed+band+polish" and Stages().suffix == ""
-    assert Stages.default().without("polish") == Stages(seed=True, band=True)
+    assert Stages.default() == Stages(seed=True, polish=True)
+    assert Stages.default().suffix == "+seed+polish" and Stages().suffix == ""
+    assert Stages.default().without("polish") == Stages(seed=True)
     assert Stages.default().without("seed", "band", "polish") == Stages()
     assert parse_method("ba+seed", Stages(polish=True)).label == "ba+polish"
 
@@ -151,6 +156,9 @@ def cli_plan(*args: str) -> dict:
 def test_no_stage_flags_remove_their_stages_from_the_report() -> None:
     assert [s["name"] for s in cli_plan()["stages"]] == DEFAULT_STAGES
     out = cli_plan("--no-polish")
+    assert out["algorithm"] == "cpfiba+seed"
+    assert [s["name"] for s in out["stages"]] == ["seed", "search", "smooth"]
+    out = cli_plan("-a", "cpfiba+seed+band+polish", "--no-polish")
     assert out["algorithm"] == "cpfiba+seed+band"
     assert [s["name"] for s in out["stages"]] == ["seed", "band", "search", "smooth"]
     out = cli_plan("--no-seed", "--no-band")
@@ -210,7 +218,7 @@ def test_the_bare_command_line_plan_equals_the_direct_run() -> None:
 @pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])
 def test_the_same_seed_gives_a_bit_identical_plan(name: str) -> None:
     a, b = (plan(name, seed=7, population=15, iterations=3) for _ in range(2))
-    assert a.algorithm == b.algorithm == "cpfiba+seed+band+polish"
+    assert a.algorithm == b.algorithm == "cpfiba+seed+polish"
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.path, b.path)
     np.testing.assert_array_equal(a.history, b.history)

@@ -135,7 +135,7 @@ def test_ba_and_deba_have_only_their_default_variant() -> None:
                 plan("paper-2d", algorithm=algorithm, variant=variant, population=10,
                      iterations=1)
     ok = plan("paper-2d", algorithm="ba", variant="default", population=10, iterations=1)
-    assert ok.algorithm == "ba+seed+band+polish" and ok.params["variant"] == "default"
+    assert ok.algorithm == "ba+seed+polish" and ok.params["variant"] == "default"
 
 
 def test_the_variant_argument_is_case_insensitive_like_the_label() -> None:
@@ -153,7 +153,7 @@ def test_the_variant_argument_is_case_insensitive_like_the_label() -> None:
     assert improved.algorithm == "cpfiba" and not np.array_equal(improved.path, by_label.path)
     # with the default stages the variant argument names the same method in the label
     staged = plan("paper-2d", algorithm="CPFIBA", variant="PAPER", population=10, iterations=2)
-    assert staged.algorithm == "cpfiba:paper+seed+band+polish"
+    assert staged.algorithm == "cpfiba:paper+seed+polish"
     assert staged.params["variant"] == "paper" and staged.params["guidance_mode"] == "paper"
 
 
@@ -273,7 +273,7 @@ def test_plan_variant_flag_and_label_are_the_same_run() -> None:
     by_label = run_main("plan", "paper-2d", "-a", "cpfiba:paper", *TINY, "--json")
     assert by_flag.returncode == by_label.returncode and by_flag.returncode in (0, 3)
     a, b = json.loads(by_flag.stdout), json.loads(by_label.stdout)
-    assert a["algorithm"] == b["algorithm"] == "cpfiba:paper+seed+band+polish"
+    assert a["algorithm"] == b["algorithm"] == "cpfiba:paper+seed+polish"
     assert a["path"] == b["path"] and a["history"] == b["history"]
     assert a["flown"]["points"] == b["flown"]["points"]
     bare = json.loads(run_main("plan", "paper-2d", "-a", "cpfiba", "--variant", "paper", *TINY,

@@ -346,7 +346,7 @@ def test_plan_report_is_drawn_from_the_plan_object_alone(tmp_path: Path) -> None
     assert page == plan_report(p)
     assert _without_cpu_times(page) == _without_cpu_times(plan_report(read_plan(tmp_path /
                                                                                 "plan.json")))
-    assert "uavplan plan report — paper-3d, CPFIBA:PAPER+SEED+BAND+POLISH seed 0" in page
+    assert "uavplan plan report — paper-3d, CPFIBA:PAPER+SEED+POLISH seed 0" in page
     assert f"<td>CPU time (s)</td><td>{p.cpu_s:.6g}</td>" in page
     assert script_sources(page) == []
     for div in ("map2d", "map3d", "convergence"):

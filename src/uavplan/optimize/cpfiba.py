@@ -17,6 +17,10 @@ from uavplan.optimize.params import Param, ParameterError, choice, flag, integer
 
 #: The paper-faithful settings (Algorithm 1 as printed, with the misprints resolved); the
 #: defaults are our improved variant (docs/algorithms.md gives both, with measured numbers).
+#: Our variant over the class defaults: the chaos and the success-rate inertia switched off
+#: (constant w = 0.9), as bench/ablation.py finds neither changes the result (docs/algorithms.md,
+#: "What carries the result"); both stay available.
+IMPROVED_VARIANT: dict[str, Any] = {"chaos": "none", "w_min": 0.9, "w_max": 0.9}
 PAPER_VARIANT: dict[str, Any] = {"guidance_to": "position", "guide_init": 0, "taut_init": 0,
                                  "push_every": 1, "attract": 0.2, "repel": 0.2}
 

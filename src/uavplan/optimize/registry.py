@@ -17,7 +17,7 @@ from typing import Any
 
 from uavplan.optimize.ba import BA
 from uavplan.optimize.base import DEFAULT_POPULATION, Optimizer
-from uavplan.optimize.cpfiba import CPFIBA, PAPER_VARIANT
+from uavplan.optimize.cpfiba import CPFIBA, IMPROVED_VARIANT, PAPER_VARIANT
 from uavplan.optimize.deba import DEBA
 from uavplan.optimize.params import ParameterError
 
@@ -176,7 +176,9 @@ register(Algorithm("deba", DEBA, "BA whose local search is DE mutation and cross
                                  " (Wang et al. 2016)"))
 register(Algorithm("cpfiba", CPFIBA, "BA + potential field + success-rate inertia + chaos"
                                      " (the paper's Algorithm 1), with our field settings",
-                   (Variant("improved", {}, "jacobi",
-                            "band field on every candidate (our settings)"),
+                   (Variant("improved", IMPROVED_VARIANT, "jacobi",
+                            "band field on every candidate (our settings); chaos and the"
+                            " success-rate inertia off: bench/ablation.py finds they add"
+                            " nothing"),
                     Variant("paper", PAPER_VARIANT, "paper",
                             "the paper's Algorithm 1 and field as printed"))))

@@ -243,13 +243,29 @@ class _Pipeline:
         """Every stage in order, then the Plan."""
         stages, problem = self.method.stages, self.problem
         seeds, promising = self.seed_stage() if stages.seed else (np.zeros((0, problem.dims)), 0)
-        band = stages.band and not self.short_of_time(BAND_SHARE)
-        initial = self.band_stage(seeds) if band else (seeds if len(seeds) else None)
-        result, search_cpu = self.search_stage(initial, guided=not band)
-        x, objective = result.x, float(result.fun)
+        band = stages.band and not self.short_of_time(BAND_SHARE) and stages.search
+        if stages.search:
+            initial = self.band_stage(seeds) if band else (seeds if len(seeds) else None)
+            result, search_cpu = self.search_stage(initial, guided=not band)
+            x, objective, nfev = result.x, float(result.fun), result.nfev
+            history, history_time = result.history, result.history_time
+        else:  # the seeds are the candidates: the best of them, then the polish
+            started = self.cpu()
+            f = self.problem(seeds)
+            self.evaluations += len(seeds)
+            search_cpu, nfev = self.cpu() - started, len(seeds)
+            i = int(np.argmin(f))
+            x, objective = seeds[i], float(f[i])
+            self.note(objective)
+            history, history_time = np.array([objective]), np.zeros(1)
+            seeds = np.delete(seeds, i, axis=0)
+            seed_report = self.reports[-1]  # the seeds' evaluation belongs to their stage
+            self.reports[-1] = replace(seed_report, evaluations=len(f),
+                                       cpu_s=seed_report.cpu_s + search_cpu)
+            promising = max(0, promising - 1) if i < promising else promising
         if stages.polish:
             x, objective = self.polish_stage(x, objective, seeds[:promising])
-        per_eval = search_cpu / max(result.nfev, 1)
+        per_eval = search_cpu / max(nfev, 1)
         self.reports = [StageReport(r.name, r.evaluations, r.field_steps, r.cpu_s, r.note,
                                     r.cpu_s / per_eval if per_eval > 0 else None)
                         for r in self.reports]
@@ -271,8 +287,8 @@ class _Pipeline:
                   **self.params}
         ran = PlanMethod(self.method.search, replace(stages, band=band))  # what actually ran
         return Plan(self.scenario, ran.label, self.seed, self.population,
-                    self.iterations, path, evaluation, smoothed, result.history,
-                    result.history_time, self.evaluations, time.perf_counter() - self.wall0,
+                    self.iterations, path, evaluation, smoothed, history,
+                    history_time, self.evaluations, time.perf_counter() - self.wall0,
                     params, x=x, flown=flown, stages=tuple(self.reports), trace=trace,
                     cpu_s=self.cpu())
 

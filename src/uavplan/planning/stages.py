@@ -3,7 +3,7 @@ and the method labels that name both the search algorithm and the stages around 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 from ..errors import UserError
 from ..optimize import parse_label
@@ -11,6 +11,8 @@ from ..optimize.registry import Method
 
 #: Stages a label can add to its search algorithm, in pipeline order.
 STAGE_NAMES = ("seed", "band", "polish")
+#: The algorithm a label without one names (it then runs no search of its own).
+NO_SEARCH_ALGORITHM = "cpfiba"
 
 
 @dataclass(frozen=True)
@@ -21,11 +23,13 @@ class Stages:
     seed: bool = False
     band: bool = False
     polish: bool = False
+    search: bool = True  # False: the seeds are the candidates; no optimizer runs
 
     @classmethod
     def default(cls) -> Stages:
         """What `uavplan plan` runs unless told otherwise: the combination bench/ablation.py
-        shows best (docs/algorithms.md, "What carries the result")."""
+        shows best (docs/algorithms.md, "What carries the result"): seed, search, polish; the
+        band stage adds nothing in 2D and harms jacksboro, so it is off."""
         return cls(seed=True, band=False, polish=True)
 
     def without(self, *names: str) -> Stages:
@@ -35,7 +39,7 @@ class Stages:
     @property
     def suffix(self) -> str:
         """The label suffix, e.g. "+seed+polish" ("" for none)."""
-        return "".join(f"+{f.name}" for f in fields(self) if getattr(self, f.name))
+        return "".join(f"+{name}" for name in STAGE_NAMES if getattr(self, name))
 
 
 @dataclass(frozen=True)
@@ -47,13 +51,20 @@ class PlanMethod:
 
     @property
     def label(self) -> str:
-        """The canonical label, e.g. "cpfiba+seed+band+polish" or "cpfiba:paper"."""
+        """The canonical label, e.g. "cpfiba+seed+polish", "cpfiba:paper", or "seed+polish"
+        for a plan without a search."""
+        if not self.stages.search:
+            return self.stages.suffix[1:]
         return self.search.label + self.stages.suffix
 
 
 def parse_method(label: str, stages: Stages | None = None) -> PlanMethod:
-    """``ALGO[:VARIANT][+stage…]`` → the method; ``stages`` replaces the label's stages."""
+    """``ALGO[:VARIANT][+stage…]`` → the method; ``stages`` replaces the label's stages. A
+    label of stages alone (``seed+polish``) runs no search."""
     name, *extra = str(label).strip().split("+")
+    searching = name.strip().lower() not in STAGE_NAMES
+    if not searching:
+        name, extra = NO_SEARCH_ALGORITHM, [name, *extra]
     unknown = [s for s in extra if s.strip().lower() not in STAGE_NAMES]
     if unknown:
         raise UserError(f"{label!r}: unknown stage(s) {', '.join(unknown)}; stages are"
@@ -62,7 +73,9 @@ def parse_method(label: str, stages: Stages | None = None) -> PlanMethod:
     if len(chosen) != len(extra):
         raise UserError(f"{label!r}: a stage is named twice")
     if stages is None:
-        stages = Stages(**{s: s in chosen for s in STAGE_NAMES})
+        stages = Stages(**{s: s in chosen for s in STAGE_NAMES}, search=searching)
+    if not stages.search and not stages.seed:
+        raise UserError(f"{label!r}: a plan without a search needs the seed stage")
     return PlanMethod(parse_label(name), stages)
 
 
