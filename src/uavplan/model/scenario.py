@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 from .terrain import FlatTerrain, Terrain
 
 Area = tuple[tuple[float, float], tuple[float, float]]
+Ring = tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,19 @@ class Threat:
     def is_sphere(self) -> bool:
         """True for a 3-coordinate center (a sphere); otherwise a disk or an infinite cylinder."""
         return len(self.center) == 3
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A polygonal no-fly zone (a geofence exclusion, no threat cost): the prism
+    floor ≤ z ≤ top over a simple polygon, holes flyable; local metres, rings counter-clockwise
+    (holes clockwise), not closed (the last vertex is not the first repeated)."""
+
+    polygon: Ring
+    holes: tuple[Ring, ...] = ()
+    name: str = ""
+    floor: float | None = None  # None: unlimited below
+    top: float | None = None  # None: unlimited above
 
 
 @dataclass(frozen=True)
@@ -71,6 +85,15 @@ class Scenario:
     reference_cost: float | None = None
     origin: tuple[float, float] | None = None
     source: str = ""
+    #: Polygonal no-fly zones (geofence exclusions), beside the round threats.
+    zones: tuple[Zone, ...] = ()
+    #: The flight area as a polygon (every waypoint and segment inside it); ``area`` is then
+    #: its bounding box. None for a box-shaped area.
+    area_polygon: Ring | None = None
+    #: How the scenario file gave horizontal positions: "local" (metres) or "wgs84" (lat, lon).
+    coordinates: str = "local"
+    #: Cruise speed of the vehicle (m/s), for flight times and mission files.
+    speed: float = 15.0
 
     @property
     def dim(self) -> int:
