@@ -1,0 +1,470 @@
+"""Polygonal no-fly zones (prisms floor ≤ z ≤ top over simple polygons with holes) as arrays,
+and the exact batch tests the cost, the potential field, the polish and the metrics share.
+
+A segment violates a zone when some part of it lies in the zone's open interior: crossing an
+edge, lying wholly inside, or passing through a vertex into the interior; touching the boundary
+from outside (a vertex, or running along an edge) is allowed, as touching a disk is. Its
+penetration depth is the largest depth of a point of the segment inside the zone (the distance
+to the zone's boundary, the floor and top included). Everything is vectorised over (segment,
+zone) pairs × edges:
+
+1. candidate pairs: the segment passes within a zone's bounding circle (one matrix product for
+   all pairs, the round-zone kernel of :mod:`.geometry`) and, in 3D, through its altitude band;
+2. convex zones without holes (the usual geofence): the depth of the point at t is the least of
+   linear functions of t (the signed distances to the edges' lines, the floor and the top), so
+   the segment enters the zone exactly when the interval where all are positive meets [0, 1]
+   (Cyrus–Beck clipping), and the depth is the maximum of their lower envelope, found by
+   walking the envelope from the chord's midpoint (exact: a concave piecewise-linear function);
+3. other zones: the parameters t at which the segment meets an edge (vertices included, with a
+   little slack: an extra event only splits a piece, a missed one could hide an entry). Between
+   two consecutive events the segment meets no edge, so each piece lies wholly inside or
+   wholly outside, and the even-odd test of its midpoint decides which. The depth is the
+   largest depth at each inside piece's midpoint, quarter points and the point where the
+   distances to its entry and exit edges are equal (the bisector, where a chord is deepest
+   when those edges are the nearest): zero exactly when the segment stays out, otherwise a
+   lower bound of the largest depth (median 0.95–0.97 of it on random star-shaped polygons
+   with and without holes; tests/test_zones.py checks it never exceeds it).
+
+Zones are padded to the same edge count with zero-length edges at a vertex, which neither meet
+a segment anywhere new, nor count in the even-odd rule, nor change a distance; their lines in
+the convex test are +∞ (never binding).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import RoundZones, row_blocks, segment_distance
+from .scenario import Ring, Zone
+
+#: Slack on an edge's parameter s ∈ [0, 1] when collecting events: a crossing through a vertex
+#: is found on both edges that meet there, whatever the rounding (extra events are harmless).
+EVENT_SLACK = 1e-9
+#: (pair × edge) elements per block of the pair kernels.
+PAIR_BLOCK = 2 ** 17
+
+
+def ring_area(ring: np.ndarray) -> float:
+    """Signed area of a ring (V, 2): positive when counter-clockwise (shoelace formula)."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:
+    """The ring without a repeated closing vertex, counter-clockwise (or clockwise)."""
+    r = np.asarray(ring, dtype=float).reshape(-1, 2)
+    if len(r) > 1 and np.array_equal(r[0], r[-1]):
+        r = r[:-1]
+    if (ring_area(r) > 0) != ccw:
+        r = r[::-1]
+    return tuple((float(x), float(y)) for x, y in r)
+
+
+def ring_problem(ring: np.ndarray, tol: float) -> str | None:
+    """Why a ring (V, 2) is no simple polygon (too few vertices, no area, repeated vertices,
+    crossing or touching edges), or None. O(V²) over edge pairs, in blocks."""
+    if len(ring) < 3:
+        return f"has {len(ring)} vertices (needs at least 3)"
+    a, b = ring, np.roll(ring, -1, axis=0)
+    if np.any(np.hypot(*(b - a).T) <= tol):
+        return "repeats a vertex"
+    V = len(ring)
+    for rows in row_blocks(V, V):
+        i = np.arange(rows.start, rows.stop)[:, None]
+        j = np.arange(V)[None, :]
+        hit = _segments_meet(a[i], b[i], a[j], b[j], tol)
+        adjacent = (j == i) | (j == (i + 1) % V) | (i == (j + 1) % V)
+        bad = hit & ~adjacent
+        if bad.any():
+            k, m = np.argwhere(bad)[0]
+            return (f"is self-intersecting (edge {rows.start + k} meets edge {m}); a zone must be"
+                    f" a simple polygon")
+    if abs(ring_area(ring)) <= tol * tol:
+        return "has no area (its vertices are collinear)"
+    return None
+
+
+def rings_cross(outer: np.ndarray, inner: np.ndarray, tol: float) -> bool:
+    """True when an edge of one ring meets an edge of the other (a hole must lie strictly
+    inside its exterior, apart from the other holes)."""
+    a, b = outer, np.roll(outer, -1, axis=0)
+    c, d = inner, np.roll(inner, -1, axis=0)
+    for rows in row_blocks(len(a), len(c)):
+        if _segments_meet(a[rows, None], b[rows, None], c[None], d[None], tol).any():
+            return True
+    return False
+
+
+def _segments_meet(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray,
+                   tol: float) -> np.ndarray:
+    """Whether closed segments ab and cd come within ``tol`` of each other (broadcast)."""
+    return _segment_segment_distance(a, b - a, c, d - c) <= tol
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """z of u × v for vectors on the last axis."""
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _point_segment_distance2(q: np.ndarray, a: np.ndarray, w: np.ndarray, w2: np.ndarray
+                             ) -> np.ndarray:
+    """Squared distance from points q to segments a + s·w, s ∈ [0, 1] (broadcast, last axis 2;
+    w2 = |w|², with zero-length segments allowed)."""
+    r = q - a
+    s = np.clip((r[..., 0] * w[..., 0] + r[..., 1] * w[..., 1]) / np.maximum(w2, 1e-300), 0, 1)
+    dx = r[..., 0] - s * w[..., 0]
+    dy = r[..., 1] - s * w[..., 1]
+    return dx * dx + dy * dy
+
+
+def _segment_segment_distance(p: np.ndarray, v: np.ndarray, a: np.ndarray, w: np.ndarray
+                              ) -> np.ndarray:
+    """Distance between segments p + t·v and a + s·w (broadcast, last axis 2): zero when they
+    meet, else the least of the four endpoint-to-segment distances."""
+    v2 = np.einsum("...j,...j->...", v, v)
+    w2 = np.einsum("...j,...j->...", w, w)
+    d2 = np.minimum.reduce([_point_segment_distance2(p, a, w, w2),
+                            _point_segment_distance2(p + v, a, w, w2),
+                            _point_segment_distance2(a, p, v, v2),
+                            _point_segment_distance2(a + w, p, v, v2)])
+    r = a - p
+    d1, d2s = _cross(v, r), _cross(v, r + w)  # the edge's ends on either side of the segment
+    d3, d4 = _cross(w, -r), _cross(w, -r + v)  # the segment's ends on either side of the edge
+    proper = (d1 * d2s < 0) & (d3 * d4 < 0)
+    return np.where(proper, 0.0, np.sqrt(d2))
+
+
+#: Most steps of the walk along a convex zone's depth envelope (each passes one breakpoint;
+#: a chord meets at most E + 2 lines, and in practice 1–3 steps reach the top).
+MAX_WALK = 64
+
+
+@dataclass(frozen=True, eq=False)
+class PolygonZones:
+    """Polygonal prisms as padded edge arrays (Z, E, 2), in a frame shifted by ``origin``."""
+
+    edges_a: np.ndarray  # (Z, E, 2) edge starts
+    edges_w: np.ndarray  # (Z, E, 2) edge vectors (zero for padding)
+    edge_len2: np.ndarray  # (Z, E) |w|²
+    normals: np.ndarray  # (Z, E, 2) inward unit normals of the edges (zero for padding)
+    offsets: np.ndarray  # (Z, E) n·a per edge, −∞ for padding: depth to the line = n·q − offset
+    convex: np.ndarray  # (Z,) bool: a convex ring without holes (the exact linear test)
+    floor: np.ndarray  # (Z,), −inf when unlimited
+    top: np.ndarray  # (Z,), +inf when unlimited
+    circles: RoundZones  # bounding circles (centre, radius) for the pair prefilter
+    names: tuple[str, ...]
+    vertices: np.ndarray = field(repr=False)  # (V, 2) every ring vertex
+    #: (4, E, Z): rows a_x, a_y, w_x, w_y of every edge, gathered per pair as (E, n) arrays
+    edge_rows: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Lay the edges out for the pair kernels (edges first, zones last)."""
+        rows = np.concatenate([self.edges_a, self.edges_w], axis=2).transpose(2, 1, 0)
+        object.__setattr__(self, "edge_rows", np.ascontiguousarray(rows))
+
+    @classmethod
+    def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
+        """Prepare zones (rings in local metres, exteriors counter-clockwise) in the frame
+        centred on ``origin``."""
+        shift = np.asarray(origin, dtype=float)[:2]
+        rings = [[np.asarray(r, dtype=float).reshape(-1, 2) - shift
+                  for r in (z.polygon, *z.holes)] for z in zones]
+        E = max((sum(len(r) for r in rs) for rs in rings), default=1)
+        Z = len(zones)
+        a, w = np.zeros((Z, E, 2)), np.zeros((Z, E, 2))
+        centers, radii = np.zeros((Z, 2)), np.zeros(Z)
+        convex = np.zeros(Z, dtype=bool)
+        for k, rs in enumerate(rings):
+            starts = np.concatenate(rs)
+            steps = np.concatenate([np.roll(r, -1, axis=0) - r for r in rs])
+            a[k, :len(starts)], w[k, :len(steps)] = starts, steps
+            a[k, len(starts):] = starts[0]  # padding: zero-length edges at a vertex
+            lo, hi = rs[0].min(axis=0), rs[0].max(axis=0)
+            centers[k] = (lo + hi) / 2
+            radii[k] = np.sqrt(np.max(np.sum((rs[0] - centers[k]) ** 2, axis=1)))
+            turns = _cross(steps[:len(rs[0])], np.roll(steps[:len(rs[0])], -1, axis=0))
+            convex[k] = len(rs) == 1 and bool(np.all(turns >= 0.0))
+        len2 = np.einsum("zej,zej->ze", w, w)
+        length = np.sqrt(len2)
+        real = length > 0.0
+        normals = np.zeros_like(w)
+        normals[..., 0] = np.where(real, -w[..., 1] / np.where(real, length, 1.0), 0.0)
+        normals[..., 1] = np.where(real, w[..., 0] / np.where(real, length, 1.0), 0.0)
+        offsets = np.where(real, np.einsum("zej,zej->ze", normals, a), -np.inf)
+        floor = np.array([-np.inf if z.floor is None else z.floor for z in zones], dtype=float)
+        top = np.array([np.inf if z.top is None else z.top for z in zones], dtype=float)
+        verts = np.concatenate([r for rs in rings for r in rs]) if Z else np.zeros((0, 2))
+        return cls(a, w, len2, normals, offsets, convex, floor, top,
+                   RoundZones(centers, radii, 0), tuple(z.name for z in zones), verts)
+
+    def __len__(self) -> int:
+        """The number of zones."""
+        return len(self.floor)
+
+    @property
+    def bounded(self) -> bool:
+        """True when some zone has a floor or a top."""
+        return bool(np.isfinite(self.floor).any() or np.isfinite(self.top).any())
+
+    def pairs(self, starts: np.ndarray, steps: np.ndarray, reach: float | np.ndarray = 0.0
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate (segment, zone) index pairs for segments given as rows (dim, M): the
+        segment passes within ``reach`` of the zone's bounding circle and, in 3D, through the
+        altitude band widened by ``reach``."""
+        seg_parts, zone_parts = [], []
+        c = self.circles
+        for cols in row_blocks(starts.shape[1], len(self)):
+            dist = segment_distance(starts[:2, cols], steps[:2, cols], c.centers, c.weights)
+            near = dist <= (c.radii + reach)[:, None]
+            if len(starts) == 3:
+                z0 = starts[2, cols]
+                z1 = z0 + steps[2, cols]
+                near &= np.maximum(z0, z1)[None] > (self.floor - reach)[:, None]
+                near &= np.minimum(z0, z1)[None] < (self.top + reach)[:, None]
+            k, m = np.nonzero(near)
+            seg_parts.append(m + cols.start)
+            zone_parts.append(k)
+        if not seg_parts:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        return np.concatenate(seg_parts), np.concatenate(zone_parts)
+
+    def depth(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """Σ over zones of each segment's penetration depth (M,), segments as rows (dim, M)."""
+        M = starts.shape[1]
+        out = np.zeros(M)
+        if not len(self) or not M:
+            return out
+        seg, zone = self.pairs(starts, steps)
+        if len(seg):
+            np.add.at(out, seg, self.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)[0])
+        return out
+
+    def pair_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Penetration depth of segments p + t·v (n, dim) into zones ``zone`` (n,), and the
+        parameter t of the deepest point found (NaN where the depth is 0)."""
+        n = len(zone)
+        depth, t = np.zeros(n), np.full(n, np.nan)
+        convex = self.convex[zone]
+        E = self.edges_a.shape[1]
+        for mask, kernel in ((convex, self._convex_depth), (~convex, self._general_depth)):
+            index = np.flatnonzero(mask)
+            for rows in row_blocks(len(index), 4 * E):
+                i = index[rows]
+                depth[i], t[i] = kernel(p[i], v[i], zone[i])
+        return depth, t
+
+    def _lines(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The depth to each boundary line of a convex prism as α + β·t along each segment:
+        α, β of shape (E [+ 2 for the floor and top in 3D], n), lines as rows (reductions over
+        the first axis run 3–4× faster than over a short last one)."""
+        nrm = self.normals[zone].transpose(1, 2, 0)  # (E, 2, n)
+        alpha = nrm[:, 0] * p[:, 0] + nrm[:, 1] * p[:, 1] - self.offsets[zone].T
+        beta = nrm[:, 0] * v[:, 0] + nrm[:, 1] * v[:, 1]
+        if p.shape[1] == 3:
+            z0, vz = p[:, 2], v[:, 2]
+            alpha = np.vstack([alpha, z0 - self.floor[zone], self.top[zone] - z0])
+            beta = np.vstack([beta, vz, -vz])
+        return alpha, beta
+
+    def _convex_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """Exact depth into convex prisms: clip, then walk the concave depth envelope."""
+        n = len(zone)
+        alpha, beta = self._lines(p, v, zone)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = -alpha / beta  # where each line's depth crosses zero
+        low = np.where(beta > 0.0, root, -np.inf).max(axis=0, initial=0.0)
+        high = np.where(beta < 0.0, root, np.inf).min(axis=0, initial=1.0)
+        flat_ok = ~((beta == 0.0) & (alpha <= 0.0)).any(axis=0)
+        enters = flat_ok & (low < high)
+        depth, t_out = np.zeros(n), np.full(n, np.nan)
+        if not enters.any():
+            return depth, t_out
+        alpha, beta, a, b = alpha[:, enters], beta[:, enters], low[enters], high[enters]
+        # start where the chord passes closest to the zone's centre (the top for round zones)
+        c = self.circles.centers[zone[enters]]
+        pe, ve = p[enters, :2], v[enters, :2]
+        vv = np.einsum("nj,nj->n", ve, ve)
+        t = np.clip(np.einsum("nj,nj->n", c - pe, ve) / np.maximum(vv, 1e-300), a, b)
+        top = np.empty(len(t))  # the envelope at the final t
+        todo = np.arange(len(t))
+        for _ in range(MAX_WALK):  # each step: the rows still moving
+            new, top[todo] = _walk_step(alpha[:, todo], beta[:, todo], t[todo], a[todo], b[todo])
+            moving = new != t[todo]
+            t[todo] = new
+            todo = todo[moving]
+            if not len(todo):
+                break
+        else:  # never reached: each step passes a breakpoint and there are at most L of them
+            top[todo] = (alpha[:, todo] + beta[:, todo] * t[todo]).min(axis=0)
+        depth[enters] = np.maximum(top, 0.0)
+        t_out[enters] = t
+        return depth, t_out
+
+    def _general_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Depth into any zone: events, pieces, the even-odd rule at each piece's midpoint and
+        the depth at a few points of each inside piece (module doc, item 3). Arrays are laid
+        out (edges, pairs) so that every reduction runs over the first axis."""
+        n = len(zone)
+        lo, hi = self._band(p, v, zone)
+        ax, ay, wx, wy = self.edge_rows[:, :, zone]  # each (E, n)
+        w2 = self.edge_len2.T[:, zone]
+        px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
+        rx, ry = ax - px, ay - py
+        denom = vx * wy - vy * wx  # v × w
+        valid = denom != 0.0
+        safe = np.where(valid, denom, 1.0)
+        t = (rx * wy - ry * wx) / safe
+        s = (rx * vy - ry * vx) / safe
+        hit = valid & (s >= -EVENT_SLACK) & (s <= 1 + EVENT_SLACK) & (t > lo) & (t < hi)
+        events = np.where(hit, t, np.inf)
+        sine = np.abs(denom) / np.maximum(np.hypot(vx, vy) * np.sqrt(w2), 1e-300)
+        K = int(np.count_nonzero(hit, axis=0).max()) if n else 0
+        order = np.argsort(events, axis=0)[:K]
+        ev = np.take_along_axis(events, order, axis=0)
+        sv = np.take_along_axis(np.where(hit, sine, np.inf), order, axis=0)
+        # knots: lo, the events in order, then hi (pieces of zero length at the end)
+        knots = np.vstack([lo, np.minimum(ev, hi), hi])  # (K + 2, n)
+        sines = np.vstack([np.full(n, np.inf), sv, np.full(n, np.inf)])
+        t0, t1 = knots[:-1], knots[1:]  # (K + 1, n) pieces
+        mid = 0.5 * (t0 + t1)
+        inside = np.zeros(t0.shape, dtype=bool)
+        for k in range(K + 1):
+            real = np.flatnonzero(t1[k] > t0[k])
+            x, y = px[real] + mid[k, real] * vx[real], py[real] + mid[k, real] * vy[real]
+            inside[k, real] = _inside_rows(x, y, ax[:, real], ay[:, real], wx[:, real],
+                                           wy[:, real])
+        depth, t_out = np.zeros(n), np.full(n, np.nan)
+        ki, pi = np.nonzero(inside)
+        if len(pi) == 0:
+            return depth, t_out
+        s0, s1 = sines[ki, pi], sines[ki + 1, pi]
+        with np.errstate(invalid="ignore"):
+            share = s1 / (s0 + s1)  # no entry nor exit edge (both infinite): the midpoint
+        share = np.where(np.isfinite(share), share, 0.5)
+        a0, span = t0[ki, pi], t1[ki, pi] - t0[ki, pi]
+        best_depth, best_t = np.zeros(len(pi)), np.zeros(len(pi))
+        # candidates: the midpoint, the bisector point and the quarter points of each piece
+        for fraction in (0.5, share, 0.25, 0.75):
+            tc = a0 + fraction * span
+            qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
+            d = np.sqrt(_edge_distance2(qx, qy, ax[:, pi], ay[:, pi], wx[:, pi], wy[:, pi],
+                                        w2[:, pi]).min(axis=0))
+            if p.shape[1] == 3:  # the prism: also the distance to its floor and top
+                z = p[pi, 2] + tc * v[pi, 2]
+                d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
+            better = d > best_depth
+            best_depth[better], best_t[better] = d[better], tc[better]
+        order = np.argsort(best_depth, kind="stable")  # the deepest piece of a pair lands last
+        depth[pi[order]] = best_depth[order]
+        t_out[pi[order]] = best_t[order]
+        return depth, np.where(depth > 0.0, t_out, np.nan)
+
+    def _band(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """The parameter interval [lo, hi] of each segment within its zone's open altitude
+        band (lo ≥ hi: never inside it); [0, 1] in 2D."""
+        n = len(zone)
+        if p.shape[1] == 2:
+            return np.zeros(n), np.ones(n)
+        z0, vz = p[:, 2], v[:, 2]
+        floor, top = self.floor[zone], self.top[zone]
+        flat = vz == 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_floor = (floor - z0) / np.where(flat, 1.0, vz)
+            t_top = (top - z0) / np.where(flat, 1.0, vz)
+        lo = np.maximum(np.minimum(t_floor, t_top), 0.0)
+        hi = np.minimum(np.maximum(t_floor, t_top), 1.0)
+        in_band = (z0 > floor) & (z0 < top)
+        lo = np.where(flat, np.where(in_band, 0.0, 1.0), lo)
+        hi = np.where(flat, np.where(in_band, 1.0, 0.0), hi)
+        return lo, hi
+
+    def points_depth(self, q: np.ndarray) -> np.ndarray:
+        """Depth of points q (n, dim) inside the zones, the largest over zones (0 outside)."""
+        zero = np.zeros_like(q)
+        seg, zone = self.pairs(q.T, zero.T)
+        out = np.zeros(len(q))
+        if len(seg):
+            np.maximum.at(out, seg, self.pair_depth(q[seg], zero[seg], zone)[0])
+        return out
+
+    def pair_distance(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
+        """Horizontal distance from segments p + t·v (n, ≥ 2) to their zones' boundaries (n,):
+        zero when a segment meets an edge; altitude bands are not considered."""
+        n = len(zone)
+        out = np.empty(n)
+        E = self.edges_a.shape[1]
+        for rows in row_blocks(n, 4 * E):
+            z = zone[rows]
+            d = _segment_segment_distance(p[rows, None, :2], v[rows, None, :2],
+                                          self.edges_a[z], self.edges_w[z])
+            out[rows] = d.min(axis=1)
+        return out
+
+    def signed_margin(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
+        """Per pair, the distance to the zone (≥ 0: clear) or minus the penetration depth:
+        continuous through contact, for local refinement. In 3D the vertical gap to a bounded
+        zone's floor or top counts when it is the larger (both are lower bounds of the gap)."""
+        depth = self.pair_depth(p, v, zone)[0]
+        gap = self.pair_distance(p, v, zone)
+        if p.shape[1] == 3 and self.bounded:
+            z0, z1 = p[:, 2], p[:, 2] + v[:, 2]
+            above = np.minimum(z0, z1) - self.top[zone]
+            below = self.floor[zone] - np.maximum(z0, z1)
+            gap = np.maximum(gap, np.maximum(above, below))
+        return np.where(depth > 0.0, -depth, gap)
+
+
+def _walk_step(alpha: np.ndarray, beta: np.ndarray, t: np.ndarray, a: np.ndarray,
+               b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One step up the concave envelope min_l(α_l + β_l·t) on [a, b] (lines as rows (L, n)):
+    to the next breakpoint in the direction the envelope rises, its one-sided slopes taken from
+    the lines active at t. Returns the new t and the envelope's value at the old t; rows at the
+    top keep their t."""
+    value = alpha + beta * t
+    low = value.min(axis=0)
+    active = value <= low + np.maximum(np.abs(low), 1.0) * 1e-12
+    right = np.where(active, beta, np.inf).min(axis=0)  # right derivative
+    left = np.where(active, beta, -np.inf).max(axis=0)  # left derivative
+    go_right = (right > 0.0) & (t < b)
+    go_left = (left < 0.0) & (t > a) & ~go_right
+    moving = np.flatnonzero(go_right | go_left)
+    new = t.copy()
+    if len(moving):  # only the rows that move look for the next breakpoint
+        up = go_right[moving]
+        slope = np.where(up, right[moving], left[moving])
+        bm, tm = beta[:, moving], t[moving]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = tm + (value[:, moving] - low[moving]) / (slope - bm)  # meets the active line
+        ahead = np.where(up, (bm < slope) & (cross > tm), (bm > slope) & (cross < tm))
+        nxt_r = np.where(ahead, cross, np.inf).min(axis=0)
+        nxt_l = np.where(ahead, cross, -np.inf).max(axis=0)
+        new[moving] = np.where(up, np.minimum(nxt_r, b[moving]), np.maximum(nxt_l, a[moving]))
+    return new, low
+
+
+def _inside_rows(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray, wx: np.ndarray,
+                 wy: np.ndarray) -> np.ndarray:
+    """Even-odd rule for points (x, y) (n,) against their zones' edges (E, n) each. A point on
+    an edge may count either way, which does not matter here: piece midpoints lie on no edge
+    unless the piece runs along one (then its depth is zero anyway)."""
+    straddle = (ay > y) != (ay + wy > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = ax + (y - ay) * wx / wy
+    return np.count_nonzero(straddle & (xs > x), axis=0) % 2 == 1
+
+
+def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+                    wx: np.ndarray, wy: np.ndarray, w2: np.ndarray) -> np.ndarray:
+    """Squared distance from points (n,) to each of their zones' edges (E, n)."""
+    rx, ry = qx - ax, qy - ay
+    s = np.clip((rx * wx + ry * wy) / np.maximum(w2, 1e-300), 0.0, 1.0)
+    dx, dy = rx - s * wx, ry - s * wy
+    return dx * dx + dy * dy
