@@ -5,6 +5,7 @@ projected path (not just PNG magic bytes)."""
 from __future__ import annotations
 
 import io
+import json
 from pathlib import Path
 
 import numpy as np
@@ -164,3 +165,33 @@ def test_convergence_and_boxplot_show_the_records(monkeypatch, tmp_path) -> None
     assert [sorted(ln.get_ydata()) for ln in dots] == [
         sorted(r.objective for r in runs) for runs in results.groups.values()]
     assert [t.get_text() for t in box.get_xticklabels()] == ["BA", "DEBA"]
+
+
+@pytest.mark.e2e
+def test_plan_png_names_j_and_the_penalised_objective(monkeypatch, tmp_path) -> None:
+    """`uavplan plan --out`: the convergence curve is the penalised J + ρ·V and says so; the
+    title gives the flight cost J, and J + ρ·V beside it when the path is infeasible."""
+    from helpers import run_main
+
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    bad = run_main("plan", "paper-2d", "-a", "ba", "--population", "5", "--iterations", "1",
+                   "--out", tmp_path / "bad", "--json")
+    assert bad.returncode == 3
+    good = run_main("plan", "paper-2d", "--population", "30", "--iterations", "10",
+                    "--out", tmp_path / "good", "--json")
+    assert good.returncode == 0, good.stderr
+    for fig, proc in zip(figures, (bad, good), strict=True):
+        out = json.loads(proc.stdout)
+        ax_conv = fig.axes[1]
+        assert ax_conv.get_ylabel() == "best-so-far penalised objective J + ρ·V"
+        title = ax_conv.get_title()
+        assert f"J = {out['cost']['total']:.3f}" in title
+        (curve,) = ax_conv.get_lines()
+        objective = out["history"][-1]  # the best-so-far J + ρ·V the curve ends at
+        assert curve.get_ydata()[-1] == objective
+        if out["feasible"]:
+            assert title.endswith("(feasible)") and "ρ" not in title
+            assert objective == pytest.approx(out["cost"]["total"])
+        else:
+            assert f"J + ρ·V = {objective:.4g} (INFEASIBLE)" in title
+            assert objective > 10 * out["cost"]["total"]

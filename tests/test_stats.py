@@ -9,7 +9,6 @@ from scipy import stats as sps
 from uavplan.experiment import stats
 from uavplan.experiment.records import RunRecord, by_algorithm, median_run, padded_histories
 from uavplan.experiment.stats import (
-    average_ranks,
     holm,
     pairwise,
     rank_biserial,
@@ -24,37 +23,57 @@ TIED_A = [3, 1, 4, 1, 5, 9, 2, 6, 5, 3, 5]
 TIED_B = [2, 7, 1, 8, 2, 8, 1, 8, 2, 8, 4, 5, 9]
 
 
-def test_ranks_average_over_ties() -> None:
-    values = np.array([10.0, 20.0, 10.0, 30.0, 20.0, 20.0])
-    assert average_ranks(values).tolist() == [1.5, 4.0, 1.5, 6.0, 4.0, 4.0]
-    assert np.allclose(average_ranks(np.array(TIED_B, float)), sps.rankdata(TIED_B))
+def _normal_z(a: list[float], b: list[float]) -> float:
+    """The textbook z of U with tie and continuity correction."""
+    n1, n2 = len(a), len(b)
+    u = sps.mannwhitneyu(a, b, method="asymptotic").statistic
+    _, counts = np.unique(np.concatenate([a, b]), return_counts=True)
+    n = n1 + n2
+    var = n1 * n2 / 12 * (n + 1 - np.sum(counts ** 3 - counts) / (n * (n - 1)))
+    diff = u - n1 * n2 / 2
+    return float(np.sign(diff) * (abs(diff) - 0.5) / np.sqrt(var))
 
 
-def test_ranksum_without_ties_equals_scipy_ranksums() -> None:
-    ours = ranksum(A, B)
-    theirs = sps.ranksums(A, B)
-    assert ours.z == pytest.approx(theirs.statistic, rel=1e-12)
+@pytest.mark.parametrize("a, b, method", [
+    (A, B, "asymptotic"),  # both samples above 8
+    (TIED_A, TIED_B, "asymptotic"),  # ties
+    (A[:5], B[:6], "exact"),  # small, no ties
+    (A[:5], list(np.linspace(5, 9, 30)), "exact"),  # one sample small is enough
+    ([1.0, 2.0, 2.0], [3.0, 4.0], "asymptotic"),  # small but tied
+])
+def test_ranksum_is_scipys_mannwhitneyu_auto(a, b, method) -> None:
+    ours = ranksum(a, b)
+    theirs = sps.mannwhitneyu(a, b, alternative="two-sided", method="auto")
+    assert ours.method == method
+    assert ours.u == theirs.statistic
     assert ours.pvalue == pytest.approx(theirs.pvalue, rel=1e-12)
-    assert ours.pvalue == pytest.approx(ranksum(B, A).pvalue, rel=1e-12)
+    assert ranksum(b, a).pvalue == pytest.approx(ours.pvalue, rel=1e-12)
+    if method == "exact":
+        assert ours.z is None
+    else:
+        assert ours.z == pytest.approx(_normal_z(a, b), rel=1e-9)
 
 
-def test_ranksum_with_ties_equals_mannwhitneyu_asymptotic() -> None:
-    for cont in (False, True):
-        ours = ranksum(TIED_A, TIED_B, continuity=cont)
-        theirs = sps.mannwhitneyu(TIED_A, TIED_B, alternative="two-sided",
-                                  method="asymptotic", use_continuity=cont)
-        assert ours.u == pytest.approx(theirs.statistic, rel=1e-12)
-        assert ours.pvalue == pytest.approx(theirs.pvalue, rel=1e-10)
-    # the tie correction matters here: without it the p-value differs
-    assert ranksum(TIED_A, TIED_B, tie_correction=False).pvalue != pytest.approx(
-        ranksum(TIED_A, TIED_B).pvalue, rel=1e-6)
+def test_fully_separated_samples_of_five_are_significant_after_holm() -> None:
+    """The issue's case: A12 = 0 at 5 runs each. The exact p is 2 / C(10, 5) = 0.00794 (the
+    normal approximation said 0.00902); over 6 pairs Holm gives 6 × 0.00794 = 0.0476 < 0.05."""
+    low = [1.0, 2.0, 3.0, 4.0, 5.0]
+    test = ranksum(low, [6.0, 7.0, 8.0, 9.0, 10.0])
+    assert test.method == "exact" and test.pvalue == pytest.approx(2 / 252, rel=1e-12)
+    scores = {name: [v + 10 * k for v in low] for k, name in enumerate("abcd")}
+    comparisons = pairwise(scores)
+    assert len(comparisons) == 6
+    assert all(c.pvalue == pytest.approx(2 / 252) for c in comparisons)
+    assert all(c.pvalue_holm == pytest.approx(12 / 252) for c in comparisons)
+    assert all(c.a12 == 0.0 and c.verdict == f"{c.a} better" for c in comparisons)
 
 
-def test_separated_samples_are_significant_and_identical_ones_are_not() -> None:
+def test_identical_samples_are_not_significant() -> None:
     rng = np.random.default_rng(1)
     low, high = rng.normal(0, 1, 30), rng.normal(5, 1, 30)
     assert ranksum(low, high).pvalue < 1e-8
-    assert ranksum([2.0] * 5, [2.0] * 7).pvalue == 1.0
+    tied = ranksum([2.0] * 5, [2.0] * 7)
+    assert tied.pvalue == 1.0 and tied.z == 0.0 and tied.method == "asymptotic"
 
 
 def test_holm_on_a_worked_example() -> None:

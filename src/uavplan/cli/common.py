@@ -24,6 +24,9 @@ def print_summary(out: dict[str, Any]) -> None:
     click.echo(f"feasible     {'yes' if out['feasible'] else 'NO'}")
     click.echo(f"cost J       {c['total']:.4f}  (length {c['length']:.3f}, threat {c['threat']:.4f},"
                f" fuel {c['fuel']:.3f})")
+    if "objective" in out and not out["feasible"]:
+        click.echo(f"J + ρ·V      {out['objective']:.6g}  (penalised: ρ = cost.penalty times the"
+                   f" violations below)")
     click.echo(f"path length  {out['path_length']:.3f}")
     bad = {k: v for k, v in out["violations"].items() if v > FEASIBILITY_TOL}
     click.echo("violations   " + (", ".join(f"{k} {v:.4g}" for k, v in bad.items()) or "none"))

@@ -59,14 +59,15 @@ class CampaignResults:
         return feasible_table(self.groups, self.geodesic)
 
     def tests(self) -> Table:
-        """The pairwise rank-sum tests."""
+        """The pairwise Mann–Whitney U tests."""
         return comparison_table(self.comparisons)
 
     def notes(self) -> list[str]:
         """What the summary's figures mean, as sentences."""
         scn = self.campaign.scenario
-        out = ["J is the final penalised cost J + ρ·V of the optimised polyline (ρ ="
-               f" {scn.cost.penalty:g}); it equals the flight cost J of Eq. (1) for feasible runs."
+        out = ["J + ρ·V is the final penalised objective of the optimised polyline: J is the"
+               " flight cost of Eq. (1), V the summed constraint violations and ρ ="
+               f" {scn.cost.penalty:g} (cost.penalty); for a feasible run it equals J."
                " Times are the optimiser's wall time per run; the convergence time is when the"
                " best-so-far first came within 0.1% of its final value."]
         if self.geodesic is not None:
@@ -91,11 +92,18 @@ class CampaignResults:
 
     def tests_note(self) -> list[str]:
         """How the pairwise tests are computed and read."""
-        return ["Two-sided Wilcoxon rank-sum tests (normal approximation with tie correction)"
-                " on the final penalised cost J of each run, p-values adjusted over all pairs"
-                f" with Holm's method; significance at α = {stats.ALPHA:g} after adjustment.",
-                "A12 is Vargha and Delaney's P(J_A > J_B) + ½·P(J_A = J_B): below 0.5 means A"
-                " tends to reach the lower (better) cost. The rank-biserial r = 2·A12 − 1"
+        return ["Two-sided Mann–Whitney U (Wilcoxon rank-sum) tests on the final penalised"
+                " objective J + ρ·V of each run, by scipy.stats.mannwhitneyu with method 'auto':"
+                f" the exact null distribution of U when a sample has at most"
+                f" {stats.EXACT_MAX_SIZE} runs and no values tie, otherwise the normal"
+                " approximation with tie and continuity correction (the 'test' column says"
+                " which; z is shown for the approximation only). p-values are adjusted over"
+                f" all pairs with Holm's method; significance at α = {stats.ALPHA:g} after"
+                " adjustment.",
+                "U counts the pairs of runs in which A's J + ρ·V exceeds B's (ties count ½)."
+                " A12 = U / (n_A·n_B) is Vargha and Delaney's P(X_A > X_B) + ½·P(X_A = X_B) for"
+                " the final J + ρ·V: below 0.5 means A tends to reach the lower (better) value."
+                " The rank-biserial r = 2·A12 − 1"
                 " (negative: A better). Effect labels from |A12 − 0.5|: < 0.06 negligible,"
                 " < 0.14 small, < 0.21 medium, otherwise large."]
 
@@ -114,7 +122,7 @@ def summary_markdown(results: CampaignResults) -> str:
 
 
 def stats_markdown(results: CampaignResults) -> str:
-    """stats.md: pairwise Wilcoxon rank-sum tests with Holm's correction and effect sizes."""
+    """stats.md: pairwise Mann–Whitney U tests with Holm's correction and effect sizes."""
     lines = [f"# Pairwise tests on {results.campaign.scenario.name}", "",
              results.settings_line() + ".", ""]
     if results.comparisons:

@@ -1,4 +1,5 @@
-"""Statistics of a campaign: per-algorithm summaries, Wilcoxon rank-sum tests, Holm, effect sizes.
+"""Statistics of a campaign: per-algorithm summaries, Mann–Whitney U (Wilcoxon rank-sum) tests,
+Holm, effect sizes.
 
 Every function here is pure (arrays in, numbers out) so that it can be checked against scipy on
 known data. Lower scores are better throughout (the scores are costs).
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
+from scipy.stats import mannwhitneyu, norm
 
 #: Significance level of the pairwise comparisons (after Holm's correction).
 ALPHA = 0.05
@@ -19,52 +21,45 @@ ALPHA = 0.05
 A12_THRESHOLDS = ((0.06, "negligible"), (0.14, "small"), (0.21, "medium"))
 
 
-def average_ranks(values: np.ndarray) -> np.ndarray:
-    """Ranks 1..n of values, ties sharing the mean of the ranks they span."""
-    values = np.asarray(values, dtype=float)
-    order = np.argsort(values, kind="mergesort")
-    sorted_vals = values[order]
-    starts = np.flatnonzero(np.r_[True, sorted_vals[1:] != sorted_vals[:-1]])
-    ends = np.r_[starts[1:], len(values)]
-    mean_rank = (starts + ends + 1) / 2.0  # mean of ranks starts+1 .. ends
-    ranks = np.empty(len(values))
-    ranks[order] = np.repeat(mean_rank, ends - starts)
-    return ranks
+#: A sample size at or below which (in either sample, without ties) the exact null
+#: distribution of U is used: scipy.stats.mannwhitneyu's documented rule for method="auto".
+EXACT_MAX_SIZE = 8
 
 
 @dataclass(frozen=True)
 class RankSum:
-    """Wilcoxon rank-sum (Mann–Whitney) test of two samples, normal approximation."""
+    """Two-sided Mann–Whitney U (Wilcoxon rank-sum) test of two samples."""
 
-    statistic: float  # rank sum of the first sample
     u: float  # Mann–Whitney U of the first sample: #(a > b) + ½ #(a = b)
-    z: float
     pvalue: float  # two-sided
+    method: str  # "exact" (the exact null distribution of U) or "asymptotic"
+    z: float | None  # the normal approximation's z (asymptotic only; None for exact)
 
 
-def ranksum(a: Sequence[float], b: Sequence[float], tie_correction: bool = True,
-            continuity: bool = False) -> RankSum:
-    """Two-sided Wilcoxon rank-sum test; without ties it equals scipy.stats.ranksums."""
+def mannwhitney_method(a: np.ndarray, b: np.ndarray) -> str:
+    """scipy's method="auto" choice, made explicit so the report can say which test ran:
+    exact when either sample has at most EXACT_MAX_SIZE values and there are no ties."""
+    both = np.concatenate([a, b])
+    ties = len(np.unique(both)) < len(both)
+    small = min(len(a), len(b)) <= EXACT_MAX_SIZE
+    return "exact" if small and not ties else "asymptotic"
+
+
+def ranksum(a: Sequence[float], b: Sequence[float]) -> RankSum:
+    """Two-sided Mann–Whitney U test by scipy.stats.mannwhitneyu with method="auto": exact for
+    small samples without ties, else the normal approximation with tie and continuity
+    correction (whose z is reported with the sign of U − n₁n₂/2)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    n1, n2 = len(a), len(b)
-    if n1 == 0 or n2 == 0:
+    if len(a) == 0 or len(b) == 0:
         raise ValueError("ranksum needs two non-empty samples")
-    ranks = average_ranks(np.concatenate([a, b]))
-    w = float(ranks[:n1].sum())
-    u = w - n1 * (n1 + 1) / 2.0
-    n = n1 + n2
-    var = n1 * n2 * (n + 1) / 12.0
-    if tie_correction:
-        _, counts = np.unique(ranks, return_counts=True)
-        var -= n1 * n2 * float(np.sum(counts ** 3 - counts)) / (12.0 * n * (n - 1)) if n > 1 else 0
-    diff = u - n1 * n2 / 2.0
-    if continuity:
-        diff = math.copysign(max(abs(diff) - 0.5, 0.0), diff)
-    if var <= 0:  # every value tied: no evidence either way
-        return RankSum(w, u, 0.0, 1.0)
-    z = diff / math.sqrt(var)
-    return RankSum(w, u, z, math.erfc(abs(z) / math.sqrt(2.0)))
+    method = mannwhitney_method(a, b)
+    res = mannwhitneyu(a, b, alternative="two-sided", method=method)
+    u, p = float(res.statistic), float(res.pvalue)
+    z = None
+    if method == "asymptotic":
+        z = math.copysign(float(norm.isf(p / 2.0)), u - len(a) * len(b) / 2.0) if p < 1 else 0.0
+    return RankSum(u, p, method, z)
 
 
 def holm(pvalues: Sequence[float]) -> np.ndarray:
@@ -112,7 +107,9 @@ class Comparison:
     b: str
     median_a: float
     median_b: float
-    z: float
+    u: float  # Mann–Whitney U of a
+    method: str  # "exact" or "asymptotic"
+    z: float | None  # asymptotic only
     pvalue: float
     pvalue_holm: float
     a12: float
@@ -132,13 +129,13 @@ class Comparison:
 
 
 def pairwise(scores: dict[str, Sequence[float]]) -> list[Comparison]:
-    """Rank-sum tests of every pair of algorithms, Holm-corrected over all pairs."""
+    """Mann–Whitney U tests of every pair of algorithms, Holm-corrected over all pairs."""
     pairs = [(a, b) for a, b in combinations(scores, 2)
              if len(scores[a]) > 0 and len(scores[b]) > 0]
     tests = [ranksum(scores[a], scores[b]) for a, b in pairs]
     adjusted = holm([t.pvalue for t in tests])
-    return [Comparison(a, b, float(np.median(scores[a])), float(np.median(scores[b])), t.z,
-                       t.pvalue, float(p), vargha_delaney_a12(scores[a], scores[b]),
+    return [Comparison(a, b, float(np.median(scores[a])), float(np.median(scores[b])), t.u,
+                       t.method, t.z, t.pvalue, float(p), vargha_delaney_a12(scores[a], scores[b]),
                        rank_biserial(scores[a], scores[b]))
             for (a, b), t, p in zip(pairs, tests, adjusted, strict=True)]
 

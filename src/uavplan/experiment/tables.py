@@ -53,16 +53,17 @@ def _summary_cells(s: Summary, digits: int | None) -> list[str]:
 
 
 def summary_csv(rows: Sequence[Summary]) -> str:
-    """summary.csv text, one row per algorithm, full precision."""
+    """summary.csv text, one row per algorithm, full precision (the *_J columns hold the
+    final J + ρ·V, as the summary table does)."""
     lines = [",".join(SUMMARY_COLUMNS)] + [",".join(_summary_cells(s, None)) for s in rows]
     return "\n".join(lines) + "\n"
 
 
 def summary_table(rows: Sequence[Summary], digits: int = 2) -> Table:
-    """The summary in the layout of the paper's Tables 2–3."""
-    head = ("algorithm", "runs", "feasible", "success", "mean J", "std J", "median J", "best J",
-            "worst J", "median length", "length / geodesic", "median time (s)",
-            "median conv. time (s)")
+    """The summary in the layout of the paper's Tables 2–3, over the final J + ρ·V."""
+    head = ("algorithm", "runs", "feasible", "success", "mean J + ρ·V", "std J + ρ·V",
+            "median J + ρ·V", "best J + ρ·V", "worst J + ρ·V", "median length",
+            "length / geodesic", "median time (s)", "median conv. time (s)")
     body = []
     for s in rows:
         cells = _summary_cells(s, digits)
@@ -72,12 +73,13 @@ def summary_table(rows: Sequence[Summary], digits: int = 2) -> Table:
 
 
 def comparison_table(comparisons: Sequence[Comparison], digits: int = 2) -> Table:
-    """Pairwise tests, one row per pair."""
-    head = ("A", "B", "median J A", "median J B", "z", "p", "p (Holm)", "A12", "rank-biserial r",
-            "effect", f"verdict (α = {ALPHA:g})")
-    body = tuple((c.a, c.b, f"{c.median_a:.{digits}f}", f"{c.median_b:.{digits}f}", f"{c.z:.3f}",
-                  f"{c.pvalue:.3g}", f"{c.pvalue_holm:.3g}", f"{c.a12:.3f}",
-                  f"{c.rank_biserial:.3f}", c.magnitude, c.verdict) for c in comparisons)
+    """Pairwise tests, one row per pair (z only where the normal approximation was used)."""
+    head = ("A", "B", "median J + ρ·V A", "median J + ρ·V B", "U", "test", "z", "p",
+            "p (Holm)", "A12", "rank-biserial r", "effect", f"verdict (α = {ALPHA:g})")
+    body = tuple((c.a, c.b, f"{c.median_a:.{digits}f}", f"{c.median_b:.{digits}f}", f"{c.u:g}",
+                  c.method, "–" if c.z is None else f"{c.z:.3f}", f"{c.pvalue:.3g}",
+                  f"{c.pvalue_holm:.3g}", f"{c.a12:.3f}", f"{c.rank_biserial:.3f}", c.magnitude,
+                  c.verdict) for c in comparisons)
     return Table(head, body)
 
 

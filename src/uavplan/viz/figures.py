@@ -204,7 +204,8 @@ def vertical_scale(true_ratio: float) -> tuple[float, str]:
 
 def convergence_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
                        height: int = 420) -> go.Figure:
-    """Best-so-far J per iteration: a line per curve with an optional interquartile band."""
+    """Best-so-far J + ρ·V per iteration: a line per curve with an optional interquartile
+    band."""
     fig = go.Figure()
     lows = []
     for (label, curve), color in zip(curves.items(), _cycle(ALGO_COLORS, len(curves)),
@@ -230,7 +231,8 @@ def convergence_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
 
 
 def boxplot_figure(scores: list[tuple[str, Any, Any, float]], label: str) -> go.Figure:
-    """Final cost per algorithm from (algorithm, seed, feasible, J) rows, every run a point."""
+    """Final J + ρ·V per algorithm from (algorithm, seed, feasible, J + ρ·V) rows, every run
+    a point."""
     fig = go.Figure()
     algos = list(dict.fromkeys(a for a, *_ in scores))
     for algo, color in zip(algos, _cycle(ALGO_COLORS, len(algos)), strict=True):
@@ -239,8 +241,8 @@ def boxplot_figure(scores: list[tuple[str, Any, Any, float]], label: str) -> go.
             y=[r[3] for r in rows], name=algo, boxpoints="all", jitter=0.4, pointpos=0,
             marker={"color": color, "size": 5}, line={"color": color},
             customdata=[[str(r[1]), str(r[2])] for r in rows],
-            hovertemplate="seed %{customdata[0]}<br>feasible %{customdata[1]}<br>J %{y:.4f}"
-                          "<extra></extra>"))
+            hovertemplate="seed %{customdata[0]}<br>feasible %{customdata[1]}<br>J + ρ·V"
+                          " %{y:.4f}<extra></extra>"))
     log = wants_log([r[3] for r in scores])
     fig.update_layout(title={"text": f"{label} per algorithm"}, template="plotly_white",
                       height=440, showlegend=False, yaxis_title=label,

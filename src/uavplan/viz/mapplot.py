@@ -71,6 +71,16 @@ def draw_profile(ax: Axes, plan: Plan) -> None:
     ax.grid(alpha=0.3)
 
 
+def cost_caption(plan: Plan) -> str:
+    """The polyline's flight cost J of Eq. (1), and beside it the penalised objective J + ρ·V
+    its convergence curve ends at when the two differ (an infeasible path)."""
+    ev = plan.evaluation
+    j, objective = float(ev.total[0]), float(ev.objective[0])
+    if ev.feasible[0]:
+        return f"J = {j:.3f} (feasible)"
+    return f"J = {j:.3f}, J + ρ·V = {objective:.4g} (INFEASIBLE)"
+
+
 def plan_figure(plan: Plan) -> bytes:
     """PNG bytes: the map with the raw and smoothed paths beside the convergence curve."""
     three_d = plan.scenario.dim == 3
@@ -94,10 +104,10 @@ def plan_figure(plan: Plan) -> bytes:
     history = np.asarray(plan.history)
     ax_conv.plot(np.arange(len(history)), history, "-o", ms=3, color="tab:blue")
     ax_conv.set_xlabel("iteration")
-    ax_conv.set_ylabel("best penalised cost J")
+    ax_conv.set_ylabel("best-so-far penalised objective J + ρ·V")
     if wants_log(history):
         ax_conv.set_yscale("log")
     ax_conv.grid(alpha=0.3)
-    ax_conv.set_title(f"convergence (final J = {plan.evaluation.total[0]:.3f})")
+    ax_conv.set_title(f"convergence: {cost_caption(plan)}")
     fig.tight_layout()
     return png_bytes(fig)

@@ -33,7 +33,8 @@ def _reference_line(ax: Axes, results: CampaignResults) -> bool:
 
 
 def convergence_png(results: CampaignResults) -> bytes:
-    """Median best-so-far J per iteration with the interquartile band, one line per algorithm."""
+    """Median best-so-far J + ρ·V per iteration with the interquartile band, one line per
+    algorithm."""
     fig = Figure(figsize=(7.5, 4.8))
     ax = fig.subplots()
     colors = algorithm_colors(results.campaign.algorithms)
