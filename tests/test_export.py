@@ -55,9 +55,14 @@ def _is_num(v: object) -> bool:
 
 
 def _check_plan_schema(doc: dict) -> None:
-    """Every key and type of QGC's documented Plan file format (SimpleItems only)."""
+    """Every key and type of QGC's documented Plan file format (SimpleItems only), plus our
+    "uavplan" note (feasibility and the altitude frame in words), which QGC does not read."""
     assert set(doc) == {"fileType", "geoFence", "groundStation", "mission", "rallyPoints",
-                        "version"}
+                        "version", "uavplan"}
+    about = doc["uavplan"]
+    assert set(about) == {"feasible", "status", "altitudes", "home_amsl_m", "altitude_mode"}
+    assert about["altitude_mode"] == {1: "relative", 2: "amsl"}[
+        doc["mission"]["globalPlanAltitudeMode"]]
     assert doc["fileType"] == "Plan" and doc["version"] == 1
     assert doc["groundStation"] == "QGroundControl"
     fence, rally, m = doc["geoFence"], doc["rallyPoints"], doc["mission"]

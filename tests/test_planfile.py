@@ -97,5 +97,5 @@ def test_unreadable_plan_files(tmp_path: Path) -> None:
         read_plan_json(tmp_path / "list.json")
     with pytest.raises(UserError, match="cannot read plan"):
         read_plan_json(tmp_path / "missing.json")
-    with pytest.raises(UserError, match="not a regular file"):
+    with pytest.raises(UserError, match="is a folder, not a plan"):
         read_plan_json(tmp_path)

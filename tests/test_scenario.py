@@ -107,7 +107,7 @@ def test_cli_scenarios_lists_builtins():
     (BASE_3D.replace("min_clearance = 5", "max_climb_deg = 0"), "constraints.max_climb_deg",
      "must be > 0"),
     (BASE_3D.replace('kind = "peaks"', 'kind = "peak"'), "terrain.kind", "did you mean 'peaks'"),
-    (BASE_3D.replace("spread = 10", "spread = -1"), "terrain.peak[0].spread", "> 0"),
+    (BASE_3D.replace("spread = 10", "spread = -1"), "terrain.peak[0].spread", ">= 0.01"),
     (BASE_3D + "[constraints.extra]\n", "constraints", "unknown key"),
     ("origin = [95, 0]\n" + BASE_2D, "origin", "must be a WGS84 latitude in (-90, 90)"),
     ("origin = [36.6]\n" + BASE_2D, "origin", "must have 2 numbers"),

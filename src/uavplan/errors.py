@@ -15,3 +15,10 @@ class ScenarioError(UserError):
         self.key = key
         self.reason = reason
         super().__init__(f"{self.file}: {key}: {reason}" if key else f"{self.file}: {reason}")
+
+
+def shorten(text: object, width: int = 120) -> str:
+    """A name or value cut to about width characters for a one-line message (start and end
+    kept)."""
+    text = str(text)
+    return text if len(text) <= width else f"{text[:width - 40]}...{text[-30:]}"

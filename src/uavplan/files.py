@@ -1,48 +1,110 @@
-"""Files in and out: path CSV files (header x,y or x,y,z; one waypoint per row) and atomic writes."""
+"""Files in and out: capped reads of regular files only, path CSV files (header x,y or x,y,z;
+one waypoint per row), folders and atomic writes that fail in one line."""
 
 from __future__ import annotations
 
 import csv
-import math
+import io
 import os
 import secrets
+import stat
 from pathlib import Path
 
 import numpy as np
 
 from .errors import UserError
+from .limits import MAX_COORDINATE, MAX_CSV_BYTES, MAX_PATH_POINTS
 from .model.scenario import Scenario
 
 
-def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
-    """A path (P, dim) from a CSV whose first row is the scenario's start and last its goal."""
+def describe_os_error(exc: OSError) -> str:
+    """An OSError's reason in words (its strerror, else its text)."""
+    return exc.strerror or str(exc)
+
+
+def read_regular_file(path: str | Path, what: str, limit: int) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; UserError otherwise.
+
+    A directory, FIFO, device or socket is refused before anything is read (the file is opened
+    without blocking and checked with fstat), so /dev/zero or a pipe can neither hang the
+    command nor fill its memory, and at most ``limit`` + 1 bytes are ever read.
+    """
     path = Path(path)
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"{path}: cannot read path file: {exc}") from None
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except IsADirectoryError:
+        raise UserError(f"{path}: is a folder, not a {what}") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read {what}: {describe_os_error(exc)}") from None
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise UserError(f"{path}: is a folder, not a {what}")
+        if not stat.S_ISREG(info.st_mode):
+            raise UserError(f"{path}: not a regular file (a {what} must be a file, not a"
+                            f" pipe, device or socket)")
+        if info.st_size > limit:
+            raise UserError(f"{path}: {what} of {info.st_size} bytes is over the limit of"
+                            f" {limit} bytes")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read {what}: {describe_os_error(exc)}") from None
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise UserError(f"{path}: {what} is over the limit of {limit} bytes")
+    return data
+
+
+def read_text_file(path: str | Path, what: str, limit: int, encoding: str = "utf-8") -> str:
+    """read_regular_file decoded (UTF-8; a byte-order mark is dropped with "utf-8-sig")."""
+    try:
+        return read_regular_file(path, what, limit).decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{path}: {what} is not UTF-8 text ({exc.reason} at byte"
+                        f" {exc.start})") from None
+
+
+def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
+    """A path (P, dim) from a CSV whose first row is the scenario's start and last its goal
+    (UTF-8, a byte-order mark allowed; at most MAX_PATH_POINTS rows of coordinates within
+    ±MAX_COORDINATE)."""
+    path = Path(path)
+    text = read_text_file(path, "path file", MAX_CSV_BYTES, encoding="utf-8-sig")
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text, newline=""))
+                if r and any(c.strip() for c in r)]
+    except csv.Error as exc:
+        raise UserError(f"{path}: malformed CSV: {exc}") from None
     expected = ["x", "y", "z"][: scenario.dim]
     if not rows:
         raise UserError(f"{path}: empty file (expected a header {','.join(expected)})")
     header = [c.strip().lower() for c in rows[0]]
     if header != expected:
+        shown = ",".join(header)
         raise UserError(f"{path}: header: expected '{','.join(expected)}' for the"
-                        f" {scenario.dim}D scenario {scenario.name}, got '{','.join(header)}'")
-    points = []
+                        f" {scenario.dim}D scenario {scenario.name}, got"
+                        f" '{shown[:80]}{'...' if len(shown) > 80 else ''}'")
+    if len(rows) - 1 > MAX_PATH_POINTS:
+        raise UserError(f"{path}: {len(rows) - 1} rows is over the limit of {MAX_PATH_POINTS}"
+                        f" path points")
+    points = np.empty((len(rows) - 1, scenario.dim))
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != scenario.dim:
             raise UserError(f"{path}: row {line}: expected {scenario.dim} values, got {len(row)}")
         try:
-            values = [float(c) for c in row]
+            points[line - 2] = [float(c) for c in row]
         except ValueError:
-            raise UserError(f"{path}: row {line}: not a number: {','.join(row)}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise UserError(f"{path}: row {line}: values must be finite")
-        points.append(values)
+            raise UserError(f"{path}: row {line}: not a number: {','.join(row)[:80]}") from None
+    bad = ~(np.abs(points) <= MAX_COORDINATE).all(axis=1)  # also catches NaN
+    if bad.any():
+        line = int(np.argmax(bad)) + 2
+        raise UserError(f"{path}: row {line}: values must be finite and within"
+                        f" ±{MAX_COORDINATE:g} m")
     if len(points) < 2:
         raise UserError(f"{path}: needs at least 2 rows (start and goal), got {len(points)}")
-    pts = np.array(points)
+    pts = points
     scale = max(1.0, float(np.max(np.abs(pts))))
     for name, row, want in (("first row", pts[0], scenario.start), ("last row", pts[-1],
                                                                      scenario.goal)):
@@ -61,21 +123,45 @@ def path_csv_text(points: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
+def ensure_dir(path: str | Path, flag: str = "--out") -> Path:
+    """The folder ``path``, created with its parents if missing; UserError naming the flag when
+    it cannot be (a file in the way, no permission, a name too long, a full disk)."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise UserError(f"{flag} {path}: exists and is not a folder") from None
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename and str(exc.filename) != str(path) else ""
+        raise UserError(f"{flag} {path}: cannot create the folder{where}:"
+                        f" {describe_os_error(exc)}") from None
+    if not path.is_dir():
+        raise UserError(f"{flag} {path}: exists and is not a folder")
+    return path
+
+
 def write_atomic(path: str | Path, data: str | bytes) -> None:
-    """Write a file so that readers see the old or the new content, never a partial one.
+    """Write a file so that readers see the old or the new content, never a partial one;
+    UserError naming the file when it cannot be written (the old content then stays).
 
     The temporary file is created with mode 0o666, so the process umask gives it the usual
     permissions (the umask is never changed).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     payload = data if isinstance(data, bytes) else data.encode("utf-8")
-    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    ensure_dir(path.parent, "folder")
+    tmp = path.parent / f".{path.name[:100]}.{secrets.token_hex(6)}.tmp"
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write: {describe_os_error(exc)}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise UserError(f"{path}: cannot write: {describe_os_error(exc)}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

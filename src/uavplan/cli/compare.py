@@ -12,7 +12,12 @@ from typing import IO, Any
 import click
 
 from ..errors import UserError
-from .options import budget_options
+from ..limits import MAX_RUNS, MAX_WORKERS
+from .options import SEED, budget_options, check_batch, flag_name, given
+
+#: The options that set up runs, which --report-only does not make.
+RUN_OPTIONS = ("algorithms", "runs", "seed", "population", "iterations", "waypoints", "workers",
+               "dask_address", "force")
 
 
 class ProgressBar:
@@ -66,11 +71,11 @@ def _duration(seconds: float) -> str:
 @click.option("--algorithms", default=None,
               help="Comma-separated labels to compare, ALGO or ALGO:VARIANT (default"
                    " ba,deba,cpfiba; see `uavplan algorithms`).")
-@click.option("--runs", type=click.IntRange(min=1), default=30, show_default=True,
+@click.option("--runs", type=click.IntRange(1, MAX_RUNS), default=30, show_default=True,
               help="Runs per algorithm; run r uses seed SEED + r.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of run 0.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of run 0.")
 @budget_options
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--workers", type=click.IntRange(1, MAX_WORKERS), default=1, show_default=True,
               help="Local worker processes (with --dask: LocalCluster workers, default 2).")
 @click.option("--dask", "dask_address", is_flag=False, flag_value="", default=None,
               metavar="[ADDRESS]",
@@ -92,10 +97,15 @@ def compare_cmd(scenario: str | None, **opt: Any) -> None:
 
     out = Path(opt["out_dir"])
     if opt["report_only"]:
+        ctx = click.get_current_context()
+        for name in RUN_OPTIONS:
+            if given(ctx, name):
+                raise UserError(f"{flag_name(ctx, name)}: does not apply with --report-only (the"
+                                f" outputs are made from the runs already stored)")
         campaign, records = load_campaign(out)
         if scenario is not None:
-            given = load_scenario_text(scenario)
-            if given != campaign.scenario_text:
+            stored_text = load_scenario_text(scenario)
+            if stored_text != campaign.scenario_text:
                 raise UserError(f"{scenario}: differs from the scenario stored in"
                                 f" {out}/{STORE_NAME} (omit SCENARIO with --report-only)")
     else:
@@ -106,6 +116,7 @@ def compare_cmd(scenario: str | None, **opt: Any) -> None:
                       else DEFAULT_ALGORITHMS)
         campaign = make_campaign(scenario, algorithms, opt["runs"], opt["seed"],
                                  opt["population"], opt["iterations"], opt["waypoints"])
+        check_batch(campaign.population, campaign.waypoints)
         bar = ProgressBar(sys.stderr, campaign.algorithms) if (
             not opt["quiet"] and sys.stderr.isatty()) else None
         try:
@@ -134,6 +145,8 @@ def compare_cmd(scenario: str | None, **opt: Any) -> None:
 
 def load_scenario_text(scenario: str) -> str:
     """The text of a scenario file or built-in, after checking that it is a valid scenario."""
-    from ..model.scenario_file import load_scenario
+    from ..model.scenario_file import parse_scenario_text, scenario_text
 
-    return Path(load_scenario(scenario).source).read_text(encoding="utf-8")
+    text, path = scenario_text(scenario)
+    parse_scenario_text(text, path)
+    return text

@@ -1,14 +1,28 @@
-"""Command-line options shared by several commands, and the algorithm-label parameter type
-whose choices come from the registry at parse time (so a newly registered optimizer runs)."""
+"""Command-line options shared by several commands, the algorithm-label parameter type whose
+choices come from the registry at parse time (so a newly registered optimizer runs), and the
+checks of option combinations (every limit from uavplan.limits)."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import click
 
 from ..errors import UserError
+from ..limits import (
+    HOME_ALTITUDE_RANGE,
+    MAX_BATCH_POINTS,
+    MAX_FLIGHT_ALTITUDE,
+    MAX_ITERATIONS,
+    MAX_POPULATION,
+    MAX_SEED,
+    MAX_WAYPOINTS,
+)
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, labels, parse_label
+
+#: --seed: a non-negative 64-bit integer (what SQLite stores and NumPy's generators take).
+SEED = click.IntRange(0, MAX_SEED)
 
 
 class AlgorithmLabel(click.ParamType):
@@ -30,21 +44,59 @@ class AlgorithmLabel(click.ParamType):
             self.fail(str(exc), param, ctx)
 
 
+class FiniteFloat(click.ParamType):
+    """A finite number in [lo, hi] (lo open on request): NaN and infinities name the flag."""
+
+    name = "number"
+
+    def __init__(self, lo: float, hi: float, lo_open: bool = False) -> None:
+        """The accepted range."""
+        self.lo, self.hi, self.lo_open = lo, hi, lo_open
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None
+                ) -> float:
+        """The value as a float, or a usage error saying the range."""
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        above = number > self.lo if self.lo_open else number >= self.lo
+        if not (math.isfinite(number) and above and number <= self.hi):
+            bracket = "(" if self.lo_open else "["
+            self.fail(f"{value!r} is not a finite number in {bracket}{self.lo:g}, {self.hi:g}]",
+                      param, ctx)
+        return number
+
+
 def budget_options(func: Any) -> Any:
     """--population, --iterations and --waypoints, shared by `plan` and `compare`."""
-    func = click.option("--waypoints", type=click.IntRange(min=1), default=None,
+    func = click.option("--waypoints", type=click.IntRange(1, MAX_WAYPOINTS), default=None,
                         help="Interior waypoints D (default: the scenario's).")(func)
-    func = click.option("--iterations", type=click.IntRange(min=1), default=DEFAULT_ITERATIONS,
-                        show_default=True, help="Iterations NC (the paper's 30).")(func)
-    return click.option("--population", type=click.IntRange(min=2), default=DEFAULT_POPULATION,
-                        show_default=True, help="Population N (the paper's 90).")(func)
+    func = click.option("--iterations", type=click.IntRange(1, MAX_ITERATIONS),
+                        default=DEFAULT_ITERATIONS, show_default=True,
+                        help="Iterations NC (the paper's 30).")(func)
+    return click.option("--population", type=click.IntRange(2, MAX_POPULATION),
+                        default=DEFAULT_POPULATION, show_default=True,
+                        help="Population N (the paper's 90).")(func)
+
+
+#: The export options: all but --origin and --altitude-mode take numbers or are flags.
+EXPORT_FLAGS = ("origin", "altitude_mode", "tolerance", "altitude", "home_altitude",
+                "allow_infeasible")
 
 
 def export_options(func: Any) -> Any:
     """The options shared by `plan --export` and `export`."""
-    func = click.option("--altitude", type=float, default=None,
+    func = click.option("--allow-infeasible", is_flag=True,
+                        help="Write mission files even for a path that fails its constraints"
+                             " (named *-INFEASIBLE, with a warning).")(func)
+    func = click.option("--home-altitude", type=FiniteFloat(*HOME_ALTITUDE_RANGE), default=None,
+                        help="2D scenarios: AMSL height of the take-off point (m); needed for"
+                             " AMSL altitudes (--altitude-mode amsl, geojson, kml).")(func)
+    func = click.option("--altitude", type=FiniteFloat(0.0, MAX_FLIGHT_ALTITUDE, lo_open=True),
+                        default=None,
                         help="2D scenarios: flight altitude above home (m; default 50).")(func)
-    func = click.option("--tolerance", type=click.FloatRange(min=0), default=None,
+    func = click.option("--tolerance", type=FiniteFloat(0.0, 1e9), default=None,
                         help="Cross-track tolerance of the thinned mission (m; default 0.5%"
                              " of the start-goal distance).")(func)
     func = click.option("--altitude-mode", type=click.Choice(["relative", "amsl"]),
@@ -52,3 +104,42 @@ def export_options(func: Any) -> Any:
                                            " level (default: amsl in 3D, relative in 2D).")(func)
     return click.option("--origin", default=None, metavar="LAT,LON",
                         help="WGS84 origin of the local frame (when the scenario has none).")(func)
+
+
+def given(ctx: click.Context, name: str) -> bool:
+    """True when the option was typed on the command line (not its default)."""
+    return ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE
+
+
+def flag_name(ctx: click.Context, name: str) -> str:
+    """The command-line spelling of a parameter of the running command."""
+    return next(p.opts[0] for p in ctx.command.params if p.name == name)
+
+
+def check_method(algorithm: str, variant: str | None, population: int) -> str:
+    """The canonical label of --algorithm with --variant, checked (with the population) against
+    the registry before any work; UserError naming the flag."""
+    label = algorithm
+    if variant is not None:
+        name, colon, named = algorithm.partition(":")
+        if colon:
+            raise UserError(f"--variant: --algorithm {algorithm} already names the variant"
+                            f" {named!r}; give one or the other")
+        try:
+            label = parse_label(f"{name}:{variant}").label
+        except UserError as exc:
+            raise UserError(f"--variant: {exc}") from None
+    method = parse_label(label)
+    try:
+        method.algorithm.make(population, method.variant.name)
+    except UserError as exc:
+        raise UserError(f"--population: {exc}") from None
+    return label
+
+
+def check_batch(population: int, waypoints: int) -> None:
+    """N · (D + 2) within MAX_BATCH_POINTS: one population's paths must fit in memory."""
+    if population * (waypoints + 2) > MAX_BATCH_POINTS:
+        raise UserError(f"--population: N = {population} paths of D + 2 = {waypoints + 2} points"
+                        f" is over the limit of {MAX_BATCH_POINTS} points per population"
+                        f" (lower --population or --waypoints)")

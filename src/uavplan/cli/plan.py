@@ -12,35 +12,80 @@ from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
 from .common import EXIT_INFEASIBLE, echo_json, print_summary
-from .options import AlgorithmLabel, budget_options, export_options
+from .options import (
+    EXPORT_FLAGS,
+    SEED,
+    AlgorithmLabel,
+    budget_options,
+    check_batch,
+    check_method,
+    export_options,
+    flag_name,
+    given,
+)
 
 
-def export_settings(scn: Scenario, formats: str, origin: str | None, altitude_mode: str | None,
-                    tolerance: float | None, altitude: float | None) -> Any:
-    """The ExportOptions of the command line, checked before any work (needs an origin)."""
+def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
+    """The ExportOptions of the command line, resolved for the scenario and checked before any
+    work (an origin; 2D-only options in 3D; AMSL altitudes of a 2D plan need --home-altitude)."""
     from ..export import ExportOptions
-    from ..export.mission import mission_origin
+    from ..export.mission import check_export
     from ..model.wgs84 import parse_origin
 
-    options = ExportOptions(formats=formats, origin=parse_origin(origin) if origin else None,
-                            altitude_mode=altitude_mode, tolerance=tolerance,
-                            **({} if altitude is None else {"altitude": altitude}))
-    mission_origin(scn, options)
-    return options
+    options = ExportOptions(formats=formats,
+                            origin=parse_origin(opt["origin"]) if opt["origin"] else None,
+                            altitude_mode=opt["altitude_mode"], tolerance=opt["tolerance"],
+                            altitude=opt["altitude"], home_altitude=opt["home_altitude"],
+                            allow_infeasible=opt["allow_infeasible"])
+    return check_export(scn, options)
 
 
-def export_message(written: dict[str, Path], path: Any, options: Any) -> str:
-    """The one-line summary of what an export wrote."""
-    return (f"exported     {len(path.points)} waypoints ({path.source} path, cross-track"
-            f" tolerance {path.tolerance:.3g} m, {options.altitude_mode} altitudes):"
-            f" {', '.join(str(p) for p in written.values())}")
+def export_message(export: Any) -> str:
+    """The one-line summary of what an export wrote, with each file's altitude frame."""
+    p = export.path
+    home = (f"home {export.home:.2f} m AMSL" if export.home_known
+            else "home's AMSL height not given")
+    files = ", ".join(f"{path} ({export.options.frame(fmt)})" for fmt, path in export.files.items())
+    status = "" if p.feasible else "INFEASIBLE "
+    return (f"exported     {len(p.points)} waypoints ({status}{p.source} path, cross-track"
+            f" tolerance {p.tolerance:.3g} m, {home}): {files}")
+
+
+def export_warning(export: Any) -> str:
+    """The loud one-line warning of an export of a path that fails its constraints."""
+    from ..export.mission import violation_text
+
+    p = export.path
+    return (f"uavplan: WARNING: the exported {p.source} path is INFEASIBLE"
+            f" ({violation_text(p.violations)}): {', '.join(map(str, export.files.values()))}"
+            f" must not be flown as planned")
+
+
+def export_summary(export: Any) -> dict[str, Any]:
+    """The JSON of an export: files, feasibility, altitude frames, home."""
+    return {"files": {fmt: str(p) for fmt, p in export.files.items()},
+            "feasible": export.path.feasible, "source": export.path.source,
+            "altitudes": {fmt: export.options.frame(fmt) for fmt in export.files},
+            "home_amsl_m": export.home if export.home_known else None,
+            "removed": [str(p) for p in export.removed]}
+
+
+def export_or_refuse(result: Any, out_dir: Path, options: Any) -> tuple[Any, str | None]:
+    """Export a plan's missions: (the Export, None), or (None, why no file was written) when
+    the path fails its constraints and --allow-infeasible was not given."""
+    from ..export.mission import InfeasibleMissionError, export_plan
+
+    try:
+        return export_plan(result, out_dir, options), None
+    except InfeasibleMissionError as exc:
+        return None, str(exc)
 
 
 def write_plan_outputs(result: Any, out_dir: Path) -> None:
     """plan.json, path.csv, smoothed.csv and plan.png of one plan."""
-    from ..files import path_csv_text, write_atomic
+    from ..files import ensure_dir, path_csv_text, write_atomic
 
-    out_dir.mkdir(parents=True, exist_ok=True)
+    ensure_dir(out_dir)
     write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")
     write_atomic(out_dir / "path.csv", path_csv_text(result.path))
     write_atomic(out_dir / "smoothed.csv", path_csv_text(result.smoothed.points))
@@ -67,7 +112,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
 @click.argument("scenario")
 @click.option("--algorithm", "-a", type=AlgorithmLabel(), default="cpfiba", show_default=True,
               help="A registered label, ALGO or ALGO:VARIANT (see `uavplan algorithms`).")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=SEED, default=0, show_default=True)
 @budget_options
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Write plan.json, path.csv, smoothed.csv and plan.png here.")
@@ -76,48 +121,60 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
 @click.option("--variant", default=None,
               help="The algorithm's variant (CPFIBA: improved, the default, or paper as printed).")
 @click.option("--export", "export_formats", default=None, metavar="FORMATS",
-              help="Also write mission files into --out: any of plan,waypoints,geojson,kml.")
+              help="Also write mission files into --out: any of plan,waypoints,geojson,kml"
+                   " (none for an infeasible path unless --allow-infeasible).")
 @click.option("--report", "with_report", is_flag=True,
               help="Also write the interactive DIR/report.html (needs --out).")
 @export_options
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
+    from ..model.reachability import check_reachable
     from ..planning.planner import plan
 
+    ctx = click.get_current_context()
     out_dir = Path(opt["out_dir"]) if opt["out_dir"] else None
-    for flag, wanted in (("--export", opt["export_formats"]), ("--report", opt["with_report"])):
+    exporting = opt["export_formats"] is not None
+    for flag, wanted in (("--export", exporting), ("--report", opt["with_report"])):
         if wanted and out_dir is None:
             raise UserError(f"{flag}: needs --out DIR (the files are written there)")
+    if not exporting:
+        for name in EXPORT_FLAGS:
+            if given(ctx, name):
+                raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
+                                f" files are written)")
+    algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
     scn = load_scenario(scenario)
-    options = None
-    if opt["export_formats"] is not None:
-        options = export_settings(scn, opt["export_formats"], opt["origin"],
-                                  opt["altitude_mode"], opt["tolerance"], opt["altitude"])
-    algorithm = opt["algorithm"]
-    if opt["variant"] is not None:
-        algorithm = f"{algorithm.partition(':')[0]}:{opt['variant']}"
+    check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
+    options = export_settings(scn, opt, opt["export_formats"]) if exporting else None
+    check_reachable(scn)
     result = plan(scn, algorithm=algorithm, seed=opt["seed"], population=opt["population"],
                   iterations=opt["iterations"], waypoints=opt["waypoints"],
                   smooth=not opt["no_smooth"])
     out = result.to_dict()
-    lines = []
+    lines, refused, warning = [], None, None
     if out_dir is not None:
         write_plan_outputs(result, out_dir)
         lines.append(f"written      {out_dir}/plan.json, path.csv, smoothed.csv, plan.png")
     if opt["with_report"]:
         lines.append(f"report       {write_plan_report(result, out_dir)}")
     if options is not None:
-        from ..export.mission import export_plan
-
-        written, path = export_plan(result, out_dir, options)
-        out["exported"] = {fmt: str(p) for fmt, p in written.items()}
-        lines.append(export_message(written, path, options.for_dimension(scn.dim)))
+        export, refused = export_or_refuse(result, out_dir, options)
+        out["exported"] = {} if export is None else {f: str(p) for f, p in export.files.items()}
+        out["export"] = {"refused": refused} if export is None else export_summary(export)
+        if export is not None:
+            lines.append(export_message(export))
+            warning = None if export.path.feasible else export_warning(export)
     if opt["as_json"]:
         echo_json(out)
     else:
         print_summary(out)
         for line in lines:
             click.echo(line)
+    if warning:
+        click.echo(warning, err=True)
+    if refused:
+        click.echo(f"uavplan: {refused}", err=True)
+        raise SystemExit(EXIT_INFEASIBLE)
     if not result.feasible:
         if not opt["as_json"]:
             click.echo("no feasible path found: the best path is reported with its violations",
@@ -132,15 +189,18 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for the files (default: the plan's folder).")
 @export_options
-def export_cmd(plan_file: str, formats: str, out_dir: str | None, origin: str | None,
-               altitude_mode: str | None, tolerance: float | None, altitude: float | None) -> None:
-    """Export an earlier plan (plan.json) as QGroundControl / MAVLink / GeoJSON / KML files."""
-    from ..export.mission import export_plan
+def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) -> None:
+    """Export an earlier plan (plan.json) as QGroundControl / MAVLink / GeoJSON / KML files,
+    after checking its path against the scenario again (exit 3, no file, if it fails)."""
     from ..planning.planfile import read_plan
 
     result = read_plan(plan_file)
-    options = export_settings(result.scenario, formats, origin, altitude_mode, tolerance,
-                              altitude)
+    options = export_settings(result.scenario, opt, formats)
     folder = Path(out_dir) if out_dir else Path(plan_file).parent
-    written, path = export_plan(result, folder, options)
-    click.echo(export_message(written, path, options.for_dimension(result.scenario.dim)))
+    export, refused = export_or_refuse(result, folder, options)
+    if export is None:
+        click.echo(f"uavplan: {refused}", err=True)
+        raise SystemExit(EXIT_INFEASIBLE)
+    click.echo(export_message(export))
+    if not export.path.feasible:
+        click.echo(export_warning(export), err=True)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -18,8 +17,10 @@ from typing import Any
 
 from .. import __version__
 from ..errors import UserError
+from ..limits import MAX_RUNS, MAX_SEED
+from ..model.reachability import check_reachable
 from ..model.scenario import Scenario
-from ..model.scenario_file import load_scenario, parse_scenario
+from ..model.scenario_file import parse_scenario_text, scenario_text
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, parse_label
 from .executors import run_dask, run_pool, run_serial
 from .records import RunRecord
@@ -47,7 +48,7 @@ class RunTask:
 @functools.lru_cache(maxsize=4)
 def _parse(text: str, file: str) -> Scenario:
     """The scenario of a stored file text (cached per worker process)."""
-    return parse_scenario(tomllib.loads(text), source=file)
+    return parse_scenario_text(text, file)
 
 
 def execute_run(task: RunTask) -> RunRecord:
@@ -130,7 +131,8 @@ def make_campaign(scenario: str | Path, algorithms: Iterable[str] = DEFAULT_ALGO
                   iterations: int = DEFAULT_ITERATIONS, waypoints: int | None = None
                   ) -> Campaign:
     """Load and validate the scenario and the settings of a campaign."""
-    scn = load_scenario(scenario)
+    text, path = scenario_text(scenario)
+    scn = parse_scenario_text(text, path)
     labels = []
     for given in algorithms:
         if not given.strip():
@@ -145,9 +147,12 @@ def make_campaign(scenario: str | Path, algorithms: Iterable[str] = DEFAULT_ALGO
         raise UserError("--algorithms: give at least one algorithm")
     if len(set(labels)) != len(labels):
         raise UserError("--algorithms: an algorithm is listed twice")
-    if runs < 1:
-        raise UserError(f"--runs: must be >= 1, got {runs}")
-    text = Path(scn.source).read_text(encoding="utf-8")
+    if not 1 <= runs <= MAX_RUNS:
+        raise UserError(f"--runs: must be in [1, {MAX_RUNS}], got {runs}")
+    if not 0 <= seed <= MAX_SEED - (runs - 1):
+        raise UserError(f"--seed: the seeds {seed}..{seed + runs - 1} of the runs must lie in"
+                        f" [0, {MAX_SEED}]")
+    check_reachable(scn)
     return Campaign(text, scn.source, tuple(labels), runs, seed, population, iterations,
                     waypoints if waypoints is not None else scn.waypoints,
                     code_hash=source_hash())

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..files import ensure_dir
 from .geojson import write_geojson
 from .kml import write_kml
 from .mavlink import write_mavlink_waypoints
-from .options import FILENAMES, ExportOptions, Route, parse_formats
+from .options import FILENAMES, ExportOptions, Route, mission_filename, parse_formats
 from .qgc import write_qgc_plan
 from .thin import max_deviation, thin_path, thin_path_clear
 
@@ -21,12 +22,14 @@ WRITERS = {"plan": write_qgc_plan, "waypoints": write_mavlink_waypoints,
 
 
 def export_route(out_dir: str | Path, route: Route, options: ExportOptions) -> dict[str, Path]:
-    """Write the options' formats of one route into out_dir; returns {format: file path}."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    return {fmt: WRITERS[fmt](out / FILENAMES[fmt], route, options) for fmt in options.formats}
+    """Write the options' formats of one route into out_dir; returns {format: file path}. The
+    files of a route that fails its constraints are named *-INFEASIBLE (mission_filename)."""
+    out = ensure_dir(out_dir)
+    return {fmt: WRITERS[fmt](out / mission_filename(fmt, route.feasible), route, options)
+            for fmt in options.formats}
 
 
 __all__ = ["FILENAMES", "ExportOptions", "Route", "export_route", "max_deviation",
+           "mission_filename",
            "parse_formats", "thin_path", "thin_path_clear", "write_geojson", "write_kml",
            "write_mavlink_waypoints", "write_qgc_plan"]

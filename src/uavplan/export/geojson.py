@@ -1,7 +1,9 @@
 """GeoJSON (RFC 7946) of a planned path: a 3D LineString plus the threats as polygons.
 
 Coordinates are [longitude, latitude, altitude AMSL in metres] (RFC 7946 order, WGS84);
-threat circles are closed, counter-clockwise exterior rings.  No time stamps: deterministic.
+threat circles are closed, counter-clockwise exterior rings.  The path's properties say whether
+it is feasible (``feasible``, ``description``) and its altitude frame.  No time stamps:
+deterministic.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from ..files import write_atomic
 from .common import geo_path, threat_rings
 from .options import Route
 
@@ -22,8 +25,9 @@ def geojson_document(route: Route) -> dict[str, Any]:
     features: list[dict[str, Any]] = [{
         "type": "Feature",
         "geometry": {"type": "LineString", "coordinates": coords},
-        "properties": {"name": name, "kind": "path", "altitude": "metres above mean sea level",
-                       "waypoints": len(coords)},
+        "properties": {"name": name, "kind": "path", "altitude": route.altitudes("AMSL"),
+                       "waypoints": len(coords), "feasible": route.feasible,
+                       "description": route.status()},
     }]
     for k, ((lat, lon), (centre, radius)) in enumerate(
             zip(threat_rings(threats, route.origin), threats, strict=True), start=1):
@@ -40,6 +44,5 @@ def geojson_document(route: Route) -> dict[str, Any]:
 def write_geojson(path: str | Path, route: Route, options: object = None) -> Path:
     """Write a route's path and threats as a GeoJSON FeatureCollection; returns the path."""
     p = Path(path)
-    doc = geojson_document(route)
-    p.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    write_atomic(p, json.dumps(geojson_document(route), indent=1, allow_nan=False) + "\n")
     return p

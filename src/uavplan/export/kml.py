@@ -1,10 +1,12 @@
-"""KML 2.2 of a planned path (absolute altitudes, for Google Earth) and its threats."""
+"""KML 2.2 of a planned path (absolute altitudes, for Google Earth) and its threats; the
+document's description says whether the path is feasible and its altitude frame."""
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from ..files import write_atomic
 from .common import geo_path, threat_rings
 from .options import Route
 
@@ -33,10 +35,11 @@ def _style(doc: ET.Element, ident: str, line: str, width: str, fill: str | None)
 def kml_document(route: Route) -> ET.ElementTree:
     """KML tree: one LineString (altitudeMode absolute: metres AMSL) and one polygon per threat."""
     g = geo_path(route)
-    name = route.name
+    name = route.name if route.feasible else f"{route.name} (INFEASIBLE)"
     root = ET.Element(f"{{{KML_NS}}}kml")
     doc = _sub(root, "Document")
     _sub(doc, "name", name)
+    _sub(doc, "description", f"{route.status()}. Altitudes: {route.altitudes('AMSL')}.")
     _style(doc, "path", "ff00a5ff", "3", None)
     _style(doc, "threat", "ff0000ff", "2", "550000ff")
     pm = _sub(doc, "Placemark")
@@ -63,5 +66,6 @@ def kml_document(route: Route) -> ET.ElementTree:
 def write_kml(path: str | Path, route: Route, options: object = None) -> Path:
     """Write a route's path and threats as a KML 2.2 document; returns the path."""
     p = Path(path)
-    kml_document(route).write(p, encoding="UTF-8", xml_declaration=True)
+    write_atomic(p, ET.tostring(kml_document(route).getroot(), encoding="UTF-8",
+                                xml_declaration=True))
     return p

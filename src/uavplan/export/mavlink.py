@@ -3,7 +3,9 @@
 Tab-separated columns: INDEX CURRENT_WP COORD_FRAME COMMAND PARAM1..4 LAT LON ALT AUTOCONTINUE.
 Row 0 is home (frame 0, AMSL altitude, current = 1); the items follow (see
 :mod:`uavplan.export.items`), all with autocontinue 1.  NaN parameters (free yaw) are
-written as 0, the value Mission Planner and ArduPilot expect in this format.
+written as 0, the value Mission Planner and ArduPilot expect in this format.  The format has
+no room for comments: the frame column says the altitude frame (0 AMSL, 3 relative to home)
+and the file name says when the path is infeasible (mission-INFEASIBLE.waypoints).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ..files import write_atomic
 from .items import CMD_WAYPOINT, FRAME_GLOBAL, Mission, build_mission
 from .options import ExportOptions, Route
 
@@ -36,5 +39,5 @@ def waypoints_text(mission: Mission) -> str:
 def write_mavlink_waypoints(path: str | Path, route: Route, options: ExportOptions) -> Path:
     """Write a "QGC WPL 110" mission for a route; returns the path."""
     p = Path(path)
-    p.write_text(waypoints_text(build_mission(route, options.altitude_mode or "relative")))
+    write_atomic(p, waypoints_text(build_mission(route, options.altitude_mode or "relative")))
     return p

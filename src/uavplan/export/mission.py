@@ -3,7 +3,8 @@
 The smoothed path is exported when it is feasible, else the optimised polyline. The dense path is
 thinned (Douglas–Peucker) to a stated cross-track tolerance; the thinned path is re-checked with
 the scenario's own cost model and the tolerance halved until it is feasible again, so thinning
-never trades away a constraint.
+never trades away a constraint. A path that fails its constraints gets no mission file unless
+asked for (allow_infeasible), and then files named and marked INFEASIBLE.
 """
 
 from __future__ import annotations
@@ -16,11 +17,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import UserError
-from ..model.cost import CostModel
+from ..files import ensure_dir
+from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
 from ..model.wgs84 import NEEDS_ORIGIN
 from . import export_route
-from .options import ExportOptions, Route
+from .options import ExportOptions, Route, mission_filename
 from .thin import thin_path
 
 if TYPE_CHECKING:
@@ -32,6 +34,21 @@ TOLERANCE_FRACTION = 0.005
 VERTICAL_FRACTION = 0.2
 
 
+class InfeasibleMissionError(Exception):
+    """The path to export fails its constraints and allow_infeasible is not set: no mission file
+    was written (the command line exits 3 and says why)."""
+
+    def __init__(self, path: MissionPath, options: ExportOptions, removed: list[Path]) -> None:
+        """Remember the refused path, the options and the stale files removed."""
+        self.path, self.options, self.removed = path, options, removed
+        names = ", ".join(mission_filename(fmt, False) for fmt in options.formats)
+        gone = (f"; removed the earlier {', '.join(str(f) for f in removed)} (not this path)"
+                if removed else "")
+        super().__init__(f"no mission files written: the {path.source} path is infeasible"
+                         f" ({violation_text(path.violations)}); --allow-infeasible writes"
+                         f" them anyway as {names}{gone}")
+
+
 @dataclass(frozen=True)
 class MissionPath:
     """The points handed to the exporters and how they were chosen."""
@@ -40,13 +57,37 @@ class MissionPath:
     source: str  # "smoothed" or "polyline"
     tolerance: float  # cross-track tolerance actually used (metres)
     feasible: bool
+    violations: dict[str, float]  # of the exported (thinned) path, by constraint kind
 
 
-def home_altitude(scenario: Scenario) -> float:
-    """Ground height (AMSL) at the start: the home position of the mission."""
+@dataclass(frozen=True)
+class Export:
+    """What an export did: the files written by format, the path they carry, the resolved
+    options, the home altitude and the stale files it removed."""
+
+    files: dict[str, Path]
+    path: MissionPath
+    options: ExportOptions
+    home: float
+    home_known: bool
+    removed: list[Path]
+
+
+def violation_text(violations: dict[str, float]) -> str:
+    """The violated constraints and by how much, e.g. "no_fly 8.2, climb 25.5"."""
+    bad = [f"{k} {v:.3g}" for k, v in violations.items() if v > FEASIBILITY_TOL]
+    return ", ".join(bad) or "none"
+
+
+def home_altitude(scenario: Scenario, options: ExportOptions) -> tuple[float, bool]:
+    """AMSL height of home (the take-off point) and whether it is known: in 3D the ground at the
+    start; in 2D the option's home_altitude, else 0 and unknown (relative altitudes only)."""
     if scenario.dim == 2:
-        return 0.0
-    return float(scenario.ground.height(np.array(scenario.start[0]), np.array(scenario.start[1])))
+        if options.home_altitude is None:
+            return 0.0, False
+        return float(options.home_altitude), True
+    ground = scenario.ground.height(np.array(scenario.start[0]), np.array(scenario.start[1]))
+    return float(ground), True
 
 
 def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, float]:
@@ -57,16 +98,44 @@ def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, f
     return origin
 
 
+def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
+    """The options resolved for a scenario, refusing before any work what cannot apply: no
+    WGS84 origin, the 2D-only options in 3D, and AMSL altitudes of a 2D plan without the AMSL
+    height of its take-off point (UserError naming the flag)."""
+    mission_origin(scenario, options)
+    if scenario.dim == 3:
+        for flag, value in (("--altitude", options.altitude),
+                            ("--home-altitude", options.home_altitude)):
+            if value is not None:
+                raise UserError(f"{flag}: only for 2D scenarios ({scenario.name} is 3D: its path"
+                                f" carries its own altitudes, and home is the ground at the"
+                                f" start)")
+    resolved = options.for_dimension(scenario.dim)
+    if scenario.dim == 2 and resolved.home_altitude is None:
+        amsl = [fmt for fmt in resolved.formats if resolved.frame(fmt) == "AMSL"]
+        if amsl:
+            raise UserError(f"--home-altitude: needed for the AMSL altitudes of"
+                            f" {', '.join(mission_filename(f) for f in amsl)} of the 2D"
+                            f" scenario {scenario.name} (the"
+                            f" take-off point's height above mean sea level; a 2D path flies"
+                            f" at home + --altitude)")
+    return resolved
+
+
 def mission_path(scenario: Scenario, polyline: np.ndarray, smoothed: np.ndarray,
                  smoothed_feasible: bool, tolerance: float | None = None,
                  altitude: float = 0.0) -> MissionPath:
     """Choose the path to fly and thin it to the tolerance without losing feasibility
-    (``altitude``: the AMSL height a 2D path flies at)."""
-    source = "smoothed" if smoothed_feasible else "polyline"
-    pts = np.asarray(smoothed if smoothed_feasible else polyline, dtype=float)
+    (``altitude``: the AMSL height a 2D path flies at); both paths are checked again against
+    the scenario, whatever their recorded feasibility."""
+    model = CostModel(scenario)
+    if smoothed_feasible and bool(model.evaluate(np.asarray(smoothed, dtype=float)[None])
+                                  .feasible[0]):
+        source, pts = "smoothed", np.asarray(smoothed, dtype=float)
+    else:
+        source, pts = "polyline", np.asarray(polyline, dtype=float)
     if tolerance is None:
         tolerance = TOLERANCE_FRACTION * math.dist(scenario.start[:2], scenario.goal[:2])
-    model = CostModel(scenario)
     feasible = bool(model.evaluate(pts[None]).feasible[0])
     chosen, used = pts, 0.0
     tol = tolerance
@@ -77,7 +146,10 @@ def mission_path(scenario: Scenario, polyline: np.ndarray, smoothed: np.ndarray,
             chosen, used = candidate, tol
             break
         tol /= 2
-    return MissionPath(_as_3d(chosen, altitude), source, used, feasible)
+    evaluation = model.evaluate(chosen[None])
+    violations = {k: float(v[0]) for k, v in evaluation.violations.items()}
+    return MissionPath(_as_3d(chosen, altitude), source, used,
+                       bool(evaluation.feasible[0]), violations)
 
 
 def _as_3d(points: np.ndarray, altitude: float) -> np.ndarray:
@@ -87,16 +159,37 @@ def _as_3d(points: np.ndarray, altitude: float) -> np.ndarray:
     return np.column_stack([points, np.full(len(points), altitude)])
 
 
-def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions
-                ) -> tuple[dict[str, Path], MissionPath]:
-    """Write the mission files of one plan; returns {format: path} and the exported path."""
+def _remove(files: list[Path]) -> None:
+    """Delete stale mission files; UserError naming one that cannot be."""
+    for f in files:
+        try:
+            f.unlink(missing_ok=True)
+        except OSError as exc:
+            raise UserError(f"{f}: cannot remove this stale mission file:"
+                            f" {exc.strerror or exc}") from None
+
+
+def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Export:
+    """Write the mission files of one plan. A path that fails its constraints gets no file
+    (InfeasibleMissionError) unless options.allow_infeasible, and then files named
+    *-INFEASIBLE that say so; either way a mission file of the plain name left in out_dir by
+    an earlier export is removed, so that it cannot pass for this path's."""
     scenario = plan.scenario
-    options = options.for_dimension(scenario.dim)
+    options = check_export(scenario, options)
     origin = mission_origin(scenario, options)
-    home = home_altitude(scenario)
+    home, known = home_altitude(scenario, options)
     path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
                         options.tolerance,
-                        home + options.altitude if scenario.dim == 2 else 0.0)
+                        home + options.altitude if options.altitude is not None else 0.0)
+    out = ensure_dir(out_dir)
+    stale = [] if path.feasible else [out / mission_filename(fmt) for fmt in options.formats
+                                      if (out / mission_filename(fmt)).exists()]
+    if not path.feasible and not options.allow_infeasible:
+        _remove(stale)
+        raise InfeasibleMissionError(path, options, stale)
     threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
-    route = Route(path.points, origin, home, threats, scenario.name)
-    return export_route(out_dir, route, options), path
+    route = Route(path.points, origin, home, threats, scenario.name, feasible=path.feasible,
+                  violations=violation_text(path.violations), home_known=known)
+    files = export_route(out, route, options)
+    _remove(stale)
+    return Export(files, path, options, home, known, stale)

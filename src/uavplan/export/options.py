@@ -9,11 +9,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import UserError
+from ..limits import HOME_ALTITUDE_RANGE, MAX_FLIGHT_ALTITUDE
 from ..model.wgs84 import Origin, check_origin
 
 #: Export format → file name inside the output directory.
 FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",
              "geojson": "path.geojson", "kml": "path.kml"}
+#: What the name of a file for a path that fails its constraints carries before its suffix.
+INFEASIBLE_MARK = "-INFEASIBLE"
+#: Formats whose altitudes follow the altitude mode (the others are always AMSL).
+MODE_FORMATS = ("plan", "waypoints")
 #: MAV_AUTOPILOT and MAV_TYPE values QGC stores.
 FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
 VEHICLE = {"multirotor": 2, "fixedwing": 1, "vtol": 20}
@@ -35,16 +40,29 @@ def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
     return tuple(f for f in FILENAMES if f in wanted)
 
 
+def mission_filename(fmt: str, feasible: bool = True) -> str:
+    """The file name of a format: mission.plan, or mission-INFEASIBLE.plan for a path that
+    fails its constraints."""
+    name = FILENAMES[fmt]
+    if feasible:
+        return name
+    stem, dot, suffix = name.rpartition(".")
+    return f"{stem}{INFEASIBLE_MARK}{dot}{suffix}"
+
+
 @dataclass(frozen=True)
 class ExportOptions:
     """How a plan becomes mission files. ``altitude_mode`` None means AMSL in 3D and relative
-    to home in 2D; ``origin`` None means the scenario's."""
+    to home in 2D; ``origin`` None means the scenario's; ``altitude`` None means
+    DEFAULT_2D_ALTITUDE (2D only, as is ``home_altitude``)."""
 
     formats: tuple[str, ...] = ("plan",)
     origin: Origin | None = None
     altitude_mode: str | None = None
     tolerance: float | None = None  # cross-track tolerance of the thinned path (m)
-    altitude: float = DEFAULT_2D_ALTITUDE  # 2D: flight altitude above home (m)
+    altitude: float | None = None  # 2D: flight altitude above home (m)
+    home_altitude: float | None = None  # 2D: AMSL height of the take-off point (m)
+    allow_infeasible: bool = False  # write the files of a path that fails its constraints
     firmware: str = "px4"
     vehicle: str = "multirotor"
     cruise_speed: float = 15.0
@@ -62,8 +80,15 @@ class ExportOptions:
         if self.tolerance is not None and not (math.isfinite(self.tolerance)
                                                and self.tolerance >= 0):
             raise UserError(f"--tolerance: must be a finite number >= 0, got {self.tolerance}")
-        if not math.isfinite(self.altitude):
-            raise UserError(f"--altitude: must be a finite number, got {self.altitude}")
+        if self.altitude is not None and not (math.isfinite(self.altitude)
+                                              and 0.0 < self.altitude <= MAX_FLIGHT_ALTITUDE):
+            raise UserError(f"--altitude: must be a finite number in (0, {MAX_FLIGHT_ALTITUDE:g}]"
+                            f" m, got {self.altitude}")
+        low, high = HOME_ALTITUDE_RANGE
+        if self.home_altitude is not None and not (math.isfinite(self.home_altitude)
+                                                   and low <= self.home_altitude <= high):
+            raise UserError(f"--home-altitude: must be a finite number in [{low:g}, {high:g}] m"
+                            f" AMSL, got {self.home_altitude}")
         if self.firmware not in FIRMWARE:
             raise UserError(f"--firmware: must be one of {', '.join(FIRMWARE)}, got"
                             f" {self.firmware!r}")
@@ -76,23 +101,52 @@ class ExportOptions:
                 raise UserError(f"--speed: {name.replace('_', ' ')} must be > 0 m/s, got {value}")
 
     def for_dimension(self, dim: int) -> ExportOptions:
-        """A copy with the altitude mode resolved for a 2D or 3D scenario."""
-        if self.altitude_mode is not None:
-            return self
-        return replace(self, altitude_mode="amsl" if dim == 3 else "relative")
+        """A copy with the altitude mode (and in 2D the flight altitude) resolved."""
+        mode = self.altitude_mode or ("amsl" if dim == 3 else "relative")
+        altitude = self.altitude
+        if dim == 2 and altitude is None:
+            altitude = DEFAULT_2D_ALTITUDE
+        return replace(self, altitude_mode=mode, altitude=altitude)
+
+    def frame(self, fmt: str) -> str:
+        """Short name of the altitude frame a format's file uses: "relative to home" or
+        "AMSL" (GeoJSON and KML are always AMSL)."""
+        if fmt in MODE_FORMATS and self.altitude_mode == "relative":
+            return "relative to home"
+        return "AMSL"
 
 
 @dataclass(frozen=True, eq=False)
 class Route:
     """What every mission file carries: waypoints (M, 3) in the local frame (x east, y north, z
     AMSL in the DEM's datum), the frame's WGS84 origin, the AMSL height of home (the take-off
-    point) and the no-fly threats to draw or fence."""
+    point; ``home_known`` False when a 2D plan was given none, the altitudes then being above
+    home, which sits at 0), the no-fly threats to draw or fence, and whether the path meets
+    its scenario's constraints (``violations`` says how it does not)."""
 
     points: np.ndarray
     origin: Origin
     home_alt: float
     threats: tuple[ThreatSpec, ...] = field(default=())
     name: str = "uavplan path"
+    feasible: bool = True
+    violations: str = ""
+    home_known: bool = True
+
+    def altitudes(self, frame: str) -> str:
+        """The altitude frame of a file in words (its metadata note)."""
+        if frame == "AMSL":
+            return "metres above mean sea level (AMSL)"
+        home = (f"at {self.home_alt:g} m AMSL" if self.home_known
+                else "whose AMSL height was not given")
+        return f"metres above home, the take-off point ({home})"
+
+    def status(self) -> str:
+        """One sentence on the path's feasibility for a file's metadata."""
+        if self.feasible:
+            return "feasible: the path meets every constraint of its scenario"
+        return (f"INFEASIBLE: the path violates its scenario's constraints ({self.violations});"
+                f" exported on request (--allow-infeasible), not to be flown as planned")
 
     def __post_init__(self) -> None:
         """Check the points and the origin once, for every writer."""

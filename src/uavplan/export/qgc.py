@@ -2,8 +2,10 @@
 
 Layout per QGC's "Plan File Format" page: ``mission`` holds firmware/vehicle type, speeds,
 ``plannedHomePosition`` [lat, lon, AMSL alt] and SimpleItems; ``geoFence`` and ``rallyPoints``
-are always present (threats can go in as exclusion circles).  Keys are sorted and no time stamp
-is written, so the same plan gives the same bytes.
+are always present (threats can go in as exclusion circles).  A top-level "uavplan" object,
+which QGC ignores, says whether the path is feasible and which altitude frame the items use (as
+their AltitudeMode and frame do).  Keys are sorted and no time stamp is written, so the same
+plan gives the same bytes.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..files import write_atomic
 from ..model.wgs84 import Origin, local_to_geodetic
 from .common import LATLON_DECIMALS
 from .items import Mission, build_mission
@@ -44,8 +47,10 @@ def _fence_circles(threats: Sequence[ThreatSpec], origin: Origin) -> list[dict[s
 
 
 def plan_document(mission: Mission, options: ExportOptions,
-                  fence_circles: list[dict[str, Any]] | None = None) -> dict[str, Any]:
-    """The .plan JSON object for a mission."""
+                  fence_circles: list[dict[str, Any]] | None = None,
+                  about: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The .plan JSON object for a mission; ``about`` is our note under the top-level key
+    "uavplan" (QGC reads only its own keys)."""
     mode = QGC_ALTITUDE_MODE[mission.altitude_mode]
     items = []
     for k, it in enumerate(mission.items, start=1):
@@ -75,15 +80,25 @@ def plan_document(mission: Mission, options: ExportOptions,
             "version": 2,
         },
         "rallyPoints": {"points": [], "version": 2},
+        **({} if about is None else {"uavplan": about}),
         "version": 1,
     }
+
+
+def about_route(route: Route, options: ExportOptions) -> dict[str, Any]:
+    """What the .plan says about itself: feasibility and the altitude frame, in words."""
+    mode = options.altitude_mode or "relative"
+    return {"feasible": route.feasible, "status": route.status(),
+            "altitudes": route.altitudes(options.frame("plan")),
+            "home_amsl_m": round(float(route.home_alt), 3) if route.home_known else None,
+            "altitude_mode": mode}
 
 
 def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Path:
     """Write a QGroundControl .plan for a route; returns the path."""
     mission = build_mission(route, options.altitude_mode or "relative")
     circles = _fence_circles(route.threats, route.origin) if options.fence else []
-    doc = plan_document(mission, options, circles)
+    doc = plan_document(mission, options, circles, about_route(route, options))
     p = Path(path)
-    p.write_text(json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
+    write_atomic(p, json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
     return p

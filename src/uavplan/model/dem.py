@@ -13,7 +13,8 @@ and on planes.  The mapping depends on the raster's CRS:
 * a projected CRS without an ``origin``: the local frame *is* the raster's CRS, shifted so the
   raster's south-west corner is (0, 0) (``crs_offset`` holds the shift); metres only.
 
-Queries outside the raster take the value at the nearest edge cell; nodata cells are NaN, so a
+Queries outside the raster take the value at the nearest edge cell; nodata cells (and cells of
+±inf, treated as nodata) are NaN, so a
 query touching one (or a NaN query) returns NaN.  :meth:`RasterTerrain.check_area` checks a flight area
 up front and raises :class:`~uavplan.errors.UserError` if it leaves the raster or touches
 nodata, which keeps both cases out of the planner.
@@ -22,14 +23,17 @@ nodata, which keeps both cases out of the planner.
 from __future__ import annotations
 
 import math
+import os
+import stat
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
-from .wgs84 import E2, A, LocalToGeodetic, Origin, geodetic_to_local
+from ..errors import UserError, shorten
+from ..limits import MAX_RASTER_CELLS
+from .wgs84 import E2, A, LocalToGeodetic, Origin, check_origin, geodetic_to_local
 
 #: Points per block in height(): blocks stay in cache and avoid fresh page-faulted buffers.
 _BLOCK = 8192
@@ -419,14 +423,21 @@ def _cell_metres(raster: GeoRaster, geographic: bool) -> float:
 
 
 def raster_terrain(raster: GeoRaster, origin: Origin | None = None) -> RasterTerrain:
-    """A RasterTerrain over ``raster``; a geographic raster without an origin uses its centre."""
+    """A RasterTerrain over ``raster``; a geographic raster without an origin uses its centre.
+    UserError naming the raster when it has no valid cell or a singular or non-finite
+    geotransform."""
     if not np.isfinite(raster.elevation).any():
         raise UserError(f"{raster.source}: the raster has no valid elevation cells")
+    a, b, c, d, e, f = raster.transform
+    det = a * e - b * d
+    if not (all(math.isfinite(v) for v in raster.transform) and math.isfinite(det)
+            and det != 0.0 and math.isfinite(1.0 / det)):
+        raise UserError(f"{raster.source}: the raster's geotransform {raster.transform} is"
+                        f" singular or not finite (no cell size)")
     from pyproj import CRS
 
     crs = CRS.from_user_input(raster.crs)
     wgs84 = _is_wgs84_geographic(raster.crs)
-    a, b, c, d, e, f = raster.transform
     rows, cols = raster.elevation.shape
     if origin is None and crs.is_geographic:
         lon_c, lat_c = a * cols / 2 + b * rows / 2 + c, d * cols / 2 + e * rows / 2 + f
@@ -435,7 +446,7 @@ def raster_terrain(raster: GeoRaster, origin: Origin | None = None) -> RasterTer
 
             lon_c, lat_c = Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(
                 lon_c, lat_c)
-        origin = (float(lat_c), float(lon_c))
+        origin = check_origin(lat_c, lon_c, where=f"{raster.source}: the raster's centre")
     res = _cell_metres(raster, crs.is_geographic)
     if origin is None:
         xs = [c, a * cols + c, b * rows + c, a * cols + b * rows + c]
@@ -449,24 +460,37 @@ def raster_terrain(raster: GeoRaster, origin: Origin | None = None) -> RasterTer
 
 
 def read_raster(path: str | Path) -> GeoRaster:
-    """Band 1 of a GeoTIFF / SRTM .hgt / any GDAL raster, nodata as NaN; UserError if unreadable."""
+    """Band 1 of a GeoTIFF / SRTM .hgt / any GDAL raster, nodata and ±inf cells as NaN (nodata);
+    UserError if it is not a regular file, unreadable, or over MAX_RASTER_CELLS cells."""
     import rasterio
-    from rasterio.errors import RasterioIOError
+    from rasterio.errors import RasterioError
 
     p = Path(path)
-    if not p.is_file():
-        raise UserError(f"{p}: DEM file not found")
+    shown = shorten(str(p))
+    try:
+        info = os.stat(p)
+    except FileNotFoundError:
+        raise UserError(f"{shown}: DEM file not found") from None
+    except OSError as exc:
+        raise UserError(f"{shown}: cannot read the DEM file: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise UserError(f"{shown}: the DEM must be a regular file (not a folder, pipe or"
+                        f" device)")
     try:
         with rasterio.open(p) as src:
             if src.crs is None:
-                raise UserError(f"{p}: the raster has no coordinate reference system")
+                raise UserError(f"{shown}: the raster has no coordinate reference system")
+            if src.width * src.height > MAX_RASTER_CELLS:
+                raise UserError(f"{shown}: {src.height} x {src.width} cells is over the limit"
+                                f" of {MAX_RASTER_CELLS} cells")
             band = src.read(1, masked=True)
             t = src.transform
             crs = src.crs.to_wkt()
-    except RasterioIOError as exc:
-        raise UserError(f"{p}: cannot read the raster ({exc})") from None
+    except (RasterioError, ValueError, MemoryError) as exc:
+        raise UserError(f"{shown}: cannot read the raster ({exc})") from None
     z = np.ma.filled(band.astype(float), np.nan)
-    return GeoRaster(z, (t.a, t.b, t.c, t.d, t.e, t.f), crs, str(p))
+    z[~np.isfinite(z)] = np.nan  # ±inf cells are no heights: nodata
+    return GeoRaster(z, (t.a, t.b, t.c, t.d, t.e, t.f), crs, shown)
 
 
 def load_dem(path: str | Path, origin: Origin | None = None) -> RasterTerrain:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -13,7 +14,19 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError, UserError
+from ..errors import ScenarioError, UserError, shorten
+from ..limits import (
+    MAX_COORDINATE,
+    MAX_PEAKS,
+    MAX_PENALTY,
+    MAX_SAMPLES,
+    MAX_SCENARIO_BYTES,
+    MAX_THREATS,
+    MAX_WAYPOINTS,
+    MAX_WEIGHT,
+    MIN_CEILING,
+    MIN_SPREAD_FRACTION,
+)
 from .scenario import Area, Constraints, CostSettings, Scenario, Threat
 from .terrain import PeaksTerrain, Terrain
 from .wgs84 import check_origin
@@ -32,23 +45,39 @@ def builtin_path(name: str) -> Path:
 
 def load_scenario(spec: str | Path) -> Scenario:
     """Load a built-in scenario by name or a TOML file by path, fully validated."""
+    return parse_scenario_text(*scenario_text(spec))
+
+
+def scenario_text(spec: str | Path) -> tuple[str, Path]:
+    """The text and path of a built-in scenario or a scenario file (a regular file of at most
+    MAX_SCENARIO_BYTES; UserError otherwise)."""
+    from ..files import read_text_file
+
     spec = str(spec)
-    path = Path(spec)
     if not spec.endswith(".toml") and spec in builtin_names():
         path = builtin_path(spec)
-    elif not path.exists():
-        hint = _did_you_mean(spec, builtin_names())
-        raise UserError(f"{spec}: no such scenario file or built-in name"
-                        f" (built-ins: {', '.join(builtin_names())}){hint}")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(str(path), "", f"cannot read file: {exc}") from None
+    else:
+        path = Path(spec)
+        try:
+            os.stat(path)
+        except (FileNotFoundError, NotADirectoryError):
+            hint = _did_you_mean(spec, builtin_names())
+            raise UserError(f"{shorten(spec)}: no such scenario file or built-in name"
+                            f" (built-ins: {', '.join(builtin_names())}){hint}") from None
+        except OSError as exc:
+            raise UserError(f"{shorten(spec)}: cannot read scenario file:"
+                            f" {exc.strerror or exc}") from None
+    return read_text_file(path, "scenario file", MAX_SCENARIO_BYTES), path
+
+
+def parse_scenario_text(text: str, source: str | Path) -> Scenario:
+    """A scenario from the TOML text of the file ``source``, fully validated."""
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(path), "", f"malformed TOML: {exc}") from None
-    return parse_scenario(data, source=path)
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
+        raise ScenarioError(str(source), "", f"malformed TOML: {exc}") from None
+    return parse_scenario(data, source=source)
+
 
 
 def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>") -> Scenario:
@@ -68,6 +97,8 @@ COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty"
 ALTITUDE_TERMS = ("waypoints", "integral")
 CONSTRAINT_KEYS = ("ceiling", "min_clearance", "max_climb_deg", "min_turn_radius")
 CONSTRAINTS_3D = ("ceiling", "min_clearance", "max_climb_deg")
+#: Longest name, description and terrain source (characters).
+NAME_LENGTH, DESCRIPTION_LENGTH, SOURCE_LENGTH = 200, 10_000, 4_096
 
 
 class _Parser:
@@ -89,9 +120,15 @@ class _Parser:
 
     def number(self, value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
                lo_open: bool = False) -> float:
+        """A finite float in [lo, hi] (lo open on request)."""
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"must be a number, got {type(value).__name__} {value!r}")
-        value = float(value)
+            raise self.fail(key, f"must be a number, got {type(value).__name__}"
+                                 f" {shorten(repr(value), 60)}")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise self.fail(key, f"must be a finite number, got an integer of"
+                                 f" {value.bit_length()} bits (beyond the float range)") from None
         if not math.isfinite(value):
             raise self.fail(key, f"must be a finite number, got {value}")
         if lo is not None and (value <= lo if lo_open else value < lo):
@@ -100,20 +137,31 @@ class _Parser:
             raise self.fail(key, f"must be <= {hi:g}, got {value:g}")
         return value
 
-    def integer(self, value: Any, key: str, *, lo: int) -> int:
+    def integer(self, value: Any, key: str, *, lo: int, hi: int) -> int:
+        """An integer in [lo, hi]."""
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be an integer, got {type(value).__name__} {value!r}")
+            raise self.fail(key, f"must be an integer, got {type(value).__name__}"
+                                 f" {shorten(repr(value), 60)}")
         if value < lo:
-            raise self.fail(key, f"must be >= {lo}, got {value}")
+            raise self.fail(key, f"must be >= {lo}, got {shorten(str(value), 40)}")
+        if value > hi:
+            raise self.fail(key, f"must be <= {hi} (the documented limit), got"
+                                 f" {shorten(str(value), 40)}")
         return int(value)
 
+    def coordinate(self, value: Any, key: str, *, lo: float = -MAX_COORDINATE,
+                   lo_open: bool = False) -> float:
+        """A number within the coordinate range (metres)."""
+        return self.number(value, key, lo=lo, hi=MAX_COORDINATE, lo_open=lo_open)
+
     def vector(self, value: Any, key: str, lengths: tuple[int, ...]) -> tuple[float, ...]:
+        """An array of so many coordinates."""
         if not isinstance(value, list):
             raise self.fail(key, f"must be an array of {' or '.join(map(str, lengths))} numbers")
         if len(value) not in lengths:
             raise self.fail(key, f"must have {' or '.join(map(str, lengths))} numbers,"
                                  f" got {len(value)}")
-        return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))
+        return tuple(self.coordinate(v, f"{key}[{i}]") for i, v in enumerate(value))
 
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
@@ -122,9 +170,14 @@ class _Parser:
                                  f" {value!r}")
         return value
 
-    def text(self, value: Any, key: str) -> str:
+    def text(self, value: Any, key: str, limit: int) -> str:
+        """A string of at most limit characters, without control characters."""
         if not isinstance(value, str):
             raise self.fail(key, f"must be a string, got {type(value).__name__}")
+        if len(value) > limit:
+            raise self.fail(key, f"must have at most {limit} characters, got {len(value)}")
+        if any(ord(c) < 32 or ord(c) == 127 for c in value):
+            raise self.fail(key, "must not contain control characters (line breaks, tabs)")
         return value
 
     def scenario(self, data: dict[str, Any]) -> Scenario:
@@ -137,15 +190,20 @@ class _Parser:
         dim = len(start)
         if math.dist(start[:2], goal[:2]) <= 1e-9:
             raise self.fail("goal", "must differ horizontally from start")
-        name = self.text(data.get("name", Path(self.file).stem), "name")
-        description = self.text(data.get("description", ""), "description")
-        waypoints = self.integer(data.get("waypoints", 20), "waypoints", lo=1)
+        name = self.text(data.get("name", Path(self.file).stem[:NAME_LENGTH]), "name",
+                         NAME_LENGTH)
+        description = self.text(data.get("description", ""), "description", DESCRIPTION_LENGTH)
+        waypoints = self.integer(data.get("waypoints", 20), "waypoints", lo=1, hi=MAX_WAYPOINTS)
         reference = data.get("reference_cost")
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
         origin = None
         if "origin" in data:
-            lat, lon = self.vector(data["origin"], "origin", (2,))
+            if not isinstance(data["origin"], list):
+                raise self.fail("origin", "must be an array of 2 numbers [lat, lon] (degrees)")
+            if len(data["origin"]) != 2:
+                raise self.fail("origin", f"must have 2 numbers, got {len(data['origin'])}")
+            lat, lon = (self.number(v, f"origin[{i}]") for i, v in enumerate(data["origin"]))
             try:
                 origin = check_origin(lat, lon)
             except UserError as exc:
@@ -161,11 +219,14 @@ class _Parser:
         self.check_endpoints(scn)
         return scn
 
-    def records(self, items: Any, name: str, fields: tuple[str, ...]
+    def records(self, items: Any, name: str, fields: tuple[str, ...], limit: int
                 ) -> list[tuple[str, dict[str, Any]]]:
-        """An array of tables ([[name]]) whose tables all have exactly these fields."""
+        """An array of at most limit tables ([[name]]) whose tables all have exactly these
+        fields."""
         if not isinstance(items, list):
             raise self.fail(name, f"must be an array of tables ([[{name}]])")
+        if len(items) > limit:
+            raise self.fail(name, f"{len(items)} entries is over the limit of {limit}")
         out = []
         for i, item in enumerate(items):
             key = f"{name}[{i}]"
@@ -178,10 +239,11 @@ class _Parser:
 
     def threats(self, items: Any, dim: int) -> tuple[Threat, ...]:
         out = []
-        for key, item in self.records(items, "threat", ("center", "radius", "factor")):
+        for key, item in self.records(items, "threat", ("center", "radius", "factor"),
+                                      MAX_THREATS):
             center = self.vector(item["center"], f"{key}.center", (2, 3) if dim == 3 else (2,))
-            radius = self.number(item["radius"], f"{key}.radius", lo=0.0, lo_open=True)
-            factor = self.number(item["factor"], f"{key}.factor", lo=0.0)
+            radius = self.coordinate(item["radius"], f"{key}.radius", lo=0.0, lo_open=True)
+            factor = self.number(item["factor"], f"{key}.factor", lo=0.0, hi=MAX_WEIGHT)
             out.append(Threat(center, radius, factor))
         return tuple(out)
 
@@ -196,12 +258,13 @@ class _Parser:
         return CostSettings(
             k1=k1, k2=k2,
             fuel_per_length=self.number(table.get("fuel_per_length", d.fuel_per_length),
-                                        "cost.fuel_per_length", lo=0.0),
+                                        "cost.fuel_per_length", lo=0.0, hi=MAX_WEIGHT),
             hover_energy=self.number(table.get("hover_energy", d.hover_energy),
-                                     "cost.hover_energy", lo=0.0),
-            samples=self.integer(table.get("samples", d.samples), "cost.samples", lo=1),
+                                     "cost.hover_energy", lo=0.0, hi=MAX_WEIGHT),
+            samples=self.integer(table.get("samples", d.samples), "cost.samples", lo=1,
+                                 hi=MAX_SAMPLES),
             penalty=self.number(table.get("penalty", d.penalty), "cost.penalty", lo=0.0,
-                                lo_open=True),
+                                hi=MAX_PENALTY, lo_open=True),
             altitude_term=self.choice(table.get("altitude_term", d.altitude_term),
                                       "cost.altitude_term", ALTITUDE_TERMS),
         )
@@ -218,14 +281,14 @@ class _Parser:
             raise self.fail("constraints.ceiling", "missing (required in 3D: the flight ceiling H)")
         d = Constraints()
         return Constraints(
-            ceiling=None if ceiling is None else self.number(ceiling, "constraints.ceiling",
-                                                             lo=0.0, lo_open=True),
-            min_clearance=self.number(table.get("min_clearance", d.min_clearance),
-                                      "constraints.min_clearance", lo=0.0),
+            ceiling=None if ceiling is None else self.coordinate(ceiling, "constraints.ceiling",
+                                                                 lo=MIN_CEILING),
+            min_clearance=self.coordinate(table.get("min_clearance", d.min_clearance),
+                                          "constraints.min_clearance", lo=0.0),
             max_climb_deg=self.number(table.get("max_climb_deg", d.max_climb_deg),
                                       "constraints.max_climb_deg", lo=0.0, hi=90.0, lo_open=True),
-            min_turn_radius=self.number(table.get("min_turn_radius", d.min_turn_radius),
-                                        "constraints.min_turn_radius", lo=0.0),
+            min_turn_radius=self.coordinate(table.get("min_turn_radius", d.min_turn_radius),
+                                            "constraints.min_turn_radius", lo=0.0),
         )
 
     def area(self, value: Any, start: tuple[float, ...], goal: tuple[float, ...],
@@ -254,29 +317,33 @@ class _Parser:
             raise self.fail("terrain", "must be a table")
         kind = table.get("kind")
         if kind == "peaks":
-            return self.peaks(table)
+            return self.peaks(table, area)
         if kind == "raster":
             return self.raster(table, origin, area)
         raise self.fail("terrain.kind", f"must be 'peaks' or 'raster', got {kind!r}"
                         + (_did_you_mean(kind, ("peaks", "raster")) if isinstance(kind, str)
                            else ""))
 
-    def peaks(self, table: dict[str, Any]) -> PeaksTerrain:
+    def peaks(self, table: dict[str, Any], area: Area) -> PeaksTerrain:
         self.check_keys(table, ("kind", "base", "peak"), "terrain.")
-        base = self.number(table.get("base", 0.0), "terrain.base")
+        base = self.coordinate(table.get("base", 0.0), "terrain.base")
+        # the clearance check samples at a fifth of the narrowest spread: not too fine
+        narrowest = MIN_SPREAD_FRACTION * max(area[0][1] - area[0][0], area[1][1] - area[1][0])
         centers, heights, spreads = [], [], []
         for key, item in self.records(table.get("peak", []), "terrain.peak",
-                                      ("center", "height", "spread")):
+                                      ("center", "height", "spread"), MAX_PEAKS):
             centers.append(self.vector(item["center"], f"{key}.center", (2,)))
-            heights.append(self.number(item["height"], f"{key}.height"))
+            heights.append(self.coordinate(item["height"], f"{key}.height"))
             spread = item["spread"]
             if isinstance(spread, list):
                 sx, sy = self.vector(spread, f"{key}.spread", (2,))
             else:
-                sx = sy = self.number(spread, f"{key}.spread")
-            for s, k in ((sx, "spread"), (sy, "spread")):
-                if s <= 0:
-                    raise self.fail(f"{key}.{k}", f"must be > 0, got {s:g}")
+                sx = sy = self.coordinate(spread, f"{key}.spread")
+            for value in (sx, sy):
+                if value < narrowest:
+                    raise self.fail(f"{key}.spread", f"must be >= {narrowest:.6g}"
+                                                     f" ({MIN_SPREAD_FRACTION:g} of the area's"
+                                                     f" larger side), got {value:g}")
             spreads.append((sx, sy))
         return PeaksTerrain(base=base, centers=np.array(centers, dtype=float).reshape(-1, 2),
                             heights=np.array(heights, dtype=float),
@@ -288,7 +355,7 @@ class _Parser:
         if "source" not in table:
             raise self.fail("terrain.source", "missing (a GeoTIFF or .hgt file, or"
                                               " 'matplotlib:jacksboro')")
-        source = self.text(table["source"], "terrain.source")
+        source = self.text(table["source"], "terrain.source", SOURCE_LENGTH)
         try:
             from . import dem
         except ImportError as exc:  # rasterio/pyproj missing

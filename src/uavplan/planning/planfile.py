@@ -7,13 +7,14 @@ again with the scenario's own cost model, so an edited or stale file cannot pass
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import UserError
+from ..files import read_text_file
+from ..limits import MAX_COORDINATE, MAX_PATH_POINTS, MAX_PLAN_BYTES, MAX_SEED, MAX_WAYPOINTS
 from ..model.cost import CostModel
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
@@ -24,13 +25,10 @@ from .smoothing import Smoothed
 def read_plan_json(path: str | Path) -> dict[str, Any]:
     """A plan.json (the layout of `uavplan plan --json`) as a dict; UserError if unreadable."""
     path = Path(path)
-    if path.exists() and not path.is_file():
-        raise UserError(f"{path}: not a regular file")
+    text = read_text_file(path, "plan", MAX_PLAN_BYTES)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read plan: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        data = json.loads(text)
+    except (json.JSONDecodeError, RecursionError, ValueError) as exc:
         raise UserError(f"{path}: malformed JSON: {exc}") from None
     if not isinstance(data, dict):
         raise UserError(f"{path}: expected a JSON object (the layout of `uavplan plan --json`)")
@@ -60,20 +58,26 @@ def _points(data: dict[str, Any], key: str, value: Any, dim: int, file: Path,
     """A (P, dim) finite array from a JSON list, or UserError naming the key."""
     try:
         pts = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         pts = None
     if pts is None or pts.ndim != 2 or pts.shape[1] != dim or len(pts) < 2:
         raise UserError(f"{file}: {key}: expected a list of at least 2 points of {dim}"
                         f" coordinates (the {dim}D scenario {scenario})")
-    if not np.isfinite(pts).all():
-        raise UserError(f"{file}: {key}: coordinates must be finite")
+    if len(pts) > MAX_PATH_POINTS:
+        raise UserError(f"{file}: {key}: {len(pts)} points is over the limit of"
+                        f" {MAX_PATH_POINTS}")
+    if not (np.abs(pts) <= MAX_COORDINATE).all():
+        raise UserError(f"{file}: {key}: coordinates must be finite and within"
+                        f" ±{MAX_COORDINATE:g} m")
     return pts
 
 
 def _number(data: dict[str, Any], key: str, default: float, file: Path) -> float:
+    """A finite number of the JSON object, or UserError naming the key."""
     value = data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise UserError(f"{file}: {key}: must be a finite number")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            abs(value) <= MAX_SEED):
+        raise UserError(f"{file}: {key}: must be a finite number (at most {MAX_SEED} in size)")
     return float(value)
 
 
@@ -85,8 +89,12 @@ def read_plan(path: str | Path) -> Plan:
         if key not in data:
             raise UserError(f"{file}: {key}: missing (not written by `uavplan plan --out`?)")
     scenario = scenario_of_plan(data, file)
-    if data.get("waypoints") is not None and isinstance(data["waypoints"], int):
-        scenario = scenario.with_waypoints(max(1, data["waypoints"]))
+    waypoints = data.get("waypoints")
+    if waypoints is not None:
+        if isinstance(waypoints, bool) or not isinstance(waypoints, int) or not (
+                1 <= waypoints <= MAX_WAYPOINTS):
+            raise UserError(f"{file}: waypoints: must be an integer in [1, {MAX_WAYPOINTS}]")
+        scenario = scenario.with_waypoints(waypoints)
     path_pts = _points(data, "path", data["path"], scenario.dim, file, scenario.name)
     smoothed = data["smoothed"]
     if not isinstance(smoothed, dict) or "points" not in smoothed:
@@ -109,7 +117,7 @@ def read_plan(path: str | Path) -> Plan:
         history = np.asarray(history, dtype=float).reshape(-1)
         history_time = np.asarray(data.get("history_time", np.zeros(len(history))),
                                   dtype=float).reshape(-1)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise UserError(f"{file}: history: must be a list of numbers") from None
     if len(history_time) != len(history):
         history_time = np.zeros(len(history))
