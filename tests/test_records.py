@@ -28,11 +28,11 @@ def campaign() -> Campaign:
 
 @pytest.fixture(scope="module")
 def record(campaign: Campaign) -> RunRecord:
-    return execute_run(campaign.tasks()[1])
+    return execute_run(list(campaign.tasks())[1])
 
 
 def test_a_task_runs_to_the_record_of_the_same_plan(campaign: Campaign, record: RunRecord) -> None:
-    task = campaign.tasks()[1]
+    task = list(campaign.tasks())[1]
     assert (task.algorithm, task.seed) == ("cpfiba:paper", 0)  # seed-major order
     single = plan("paper-2d", algorithm="cpfiba:paper", seed=0, population=10, iterations=2,
                   smooth=False)

@@ -273,7 +273,7 @@ def test_compare_report_from_the_store_draws_curves_costs_and_median_paths(
     ("no-path", "plan.json: path: missing"),
     ("files-only", "not a plan folder (plan.json) nor a compare folder (campaign.sqlite)"),
     ("bad-store", "campaign.sqlite: not a campaign store"),
-    ("empty-store", "campaign.sqlite: the store holds no campaign settings"),
+    ("empty-store", "campaign.sqlite: empty file, not a campaign store"),
 ])
 @e2e
 def test_bad_folders_exit_2_with_one_line(tmp_path: Path, setup: str, message: str) -> None:

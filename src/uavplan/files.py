@@ -8,6 +8,7 @@ import io
 import os
 import secrets
 import stat
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -72,47 +73,53 @@ def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
     ±MAX_COORDINATE)."""
     path = Path(path)
     text = read_text_file(path, "path file", MAX_CSV_BYTES, encoding="utf-8-sig")
+    expected = ["x", "y", "z"][: scenario.dim]
+    values = array("d")  # 8 bytes a coordinate, whatever the row count
+    lines = array("q")  # the file line of each row, for messages
+    header = None
     try:
-        rows = [r for r in csv.reader(io.StringIO(text, newline=""))
-                if r and any(c.strip() for c in r)]
+        for line, row in enumerate(csv.reader(io.StringIO(text, newline="")), start=1):
+            if not row or not any(c.strip() for c in row):
+                continue
+            if header is None:
+                header = [c.strip().lower() for c in row]
+                if header != expected:
+                    shown = ",".join(header)
+                    raise UserError(f"{path}: header: expected '{','.join(expected)}' for the"
+                                    f" {scenario.dim}D scenario {scenario.name}, got"
+                                    f" '{shown[:80]}{'...' if len(shown) > 80 else ''}'")
+                continue
+            if len(row) != scenario.dim:
+                raise UserError(f"{path}: row {line}: expected {scenario.dim} values, got"
+                                f" {len(row)}")
+            if len(values) >= MAX_PATH_POINTS * scenario.dim:
+                raise UserError(f"{path}: more than {MAX_PATH_POINTS} rows (the limit of path"
+                                f" points)")
+            try:
+                values.extend([float(c) for c in row])
+                lines.append(line)
+            except ValueError:
+                raise UserError(f"{path}: row {line}: not a number:"
+                                f" {','.join(row)[:80]}") from None
     except csv.Error as exc:
         raise UserError(f"{path}: malformed CSV: {exc}") from None
-    expected = ["x", "y", "z"][: scenario.dim]
-    if not rows:
+    if header is None:
         raise UserError(f"{path}: empty file (expected a header {','.join(expected)})")
-    header = [c.strip().lower() for c in rows[0]]
-    if header != expected:
-        shown = ",".join(header)
-        raise UserError(f"{path}: header: expected '{','.join(expected)}' for the"
-                        f" {scenario.dim}D scenario {scenario.name}, got"
-                        f" '{shown[:80]}{'...' if len(shown) > 80 else ''}'")
-    if len(rows) - 1 > MAX_PATH_POINTS:
-        raise UserError(f"{path}: {len(rows) - 1} rows is over the limit of {MAX_PATH_POINTS}"
-                        f" path points")
-    points = np.empty((len(rows) - 1, scenario.dim))
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != scenario.dim:
-            raise UserError(f"{path}: row {line}: expected {scenario.dim} values, got {len(row)}")
-        try:
-            points[line - 2] = [float(c) for c in row]
-        except ValueError:
-            raise UserError(f"{path}: row {line}: not a number: {','.join(row)[:80]}") from None
+    points = np.frombuffer(values, dtype=float).reshape(-1, scenario.dim).copy()
     bad = ~(np.abs(points) <= MAX_COORDINATE).all(axis=1)  # also catches NaN
     if bad.any():
-        line = int(np.argmax(bad)) + 2
-        raise UserError(f"{path}: row {line}: values must be finite and within"
-                        f" ±{MAX_COORDINATE:g} m")
+        raise UserError(f"{path}: row {lines[int(np.argmax(bad))]}: values must be finite and"
+                        f" within ±{MAX_COORDINATE:g} m")
     if len(points) < 2:
         raise UserError(f"{path}: needs at least 2 rows (start and goal), got {len(points)}")
-    pts = points
-    scale = max(1.0, float(np.max(np.abs(pts))))
-    for name, row, want in (("first row", pts[0], scenario.start), ("last row", pts[-1],
-                                                                     scenario.goal)):
+    scale = max(1.0, float(np.max(np.abs(points))))
+    for name, row, want in (("first row", points[0], scenario.start),
+                            ("last row", points[-1], scenario.goal)):
         if np.max(np.abs(row - np.array(want))) > 1e-6 * scale:
             label = "start" if name == "first row" else "goal"
             raise UserError(f"{path}: {name}: must be the scenario's {label}"
                             f" {tuple(want)}, got {tuple(float(v) for v in row)}")
-    return pts
+    return points
 
 
 def path_csv_text(points: np.ndarray) -> str:
@@ -138,6 +145,25 @@ def ensure_dir(path: str | Path, flag: str = "--out") -> Path:
     if not path.is_dir():
         raise UserError(f"{flag} {path}: exists and is not a folder")
     return path
+
+
+def check_writable(folder: str | Path, flag: str = "--out") -> Path:
+    """ensure_dir, then create and remove a small file in it, so that a read-only folder or a
+    full disk is reported before any work rather than after it."""
+    folder = ensure_dir(folder, flag)
+    probe = folder / f".uavplan-probe-{secrets.token_hex(6)}"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            os.write(fd, b"x")
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise UserError(f"{flag} {folder}: cannot write in the folder:"
+                        f" {describe_os_error(exc)}") from None
+    finally:
+        probe.unlink(missing_ok=True)
+    return folder
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> None:

@@ -128,6 +128,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
 @export_options
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
+    from ..files import check_writable
     from ..model.reachability import check_reachable
     from ..planning.planner import plan
 
@@ -147,6 +148,8 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
     options = export_settings(scn, opt, opt["export_formats"]) if exporting else None
     check_reachable(scn)
+    if out_dir is not None:
+        check_writable(out_dir)
     result = plan(scn, algorithm=algorithm, seed=opt["seed"], population=opt["population"],
                   iterations=opt["iterations"], waypoints=opt["waypoints"],
                   smooth=not opt["no_smooth"])

@@ -29,7 +29,7 @@ def write_folder_report(directory: str | Path) -> Path:
 
     folder = Path(directory)
     if not folder.is_dir():
-        raise UserError(f"{folder}: no such folder")
+        raise UserError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
     report = report_module()
     if (folder / "plan.json").is_file():
         page = report.plan_report(read_plan(folder / "plan.json"))

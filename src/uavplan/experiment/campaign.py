@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import functools
 import hashlib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from .. import __version__
 from ..errors import UserError
-from ..limits import MAX_RUNS, MAX_SEED
+from ..limits import MAX_ITERATIONS, MAX_POPULATION, MAX_RUNS, MAX_SEED, MAX_WAYPOINTS
 from ..model.reachability import check_reachable
 from ..model.scenario import Scenario
 from ..model.scenario_file import parse_scenario_text, scenario_text
@@ -103,20 +103,54 @@ class Campaign:
 
     @classmethod
     def from_settings(cls, d: dict[str, Any]) -> Campaign:
-        """Rebuild a campaign from the settings a store holds."""
-        return cls(d["scenario_text"], d["scenario_file"], tuple(d["algorithms"]), int(d["runs"]),
-                   int(d["seed"]), int(d["population"]), int(d["iterations"]),
-                   int(d["waypoints"]), d["version"], d.get("code_hash", ""))
+        """Rebuild a campaign from the settings a store holds, checked (ValueError naming the
+        first bad setting): texts are strings, counts integers in their limits, labels
+        registered, and the scenario text a valid scenario."""
+        def text(key: str) -> str:
+            if not isinstance(d.get(key), str):
+                raise ValueError(f"{key}: missing or not a string")
+            return d[key]
+
+        def count(key: str, lo: int, hi: int) -> int:
+            value = d.get(key)
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise ValueError(f"{key}: must be an integer in [{lo}, {hi}], got"
+                                 f" {str(value)[:40]}")
+            return value
+
+        algorithms = d.get("algorithms")
+        if not isinstance(algorithms, list) or not algorithms or not all(
+                isinstance(a, str) for a in algorithms):
+            raise ValueError("algorithms: must be a non-empty list of labels")
+        for label in algorithms:
+            try:
+                parse_label(label)
+            except UserError as exc:
+                raise ValueError(f"algorithms: {exc}") from None
+        runs = count("runs", 1, MAX_RUNS)
+        campaign = cls(text("scenario_text"), text("scenario_file"), tuple(algorithms), runs,
+                       count("seed", 0, MAX_SEED - (runs - 1)),
+                       count("population", 2, MAX_POPULATION),
+                       count("iterations", 1, MAX_ITERATIONS),
+                       count("waypoints", 1, MAX_WAYPOINTS), text("version"),
+                       str(d.get("code_hash", "")))
+        try:
+            _parse(campaign.scenario_text, campaign.scenario_file)
+        except UserError as exc:
+            raise ValueError(f"scenario_text: {exc}") from None
+        return campaign
 
     def seeds(self) -> range:
         """The seeds of this campaign: seed, seed + 1, ..., seed + runs − 1."""
         return range(self.seed, self.seed + self.runs)
 
-    def tasks(self) -> list[RunTask]:
-        """All runs, seed-major so that partial results cover every algorithm evenly."""
-        return [RunTask(self.scenario_text, self.scenario_file, a, s, self.population,
-                        self.iterations, self.waypoints)
-                for s in self.seeds() for a in self.algorithms]
+    def tasks(self) -> Iterator[RunTask]:
+        """All runs, seed-major so that partial results cover every algorithm evenly, made one
+        at a time (a campaign of a million runs holds none of them in memory)."""
+        for s in self.seeds():
+            for a in self.algorithms:
+                yield RunTask(self.scenario_text, self.scenario_file, a, s, self.population,
+                              self.iterations, self.waypoints)
 
     def success(self, record: RunRecord) -> bool | None:
         """Feasible and J ≤ 1.01 × reference_cost; None when the scenario has no reference."""
@@ -181,10 +215,11 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, workers: int = 1,
     """
     store = open_store(Path(out_dir), campaign.settings(), force)
     try:
-        done = store.done()
-        todo = [t for t in campaign.tasks() if (t.algorithm, t.seed) not in done]
+        seeds, algorithms = campaign.seeds(), set(campaign.algorithms)
+        done = {(a, s) for a, s in store.done() if a in algorithms and s in seeds}
+        todo = (t for t in campaign.tasks() if (t.algorithm, t.seed) not in done)
         total = campaign.runs * len(campaign.algorithms)
-        count = total - len(todo)
+        count = len(done)
 
         def commit(record: RunRecord) -> None:
             nonlocal count
@@ -194,7 +229,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, workers: int = 1,
             if on_result is not None:
                 on_result(record, count, total)
 
-        if todo:
+        if count < total:
             if dask is not None:
                 run_dask(todo, execute_run, dask, workers, commit)
             elif workers > 1:
@@ -225,7 +260,10 @@ def load_campaign(out_dir: str | Path) -> tuple[Campaign, list[RunRecord]]:
         settings = store.settings()
         if settings is None:
             raise UserError(f"{path}: the store holds no campaign settings")
-        campaign = Campaign.from_settings(settings)
+        try:
+            campaign = Campaign.from_settings(settings)
+        except ValueError as exc:
+            raise UserError(f"{path}: the stored settings are corrupted: {exc}") from None
         return campaign, campaign_records(store, campaign)
     finally:
         store.close()

@@ -7,10 +7,14 @@ Every executor calls the same ``run`` on plain-data tasks and hands each finishe
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import logging
 import multiprocessing
-from collections.abc import Callable, Sequence
+import os
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
@@ -21,33 +25,56 @@ from .records import RunRecord
 
 #: How many times a broken process pool (a worker killed) is rebuilt before giving up.
 POOL_RESTARTS = 2
+#: Tasks handed to the executor per worker at a time.
+IN_FLIGHT = 2
+#: How often (seconds) a pool worker checks that its parent is alive.
+PARENT_POLL_S = 0.5
 
 Commit = Callable[[RunRecord], None]
 RunFunction = Callable[[Any], RunRecord]
 
 
-def run_serial(tasks: Sequence[Any], run: RunFunction, commit: Commit) -> None:
+def run_serial(tasks: Iterable[Any], run: RunFunction, commit: Commit) -> None:
     """Run the tasks one after the other in this process."""
     for task in tasks:
         commit(run(task))
 
 
-def run_pool(tasks: Sequence[Any], run: RunFunction, workers: int, commit: Commit) -> None:
-    """Local processes (spawn start method); a pool broken by a killed worker is rebuilt."""
-    remaining = {(t.algorithm, t.seed): t for t in tasks}
+def watch_parent(parent: int) -> None:
+    """Pool initializer: a daemon thread ends this worker within PARENT_POLL_S seconds of its
+    parent's death (the worker is then re-parented), so a `compare` killed with SIGKILL leaves
+    no orphan computing runs nobody will store."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="uavplan-parent-watch", daemon=True).start()
+
+
+def run_pool(tasks: Iterable[Any], run: RunFunction, workers: int, commit: Commit) -> None:
+    """Local processes (spawn start method), fed from the task iterator a few at a time (at
+    most IN_FLIGHT per worker), so memory does not grow with the number of runs; a pool broken
+    by a killed worker is rebuilt and the runs it held are run again."""
+    todo = iter(tasks)
+    retry: list[Any] = []
     context = multiprocessing.get_context("spawn")
     for attempt in range(POOL_RESTARTS + 1):
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(remaining)), mp_context=context)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                   initializer=watch_parent, initargs=(os.getpid(),))
+        inflight: dict[Future, Any] = {}
         try:
-            pending: set[Future] = {pool.submit(run, t) for t in remaining.values()}
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            _feed(pool, inflight, retry, todo, run, IN_FLIGHT * workers)
+            while inflight:
+                finished, _ = wait(inflight, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     record = fut.result()
-                    remaining.pop((record.algorithm, record.seed), None)
+                    del inflight[fut]
                     commit(record)
+                _feed(pool, inflight, retry, todo, run, IN_FLIGHT * workers)
             return
         except BrokenProcessPool:
+            retry.extend(inflight.values())  # a run stored twice is ignored by the store
             if attempt == POOL_RESTARTS:
                 raise UserError(f"worker processes died {POOL_RESTARTS + 1} times; the"
                                 f" finished runs are stored, run the same command again to"
@@ -56,9 +83,20 @@ def run_pool(tasks: Sequence[Any], run: RunFunction, workers: int, commit: Commi
             pool.shutdown(wait=False, cancel_futures=True)
 
 
-def run_dask(tasks: Sequence[Any], run: RunFunction, address: str, workers: int,
+def _feed(pool: ProcessPoolExecutor, inflight: dict[Future, Any], retry: list[Any],
+          todo: Iterator[Any], run: RunFunction, limit: int) -> None:
+    """Submit tasks (those to run again first) until limit are in flight or none are left."""
+    while len(inflight) < limit:
+        task = retry.pop() if retry else next(todo, None)
+        if task is None:
+            return
+        inflight[pool.submit(run, task)] = task
+
+
+def run_dask(tasks: Iterable[Any], run: RunFunction, address: str, workers: int,
              commit: Commit) -> None:
-    """Runs as Dask tasks: on the scheduler at address, or an embedded quiet LocalCluster."""
+    """Runs as Dask tasks: on the scheduler at address, or an embedded quiet LocalCluster;
+    submitted a few at a time (IN_FLIGHT per worker) from the task iterator."""
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
@@ -78,10 +116,19 @@ def run_dask(tasks: Sequence[Any], run: RunFunction, address: str, workers: int,
                                    silence_logs=logging.ERROR)
             client = Client(cluster)
         try:
-            futures = [client.submit(run, t, key=f"uavplan-run-{t.algorithm}-{t.seed}-"
-                                     f"{task_digest(t)}", pure=False) for t in tasks]
-            for fut in as_completed(futures):
+            todo = iter(tasks)
+
+            def submit(task: Any) -> Any:
+                return client.submit(run, task, key=f"uavplan-run-{task.algorithm}-{task.seed}-"
+                                     f"{task_digest(task)}", pure=False)
+
+            window = IN_FLIGHT * max(workers, 2)
+            running = as_completed([submit(t) for t in itertools.islice(todo, window)])
+            for fut in running:
                 commit(fut.result())
+                task = next(todo, None)
+                if task is not None:
+                    running.add(submit(task))
         finally:
             client.close()
     finally:

@@ -7,12 +7,15 @@ crash or a power cut, and an interrupted campaign resumes where it stopped.
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
+import stat
 import warnings
 from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from ..files import ensure_dir
 from .records import STORE_COLUMNS, RunRecord, create_table_sql
 
 STORE_NAME = "campaign.sqlite"
@@ -26,66 +29,182 @@ class CodeChangedWarning(UserWarning):
 
 
 class Store:
-    """SQLite store of a campaign: settings in `meta`, one row per finished run in `runs`."""
+    """SQLite store of a campaign: settings in `meta`, one row per finished run in `runs`.
+
+    Every SQLite or JSON failure (a corrupted file, a replaced table, a full disk) becomes one
+    UserError naming the store and SQLite's own reason.
+    """
 
     def __init__(self, path: str | Path) -> None:
-        """Open (or create) the store file and its tables."""
+        """Open (or create) the store file and its tables; refuse a zero-length file (what a
+        crash or a truncation leaves), which SQLite would silently take as a new store."""
         self.path = Path(path)
+        try:
+            info = self.path.stat()
+        except FileNotFoundError:
+            info = None
+        except OSError as exc:
+            raise UserError(f"{self.path}: cannot open the campaign store:"
+                            f" {exc.strerror or exc}") from None
+        if info is not None and not stat.S_ISREG(info.st_mode):
+            raise UserError(f"{self.path}: not a campaign store (not a regular file)")
+        if info is not None and info.st_size == 0 and not _has_wal(self.path):
+            raise UserError(f"{self.path}: empty file, not a campaign store; {FORCE_HINT}")
+        self.db: sqlite3.Connection | None = None
         try:
             self.db = sqlite3.connect(self.path, isolation_level=None)
             self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA synchronous=FULL")  # a committed run survives power loss
             self.db.executescript("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY,"
                                   " value TEXT NOT NULL);" + create_table_sql())
-        except sqlite3.DatabaseError as exc:
-            raise UserError(f"{self.path}: not a campaign store: {exc}") from None
+            columns = [row[1] for row in self.db.execute("PRAGMA table_info(runs)")]
+        except sqlite3.Error as exc:
+            self.close()
+            raise self._error(exc, "open") from None
+        if columns != list(STORE_COLUMNS):
+            self.close()
+            raise UserError(f"{self.path}: not a campaign store of this uavplan: its runs"
+                            f" table has the columns {', '.join(columns)}; {FORCE_HINT}")
+
+    def _error(self, exc: Exception, doing: str) -> UserError:
+        """One line for a failed store operation, with SQLite's (or the OS's) reason."""
+        reason = str(exc)
+        if "unable to open database file" in reason:
+            reason = _open_problem(self.path) or reason
+        if "malformed" in reason or "not a database" in reason:
+            return UserError(f"{self.path}: not a campaign store, or a corrupted one ({reason});"
+                             f" {FORCE_HINT}")
+        return UserError(f"{self.path}: cannot {doing} the campaign store: {reason}")
 
     def close(self) -> None:
         """Close the connection."""
-        self.db.close()
+        if self.db is not None:
+            self.db.close()
+            self.db = None
 
     def settings(self) -> dict[str, Any] | None:
         """The stored settings, or None for a new store."""
-        row = self.db.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()
-        return None if row is None else json.loads(row[0])
+        try:
+            row = self.db.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()
+        except sqlite3.Error as exc:
+            raise self._error(exc, "read") from None
+        if row is None:
+            return None
+        try:
+            settings = json.loads(row[0])
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise UserError(f"{self.path}: the stored settings are not valid JSON ({exc});"
+                            f" {FORCE_HINT}") from None
+        if not isinstance(settings, dict):
+            raise UserError(f"{self.path}: the stored settings are not a JSON object;"
+                            f" {FORCE_HINT}")
+        return settings
 
     def set_settings(self, settings: dict[str, Any]) -> None:
         """Record the settings (one transaction)."""
-        with self.db:
-            self.db.execute("INSERT OR REPLACE INTO meta VALUES ('settings', ?)",
-                            (json.dumps(settings, sort_keys=True),))
+        self._write("INSERT OR REPLACE INTO meta VALUES ('settings', ?)",
+                    (json.dumps(settings, sort_keys=True),))
 
     def done(self) -> set[tuple[str, int]]:
         """The (algorithm, seed) pairs already stored."""
-        return {(a, int(s)) for a, s in self.db.execute("SELECT algorithm, seed FROM runs")}
+        try:
+            return {(str(a), int(s)) for a, s in
+                    self.db.execute("SELECT algorithm, seed FROM runs")}
+        except (sqlite3.Error, TypeError, ValueError) as exc:
+            raise self._error(exc, "read") from None
 
     def add(self, record: RunRecord) -> bool:
         """Commit one finished run (one transaction); False if it was already stored."""
-        self.db.execute("BEGIN IMMEDIATE")
+        return self._write(f"INSERT OR IGNORE INTO runs ({', '.join(STORE_COLUMNS)})"
+                           f" VALUES ({', '.join('?' * len(STORE_COLUMNS))})", record.row()) == 1
+
+    def _write(self, sql: str, values: tuple[Any, ...]) -> int:
+        """One statement in its own transaction; the rows it changed. On failure the
+        transaction is rolled back when SQLite has not done so itself (a full disk does), and
+        SQLite's reason is what the UserError says."""
         try:
-            cur = self.db.execute(f"INSERT OR IGNORE INTO runs ({', '.join(STORE_COLUMNS)})"
-                                  f" VALUES ({', '.join('?' * len(STORE_COLUMNS))})",
-                                  record.row())
+            self.db.execute("BEGIN IMMEDIATE")
+            cur = self.db.execute(sql, values)
             self.db.execute("COMMIT")
+        except sqlite3.Error as exc:
+            if self.db.in_transaction:
+                try:
+                    self.db.execute("ROLLBACK")
+                except sqlite3.Error:
+                    pass  # the reason to report is the first failure
+            raise self._error(exc, "write to") from None
         except BaseException:
-            self.db.execute("ROLLBACK")
+            if self.db.in_transaction:
+                self.db.execute("ROLLBACK")
             raise
-        return cur.rowcount == 1
+        return cur.rowcount
 
     def records(self) -> list[RunRecord]:
         """Every stored run, ordered by algorithm and seed."""
-        cur = self.db.execute(f"SELECT {', '.join(STORE_COLUMNS)} FROM runs"
-                              " ORDER BY algorithm, seed")
-        return [RunRecord.from_row(dict(zip(STORE_COLUMNS, row, strict=True))) for row in cur]
+        try:
+            cur = self.db.execute(f"SELECT {', '.join(STORE_COLUMNS)} FROM runs"
+                                  " ORDER BY algorithm, seed")
+            rows = cur.fetchall()
+        except sqlite3.Error as exc:
+            raise self._error(exc, "read") from None
+        out = []
+        for row in rows:
+            try:
+                out.append(RunRecord.from_row(dict(zip(STORE_COLUMNS, row, strict=True))))
+            except (TypeError, ValueError, KeyError, RecursionError) as exc:
+                raise UserError(f"{self.path}: a stored run ({row[0]!s:.40}, seed"
+                                f" {row[1]!s:.30}) is corrupted: {exc}; {FORCE_HINT}") from None
+        return out
+
+
+#: How to get past a store that cannot be used.
+FORCE_HINT = (f"`uavplan compare` with another --out, or with --force, starts over (the old"
+              f" store is kept as {STORE_NAME}.old)")
+
+
+def _has_wal(path: Path) -> bool:
+    """True when a write-ahead log with content sits beside the store file."""
+    wal = path.with_name(path.name + "-wal")
+    return wal.exists() and wal.stat().st_size > 0
+
+
+def _open_problem(path: Path) -> str | None:
+    """Why the store file cannot be opened for writing, in the OS's words (SQLite only says
+    "unable to open database file")."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        return f"{exc.strerror or exc} ({exc.filename or path})"
+    os.close(fd)
+    return None
+
+
+def _set_aside(out_dir: Path) -> None:
+    """Move the store and its WAL files to campaign.sqlite.old*."""
+    for suffix in ("", "-wal", "-shm"):
+        src = out_dir / (STORE_NAME + suffix)
+        if src.exists():
+            try:
+                src.replace(out_dir / (STORE_NAME + ".old" + suffix))
+            except OSError as exc:
+                raise UserError(f"{src}: cannot set the old store aside:"
+                                f" {exc.strerror or exc}") from None
 
 
 def open_store(out_dir: Path, settings: dict[str, Any], force: bool) -> Store:
     """Open or create DIR/campaign.sqlite for these settings, refusing (unless force) one made
-    with other settings; with force the old store is kept as campaign.sqlite.old."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with other settings or one that cannot be read; with force the old store is kept as
+    campaign.sqlite.old."""
+    ensure_dir(out_dir)
     path = out_dir / STORE_NAME
-    store = Store(path)
-    stored = store.settings()
+    try:
+        store = Store(path)
+        stored = store.settings()
+    except UserError:
+        if not force or not path.exists():
+            raise
+        _set_aside(out_dir)
+        store, stored = Store(path), None
     if stored is not None:
         diff = [k for k in CHECKED_SETTINGS if stored.get(k) != settings[k]]
         if not diff and stored.get("code_hash") != settings["code_hash"]:
@@ -101,10 +220,7 @@ def open_store(out_dir: Path, settings: dict[str, Any], force: bool) -> Store:
                             f" kept as {STORE_NAME}.old)")
         if diff:
             store.close()
-            for suffix in ("", "-wal", "-shm"):
-                src = out_dir / (STORE_NAME + suffix)
-                if src.exists():
-                    src.replace(out_dir / (STORE_NAME + ".old" + suffix))
+            _set_aside(out_dir)
             store = Store(path)
     store.set_settings(settings)
     return store

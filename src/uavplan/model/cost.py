@@ -27,8 +27,13 @@ FEASIBILITY_TOL = 1e-9
 MIN_THREAT_DISTANCE = 1e-6
 #: Paths of up to this many points take the sample points of Eq. 7 as one matrix product with
 #: a cached (P, samples·S) sampler (20 µs against 50 µs for the direct blend at N = 90, P = 22,
-#: python -m timeit); longer ones blend directly, so memory stays linear in the points.
+#: python -m timeit), as long as the sampler has at most SAMPLER_MAX_ELEMENTS entries; longer
+#: ones blend directly, so memory stays linear in the points.
 SAMPLER_MAX_POINTS = 256
+SAMPLER_MAX_ELEMENTS = 2 ** 20
+#: Threat sample points taken at a time: larger batches are cut into blocks of paths and of
+#: segments (the threat term adds up over segments), so memory stays bounded.
+THREAT_BLOCK_POINTS = 2 ** 21
 #: Cached column blocks per CostModel (a few per population size are in use at a time).
 _MAX_COLUMN_BLOCKS = 32
 #: Segments shorter than this (metres, horizontally) carry no heading for the turn check.
@@ -181,10 +186,26 @@ class CostModel:
         return self.default_points * mean
 
     def threat_cost(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
-        """JT of Eq. 7: Σ_i l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴ with midpoint samples q_is."""
+        """JT of Eq. 7: Σ_i l_i/S · Σ_s Σ_k t_k / d_k(q_is)⁴ with midpoint samples q_is, taken
+        in blocks of at most THREAT_BLOCK_POINTS sample points (one block in the usual case)."""
         N, S = seg.shape[:2]
         if len(self.threat_factors) == 0:
             return np.zeros(N)
+        if N * S * self.samples <= THREAT_BLOCK_POINTS:
+            return self._threat_block(paths, seg_len)
+        paths_step = max(1, THREAT_BLOCK_POINTS // (S * self.samples))
+        segments_step = max(1, THREAT_BLOCK_POINTS // (min(N, paths_step) * self.samples))
+        out = np.zeros(N)
+        for a in range(0, N, paths_step):
+            for b in range(0, S, segments_step):
+                out[a:a + paths_step] += self._threat_block(
+                    paths[a:a + paths_step, b:b + segments_step + 1],
+                    seg_len[a:a + paths_step, b:b + segments_step])
+        return out
+
+    def _threat_block(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+        """threat_cost of one block of paths (N, P, dim) with their segment lengths (N, S)."""
+        N, S = seg_len.shape
         q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
         inv4 = np.empty(q.shape[1])
         for cols in row_blocks(q.shape[1], len(self.threat_factors)):
@@ -213,7 +234,8 @@ class CostModel:
         """Eq. 7's sample points of every segment, centred, one coordinate per row (dim, M),
         columns ordered (path, sample, segment)."""
         N, P, dim = paths.shape
-        if P > SAMPLER_MAX_POINTS:  # long paths: memory linear in the points
+        if P > SAMPLER_MAX_POINTS or P * P * self.samples > SAMPLER_MAX_ELEMENTS:
+            # long paths or many samples: memory linear in the points
             rows = (paths - self.origin).transpose(2, 0, 1)  # (dim, N, P)
             f = self.sample_fractions[:, None]
             q = rows[:, :, None, :-1] * (1.0 - f) + rows[:, :, None, 1:] * f
