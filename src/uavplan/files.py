@@ -154,14 +154,16 @@ def check_writable(folder: str | Path, flag: str = "--out") -> Path:
     probe = folder / f".uavplan-probe-{secrets.token_hex(6)}"
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        try:
-            os.write(fd, b"x")
-        finally:
-            os.close(fd)
+    except OSError as exc:
+        raise UserError(f"{flag} {folder}: cannot write in the folder:"
+                        f" {describe_os_error(exc)}") from None
+    try:
+        os.write(fd, b"x")
     except OSError as exc:
         raise UserError(f"{flag} {folder}: cannot write in the folder:"
                         f" {describe_os_error(exc)}") from None
     finally:
+        os.close(fd)
         probe.unlink(missing_ok=True)
     return folder
 

@@ -29,6 +29,9 @@ MAX_PEAKS = 10_000
 MIN_SPREAD_FRACTION = 1e-4
 #: Points of a path file (CSV rows, or a plan.json path).
 MAX_PATH_POINTS = 1_000_000
+#: Points of a path `evaluate --smooth` smooths: the polylines the planner makes (D + 2); the
+#: B-spline has 12 points per segment.
+MAX_SMOOTH_POINTS = MAX_WAYPOINTS + 2
 #: Population N of --population.
 MAX_POPULATION = 100_000
 #: Points of one population's paths, N · (D + 2): what one batch evaluation holds.

@@ -7,6 +7,7 @@ from typing import Any
 
 import click
 
+from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
 from .common import echo_json, print_summary
@@ -86,7 +87,13 @@ def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> 
     model = CostModel(scn)
     out = model.evaluate(points[None]).row(0)
     if smooth:
+        from ..limits import MAX_SMOOTH_POINTS
         from ..planning.smoothing import smooth_path
+
+        if len(points) > MAX_SMOOTH_POINTS:
+            raise UserError(f"--smooth: {path_file} has {len(points)} points; smoothing is for"
+                            f" polylines of at most {MAX_SMOOTH_POINTS} points (a planned"
+                            f" path's D + 2)")
 
         s = smooth_path(model, points)
         out["smoothed"] = {"points": s.points.tolist(), "length": s.length,

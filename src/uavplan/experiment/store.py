@@ -197,10 +197,14 @@ def open_store(out_dir: Path, settings: dict[str, Any], force: bool) -> Store:
     campaign.sqlite.old."""
     ensure_dir(out_dir)
     path = out_dir / STORE_NAME
+    store = None
     try:
         store = Store(path)
         stored = store.settings()
+        store.records()  # a corrupted run is found now, not after the missing runs are done
     except UserError:
+        if store is not None:
+            store.close()
         if not force or not path.exists():
             raise
         _set_aside(out_dir)

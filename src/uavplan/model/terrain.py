@@ -225,9 +225,27 @@ class PeaksTerrain:
         q = np.where(self.heights >= 0, q_min, np.maximum(q0, q1))
         return self.base + np.exp(-q) @ self.heights
 
+    def _segment_block(self, per_segment: int) -> int:
+        """Segments per block so that (segments, peaks, per_segment) temporaries stay within
+        _PEAK_BLOCK elements (one block at the usual population sizes)."""
+        return max(1, _PEAK_BLOCK // (self.complexity * max(1, per_segment)))
+
     def low_segments(self, start: np.ndarray, delta: np.ndarray, lowest: np.ndarray,
                      offset: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Segments whose lowest point may come below ground + offset, and their ground at t."""
+        """Segments whose lowest point may come below ground + offset, and their ground at t;
+        in blocks of segments, so memory stays linear in the segments."""
+        step = self._segment_block(len(t))
+        if len(start) <= step:
+            return self._low_segments(start, delta, lowest, offset, t)
+        parts = [self._low_segments(start[s:s + step], delta[s:s + step], lowest[s:s + step],
+                                    offset, t) for s in range(0, len(start), step)]
+        todo = np.concatenate([idx + s for (idx, _), s in zip(parts, range(0, len(start), step),
+                                                               strict=True)])
+        return todo, np.concatenate([ground for _, ground in parts])
+
+    def _low_segments(self, start: np.ndarray, delta: np.ndarray, lowest: np.ndarray,
+                      offset: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """low_segments of one block."""
         quad = self._quadratic(start, delta)
         todo = np.flatnonzero(lowest < self._bound(quad) + offset)
         return todo, self._profile(tuple(q[todo] for q in quad), t)
@@ -251,6 +269,17 @@ class PeaksTerrain:
 
     def segment_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
                           ) -> np.ndarray:
+        """_segment_shortfall in blocks of segments, so that the (segments, peaks) temporaries
+        stay within _PEAK_BLOCK elements whatever the path length and the peak count."""
+        step = self._segment_block(1)
+        if len(start) <= step:
+            return self._segment_shortfall(start, delta, offset)
+        return np.concatenate([self._segment_shortfall(start[s:s + step], delta[s:s + step],
+                                                       offset)
+                               for s in range(0, len(start), step)])
+
+    def _segment_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                           ) -> np.ndarray:
         """Provably conservative: where the samples show no shortfall, the largest sampled
         value plus the linear-interpolation error bound M2·Δ²/8 (M2 from curvature_bound, Δ the
         horizontal sample spacing), with the samples refined REFINE-fold where that bound

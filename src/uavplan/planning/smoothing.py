@@ -42,12 +42,10 @@ def bspline_curve(control: np.ndarray, samples: int) -> np.ndarray:
 
 def tightened_control(polyline: np.ndarray, cut: float) -> np.ndarray:
     """Control polygon with extra points at `cut` of each leg from every interior corner."""
-    pts = [polyline[0]]
-    for i in range(1, len(polyline) - 1):
-        prev, corner, nxt = polyline[i - 1], polyline[i], polyline[i + 1]
-        pts += [corner + cut * (prev - corner), corner, corner + cut * (nxt - corner)]
-    pts.append(polyline[-1])
-    return np.array(pts)
+    prev, corner, nxt = polyline[:-2], polyline[1:-1], polyline[2:]
+    triples = np.stack([corner + cut * (prev - corner), corner, corner + cut * (nxt - corner)],
+                       axis=1).reshape(-1, polyline.shape[1])
+    return np.concatenate([polyline[:1], triples, polyline[-1:]])
 
 
 def smooth_path(cost: CostModel, polyline: np.ndarray) -> Smoothed:
@@ -57,15 +55,12 @@ def smooth_path(cost: CostModel, polyline: np.ndarray) -> Smoothed:
     if len(polyline) < 3:
         ev = cost.evaluate(polyline[None])
         return Smoothed(polyline, float(ev.length[0]), bool(ev.feasible[0]), "polyline")
-    candidates = []
-    for cut in CUT_FRACTIONS:
+    for cut in CUT_FRACTIONS:  # one at a time, the first feasible wins: memory of one curve
         control = polyline if cut is None else tightened_control(polyline, cut)
-        candidates.append(bspline_curve(control, samples))
-    evaluation = cost.evaluate(np.stack(candidates))
-    for cut, pts, ok, length in zip(CUT_FRACTIONS, candidates, evaluation.feasible,
-                                    evaluation.length, strict=True):
-        if ok:
+        pts = bspline_curve(control, samples)
+        evaluation = cost.evaluate(pts[None])
+        if evaluation.feasible[0]:
             method = "bspline" if cut is None else f"bspline-reduced(cut={cut:g})"
-            return Smoothed(pts, float(length), True, method)
+            return Smoothed(pts, float(evaluation.length[0]), True, method)
     ev = cost.evaluate(polyline[None])
     return Smoothed(polyline, float(ev.length[0]), bool(ev.feasible[0]), "polyline")

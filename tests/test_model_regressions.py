@@ -1,0 +1,226 @@
+"""Regression tests of issue 15's model items, through `uavplan evaluate` and against brute
+force: a duplicated waypoint no longer hides a turn and collinear points never change
+feasibility (item 3); terrain clearance is exact over a bilinear DEM and provably conservative
+over analytic peaks (item 2); the integral altitude term does not depend on how finely a path
+is sampled (item 7)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import run_main
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from uavplan.model.cost import CostModel
+from uavplan.model.scenario_file import builtin_path, load_scenario, parse_scenario
+
+TURN_2D = """name = "turns"
+start = [0, 0]
+goal = [80, 100]
+area = [[-10, 90], [-10, 110]]
+[constraints]
+min_turn_radius = 5
+"""
+
+
+def write(folder: Path, name: str, text: str) -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def csv(folder: Path, points: np.ndarray | list, name: str = "p.csv") -> Path:
+    points = np.asarray(points, dtype=float)
+    header = "x,y,z"[:2 * points.shape[1] - 1]
+    return write(folder, name, header + "\n" + "\n".join(
+        ",".join(repr(float(v)) for v in p) for p in points) + "\n")
+
+
+def evaluate(scenario: Path | str, path: Path) -> dict:
+    proc = run_main("evaluate", scenario, "--path", path, "--json")
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def densify(points: np.ndarray, factor: int) -> np.ndarray:
+    """Each segment split into factor collinear pieces."""
+    t = np.arange(factor) / factor
+    inner = points[:-1, None] + t[None, :, None] * (points[1:] - points[:-1])[:, None]
+    return np.concatenate([inner.reshape(-1, points.shape[1]), points[-1:]])
+
+
+# ---- item 3: turns ------------------------------------------------------------------------
+
+@pytest.mark.e2e
+def test_a_duplicated_waypoint_does_not_hide_a_turn(tmp_path: Path) -> None:
+    """The issue's path: 0,0 / 40,50 / 40,50 / 20,25 / 20,25 / 80,100 turns back twice."""
+    scn = write(tmp_path, "turns.toml", TURN_2D)
+    duplicated = evaluate(scn, csv(tmp_path, [[0, 0], [40, 50], [40, 50], [20, 25], [20, 25],
+                                              [80, 100]]))
+    plain = evaluate(scn, csv(tmp_path, [[0, 0], [40, 50], [20, 25], [80, 100]], "q.csv"))
+    assert duplicated["feasible"] is False and duplicated["violations"]["turn"] > 1e6
+    assert duplicated["violations"] == plain["violations"]
+
+
+@pytest.mark.e2e
+def test_a_densified_feasible_polyline_stays_feasible(tmp_path: Path) -> None:
+    """A feasible CPFIBA polyline of paper-3d split 10× into collinear pieces: still feasible."""
+    proc = run_main("plan", "paper-3d", "--json", "--no-smooth")
+    assert proc.returncode == 0, proc.stderr
+    path = np.array(json.loads(proc.stdout)["path"])
+    once = evaluate("paper-3d", csv(tmp_path, path))
+    tenfold = evaluate("paper-3d", csv(tmp_path, densify(path, 10), "dense.csv"))
+    assert once["feasible"] is True and tenfold["feasible"] is True
+    assert tenfold["violations"]["turn"] == 0.0
+
+
+TURN_SCENARIO = parse_scenario({
+    "start": [0, 0], "goal": [100, 60], "area": [[-20, 120], [-20, 80]],
+    "threat": [{"center": [50, 30], "radius": 12, "factor": 1},
+               {"center": [20, 45], "radius": 6, "factor": 1}],
+    "constraints": {"min_turn_radius": 4}})
+MODEL = CostModel(TURN_SCENARIO)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.floats(-15, 115), st.floats(-15, 75)), min_size=0, max_size=5),
+       st.data())
+def test_inserting_collinear_points_never_changes_feasibility(inner, data) -> None:
+    """Split random segments of random polylines at random fractions (and repeat points)."""
+    points = np.array([TURN_SCENARIO.start, *inner, TURN_SCENARIO.goal], dtype=float)
+    out = [points[0]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        for f in sorted(data.draw(st.lists(st.floats(0.0, 1.0), max_size=3))):
+            out.append(a + f * (b - a))
+        out.append(b)
+    split = np.array(out)
+    both = MODEL.evaluate(np.stack([points, points]))  # equal point counts: batch the original
+    assert MODEL.evaluate(split[None]).feasible[0] == both.feasible[0]
+
+
+# ---- item 2: exact clearance over a bilinear DEM, conservative over peaks ------------------
+
+SPIKE_3D = """start = [10, 195, 100]
+goal = [210, 195, 100]
+area = [[5, 390], [5, 390]]
+[constraints]
+ceiling = 300
+[terrain]
+kind = "raster"
+source = "spike.tif"
+"""
+
+
+def spike_dem(folder: Path) -> None:
+    """Flat ground at 0 on 10 m cells (projected CRS, so the local frame is the CRS), one cell
+    of 120 m whose centre is at x = 105, y = 195."""
+    pytest.importorskip("rasterio")
+    from uavplan.model import dem
+
+    z = np.zeros((40, 40))
+    z[20, 10] = 120.0  # centre at x = 10.5 * 10, y = 400 - 20.5 * 10
+    dem.write_geotiff(folder / "spike.tif",
+                      dem.GeoRaster(z, (10.0, 0.0, 0.0, 0.0, -10.0, 400.0), "EPSG:32617",
+                                    "spike.tif"))
+
+
+@pytest.mark.e2e
+def test_a_segment_between_the_samples_dips_below_the_clearance(tmp_path: Path) -> None:
+    """A 200 m segment at 100 m: its 1/20 samples (every 10 m, at x = 10, 20, …) straddle the
+    120 m spike at x = 105 and see 60 m; the bilinear surface between them reaches 120 m."""
+    spike_dem(tmp_path)
+    scn = write(tmp_path, "spike.toml", SPIKE_3D)
+    out = evaluate(scn, csv(tmp_path, [[10, 195, 100], [210, 195, 100]]))
+    samples = np.linspace(10, 210, 21)
+    ground = load_scenario(scn).ground.height(samples, np.full(21, 195.0))
+    assert ground.max() == pytest.approx(60.0) and (100 - ground >= 0).all()  # samples clear
+    assert out["feasible"] is False
+    assert out["violations"]["clearance"] == pytest.approx(20.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_raster_shortfall_is_exact_against_sampling_at_a_hundredth_cell(tmp_path, seed) -> None:
+    pytest.importorskip("rasterio")
+    from uavplan.model import dem
+
+    rng = np.random.default_rng(seed)
+    cell = 10.0
+    z = rng.uniform(0, 80, (30, 30))
+    dem.write_geotiff(tmp_path / "r.tif", dem.GeoRaster(z, (cell, 0.0, 0.0, 0.0, -cell, 300.0),
+                                                        "EPSG:32617", "r.tif"))
+    terrain = dem.load_dem(tmp_path / "r.tif")
+    m = 40
+    start = np.column_stack([rng.uniform(10, 290, (m, 2)), rng.uniform(40, 100, m)])
+    end = np.column_stack([np.clip(start[:, :2] + rng.normal(0, 40, (m, 2)), 10, 290),
+                           rng.uniform(40, 100, m)])
+    delta = end - start
+    offset = 5.0
+    exact = terrain.segment_shortfall(start, delta, offset)
+    grad = np.abs(np.diff(z, axis=0)).max() + np.abs(np.diff(z, axis=1)).max()  # per cell
+    assert (exact > 0).sum() > 10  # most segments cut the ground: the exact solver's work
+    for k in range(m):
+        horizontal = float(np.hypot(*delta[k, :2]))
+        n = max(2, int(np.ceil(horizontal / (cell / 100))) + 1)
+        t = np.linspace(0.0, 1.0, n)
+        p = start[k] + t[:, None] * delta[k]
+        brute = float(np.max(terrain.height(p[:, 0], p[:, 1]) + offset - p[:, 2]))
+        spacing = horizontal / (n - 1)
+        slope = grad / cell + abs(delta[k, 2]) / max(horizontal, 1e-9)
+        assert exact[k] >= brute - 1e-4  # never misses a dip between samples
+        if exact[k] > 0:  # a shortfall is the exact one (clear segments may keep a bound)
+            assert exact[k] <= brute + slope * spacing + 1e-6
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_peaks_clearance_never_reports_a_violated_segment_as_clear(seed) -> None:
+    scn = load_scenario("paper-3d")
+    terrain = scn.ground
+    rng = np.random.default_rng(seed)
+    m = 60
+    start = np.column_stack([rng.uniform(0, 100, (m, 2)), rng.uniform(0, 160, m)])
+    end = np.column_stack([np.clip(start[:, :2] + rng.normal(0, 12, (m, 2)), 0, 100),
+                           rng.uniform(0, 160, m)])
+    delta = end - start
+    offset = scn.constraints.min_clearance
+    bound = terrain.segment_shortfall(start, delta, offset)
+    violated = 0
+    for k in range(m):
+        n = max(2, int(np.ceil(np.hypot(*delta[k, :2]) / 0.01)) + 1)
+        t = np.linspace(0.0, 1.0, n)
+        p = start[k] + t[:, None] * delta[k]
+        brute = float(np.max(terrain.height(p[:, 0], p[:, 1]) + offset - p[:, 2]))
+        if brute > 0:  # violated somewhere: never reported clear
+            violated += 1
+            assert bound[k] > 0
+        else:  # clear: the reported value bounds the true worst from above
+            assert bound[k] >= brute - 1e-9
+    assert violated > 5  # the random segments do cut the peaks
+
+
+# ---- item 7: the integral altitude term -------------------------------------------------
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("term", ["integral", "waypoints"])
+def test_the_integral_altitude_term_ignores_collinear_points(tmp_path: Path, term: str) -> None:
+    # k2 = 0: the threat term, a midpoint rule per segment, depends on the sampling by design
+    text = builtin_path("paper-3d").read_text().replace(
+        "[constraints]", f'[cost]\nk2 = 0\naltitude_term = "{term}"\n\n[constraints]')
+    scn = write(tmp_path, "alt.toml", text)
+    proc = run_main("plan", scn, "--json", "--no-smooth", "--population", "30",
+                    "--iterations", "5")
+    path = np.array(json.loads(proc.stdout)["path"])
+    once = evaluate(scn, csv(tmp_path, path))
+    twice = evaluate(scn, csv(tmp_path, densify(path, 2), "two.csv"))
+    tenfold = evaluate(scn, csv(tmp_path, densify(path, 10), "ten.csv"))
+    assert once["cost"]["altitude_term"] == term
+    if term == "integral":
+        for dense in (twice, tenfold):
+            assert dense["cost"]["total"] == pytest.approx(once["cost"]["total"], rel=1e-9)
+            assert dense["cost"]["fuel"] == pytest.approx(once["cost"]["fuel"], rel=1e-9)
+    else:
+        assert once["cost"]["total"] < twice["cost"]["total"] < tenfold["cost"]["total"]
+        assert tenfold["cost"]["fuel"] > 2 * once["cost"]["fuel"]
