@@ -16,6 +16,7 @@ if (( quick )); then
   run python -m bench.throughput --quick
   run python -m bench.quality --runs 2
   run python -m bench.peers --quick --out bench/results/peers-quick --no-create-venv
+  run python -m bench.fuzz --minutes 1
 else
   run python -m bench.throughput --repeats 7
   run python -m bench.quality --runs 30
@@ -25,5 +26,6 @@ else
       --no-ompl --out bench/results/peers-long
   run python -m bench.peers --scenario family --family-size 50 --runs 1 --budget paper \
       --no-ompl --out bench/results/peers-family
+  run python -m bench.fuzz --minutes 10
 fi
 echo "results in bench/results/" >&2

@@ -540,3 +540,23 @@ def test_reasonable_sizes_work_in_bounded_memory(tmp_path) -> None:
     assert proc.returncode in (0, 3) and proc.stderr == "", proc.stderr[-500:]
     proc = _bounded(["plan", "paper-2d", "--waypoints", "1000", *TINY, "--json"], tmp_path)
     assert proc.returncode in (0, 3) and len(json.loads(proc.stdout)["path"]) == 1002
+
+
+@pytest.mark.filterwarnings("ignore::rasterio.errors.NotGeoreferencedWarning")
+def test_a_raster_without_geotransform_is_one_line(tmp_path) -> None:
+    """rasterio's NotGeoreferencedWarning never reaches stderr: one line says what is wrong."""
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import Affine
+
+    with rasterio.open(tmp_path / "dem.tif", "w", driver="GTiff", height=40, width=40, count=1,
+                       dtype="float32", crs="EPSG:32617", transform=Affine(0, 0, 0, 0, 0, 0)
+                       ) as dst:
+        dst.write(np.zeros((40, 40), np.float32), 1)
+    f = scenario(tmp_path, RASTER_3D)
+    assert_user_error(run_cli("info", f), "dem.tif", "no geotransform")
+
+
+def test_messages_stay_on_one_line_whatever_they_quote(tmp_path) -> None:
+    odd = tmp_path / "two\nlines.toml"
+    odd.write_text(PAPER_2D.replace("radius = 10", "raduis = 10", 1))
+    assert_user_error(run_main("info", odd), "raduis")

@@ -30,6 +30,11 @@ for command in (scenarios_cmd, algorithms_cmd, info_cmd, evaluate_cmd, plan_cmd,
     cli.add_command(command)
 
 
+def one_line(message: str) -> str:
+    """A message on one line whatever it quotes (a file name or value with line breaks)."""
+    return " ".join(message.split("\n")).replace("\r", " ")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI, mapping bad input to exit 2 with one line on stderr."""
     from ..heap import retain_freed_memory
@@ -38,14 +43,14 @@ def main(argv: list[str] | None = None) -> None:
     try:
         cli.main(args=argv, prog_name="uavplan", standalone_mode=False)
     except UserError as exc:
-        click.echo(f"uavplan: error: {exc}", err=True)
+        click.echo(f"uavplan: error: {one_line(str(exc))}", err=True)
         raise SystemExit(2) from None
     except click.exceptions.UsageError as exc:
         where = f" {exc.ctx.command_path.split(' ', 1)[-1]}" if exc.ctx and exc.ctx.parent else ""
-        click.echo(f"uavplan{where}: error: {exc.format_message()}", err=True)
+        click.echo(f"uavplan{where}: error: {one_line(exc.format_message())}", err=True)
         raise SystemExit(2) from None
     except click.exceptions.ClickException as exc:
-        click.echo(f"uavplan: error: {exc.format_message()}", err=True)
+        click.echo(f"uavplan: error: {one_line(exc.format_message())}", err=True)
         raise SystemExit(2) from None
     except click.exceptions.Abort:
         click.echo("uavplan: interrupted", err=True)

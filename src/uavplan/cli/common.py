@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import click
 
+from ..errors import UserError
 from ..model.cost import FEASIBILITY_TOL
 
 #: Exit code when no feasible path was found (0: success, 2: bad input, 1: a bug).
@@ -16,6 +18,18 @@ EXIT_INFEASIBLE = 3
 def echo_json(obj: Any) -> None:
     """One JSON object on stdout (no NaN or infinity: JSON has none)."""
     click.echo(json.dumps(obj, indent=None, allow_nan=False))
+
+
+def check_finite(out: dict[str, Any], what: str) -> None:
+    """UserError when a result's cost, objective or violations are not finite numbers: the
+    input's values overflow the arithmetic, and no such figure is ever printed as a result."""
+    figures = {f"cost.{k}": v for k, v in out["cost"].items() if isinstance(v, float)}
+    figures.update({f"violations.{k}": v for k, v in out["violations"].items()})
+    figures["objective"] = out.get("objective", 0.0)
+    bad = [k for k, v in figures.items() if not math.isfinite(v)]
+    if bad:
+        raise UserError(f"{what}: {', '.join(bad)} not finite (the input's values overflow the"
+                        f" arithmetic; see the limits in docs/scenarios.md)")
 
 
 def print_summary(out: dict[str, Any]) -> None:

@@ -10,7 +10,7 @@ import click
 from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
-from .common import echo_json, print_summary
+from .common import check_finite, echo_json, print_summary
 
 
 @click.command("scenarios")
@@ -86,6 +86,7 @@ def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> 
     points = read_path_csv(path_file, scn)
     model = CostModel(scn)
     out = model.evaluate(points[None]).row(0)
+    check_finite(out, str(path_file))
     if smooth:
         from ..limits import MAX_SMOOTH_POINTS
         from ..planning.smoothing import smooth_path

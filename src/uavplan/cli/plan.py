@@ -11,7 +11,7 @@ import click
 from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
-from .common import EXIT_INFEASIBLE, echo_json, print_summary
+from .common import EXIT_INFEASIBLE, check_finite, echo_json, print_summary
 from .options import (
     EXPORT_FLAGS,
     SEED,
@@ -154,6 +154,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                   iterations=opt["iterations"], waypoints=opt["waypoints"],
                   smooth=not opt["no_smooth"])
     out = result.to_dict()
+    check_finite(out, "the planned path")
     lines, refused, warning = [], None, None
     if out_dir is not None:
         write_plan_outputs(result, out_dir)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import os
 import stat
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -463,7 +464,7 @@ def read_raster(path: str | Path) -> GeoRaster:
     """Band 1 of a GeoTIFF / SRTM .hgt / any GDAL raster, nodata and ±inf cells as NaN (nodata);
     UserError if it is not a regular file, unreadable, or over MAX_RASTER_CELLS cells."""
     import rasterio
-    from rasterio.errors import RasterioError
+    from rasterio.errors import NotGeoreferencedWarning, RasterioError
 
     p = Path(path)
     shown = shorten(str(p))
@@ -477,9 +478,15 @@ def read_raster(path: str | Path) -> GeoRaster:
         raise UserError(f"{shown}: the DEM must be a regular file (not a folder, pipe or"
                         f" device)")
     try:
-        with rasterio.open(p) as src:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NotGeoreferencedWarning)
+            src = rasterio.open(p)
+        with src:
             if src.crs is None:
                 raise UserError(f"{shown}: the raster has no coordinate reference system")
+            if any(issubclass(w.category, NotGeoreferencedWarning) for w in caught):
+                raise UserError(f"{shown}: the raster has no geotransform (it is not"
+                                f" georeferenced)")
             if src.width * src.height > MAX_RASTER_CELLS:
                 raise UserError(f"{shown}: {src.height} x {src.width} cells is over the limit"
                                 f" of {MAX_RASTER_CELLS} cells")
