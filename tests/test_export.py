@@ -63,6 +63,9 @@ def _check_plan_schema(doc: dict) -> None:
     assert set(about) == {"feasible", "status", "altitudes", "home_amsl_m", "altitude_mode"}
     assert about["altitude_mode"] == {1: "relative", 2: "amsl"}[
         doc["mission"]["globalPlanAltitudeMode"]]
+    assert about["altitudes"].startswith({"relative": "metres above home",
+                                          "amsl": "metres above mean sea level"}[
+        about["altitude_mode"]])
     assert doc["fileType"] == "Plan" and doc["version"] == 1
     assert doc["groundStation"] == "QGroundControl"
     fence, rally, m = doc["geoFence"], doc["rallyPoints"], doc["mission"]

@@ -80,7 +80,7 @@ def budget_options(func: Any) -> Any:
                         help="Population N (the paper's 90).")(func)
 
 
-#: The export options: all but --origin and --altitude-mode take numbers or are flags.
+#: The parameters of the export options (refused on `plan` without --export).
 EXPORT_FLAGS = ("origin", "altitude_mode", "tolerance", "altitude", "home_altitude",
                 "allow_infeasible")
 

@@ -110,8 +110,9 @@ class ExportOptions:
 
     def frame(self, fmt: str) -> str:
         """Short name of the altitude frame a format's file uses: "relative to home" or
-        "AMSL" (GeoJSON and KML are always AMSL)."""
-        if fmt in MODE_FORMATS and self.altitude_mode == "relative":
+        "AMSL" (GeoJSON and KML are always AMSL; an unresolved mode is relative, as the
+        writers read it)."""
+        if fmt in MODE_FORMATS and (self.altitude_mode or "relative") == "relative":
             return "relative to home"
         return "AMSL"
 
