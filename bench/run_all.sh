@@ -16,6 +16,7 @@ if (( quick )); then
   run python -m bench.throughput --quick
   run python -m bench.quality --runs 2
   run python -m bench.peers --quick --out bench/results/peers-quick --no-create-venv
+  run python -m bench.fuzz --minutes 1
 else
   run python -m bench.throughput --repeats 7
   run python -m bench.quality --runs 30
@@ -27,5 +28,6 @@ else
       --out bench/results/peers-family
   run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 10 --budget cpu \
       --no-ompl --out bench/results/peers-cpu
+  run python -m bench.fuzz --minutes 10
 fi
 echo "results in bench/results/" >&2

@@ -5,6 +5,7 @@ projected path (not just PNG magic bytes)."""
 from __future__ import annotations
 
 import io
+import json
 from pathlib import Path
 
 import numpy as np
@@ -67,9 +68,10 @@ def test_plan_figure_draws_the_plans_paths_threats_and_history(monkeypatch, plan
     circles = [p for p in ax_map.patches if isinstance(p, Circle)]
     assert [(tuple(c.center), c.radius) for c in circles] == [
         (t.center, t.radius) for t in plan_2d.scenario.threats]
-    (history,) = ax_conv.get_lines()
-    np.testing.assert_array_equal(history.get_ydata(), plan_2d.history)
-    np.testing.assert_array_equal(history.get_xdata(), np.arange(len(plan_2d.history)))
+    (history,) = ax_conv.get_lines()  # the best J + ρ·V over every stage, by evaluations
+    np.testing.assert_array_equal(history.get_ydata(), plan_2d.trace.objective)
+    np.testing.assert_array_equal(history.get_xdata(), plan_2d.trace.evaluations)
+    assert history.get_ydata()[-1] == pytest.approx(plan_2d.evaluation.objective[0])
     assert (ax_map.get_xlim(), ax_map.get_ylim()) == plan_2d.scenario.area
     assert "paper-2d: CPFIBA+SEED+POLISH seed 1" in ax_map.get_title()  # the pipeline's label
     assert f"length {plan_2d.evaluation.length[0]:.2f}" in ax_map.get_title()
@@ -166,3 +168,34 @@ def test_convergence_and_boxplot_show_the_records(monkeypatch, tmp_path) -> None
     assert [sorted(ln.get_ydata()) for ln in dots] == [
         sorted(r.objective for r in runs) for runs in results.groups.values()]
     assert [t.get_text() for t in box.get_xticklabels()] == ["BA", "DEBA"]
+
+
+@pytest.mark.e2e
+def test_plan_png_names_j_and_the_penalised_objective(monkeypatch, tmp_path) -> None:
+    """`uavplan plan --out`: the convergence curve is the penalised J + ρ·V and says so; the
+    title gives the flight cost J, and J + ρ·V beside it when the path is infeasible."""
+    from helpers import run_main
+
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    bad = run_main("plan", "paper-2d", "-a", "ba", "--no-seed", "--no-polish", "--no-smooth",
+                   "--population", "5", "--iterations", "1",
+                   "--out", tmp_path / "bad", "--json")
+    assert bad.returncode == 3
+    good = run_main("plan", "paper-2d", "--population", "30", "--iterations", "10",
+                    "--out", tmp_path / "good", "--json")
+    assert good.returncode == 0, good.stderr
+    for fig, proc in zip(figures, (bad, good), strict=True):
+        out = json.loads(proc.stdout)
+        ax_conv = fig.axes[1]
+        assert ax_conv.get_ylabel() == "best-so-far penalised objective J + ρ·V"
+        title = ax_conv.get_title()
+        assert f"J = {out['cost']['total']:.3f}" in title
+        (curve,) = ax_conv.get_lines()
+        objective = out["trace"]["objective"][-1]  # the best J + ρ·V over every stage
+        assert curve.get_ydata()[-1] == objective
+        if out["feasible"]:
+            assert title.endswith("(feasible)") and "ρ" not in title
+            assert objective == pytest.approx(out["cost"]["total"])
+        else:
+            assert f"J + ρ·V = {objective:.4g} (INFEASIBLE)" in title
+            assert objective > 10 * out["cost"]["total"]

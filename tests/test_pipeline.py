@@ -343,7 +343,7 @@ def test_the_exported_mission_is_the_flown_path(tmp_path: Path) -> None:
 
     p = plan("paper-2d", algorithm="ba", seed=0, population=5, iterations=1, stages=Stages())
     assert p.feasible and not p.polyline_feasible and p.flown.source == "taut"
-    _, mission = export_plan(p, tmp_path, ExportOptions(formats=("geojson",),
-                                                        origin=(45.0, 7.0)))
+    mission = export_plan(p, tmp_path, ExportOptions(formats=("geojson",), origin=(45.0, 7.0),
+                                                     home_altitude=0.0)).path
     assert mission.feasible is True
     assert mission.source == p.flown.source

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import click
 
+from ..errors import UserError
 from ..model.cost import FEASIBILITY_TOL
 
 #: Exit code when no feasible path was found (0: success, 2: bad input, 1: a bug).
@@ -18,12 +20,27 @@ def echo_json(obj: Any) -> None:
     click.echo(json.dumps(obj, indent=None, allow_nan=False))
 
 
+def check_finite(out: dict[str, Any], what: str) -> None:
+    """UserError when a result's cost, objective or violations are not finite numbers: the
+    input's values overflow the arithmetic, and no such figure is ever printed as a result."""
+    figures = {f"cost.{k}": v for k, v in out["cost"].items() if isinstance(v, float)}
+    figures.update({f"violations.{k}": v for k, v in out["violations"].items()})
+    figures["objective"] = out.get("objective", 0.0)
+    bad = [k for k, v in figures.items() if not math.isfinite(v)]
+    if bad:
+        raise UserError(f"{what}: {', '.join(bad)} not finite (the input's values overflow the"
+                        f" arithmetic; see the limits in docs/scenarios.md)")
+
+
 def print_summary(out: dict[str, Any]) -> None:
     """The text summary of an evaluation or a plan (the JSON layout of `--json`)."""
     c = out["cost"]
     click.echo(f"feasible     {'yes' if out['feasible'] else 'NO'}")
     click.echo(f"cost J       {c['total']:.4f}  (length {c['length']:.3f}, threat {c['threat']:.4f},"
                f" fuel {c['fuel']:.3f})")
+    if "objective" in out and not out["feasible"]:
+        click.echo(f"J + ρ·V      {out['objective']:.6g}  (penalised: ρ = cost.penalty times the"
+                   f" violations below)")
     click.echo(f"path length  {out['path_length']:.3f}")
     bad = {k: v for k, v in out["violations"].items() if v > FEASIBILITY_TOL}
     click.echo("violations   " + (", ".join(f"{k} {v:.4g}" for k, v in bad.items()) or "none"))

@@ -6,6 +6,8 @@ import json
 
 import click
 
+from .options import SEED
+
 
 @click.command("reference")
 @click.argument("scenario")
@@ -15,7 +17,7 @@ import click
               help="Evaluation budget of each restart.")
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
               metavar="SECONDS", help="Stop (between polished starts) after this much wall time.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of restart 0.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of restart 0.")
 @click.option("--write", "write_file", type=click.Path(dir_okay=False), default=None,
               help="Store the result as reference_cost in this scenario TOML file.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")

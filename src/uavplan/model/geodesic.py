@@ -39,6 +39,8 @@ TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
 ANGLE_TOL = 1e-9
 TINY_WEIGHT = 1e-300  # stands in for zero-length edges, which sparse graphs would drop
+#: Most disks scenario_geodesic takes on (0.4 s at 100 random disks, 6 s at 300, 170 s at 1000).
+MAX_EXACT_DISKS = 200
 #: Candidate segments tested against the obstacles per block (bounds the temporaries).
 _BLOCK = 4096
 
@@ -449,8 +451,9 @@ def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii
 
 
 def scenario_geodesic(scenario: Scenario) -> float | None:
-    """The exact shortest collision-free length of a 2D scenario (None in 3D)."""
-    if scenario.dim != 2:
+    """The exact shortest collision-free length of a 2D scenario (None in 3D, and above
+    MAX_EXACT_DISKS disks, where the exact tangent graph's K³ work would take minutes)."""
+    if scenario.dim != 2 or len(scenario.threats) > MAX_EXACT_DISKS:
         return None
     return shortest_length(scenario.start, scenario.goal, [t.center for t in scenario.threats],
                            [t.radius for t in scenario.threats])

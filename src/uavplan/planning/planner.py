@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..model.cost import Evaluation
+from ..model.cost import CostModel, Evaluation
 from ..model.guidance import PotentialField
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
@@ -39,6 +39,9 @@ TARGETS = {"1%": 1.01, "0.1%": 1.001}
 #: ("band": the exact solve; "jacobi" for the ablation's comparison).
 BAND_STEPS = 3
 BAND_MODE = "band"
+#: Above this many decision variables the polish is skipped: SLSQP solves a dense least-squares
+#: subproblem per iteration (D = 200 in 2D: 1.6 s per plan; D = 1000 would take minutes).
+POLISH_MAX_VARIABLES = 400
 #: Under a time limit: the share kept back for smoothing and the flown path, and the shares of
 #: what is left that the seed stage and (before a polish) the search may take; the band stage
 #: runs only while that much is left.
@@ -118,6 +121,13 @@ class Plan:
             return {k: None for k in TARGETS}
         return {k: self.trace.first_below(f * ref) for k, f in TARGETS.items()}
 
+    def _smoothed_dict(self) -> dict[str, Any]:
+        """The smoothed path with its cost breakdown (J of Eq. 1 and its terms)."""
+        row = CostModel(self.scenario).evaluate(self.smoothed.points[None]).row(0)
+        return {"points": self.smoothed.points.tolist(), "length": self.smoothed.length,
+                "feasible": self.smoothed.feasible, "method": self.smoothed.method,
+                "cost": row["cost"], "objective": row["objective"]}
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON layout of `uavplan plan --json` (and plan.json)."""
         row = self.evaluation.row(0)
@@ -145,8 +155,7 @@ class Plan:
             "path_length": row["path_length"],
             "path": self.path.tolist(),
             "polyline_feasible": row["feasible"],
-            "smoothed": {"points": self.smoothed.points.tolist(), "length": self.smoothed.length,
-                         "feasible": self.smoothed.feasible, "method": self.smoothed.method},
+            "smoothed": self._smoothed_dict(),
             "history": [float(v) for v in self.history],
             "history_time": [float(v) for v in self.history_time],
             "stages": [s.to_dict() for s in self.stages],
@@ -360,6 +369,11 @@ class _Pipeline:
         own objective says little of where its polish ends), then a full one of the best."""
         started = self.cpu()
         problem = self.problem
+        if problem.dims > POLISH_MAX_VARIABLES:
+            self.reports.append(StageReport(
+                "polish", 0, 0, 0.0, f"skipped: {problem.dims} variables, over"
+                f" {POLISH_MAX_VARIABLES} (SLSQP's dense subproblem grows as n³)"))
+            return x, objective
         starts = _distinct(problem, [x, *seeds])[:POLISH_STARTS]
         evaluations = 0
         screened: list[tuple[float, np.ndarray]] = [(objective, x)]

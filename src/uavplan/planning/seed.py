@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import UserError
-from ..model.geodesic import shortest_path
+from ..model.geodesic import MAX_EXACT_DISKS, shortest_path
 from ..model.problem import PathProblem
 from ..model.terrain import sampled_shortfall
 
@@ -32,9 +32,9 @@ from ..model.terrain import sampled_shortfall
 CLASS_ROUTES = 4
 MAX_FLIPS = 8
 CLASS_SLACK = 0.02
-#: More obstacles than this: the 2D stage computes only the shortest route (the tangent graph
-#: grows with the square of the obstacle count).
-MAX_SEED_OBSTACLES = 200
+#: More disks than this: no geodesic seeds (the exact tangent graph's work grows as K³; the
+#: same bound as model.geodesic.MAX_EXACT_DISKS).
+MAX_SEED_OBSTACLES = MAX_EXACT_DISKS
 #: The 3D graph: layers between start and goal, offsets and altitudes per layer, and the largest
 #: lateral jump between layers in offset steps.
 LAYERS, OFFSETS, ALTITUDES, MAX_LATERAL = 8, 9, 12, 3
@@ -85,9 +85,11 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
     """The shortest route and the shortest routes of up to count − 1 other homotopy classes,
     each flipped at one of the disks nearest the shortest route; polylines (M, 2). No new
     class is searched after ``deadline`` (time.perf_counter())."""
+    if len(radii) > MAX_SEED_OBSTACLES:  # the exact tangent graph grows as K³
+        return []
     first = shortest_path(start, goal, centers, radii).points
     routes = [first]
-    if len(radii) > MAX_SEED_OBSTACLES or count <= 1:
+    if count <= 1:
         return routes
     axis = (goal - start) / np.linalg.norm(goal - start)
     normal = np.array([-axis[1], axis[0]])
