@@ -50,6 +50,15 @@ MAX_RASTER_CELLS = 50_000_000
 MAX_SCENARIO_BYTES = 16 << 20
 MAX_CSV_BYTES = 128 << 20
 MAX_PLAN_BYTES = 64 << 20
+#: Bytes read from an airspace file (GeoJSON, KML or QGroundControl .plan).
+MAX_AIRSPACE_BYTES = 16 << 20
+#: No-fly zones and circles of one airspace file.
+MAX_ZONES = 10_000
+#: Vertices of one zone, its exterior ring and holes together.
+MAX_ZONE_VERTICES = 100_000
+#: Largest radius of an airspace circle (metres): far beyond any flight area, and small enough
+#: that the local frame about an inclusion circle's centre holds its whole 64-gon.
+MAX_ZONE_RADIUS = 1e6
 #: Export: flight altitude of a 2D path above home (metres), and the AMSL range of home.
 MAX_FLIGHT_ALTITUDE = 10_000.0
 HOME_ALTITUDE_RANGE = (-1_000.0, 10_000.0)
