@@ -1,5 +1,6 @@
 """Airspace files (GeoJSON, KML, QGroundControl .plan) read into typed WGS84 zones: every rule
-of the formats, every error naming the file and the feature, and a round trip."""
+of the formats, every error naming the file and the feature, a round trip, and the shipped
+jacksboro-airspace files."""
 
 from __future__ import annotations
 
@@ -15,7 +16,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyproj import Geod
+from shapely.geometry import LineString, Point, Polygon
 
+import uavplan
+from uavplan import load_scenario
 from uavplan.errors import UserError
 from uavplan.model import airspace_files
 from uavplan.model.airspace_files import (
@@ -25,7 +29,7 @@ from uavplan.model.airspace_files import (
     GeoZone,
     read_airspace,
 )
-from uavplan.model.wgs84 import geodetic_to_local
+from uavplan.model.wgs84 import geodetic_to_local, local_to_geodetic
 
 LatLon = tuple[float, float]
 SQUARE = [[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.1], [10.0, 50.0]]  # [lon, lat]
@@ -502,3 +506,72 @@ def test_random_polygons_written_as_geojson_and_kml_read_back_equal(
         assert air.zones == expected
         air = read_airspace(write(Path(folder), "z.kml", kml(body)))
         assert air.zones == tuple(GeoZone(z.exterior, z.holes, z.name) for z in expected)
+
+
+
+# --- the shipped jacksboro-airspace files -----------------------------------------------------
+
+SCENARIOS = Path(uavplan.__file__).parent / "scenarios"
+ORIGIN = (36.58958, -84.24583)
+START, GOAL = (6000.0, -4000.0), (-3000.0, 9000.0)
+AREA = ((-8000.0, 10000.0), (-7000.0, 12000.0))
+
+
+def local(points: tuple[LatLon, ...]) -> np.ndarray:
+    """Local (x, y) metres about jacksboro's origin of (lat, lon) points."""
+    lat, lon = np.array(points).T
+    x, y, _ = geodetic_to_local(lat, lon, 0.0, ORIGIN)
+    return np.c_[x, y]
+
+
+def local_to_geodetic_point(xy: tuple[float, float]) -> tuple[float, float]:
+    """(lat, lon) to 7 decimals of a local point about jacksboro's origin."""
+    lat, lon, _ = local_to_geodetic(np.array([xy[0]]), np.array([xy[1]]), 0.0, ORIGIN)
+    return round(float(lat[0]), 7), round(float(lon[0]), 7)
+
+
+def test_shipped_jacksboro_airspace_files() -> None:
+    zones = read_airspace(SCENARIOS / "jacksboro-airspace.geojson")
+    fence = read_airspace(SCENARIOS / "jacksboro-airspace.plan")
+    assert len(zones.zones) == 3 and zones.circles == () and zones.inclusion is None
+    assert all(z.name and not z.name.startswith("feature") for z in zones.zones)
+    assert all(z.holes == () for z in zones.zones)
+    shapes = [Polygon(local(z.exterior)) for z in zones.zones]
+    assert all(s.is_valid for s in shapes)
+    assert sum(s.area < s.convex_hull.area - 1e3 for s in shapes) == 1  # one concave
+    banded = [(z, s) for z, s in zip(zones.zones, shapes, strict=True)
+              if z.floor is not None and z.top is not None]
+    assert len(banded) == 1
+    [(zone, band)] = banded
+    jacksboro = load_scenario("jacksboro")  # a path may pass under it (with clearance) or over
+    left, bottom, right, top = band.bounds
+    grid = np.mgrid[left:right:60j, bottom:top:60j].reshape(2, -1).T
+    inside = grid[[band.contains(Point(p)) for p in grid]]
+    ground = jacksboro.ground.height(inside[:, 0], inside[:, 1])
+    assert ground.max() + jacksboro.constraints.min_clearance < zone.floor
+    assert zone.top < jacksboro.constraints.ceiling
+    assert len(fence.zones) == 0 and fence.inclusion is None and len(fence.circles) == 1
+    (circle,) = fence.circles
+    centre = Point(local((circle.center,))[0])
+    disk = centre.buffer(circle.radius, 256)
+    (xmin, xmax), (ymin, ymax) = AREA
+    box = Polygon([(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)])
+    line = LineString([START, GOAL])
+    for shape in [*shapes, disk]:
+        assert box.contains(shape)
+        assert not shape.intersects(Point(START).buffer(1)) and not shape.intersects(
+            Point(GOAL).buffer(1))
+    assert sum(s.intersects(line) for s in shapes) >= 2
+    threats = [Point(3000, 1500).buffer(1000), Point(-1000, 5500).buffer(700)]
+    assert not any(s.intersects(t) for s in [*shapes, disk] for t in threats)
+    assert all(not a.intersects(b) for i, a in enumerate([*shapes, disk])
+               for b in [*shapes, disk][i + 1:])
+
+
+def test_shipped_plan_is_a_qgroundcontrol_plan() -> None:
+    doc = json.loads((SCENARIOS / "jacksboro-airspace.plan").read_text(encoding="utf-8"))
+    assert (doc["fileType"], doc["version"], doc["groundStation"]) == ("Plan", 1, "QGroundControl")
+    assert doc["mission"]["items"] == [] and doc["rallyPoints"]["points"] == []
+    assert doc["geoFence"]["polygons"] == [] and doc["geoFence"]["version"] == 2
+    assert doc["mission"]["plannedHomePosition"] == [*map(float, local_to_geodetic_point(START)),
+                                                      520]
