@@ -5,8 +5,10 @@ jacksboro-airspace files."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
+import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -575,3 +577,34 @@ def test_shipped_plan_is_a_qgroundcontrol_plan() -> None:
     assert doc["geoFence"]["polygons"] == [] and doc["geoFence"]["version"] == 2
     assert doc["mission"]["plannedHomePosition"] == [*map(float, local_to_geodetic_point(START)),
                                                       520]
+
+
+def test_draft_scenario_matches_jacksboro() -> None:
+    """The draft jacksboro-airspace.toml (geographic schema) is jacksboro in degrees."""
+    draft = tomllib.loads((SCENARIOS / "jacksboro-airspace.toml").read_text(encoding="utf-8"))
+    assert draft["coordinates"] == "wgs84" and draft["vehicle"] == {"speed": 18}
+    assert all((SCENARIOS / name).is_file() for name in draft["zones"])
+    jacksboro = tomllib.loads((SCENARIOS / "jacksboro.toml").read_text(encoding="utf-8"))
+    for key in ("start", "goal"):
+        lat, lon, alt = draft[key]
+        x, y, _ = geodetic_to_local(lat, lon, 0.0, ORIGIN)
+        assert math.dist((float(x), float(y)), jacksboro[key][:2]) < 0.02  # 7 decimals
+        assert [lat, lon] == list(local_to_geodetic_point(jacksboro[key][:2]))
+        assert alt == jacksboro[key][2]
+    for threat, original in zip(draft["threat"], jacksboro["threat"], strict=True):
+        x, y, _ = geodetic_to_local(*threat["center"], 0.0, ORIGIN)
+        assert math.dist((float(x), float(y)), original["center"]) < 0.02
+        assert (threat["radius"], threat["factor"]) == (original["radius"], original["factor"])
+    assert draft["constraints"] == jacksboro["constraints"]
+    assert draft["terrain"] == jacksboro["terrain"]
+    (lat_min, lat_max), (lon_min, lon_max) = draft["area"]
+    t = np.linspace(0, 1, 2001)
+    (xmin, xmax), (ymin, ymax) = AREA
+    xs = np.r_[xmin + (xmax - xmin) * t, np.full_like(t, xmax), xmin + (xmax - xmin) * t,
+               np.full_like(t, xmin)]
+    ys = np.r_[np.full_like(t, ymin), ymin + (ymax - ymin) * t, np.full_like(t, ymax),
+               ymin + (ymax - ymin) * t]
+    lat, lon, _ = local_to_geodetic(xs, ys, 0.0, ORIGIN)
+    assert lat_min <= lat.min() and lat.max() <= lat_max
+    assert lon_min <= lon.min() and lon.max() <= lon_max
+    assert lat.min() - lat_min < 2e-5 and lat_max - lat.max() < 2e-5

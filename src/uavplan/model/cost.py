@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import RoundZones, row_blocks, segment_distance
-from .scenario import Scenario
+from .scenario import Scenario, Zone
 from .terrain import Terrain, segment_shortfall
+from .zones import PolygonZones
 
 VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn")
 #: A constraint counts as met when its violation measure is at most this (metres).
@@ -146,6 +147,22 @@ class CostModel:
         self._threat_weights = _threat_weights(self.dim, self.disk_centers - self.origin[:2],
                                                self.sphere_centers[:, :self.dim] - self.origin)
         self.threat_factors = np.concatenate([self.disk_factors, self.sphere_factors])
+        #: The polygonal no-fly zones (prisms in 3D), or None.
+        self.polygons = PolygonZones.of(scenario.zones, self.origin) if scenario.zones else None
+        #: The area polygon as a zone (the inside to stay in), or None for a box-shaped area;
+        #: a concave one also as the zone "its bounding box, far out, with the area as a hole",
+        #: the depth into which is how far a segment between inside points leaves the area.
+        self.area_zone = self.area_outside = None
+        if scenario.area_polygon is not None:
+            ring = np.asarray(scenario.area_polygon, dtype=float)
+            self.area_zone = PolygonZones.of([Zone(scenario.area_polygon)], self.origin[:2])
+            if not bool(self.area_zone.convex[0]):
+                lo, hi = ring.min(axis=0), ring.max(axis=0)
+                pad = 10.0 * float(np.max(hi - lo))
+                frame = ((lo[0] - pad, lo[1] - pad), (hi[0] + pad, lo[1] - pad),
+                         (hi[0] + pad, hi[1] + pad), (lo[0] - pad, hi[1] + pad))
+                self.area_outside = PolygonZones.of(
+                    [Zone(frame, (tuple(map(tuple, ring[::-1])),))], self.origin[:2])
         s = np.arange(1, self.samples + 1)
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
         self._samplers: dict[int, np.ndarray] = {}
@@ -271,9 +288,7 @@ class CostModel:
         zero = np.zeros(N)
         out = {k: zero for k in VIOLATION_KINDS}
         out["no_fly"] = self.no_fly(paths, seg, seg_len)
-        rows = paths.transpose(2, 0, 1)[:2]  # (2, N, P): distance outside the rectangle
-        low, high = self.area[:, :1, None], self.area[:, 1:, None]
-        out["area"] = (np.maximum(low - rows, 0.0) + np.maximum(rows - high, 0.0)).sum(axis=(0, 2))
+        out["area"] = self.area_violation(paths)
         if self.dim == 3:
             horizontal = np.hypot(seg[..., 0], seg[..., 1])
             out["ceiling"] = np.sum(np.maximum(paths[..., 2] - self.ceiling, 0), axis=1)
@@ -301,7 +316,29 @@ class CostModel:
                 np.subtract(self.column_block(zones.radii, dist.shape[1]), dist, out=dist)
                 np.maximum(dist, 0.0, out=dist)
                 per_segment[cols] += dist.sum(axis=0)
+        if self.polygons is not None:
+            per_segment += self.polygons.depth(starts, steps)
         return per_segment.reshape(N, S).sum(axis=1)
+
+    def area_violation(self, paths: np.ndarray) -> np.ndarray:
+        """Σ over points of how far they lie outside the area (the box; and the polygon, when
+        the area is one, plus how far a segment between inside points leaves a concave one)."""
+        rows = paths.transpose(2, 0, 1)[:2]  # (2, N, P): distance outside the rectangle
+        low, high = self.area[:, :1, None], self.area[:, 1:, None]
+        out = (np.maximum(low - rows, 0.0) + np.maximum(rows - high, 0.0)).sum(axis=(0, 2))
+        if self.area_zone is None:
+            return out
+        N, P = paths.shape[:2]
+        points = paths[..., :2].reshape(-1, 2) - self.origin[:2]
+        outside = np.flatnonzero(self.area_zone.points_depth(points) <= 0.0)
+        away = np.zeros(N * P)
+        away[outside] = self.area_zone.pair_distance(points[outside], np.zeros((len(outside), 2)),
+                                                     np.zeros(len(outside), dtype=np.intp))
+        out = out + away.reshape(N, P).sum(axis=1)
+        if self.area_outside is not None:
+            starts, steps = self.segment_rows(paths[..., :2])
+            out = out + self.area_outside.depth(starts, steps).reshape(N, -1).sum(axis=1)
+        return out
 
     def segment_rows(self, paths: np.ndarray, seg: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
@@ -309,7 +346,7 @@ class CostModel:
         (seg: the steps np.diff(paths, axis=1), when known)."""
         dim = paths.shape[-1]
         rows = paths.transpose(2, 0, 1)  # (dim, N, P), a view
-        starts = rows[:, :, :-1] - self.origin[:, None, None]
+        starts = rows[:, :, :-1] - self.origin[:dim, None, None]
         steps = np.subtract(rows[:, :, 1:], rows[:, :, :-1]) if seg is None else seg.transpose(2, 0, 1)
         return starts.reshape(dim, -1), steps.reshape(dim, -1)
 

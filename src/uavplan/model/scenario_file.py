@@ -24,12 +24,14 @@ from ..limits import (
     MAX_THREATS,
     MAX_WAYPOINTS,
     MAX_WEIGHT,
+    MAX_ZONE_VERTICES,
     MIN_CEILING,
     MIN_SPREAD_FRACTION,
 )
-from .scenario import Area, Constraints, CostSettings, Scenario, Threat
+from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
 from .terrain import PeaksTerrain, Terrain
-from .wgs84 import check_origin
+from .wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
+from .zones import PolygonZones, oriented, ring_problem, rings_cross
 
 
 def builtin_names() -> list[str]:
@@ -90,8 +92,15 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-TOP_KEYS = ("name", "description", "start", "goal", "area", "waypoints", "reference_cost",
-            "threat", "cost", "constraints", "terrain", "origin")
+TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
+            "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
+            "terrain", "origin")
+#: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
+COORDINATES = ("local", "wgs84")
+ZONE_KEYS = ("polygon", "name", "floor", "top")
+VEHICLE_KEYS = ("speed",)
+#: Fastest cruise speed accepted (m/s).
+MAX_SPEED = 1000.0
 COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty",
              "altitude_term")
 ALTITUDE_TERMS = ("waypoints", "integral")
@@ -106,6 +115,8 @@ class _Parser:
 
     def __init__(self, file: str) -> None:
         self.file = file
+        self.geographic = False  # positions given as [lat, lon] (coordinates = "wgs84")
+        self.origin: tuple[float, float] | None = None
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -163,6 +174,27 @@ class _Parser:
                                  f" got {len(value)}")
         return tuple(self.coordinate(v, f"{key}[{i}]") for i, v in enumerate(value))
 
+    def position(self, value: Any, key: str, lengths: tuple[int, ...]) -> tuple[float, ...]:
+        """A point whose first two numbers are x, y (metres) or, with coordinates = "wgs84",
+        lat, lon (degrees), mapped to the local frame; further numbers pass through."""
+        if not self.geographic:
+            return self.vector(value, key, lengths)
+        if not isinstance(value, list) or len(value) not in lengths:
+            want = " or ".join(f"[lat, lon{', alt' * (n - 2)}]" for n in lengths)
+            raise self.fail(key, f"must be {want} (coordinates = \"wgs84\": degrees, then"
+                                 f" metres)")
+        lat = self.number(value[0], f"{key}[0]", lo=-90.0, hi=90.0)
+        lon = self.number(value[1], f"{key}[1]", lo=-180.0, hi=180.0)
+        rest = tuple(self.coordinate(v, f"{key}[{i}]") for i, v in enumerate(value[2:], 2))
+        return (*self.to_local([(lat, lon)])[0], *rest)
+
+    def to_local(self, points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        """(lat, lon) degrees → local (x, y) metres about the origin (exact WGS84)."""
+        assert self.origin is not None
+        lat, lon = np.array(points, dtype=float).reshape(-1, 2).T
+        x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), self.origin)
+        return [(float(a), float(b)) for a, b in zip(x, y, strict=True)]
+
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
         if value not in options:
@@ -181,12 +213,65 @@ class _Parser:
         return value
 
     def scenario(self, data: dict[str, Any]) -> Scenario:
+        """The scenario of a whole file's mapping."""
         self.check_keys(data, TOP_KEYS, "")
         for required in ("start", "goal"):
             if required not in data:
                 raise self.fail(required, "missing (required)")
-        start = self.vector(data["start"], "start", (2, 3))
-        goal = self.vector(data["goal"], "goal", (len(start),))
+        coordinates = self.choice(data.get("coordinates", "local"), "coordinates", COORDINATES)
+        self.geographic = coordinates == "wgs84"
+        self.origin = self.origin_of(data)
+        try:
+            return self.build(data, coordinates)
+        except ScenarioError as exc:
+            hint = "" if self.geographic else self.degrees_hint(data)
+            if not hint:
+                raise
+            raise ScenarioError(exc.file, exc.key, exc.reason + hint) from None
+
+    def origin_of(self, data: dict[str, Any]) -> tuple[float, float] | None:
+        """The WGS84 origin: the file's, or with coordinates = "wgs84" the start's lat/lon."""
+        if "origin" in data:
+            if not isinstance(data["origin"], list):
+                raise self.fail("origin", "must be an array of 2 numbers [lat, lon] (degrees)")
+            if len(data["origin"]) != 2:
+                raise self.fail("origin", f"must have 2 numbers, got {len(data['origin'])}")
+            lat, lon = (self.number(v, f"origin[{i}]") for i, v in enumerate(data["origin"]))
+        elif self.geographic:
+            start = data["start"]
+            if not isinstance(start, list) or len(start) not in (2, 3):
+                raise self.fail("start", "must be [lat, lon] or [lat, lon, alt]"
+                                         " (coordinates = \"wgs84\")")
+            lat = self.number(start[0], "start[0]", lo=-90.0, hi=90.0)
+            lon = self.number(start[1], "start[1]", lo=-180.0, hi=180.0)
+        else:
+            return None
+        try:
+            return check_origin(lat, lon)
+        except UserError as exc:
+            raise self.fail("", str(exc)) from None
+
+    def degrees_hint(self, data: dict[str, Any]) -> str:
+        """A hint when a local scenario's start and goal look like [lat, lon] degrees (near its
+        origin, or anywhere when it has none): coordinates = "wgs84" was probably meant."""
+        points = [data.get("start"), data.get("goal")]
+        if not all(isinstance(p, list) and len(p) >= 2 and all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in p[:2])
+                for p in points):
+            return ""
+        if not all(abs(p[0]) <= 90 and abs(p[1]) <= 180 for p in points):
+            return ""
+        near = self.origin is None or all(abs(p[0] - self.origin[0]) < 5 and
+                                          abs(p[1] - self.origin[1]) < 5 for p in points)
+        if not near or math.dist(points[0][:2], points[1][:2]) > 5:
+            return ""
+        return (" (start and goal look like [lat, lon] in degrees; positions are metres"
+                " east/north of `origin` unless the file sets coordinates = \"wgs84\")")
+
+    def build(self, data: dict[str, Any], coordinates: str) -> Scenario:
+        """Every part of the scenario, in the local frame."""
+        start = self.position(data["start"], "start", (2, 3))
+        goal = self.position(data["goal"], "goal", (len(start),))
         dim = len(start)
         if math.dist(start[:2], goal[:2]) <= 1e-9:
             raise self.fail("goal", "must differ horizontally from start")
@@ -197,27 +282,145 @@ class _Parser:
         reference = data.get("reference_cost")
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
-        origin = None
-        if "origin" in data:
-            if not isinstance(data["origin"], list):
-                raise self.fail("origin", "must be an array of 2 numbers [lat, lon] (degrees)")
-            if len(data["origin"]) != 2:
-                raise self.fail("origin", f"must have 2 numbers, got {len(data['origin'])}")
-            lat, lon = (self.number(v, f"origin[{i}]") for i, v in enumerate(data["origin"]))
-            try:
-                origin = check_origin(lat, lon)
-            except UserError as exc:
-                raise self.fail("", str(exc)) from None
-        threats = self.threats(data.get("threat", []), dim)
+        threats = list(self.threats(data.get("threat", []), dim))
+        zones = list(self.zone_tables(data.get("zone", []), dim))
+        inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
         cost = self.cost(data.get("cost", {}))
         constraints = self.constraints(data.get("constraints", {}), dim)
-        area = self.area(data.get("area"), start, goal, threats)
-        terrain = self.terrain(data.get("terrain"), dim, origin, area)
+        area, area_polygon = self.area(data.get("area"), start, goal, threats, zones, inclusion)
+        terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
-                       waypoints=waypoints, threats=threats, cost=cost, constraints=constraints,
-                       terrain=terrain, reference_cost=reference, origin=origin, source=self.file)
+                       waypoints=waypoints, threats=tuple(threats), cost=cost,
+                       constraints=constraints, terrain=terrain, reference_cost=reference,
+                       origin=self.origin, source=self.file, zones=tuple(zones),
+                       area_polygon=area_polygon, coordinates=coordinates,
+                       speed=self.vehicle(data.get("vehicle", {})))
         self.check_endpoints(scn)
         return scn
+
+    def vehicle(self, table: Any) -> float:
+        """[vehicle]: the cruise speed (m/s)."""
+        self.check_keys(table, VEHICLE_KEYS, "vehicle.")
+        return self.number(table.get("speed", 15.0), "vehicle.speed", lo=0.0, hi=MAX_SPEED,
+                           lo_open=True)
+
+    def zone_tables(self, items: Any, dim: int) -> list[Zone]:
+        """[[zone]] tables: a simple polygon, a name, and in 3D a floor and a top."""
+        if not isinstance(items, list):
+            raise self.fail("zone", "must be an array of tables ([[zone]])")
+        out = []
+        for i, item in enumerate(items):
+            key = f"zone[{i}]"
+            self.check_keys(item, ZONE_KEYS, key + ".")
+            if "polygon" not in item:
+                raise self.fail(f"{key}.polygon", "missing (required: >= 3 vertices)")
+            ring = self.ring(item["polygon"], f"{key}.polygon")
+            name = self.text(item.get("name", ""), f"{key}.name", NAME_LENGTH)
+            floor, top = self.band(item, key, dim)
+            problem = ring_problem(np.array(ring), self.tolerance(ring))
+            if problem:
+                raise self.fail(f"{key}.polygon", f"{problem}" + (f" (zone {name!r})"
+                                                                  if name else ""))
+            out.append(Zone(oriented(ring), (), name or key, floor, top))
+        if len(out) > MAX_THREATS:
+            raise self.fail("zone", f"{len(out)} zones is over the limit of {MAX_THREATS}")
+        return out
+
+    def ring(self, value: Any, key: str) -> list[tuple[float, float]]:
+        """A polygon's vertices [[x, y], …] (or [[lat, lon], …]), at least 3, local metres."""
+        if not isinstance(value, list) or len(value) < 3:
+            raise self.fail(key, "must be an array of >= 3 vertices [[x, y], ...]"
+                            + (" ([lat, lon] degrees)" if self.geographic else ""))
+        if len(value) > MAX_ZONE_VERTICES:
+            raise self.fail(key, f"{len(value)} vertices is over the limit of"
+                                 f" {MAX_ZONE_VERTICES}")
+        points = [self.position(v, f"{key}[{j}]", (2,)) for j, v in enumerate(value)]
+        if len(points) > 3 and points[0] == points[-1]:
+            points = points[:-1]  # a closed ring: the repeated vertex dropped
+        return [(p[0], p[1]) for p in points]
+
+    def band(self, item: dict[str, Any], key: str, dim: int) -> tuple[float | None, float | None]:
+        """A zone's floor and top (metres, 3D only; None: unlimited)."""
+        values = []
+        for bound in ("floor", "top"):
+            if bound in item and dim == 2:
+                raise self.fail(f"{key}.{bound}", "only for 3D scenarios (start and goal have"
+                                                  " 2 coordinates)")
+            values.append(None if bound not in item else
+                          self.coordinate(item[bound], f"{key}.{bound}"))
+        floor, top = values
+        if floor is not None and top is not None and not floor < top:
+            raise self.fail(f"{key}.top", f"must be above the floor ({floor:g}), got {top:g}")
+        return floor, top
+
+    @staticmethod
+    def tolerance(ring: Any) -> float:
+        """Geometry tolerance of a ring: 1e-9 of its coordinates' size."""
+        return 1e-9 * max(1.0, float(np.max(np.abs(np.asarray(ring, dtype=float)))))
+
+    def import_zones(self, files: Any, dim: int, zones: list[Zone], threats: list[Threat]
+                     ) -> Ring | None:
+        """zones = ["file", …]: GeoJSON / KML / QGroundControl airspace, appended to the zones
+        (polygons) and threats (no-fly cylinders); returns the inclusion area, if one."""
+        from .airspace_files import read_airspace
+
+        if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+            raise self.fail("zones", "must be an array of file names (GeoJSON, KML or"
+                                     " QGroundControl .plan)")
+        if files and self.origin is None:
+            raise self.fail("zones", f"the airspace files are in WGS84 and {NEEDS_ORIGIN}")
+        inclusion: Ring | None = None
+        first_inclusion = ""
+        for i, name in enumerate(files):
+            path = Path(self.text(name, f"zones[{i}]", SOURCE_LENGTH))
+            if not path.is_absolute():
+                path = Path(self.file).parent / path
+            airspace = read_airspace(path)
+            where = shorten(str(path))
+            for k, geo in enumerate(airspace.zones):
+                label = geo.name or f"zone {k + 1}"
+                rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
+                self.check_imported(rings, f"{where}: {label}")
+                if dim == 2:  # a 2D path has no altitude: the zone applies in full
+                    floor = top = None
+                else:
+                    floor, top = geo.floor, geo.top
+                zones.append(Zone(oriented(rings[0]), tuple(oriented(h, ccw=False)
+                                                            for h in rings[1:]),
+                                  label, floor, top))
+            for circle in airspace.circles:
+                center = self.to_local([circle.center])[0]
+                threats.append(Threat(center, circle.radius, circle.factor))
+            if airspace.inclusion is not None:
+                if inclusion is not None:
+                    raise UserError(f"{where}: a second inclusion area (the first is in"
+                                    f" {first_inclusion}); a scenario has one flight area")
+                ring = self.to_local(list(airspace.inclusion))
+                problem = ring_problem(np.array(ring), self.tolerance(ring))
+                if problem:
+                    raise UserError(f"{where}: inclusion area {problem}")
+                inclusion, first_inclusion = oriented(ring), where
+        if len(zones) > MAX_THREATS or len(threats) > MAX_THREATS:
+            raise self.fail("zones", f"more than {MAX_THREATS} zones or circles in all")
+        return inclusion
+
+    def check_imported(self, rings: list[list[tuple[float, float]]], where: str) -> None:
+        """An imported zone's rings: simple, holes inside the exterior and apart (UserError
+        naming the file and the feature)."""
+        tol = self.tolerance(rings[0])
+        arrays = [np.array(r) for r in rings]
+        for j, ring in enumerate(arrays):
+            problem = ring_problem(ring, tol)
+            if problem:
+                part = "polygon" if j == 0 else f"hole {j}"
+                raise UserError(f"{where}: {part} {problem}")
+        outer = PolygonZones.of([Zone(oriented(rings[0]))])
+        for j, hole in enumerate(arrays[1:], 1):
+            if rings_cross(arrays[0], hole, tol) or outer.points_depth(hole[:1])[0] <= 0.0:
+                raise UserError(f"{where}: hole {j} must lie inside the polygon")
+            for m, other in enumerate(arrays[j + 1:], j + 1):
+                if rings_cross(hole, other, tol):
+                    raise UserError(f"{where}: holes {j} and {m} overlap")
 
     def records(self, items: Any, name: str, fields: tuple[str, ...], limit: int
                 ) -> list[tuple[str, dict[str, Any]]]:
@@ -241,7 +444,7 @@ class _Parser:
         out = []
         for key, item in self.records(items, "threat", ("center", "radius", "factor"),
                                       MAX_THREATS):
-            center = self.vector(item["center"], f"{key}.center", (2, 3) if dim == 3 else (2,))
+            center = self.position(item["center"], f"{key}.center", (2, 3) if dim == 3 else (2,))
             radius = self.coordinate(item["radius"], f"{key}.radius", lo=0.0, lo_open=True)
             factor = self.number(item["factor"], f"{key}.factor", lo=0.0, hi=MAX_WEIGHT)
             out.append(Threat(center, radius, factor))
@@ -292,20 +495,52 @@ class _Parser:
         )
 
     def area(self, value: Any, start: tuple[float, ...], goal: tuple[float, ...],
-             threats: tuple[Threat, ...]) -> Area:
-        if value is None:
+             threats: list[Threat], zones: list[Zone], inclusion: Ring | None
+             ) -> tuple[Area, Ring | None]:
+        """The flight area: its bounding box and, when it is a polygon (given as >= 3 vertices,
+        a lat/lon box, or an imported inclusion area), the polygon."""
+        if value is not None and inclusion is not None:
+            raise self.fail("area", "given twice: here and as the inclusion area of an airspace"
+                                    " file in `zones`; keep one")
+        polygon = inclusion
+        if value is None and polygon is None:
             xs = [start[0], goal[0]] + [t.center[0] + s * t.radius for t in threats for s in (-1, 1)]
             ys = [start[1], goal[1]] + [t.center[1] + s * t.radius for t in threats for s in (-1, 1)]
+            for z in zones:
+                xs += [p[0] for p in z.polygon]
+                ys += [p[1] for p in z.polygon]
             pad = 0.1 * math.dist(start[:2], goal[:2])
-            return (min(xs) - pad, max(xs) + pad), (min(ys) - pad, max(ys) + pad)
-        if not isinstance(value, list) or len(value) != 2:
-            raise self.fail("area", "must be [[xmin, xmax], [ymin, ymax]]")
-        x = self.vector(value[0], "area[0]", (2,))
-        y = self.vector(value[1], "area[1]", (2,))
-        for k, (lo, hi) in (("area[0]", x), ("area[1]", y)):
-            if not lo < hi:
-                raise self.fail(k, f"minimum must be below maximum, got [{lo:g}, {hi:g}]")
-        return (x[0], x[1]), (y[0], y[1])
+            return ((min(xs) - pad, max(xs) + pad), (min(ys) - pad, max(ys) + pad)), None
+        if value is not None:
+            box = "[[lat_min, lat_max], [lon_min, lon_max]]" if self.geographic else \
+                "[[xmin, xmax], [ymin, ymax]]"
+            if not isinstance(value, list) or len(value) < 2:
+                raise self.fail("area", f"must be a box {box} or a polygon of >= 3 vertices")
+            if len(value) == 2:  # the box form
+                lows = "lat" if self.geographic else "x", "lon" if self.geographic else "y"
+                pairs = [self.vector(value[k], f"area[{k}]", (2,)) for k in (0, 1)]
+                for k, (lo, hi) in enumerate(pairs):
+                    if not lo < hi:
+                        raise self.fail(f"area[{k}]", f"{lows[k]} minimum must be below the"
+                                                      f" maximum, got [{lo:g}, {hi:g}]")
+                if not self.geographic:
+                    return ((pairs[0][0], pairs[0][1]), (pairs[1][0], pairs[1][1])), None
+                (la, lb), (oa, ob) = pairs
+                corners = [(la, oa), (la, ob), (lb, ob), (lb, oa)]
+                for k, (lat, lon) in enumerate(corners):
+                    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+                        raise self.fail("area", f"corner {k} ({lat:g}, {lon:g}) is no"
+                                                f" [lat, lon] in degrees")
+                polygon = oriented(self.to_local(corners))
+            else:
+                ring = self.ring(value, "area")
+                problem = ring_problem(np.array(ring), self.tolerance(ring))
+                if problem:
+                    raise self.fail("area", f"polygon {problem}")
+                polygon = oriented(ring)
+        ring = np.array(polygon)
+        lo, hi = ring.min(axis=0), ring.max(axis=0)
+        return ((float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1]))), polygon
 
     def terrain(self, table: Any, dim: int, origin: tuple[float, float] | None,
                 area: Area) -> Terrain | None:
@@ -375,11 +610,26 @@ class _Parser:
         return terrain
 
     def check_endpoints(self, scn: Scenario) -> None:
+        """Start and goal inside the area, outside every zone and threat, within the altitude
+        band."""
         (xmin, xmax), (ymin, ymax) = scn.area
+        zones = PolygonZones.of(scn.zones) if scn.zones else None
+        area = PolygonZones.of([Zone(scn.area_polygon)]) if scn.area_polygon else None
         for key, p in (("start", scn.start), ("goal", scn.goal)):
             if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
                 raise self.fail(key, f"{_fmt(p)} lies outside the area"
                                      f" [[{xmin:g}, {xmax:g}], [{ymin:g}, {ymax:g}]]")
+            point = np.array([p[:2]], dtype=float)
+            if area is not None and area.points_depth(point)[0] <= 0.0 and area.pair_distance(
+                    point, np.zeros((1, 2)), np.zeros(1, dtype=int))[0] > 1e-9:
+                raise self.fail(key, f"{_fmt(p)} lies outside the area polygon")
+            if zones is not None:
+                depth = zones.pair_depth(np.tile(np.asarray(p, dtype=float), (len(zones), 1)),
+                                         np.zeros((len(zones), len(p))),
+                                         np.arange(len(zones)))[0]
+                if np.any(depth > 0.0):
+                    k = int(np.flatnonzero(depth > 0.0)[0])
+                    raise self.fail(key, f"{_fmt(p)} lies inside zone {scn.zones[k].name!r}")
             for i, t in enumerate(scn.threats):
                 d = math.dist(p, t.center) if t.is_sphere else math.dist(p[:2], t.center[:2])
                 if d < t.radius:

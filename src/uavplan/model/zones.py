@@ -168,8 +168,10 @@ class PolygonZones:
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
         """Prepare zones (rings in local metres, exteriors counter-clockwise) in the frame
-        centred on ``origin``."""
-        shift = np.asarray(origin, dtype=float)[:2]
+        centred on ``origin`` (x, y[, z]: floors and tops shift by its z)."""
+        origin = np.asarray(origin, dtype=float)
+        shift = origin[:2]
+        lift = float(origin[2]) if len(origin) > 2 else 0.0
         rings = [[np.asarray(r, dtype=float).reshape(-1, 2) - shift
                   for r in (z.polygon, *z.holes)] for z in zones]
         E = max((sum(len(r) for r in rs) for rs in rings), default=1)
@@ -194,8 +196,9 @@ class PolygonZones:
         normals[..., 0] = np.where(real, -w[..., 1] / np.where(real, length, 1.0), 0.0)
         normals[..., 1] = np.where(real, w[..., 0] / np.where(real, length, 1.0), 0.0)
         offsets = np.where(real, np.einsum("zej,zej->ze", normals, a), -np.inf)
-        floor = np.array([-np.inf if z.floor is None else z.floor for z in zones], dtype=float)
-        top = np.array([np.inf if z.top is None else z.top for z in zones], dtype=float)
+        floor = np.array([-np.inf if z.floor is None else z.floor - lift for z in zones],
+                         dtype=float)
+        top = np.array([np.inf if z.top is None else z.top - lift for z in zones], dtype=float)
         verts = np.concatenate([r for rs in rings for r in rs]) if Z else np.zeros((0, 2))
         return cls(a, w, len2, normals, offsets, convex, floor, top,
                    RoundZones(centers, radii, 0), tuple(z.name for z in zones), verts)
