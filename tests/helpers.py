@@ -44,11 +44,12 @@ def run_main(*args: str, cwd: str | Path | None = None) -> subprocess.CompletedP
                                        err.getvalue())
 
 
-def assert_user_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
-    """Exit 2, exactly one line on stderr containing every fragment, no traceback."""
+def assert_user_error(proc: subprocess.CompletedProcess, *fragments: str) -> str:
+    """Exit 2, exactly one line on stderr containing every fragment, no traceback; the line."""
     assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]

@@ -74,24 +74,30 @@ def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
     path = Path(path)
     text = read_text_file(path, "path file", MAX_CSV_BYTES, encoding="utf-8-sig")
     expected = ["x", "y", "z"][: scenario.dim]
+    geographic = [*expected, "lat", "lon"]  # path_csv_text's columns with an origin
     values = array("d")  # 8 bytes a coordinate, whatever the row count
     lines = array("q")  # the file line of each row, for messages
     header = None
+    width = scenario.dim
     try:
         for line, row in enumerate(csv.reader(io.StringIO(text, newline="")), start=1):
             if not row or not any(c.strip() for c in row):
                 continue
             if header is None:
                 header = [c.strip().lower() for c in row]
+                if header == geographic:  # lat, lon beside x, y: the local ones are read
+                    width = len(geographic)
+                    continue
                 if header != expected:
                     shown = ",".join(header)
                     raise UserError(f"{path}: header: expected '{','.join(expected)}' for the"
                                     f" {scenario.dim}D scenario {scenario.name}, got"
                                     f" '{shown[:80]}{'...' if len(shown) > 80 else ''}'")
                 continue
-            if len(row) != scenario.dim:
-                raise UserError(f"{path}: row {line}: expected {scenario.dim} values, got"
+            if len(row) != width:
+                raise UserError(f"{path}: row {line}: expected {width} values, got"
                                 f" {len(row)}")
+            row = row[:scenario.dim]
             if len(values) >= MAX_PATH_POINTS * scenario.dim:
                 raise UserError(f"{path}: more than {MAX_PATH_POINTS} rows (the limit of path"
                                 f" points)")
@@ -122,11 +128,21 @@ def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
     return points
 
 
-def path_csv_text(points: np.ndarray) -> str:
-    """CSV text of a path in the format read_path_csv reads."""
+def path_csv_text(points: np.ndarray, origin: tuple[float, float] | None = None) -> str:
+    """CSV text of a path in the format read_path_csv reads: x, y[, z] in metres, and with a
+    WGS84 origin also lat, lon (degrees) of each point."""
     dim = points.shape[1]
-    lines = [",".join(["x", "y", "z"][:dim])]
-    lines += [",".join(repr(float(v)) for v in p) for p in points]
+    columns = [np.asarray(points, dtype=float)]
+    header = ["x", "y", "z"][:dim]
+    if origin is not None:
+        from .model.wgs84 import local_to_geodetic
+
+        lat, lon, _ = local_to_geodetic(points[:, 0], points[:, 1], np.zeros(len(points)),
+                                        origin)
+        columns.append(np.column_stack([lat, lon]))
+        header += ["lat", "lon"]
+    rows = np.hstack(columns)
+    lines = [",".join(header)] + [",".join(repr(float(v)) for v in p) for p in rows]
     return "\n".join(lines) + "\n"
 
 

@@ -239,6 +239,9 @@ def _exit_push(enc: Encoding, cost: CostModel, X: np.ndarray, contact: float = 1
             flat[:, inside + cols.start] = moves[:blocks]
             if contact != 1.0:
                 flat_away[:, inside + cols.start] = moves[blocks:]
+    if cost.polygons is not None:
+        starts, steps = cost.segment_rows(paths, seg)
+        _polygon_push(cost, enc.normal, starts, steps, push, away, contact)
     # Each interior waypoint takes the larger push of its two adjacent segments.
     size = np.abs(push[0]) if enc.dim == 2 else np.abs(push[0]) + np.abs(push[1])
     left_bigger = size[:, :-1] >= size[:, 1:]
@@ -288,6 +291,57 @@ def _deepest_zone_push(cost: CostModel, normal: np.ndarray, reach: np.ndarray, s
         return inside, np.concatenate([moves, outward])
     moves *= depth / np.maximum(cos2, _MIN_COSINE ** 2)
     return inside, moves
+
+
+def _polygon_push(cost: CostModel, normal: np.ndarray, starts: np.ndarray, steps: np.ndarray,
+                  push: np.ndarray, away: np.ndarray, contact: float) -> None:
+    """Add the polygon zones to the per-segment pushes (blocks, N, S), in place: a segment
+    that enters a zone gets the smallest translation that clears it — across itself, to
+    either side of the zone's extent in its slab (PolygonZones.pair_extent), or in 3D over
+    the top or under the floor of a bounded prism — plus the relative margin, where it is
+    larger than the round zones' push; with ``contact`` > 1, a segment near a zone also
+    marks the way away from it along the normal."""
+    zones = cost.polygons
+    dim = len(starts)
+    reach = (contact - 1.0) * zones.circles.radii.max() if contact != 1.0 else 0.0
+    seg, zone = zones.pairs(starts, steps, reach)
+    if not len(seg):
+        return
+    p, v = starts[:, seg].T, steps[:, seg].T
+    depth = zones.pair_depth(p, v, zone)[0]
+    flat_push, flat_away = push.reshape(len(push), -1), away.reshape(len(away), -1)
+    n_max, n_min = zones.pair_extent(p, v, zone)
+    length = np.hypot(v[:, 0], v[:, 1])
+    # the segment's left normal n̂ against the encoding's normal: the move along the latter
+    cosine = (-v[:, 1] * normal[0] + v[:, 0] * normal[1]) / np.maximum(length, 1e-300)
+    margin = _MARGIN * zones.circles.radii[zone]
+    side = np.where(n_max <= -n_min, 1.0, -1.0)  # clear to +n̂ (by n_max) or to −n̂
+    across = np.where(side > 0, n_max, -n_min) + margin
+    along = side * across / np.where(np.abs(cosine) < _MIN_COSINE,
+                                     np.copysign(_MIN_COSINE, cosine + 0.0), cosine)
+    moves = np.zeros((len(push), len(seg)))
+    moves[0] = np.where(np.isfinite(along), along, 0.0)
+    if dim == 3:  # over the top or under the floor, when shorter
+        z0, z1 = p[:, 2], p[:, 2] + v[:, 2]
+        up = zones.top[zone] - np.minimum(z0, z1) + margin
+        down = zones.floor[zone] - np.maximum(z0, z1) - margin
+        vertical = np.where(np.abs(up) <= np.abs(down), up, down)
+        vertical = np.where(np.isfinite(vertical), vertical, np.inf)
+        lift = np.abs(vertical) < np.abs(moves[0])
+        moves[1] = np.where(lift, vertical, 0.0)
+        moves[0] = np.where(lift, 0.0, moves[0])
+    entering = depth > 0.0
+    size = np.abs(moves).sum(axis=0)
+    current = np.abs(flat_push[:, seg]).sum(axis=0)
+    take = entering & (size > current)
+    flat_push[:, seg[take]] = moves[:, take]
+    if contact != 1.0:  # near but clear: the way out along the normal[, up]
+        near = ~entering & (zones.pair_distance(p, v, zone) < reach)
+        outward = np.zeros((len(away), len(seg)))
+        clear_side = np.where(n_max <= 0.0, 1.0, np.where(n_min >= 0.0, -1.0, 0.0))
+        outward[0] = np.sign(clear_side * cosine)
+        free = near & (flat_away[0, seg] == 0.0)
+        flat_away[:, seg[free]] = outward[:, free]
 
 
 def _ground_push(cost: CostModel, paths: np.ndarray, seg: np.ndarray, contact: float = 1.0

@@ -38,10 +38,12 @@ class MarginLayout:
     """Which constraints a path of P points is held to, and which points each one reads.
 
     No-fly margins are kept for the (segment, zone) pairs whose distance was below ``reach``
-    on the path the layout was made from; climb and clearance (terrain.smooth_shortfall, a
-    smooth stand-in for the exact check) for every segment in 3D; the
-    turn margin r·tan(Δψ/2) ≤ min(l_{i−1}, l_i)/2 at every interior point when a turn radius is
-    set. ``support`` (C, 3) lists each margin's points (−1 for none).
+    on the path the layout was made from (round zones: distance − radius; polygonal zones:
+    the signed margin of model.zones, distance outside and minus the depth inside); with an
+    area polygon, every interior point's signed distance to its boundary (positive inside);
+    climb and clearance (terrain.smooth_shortfall, a smooth stand-in for the exact check) for
+    every segment in 3D; the turn margin r·tan(Δψ/2) ≤ min(l_{i−1}, l_i)/2 at every interior
+    point when a turn radius is set. ``support`` (C, 3) lists each margin's points (−1 for none).
     """
 
     def __init__(self, cost: CostModel, path: np.ndarray, reach: float) -> None:
@@ -58,6 +60,17 @@ class MarginLayout:
             k, s = np.nonzero(dist - zones.radii[:, None] < reach)
             self.pairs.append((s, k))
             support.append(np.stack([s, s + 1, np.full_like(s, -1)], axis=1))
+        #: (segment, zone) pairs of the polygonal zones within reach (signed margins)
+        self.polygon_pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
+        if cost.polygons is not None:
+            s, k = cost.polygons.pairs(starts, steps, reach)
+            self.polygon_pairs = (s, k)
+            support.append(np.stack([s, s + 1, np.full_like(s, -1)], axis=1))
+        #: the area polygon: every interior point stays inside it (signed distance)
+        self.area = cost.area_zone is not None and P > 2
+        if self.area:
+            i = np.arange(1, P - 1)
+            support.append(np.stack([i, np.full_like(i, -1), np.full_like(i, -1)], axis=1))
         seg = np.arange(S)
         self.climb = cost.dim == 3 and cost.climb_slope is not None
         self.clearance = cost.dim == 3
@@ -100,6 +113,19 @@ class MarginLayout:
             np.clip(t, 0.0, 1.0, out=t)
             gap = a + t * d - centre
             margins.append(np.sqrt(np.einsum("wnm,wnm->nm", gap, gap)) - zones.radii[k])
+        s, k = self.polygon_pairs
+        if len(s):
+            a, d = starts[:, :, s], steps[:, :, s]  # (dim, N, n)
+            n = len(s)
+            margin = c.polygons.signed_margin(a.reshape(dim, -1).T, d.reshape(dim, -1).T,
+                                              np.tile(k, N))
+            margins.append(margin.reshape(N, n))
+        if self.area:
+            inner = paths[:, 1:-1, :2].reshape(-1, 2) - c.origin[:2]
+            zone = np.zeros(len(inner), dtype=np.intp)
+            gap = c.area_zone.pair_distance(inner, np.zeros_like(inner), zone)
+            inside = c.area_zone.points_depth(inner) > 0.0
+            margins.append(np.where(inside, gap, -gap).reshape(N, -1))
         if self.climb or self.clearance:
             horizontal = np.hypot(seg[..., 0], seg[..., 1])
         if self.climb:

@@ -411,6 +411,43 @@ class PolygonZones:
             out[rows] = d.min(axis=1)
         return out
 
+    def pair_extent(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """How far each zone reaches to either side of its segment within the segment's slab
+        (the strip swept by moving the segment along its left normal n̂ = (−v_y, v_x)/|v|):
+        (n_max, n_min) (n,), the largest and smallest n̂-coordinate of the zone's points in
+        the slab relative to the segment's line (−inf, +inf: none). Translating the segment by
+        n_max·n̂ or n_min·n̂ takes it clear of the zone; zero-length segments get (−inf, +inf)."""
+        n = len(zone)
+        n_max, n_min = np.full(n, -np.inf), np.full(n, np.inf)
+        E = self.edges_a.shape[1]
+        for rows in row_blocks(n, 4 * E):
+            n_max[rows], n_min[rows] = self._block_extent(p[rows], v[rows], zone[rows])
+        return n_max, n_min
+
+    def _block_extent(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """pair_extent for one block, arrays (edges, pairs)."""
+        ax, ay, wx, wy = self.edge_rows[:, :, zone]
+        length = np.hypot(v[:, 0], v[:, 1])
+        real = length > 0.0
+        ux, uy = np.where(real, v[:, 0], 1.0) / np.where(real, length, 1.0), \
+            np.where(real, v[:, 1], 0.0) / np.where(real, length, 1.0)
+        rx, ry = ax - p[:, 0], ay - p[:, 1]
+        u_a, n_a = rx * ux + ry * uy, ry * ux - rx * uy  # n̂ = (−u_y, u_x)
+        du, dn = wx * ux + wy * uy, wy * ux - wx * uy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s0, s1 = -u_a / du, (length - u_a) / du
+        across = du == 0.0  # an edge perpendicular to the segment: all or nothing
+        inside = (u_a >= 0.0) & (u_a <= length)
+        lo = np.where(across, np.where(inside, 0.0, 1.0), np.maximum(np.minimum(s0, s1), 0.0))
+        hi = np.where(across, np.where(inside, 1.0, 0.0), np.minimum(np.maximum(s0, s1), 1.0))
+        valid = lo <= hi
+        n_lo, n_hi = n_a + lo * dn, n_a + hi * dn
+        top = np.where(valid, np.maximum(n_lo, n_hi), -np.inf).max(axis=0)
+        bottom = np.where(valid, np.minimum(n_lo, n_hi), np.inf).min(axis=0)
+        return np.where(real, top, -np.inf), np.where(real, bottom, np.inf)
+
     def signed_margin(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
         """Per pair, the distance to the zone (≥ 0: clear) or minus the penetration depth:
         continuous through contact, for local refinement. In 3D the vertical gap to a bounded
@@ -471,3 +508,16 @@ def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarr
     s = np.clip((rx * wx + ry * wy) / np.maximum(w2, 1e-300), 0.0, 1.0)
     dx, dy = rx - s * wx, ry - s * wy
     return dx * dx + dy * dy
+
+
+def interior_point(rings: Sequence[Ring]) -> tuple[float, float]:
+    """A point well inside a polygon (exterior, then holes): the deepest of its centroid and
+    the midpoints of the diagonals v_{i−1}v_{i+1} (an ear's diagonal lies inside any simple
+    polygon, so some candidate is inside)."""
+    ring = np.asarray(rings[0], dtype=float)
+    candidates = np.vstack([ring.mean(axis=0), 0.5 * (np.roll(ring, 1, axis=0)
+                                                      + np.roll(ring, -1, axis=0))])
+    holes = tuple(tuple(map(tuple, np.asarray(h, dtype=float))) for h in rings[1:])
+    zone = PolygonZones.of([Zone(tuple(map(tuple, ring)), holes)])
+    best = candidates[int(np.argmax(zone.points_depth(candidates)))]
+    return float(best[0]), float(best[1])

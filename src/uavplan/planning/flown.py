@@ -4,8 +4,9 @@ The D waypoints of the paper's encoding are what the optimizers and the paper's 
 the vehicle need not fly them. Candidates for the flown path:
 
 * in 2D, the taut path of the polyline's homotopy class: the exact geodesic of that class (the
-  tangent-graph route, forced to the polyline's side of every disk by walls), its arcs flown as
-  circumscribed polygons a small margin outside the disks, so every chord clears them;
+  tangent-graph route around disks and zone polygons, forced to the polyline's side of every
+  obstacle by walls), its arcs flown as circumscribed polygons a small margin outside the
+  disks, so every chord clears them, and its polygon corners moved just outside the zones;
 * the B-spline smoothing of the polyline (planning/smoothing.py);
 * the polyline itself.
 
@@ -21,9 +22,8 @@ import numpy as np
 
 from ..errors import UserError
 from ..model.cost import CostModel, Evaluation
-from ..model.geodesic import shortest_path
 from ..model.scenario import Scenario
-from .seed import MAX_SEED_OBSTACLES, side_signature
+from .seed import MAX_SEED_OBSTACLES, PlanarObstacles, side_signature
 from .smoothing import Smoothed
 
 #: The taut path keeps this margin outside every disk, relative to the radius (and at least
@@ -72,34 +72,62 @@ def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
 
 def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarray, ...] = ()
                ) -> np.ndarray | None:
-    """The taut path of the polyline's homotopy class among the scenario's disks (2D), arcs as
-    circumscribed polygons just outside the disks; None when it cannot be formed."""
-    centers = np.array([t.center[:2] for t in scenario.threats], dtype=float).reshape(-1, 2)
-    radii = np.array([t.radius for t in scenario.threats], dtype=float)
-    if len(radii) > MAX_SEED_OBSTACLES:
+    """The taut path of the polyline's homotopy class among the scenario's disks and zone
+    polygons (2D), arcs as circumscribed polygons just outside the disks and polygon corners
+    moved just outside; None when it cannot be formed."""
+    obstacles = PlanarObstacles.of(scenario)
+    if len(obstacles.radii) > MAX_SEED_OBSTACLES:
         return None
     start, goal = np.asarray(scenario.start, float), np.asarray(scenario.goal, float)
     axis = (goal - start) / np.linalg.norm(goal - start)
     normal = np.array([-axis[1], axis[0]])
-    want = side_signature(polyline, centers, normal)
+    anchors = obstacles.anchors
+    want = side_signature(polyline, anchors, normal)
     extent = float(np.ptp(np.asarray(scenario.area, dtype=float)))
+    margin = TAUT_ABSOLUTE_MARGIN * extent
     for route in routes:  # a known class geodesic of the same class
-        if np.array_equal(side_signature(route, centers, normal), want):
-            return _circumscribe(route, centers, radii, TAUT_ABSOLUTE_MARGIN * extent)
+        if np.array_equal(side_signature(route, anchors, normal), want):
+            return _clear_corners(_circumscribe(route, obstacles.centers, obstacles.radii,
+                                                margin), obstacles, margin)
     walls: list[np.ndarray] = []
     for _ in range(CLASS_ROUNDS):
         try:
-            route = shortest_path(start, goal, centers, radii, walls=walls).points
+            route = obstacles.path(start, goal, walls)
         except UserError:
             return None
-        have = side_signature(route, centers, normal)
+        have = side_signature(route, anchors, normal)
         wrong = np.flatnonzero(have != want)
         if len(wrong) == 0:
-            return _circumscribe(route, centers, radii, TAUT_ABSOLUTE_MARGIN * extent)
+            return _clear_corners(_circumscribe(route, obstacles.centers, obstacles.radii,
+                                                margin), obstacles, margin)
         # a wall on the side the route passes but the polyline does not
-        walls += [np.array([centers[j], centers[j] + 10 * extent * have[j] * normal])
+        walls += [np.array([anchors[j], anchors[j] + 10 * extent * have[j] * normal])
                   for j in wrong]
     return None
+
+
+def _clear_corners(points: np.ndarray, obstacles: PlanarObstacles, margin: float
+                   ) -> np.ndarray:
+    """Move the route's points that sit on a polygon vertex outward by ``margin`` along the
+    vertex's outer bisector, so that the flown path keeps strictly clear of the zone."""
+    if not obstacles.polygons:
+        return points
+    out = points.copy()
+    for rings in obstacles.polygons:
+        for k, ring in enumerate(rings):
+            prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+            e1 = (ring - prev) / np.linalg.norm(ring - prev, axis=1, keepdims=True)
+            e2 = (nxt - ring) / np.linalg.norm(nxt - ring, axis=1, keepdims=True)
+            # outward: to the right of a counter-clockwise exterior, to the left of a hole
+            sign = 1.0 if k == 0 else -1.0
+            out_normal = sign * (np.column_stack([e1[:, 1], -e1[:, 0]])
+                                 + np.column_stack([e2[:, 1], -e2[:, 0]]))
+            size = np.linalg.norm(out_normal, axis=1, keepdims=True)
+            bisector = out_normal / np.where(size > 0, size, 1.0)
+            dist = np.linalg.norm(points[1:-1, None] - ring[None], axis=2)  # (M − 2, V)
+            i, v = np.nonzero(dist <= margin)
+            out[i + 1] = ring[v] + 2 * margin * bisector[v]
+    return out
 
 
 def _circumscribe(points: np.ndarray, centers: np.ndarray, radii: np.ndarray,

@@ -1,9 +1,10 @@
 """The seed stage: a few good, distinct routes to start the search from.
 
-* 2D: the exact tangent-graph geodesic and the shortest routes of other homotopy classes. A
-  class is flipped at one disk by a wall, a ray from the disk's centre along the side the
-  shortest route passes, which the route may not cross (model.geodesic takes walls); routes
-  are kept when their side signature (for every disk, which side of it the route passes) is new.
+* 2D: the exact tangent-graph geodesic around the disks and zone polygons, and the shortest
+  routes of other homotopy classes. A class is flipped at one obstacle by a wall, a ray from
+  its anchor (a disk's centre, a point inside a polygon) along the side the shortest route
+  passes, which the route may not cross (model.geodesic takes walls); routes are kept when
+  their side signature (for every obstacle, which side of it the route passes) is new.
 * 3D: a coarse layered graph over (station, offset, altitude) between start and goal, scored
   with the true cost of each edge (length, threat, the altitude term of Eq. 4, and the penalised
   climb, clearance and no-fly violations), searched by dynamic programming forwards and
@@ -25,7 +26,9 @@ import numpy as np
 from ..errors import UserError
 from ..model.geodesic import MAX_EXACT_DISKS, shortest_path
 from ..model.problem import PathProblem
+from ..model.scenario import Scenario
 from ..model.terrain import sampled_shortfall
+from ..model.zones import interior_point
 
 #: Routes the 2D stage tries to find (distinct homotopy classes), disks it flips at most, and
 #: how much longer than the shortest a class's route may be to be refined.
@@ -79,32 +82,75 @@ def side_signature(points: np.ndarray, centers: np.ndarray, normal: np.ndarray) 
     return np.where(hit.sum(axis=1) % 2 == 1, 1, -1)
 
 
-def class_geodesics(start: np.ndarray, goal: np.ndarray, centers: np.ndarray,
-                    radii: np.ndarray, count: int = CLASS_ROUTES, reach: float = 1e4,
+@dataclass(frozen=True, eq=False)
+class PlanarObstacles:
+    """A scenario's no-fly obstacles seen from above, for the geodesics: disks (the round
+    threats' footprints) and polygons (the zones' rings), each with an anchor point inside it
+    (a disk's centre, a polygon's interior point) from which class walls start and whose side
+    a route passes on is its signature."""
+
+    centers: np.ndarray  # (K, 2)
+    radii: np.ndarray  # (K,)
+    polygons: tuple[tuple[np.ndarray, ...], ...]  # per zone: exterior, then holes
+    anchors: np.ndarray  # (K + Z, 2): disk centres, then the polygons' interior points
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> PlanarObstacles:
+        """The scenario's disks and zone polygons (3D prisms included, whatever their band)."""
+        centers = np.array([t.center[:2] for t in scenario.threats], float).reshape(-1, 2)
+        radii = np.array([t.radius for t in scenario.threats], dtype=float)
+        polygons = tuple(tuple(np.asarray(r, dtype=float) for r in (z.polygon, *z.holes))
+                         for z in scenario.zones)
+        inner = [interior_point(rings) for rings in polygons]
+        anchors = np.vstack([centers, np.array(inner, dtype=float).reshape(-1, 2)])
+        return cls(centers, radii, polygons, anchors)
+
+    def __len__(self) -> int:
+        """The number of obstacles (disks and polygons)."""
+        return len(self.anchors)
+
+    def gaps(self, route: np.ndarray) -> np.ndarray:
+        """How close the route comes to each obstacle (K + Z,): the clearance of its points
+        from each disk, and from each polygon's vertices."""
+        disks = np.min(np.linalg.norm(route[None] - self.centers[:, None], axis=2), axis=1) \
+            - self.radii
+        rings = [np.min(np.linalg.norm(route[None] - np.concatenate(p)[:, None], axis=2))
+                 for p in self.polygons]
+        return np.concatenate([disks, np.array(rings, dtype=float)])
+
+    def path(self, start: np.ndarray, goal: np.ndarray, walls: list[np.ndarray] | None = None
+             ) -> np.ndarray:
+        """The shortest route around every obstacle (and across no wall): points (M, 2)."""
+        return shortest_path(start, goal, self.centers, self.radii, polygons=self.polygons,
+                             walls=walls or ()).points
+
+
+def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstacles,
+                    count: int = CLASS_ROUTES, reach: float = 1e4,
                     deadline: float | None = None) -> list[np.ndarray]:
     """The shortest route and the shortest routes of up to count − 1 other homotopy classes,
-    each flipped at one of the disks nearest the shortest route; polylines (M, 2). No new
+    each flipped at one of the obstacles nearest the shortest route; polylines (M, 2). No new
     class is searched after ``deadline`` (time.perf_counter())."""
-    if len(radii) > MAX_SEED_OBSTACLES:  # the exact tangent graph grows as K³
+    if len(obstacles.radii) > MAX_SEED_OBSTACLES:  # the exact tangent graph grows as K³
         return []
-    first = shortest_path(start, goal, centers, radii).points
+    first = obstacles.path(start, goal)
     routes = [first]
-    if count <= 1:
+    if count <= 1 or not len(obstacles):
         return routes
     axis = (goal - start) / np.linalg.norm(goal - start)
     normal = np.array([-axis[1], axis[0]])
-    seen = {tuple(side_signature(first, centers, normal))}
-    side = side_signature(first, centers, normal)
-    gap = np.min(np.linalg.norm(first[None] - centers[:, None], axis=2), axis=1) - radii
-    for j in np.argsort(gap, kind="stable")[:MAX_FLIPS]:
+    anchors = obstacles.anchors
+    side = side_signature(first, anchors, normal)
+    seen = {tuple(side)}
+    for j in np.argsort(obstacles.gaps(first), kind="stable")[:MAX_FLIPS]:
         if len(routes) >= count or (deadline is not None and time.perf_counter() > deadline):
             break
-        wall = np.array([centers[j], centers[j] + reach * side[j] * normal])
+        wall = np.array([anchors[j], anchors[j] + reach * side[j] * normal])
         try:
-            route = shortest_path(start, goal, centers, radii, walls=[wall]).points
-        except UserError:  # no route on the other side of this disk
+            route = obstacles.path(start, goal, [wall])
+        except UserError:  # no route on the other side of this obstacle
             continue
-        signature = tuple(side_signature(route, centers, normal))
+        signature = tuple(side_signature(route, anchors, normal))
         if signature not in seen:
             seen.add(signature)
             routes.append(route)
@@ -128,11 +174,9 @@ def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
 
 def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> Seeds:
     scn = problem.scenario
-    centers = np.array([t.center[:2] for t in scn.threats], dtype=float).reshape(-1, 2)
-    radii = np.array([t.radius for t in scn.threats], dtype=float)
     try:
         routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
-                                 centers, radii, count, deadline=deadline)
+                                 PlanarObstacles.of(scn), count, deadline=deadline)
     except UserError:  # enclosed start or goal: no geodesic, no seed
         routes = []
     X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
