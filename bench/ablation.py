@@ -217,13 +217,41 @@ def table(records: list[dict[str, Any]], name: str, reference: float | None) -> 
     return lines
 
 
+def pooled(records: list[dict[str, Any]], refs: dict[str, float]) -> list[str]:
+    """Per generated family (maps named FAMILY-NN), each row's successes over all its maps'
+    runs and the median J / reference: the check on maps the defaults were not tuned on."""
+    families: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        head, _, tail = r["scenario"].rpartition("-")
+        if head and tail.isdigit():
+            families.setdefault(head, []).append(r)
+    lines: list[str] = []
+    for name, rs in families.items():
+        maps = len({r["scenario"] for r in rs})
+        lines += [f"### family {name} ({maps} maps, pooled)", "",
+                  "| row | runs | success | median J / reference | median CPU s |",
+                  "|---|---:|---:|---:|---:|"]
+        for row in ROWS:
+            mine = [r for r in rs if r["row"] == row.name and "J" in r]
+            ref = [r.get("reference") or refs.get(r["scenario"]) for r in mine]
+            if not mine or not all(ref):
+                continue
+            ok = sum(r["flown_feasible"] and r["J"] <= TARGET * f for r, f in zip(mine, ref,
+                                                                                 strict=True))
+            ratio = np.median([r["J"] / f for r, f in zip(mine, ref, strict=True)])
+            lines.append(f"| {row.name} | {len(mine)} | {ok} | {ratio:.5f} |"
+                         f" {np.median([r['cpu_s'] for r in mine]):.3f} |")
+        lines.append("")
+    return lines
+
+
 def render(records: list[dict[str, Any]], refs: dict[str, float]) -> str:
-    """Every scenario's table, then the family's pooled success rates."""
+    """Every scenario's table, then the families' pooled success rates."""
     out = []
     for name in dict.fromkeys(r["scenario"] for r in records):
         rs = [r for r in records if r["scenario"] == name]
         out += table(rs, name, rs[0].get("reference") or refs.get(name)) + [""]
-    return "\n".join(out)
+    return "\n".join(out + pooled(records, refs))
 
 
 def main() -> None:
@@ -237,6 +265,8 @@ def main() -> None:
     p.add_argument("--rows", default=",".join(r.name for r in ROWS))
     p.add_argument("--quick", action="store_true", help="2 runs")
     p.add_argument("--out", type=Path, default=RESULTS / "ablation")
+    p.add_argument("--render", metavar="SOURCE", help="only write ablation.md from the stored"
+                   " runs of this source version (as recorded in runs.jsonl)")
     args = p.parse_args()
     args.scenario = args.scenario or ([] if (args.family or args.family3d) else
                                       ["paper-2d", "paper-3d", "jacksboro"])
@@ -250,8 +280,12 @@ def main() -> None:
     source = source_version()
     records = ([json.loads(line) for line in runs_path.read_text().splitlines() if line.strip()]
                if runs_path.exists() else [])
-    done = {(r["scenario"], r["row"], r["seed"]) for r in records if r.get("source") == source}
     refs = references(Path(__file__).with_name("references.json"))
+    if args.render:
+        write_result("ablation", render([r for r in records if r.get("source") == args.render],
+                                        refs), args.out)
+        return
+    done = {(r["scenario"], r["row"], r["seed"]) for r in records if r.get("source") == source}
     for spec in scenario_specs(args):
         scenario = build_scenario(spec)
         for seed in range(args.runs):  # seed by seed, every row in turn: noise falls alike
