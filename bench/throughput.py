@@ -15,8 +15,9 @@ from dataclasses import replace
 import numpy as np
 
 from uavplan.model.problem import PathProblem
-from uavplan.model.scenario import Threat
+from uavplan.model.scenario import Threat, Zone
 from uavplan.model.scenario_file import load_scenario
+from uavplan.model.zones import oriented
 
 from .harness import POPULATION, median_rate, setup_process, write_result
 
@@ -40,6 +41,27 @@ def random_threats(count: int, seed: int = 0) -> tuple[Threat, ...]:
     return tuple(out)
 
 
+def random_zones(count: int, vertices: int, convex: bool, seed: int = 0,
+                 floor: float | None = None, top: float | None = None) -> tuple[Zone, ...]:
+    """Random polygonal zones on paper-2d's field (radius 1–4, clear of start and goal):
+    regular-ish convex polygons, or star-shaped concave ones (radii varying by half)."""
+    rng = np.random.default_rng(seed)
+    out: list[Zone] = []
+    while len(out) < count:
+        c, r = rng.uniform(5, 95, 2), rng.uniform(1.0, 4.0)
+        if np.hypot(*c) <= r + 1 or np.hypot(c[0] - 80, c[1] - 100) <= r + 1:
+            continue
+        if convex:
+            angle = np.linspace(0, 2 * np.pi, vertices, endpoint=False) + rng.uniform(0, np.pi)
+            radius = np.full(vertices, r)
+        else:
+            angle = np.sort(rng.uniform(0, 2 * np.pi, vertices))
+            radius = r * (1 - 0.5 * rng.uniform(0, 1, vertices))
+        ring = c + np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+        out.append(Zone(oriented(ring), floor=floor, top=top))
+    return tuple(out)
+
+
 def measure(repeats: int, quick: bool) -> dict[str, list[tuple[str, float]]]:
     """Every table's rows: (label, paths/s)."""
     p2, p3 = load_scenario("paper-2d"), load_scenario("paper-3d")
@@ -56,6 +78,17 @@ def measure(repeats: int, quick: bool) -> dict[str, list[tuple[str, float]]]:
     rows[f"2D: threats K (N = {POPULATION}, D = 20)"] = [
         (str(k), paths_per_second(PathProblem(replace(p2, threats=random_threats(k))),
                                   POPULATION, repeats)) for k in threats]
+    zones = [("convex", True), ("concave", False)]
+    rows[f"polygon zones: 50 of 20 vertices (N = {POPULATION}, D = 20)"] = [
+        (f"{label} 2D", paths_per_second(PathProblem(replace(p2, zones=random_zones(
+            50, 20, convex))), POPULATION, repeats)) for label, convex in zones] + [
+        (f"{label} 3D prisms (floor 20, top 80)", paths_per_second(PathProblem(replace(
+            p3, zones=random_zones(50, 20, convex, floor=20.0, top=80.0))), POPULATION,
+            repeats)) for label, convex in zones]
+    edges = [5, 20] if quick else [5, 10, 20, 40, 80]
+    rows[f"2D polygon zones: vertices per zone (50 convex zones, N = {POPULATION})"] = [
+        (str(v), paths_per_second(PathProblem(replace(p2, zones=random_zones(50, v, True))),
+                                  POPULATION, repeats)) for v in edges]
     populations = [10, 1000] if quick else [10, 100, 1000, 10_000]
     for name, scn in (("paper-2d", p2), ("paper-3d", p3)):
         rows[f"{name}: population N (D = 20)"] = [
