@@ -54,8 +54,10 @@ from .harness import (
     CountingObjective,
     build_problem,
     build_scenario,
+    command_line,
     cpu_time,
     fingerprint,
+    header,
     setup_process,
     source_version,
     timed_run,
@@ -467,11 +469,12 @@ class Harness:
 
 
 def write_tables(args: argparse.Namespace, skipped: dict[str, str]) -> str:
-    """Render OUT/tables.md from every record in OUT; return the markdown."""
+    """Render OUT/tables.md from every record in OUT (after the provenance line: machine, date,
+    commit, command); return the markdown."""
     runs = read_jsonl(args.out / "runs.jsonl")
     ompl = read_jsonl(args.out / "ompl.jsonl")
     costs = read_jsonl(args.out / "evalcost.jsonl")
-    text = render(runs, ompl, all_names(), skipped, costs)
+    text = header(command_line()) + "\n\n" + render(runs, ompl, all_names(), skipped, costs)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tables.md").write_text(text + "\n")
     (args.out / "skipped.json").write_text(json.dumps(skipped, indent=1) + "\n")

@@ -181,21 +181,23 @@ def scenario_table(runs: list[dict[str, Any]], ref: float, order: list[str],
 
 
 def help_table(runs: list[dict[str, Any]], ref: float, order: list[str]) -> list[str]:
-    """Each method bare beside its +help row: what the optimizer adds, what the geometry adds."""
+    """Each method bare beside its +help row: what the optimizer adds, what the geometry adds
+    (L/L* only where the scenario has an exact geodesic, in 2D)."""
     stats = all_stats(runs, ref)
     bases = [m for m in _ordered(stats, order) if not m.endswith(HELP) and m + HELP in stats]
+    planar = any(r.get("geodesic") for r in runs)
     lines = ["| method | success bare → +help | median J bare → +help | best J bare → +help"
-             " | L/L* bare → +help | cpu s bare → +help | p bare vs +help |",
-             "|---|---|---|---|---|---|---|"]
+             + (" | L/L* bare → +help" if planar else "") + " | cpu s bare → +help"
+             " | p bare vs +help |", "|---|---|---|---|" + ("---|" if planar else "") + "---|---|"]
     for m in bases:
         a, b = stats[m], stats[m + HELP]
         ja = [r["J"] for r in runs if r["method"] == m and "error" not in r]
         jb = [r["J"] for r in runs if r["method"] == m + HELP and "error" not in r]
         p = mannwhitneyu(ja, jb).pvalue if ja and jb and len(set(ja) | set(jb)) > 1 else math.nan
+        ratio = f" | {_fmt(a['ratio'], 3)} → {_fmt(b['ratio'], 3)}" if planar else ""
         lines.append(f"| {m} | {a['success']}/{a['runs']} → {b['success']}/{b['runs']}"
                      f" | {_fmt(a['median_J'])} → {_fmt(b['median_J'])}"
-                     f" | {_fmt(a['best_J'])} → {_fmt(b['best_J'])}"
-                     f" | {_fmt(a['ratio'], 3)} → {_fmt(b['ratio'], 3)}"
+                     f" | {_fmt(a['best_J'])} → {_fmt(b['best_J'])}{ratio}"
                      f" | {_fmt(a['cpu'], 3)} → {_fmt(b['cpu'], 3)} | {_pfmt(p)} |")
     return lines
 
