@@ -27,9 +27,10 @@ PAIR_REACH = 0.1
 SAFETY = 1e-6
 #: Finite-difference step, relative to the area's extent.
 STEP = 1e-7
-#: SLSQP's iteration limit and tolerance on J.
+#: SLSQP's iteration limit and its tolerance on J, relative to the start's J (1e-8: 12 % less
+#: CPU than an absolute 1e-10 on paper-3d and jacksboro, same successes over 30 and 12 seeds).
 MAX_ITER = 200
-TOLERANCE = 1e-10
+TOLERANCE = 1e-8
 
 
 class _OutOfBudget(Exception):
@@ -129,7 +130,8 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
                        method="SLSQP", bounds=list(zip(problem.lower, problem.upper, strict=True)),
                        constraints=[{"type": "ineq", "fun": lambda x: value(x)[1] - safety,
                                      "jac": lambda x: derivatives(x)[1]}],
-                       options={"maxiter": max_iter, "ftol": TOLERANCE})
+                       options={"maxiter": max_iter,
+                                "ftol": TOLERANCE * max(1.0, abs(best["f"]))})
         message, iterations = str(res.message), int(res.nit)
         end = np.clip(res.x, problem.lower, problem.upper)
     except _OutOfBudget:
