@@ -131,7 +131,7 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
                        constraints=[{"type": "ineq", "fun": lambda x: value(x)[1] - safety,
                                      "jac": lambda x: derivatives(x)[1]}],
                        options={"maxiter": max_iter,
-                                "ftol": TOLERANCE * max(1.0, abs(best["f"]))})
+                                "ftol": TOLERANCE * max(1.0, abs(float(start_ev.total[0])))})
         message, iterations = str(res.message), int(res.nit)
         end = np.clip(res.x, problem.lower, problem.upper)
     except _OutOfBudget:
