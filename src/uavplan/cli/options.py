@@ -19,6 +19,7 @@ from ..limits import (
     MAX_SEED,
     MAX_WAYPOINTS,
 )
+from ..model.scenario_file import MAX_SPEED
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, labels, parse_label
 
 #: --seed: a non-negative 64-bit integer (what SQLite stores and NumPy's generators take).
@@ -86,11 +87,26 @@ def budget_options(func: Any) -> Any:
 
 #: The parameters of the export options (refused on `plan` without --export).
 EXPORT_FLAGS = ("origin", "altitude_mode", "tolerance", "altitude", "home_altitude",
-                "allow_infeasible")
+                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence")
 
 
 def export_options(func: Any) -> Any:
     """The options shared by `plan --export` and `export`."""
+    func = click.option("--no-fence", is_flag=True,
+                        help="Leave the .plan's geofence empty (by default it holds every no-fly"
+                             " zone and threat, and the flight-area polygon).")(func)
+    func = click.option("--speed", type=FiniteFloat(0.0, MAX_SPEED, lo_open=True), default=None,
+                        metavar="M/S",
+                        help="Cruise speed: the .plan's cruiseSpeed and hoverSpeed, and a"
+                             " DO_CHANGE_SPEED after take-off (default: the scenario's speed,"
+                             " without the speed command).")(func)
+    func = click.option("--firmware", type=click.Choice(["px4", "ardupilot"]), default="px4",
+                        show_default=True, help="The .plan's firmwareType.")(func)
+    func = click.option("--vehicle", type=click.Choice(["multirotor", "fixed-wing"]),
+                        default=None,
+                        help="The .plan's vehicleType and the take-off and landing items"
+                             " (default: fixed-wing when the scenario has a min_turn_radius,"
+                             " else multirotor).")(func)
     func = click.option("--allow-infeasible", is_flag=True,
                         help="Write mission files even for a path that fails its constraints"
                              " (named *-INFEASIBLE, with a warning).")(func)
@@ -103,9 +119,11 @@ def export_options(func: Any) -> Any:
     func = click.option("--tolerance", type=FiniteFloat(0.0, 1e9), default=None,
                         help="Cross-track tolerance of the thinned mission (m; default 0.5%"
                              " of the start-goal distance).")(func)
-    func = click.option("--altitude-mode", type=click.Choice(["relative", "amsl"]),
-                        default=None, help="Mission altitudes relative to home or above mean sea"
-                                           " level (default: amsl in 3D, relative in 2D).")(func)
+    func = click.option("--altitude-mode", type=click.Choice(["relative", "amsl", "terrain"]),
+                        default=None,
+                        help="Mission altitudes relative to home, above mean sea level, or above"
+                             " the DEM under each waypoint (3D scenarios with a terrain;"
+                             " default: amsl in 3D, relative in 2D).")(func)
     return click.option("--origin", default=None, metavar="LAT,LON",
                         help="WGS84 origin of the local frame (when the scenario has none).")(func)
 

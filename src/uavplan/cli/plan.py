@@ -1,4 +1,5 @@
-"""`uavplan plan` and `uavplan export`: plan a path and write its files and missions."""
+"""`uavplan plan`: plan a path and write its files, its report and (with --export, the part
+it shares with `uavplan export` in .export) its missions."""
 
 from __future__ import annotations
 
@@ -9,9 +10,16 @@ from typing import Any
 import click
 
 from ..errors import UserError
-from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, print_summary
+from .export import (
+    export_cmd,
+    export_message,
+    export_or_refuse,
+    export_settings,
+    export_summary,
+    export_warnings,
+)
 from .options import (
     EXPORT_FLAGS,
     SEED,
@@ -24,61 +32,8 @@ from .options import (
     given,
 )
 
-
-def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
-    """The ExportOptions of the command line, resolved for the scenario and checked before any
-    work (an origin; 2D-only options in 3D; AMSL altitudes of a 2D plan need --home-altitude)."""
-    from ..export import ExportOptions
-    from ..export.mission import check_export
-    from ..model.wgs84 import parse_origin
-
-    options = ExportOptions(formats=formats,
-                            origin=parse_origin(opt["origin"]) if opt["origin"] else None,
-                            altitude_mode=opt["altitude_mode"], tolerance=opt["tolerance"],
-                            altitude=opt["altitude"], home_altitude=opt["home_altitude"],
-                            allow_infeasible=opt["allow_infeasible"])
-    return check_export(scn, options)
-
-
-def export_message(export: Any) -> str:
-    """The one-line summary of what an export wrote, with each file's altitude frame."""
-    p = export.path
-    home = (f"home {export.home:.2f} m AMSL" if export.home_known
-            else "home's AMSL height not given")
-    files = ", ".join(f"{path} ({export.options.frame(fmt)})" for fmt, path in export.files.items())
-    status = "" if p.feasible else "INFEASIBLE "
-    return (f"exported     {len(p.points)} waypoints ({status}{p.source} path, cross-track"
-            f" tolerance {p.tolerance:.3g} m, {home}): {files}")
-
-
-def export_warning(export: Any) -> str:
-    """The loud one-line warning of an export of a path that fails its constraints."""
-    from ..export.mission import violation_text
-
-    p = export.path
-    return (f"uavplan: WARNING: the exported {p.source} path is INFEASIBLE"
-            f" ({violation_text(p.violations)}): {', '.join(map(str, export.files.values()))}"
-            f" must not be flown as planned")
-
-
-def export_summary(export: Any) -> dict[str, Any]:
-    """The JSON of an export: files, feasibility, altitude frames, home."""
-    return {"files": {fmt: str(p) for fmt, p in export.files.items()},
-            "feasible": export.path.feasible, "source": export.path.source,
-            "altitudes": {fmt: export.options.frame(fmt) for fmt in export.files},
-            "home_amsl_m": export.home if export.home_known else None,
-            "removed": [str(p) for p in export.removed]}
-
-
-def export_or_refuse(result: Any, out_dir: Path, options: Any) -> tuple[Any, str | None]:
-    """Export a plan's missions: (the Export, None), or (None, why no file was written) when
-    the path fails its constraints and --allow-infeasible was not given."""
-    from ..export.mission import InfeasibleMissionError, export_plan
-
-    try:
-        return export_plan(result, out_dir, options), None
-    except InfeasibleMissionError as exc:
-        return None, str(exc)
+#: cli/__init__ registers both commands from here.
+__all__ = ["export_cmd", "plan_cmd"]
 
 
 def write_plan_outputs(result: Any, out_dir: Path) -> None:
@@ -170,7 +125,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                   time_limit=opt["time_limit"])
     out = result.to_dict()
     check_finite(out, "the planned path")
-    lines, refused, warning = [], None, None
+    lines, refused, warnings = [], None, []
     if out_dir is not None:
         write_plan_outputs(result, out_dir)
         lines.append(f"written      {out_dir}/plan.json, path.csv, smoothed.csv, plan.png")
@@ -182,14 +137,14 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
         out["export"] = {"refused": refused} if export is None else export_summary(export)
         if export is not None:
             lines.append(export_message(export))
-            warning = None if export.path.feasible else export_warning(export)
+            warnings = export_warnings(export)
     if opt["as_json"]:
         echo_json(out)
     else:
         print_summary(out)
         for line in lines:
             click.echo(line)
-    if warning:
+    for warning in warnings:
         click.echo(warning, err=True)
     if refused:
         click.echo(f"uavplan: {refused}", err=True)
@@ -199,27 +154,3 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
             click.echo("no feasible path found: the best path is reported with its violations",
                        err=True)
         raise SystemExit(EXIT_INFEASIBLE)
-
-
-@click.command("export")
-@click.argument("plan_file", metavar="PLAN.json", type=click.Path())
-@click.option("--format", "formats", required=True, metavar="FORMATS",
-              help="Any of plan,waypoints,geojson,kml (comma-separated).")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Folder for the files (default: the plan's folder).")
-@export_options
-def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) -> None:
-    """Export an earlier plan (plan.json) as QGroundControl / MAVLink / GeoJSON / KML files,
-    after checking its path against the scenario again (exit 3, no file, if it fails)."""
-    from ..planning.planfile import read_plan
-
-    result = read_plan(plan_file)
-    options = export_settings(result.scenario, opt, formats)
-    folder = Path(out_dir) if out_dir else Path(plan_file).parent
-    export, refused = export_or_refuse(result, folder, options)
-    if export is None:
-        click.echo(f"uavplan: {refused}", err=True)
-        raise SystemExit(EXIT_INFEASIBLE)
-    click.echo(export_message(export))
-    if not export.path.feasible:
-        click.echo(export_warning(export), err=True)

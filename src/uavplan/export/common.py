@@ -1,4 +1,5 @@
-"""What every mission format shares: geodetic waypoints and threat outlines, rounded alike."""
+"""What every mission format shares: geodetic waypoints, threat and zone outlines, rounded
+alike."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.scenario import Ring, Zone
 from ..model.wgs84 import Origin, local_to_geodetic
 from .options import Route, ThreatSpec
 
@@ -50,3 +52,24 @@ def threat_rings(threats: Sequence[ThreatSpec], origin: Origin, vertices: int = 
         lat[-1], lon[-1] = lat[0], lon[0]  # closed exactly
         rings.append((lat, lon))
     return rings
+
+
+def latlon_ring(ring: Ring | np.ndarray, origin: Origin) -> tuple[np.ndarray, np.ndarray]:
+    """A local (x, y) ring as a closed, rounded (lat, lon) ring (the first vertex repeated last),
+    its orientation kept (x east and y north turn as longitude and latitude do)."""
+    r = np.asarray(ring, dtype=float).reshape(-1, 2)
+    lat, lon, _ = local_to_geodetic(r[:, 0], r[:, 1], 0.0, origin)
+    lat, lon = np.round(lat, LATLON_DECIMALS), np.round(lon, LATLON_DECIMALS)
+    return np.append(lat, lat[0]), np.append(lon, lon[0])
+
+
+def zone_name(zone: Zone, k: int) -> str:
+    """A zone's name, or "zone K" (1-based) when it has none."""
+    return zone.name or f"zone {k}"
+
+
+def zone_rings(zones: Sequence[Zone], origin: Origin
+               ) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Each zone's rings as closed (lat, lon) rings: the exterior (counter-clockwise) first,
+    then its holes (clockwise), as RFC 7946 orders and orients them."""
+    return [[latlon_ring(r, origin) for r in (z.polygon, *z.holes)] for z in zones]

@@ -1,9 +1,12 @@
-"""GeoJSON (RFC 7946) of a planned path: a 3D LineString plus the threats as polygons.
+"""GeoJSON (RFC 7946) of a planned path: a 3D LineString, the threats, the no-fly zones and the
+flight-area polygon as polygons.
 
 Coordinates are [longitude, latitude, altitude AMSL in metres] (RFC 7946 order, WGS84);
-threat circles are closed, counter-clockwise exterior rings.  The path's properties say whether
-it is feasible (``feasible``, ``description``) and its altitude frame.  No time stamps:
-deterministic.
+polygons are closed rings, exteriors counter-clockwise and holes clockwise.  Features in order:
+the path (``kind`` "path"; its properties say whether it is feasible, ``feasible`` and
+``description``, and its altitude frame), the threats ("threat"), the zones ("no-fly zone",
+with ``name``, ``floor`` and ``top`` in metres or null), the area ("flight area", when it is a
+polygon).  No time stamps: deterministic.
 """
 
 from __future__ import annotations
@@ -13,12 +16,19 @@ from pathlib import Path
 from typing import Any
 
 from ..files import write_atomic
-from .common import geo_path, threat_rings
+from .common import geo_path, latlon_ring, threat_rings, zone_name, zone_rings
 from .options import Route
 
 
+def _polygon(rings: list[tuple[Any, Any]]) -> dict[str, Any]:
+    """A GeoJSON Polygon of closed (lat, lon) rings, exterior first."""
+    return {"type": "Polygon", "coordinates": [[[float(a), float(b)] for a, b in
+                                                zip(lon, lat, strict=True)]
+                                               for lat, lon in rings]}
+
+
 def geojson_document(route: Route) -> dict[str, Any]:
-    """The FeatureCollection of a route: its path and its threats (centre, radius)."""
+    """The FeatureCollection of a route: its path, threats (centre, radius), zones and area."""
     g = geo_path(route)
     name, threats = route.name, route.threats
     coords = [[float(a), float(b), float(c)] for a, b, c in zip(g.lon, g.lat, g.alt, strict=True)]
@@ -31,18 +41,27 @@ def geojson_document(route: Route) -> dict[str, Any]:
     }]
     for k, ((lat, lon), (centre, radius)) in enumerate(
             zip(threat_rings(threats, route.origin), threats, strict=True), start=1):
-        ring = [[float(a), float(b)] for a, b in zip(lon, lat, strict=True)]
         features.append({
             "type": "Feature",
-            "geometry": {"type": "Polygon", "coordinates": [ring]},
+            "geometry": _polygon([(lat, lon)]),
             "properties": {"name": f"threat {k}", "kind": "threat", "radius_m": float(radius),
                            "center_local_m": [float(v) for v in centre]},
         })
+    for k, (zone, rings) in enumerate(zip(route.zones, zone_rings(route.zones, route.origin),
+                                          strict=True), start=1):
+        features.append({"type": "Feature", "geometry": _polygon(rings),
+                         "properties": {"name": zone_name(zone, k), "kind": "no-fly zone",
+                                        "floor": zone.floor, "top": zone.top}})
+    if route.area is not None:
+        features.append({"type": "Feature",
+                         "geometry": _polygon([latlon_ring(route.area, route.origin)]),
+                         "properties": {"name": "flight area", "kind": "flight area"}})
     return {"type": "FeatureCollection", "features": features}
 
 
 def write_geojson(path: str | Path, route: Route, options: object = None) -> Path:
-    """Write a route's path and threats as a GeoJSON FeatureCollection; returns the path."""
+    """Write a route's path, threats, zones and area as a GeoJSON FeatureCollection; returns
+    the path."""
     p = Path(path)
     write_atomic(p, json.dumps(geojson_document(route), indent=1, allow_nan=False) + "\n")
     return p

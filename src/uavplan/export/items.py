@@ -1,13 +1,27 @@
-"""The MAVLink mission both autopilot formats carry: takeoff, the waypoints, land at the goal.
+"""The MAVLink mission both autopilot formats carry: take-off, the waypoints, a landing at the
+goal, shaped for the vehicle.
 
-Item 1 is MAV_CMD_NAV_TAKEOFF (22) at the start position, climbing to the path's first altitude;
-every later path point is a MAV_CMD_NAV_WAYPOINT (16); the last item is MAV_CMD_NAV_LAND (21) at
-the goal.  LAND rather than RTL (20): RTL flies a straight line home at the autopilot's own
-return altitude, outside the planned, terrain- and threat-checked corridor.
+* multirotor: MAV_CMD_NAV_TAKEOFF (22) at the start, climbing to the path's first altitude;
+  every later path point a MAV_CMD_NAV_WAYPOINT (16); MAV_CMD_NAV_LAND (21) at the goal,
+  straight down (the autopilot detects the touchdown; the item's altitude is 0 relative).
+* fixed-wing: the take-off item carries a climb pitch (param 1: the lesser of
+  TAKEOFF_PITCH_DEG and the scenario's max_climb_deg) and climbs on the launch heading; the
+  waypoints up to the last interior one; then the landing approach: MAV_CMD_DO_LAND_START (189,
+  the marker an autopilot's return-to-land jumps to), MAV_CMD_NAV_LOITER_TO_ALT (31) at the last
+  interior waypoint at its planned altitude (heading not required, so the aircraft goes on at
+  once along the planned last leg), and MAV_CMD_NAV_LAND at the goal at the ground height there
+  (the touchdown altitude a fixed-wing glides to).
+* with ``change_speed``, MAV_CMD_DO_CHANGE_SPEED (178) after the take-off: the cruise speed
+  (param 2), as airspeed for a fixed-wing and ground speed for a multirotor (param 1: 0 / 1),
+  throttle unchanged (param 3: −1), as QGC's speed section writes it.
+
+LAND rather than RTL (20): RTL flies a straight line home at the autopilot's own return
+altitude, outside the planned, terrain- and threat-checked corridor.
 
 Altitudes: ``"relative"`` writes MAV_FRAME_GLOBAL_RELATIVE_ALT (3), altitude − ``home_alt``
-(the AMSL ground height at take-off); ``"amsl"`` writes MAV_FRAME_GLOBAL (0), altitude AMSL.
-The LAND item always uses frame 3 with altitude 0 (land at the ground, as QGC writes it).
+(the AMSL ground height at take-off); ``"amsl"`` writes MAV_FRAME_GLOBAL (0), altitude AMSL;
+``"terrain"`` writes MAV_FRAME_GLOBAL_TERRAIN_ALT (10), altitude − the DEM height under the
+waypoint. Items without a position (DO_*) use MAV_FRAME_MISSION (2).
 """
 
 from __future__ import annotations
@@ -17,12 +31,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import UserError
 from .common import ALT_DECIMALS, geo_path
-from .options import Route
+from .options import DEFAULT_SPEED, ExportOptions, Route
 
-CMD_WAYPOINT, CMD_LAND, CMD_TAKEOFF = 16, 21, 22
-FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT = 0, 3
-ALTITUDE_FRAMES = {"relative": FRAME_GLOBAL_RELATIVE_ALT, "amsl": FRAME_GLOBAL}
+CMD_WAYPOINT, CMD_LOITER_TO_ALT, CMD_LAND, CMD_TAKEOFF = 16, 31, 21, 22
+CMD_CHANGE_SPEED, CMD_LAND_START = 178, 189
+FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_TERRAIN_ALT = 0, 2, 3, 10
+ALTITUDE_FRAMES = {"relative": FRAME_GLOBAL_RELATIVE_ALT, "amsl": FRAME_GLOBAL,
+                   "terrain": FRAME_GLOBAL_TERRAIN_ALT}
+#: Climb pitch of a fixed-wing take-off (degrees), unless the scenario allows less.
+TAKEOFF_PITCH_DEG = 15.0
 
 
 @dataclass(frozen=True)
@@ -38,6 +57,11 @@ class MissionItem:
         """The item's altitude in its frame (param 7)."""
         return self.params[6]
 
+    @property
+    def positioned(self) -> bool:
+        """True for an item at a place (lat, lon, alt), False for a DO_* command."""
+        return self.frame != FRAME_MISSION
+
 
 @dataclass(frozen=True)
 class Mission:
@@ -48,22 +72,68 @@ class Mission:
     altitude_mode: str
 
 
-def build_mission(route: Route, altitude_mode: str = "relative") -> Mission:
-    """Takeoff, waypoints and land for a route; yaw params are NaN (free)."""
-    g = geo_path(route)
-    home_alt = route.home_alt
-    frame = ALTITUDE_FRAMES[altitude_mode]
-    offset = home_alt if altitude_mode == "relative" else 0.0
-    alt = np.round(g.alt - offset, ALT_DECIMALS)
-    nan = math.nan
+def ground_heights(route: Route) -> np.ndarray:
+    """The AMSL ground height under each waypoint, which terrain altitudes are measured from;
+    UserError naming --altitude-mode for a route without them."""
+    if route.ground is None:
+        raise UserError("--altitude-mode: terrain altitudes need the ground height under each"
+                        " waypoint (3D scenarios with a terrain only)")
+    return route.ground
 
-    def item(command: int, k: int, fr: int, z: float) -> MissionItem:
+
+def frame_altitudes(route: Route, mode: str) -> np.ndarray:
+    """The route's altitudes AMSL as the mode's frame measures them (rounded to the mm)."""
+    alt = geo_path(route).alt
+    if mode == "relative":
+        alt = alt - route.home_alt
+    elif mode == "terrain":
+        alt = alt - ground_heights(route)
+    return np.round(alt, ALT_DECIMALS)
+
+
+def build_mission(route: Route, options: ExportOptions) -> Mission:
+    """Take-off, speed, waypoints and landing of a route for the options' vehicle and altitude
+    frame; yaw params are NaN (free)."""
+    g = geo_path(route)
+    mode = options.altitude_mode or "relative"
+    frame = ALTITUDE_FRAMES[mode]
+    alt = frame_altitudes(route, mode)
+    fixed_wing = options.vehicle == "fixed-wing"
+    nan = math.nan
+    last = len(alt) - 1
+
+    def at(command: int, k: int, fr: int, z: float, p1: float = 0.0, p2: float = 0.0,
+           p4: float = nan) -> MissionItem:
         """A positioned item at path point k."""
-        return MissionItem(command, fr, (0.0, 0.0, 0.0, nan, float(g.lat[k]), float(g.lon[k]),
+        return MissionItem(command, fr, (p1, p2, 0.0, p4, float(g.lat[k]), float(g.lon[k]),
                                          float(z)))
 
-    items = [item(CMD_TAKEOFF, 0, frame, alt[0])]
-    items += [item(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, len(alt))]
-    items.append(item(CMD_LAND, len(alt) - 1, FRAME_GLOBAL_RELATIVE_ALT, 0.0))
-    home = (float(g.lat[0]), float(g.lon[0]), round(float(home_alt), ALT_DECIMALS))
-    return Mission(home, tuple(items), altitude_mode)
+    def do(command: int, p1: float = 0.0, p2: float = 0.0, p3: float = 0.0) -> MissionItem:
+        """An item without a position."""
+        return MissionItem(command, FRAME_MISSION, (p1, p2, p3, 0.0, 0.0, 0.0, 0.0))
+
+    pitch = min(TAKEOFF_PITCH_DEG, route.max_climb_deg) if fixed_wing else 0.0
+    items = [at(CMD_TAKEOFF, 0, frame, alt[0], p1=pitch)]
+    if options.change_speed:
+        speed = options.cruise_speed or DEFAULT_SPEED
+        items.append(do(CMD_CHANGE_SPEED, 0.0 if fixed_wing else 1.0, speed, -1.0))
+    if fixed_wing:
+        approach = max(last - 1, 0)
+        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, approach)]
+        items += [do(CMD_LAND_START), at(CMD_LOITER_TO_ALT, approach, frame, alt[approach],
+                                         p4=0.0)]
+        items.append(at(CMD_LAND, last, frame, _touchdown(route, mode)))
+    else:
+        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, len(alt))]
+        items.append(at(CMD_LAND, last, FRAME_GLOBAL_RELATIVE_ALT, 0.0))
+    home = (float(g.lat[0]), float(g.lon[0]), round(float(route.home_alt), ALT_DECIMALS))
+    return Mission(home, tuple(items), mode)
+
+
+def _touchdown(route: Route, mode: str) -> float:
+    """The ground height at the goal in the mode's frame: where a fixed-wing lands (flat ground
+    at home when the route has no ground heights)."""
+    ground = route.home_alt if route.ground is None else float(route.ground[-1])
+    if mode == "terrain":
+        return 0.0
+    return round(ground - (route.home_alt if mode == "relative" else 0.0), ALT_DECIMALS)

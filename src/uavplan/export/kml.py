@@ -1,13 +1,18 @@
-"""KML 2.2 of a planned path (absolute altitudes, for Google Earth) and its threats; the
-document's description says whether the path is feasible and its altitude frame."""
+"""KML 2.2 of a planned path (absolute altitudes, for Google Earth), its threats, its no-fly
+zones (with their holes) and its flight-area polygon; the document's description says whether
+the path is feasible and its altitude frame. Each zone's and the area's ExtendedData carry
+``kind`` ("no-fly zone" / "flight area") and a zone's ``floor`` and ``top`` (metres, empty when
+unlimited)."""
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
+
 from ..files import write_atomic
-from .common import geo_path, threat_rings
+from .common import geo_path, latlon_ring, threat_rings, zone_name, zone_rings
 from .options import Route
 
 KML_NS = "http://www.opengis.net/kml/2.2"
@@ -32,8 +37,38 @@ def _style(doc: ET.Element, ident: str, line: str, width: str, fill: str | None)
         _sub(_sub(st, "PolyStyle"), "color", fill)
 
 
+def _ring_text(lat: np.ndarray, lon: np.ndarray) -> str:
+    """A closed (lat, lon) ring as KML "lon,lat" coordinates."""
+    return " ".join(f"{a!r},{b!r}" for a, b in zip(lon.tolist(), lat.tolist(), strict=True))
+
+
+def _polygon_placemark(doc: ET.Element, name: str, style: str,
+                       rings: list[tuple[np.ndarray, np.ndarray]],
+                       data: dict[str, str] | None = None) -> None:
+    """A placemark of one polygon (exterior first, then holes) with optional ExtendedData."""
+    pm = _sub(doc, "Placemark")
+    _sub(pm, "name", name)
+    _sub(pm, "styleUrl", f"#{style}")
+    if data:
+        ext = _sub(pm, "ExtendedData")
+        for key, value in data.items():
+            d = _sub(ext, "Data")
+            d.set("name", key)
+            _sub(d, "value", value)
+    poly = _sub(pm, "Polygon")
+    for k, (lat, lon) in enumerate(rings):
+        boundary = _sub(poly, "outerBoundaryIs" if k == 0 else "innerBoundaryIs")
+        _sub(_sub(boundary, "LinearRing"), "coordinates", _ring_text(lat, lon))
+
+
+def _metres(value: float | None) -> str:
+    """A floor or top as KML data text: its metres, empty when unlimited."""
+    return "" if value is None else repr(float(value))
+
+
 def kml_document(route: Route) -> ET.ElementTree:
-    """KML tree: one LineString (altitudeMode absolute: metres AMSL) and one polygon per threat."""
+    """KML tree: one LineString (altitudeMode absolute: metres AMSL), one polygon per threat,
+    per zone, and the area polygon."""
     g = geo_path(route)
     name = route.name if route.feasible else f"{route.name} (INFEASIBLE)"
     root = ET.Element(f"{{{KML_NS}}}kml")
@@ -42,6 +77,8 @@ def kml_document(route: Route) -> ET.ElementTree:
     _sub(doc, "description", f"{route.status()}. Altitudes: {route.altitudes('AMSL')}.")
     _style(doc, "path", "ff00a5ff", "3", None)
     _style(doc, "threat", "ff0000ff", "2", "550000ff")
+    _style(doc, "zone", "ff0000c0", "2", "400000c0")
+    _style(doc, "area", "ff00c000", "2", "0000c000")
     pm = _sub(doc, "Placemark")
     _sub(pm, "name", name)
     _sub(pm, "styleUrl", "#path")
@@ -50,13 +87,16 @@ def kml_document(route: Route) -> ET.ElementTree:
     _sub(ls, "coordinates", " ".join(f"{a!r},{b!r},{c!r}" for a, b, c in
                                      zip(g.lon.tolist(), g.lat.tolist(), g.alt.tolist(),
                                          strict=True)))
-    for k, (lat, lon) in enumerate(threat_rings(route.threats, route.origin), start=1):
-        tp = _sub(doc, "Placemark")
-        _sub(tp, "name", f"threat {k}")
-        _sub(tp, "styleUrl", "#threat")
-        ring = _sub(_sub(_sub(tp, "Polygon"), "outerBoundaryIs"), "LinearRing")
-        _sub(ring, "coordinates", " ".join(f"{a!r},{b!r}" for a, b in
-                                           zip(lon.tolist(), lat.tolist(), strict=True)))
+    for k, ring in enumerate(threat_rings(route.threats, route.origin), start=1):
+        _polygon_placemark(doc, f"threat {k}", "threat", [ring])
+    for k, (zone, rings) in enumerate(zip(route.zones, zone_rings(route.zones, route.origin),
+                                          strict=True), start=1):
+        _polygon_placemark(doc, zone_name(zone, k), "zone", rings,
+                           {"kind": "no-fly zone", "floor": _metres(zone.floor),
+                            "top": _metres(zone.top)})
+    if route.area is not None:
+        _polygon_placemark(doc, "flight area", "area", [latlon_ring(route.area, route.origin)],
+                           {"kind": "flight area"})
     ET.register_namespace("", KML_NS)
     tree = ET.ElementTree(root)
     ET.indent(tree)
@@ -64,7 +104,8 @@ def kml_document(route: Route) -> ET.ElementTree:
 
 
 def write_kml(path: str | Path, route: Route, options: object = None) -> Path:
-    """Write a route's path and threats as a KML 2.2 document; returns the path."""
+    """Write a route's path, threats, zones and area as a KML 2.2 document; returns the
+    path."""
     p = Path(path)
     write_atomic(p, ET.tostring(kml_document(route).getroot(), encoding="UTF-8",
                                 xml_declaration=True))

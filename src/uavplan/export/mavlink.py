@@ -4,8 +4,9 @@ Tab-separated columns: INDEX CURRENT_WP COORD_FRAME COMMAND PARAM1..4 LAT LON AL
 Row 0 is home (frame 0, AMSL altitude, current = 1); the items follow (see
 :mod:`uavplan.export.items`), all with autocontinue 1.  NaN parameters (free yaw) are
 written as 0, the value Mission Planner and ArduPilot expect in this format.  The format has
-no room for comments: the frame column says the altitude frame (0 AMSL, 3 relative to home)
-and the file name says when the path is infeasible (mission-INFEASIBLE.waypoints).
+no room for comments: the frame column says the altitude frame (0 AMSL, 3 relative to home,
+10 above terrain; 2 for the DO_* items without a position) and the file name says when the path
+is infeasible (mission-INFEASIBLE.waypoints).  It has no geofence either: that is the .plan's.
 """
 
 from __future__ import annotations
@@ -39,5 +40,5 @@ def waypoints_text(mission: Mission) -> str:
 def write_mavlink_waypoints(path: str | Path, route: Route, options: ExportOptions) -> Path:
     """Write a "QGC WPL 110" mission for a route; returns the path."""
     p = Path(path)
-    write_atomic(p, waypoints_text(build_mission(route, options.altitude_mode or "relative")))
+    write_atomic(p, waypoints_text(build_mission(route, options)))
     return p

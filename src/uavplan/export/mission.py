@@ -22,6 +22,7 @@ from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
 from ..model.wgs84 import NEEDS_ORIGIN
 from . import export_route
+from .fence import fence_crossings, route_fence
 from .options import ExportOptions, Route, mission_filename
 from .thin import thin_path
 
@@ -63,7 +64,9 @@ class MissionPath:
 @dataclass(frozen=True)
 class Export:
     """What an export did: the files written by format, the path they carry, the resolved
-    options, the home altitude and the stale files it removed."""
+    options, the home altitude, the stale files it removed, and the .plan's fence items that
+    the path itself enters (zones flown under or over, spheres passed above or below: QGC's
+    fence has no altitude band)."""
 
     files: dict[str, Path]
     path: MissionPath
@@ -71,6 +74,7 @@ class Export:
     home: float
     home_known: bool
     removed: list[Path]
+    fence_crossed: tuple[str, ...] = ()
 
 
 def violation_text(violations: dict[str, float]) -> str:
@@ -100,9 +104,15 @@ def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, f
 
 def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
     """The options resolved for a scenario, refusing before any work what cannot apply: no
-    WGS84 origin, the 2D-only options in 3D, and AMSL altitudes of a 2D plan without the AMSL
-    height of its take-off point (UserError naming the flag)."""
+    WGS84 origin, the 2D-only options in 3D, terrain altitudes without a terrain, and AMSL
+    altitudes of a 2D plan without the AMSL height of its take-off point (UserError naming the
+    flag)."""
     mission_origin(scenario, options)
+    if options.altitude_mode == "terrain" and scenario.terrain is None:
+        kind = "2D" if scenario.dim == 2 else "3D without a terrain"
+        raise UserError(f"--altitude-mode: terrain (heights above the DEM,"
+                        f" MAV_FRAME_GLOBAL_TERRAIN_ALT) needs a 3D scenario with a terrain;"
+                        f" {scenario.name} is {kind}")
     if scenario.dim == 3:
         for flag, value in (("--altitude", options.altitude),
                             ("--home-altitude", options.home_altitude)):
@@ -110,7 +120,7 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
                 raise UserError(f"{flag}: only for 2D scenarios ({scenario.name} is 3D: its path"
                                 f" carries its own altitudes, and home is the ground at the"
                                 f" start)")
-    resolved = options.for_dimension(scenario.dim)
+    resolved = options.for_scenario(scenario)
     if scenario.dim == 2 and resolved.home_altitude is None:
         amsl = [fmt for fmt in resolved.formats if resolved.frame(fmt) == "AMSL"]
         if amsl:
@@ -193,9 +203,23 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     if not path.feasible and not options.allow_infeasible:
         _remove(stale)
         raise InfeasibleMissionError(path, options, stale)
-    threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
-    route = Route(path.points, origin, home, threats, scenario.name, feasible=path.feasible,
-                  violations=violation_text(path.violations), home_known=known)
+    route = mission_route(scenario, path, origin, home, known)
     files = export_route(out, route, options)
     _remove(stale)
-    return Export(files, path, options, home, known, stale)
+    crossed = (fence_crossings(route, route_fence(route))
+               if options.fence and "plan" in options.formats else ())
+    return Export(files, path, options, home, known, stale, crossed)
+
+
+def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
+                  home: float, home_known: bool) -> Route:
+    """The Route of a checked mission path: its scenario's threats, zones, area polygon,
+    climb limit and, in 3D, the ground height under each waypoint (a 2D path's ground is flat
+    at home)."""
+    p = path.points
+    ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
+    threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
+                 violations=violation_text(path.violations), home_known=home_known,
+                 zones=scenario.zones, area=scenario.area_polygon, ground=ground,
+                 max_climb_deg=scenario.constraints.max_climb_deg)

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..limits import HOME_ALTITUDE_RANGE, MAX_FLIGHT_ALTITUDE
+from ..model.scenario import Ring, Scenario, Zone
 from ..model.wgs84 import Origin, check_origin
 
 #: Export format → file name inside the output directory.
@@ -19,14 +20,26 @@ FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",
 INFEASIBLE_MARK = "-INFEASIBLE"
 #: Formats whose altitudes follow the altitude mode (the others are always AMSL).
 MODE_FORMATS = ("plan", "waypoints")
-#: MAV_AUTOPILOT and MAV_TYPE values QGC stores.
-FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
-VEHICLE = {"multirotor": 2, "fixedwing": 1, "vtol": 20}
-ALTITUDE_MODES = ("relative", "amsl")
+#: MAV_AUTOPILOT (QGC's firmwareType) and MAV_TYPE (its vehicleType) of each choice.
+FIRMWARE = {"px4": 12, "ardupilot": 3}
+VEHICLE = {"multirotor": 2, "fixed-wing": 1}
+#: Altitude frames: relative to home, above mean sea level, above the DEM under each waypoint.
+ALTITUDE_MODES = ("relative", "amsl", "terrain")
 #: Default flight altitude above home for 2D scenarios (metres).
 DEFAULT_2D_ALTITUDE = 50.0
+#: QGC's estimates of an unresolved export (the command line resolves the scenario's speed).
+DEFAULT_SPEED = 15.0
 #: A threat as (centre (x, y[, z]) in the local frame, radius in metres).
 ThreatSpec = tuple[Sequence[float], float]
+
+
+def vehicle_name(name: str) -> str:
+    """The canonical vehicle name ("fixed-wing" also spelled "fixedwing"); UserError naming
+    --vehicle for another."""
+    canonical = {v.replace("-", ""): v for v in VEHICLE}.get(str(name).lower().replace("-", ""))
+    if canonical is None:
+        raise UserError(f"--vehicle: must be one of {', '.join(VEHICLE)}, got {name!r}")
+    return canonical
 
 
 def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
@@ -52,9 +65,12 @@ def mission_filename(fmt: str, feasible: bool = True) -> str:
 
 @dataclass(frozen=True)
 class ExportOptions:
-    """How a plan becomes mission files. ``altitude_mode`` None means AMSL in 3D and relative
-    to home in 2D; ``origin`` None means the scenario's; ``altitude`` None means
-    DEFAULT_2D_ALTITUDE (2D only, as is ``home_altitude``)."""
+    """How a plan becomes mission files. None means: ``altitude_mode`` AMSL in 3D and relative
+    to home in 2D; ``origin`` the scenario's; ``altitude`` DEFAULT_2D_ALTITUDE (2D only, as is
+    ``home_altitude``); ``vehicle`` fixed-wing when the scenario asks for a turn radius, else
+    multirotor; ``cruise_speed`` the scenario's speed; ``hover_speed`` the cruise speed
+    (:meth:`for_scenario` resolves them; a writer given None reads relative, multirotor and
+    DEFAULT_SPEED)."""
 
     formats: tuple[str, ...] = ("plan",)
     origin: Origin | None = None
@@ -64,10 +80,11 @@ class ExportOptions:
     home_altitude: float | None = None  # 2D: AMSL height of the take-off point (m)
     allow_infeasible: bool = False  # write the files of a path that fails its constraints
     firmware: str = "px4"
-    vehicle: str = "multirotor"
-    cruise_speed: float = 15.0
-    hover_speed: float = 5.0
-    fence: bool = False  # threats as exclusion circles in the .plan geofence
+    vehicle: str | None = None
+    cruise_speed: float | None = None  # m/s: QGC's cruiseSpeed (its time estimates)
+    hover_speed: float | None = None  # m/s: QGC's hoverSpeed
+    change_speed: bool = False  # also command cruise_speed (DO_CHANGE_SPEED after take-off)
+    fence: bool = False  # the .plan geofence: zones, threats, area (the CLI: on unless --no-fence)
 
     def __post_init__(self) -> None:
         """Normalise the formats and reject values no writer could use, naming the flag."""
@@ -92,29 +109,35 @@ class ExportOptions:
         if self.firmware not in FIRMWARE:
             raise UserError(f"--firmware: must be one of {', '.join(FIRMWARE)}, got"
                             f" {self.firmware!r}")
-        if self.vehicle not in VEHICLE:
-            raise UserError(f"--vehicle: must be one of {', '.join(VEHICLE)}, got"
-                            f" {self.vehicle!r}")
+        if self.vehicle is not None:
+            object.__setattr__(self, "vehicle", vehicle_name(self.vehicle))
         for name in ("cruise_speed", "hover_speed"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
+            if value is not None and not (math.isfinite(value) and value > 0):
                 raise UserError(f"--speed: {name.replace('_', ' ')} must be > 0 m/s, got {value}")
 
-    def for_dimension(self, dim: int) -> ExportOptions:
-        """A copy with the altitude mode (and in 2D the flight altitude) resolved."""
-        mode = self.altitude_mode or ("amsl" if dim == 3 else "relative")
+    def for_scenario(self, scenario: Scenario) -> ExportOptions:
+        """A copy with the altitude mode, the 2D flight altitude, the vehicle and the speeds
+        resolved for a scenario."""
+        mode = self.altitude_mode or ("amsl" if scenario.dim == 3 else "relative")
         altitude = self.altitude
-        if dim == 2 and altitude is None:
+        if scenario.dim == 2 and altitude is None:
             altitude = DEFAULT_2D_ALTITUDE
-        return replace(self, altitude_mode=mode, altitude=altitude)
+        vehicle = self.vehicle or ("fixed-wing" if scenario.constraints.min_turn_radius > 0
+                                   else "multirotor")
+        cruise = self.cruise_speed if self.cruise_speed is not None else scenario.speed
+        hover = self.hover_speed if self.hover_speed is not None else cruise
+        return replace(self, altitude_mode=mode, altitude=altitude, vehicle=vehicle,
+                       cruise_speed=cruise, hover_speed=hover)
 
     def frame(self, fmt: str) -> str:
-        """Short name of the altitude frame a format's file uses: "relative to home" or
-        "AMSL" (GeoJSON and KML are always AMSL; an unresolved mode is relative, as the
-        writers read it)."""
-        if fmt in MODE_FORMATS and (self.altitude_mode or "relative") == "relative":
-            return "relative to home"
-        return "AMSL"
+        """Short name of the altitude frame a format's file uses: "relative to home", "above
+        terrain" or "AMSL" (GeoJSON and KML are always AMSL; an unresolved mode is relative,
+        as the writers read it)."""
+        if fmt not in MODE_FORMATS:
+            return "AMSL"
+        return {"relative": "relative to home", "terrain": "above terrain",
+                "amsl": "AMSL"}[self.altitude_mode or "relative"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,8 +145,10 @@ class Route:
     """What every mission file carries: waypoints (M, 3) in the local frame (x east, y north, z
     AMSL in the DEM's datum), the frame's WGS84 origin, the AMSL height of home (the take-off
     point; ``home_known`` False when a 2D plan was given none, the altitudes then being above
-    home, which sits at 0), the no-fly threats to draw or fence, and whether the path meets
-    its scenario's constraints (``violations`` says how it does not)."""
+    home, which sits at 0), the no-fly threats, polygon zones and flight-area polygon to draw
+    or fence, the AMSL ground height under each waypoint (``ground``, None when unknown: no
+    terrain altitudes), the steepest climb the scenario allows, and whether the path meets its
+    scenario's constraints (``violations`` says how it does not)."""
 
     points: np.ndarray
     origin: Origin
@@ -133,11 +158,17 @@ class Route:
     feasible: bool = True
     violations: str = ""
     home_known: bool = True
+    zones: tuple[Zone, ...] = field(default=())
+    area: Ring | None = None
+    ground: np.ndarray | None = None
+    max_climb_deg: float = 90.0
 
     def altitudes(self, frame: str) -> str:
         """The altitude frame of a file in words (its metadata note)."""
         if frame == "AMSL":
             return "metres above mean sea level (AMSL)"
+        if frame == "above terrain":
+            return "metres above the ground (the DEM) under each waypoint"
         home = (f"at {self.home_alt:g} m AMSL" if self.home_known
                 else "whose AMSL height was not given")
         return f"metres above home, the take-off point ({home})"
@@ -150,12 +181,18 @@ class Route:
                 f" exported on request (--allow-infeasible), not to be flown as planned")
 
     def __post_init__(self) -> None:
-        """Check the points and the origin once, for every writer."""
+        """Check the points, the ground heights and the origin once, for every writer."""
         p = np.asarray(self.points, dtype=float)
         if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 2 or not np.isfinite(p).all():
             raise UserError(f"mission export needs a finite (M, 3) path with M ≥ 2, got shape"
                             f" {p.shape}")
         object.__setattr__(self, "points", p)
+        if self.ground is not None:
+            g = np.asarray(self.ground, dtype=float)
+            if g.shape != (len(p),) or not np.isfinite(g).all():
+                raise UserError(f"mission export needs a finite ground height under each of the"
+                                f" {len(p)} waypoints, got shape {g.shape}")
+            object.__setattr__(self, "ground", g)
         object.__setattr__(self, "origin", check_origin(*self.origin))
         if not math.isfinite(self.home_alt):
             raise UserError(f"home altitude must be a finite AMSL height, got {self.home_alt}")

@@ -1,18 +1,21 @@
 """QGroundControl .plan files (JSON, fileType "Plan", version 1, mission version 2).
 
-Layout per QGC's "Plan File Format" page: ``mission`` holds firmware/vehicle type, speeds,
-``plannedHomePosition`` [lat, lon, AMSL alt] and SimpleItems; ``geoFence`` and ``rallyPoints``
-are always present (threats can go in as exclusion circles).  A top-level "uavplan" object,
-which QGC ignores, says whether the path is feasible and which altitude frame the items use (as
-their AltitudeMode and frame do).  Keys are sorted and no time stamp is written, so the same
-plan gives the same bytes.
+Layout per QGC's "Plan File Format" page and its sources (``GeoFenceController``,
+``QGCFencePolygon``, ``QGCFenceCircle``, ``QGCMapCircle``, ``SimpleMissionItem``): ``mission``
+holds firmware/vehicle type, speeds, ``plannedHomePosition`` [lat, lon, AMSL alt] and
+SimpleItems (a DO_* item, having no position, carries no Altitude keys); ``geoFence`` (version
+2) holds ``polygons`` ``{"inclusion", "polygon": [[lat, lon], …] (not closed), "version": 1}``
+and ``circles`` ``{"circle": {"center": [lat, lon], "radius"}, "inclusion", "version": 1}``
+(:mod:`uavplan.export.fence` says what goes in; QGC's fence has no names); ``rallyPoints`` is
+always present and empty.  A top-level "uavplan" object, which QGC ignores, says whether the
+path is feasible and which altitude frame the items use (as their AltitudeMode and frame do).
+Keys are sorted and no time stamp is written, so the same plan gives the same bytes.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +23,16 @@ import numpy as np
 
 from ..files import write_atomic
 from ..model.wgs84 import Origin, local_to_geodetic
-from .common import LATLON_DECIMALS
-from .items import Mission, build_mission
-from .options import FIRMWARE, VEHICLE, ExportOptions, Route, ThreatSpec
+from .common import LATLON_DECIMALS, latlon_ring
+from .fence import Fence, route_fence
+from .items import ALTITUDE_FRAMES, Mission, build_mission
+from .options import DEFAULT_SPEED, FIRMWARE, VEHICLE, ExportOptions, Route
 
-#: QGC AltitudeMode for each export mode (1 = relative to home, 2 = AMSL).
-QGC_ALTITUDE_MODE = {"relative": 1, "amsl": 2}
+#: QGC's AltitudeMode (and globalPlanAltitudeMode) of each MAVLink frame: 1 relative to home,
+#: 2 AMSL, 4 the terrain frame.
+QGC_ALTITUDE_MODE = {3: 1, 0: 2, 10: 4}
+#: The version QGC writes (and reads) for each fence polygon and circle.
+FENCE_ITEM_VERSION = 1
 
 
 def _num(v: float) -> float | None:
@@ -33,50 +40,55 @@ def _num(v: float) -> float | None:
     return None if math.isnan(v) else v
 
 
-def _fence_circles(threats: Sequence[ThreatSpec], origin: Origin) -> list[dict[str, Any]]:
-    """Threat circles as QGC exclusion geofence circles."""
-    out = []
-    for centre, radius in threats:
-        lat, lon, _ = local_to_geodetic(np.array([float(centre[0])]),
-                                        np.array([float(centre[1])]), 0.0, origin)
-        out.append({"circle": {"center": [round(float(lat[0]), LATLON_DECIMALS),
-                                          round(float(lon[0]), LATLON_DECIMALS)],
-                               "radius": round(float(radius), 3)},
-                    "inclusion": False, "version": 1})
+def fence_document(fence: Fence, origin: Origin) -> dict[str, Any]:
+    """The geoFence object of a fence: polygons as [lat, lon] vertices, circles by centre and
+    radius, rounded as every position in the file (LATLON_DECIMALS, radius to the mm)."""
+    polygons = []
+    for poly in fence.polygons:
+        lat, lon = latlon_ring(poly.ring, origin)
+        polygons.append({"inclusion": poly.inclusion, "version": FENCE_ITEM_VERSION,
+                         "polygon": [[a, b] for a, b in zip(lat[:-1].tolist(), lon[:-1].tolist(),
+                                                            strict=True)]})
+    circles = []
+    for c in fence.circles:
+        lat, lon, _ = local_to_geodetic(np.array([c.center[0]]), np.array([c.center[1]]), 0.0,
+                                        origin)
+        circles.append({"circle": {"center": [round(float(lat[0]), LATLON_DECIMALS),
+                                              round(float(lon[0]), LATLON_DECIMALS)],
+                                   "radius": round(c.radius, 3)},
+                        "inclusion": False, "version": FENCE_ITEM_VERSION})
+    return {"circles": circles, "polygons": polygons, "version": 2}
+
+
+def _item(k: int, it: Any) -> dict[str, Any]:
+    """One SimpleItem: the MAVLink fields, and QGC's altitude keys for a positioned item."""
+    out: dict[str, Any] = {"autoContinue": True, "command": it.command, "doJumpId": k,
+                           "frame": it.frame, "params": [_num(v) for v in it.params],
+                           "type": "SimpleItem"}
+    if it.positioned:
+        out.update({"AMSLAltAboveTerrain": None, "Altitude": it.altitude,
+                    "AltitudeMode": QGC_ALTITUDE_MODE[it.frame]})
     return out
 
 
 def plan_document(mission: Mission, options: ExportOptions,
-                  fence_circles: list[dict[str, Any]] | None = None,
+                  fence: dict[str, Any] | None = None,
                   about: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The .plan JSON object for a mission; ``about`` is our note under the top-level key
-    "uavplan" (QGC reads only its own keys)."""
-    mode = QGC_ALTITUDE_MODE[mission.altitude_mode]
-    items = []
-    for k, it in enumerate(mission.items, start=1):
-        items.append({
-            "AMSLAltAboveTerrain": None,
-            "Altitude": it.altitude,
-            "AltitudeMode": 1 if it.frame == 3 else 2,
-            "autoContinue": True,
-            "command": it.command,
-            "doJumpId": k,
-            "frame": it.frame,
-            "params": [_num(v) for v in it.params],
-            "type": "SimpleItem",
-        })
+    """The .plan JSON object for a mission and its geoFence object (empty when None); ``about``
+    is our note under the top-level key "uavplan" (QGC reads only its own keys)."""
+    cruise = options.cruise_speed or DEFAULT_SPEED
     return {
         "fileType": "Plan",
-        "geoFence": {"circles": fence_circles or [], "polygons": [], "version": 2},
+        "geoFence": fence or {"circles": [], "polygons": [], "version": 2},
         "groundStation": "QGroundControl",
         "mission": {
-            "cruiseSpeed": options.cruise_speed,
+            "cruiseSpeed": cruise,
             "firmwareType": FIRMWARE[options.firmware],
-            "globalPlanAltitudeMode": mode,
-            "hoverSpeed": options.hover_speed,
-            "items": items,
+            "globalPlanAltitudeMode": QGC_ALTITUDE_MODE[ALTITUDE_FRAMES[mission.altitude_mode]],
+            "hoverSpeed": options.hover_speed or cruise,
+            "items": [_item(k, it) for k, it in enumerate(mission.items, start=1)],
             "plannedHomePosition": list(mission.home),
-            "vehicleType": VEHICLE[options.vehicle],
+            "vehicleType": VEHICLE[options.vehicle or "multirotor"],
             "version": 2,
         },
         "rallyPoints": {"points": [], "version": 2},
@@ -95,10 +107,11 @@ def about_route(route: Route, options: ExportOptions) -> dict[str, Any]:
 
 
 def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Path:
-    """Write a QGroundControl .plan for a route; returns the path."""
-    mission = build_mission(route, options.altitude_mode or "relative")
-    circles = _fence_circles(route.threats, route.origin) if options.fence else []
-    doc = plan_document(mission, options, circles, about_route(route, options))
+    """Write a QGroundControl .plan for a route (its geofence when options.fence); returns the
+    path."""
+    mission = build_mission(route, options)
+    fence = fence_document(route_fence(route), route.origin) if options.fence else None
+    doc = plan_document(mission, options, fence, about_route(route, options))
     p = Path(path)
     write_atomic(p, json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
     return p
