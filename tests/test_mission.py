@@ -67,10 +67,13 @@ def test_jacksboro_geojson_and_plan_are_valid(jacksboro_plan):
     plan = json.loads((jacksboro_plan / "mission.plan").read_text())
     assert plan["fileType"] == "Plan" and plan["mission"]["version"] == 2
     assert plan["mission"]["items"][0]["command"] == 22
-    # the threats are drawn in the GeoJSON, but fence the .plan only on request
+    # the threats are drawn in the GeoJSON and fenced in the .plan (on by default)
     threats = [f for f in obj["features"] if f["properties"]["kind"] == "threat"]
-    assert len(threats) == len(load_scenario("jacksboro").threats) > 0
-    assert plan["geoFence"]["circles"] == []
+    scenario = load_scenario("jacksboro")
+    assert len(threats) == len(scenario.threats) > 0
+    circles = plan["geoFence"]["circles"]
+    assert [c["circle"]["radius"] for c in circles] == [t.radius for t in scenario.threats]
+    assert all(c["inclusion"] is False for c in circles)
 
 
 def test_export_command_matches_plan_export(jacksboro_plan, tmp_path):
