@@ -19,9 +19,9 @@ from uavplan.planning.smoothing import smooth_path
 
 PLAN_KEYS = {"scenario", "scenario_file", "algorithm", "seed", "population", "iterations",
              "waypoints", "evaluations", "time_s", "cpu_s", "time_to_target_s", "reference_cost",
-             "feasible", "polyline_feasible", "notes", "cost", "objective", "violations",
-             "path_length", "path", "smoothed", "flown", "stages", "history", "history_time",
-             "params"}
+             "feasible", "metrics", "polyline_feasible", "notes", "cost", "objective",
+             "violations", "path_length", "path", "smoothed", "flown", "stages", "history",
+             "history_time", "params"}
 STAGE_KEYS = {"name", "evaluations", "field_steps", "cpu_s", "evaluations_equivalent", "note"}
 #: The bare search: no seed, band or polish stage (what compares with a direct optimizer run).
 BARE = ("--no-seed", "--no-band", "--no-polish")

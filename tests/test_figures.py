@@ -199,3 +199,126 @@ def test_plan_png_names_j_and_the_penalised_objective(monkeypatch, tmp_path) -> 
         else:
             assert f"J + ρ·V = {objective:.4g} (INFEASIBLE)" in title
             assert objective > 10 * out["cost"]["total"]
+
+
+@pytest.fixture(scope="module")
+def plan_airspace():
+    return plan("jacksboro-airspace", algorithm="cpfiba", seed=2, population=20, iterations=5)
+
+
+def axes_labelled(fig: Figure, xlabel: str):
+    """The one axes of a figure whose x label is xlabel."""
+    found = [ax for ax in fig.axes if ax.get_xlabel() == xlabel]
+    assert len(found) == 1, [ax.get_xlabel() for ax in fig.axes]
+    return found[0]
+
+
+def closed(ring) -> np.ndarray:
+    """A ring of the scenario with its first vertex repeated at the end."""
+    r = np.asarray(ring, dtype=float)
+    return np.vstack([r, r[:1]])
+
+
+def test_plan_png_draws_zones_area_and_degrees_of_a_geographic_scenario(monkeypatch,
+                                                                        plan_airspace) -> None:
+    from matplotlib.patches import PathPatch, Polygon
+
+    from uavplan.model.wgs84 import geodetic_to_local
+
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    mapplot.plan_figure(plan_airspace)
+    fig, scn = figures[0], plan_airspace.scenario
+    ax_map = axes_labelled(fig, "x (m east of origin)")
+    assert ax_map.get_ylabel() == "y (m north of origin)"
+    zones = [p for p in ax_map.patches if isinstance(p, PathPatch)]
+    assert [z.get_gid() for z in zones] == ["Airport approach (500–650 m AMSL)",
+                                            "Restricted area R-1", "Private land"]
+    for patch, zone in zip(zones, scn.zones, strict=True):
+        np.testing.assert_array_equal(patch.get_path().vertices,
+                                      np.vstack([closed(r) for r in (zone.polygon, *zone.holes)]))
+        assert patch.get_hatch() == "//"
+        assert to_rgb(patch.get_edgecolor()) == to_rgb("#6a3d9a")  # not a threat's red
+    assert [z.get_label() for z in zones] == ["no-fly zones", "_nolegend_", "_nolegend_"]
+    assert {t.get_text() for t in ax_map.texts} == {z.get_gid() for z in zones}
+    (area,) = [p for p in ax_map.patches if isinstance(p, Polygon)]
+    assert area.get_label() == "flight area" and not area.get_fill()
+    np.testing.assert_array_equal(area.get_xy(), closed(scn.area_polygon))
+    # degrees on the top and right axes: their limits are the map's edges in lon / lat
+    top, right = ax_map.child_axes
+    assert (top.get_xlabel(), right.get_ylabel()) == ("longitude (°)", "latitude (°)")
+    (xmin, xmax), (ymin, ymax) = scn.area
+    lon0, lon1 = top.get_xlim()
+    lat0, lat1 = right.get_ylim()
+    for lon, want in ((lon0, xmin), (lon1, xmax)):
+        x, _, _ = geodetic_to_local(np.array(36.61), np.array(lon), 0.0, scn.origin)
+        assert float(x) == pytest.approx(want, abs=30.0)  # 0.0003° off the middle row
+    for lat, want in ((lat0, ymin), (lat1, ymax)):
+        _, y, _ = geodetic_to_local(np.array(lat), np.array(-84.235), 0.0, scn.origin)
+        assert float(y) == pytest.approx(want, abs=30.0)
+    colorbar = [ax for ax in fig.axes if ax.get_ylabel() == "ground height (m AMSL)"]
+    assert len(colorbar) == 1
+
+
+def test_plan_png_profile_is_the_flown_altitude_over_the_dem(monkeypatch, plan_airspace) -> None:
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    mapplot.plan_figure(plan_airspace)
+    scn, pts = plan_airspace.scenario, plan_airspace.flown.points
+    ax = axes_labelled(figures[0], "horizontal distance along the path (m)")
+    assert ax.get_ylabel() == "altitude (m AMSL)"
+    flown = line(ax, "flown path")
+    dist, alt = flown.get_data()
+    # every flown point is a sample, at its horizontal distance along the path
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts[:, :2], axis=0).T))])
+    at = np.searchsorted(dist, along - 1e-9)
+    np.testing.assert_allclose(dist[at], along, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(alt[at], pts[:, 2], rtol=1e-12)
+    # the samples lie on the path: the altitude is linear in distance between flown points
+    np.testing.assert_allclose(alt, np.interp(dist, along, pts[:, 2]), atol=1e-9)
+    # and the ground is the DEM's below each, with the minimum clearance above it
+    x, y = np.interp(dist, along, pts[:, 0]), np.interp(dist, along, pts[:, 1])
+    floor = line(ax, "ground + min clearance")
+    np.testing.assert_allclose(floor.get_ydata(), scn.ground.height(x, y) + 50.0, atol=1e-6)
+    assert len(dist) >= 8 * (len(pts) - 1)
+    assert line(ax, "ceiling").get_ydata()[0] == 750
+
+
+def test_map_of_a_local_scenario_says_metres_and_shows_no_degrees(monkeypatch, plan_2d) -> None:
+    figures = captured(monkeypatch, mapplot, "png_bytes")
+    mapplot.plan_figure(plan_2d)
+    ax_map = figures[0].axes[0]
+    assert (ax_map.get_xlabel(), ax_map.get_ylabel()) == ("x (m)", "y (m)")
+    assert ax_map.child_axes == []
+
+
+def test_zone_with_a_hole_is_drawn_open_inside_the_hole() -> None:
+    """A zone with a hole: its patch has both rings, and the rendered map is tinted in the
+    zone but white in the hole."""
+    from dataclasses import replace
+
+    from matplotlib.patches import PathPatch
+
+    from uavplan.model.scenario import Zone
+    from uavplan.model.scenario_file import load_scenario
+    from uavplan.model.zones import oriented
+
+    hole = oriented([(30, 70), (50, 70), (50, 85), (30, 85)], ccw=False)
+    zone = Zone(oriented([(20, 60), (60, 60), (60, 95), (20, 95)]), (hole,), "ring")
+    scn = replace(load_scenario("paper-2d"), threats=(), zones=(zone,))
+    fig = Figure(figsize=(5, 5))
+    ax = fig.subplots()
+    mapplot.draw_map(ax, scn)
+    (patch,) = [p for p in ax.patches if isinstance(p, PathPatch)]
+    np.testing.assert_array_equal(patch.get_path().vertices,
+                                  np.vstack([closed(zone.polygon), closed(hole)]))
+    assert patch.get_gid() == "ring"
+    img = mpimg.imread(io.BytesIO(mapplot.png_bytes(fig)), format="png")[..., :3]
+    fig.set_dpi(DPI)
+
+    def pixel(x: float, y: float) -> np.ndarray:
+        c, r = ax.transData.transform((x, y))
+        return img[img.shape[0] - int(round(r)) - 3:img.shape[0] - int(round(r)) + 3,
+                   int(round(c)) - 3:int(round(c)) + 3].reshape(-1, 3).mean(axis=0)
+
+    np.testing.assert_allclose(pixel(40, 77.5), [1.0, 1.0, 1.0], atol=0.02)  # the hole
+    tint = pixel(25, 65)  # the zone: purple (more blue than green)
+    assert tint[2] - tint[1] > 0.1 and tint.mean() < 0.95

@@ -318,7 +318,7 @@ def test_paper_3d_report_says_how_the_vertical_is_scaled(tmp_path: Path) -> None
     true_ratio = (zmax - zmin) / (xmax - xmin)
     shown = layout["aspectratio"]["z"]
     assert shown == pytest.approx(min(true_ratio, 1.0))
-    assert layout["zaxis"]["title"]["text"] == f"altitude (vertical ×{shown / true_ratio:.2g})"
+    assert layout["zaxis"]["title"]["text"] == f"altitude (m, vertical ×{shown / true_ratio:.2g})"
 
 
 def _without_cpu_times(page: str) -> str:
@@ -353,3 +353,134 @@ def test_plan_report_is_drawn_from_the_plan_object_alone(tmp_path: Path) -> None
         assert f'id="{div}"' in page
     assert f"<td>{p.evaluation.total[0]:.6g}</td>" in page
     assert f"<td>{p.smoothed.method}</td>" in page
+
+
+def plotly_array(value) -> np.ndarray:
+    """A trace's array as the page has it: a plain list (None for gaps) or plotly's typed
+    array {"dtype", "bdata"[, "shape"]}."""
+    import base64
+
+    if isinstance(value, dict):
+        out = np.frombuffer(base64.b64decode(value["bdata"]), dtype=np.dtype(value["dtype"]))
+        if "shape" in value:
+            out = out.reshape([int(n) for n in str(value["shape"]).split(",")])
+        return out.astype(float)
+    return np.array([np.nan if v is None else v for v in value], dtype=float)
+
+
+@pytest.fixture(scope="module")
+def airspace_page() -> tuple:
+    """A small jacksboro-airspace plan and its report page."""
+    p = make_plan("jacksboro-airspace", algorithm=ALGORITHM, seed=1, population=20,
+                  iterations=4)
+    return p, plan_report(p)
+
+
+def closed_ring(ring) -> np.ndarray:
+    r = np.asarray(ring, dtype=float)
+    return np.vstack([r, r[:1]])
+
+
+def test_report_map_draws_the_zones_and_area_with_units_and_lat_lon(airspace_page) -> None:
+    from uavplan.model.wgs84 import geodetic_to_local
+
+    p, page = airspace_page
+    scn = p.scenario
+    data = newplot_data(page, "map2d")
+    zones = [t for t in data if t.get("name") == "no-fly zones"]
+    assert len(zones) == 3 and [t["showlegend"] for t in zones] == [True, False, False]
+    for trace, zone in zip(zones, scn.zones, strict=True):
+        x, y = plotly_array(trace["x"]), plotly_array(trace["y"])
+        np.testing.assert_array_equal(np.column_stack([x, y]), closed_ring(zone.polygon))
+        assert trace["fill"] == "toself" and trace["fillpattern"]["shape"] == "/"
+        assert zone.name in trace["text"]
+    assert "Airport approach (500–650 m AMSL)" in zones[0]["text"]
+    (area,) = [t for t in data if t.get("name") == "flight area"]
+    np.testing.assert_array_equal(np.column_stack([plotly_array(area["x"]),
+                                                   plotly_array(area["y"])]),
+                                  closed_ring(scn.area_polygon))
+    layout = newplot_layout(page, "map2d")
+    assert layout["xaxis"]["title"]["text"] == ("x (m east of origin 36.58958° N, 84.24583° W;"
+                                                " hover shows lat/lon)")
+    assert layout["yaxis"]["title"]["text"] == "y (m north of origin)"
+    # every path point's hover has its lat/lon: mapped back, they are the point itself
+    for name in ("map2d", "map3d"):
+        for trace in newplot_data(page, name):
+            if trace.get("name") not in ("optimised polyline", f"flown ({p.flown.source})"):
+                continue
+            assert "lat %{customdata[5]:.6f}°, lon %{customdata[6]:.6f}°" in trace["hovertemplate"]
+            custom = plotly_array(trace["customdata"])
+            x, y, _ = geodetic_to_local(custom[:, 5], custom[:, 6], 0.0, scn.origin)
+            np.testing.assert_allclose(np.column_stack([x, y]), custom[:, 1:3], atol=1e-6)
+            np.testing.assert_array_equal(custom[:, 1], plotly_array(trace["x"]))
+    scene = newplot_layout(page, "map3d")["scene"]
+    assert scene["xaxis"]["title"]["text"] == "x (m east of origin)"
+    assert scene["zaxis"]["title"]["text"].startswith("altitude (m AMSL, vertical ×")
+
+
+def test_report_3d_view_has_each_zone_as_a_prism(airspace_page) -> None:
+    p, page = airspace_page
+    walls = [t for t in newplot_data(page, "map3d") if t["type"] == "mesh3d"]
+    assert len(walls) == 3
+    for trace, zone in zip(walls, p.scenario.zones, strict=True):
+        x, y, z = (plotly_array(trace[k]) for k in "xyz")
+        ring = closed_ring(zone.polygon)
+        np.testing.assert_array_equal(np.column_stack([x, y]), np.vstack([ring, ring]))
+        if zone.floor is not None:
+            assert set(z) == {zone.floor, zone.top}  # the airport approach: 500 to 650 m
+        assert len(plotly_array(trace["i"])) == 2 * (len(ring) - 1)  # two triangles an edge
+        assert zone.name in trace["text"]
+
+
+def test_report_profile_is_the_flown_altitude_over_the_dem(airspace_page) -> None:
+    p, page = airspace_page
+    scn, pts = p.scenario, p.flown.points
+    traces = {t["name"]: t for t in newplot_data(page, "profile")}
+    flown = traces[f"flown ({p.flown.source})"]
+    dist, alt = plotly_array(flown["x"]), plotly_array(flown["y"])
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts[:, :2], axis=0).T))])
+    at = np.searchsorted(dist, along - 1e-9)
+    np.testing.assert_allclose(dist[at], along, atol=1e-9)
+    np.testing.assert_allclose(alt[at], pts[:, 2], rtol=1e-12)  # the flown path's altitudes
+    x, y = np.interp(dist, along, pts[:, 0]), np.interp(dist, along, pts[:, 1])
+    ground = scn.ground.height(x, y)  # the DEM below every sample
+    np.testing.assert_allclose(plotly_array(traces["ground"]["y"]), ground, atol=1e-6)
+    np.testing.assert_allclose(plotly_array(traces["ground + min clearance"]["y"]),
+                               ground + scn.constraints.min_clearance, atol=1e-6)
+    custom = plotly_array(flown["customdata"])
+    np.testing.assert_allclose(custom[:, 0], alt - ground, atol=1e-6)  # clearance in the hover
+    assert "lat %{customdata[1]:.6f}°" in flown["hovertemplate"]
+    layout = newplot_layout(page, "profile")
+    assert layout["xaxis"]["title"]["text"] == "horizontal distance along the path (m)"
+    assert layout["yaxis"]["title"]["text"] == "altitude (m AMSL)"
+    assert f"lowest clearance {p.metrics.min_clearance_m:.2f} m" in layout["title"]["text"]
+
+
+def test_report_lists_the_flight_metrics(airspace_page) -> None:
+    p, page = airspace_page
+    m = p.metrics
+    for label, value in (("flight time (s)", m.flight_time_s),
+                         ("min clearance (m)", m.min_clearance_m),
+                         ("max climb (°)", m.max_climb_deg),
+                         ("min turn radius (m)", m.min_turn_radius_m),
+                         ("min no-fly distance (m)", m.min_zone_distance_m)):
+        assert f"<tr><td>{label}</td><td>{value:.6g}</td>" in page
+    assert "<td>origin</td><td>36.58958° N, 84.24583° W</td>" in page
+    assert "cruise speed of 18 m/s" in page
+
+
+def test_report_of_a_local_2d_plan_has_metres_and_no_lat_lon() -> None:
+    p = make_plan("paper-2d", algorithm=ALGORITHM, population=10, iterations=2)
+    page = plan_report(p)
+    layout = newplot_layout(page, "map2d")
+    assert (layout["xaxis"]["title"]["text"], layout["yaxis"]["title"]["text"]) == ("x (m)",
+                                                                                    "y (m)")
+    assert all("lat" not in t.get("hovertemplate", "") for t in newplot_data(page, "map2d"))
+    assert 'id="profile"' not in page and "<td>min clearance (m)</td>" not in page
+    assert f"<tr><td>flight time (s)</td><td>{p.metrics.flight_time_s:.6g}</td>" in page
+
+
+def test_vertical_scale_names_the_unit() -> None:
+    assert vertical_scale(0.6, "m") == (pytest.approx(0.6), "altitude (m)")
+    assert vertical_scale(0.02, "m AMSL") == (pytest.approx(0.15),
+                                              "altitude (m AMSL, vertical ×7.5)")

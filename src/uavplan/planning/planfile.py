@@ -2,6 +2,7 @@
 
 Nothing recorded about feasibility is trusted: the polyline and the smoothed path are evaluated
 again with the scenario's own cost model, so an edited or stale file cannot pass a violation on.
+The file's flight metrics are not read either: Plan.metrics computes them from the flown path.
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,7 @@ from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
+from .metrics import FlightMetrics, flight_metrics
 from .polish import polish
 from .seed import seed_routes, side_signature
 from .smoothing import Smoothed, smooth_path
@@ -108,6 +110,13 @@ class Plan:
         """Whether the D-waypoint polyline meets every constraint."""
         return bool(self.evaluation.feasible[0])
 
+    @cached_property
+    def metrics(self) -> FlightMetrics:
+        """Flight metrics of the path that is flown (the smoothed path of a plan without one)
+        at the scenario's cruise speed, computed from the points, never read from a file."""
+        points = self.flown.points if self.flown is not None else self.smoothed.points
+        return flight_metrics(self.scenario, points)
+
     @property
     def waypoints(self) -> int:
         """Number D of interior waypoints."""
@@ -145,10 +154,13 @@ class Plan:
             "time_to_target_s": self.time_to_target(),
             "reference_cost": self.scenario.reference_cost,
             "feasible": self.feasible,
+            "metrics": self.metrics.to_dict(),
             "notes": {"cost": "J, the flight cost of Eq. (1): k1·length + k2·threat + k3·fuel",
                       "objective": "J + ρ·V: J plus the penalty ρ times the summed violations,"
                                    " what the optimizers minimise (= J when feasible)",
-                      "feasible": "of the flown path (flown.points), the path exported"},
+                      "feasible": "of the flown path (flown.points), the path exported",
+                      "metrics": "of the flown path at the scenario's cruise speed (metres,"
+                                 " seconds, degrees; null where they do not apply)"},
             "cost": row["cost"],
             "objective": row["objective"],
             "violations": row["violations"],

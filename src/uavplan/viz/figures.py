@@ -11,10 +11,23 @@ from typing import Any
 
 import numpy as np
 import plotly.graph_objects as go
-from plotly.colors import sample_colorscale
+from plotly.colors import hex_to_rgb, sample_colorscale
 
 from ..model.scenario import Scenario
-from .style import ALGO_COLORS, threat_shades, wants_log
+from .style import (
+    ALGO_COLORS,
+    AREA_COLOR,
+    ZONE_COLOR,
+    altitude_unit,
+    axis_titles,
+    flight_profile,
+    geodetic,
+    origin_text,
+    threat_shades,
+    wants_log,
+    zone_label,
+    zone_rings,
+)
 
 #: Terrain samples per axis on the page at most: 160² heights keep the page well under 10 MB.
 MAX_GRID = 160
@@ -58,7 +71,49 @@ def threat_colors(scenario: Scenario) -> list[str]:
 def _threat_label(i: int, t: Any, dim: int) -> str:
     kind = "sphere" if t.is_sphere else ("cylinder" if dim == 3 else "disk")
     centre = ", ".join(f"{c:g}" for c in t.center)
-    return f"threat {i} ({kind})<br>center ({centre})<br>radius {t.radius:g}<br>factor {t.factor:g}"
+    return (f"threat {i} ({kind})<br>center ({centre}) m<br>radius {t.radius:g} m"
+            f"<br>factor {t.factor:g}")
+
+
+def _zone_hover(scenario: Scenario, i: int) -> str:
+    """A polygon zone's hover text: its name, altitude band, size."""
+    zone = scenario.zones[i]
+    holes = f", {len(zone.holes)} holes" if zone.holes else ""
+    return (f"no-fly zone {i}: {html.escape(zone_label(i, zone, altitude_unit(scenario)))}"
+            f"<br>{len(zone.polygon)} vertices{holes}")
+
+
+def _ring_xy(rings: Sequence[np.ndarray]) -> tuple[list[float | None], list[float | None]]:
+    """Closed rings as one x and one y list, rings apart by None (plotly's gaps)."""
+    xs: list[float | None] = []
+    ys: list[float | None] = []
+    for k, r in enumerate(rings):
+        if k:
+            xs.append(None)
+            ys.append(None)
+        xs += r[:, 0].tolist()
+        ys += r[:, 1].tolist()
+    return xs, ys
+
+
+def _add_zones_2d(fig: go.Figure, scenario: Scenario) -> None:
+    """Each polygon zone as a hatched purple fill (holes open: exterior and holes wind
+    oppositely), then the area polygon's dash-dotted outline."""
+    fill = "rgba({}, {}, {}, 0.3)".format(*hex_to_rgb(ZONE_COLOR))
+    for i, zone in enumerate(scenario.zones):
+        x, y = _ring_xy(zone_rings(zone))
+        fig.add_trace(go.Scatter(
+            x=x, y=y, mode="lines", fill="toself", fillcolor=fill,
+            fillpattern={"shape": "/", "fgcolor": ZONE_COLOR, "fgopacity": 0.5},
+            line={"color": ZONE_COLOR, "width": 1.5}, name="no-fly zones",
+            legendgroup="zones", showlegend=i == 0, hoveron="fills+points",
+            text=_zone_hover(scenario, i), hoverinfo="text"))
+    if scenario.area_polygon is not None:
+        ring = np.asarray(scenario.area_polygon, dtype=float)
+        x, y = _ring_xy([np.vstack([ring, ring[:1]])])
+        fig.add_trace(go.Scatter(x=x, y=y, mode="lines", name="flight area",
+                                 line={"color": AREA_COLOR, "width": 1.5, "dash": "dashdot"},
+                                 hoverinfo="skip"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,17 +128,24 @@ class DrawnPath:
 
 def _path_hover(scenario: Scenario, points: np.ndarray, label: str,
                 unit: str) -> tuple[np.ndarray, str]:
-    """customdata and hovertemplate: point index, position, and altitude/clearance in 3D."""
-    index = np.arange(len(points), dtype=float)
-    if scenario.dim == 2:
-        template = (f"{label}<br>{unit} %{{customdata[0]}}<br>x %{{x:.2f}}<br>y %{{y:.2f}}"
-                    "<extra></extra>")
-        return index[:, None], template
-    clearance = points[:, 2] - scenario.ground.height(points[:, 0], points[:, 1])
-    template = (f"{label}<br>{unit} %{{customdata[0]}}<br>x %{{customdata[1]:.2f}}"
-                "<br>y %{customdata[2]:.2f}<br>altitude %{customdata[3]:.2f}"
-                "<br>clearance %{customdata[4]:.2f}<extra></extra>")
-    return np.column_stack([index, points[:, 0], points[:, 1], points[:, 2], clearance]), template
+    """customdata and hovertemplate: point index, position (and its latitude and longitude
+    when the scenario has an origin), and altitude/clearance in 3D."""
+    columns = [np.arange(len(points), dtype=float), points[:, 0], points[:, 1]]
+    lines = [f"{label}", f"{unit} %{{customdata[0]}}", "x %{customdata[1]:.2f} m",
+             "y %{customdata[2]:.2f} m"]
+    if scenario.dim == 3:
+        z_unit = altitude_unit(scenario)
+        clearance = points[:, 2] - scenario.ground.height(points[:, 0], points[:, 1])
+        columns += [points[:, 2], clearance]
+        lines += [f"altitude %{{customdata[3]:.2f}} {z_unit}",
+                  "clearance %{customdata[4]:.2f} m"]
+    geo = geodetic(scenario)
+    if geo is not None:
+        lat, lon = geo.latlon(points[:, 0], points[:, 1])
+        k = len(columns)
+        columns += [lat, lon]
+        lines.append(f"lat %{{customdata[{k}]:.6f}}°, lon %{{customdata[{k + 1}]:.6f}}°")
+    return np.column_stack(columns), "<br>".join(lines) + "<extra></extra>"
 
 
 def map2d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
@@ -105,15 +167,19 @@ def map2d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
             line={"color": "darkred", "width": 1, "dash": "dash" if t.is_sphere else "solid"},
             name="threats", legendgroup="threats", showlegend=i == 0, hoveron="fills",
             text=_threat_label(i, t, scenario.dim), hoverinfo="text"))
+    _add_zones_2d(fig, scenario)
     for p in paths:
         custom, template = _path_hover(scenario, p.points, p.label, p.unit)
         fig.add_trace(go.Scatter(x=p.points[:, 0], y=p.points[:, 1], name=p.label,
                                  customdata=custom, hovertemplate=template, **p.style))
     _add_endpoints_2d(fig, scenario)
+    xtitle, ytitle = axis_titles(scenario)
+    if scenario.origin is not None:
+        xtitle = f"x (m east of origin {origin_text(scenario)}; hover shows lat/lon)"
     fig.update_layout(title={"text": title}, template="plotly_white", height=MAP_HEIGHT,
-                      legend={"orientation": "h", "y": -0.12}, margin={"l": 50, "r": 20, "t": 60})
-    fig.update_xaxes(range=[xmin, xmax], title_text="x", constrain="domain")
-    fig.update_yaxes(range=[ymin, ymax], title_text="y", scaleanchor="x", scaleratio=1)
+                      legend={"orientation": "h", "y": -0.14}, margin={"l": 50, "r": 20, "t": 60})
+    fig.update_xaxes(range=[xmin, xmax], title_text=xtitle, constrain="domain")
+    fig.update_yaxes(range=[ymin, ymax], title_text=ytitle, scaleanchor="x", scaleratio=1)
     return fig
 
 
@@ -161,6 +227,10 @@ def map3d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
             z = np.broadcast_to(h, (2, u.size))
         fig.add_trace(_solid(color, 0.35, label, np.asarray(x), np.asarray(y), np.asarray(z),
                              i == 0))
+    for i, zone in enumerate(scenario.zones):
+        floor = zbottom if zone.floor is None else max(zone.floor, zbottom)
+        top = zcap if zone.top is None else min(zone.top, ztop)
+        fig.add_trace(_walls(zone_rings(zone), floor, top, _zone_hover(scenario, i), i == 0))
     for p in paths:
         custom, template = _path_hover(scenario, p.points, p.label, p.unit)
         color = p.style.get("line", {}).get("color", SMOOTH_COLOR)
@@ -176,12 +246,13 @@ def map3d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
                                    marker={"color": color, "size": 7, "symbol": symbol}))
     (xmin, xmax), (ymin, ymax) = scenario.area
     span = max(xmax - xmin, ymax - ymin)
-    zaspect, zlabel = vertical_scale((ztop - zbottom) / span)
+    zaspect, zlabel = vertical_scale((ztop - zbottom) / span, altitude_unit(scenario))
+    xtitle, ytitle = axis_titles(scenario)
     fig.update_layout(
         title={"text": title}, template="plotly_white", height=700,
         legend={"orientation": "h", "y": 0.0}, margin={"l": 0, "r": 0, "t": 60, "b": 0},
-        scene={"xaxis": {"title": {"text": "x"}, "range": [xmin, xmax]},
-               "yaxis": {"title": {"text": "y"}, "range": [ymin, ymax]},
+        scene={"xaxis": {"title": {"text": xtitle}, "range": [xmin, xmax]},
+               "yaxis": {"title": {"text": ytitle}, "range": [ymin, ymax]},
                "zaxis": {"title": {"text": zlabel}, "range": [zbottom, ztop]},
                "aspectmode": "manual",
                "aspectratio": {"x": (xmax - xmin) / span, "y": (ymax - ymin) / span,
@@ -190,16 +261,83 @@ def map3d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
     return fig
 
 
-def vertical_scale(true_ratio: float) -> tuple[float, str]:
-    """The 3D box's height (horizontal span = 1) and the altitude axis title.
+def _walls(rings: Sequence[np.ndarray], floor: float, top: float, label: str,
+           first: bool) -> go.Mesh3d:
+    """A zone's prism walls from floor to top: two triangles per edge of every closed ring."""
+    bottom = np.vstack([np.column_stack([r, np.full(len(r), floor)]) for r in rings])
+    upper = bottom.copy()
+    upper[:, 2] = top
+    V = len(bottom)
+    ends = np.cumsum([len(r) for r in rings])
+    a = np.setdiff1d(np.arange(V), ends - 1)  # each edge a → a + 1 within its ring
+    i = np.concatenate([a, a + 1])
+    j = np.concatenate([a + 1, V + a + 1])
+    k = np.concatenate([V + a, V + a])
+    xyz = np.vstack([bottom, upper])
+    return go.Mesh3d(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2], i=i, j=j, k=k, color=ZONE_COLOR,
+                     opacity=0.35, name="no-fly zones", legendgroup="zones", showlegend=first,
+                     text=label, hoverinfo="text", flatshading=True)
+
+
+def vertical_scale(true_ratio: float, unit: str = "") -> tuple[float, str]:
+    """The 3D box's height (horizontal span = 1) and the altitude axis title (with the unit).
 
     True scale (spheres look round) when the height is between 0.15 and 1 span; otherwise the
     height is clamped there and the axis says by how much the vertical is stretched.
     """
     shown = min(max(true_ratio, MIN_BOX_HEIGHT), MAX_BOX_HEIGHT)
-    if true_ratio <= 0 or math.isclose(shown, true_ratio):
-        return shown, "altitude"
-    return shown, f"altitude (vertical ×{shown / true_ratio:.2g})"
+    notes = [unit] if unit else []
+    if not (true_ratio <= 0 or math.isclose(shown, true_ratio)):
+        notes.append(f"vertical ×{shown / true_ratio:.2g}")
+    return shown, f"altitude ({', '.join(notes)})" if notes else "altitude"
+
+
+def profile_figure(scenario: Scenario, points: np.ndarray, label: str,
+                   lowest: float | None = None) -> go.Figure:
+    """Altitude along a 3D path (M, 3) against horizontal distance (style.flight_profile, as
+    plan.png's): the ground below it, ground + the minimum clearance, the ceiling, and in the
+    title the lowest clearance when given (the flight metrics')."""
+    unit = altitude_unit(scenario)
+    profile = flight_profile(scenario, points)
+    dist, ground, alt = profile.distance, profile.ground, profile.altitude
+    floor = ground + scenario.constraints.min_clearance
+    fig = go.Figure()
+    fig.add_trace(go.Scatter(x=dist, y=ground, mode="lines", name="ground", fill="tozeroy",
+                             fillcolor="rgba(139, 69, 19, 0.3)", line={"color": "saddlebrown"},
+                             hovertemplate=f"ground %{{y:.2f}} {unit}<extra></extra>"))
+    fig.add_trace(go.Scatter(x=dist, y=floor, mode="lines", name="ground + min clearance",
+                             line={"color": "saddlebrown", "dash": "dot"},
+                             hovertemplate=f"ground + min clearance %{{y:.2f}} {unit}"
+                                           "<extra></extra>"))
+    ceiling = scenario.constraints.ceiling
+    if ceiling is not None:
+        fig.add_trace(go.Scatter(x=[dist[0], dist[-1]], y=[ceiling, ceiling], mode="lines",
+                                 name="ceiling", line={"color": "#666666", "dash": "dash"},
+                                 hovertemplate=f"ceiling %{{y:.2f}} {unit}<extra></extra>"))
+    custom = np.column_stack([alt - ground])
+    template = (f"{html.escape(label)}<br>distance %{{x:.1f}} m<br>altitude %{{y:.2f}} {unit}"
+                "<br>clearance %{customdata[0]:.2f} m")
+    geo = geodetic(scenario)
+    if geo is not None:
+        lat, lon = geo.latlon(profile.points[:, 0], profile.points[:, 1])
+        custom = np.column_stack([custom, lat, lon])
+        template += "<br>lat %{customdata[1]:.6f}°, lon %{customdata[2]:.6f}°"
+    fig.add_trace(go.Scatter(x=dist, y=alt, mode="lines", name=label, customdata=custom,
+                             line={"color": SMOOTH_COLOR, "width": 3},
+                             hovertemplate=template + "<extra></extra>"))
+    title = "altitude profile along the flown path"
+    if lowest is not None:
+        title += f" (lowest clearance {lowest:.2f} m)"
+    low = float(min(ground.min(), alt.min()))
+    high = float(max(alt.max(), ceiling if ceiling is not None else alt.max()))
+    margin = 0.05 * max(high - low, 1.0)
+    fig.update_layout(title={"text": title}, template="plotly_white", height=420,
+                      legend={"orientation": "h", "y": -0.2}, margin={"t": 60},
+                      xaxis_title="horizontal distance along the path (m)",
+                      yaxis_title=f"altitude ({unit})",
+                      xaxis={"range": [0.0, float(dist[-1])]},
+                      yaxis={"range": [low - margin, high + margin]})
+    return fig
 
 
 def convergence_figure(curves: dict[str, dict[str, np.ndarray]], title: str,

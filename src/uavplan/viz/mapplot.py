@@ -8,11 +8,28 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.axes import Axes
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, PathPatch, Polygon
+from matplotlib.path import Path as MplPath
+from matplotlib.patheffects import withStroke
+from matplotlib.ticker import FormatStrFormatter, MaxNLocator
 
 from ..model.scenario import Scenario
-from .style import threat_shades, wants_log
+from ..model.wgs84 import LocalToGeodetic
+from .style import (
+    AREA_COLOR,
+    ZONE_COLOR,
+    ZONE_HATCH,
+    altitude_unit,
+    axis_titles,
+    flight_profile,
+    geodetic,
+    threat_shades,
+    wants_log,
+    zone_label,
+    zone_rings,
+)
 
 if TYPE_CHECKING:
     from ..planning.planner import Plan
@@ -26,46 +43,95 @@ def png_bytes(fig: Figure, **savefig: object) -> bytes:
 
 
 def draw_map(ax: Axes, scenario: Scenario) -> None:
-    """Scenario background: terrain contours (3D), threat disks shaded by factor, start and goal."""
+    """Scenario background: terrain contours (3D), threat disks shaded by factor, hatched
+    polygon zones, the area's outline, start and goal; axes in metres (and degrees when the
+    scenario has an origin)."""
     (xmin, xmax), (ymin, ymax) = scenario.area
+    geo = geodetic(scenario)
     if scenario.dim == 3:
         gx, gy = np.meshgrid(np.linspace(xmin, xmax, 160), np.linspace(ymin, ymax, 160))
         gz = scenario.ground.height(gx, gy)
         filled = ax.contourf(gx, gy, gz, levels=14, cmap="terrain", alpha=0.85)
         ax.contour(gx, gy, gz, levels=14, colors="k", linewidths=0.3, alpha=0.4)
-        ax.figure.colorbar(filled, ax=ax, label="ground height", shrink=0.8)
+        ax.figure.colorbar(filled, ax=ax, label=f"ground height ({altitude_unit(scenario)})",
+                           shrink=0.8, pad=0.16 if geo is not None else 0.05)
     cmap = colormaps["Reds"]
     for t, level in zip(scenario.threats, threat_shades(scenario), strict=True):
         shade = cmap(level)
         ax.add_patch(Circle(t.center[:2], t.radius, facecolor=shade, edgecolor="darkred",
                             alpha=0.55 if not t.is_sphere else 0.35, lw=1.0,
                             ls="-" if not t.is_sphere else "--"))
+    draw_zones(ax, scenario)
+    if scenario.area_polygon is not None:
+        ax.add_patch(Polygon(scenario.area_polygon, closed=True, fill=False, edgecolor=AREA_COLOR,
+                             lw=1.2, ls="-.", label="flight area"))
     ax.plot(*scenario.start[:2], "o", color="green", ms=8, label="start", zorder=5)
     ax.plot(*scenario.goal[:2], "*", color="gold", mec="k", ms=13, label="goal", zorder=5)
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
+    xtitle, ytitle = axis_titles(scenario)
+    ax.set_xlabel(xtitle)
+    ax.set_ylabel(ytitle)
+    if geo is not None:
+        draw_degrees(ax, scenario, geo)
+
+
+def draw_zones(ax: Axes, scenario: Scenario) -> None:
+    """The polygon zones as hatched patches (holes open), each named at its northernmost
+    vertex with its altitude band when it has one; one legend entry for them all."""
+    unit = altitude_unit(scenario)
+    for i, zone in enumerate(scenario.zones):
+        label = zone_label(i, zone, unit)
+        rings = zone_rings(zone)
+        patch = PathPatch(MplPath.make_compound_path(*(MplPath(r, closed=True) for r in rings)),
+                          facecolor=(*to_rgb(ZONE_COLOR), 0.3), edgecolor=ZONE_COLOR, lw=1.5,
+                          hatch=ZONE_HATCH, label="no-fly zones" if i == 0 else "_nolegend_",
+                          zorder=3)
+        patch.set_gid(label)
+        ax.add_patch(patch)
+        top = rings[0][np.argmax(rings[0][:, 1])]
+        ax.annotate(label, top, xytext=(0, 3), textcoords="offset points", ha="center",
+                    va="bottom", fontsize=7, color=ZONE_COLOR, zorder=6,
+                    path_effects=[withStroke(linewidth=2, foreground="white")])
+
+
+def draw_degrees(ax: Axes, scenario: Scenario, geo: LocalToGeodetic) -> None:
+    """Longitude ticks on top (taken along the map's middle row) and latitude ticks on the
+    right (along its middle column). The local frame is a tangent plane, so off those lines a
+    point's degrees differ slightly: 0.0002° at the corners of jacksboro's 18 × 19 km area,
+    below the ticks' 0.001°."""
+    (xmin, xmax), (ymin, ymax) = scenario.area
+    mid_x, mid_y = (xmin + xmax) / 2, (ymin + ymax) / 2
+    pad_x, pad_y = xmax - xmin, ymax - ymin
+    xs = np.linspace(xmin - pad_x, xmax + pad_x, 513)
+    ys = np.linspace(ymin - pad_y, ymax + pad_y, 513)
+    lons = geo.latlon(xs, np.full_like(xs, mid_y))[1]
+    lats = geo.latlon(np.full_like(ys, mid_x), ys)[0]
+    top = ax.secondary_xaxis("top", functions=(lambda x: np.interp(x, xs, lons),
+                                               lambda lon: np.interp(lon, lons, xs)))
+    right = ax.secondary_yaxis("right", functions=(lambda y: np.interp(y, ys, lats),
+                                                   lambda lat: np.interp(lat, lats, ys)))
+    for axis, label in ((top.xaxis, "longitude (°)"), (right.yaxis, "latitude (°)")):
+        axis.set_major_locator(MaxNLocator(4))
+        axis.set_major_formatter(FormatStrFormatter("%.3f"))
+        axis.set_label_text(label)
 
 
 def draw_profile(ax: Axes, plan: Plan) -> None:
-    """Altitude along the smoothed path against the ground below it, the clearance and ceiling."""
+    """Altitude along the flown path against the ground below it, the clearance and ceiling."""
     pts = plan.flown.points if plan.flown is not None else plan.smoothed.points
-    dense = np.concatenate([np.linspace(a, b, 8, endpoint=False) for a, b in zip(pts[:-1], pts[1:],
-                                                                                   strict=True)]
-                           + [pts[-1:]])
-    dist = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(dense[:, :2], axis=0).T))])
     scn = plan.scenario
-    ground = scn.ground.height(dense[:, 0], dense[:, 1])
+    profile = flight_profile(scn, pts)
+    dist, ground = profile.distance, profile.ground
     ax.fill_between(dist, ground.min() - 5, ground, color="saddlebrown", alpha=0.35, label="ground")
     ax.plot(dist, ground + scn.constraints.min_clearance, ":", color="saddlebrown",
-            label="ground + clearance")
+            label="ground + min clearance")
     if scn.constraints.ceiling is not None:
         ax.axhline(scn.constraints.ceiling, color="0.4", ls="--", lw=1, label="ceiling")
-    ax.plot(dist, dense[:, 2], color="tab:blue", lw=2, label="flown path")
-    ax.set_xlabel("horizontal distance along the path")
-    ax.set_ylabel("altitude")
+    ax.plot(dist, profile.altitude, color="tab:blue", lw=2, label="flown path")
+    ax.set_xlabel("horizontal distance along the path (m)")
+    ax.set_ylabel(f"altitude ({altitude_unit(scn)})")
     ax.set_xlim(0, dist[-1])
     ax.legend(loc="upper right", fontsize=8, ncol=4)
     ax.grid(alpha=0.3)
@@ -100,7 +166,7 @@ def plan_figure(plan: Plan) -> bytes:
     ax_map.plot(flown[:, 0], flown[:, 1], "-", color="tab:blue", lw=2.2,
                 label=f"flown ({source})")
     status = "feasible" if plan.feasible else "INFEASIBLE"
-    ax_map.set_title(f"{plan.scenario.name}: {plan.algorithm.upper()} seed {plan.seed} — "
+    ax_map.set_title(f"{plan.scenario.name}: {plan.algorithm.upper()} seed {plan.seed}\n"
                      f"length {plan.evaluation.length[0]:.2f}, {status}")
     ax_map.legend(loc="best", fontsize=8, framealpha=0.85)
     if plan.trace is not None and len(plan.trace.objective):  # every stage, seed to polish

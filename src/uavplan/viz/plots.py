@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from ..experiment.records import median_run, padded_histories
 from .mapplot import draw_map, png_bytes
-from .style import algorithm_colors, wants_log
+from .style import algorithm_colors, altitude_unit, wants_log
 
 if TYPE_CHECKING:
     from ..experiment.outputs import CampaignResults
@@ -116,7 +116,7 @@ def paths_png(results: CampaignResults) -> bytes:
         if ceiling is not None:
             ax_z.axhline(ceiling, color="k", ls="--", lw=1, label="ceiling")
         ax_z.set_xlabel("horizontal distance along the path (m)")
-        ax_z.set_ylabel("altitude (m; shaded: ground below each path)")
+        ax_z.set_ylabel(f"altitude ({altitude_unit(scenario)}; shaded: ground below each path)")
         ax_z.legend(fontsize=8)
         ax_z.grid(alpha=0.3)
     fig.tight_layout()

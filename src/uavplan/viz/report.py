@@ -27,8 +27,9 @@ from .figures import (
     convergence_figure,
     map2d_figure,
     map3d_figure,
+    profile_figure,
 )
-from .style import algorithm_colors
+from .style import algorithm_colors, altitude_unit, origin_text
 
 if TYPE_CHECKING:
     from ..experiment.outputs import CampaignResults
@@ -112,7 +113,12 @@ def plan_report(plan: Plan) -> str:
     if scenario.dim == 3:
         sections.append("<h2>3D view</h2>"
                         + figure_html(map3d_figure(scenario, paths, f"3D: {title}"), "map3d"))
+        flown = paths[1]
+        sections.append("<h2>Altitude profile</h2>" + figure_html(
+            profile_figure(scenario, flown.points, flown.label, plan.metrics.min_clearance_m),
+            "profile"))
     sections.append(_plan_summary(plan))
+    sections.append(_metrics_table(plan))
     return page_html(f"uavplan plan report — {scenario.name}, {plan.algorithm.upper()}"
                      f" seed {plan.seed}", sections)
 
@@ -145,6 +151,27 @@ def _plan_summary(plan: Plan) -> str:
     if plan.scenario.description:
         parts.insert(1, f'<p class="note">{html.escape(plan.scenario.description)}</p>')
     return "\n".join(parts)
+
+
+def _metrics_table(plan: Plan) -> str:
+    """The flight metrics of the flown path, with their units and what each one means."""
+    m, scenario = plan.metrics, plan.scenario
+    rows: list[tuple[str, Any, str]] = [
+        ("flight time (s)", m.flight_time_s, f"path length at the cruise speed of"
+                                             f" {scenario.speed:g} m/s")]
+    if scenario.dim == 3:
+        rows += [("min clearance (m)", m.min_clearance_m,
+                  "lowest height above ground along the path"),
+                 ("max climb (°)", m.max_climb_deg, "steepest segment")]
+    rows += [("min turn radius (m)", "-" if m.min_turn_radius_m is None else m.min_turn_radius_m,
+              "tightest turn the path asks for (Eq. 6's legs); - for a straight path"),
+             ("min no-fly distance (m)",
+              "-" if m.min_zone_distance_m is None else m.min_zone_distance_m,
+              "closest approach to a threat or zone boundary, negative inside one")]
+    if scenario.origin is not None:
+        rows.append(("origin", origin_text(scenario),
+                     f"x, y are metres east and north of it; z in {altitude_unit(scenario)}"))
+    return "<h2>Flight metrics</h2>" + table_html(["metric", "value", "meaning"], rows)
 
 
 # ---- a campaign -----------------------------------------------------------------------------
