@@ -216,6 +216,11 @@ def test_signed_margin_changes_sign_at_contact() -> None:
     v = np.array([[4, 0, 0], [4, 0, 0], [4, 0, 0]], dtype=float)
     margin = zones.signed_margin(p, v, np.zeros(3, dtype=int))
     np.testing.assert_allclose(margin, [1.0, -0.5, 50.0])
+    big = PolygonZones.of([zone_of(np.array([[0, 0], [1000, 0], [1000, 1000], [0, 1000.0]]), [],
+                                   top=100.0)])
+    over = big.signed_margin(np.array([[400, 500, 120.0]]), np.array([[200, 0, 0.0]]),
+                             np.zeros(1, dtype=int))
+    assert over[0] == pytest.approx(20.0)  # 20 m over the top, far from every edge
 
 
 def test_polygon_validation() -> None:

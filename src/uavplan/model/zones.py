@@ -455,6 +455,10 @@ class PolygonZones:
         depth = self.pair_depth(p, v, zone)[0]
         gap = self.pair_distance(p, v, zone)
         if p.shape[1] == 3 and self.bounded:
+            # over or under the zone: its footprint may be crossed (horizontal gap 0) and the
+            # vertical gap is what is left
+            over_footprint = self.pair_depth(p[:, :2], v[:, :2], zone)[0] > 0.0
+            gap = np.where(over_footprint, 0.0, gap)
             z0, z1 = p[:, 2], p[:, 2] + v[:, 2]
             above = np.minimum(z0, z1) - self.top[zone]
             below = self.floor[zone] - np.maximum(z0, z1)
