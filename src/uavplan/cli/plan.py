@@ -56,8 +56,9 @@ def write_plan_outputs(result: Any, out_dir: Path) -> None:
 
     ensure_dir(out_dir)
     write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")
-    write_atomic(out_dir / "path.csv", path_csv_text(result.path))
-    write_atomic(out_dir / "smoothed.csv", path_csv_text(result.smoothed.points))
+    origin = result.scenario.origin
+    write_atomic(out_dir / "path.csv", path_csv_text(result.path, origin))
+    write_atomic(out_dir / "smoothed.csv", path_csv_text(result.smoothed.points, origin))
     try:
         from ..viz.mapplot import plan_figure
     except ImportError as exc:

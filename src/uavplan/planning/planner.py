@@ -31,7 +31,7 @@ from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termina
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
 from .polish import polish
-from .seed import seed_routes, side_signature
+from .seed import PlanarObstacles, seed_routes, side_signature
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
 
@@ -51,12 +51,17 @@ RESERVE = 0.3
 SEED_SHARE = 0.3
 SEARCH_SHARE = 0.5
 BAND_SHARE = 0.5
+#: Under an evaluation budget (max_evals), the share the search may spend before a polish: the
+#: rest is the polish's (the default pipeline's polish takes about 500 evaluations in 2D and 1 500
+#: in 3D; without a reserve it got none, and paper-3d at 2 790 evaluations fell from 28/30 runs
+#: within 1 % of the reference to 0/30, bench/peers.py's uavplan-reserve row).
+EVAL_SEARCH_SHARE = 0.5
 #: Fewest evaluations left for a polish to start at all.
 POLISH_MINIMUM = 10
 #: Distinct paths the polish stage screens at most (the search's best first), and the SLSQP
 #: iterations of each screening polish before the best is refined to the end.
 POLISH_STARTS = 6
-SCREEN_ITERATIONS = 25
+SCREEN_ITERATIONS = 15
 
 
 @dataclass(frozen=True)
@@ -182,6 +187,10 @@ class Plan:
                             "feasible": f["feasible"], "cost": f["cost"],
                             "objective": f["objective"], "violations": f["violations"],
                             "path_length": f["path_length"]}
+        if self.scenario.origin is not None:  # geographic: lat, lon beside the local x, y
+            out["path_wgs84"] = _lat_lon(self.path, self.scenario.origin)
+            if self.flown is not None:
+                out["flown_wgs84"] = _lat_lon(self.flown.points, self.scenario.origin)
         return out
 
 
@@ -355,6 +364,8 @@ class _Pipeline:
             params.setdefault(spec.algorithm.cls.guided_start, 0)
         optimizer = spec.algorithm.make(self.population, spec.variant.name, **params)
         budget = None if self.max_evals is None else self.max_evals - self.evaluations
+        if budget is not None and self.method.stages.polish:  # leave the polish its share
+            budget = min(budget, max(self.population, int(EVAL_SEARCH_SHARE * budget)))
         if self.iterations == 0:  # the initial population only
             budget = min(budget or self.population, self.population)
         left = self.left(reserve=True)
@@ -440,16 +451,24 @@ class _FieldCounter:
         return self.problem.guidance(X, attract, repel)
 
 
+def _lat_lon(points: np.ndarray, origin: tuple[float, float]) -> list[list[float]]:
+    """[lat, lon] (degrees) of each point's local x, y about the origin."""
+    from ..model.wgs84 import local_to_geodetic
+
+    lat, lon, _ = local_to_geodetic(points[:, 0], points[:, 1], np.zeros(len(points)), origin)
+    return np.column_stack([lat, lon]).tolist()
+
+
 def _distinct(problem: PathProblem, starts: list[np.ndarray]) -> list[np.ndarray]:
     """The starts in order, without those in the same class as an earlier one: in 2D the same
-    side of every disk, in 3D the same side of the axis and altitude band."""
+    side of every disk and zone, in 3D the same side of the axis and altitude band."""
     enc, scn = problem.encoding, problem.scenario
     seen, out = set(), []
+    anchors = PlanarObstacles.of(scn).anchors if enc.dim == 2 else None
     for x in starts:
         path = enc.decode(x[None])[0]
-        if enc.dim == 2:
-            centers = np.array([t.center[:2] for t in scn.threats], float).reshape(-1, 2)
-            key = tuple(side_signature(path[:, :2], centers, enc.normal))
+        if anchors is not None:
+            key = tuple(side_signature(path[:, :2], anchors, enc.normal))
         else:
             D = enc.count
             key = (bool(np.mean(x[:D]) >= 0), bool(np.mean(x[D:]) >= np.mean(
