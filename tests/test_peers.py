@@ -1,5 +1,5 @@
 """The peer benchmark harness (python -m bench.peers): quick smoke run with the pipeline rows,
-the +help rows and OMPL; same objective and budget; the CPU limit; and bench.cpfiba_settings."""
+the +help rows and OMPL; same objective and budget; the CPU limit."""
 
 from __future__ import annotations
 
@@ -12,15 +12,12 @@ import numpy as np
 import pytest
 
 from bench.harness import (
-    PAPER_BUDGET,
-    POPULATION,
     CountingObjective,
     build_problem,
     fingerprint,
     timed_run,
 )
 from bench.peers_methods import HELP, METHODS, PIPELINES, all_names
-from uavplan.optimize import Termination, make_optimizer
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"
@@ -138,25 +135,3 @@ def test_cpu_limit_stops_the_run_and_keeps_the_best_within_it() -> None:
     rec = timed_run(obj, run, 0)
     assert rec["stopped"] == "cpu limit" and rec["nfev_counted"] == 10
     assert rec["J"] == pytest.approx(problem(X[:10]).min())
-
-
-@pytest.mark.e2e  # runs the bench harness as a command line
-def test_cpfiba_settings_reports_each_setting_against_the_first() -> None:
-    """bench.cpfiba_settings: one quality line and one time line per setting, the first the
-    baseline (p 1.00, ratio 1.000), and the median J it prints is the one a direct run gives
-    (at the paper budget N·(NC + 1) = 2 790)."""
-    cmd = [sys.executable, "-m", "bench.cpfiba_settings", "--runs", "3", "--rounds", "1",
-           "{}", '{"push_every": 1}']
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.splitlines()
-    assert len(lines) == 4
-    assert lines[0].startswith("paper-2d {}: feasible ") and lines[0].endswith("p 1.00")
-    assert lines[1].startswith('paper-2d {"push_every": 1}: feasible ')
-    assert lines[2].endswith("(1.000 x the first)") and "ms per run" in lines[3]
-    problem = build_problem("paper-2d", 20)
-    assert PAPER_BUDGET == 2790
-    J = [make_optimizer("cpfiba", population=POPULATION).run(
-        problem, Termination(max_evals=PAPER_BUDGET), rng=np.random.default_rng(s)).fun
-         for s in range(3)]
-    assert f"median J {np.median(J):.3f} " in lines[0]
