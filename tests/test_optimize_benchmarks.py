@@ -1,6 +1,6 @@
 """Each algorithm improves on 10-D sphere and Rastrigin within the paper budget (N 90, NC 30).
 
-Thresholds were set after measuring 30 seeds (docs/algorithms.md, "Measured"); each is a
+Thresholds were set after measuring 30 seeds (docs/algorithms.md, "Measured on test functions"); each is a
 median over 5 seeds with a margin, and each algorithm must also beat pure random search
 given the same number of evaluations (2790): a bat algorithm whose bats never move fails.
 """

@@ -33,17 +33,20 @@ class AlgorithmLabel(click.ParamType):
     name = "algorithm"
 
     def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
-        """The registered labels, as click shows choices."""
-        return "[" + "|".join(labels()) + "]"
+        """The registered labels and the stages, as click shows choices."""
+        return "[" + "|".join(labels()) + "][+seed][+band][+polish]"
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None
                 ) -> str:
-        """The canonical label, or a usage error listing the registered ones."""
-        from ..planning.stages import parse_method
+        """The canonical label (stages alone, such as seed+polish, run no search), or a usage
+        error listing the registered ones."""
+        from ..planning.stages import STAGE_NAMES, parse_method
 
         try:
             name, *stages = str(value).split("+")
             parse_method(value)
+            if name.strip().lower() in STAGE_NAMES:
+                return "+".join(s.strip().lower() for s in (name, *stages))
             return "+".join([parse_label(name).label, *(s.strip().lower() for s in stages)])
         except UserError as exc:
             self.fail(str(exc), param, ctx)

@@ -175,7 +175,8 @@ register(Algorithm("ba", BA, "the standard bat algorithm (Yang 2010; Eqs. 8–13
 register(Algorithm("deba", DEBA, "BA whose local search is DE mutation and crossover"
                                  " (Wang et al. 2016)"))
 register(Algorithm("cpfiba", CPFIBA, "BA + potential field + success-rate inertia + chaos"
-                                     " (the paper's Algorithm 1), with our field settings",
+                                     " (the paper's Algorithm 1); by default our field, the"
+                                     " chaos off and the inertia constant",
                    (Variant("improved", IMPROVED_VARIANT, "jacobi",
                             "band field on every candidate (our settings); chaos and the"
                             " success-rate inertia off: bench/ablation.py finds they add"
