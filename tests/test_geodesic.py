@@ -225,3 +225,32 @@ def test_random_fields_give_valid_paths_no_shorter_than_a_straight_line(disks, s
         return
     assert geo.length >= np.linalg.norm(goal - start) - 1e-9
     assert_valid_path(geo, start, goal, centers, radii)
+
+
+def test_a_polygon_vertex_inside_a_disk_far_from_the_way_still_shapes_the_path():
+    """The wall from a disk's centre blocks the way below it: the path goes over the disk,
+    although the disk lies far off the straight line (not around the wall's far end)."""
+    centers, radii = [(5.0, 5.0)], [1.0]
+    wall = np.array([(5.0, 5.0), (5.0, -100.0)])
+    geo = shortest_path((0, 0), (10, 0), centers, radii, walls=[wall])
+    assert geo.exact and geo.length < 20
+    assert np.all(geo.points[1:-1, 1] > 0)  # over the disk, never below the wall's top
+
+
+def test_above_the_exact_limit_the_length_is_a_valid_upper_bound(monkeypatch):
+    """With the exact graph capped at 3 disks the restricted graph answers: not exact, its
+    path collision-free, the exact length within [lower_bound, length]."""
+    import uavplan.model.geodesic as geodesic
+
+    rng = np.random.default_rng(5)
+    centers = rng.uniform(5, 95, (80, 2))
+    radii = rng.uniform(1, 4, 80)
+    keep = (np.linalg.norm(centers, axis=1) > radii + 1) & \
+        (np.linalg.norm(centers - 100, axis=1) > radii + 1)
+    centers, radii = centers[keep], radii[keep]
+    exact = shortest_path((0, 0), (100, 100), centers, radii)
+    monkeypatch.setattr(geodesic, "MAX_EXACT_DISKS", 3)
+    bound = geodesic.shortest_path((0, 0), (100, 100), centers, radii)
+    assert exact.exact and not bound.exact
+    assert bound.lower_bound - 1e-9 <= exact.length <= bound.length + 1e-9
+    assert_valid_path(bound, (0, 0), (100, 100), centers, radii)

@@ -37,8 +37,6 @@ def test_plan_takes_an_evaluation_budget_and_a_time_limit() -> None:
     assert run_main("plan", "paper-2d", "--time-limit", "0.5", "--json").returncode in (0, 3)
 
 
-@pytest.mark.xfail(strict=True, reason="needs the exact geodesic for 10 000 threats in bounded"
-                                       " memory (model/geodesic)")
 def test_info_of_ten_thousand_threats_in_bounded_memory(tmp_path: Path) -> None:
     rng = np.random.default_rng(0)
     centers = rng.uniform(5, 995, (10_000, 2))

@@ -38,8 +38,9 @@ def algorithms_cmd(markdown: bool) -> None:
 
 def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
-    from ..model.geodesic import scenario_geodesic
+    from ..model.geodesic import MAX_EXACT_DISKS, scenario_geodesic_result
 
+    geo = scenario_geodesic_result(scn)
     return {
         "name": scn.name,
         "description": scn.description,
@@ -50,7 +51,10 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "waypoints": scn.waypoints,
         "area": [list(scn.area[0]), list(scn.area[1])],
         "straight_length": math.dist(scn.start, scn.goal),
-        "geodesic_length": scenario_geodesic(scn),
+        "geodesic_length": None if geo is None else geo.length,
+        "geodesic_kind": None if geo is None else "exact" if geo.exact else
+        f"upper bound (restricted tangent graph, K > {MAX_EXACT_DISKS});"
+        f" the exact length is at least {geo.lower_bound:.3f}",
         "reference_cost": scn.reference_cost,
         "origin": list(scn.origin) if scn.origin else None,
     }

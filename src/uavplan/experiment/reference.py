@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..files import write_atomic
-from ..model.geodesic import scenario_geodesic
+from ..model.geodesic import scenario_geodesic_result
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
 from ..optimize import DEFAULT_POPULATION
@@ -117,11 +117,12 @@ def compute_reference(scenario: Scenario, restarts: int, evals: int, seed: int =
                         " try more --restarts or --evals")
     cost, x, method, run_seed, before = best
     ev = problem.evaluate(x[None])
-    geodesic = scenario_geodesic(scenario)
+    geo = scenario_geodesic_result(scenario)
+    geodesic = geo.length if geo is not None and geo.exact else None
     lower = None
-    if geodesic is not None:
+    if geo is not None:  # J >= (k1 + k3·fuel) · L >= that times the least length's bound
         c = scenario.cost
-        lower = (c.k1 + c.k3 * c.fuel_per_length) * geodesic
+        lower = (c.k1 + c.k3 * c.fuel_per_length) * geo.lower_bound
     return Reference(cost=float(ev.total[0]), length=float(ev.length[0]),
                      feasible=bool(ev.feasible[0]), path=problem.decode(x[None])[0].tolist(),
                      method=method, seed=run_seed, before_polish=before,

@@ -1,4 +1,5 @@
-"""Exact length of the shortest collision-free planar path among disks and polygons.
+"""Shortest collision-free planar path among disks and polygons: exact, or a valid path and an
+upper bound where the exact graph would be too large.
 
 Method (tangent visibility graph). A shortest path among disks and polygons is a taut string:
 straight segments that are tangent to the disks they leave and meet or end at polygon
@@ -9,19 +10,43 @@ vertices, joined by arcs along the circles. So the graph has these nodes and edg
   (up to) four bitangents of every pair of circles (two outer; two inner when apart);
 * segment edges: point-point, point-to-circle tangents and the bitangents, weighted by length,
   kept only if they enter no disk interior (centre-to-segment distance >= radius), cross no
-  polygon edge and do not run through a polygon's interior;
+  polygon edge and run through no polygon's interior (tested on every piece between the
+  polygon vertices the segment touches);
 * arc edges: on each circle, between tangent points adjacent in angle, weighted by
   ``r * angle`` and kept only if the arc crosses neither the angular interval that an
   overlapping disk cuts out of that circle nor a polygon edge.
 
 Dijkstra (scipy.sparse.csgraph) on this graph gives the exact length. Touching a disk or a
 polygon edge is allowed (tolerance ``1e-9`` times the scene size); disks contained in another
-disk are dropped. Every test is vectorised with NumPy over edges and obstacles.
+disk are dropped.
+
+Scaling, without changing the exact answer:
+
+* the ellipse bound. Every point p of a path of length L has |s - p| + |p - g| <= L, and a
+  path through a segment p-q is at least min(|s - p| + |p - q| + |q - g|, the same with p and q
+  swapped) long. So for a bound B, the disks the ellipse |s - p| + |p - g| <= B does not reach
+  and the segments longer than B that way can be left out: if the graph so pruned still has a
+  path no longer than B, it is the shortest path of the whole problem (every path as short
+  lies in the ellipse, where nothing was left out). B starts just above |s - g| and its excess
+  doubles until the pruned graph answers; the rounds' costs form a geometric series;
+* spatial indexes: segments are tested only against the disks near them (a grid per radius
+  class, walked along each segment one cell at a time; a segment leaves the walk at the first
+  disk that blocks it), arcs only against the disks overlapping their circle and the polygon
+  edges meeting it.
+
+Above MAX_EXACT_DISKS disks within the ellipse (the exact graph's segments grow as their
+square), the restricted graph: bitangents only between neighbouring disks (Delaunay
+neighbours, the NEAR_DISKS nearest, overlapping ones), tangents from the points to their
+NEAR_POINT_DISKS nearest disks, every edge still tested against every disk and polygon that
+could block it. Its path is collision-free and its length an upper bound (``Geodesic.exact``
+is False) -- unless the ellipse of that bound holds few enough disks, when one more exact
+round with it as B settles the exact answer. Memory stays linear in the number of disks
+outside the exact rounds, whose size MAX_EXACT_DISKS bounds.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -29,6 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from ..errors import UserError
 
@@ -39,18 +65,33 @@ TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
 ANGLE_TOL = 1e-9
 TINY_WEIGHT = 1e-300  # stands in for zero-length edges, which sparse graphs would drop
-#: Most disks scenario_geodesic takes on (0.4 s at 100 random disks, 6 s at 300, 170 s at 1000).
-MAX_EXACT_DISKS = 200
-#: Candidate segments tested against the obstacles per block (bounds the temporaries).
+#: Most disks the exact graph takes on (its candidate segments grow as their square);
+#: beyond, the restricted graph.
+MAX_EXACT_DISKS = 1500
+#: Disks within this many median radii of a path the exact graph tried join it with the
+#: disks that path enters (fewer rounds; the answer does not depend on it).
+NEAR_MARGIN = 1.0
+#: The restricted graph: each disk's nearest disks and each point's nearest disks it gets
+#: tangents to (besides the Delaunay neighbours and the overlapping disks).
+NEAR_DISKS = 8
+NEAR_POINT_DISKS = 16
+#: Obstacle-by-candidate entries per vectorised block (bounds the temporaries), candidate
+#: segments per block, and the walk's switch to a direct test of the segments still walking.
 _BLOCK = 4096
+_SEGMENTS = 1 << 16
+_DIRECT = 1 << 16
 
 
 @dataclass(frozen=True)
 class Geodesic:
-    """Shortest collision-free path: its exact length and a finely sampled polyline."""
+    """Shortest collision-free path: its length, a finely sampled polyline, and whether the
+    length is exact (else an upper bound from the restricted graph; the exact length lies in
+    [lower_bound, length])."""
 
     length: float
     points: np.ndarray  # (M, 2), start first, goal last, arcs sampled at <= 2 degrees
+    exact: bool
+    lower_bound: float
 
 
 @dataclass(frozen=True)
@@ -109,6 +150,13 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
+def _ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ranges [start_i, start_i + count_i) flattened: (i, index) of every element."""
+    owner = np.repeat(np.arange(len(count)), count)
+    offset = np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)
+    return owner, np.repeat(start, count) + offset
+
+
 def _validate(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Check shapes and values; return float arrays start (2,), goal (2,), centers, radii."""
@@ -127,66 +175,180 @@ def _validate(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: Arra
     return s, g, c, r
 
 
-def _drop_contained(c: np.ndarray, r: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Remove disks lying inside another disk (and duplicates), which never shape the path.
+@dataclass(frozen=True)
+class _Cells:
+    """One radius class of disks bucketed in square cells of side ``size`` >= 2 ``reach``
+    (``reach``: the class's largest radius plus the tolerance). A disk within ``reach`` of a box
+    of side at most ``size`` has its centre in the 3 x 3 cells from the box's lower corner
+    minus ``reach``."""
 
-    Only pairs closer than the largest radius can nest; a k-d tree finds them, so memory stays
-    linear in the number of disks for scattered fields.
-    """
-    if len(r) < 2:
-        return c, r
-    from scipy.spatial import cKDTree
+    size: float
+    reach: float
+    origin: np.ndarray  # (2,)
+    shape: tuple[int, int]  # cells along x and y
+    keys: np.ndarray  # (C,) sorted keys of the occupied cells
+    first: np.ndarray  # (C + 1,) where each occupied cell's disks start in members
+    members: np.ndarray  # disk indices, grouped by cell
 
-    pairs = cKDTree(c).query_pairs(float(r.max()) + tol, output_type="ndarray")
-    a, b = pairs[:, 0], pairs[:, 1]  # a < b
-    d = np.linalg.norm(c[a] - c[b], axis=1)
-    a_in_b = d + r[a] <= r[b] + tol
-    b_in_a = d + r[b] <= r[a] + tol
+    @classmethod
+    def of(cls, c: np.ndarray, members: np.ndarray, size: float, reach: float) -> _Cells:
+        """Bucket the disks ``members`` (indices into the centres c)."""
+        origin = c[members].min(axis=0)
+        ij = np.floor((c[members] - origin) / size).astype(np.int64)
+        shape = (int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1)
+        key = (ij[:, 0] + 1) * (shape[1] + 2) + ij[:, 1] + 1
+        order = np.argsort(key, kind="stable")
+        keys, counts = np.unique(key[order], return_counts=True)
+        return cls(size, reach, origin, shape, keys, np.r_[0, np.cumsum(counts)], members[order])
+
+    def near(self, corner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(box, disk) pairs: the disks centred in the 3 x 3 cells from each corner (B, 2)."""
+        nx, ny = self.shape
+        base = np.floor((corner - self.origin) / self.size)
+        ix = np.clip(base[:, :1] + np.arange(3), -1, nx).astype(np.int64)
+        iy = np.clip(base[:, 1:] + np.arange(3), -1, ny).astype(np.int64)
+        key = ((ix[:, :, None] + 1) * (ny + 2) + iy[:, None, :] + 1).reshape(-1)
+        pos = np.minimum(np.searchsorted(self.keys, key), len(self.keys) - 1)
+        count = np.where(self.keys[pos] == key, self.first[pos + 1] - self.first[pos], 0)
+        owner, at = _ranges(self.first[pos], count)
+        return owner // 9, self.members[at]
+
+
+@dataclass(frozen=True)
+class _DiskIndex:
+    """Disks in radius classes (cell sizes doubling from about twice the typical spacing), so
+    that the disks near a segment or a disk are found without testing them all; with the
+    pairs of overlapping disks."""
+
+    c: np.ndarray  # (K, 2)
+    r: np.ndarray  # (K,)
+    tol: float
+    level: np.ndarray  # (K,) each disk's class
+    classes: tuple[_Cells, ...]
+    tree: cKDTree
+    overlap: tuple[np.ndarray, np.ndarray, np.ndarray]  # (i, j, centre distance), each once
+
+    @classmethod
+    def of(cls, c: np.ndarray, r: np.ndarray, tol: float) -> _DiskIndex:
+        """Index the disks (centres c, radii r)."""
+        tree = cKDTree(c.reshape(-1, 2))
+        none = (np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0))
+        if len(r) == 0:
+            return cls(c, r, tol, np.zeros(0, dtype=int), (), tree, none)
+        extent = float(np.ptp(c, axis=0).max() + 2 * r.max())
+        spacing = float(np.median(tree.query(c, k=2)[0][:, 1])) if len(r) > 1 else extent
+        base = max(2 * spacing, 2 * (float(r.min()) + tol), extent * 2.0**-20)
+        level = np.maximum(np.ceil(np.log2(2 * (r + tol) / base)), 0).astype(int)
+        level += 2 * (r + tol) > base * 2.0**level  # against rounding in log2
+        used, level = np.unique(level, return_inverse=True)
+        classes = tuple(
+            _Cells.of(c, members, base * 2.0 ** int(u), float(r[members].max()) + tol)
+            for u, members in ((u, np.flatnonzero(level == m)) for m, u in enumerate(used)))
+        out = [none]
+        for m, cells in enumerate(classes):  # disks of class <= m against class m
+            small = np.flatnonzero(level <= m)
+            box, j = cells.near(c[small] - (r[small, None] + cells.reach))
+            i = small[box]
+            d = np.linalg.norm(c[i] - c[j], axis=1)
+            keep = (d < r[i] + r[j] + tol) & ((level[i] < m) | (i < j))
+            out.append((i[keep], j[keep], d[keep]))
+        i, j, d = (np.concatenate(x) for x in zip(*out, strict=True))
+        return cls(c, r, tol, level, classes, tree, (i, j, d))
+
+    def entering(self, a: np.ndarray, b: np.ndarray, first: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """(segment, disk) pairs: segment a-b enters the disk's interior (comes closer than
+        r - tol to its centre); with ``first``, at least one pair per blocked segment.
+
+        Each radius class is walked along the segments a cell at a time (with ``first``, a
+        segment leaves the walk at the first disk that blocks it); the few still walking after
+        a while are tested against the whole class at once.
+        """
+        found_seg, found_disk = [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
+        hit = np.zeros(len(a), dtype=bool)
+        ab = b - a
+        len2 = np.einsum("ij,ij->i", ab, ab)
+        step = 1.0 / np.maximum(np.sqrt(len2), 1e-300)  # parameter per unit length
+        for cells in self.classes:
+            alive = np.flatnonzero(~hit) if first else np.arange(len(a))
+            k = 0
+            while len(alive):
+                direct = len(alive) * len(cells.members) <= _DIRECT
+                if direct:
+                    seg = np.repeat(alive, len(cells.members))
+                    disk = np.tile(cells.members, len(alive))
+                else:
+                    t0 = np.minimum(k * cells.size * step[alive], 1.0)[:, None]
+                    t1 = np.minimum(t0 + cells.size * step[alive, None], 1.0)
+                    p0, p1 = a[alive] + t0 * ab[alive], a[alive] + t1 * ab[alive]
+                    box, disk = cells.near(np.minimum(p0, p1) - cells.reach)
+                    seg = alive[box]
+                enters = self._enters(a[seg], ab[seg], len2[seg], disk)
+                found_seg.append(seg[enters])
+                found_disk.append(disk[enters])
+                hit[seg[enters]] = True
+                if direct:
+                    break
+                k += 1
+                alive = alive[(k * cells.size * step[alive] < 1.0) & ~(first & hit[alive])]
+        return np.concatenate(found_seg), np.concatenate(found_disk)
+
+    def blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Mask (E,): segments a-b entering some disk's interior."""
+        hit = np.zeros(len(a), dtype=bool)
+        hit[self.entering(a, b, first=True)[0]] = True
+        return hit
+
+    def _enters(self, a: np.ndarray, ab: np.ndarray, len2: np.ndarray, disk: np.ndarray
+                ) -> np.ndarray:
+        """Mask per (segment, disk) pair: the segment comes closer than r - tol to the centre."""
+        c = self.c[disk]
+        t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.maximum(len2, 1e-300), 0.0, 1.0)
+        nearest = a + t[:, None] * ab
+        return np.linalg.norm(nearest - c, axis=1) < self.r[disk] - self.tol
+
+    def subset(self, keep: np.ndarray) -> _DiskIndex:
+        """The index of the disks keep (indices, or a mask (K,))."""
+        return _DiskIndex.of(self.c[keep], self.r[keep], self.tol)
+
+    def near(self, points: np.ndarray, margin: float) -> np.ndarray:
+        """The disks (sorted indices) that come within margin of some of the points (M, 2)."""
+        if len(self.r) == 0 or len(points) == 0:
+            return np.zeros(0, dtype=int)
+        pairs = cKDTree(points).sparse_distance_matrix(
+            self.tree, margin + float(self.r.max()), output_type="ndarray")
+        close = pairs["v"] < self.r[pairs["j"]] + margin
+        return np.unique(pairs["j"][close])
+
+
+def _drop_contained(index: _DiskIndex) -> np.ndarray:
+    """Mask (K,) of the disks lying in no other disk (of equal disks, the first given), the
+    others never shaping the path; nesting pairs are overlapping pairs, from the index."""
+    i, j, d = index.overlap
+    a, b = np.minimum(i, j), np.maximum(i, j)
+    r = index.r
+    a_in_b = d + r[a] <= r[b] + index.tol
+    b_in_a = d + r[b] <= r[a] + index.tol
     same = a_in_b & b_in_a
-    drop = np.zeros(len(r), dtype=bool)
-    drop[a[a_in_b & ~same]] = True
-    drop[b[b_in_a & ~same]] = True
-    drop[b[same]] = True  # of two equal disks, keep the first given
-    return c[~drop], r[~drop]
+    keep = np.ones(len(r), dtype=bool)
+    keep[a[a_in_b & ~same]] = False
+    keep[b[b_in_a & ~same]] = False
+    keep[b[same]] = False
+    return keep
 
 
-def _point_tangents(p: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Angles (P, K, 2) of the two tangent points from each point p (P, 2) to each circle."""
-    rel = p[:, None, :] - c[None]
-    d = np.linalg.norm(rel, axis=-1)
-    theta = np.arctan2(rel[..., 1], rel[..., 0])
-    alpha = np.arccos(np.clip(r / np.maximum(d, 1e-300), -1.0, 1.0))
-    return np.stack([theta + alpha, theta - alpha], axis=-1)
-
-
-def _bitangents(c: np.ndarray, r: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Bitangents of all circle pairs: circle i, circle j, angle on i, angle on j (each (B,))."""
-    i, j = np.triu_indices(len(r), k=1)
-    rel = c[j] - c[i]
-    d = np.linalg.norm(rel, axis=1)
-    theta = np.arctan2(rel[:, 1], rel[:, 0])
-    beta = np.arccos(np.clip((r[i] - r[j]) / d, -1.0, 1.0))
-    outer_i = np.concatenate([theta + beta, theta - beta])
-    outer_j = outer_i
-    apart = d >= r[i] + r[j]
-    gamma = np.arccos(np.clip((r[i] + r[j]) / d, -1.0, 1.0))[apart]
-    th = theta[apart]
-    inner_i = np.concatenate([th + gamma, th - gamma])
-    inner_j = inner_i + np.pi
-    ii = np.concatenate([i, i, i[apart], i[apart]])
-    jj = np.concatenate([j, j, j[apart], j[apart]])
-    return ii, jj, np.concatenate([outer_i, inner_i]), np.concatenate([outer_j, inner_j])
-
-
-def _inside_polygons(p: np.ndarray, polys: Polygons) -> np.ndarray:
-    """Mask (M,): points strictly inside some polygon (even-odd rule over its rings)."""
+def _inside_polygons(p: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
+    """Mask (M,): points inside some polygon (even-odd rule over its rings) and farther than
+    tol from that polygon's boundary."""
     out = np.zeros(len(p), dtype=bool)
     if not polys.has_interior or len(p) == 0:
         return out
     ring = polys.edge_polygon >= 0
     a, b, owner = polys.edges_a[ring], polys.edges_b[ring], polys.edge_polygon[ring]
+    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])  # edges grouped by polygon
     n_poly = int(owner.max()) + 1
+    e = b - a
+    ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
     step = max(1, _BLOCK * 16 // len(a))
     for s in range(0, len(p), step):
         q = p[s:s + step]
@@ -197,100 +359,179 @@ def _inside_polygons(p: np.ndarray, polys: Polygons) -> np.ndarray:
                 b[None, :, 1] - a[None, :, 1])
         rows, cols = np.nonzero(straddle & (xs > x))
         counts = np.bincount(rows * n_poly + owner[cols], minlength=len(q) * n_poly)
-        out[s:s + len(q)] = (counts.reshape(len(q), n_poly) % 2 == 1).any(axis=1)
+        odd = (counts.reshape(len(q), n_poly) % 2 == 1)[:, owner[starts]]
+        rel = q[:, None] - a[None]
+        t = np.clip(np.einsum("med,ed->me", rel, e) / ee, 0.0, 1.0)
+        gap = np.linalg.norm(rel - t[..., None] * e[None], axis=2)
+        out[s:s + len(q)] = (odd & (np.minimum.reduceat(gap, starts, axis=1) > tol)).any(1)
     return out
 
 
-def _segments_clear(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
-                    polys: Polygons, tol: float) -> np.ndarray:
-    """Mask (E,): segments a-b that enter no disk interior and no polygon (touching allowed)."""
+def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
+    """Mask (E,): segments a-b that cross no polygon edge or wall and run through no polygon
+    interior (touching allowed)."""
     ok = np.ones(len(a), dtype=bool)
-    step = max(1, _BLOCK * 16 // max(1, len(r) + len(polys)))
+    pa, pb = polys.edges_a, polys.edges_b
+    e = pb - pa
+    e_len = np.linalg.norm(e, axis=1)
+    step = max(1, _BLOCK * 16 // len(polys))
     for s in range(0, len(a), step):
-        sl = slice(s, s + step)
-        ok[sl] = _block_clear(a[sl], b[sl], c, r, polys, tol)
-    return ok
-
-
-def _block_clear(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
-                 polys: Polygons, tol: float) -> np.ndarray:
-    ok = np.ones(len(a), dtype=bool)
-    ab = b - a
-    if len(r):
-        len2 = np.einsum("ij,ij->i", ab, ab)
-        ac = c[None, :, :] - a[:, None, :]  # (E, K, 2)
-        t = np.einsum("ekd,ed->ek", ac, ab) / np.maximum(len2, 1e-300)[:, None]
-        t = np.clip(t, 0.0, 1.0)
-        nearest = a[:, None, :] + t[..., None] * ab[:, None, :]
-        dist = np.linalg.norm(nearest - c[None, :, :], axis=-1)
-        ok &= np.all(dist >= r[None, :] - tol, axis=1)
-    if len(polys):
-        pa, pb = polys.edges_a, polys.edges_b
-        e = pb - pa
+        sa, sb = a[s:s + step], b[s:s + step]
+        ab = sb - sa
         # proper crossings: each segment's endpoints strictly on opposite sides of the edge's
         # line and vice versa (touching at a vertex or along an edge is allowed)
-        d1 = _cross(e[None], a[:, None] - pa[None])
-        d2 = _cross(e[None], b[:, None] - pa[None])
-        d3 = _cross(ab[:, None], pa[None] - a[:, None])
-        d4 = _cross(ab[:, None], pb[None] - a[:, None])
-        scale = tol * (np.linalg.norm(e, axis=1)[None] + np.linalg.norm(ab, axis=1)[:, None])
+        d1 = _cross(e[None], sa[:, None] - pa[None])
+        d2 = _cross(e[None], sb[:, None] - pa[None])
+        d3 = _cross(ab[:, None], pa[None] - sa[:, None])
+        d4 = _cross(ab[:, None], pb[None] - sa[:, None])
+        scale = tol * (e_len[None] + np.linalg.norm(ab, axis=1)[:, None])
         cross = ((d1 > scale) & (d2 < -scale) | (d1 < -scale) & (d2 > scale)) & (
             (d3 > scale) & (d4 < -scale) | (d3 < -scale) & (d4 > scale))
-        ok &= ~cross.any(axis=1)
-        # a segment between vertices may cross no edge and still run through the interior
-        if polys.has_interior:
-            for f in (0.5, 0.25, 0.75):
-                ok[ok] &= ~_inside_polygons(a[ok] + f * ab[ok], polys)
+        ok[s:s + step] = ~cross.any(axis=1)
+    if polys.has_interior and ok.any():
+        ok[ok] = ~_enters_interior(a[ok], b[ok], polys, tol)
     return ok
 
 
-def _blocked_intervals(c: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For circle i and disk j: start angle (K, K) and width of the arc of i inside disk j."""
-    rel = c[None, :, :] - c[:, None, :]
+def _enters_interior(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
+    """Mask (E,): segments, crossing no edge, of which some piece between the polygon vertices
+    they touch lies inside a polygon (each such piece is all inside, all outside or on the
+    boundary, so its midpoint decides)."""
+    q = polys.edges_a[polys.edge_polygon >= 0]  # every ring vertex starts one ring edge
+    out = np.zeros(len(a), dtype=bool)
+    step = max(1, _BLOCK * 16 // len(q))
+    for s in range(0, len(a), step):
+        sa, ab = a[s:s + step], b[s:s + step] - a[s:s + step]
+        n = len(sa)
+        length = np.maximum(np.linalg.norm(ab, axis=1), 1e-300)[:, None]
+        rel = q[None] - sa[:, None]
+        along = np.einsum("med,md->me", rel, ab) / length
+        across = _cross(ab[:, None], rel) / length
+        rows, cols = np.nonzero((np.abs(across) <= tol) & (along > tol) & (along < length - tol))
+        seg = np.r_[np.arange(n), np.arange(n), rows]
+        t = np.r_[np.zeros(n), np.ones(n), along[rows, cols] / length[rows, 0]]
+        order = np.lexsort((t, seg))
+        seg, t = seg[order], t[order]
+        piece = seg[1:] == seg[:-1]
+        mid_seg, mid_t = seg[1:][piece], 0.5 * (t[1:] + t[:-1])[piece]
+        inside = _inside_polygons(sa[mid_seg] + mid_t[:, None] * ab[mid_seg], polys, tol)
+        out[s + mid_seg[inside]] = True
+    return out
+
+
+@dataclass(frozen=True)
+class _Ends:
+    """One end of each of a set of segments: a point (its index) or a tangent point on a
+    circle (its index and angle)."""
+
+    point: np.ndarray  # (E,) point index, -1 on a circle
+    circle: np.ndarray  # (E,) circle index, -1 at a point
+    angle: np.ndarray  # (E,) angle on the circle, in [0, 2pi); 0 at a point
+    xy: np.ndarray  # (E, 2)
+
+    @classmethod
+    def at_points(cls, index: np.ndarray, points: np.ndarray) -> _Ends:
+        """Ends at the given points."""
+        return cls(index, np.full(len(index), -1), np.zeros(len(index)), points[index])
+
+    @classmethod
+    def on_circles(cls, circle: np.ndarray, angle: np.ndarray, c: np.ndarray,
+                   r: np.ndarray) -> _Ends:
+        """Ends on the circles at the angles (any real, reduced to [0, 2pi))."""
+        angle = np.mod(angle, TWO_PI)
+        return cls(np.full(len(circle), -1), circle, angle,
+                   c[circle] + r[circle, None] * _unit(angle))
+
+    def __getitem__(self, mask: np.ndarray) -> _Ends:
+        return _Ends(self.point[mask], self.circle[mask], self.angle[mask], self.xy[mask])
+
+    @staticmethod
+    def concat(parts: Sequence[_Ends]) -> _Ends:
+        """All the parts' ends, in order."""
+        return _Ends(*(np.concatenate([getattr(p, f) for p in parts]) if parts else
+                       np.zeros((0, 2) if f == "xy" else 0, dtype=float if f in ("angle", "xy")
+                                else int)
+                       for f in ("point", "circle", "angle", "xy")))
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """Candidate segment pairs: point-point (P2, 2), point-circle (PC, 2), circle-circle
+    (CC, 2), each row (i, j); circle-circle with i < j."""
+
+    points: np.ndarray
+    tangents: np.ndarray
+    circles: np.ndarray
+
+
+def _point_tangent_ends(pairs: np.ndarray, points: np.ndarray, c: np.ndarray, r: np.ndarray
+                        ) -> tuple[_Ends, _Ends]:
+    """The two tangents from point p to circle k for every pair (p, k)."""
+    p, k = pairs[:, 0], pairs[:, 1]
+    rel = points[p] - c[k]
     d = np.linalg.norm(rel, axis=-1)
-    phi = np.arctan2(rel[..., 1], rel[..., 0])
-    crossing = (d < r[:, None] + r[None, :]) & (d > np.abs(r[:, None] - r[None, :]))
-    cos_a = (r[:, None] ** 2 + d**2 - r[None, :] ** 2) / np.maximum(2 * r[:, None] * d, 1e-300)
-    alpha = np.where(crossing, np.arccos(np.clip(cos_a, -1.0, 1.0)), 0.0)
-    return phi - alpha, 2.0 * alpha
+    theta = np.arctan2(rel[:, 1], rel[:, 0])
+    alpha = np.arccos(np.clip(r[k] / np.maximum(d, 1e-300), -1.0, 1.0))
+    return (_Ends.at_points(np.repeat(p, 2), points),
+            _Ends.on_circles(np.repeat(k, 2), np.stack([theta + alpha, theta - alpha], 1).ravel(),
+                             c, r))
 
 
-def _arcs_clear(circle: np.ndarray, a: np.ndarray, length: np.ndarray,
-                c: np.ndarray, r: np.ndarray, polys: Polygons) -> np.ndarray:
-    """Mask (A,): ccw arcs [a, a + length] on `circle` that pass through no other disk and
-    cross no polygon edge."""
-    start, width = _blocked_intervals(c, r)
-    s, w = start[circle], width[circle]  # (A, K)
-    enters = np.mod(s - a[:, None], TWO_PI) < length[:, None] - ANGLE_TOL
-    # an arc whose start sits on the blocked interval's edge may round to just inside it
-    begins_inside = np.mod(a[:, None] - s, TWO_PI) < w - ANGLE_TOL
-    ok = ~np.any((w > 0) & (enters | begins_inside), axis=1)
-    if len(polys) and len(circle):
-        ok &= ~_arcs_cross_edges(c[circle], r[circle], a, length, polys)
-    return ok
+def _bitangent_ends(pairs: np.ndarray, c: np.ndarray, r: np.ndarray) -> tuple[_Ends, _Ends]:
+    """The bitangents of every circle pair (i, j): two outer, two inner when apart."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    rel = c[j] - c[i]
+    d = np.linalg.norm(rel, axis=1)
+    theta = np.arctan2(rel[:, 1], rel[:, 0])
+    beta = np.arccos(np.clip((r[i] - r[j]) / d, -1.0, 1.0))
+    outer = np.concatenate([theta + beta, theta - beta])
+    apart = d >= r[i] + r[j]
+    gamma = np.arccos(np.clip((r[i] + r[j]) / d, -1.0, 1.0))[apart]
+    th = theta[apart]
+    inner = np.concatenate([th + gamma, th - gamma])
+    ii = np.concatenate([i, i, i[apart], i[apart]])
+    jj = np.concatenate([j, j, j[apart], j[apart]])
+    return (_Ends.on_circles(ii, np.concatenate([outer, inner]), c, r),
+            _Ends.on_circles(jj, np.concatenate([outer, inner + np.pi]), c, r))
 
 
-def _arcs_cross_edges(cc: np.ndarray, rr: np.ndarray, a: np.ndarray, length: np.ndarray,
-                      polys: Polygons) -> np.ndarray:
-    """Mask (A,): arcs (centre cc, radius rr, from angle a over length) meeting a polygon edge
-    strictly inside the arc."""
-    pa, e = polys.edges_a, polys.edges_b - polys.edges_a
-    f = pa[None] - cc[:, None]  # (A, E, 2)
-    ee = np.einsum("ed,ed->e", e, e)
-    fe = np.einsum("aed,ed->ae", f, e)
-    ff = np.einsum("aed,aed->ae", f, f)
-    disc = fe * fe - ee[None] * (ff - rr[:, None] ** 2)
-    hit = np.zeros(len(a), dtype=bool)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        root = np.sqrt(np.maximum(disc, 0.0))
-        for sign in (-1.0, 1.0):
-            t = (-fe + sign * root) / ee[None]
-            valid = (disc > 0) & (t > 0) & (t < 1)
-            p = f + t[..., None] * e[None]
-            ang = np.arctan2(p[..., 1], p[..., 0])
-            inside = np.mod(ang - a[:, None], TWO_PI)
-            hit |= (valid & (inside > ANGLE_TOL) & (inside < length[:, None] - ANGLE_TOL)).any(1)
-    return hit
+def _candidates(pairs: _Pairs, points: np.ndarray, c: np.ndarray, r: np.ndarray
+                ) -> Iterator[tuple[_Ends, _Ends]]:
+    """The candidate segments of the pairs, in blocks of about _SEGMENTS."""
+    for s in range(0, len(pairs.points), _SEGMENTS):
+        block = pairs.points[s:s + _SEGMENTS]
+        yield _Ends.at_points(block[:, 0], points), _Ends.at_points(block[:, 1], points)
+    for s in range(0, len(pairs.tangents), _SEGMENTS // 2):
+        yield _point_tangent_ends(pairs.tangents[s:s + _SEGMENTS // 2], points, c, r)
+    for s in range(0, len(pairs.circles), _SEGMENTS // 4):
+        yield _bitangent_ends(pairs.circles[s:s + _SEGMENTS // 4], c, r)
+
+
+@dataclass(frozen=True)
+class _Graph:
+    """Tangent-graph nodes and edges (segments and arcs) for the search."""
+
+    xy: np.ndarray  # (n, 2) node positions; 0 = start, 1 = goal, then polygon vertices
+    circle: np.ndarray  # (n,) circle index of each node, -1 for points
+    angle: np.ndarray  # (n,) angle of each node on its circle, in [0, 2pi)
+    u: np.ndarray  # (E,) edge endpoints, u < v
+    v: np.ndarray
+    weight: np.ndarray  # (E,) true edge length
+    sweep: np.ndarray  # (E,) signed arc angle from u to v (0 for segments)
+
+
+def _valid_segments(pairs: _Pairs, points: np.ndarray, c: np.ndarray, r: np.ndarray,
+                    index: _DiskIndex, polys: Polygons, tol: float) -> tuple[_Ends, _Ends]:
+    """The candidate segments of the pairs (circles numbered as in c, r) that enter none of
+    the index's disks and no polygon."""
+    us, vs = [], []
+    for u, v in _candidates(pairs, points, c, r):
+        ok = ~index.blocked(u.xy, v.xy)
+        if len(polys) and ok.any():
+            ok[ok] = _polygons_clear(u.xy[ok], v.xy[ok], polys, tol)
+        us.append(u[ok])
+        vs.append(v[ok])
+    return _Ends.concat(us), _Ends.concat(vs)
 
 
 def _arc_edges(circle: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -308,55 +549,98 @@ def _arc_edges(circle: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, ...]:
     return u[keep], v[keep], sweep[keep]
 
 
-@dataclass(frozen=True)
-class _Graph:
-    """Tangent-graph nodes and candidate edges (segments and arcs) before the search."""
+def _arc_hits(circle: np.ndarray, a: np.ndarray, length: np.ndarray, c: np.ndarray,
+              r: np.ndarray, overlap: tuple[np.ndarray, np.ndarray, np.ndarray]
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(arc, disk) pairs: the ccw arc [a, a + length] on `circle` passes through the disk, one
+    of the overlapping pairs (i, j, centre distance), through the angular interval the disk
+    cuts out of the circle."""
+    i, j, d = overlap
+    i, j, d = np.r_[i, j], np.r_[j, i], np.r_[d, d]
+    crossing = (d < r[i] + r[j]) & (d > np.abs(r[i] - r[j]))
+    i, j, d = i[crossing], j[crossing], d[crossing]
+    rel = c[j] - c[i]
+    phi = np.arctan2(rel[:, 1], rel[:, 0])
+    cos_a = (r[i] ** 2 + d**2 - r[j] ** 2) / np.maximum(2 * r[i] * d, 1e-300)
+    alpha = np.arccos(np.clip(cos_a, -1.0, 1.0))
+    order = np.argsort(i, kind="stable")
+    start, width, disk = (phi - alpha)[order], 2.0 * alpha[order], j[order]
+    first = np.searchsorted(i[order], np.arange(len(r) + 1))
+    arc, at = _ranges(first[circle], first[circle + 1] - first[circle])
+    s, w = start[at], width[at]
+    enters = np.mod(s - a[arc], TWO_PI) < length[arc] - ANGLE_TOL
+    # an arc whose start sits on the blocked interval's edge may round to just inside it
+    begins_inside = np.mod(a[arc] - s, TWO_PI) < w - ANGLE_TOL
+    hit = (w > 0) & (enters | begins_inside)
+    return arc[hit], disk[at[hit]]
 
-    xy: np.ndarray  # (n, 2) node positions; 0 = start, 1 = goal, then polygon vertices
-    circle: np.ndarray  # (n,) circle index of each node, -1 for points
-    angle: np.ndarray  # (n,) angle of each node on its circle, in [0, 2pi)
-    u: np.ndarray  # (E,) edge endpoints, u < v
-    v: np.ndarray
-    weight: np.ndarray  # (E,) true edge length
-    sweep: np.ndarray  # (E,) signed arc angle from u to v (0 for segments)
+
+def _arcs_cross_edges(circle: np.ndarray, a: np.ndarray, length: np.ndarray,
+                      c: np.ndarray, r: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
+    """Mask (A,): arcs (on circle, from angle a over length) meeting a polygon edge strictly
+    inside the arc; only the edges that reach the circle are tested."""
+    pa, e = polys.edges_a, polys.edges_b - polys.edges_a
+    ee = np.einsum("ed,ed->e", e, e)
+    used, slot = np.unique(circle, return_inverse=True)
+    step = max(1, _BLOCK * 16 // len(pa))
+    rows, cols = [], []
+    for s in range(0, len(used), step):  # (circle, edge) pairs whose edge meets the circle
+        f = pa[None] - c[used[s:s + step], None]
+        t = np.clip(-np.einsum("ked,ed->ke", f, e) / np.maximum(ee, 1e-300), 0.0, 1.0)
+        near = np.linalg.norm(f + t[..., None] * e[None], axis=2)
+        far = np.maximum(np.linalg.norm(f, axis=2), np.linalg.norm(f + e[None], axis=2))
+        rr = r[used[s:s + step], None]
+        k, m = np.nonzero((near <= rr + tol) & (far >= rr - tol))
+        rows.append(k + s)
+        cols.append(m)
+    k, m = np.concatenate(rows), np.concatenate(cols)
+    first = np.searchsorted(k, np.arange(len(used) + 1))
+    arc, at = _ranges(first[slot], first[slot + 1] - first[slot])
+    m = m[at]
+    f = pa[m] - c[circle[arc]]
+    fe = np.einsum("ad,ad->a", f, e[m])
+    ff = np.einsum("ad,ad->a", f, f)
+    disc = fe * fe - ee[m] * (ff - r[circle[arc]] ** 2)
+    hit = np.zeros(len(a), dtype=bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        for sign in (-1.0, 1.0):
+            t = (-fe + sign * root) / ee[m]
+            valid = (disc > 0) & (t > 0) & (t < 1)
+            p = f + t[:, None] * e[m]
+            inside = np.mod(np.arctan2(p[:, 1], p[:, 0]) - a[arc], TWO_PI)
+            hit[arc[valid & (inside > ANGLE_TOL) & (inside < length[arc] - ANGLE_TOL)]] = True
+    return hit
 
 
-def _build_graph(points: np.ndarray, c: np.ndarray, r: np.ndarray, polys: Polygons,
+def _build_graph(points: np.ndarray, u: _Ends, v: _Ends, c: np.ndarray, r: np.ndarray,
+                 overlap: tuple[np.ndarray, np.ndarray, np.ndarray], polys: Polygons,
                  tol: float) -> _Graph:
-    """Nodes, valid segments and valid arcs of the tangent graph over points (start, goal,
-    polygon vertices) and circles."""
-    n_pts, k = len(points), len(r)
-    tan = _point_tangents(points, c, r)  # (P, K, 2)
-    bi, bj, ai, aj = _bitangents(c, r)
-    nb = len(bi)
-    circle = np.concatenate([np.full(n_pts, -1), np.tile(np.repeat(np.arange(k), 2), n_pts),
-                             bi, bj])
-    angle = np.mod(np.concatenate([np.zeros(n_pts), tan.ravel(), ai, aj]), TWO_PI)
-    on = circle >= 0
-    xy = np.empty((len(circle), 2))
-    xy[:n_pts] = points
-    xy[on] = c[circle[on]] + r[circle[on], None] * _unit(angle[on])
-    pi, pj = np.triu_indices(n_pts, k=1)
-    first_tan, first_bi = n_pts, n_pts + 2 * k * n_pts
-    su = np.concatenate([pi, np.repeat(np.arange(n_pts), 2 * k), first_bi + np.arange(nb)])
-    sv = np.concatenate([pj, first_tan + np.arange(2 * k * n_pts), first_bi + nb + np.arange(nb)])
-    ok = _segments_clear(xy[su], xy[sv], c, r, polys, tol)
-    su, sv = su[ok], sv[ok]
-    used = np.zeros(len(circle), dtype=bool)
-    used[su] = used[sv] = True
-    circle = np.where(used, circle, -2)  # unused tangent points get no arcs
-    au, av, alen = _arc_edges(np.where(circle >= 0, circle, -1), angle)
-    ok = _arcs_clear(circle[au], angle[au], alen, c, r, polys)
+    """The tangent graph of the valid segments u-v: their ends as nodes (the points first),
+    and the arcs between angularly adjacent nodes that no overlapping disk (the pairs
+    ``overlap``) and no polygon edge cuts."""
+    n_pts, n_seg = len(points), len(u.xy)
+    ends = _Ends.concat([u, v])
+    on = ends.circle >= 0
+    node = np.where(on, n_pts + np.cumsum(on) - 1, ends.point)
+    xy = np.concatenate([points, ends.xy[on]])
+    circle = np.concatenate([np.full(n_pts, -1), ends.circle[on]])
+    angle = np.concatenate([np.zeros(n_pts), ends.angle[on]])
+    su, sv = node[:n_seg], node[n_seg:]
+    au, av, alen = _arc_edges(circle, angle)
+    ok = np.ones(len(au), dtype=bool)
+    ok[_arc_hits(circle[au], angle[au], alen, c, r, overlap)[0]] = False
+    if len(polys) and ok.any():
+        ok[ok] = ~_arcs_cross_edges(circle[au[ok]], angle[au[ok]], alen[ok], c, r, polys, tol)
     au, av, alen = au[ok], av[ok], alen[ok]
     seg_w = np.linalg.norm(xy[sv] - xy[su], axis=1)
-    u = np.concatenate([su, au])
-    v = np.concatenate([sv, av])
+    u_all = np.concatenate([su, au])
+    v_all = np.concatenate([sv, av])
     weight = np.concatenate([seg_w, r[circle[au]] * alen])
     sweep = np.concatenate([np.zeros(len(su)), alen])
-    flip = u > v
-    u, v = np.where(flip, v, u), np.where(flip, u, v)
-    sweep = np.where(flip, -sweep, sweep)
-    return _Graph(xy, circle, angle, u, v, weight, sweep)
+    flip = u_all > v_all
+    return _Graph(xy, circle, angle, np.where(flip, v_all, u_all), np.where(flip, u_all, v_all),
+                  weight, np.where(flip, -sweep, sweep))
 
 
 def _cheapest_edges(graph: _Graph) -> tuple[np.ndarray, np.ndarray]:
@@ -364,7 +648,8 @@ def _cheapest_edges(graph: _Graph) -> tuple[np.ndarray, np.ndarray]:
     n = len(graph.circle)
     key = graph.u * n + graph.v
     order = np.lexsort((graph.weight, key))
-    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    first = np.ones(len(key), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
     return key[order][first], order[first]
 
 
@@ -397,11 +682,134 @@ def _polyline(graph: _Graph, nodes: list[int], edges: np.ndarray,
     return points[keep]
 
 
+@dataclass(frozen=True)
+class _Path:
+    """A path found on a tangent graph: its length, its polyline, and its pieces (segments
+    and ccw arcs) for checking it exactly against other disks."""
+
+    length: float
+    points: np.ndarray  # (M, 2)
+    seg_a: np.ndarray  # (S, 2)
+    seg_b: np.ndarray  # (S, 2)
+    arc_circle: np.ndarray  # (A,)
+    arc_start: np.ndarray  # (A,) ccw start angle
+    arc_length: np.ndarray  # (A,) ccw sweep
+
+    def hits(self, index: _DiskIndex) -> np.ndarray:
+        """The disks of the index (sorted indices) that the path's segments or arcs enter."""
+        _, on_segments = index.entering(self.seg_a, self.seg_b)
+        _, on_arcs = _arc_hits(self.arc_circle, self.arc_start, self.arc_length, index.c,
+                               index.r, index.overlap)
+        return np.unique(np.r_[on_segments, on_arcs])
+
+
+def _shortest(graph: _Graph, c: np.ndarray, r: np.ndarray, tol: float) -> _Path | None:
+    """The shortest path from node 0 (start) to node 1 (goal), or None when there is none."""
+    n = len(graph.circle)
+    keys, best = _cheapest_edges(graph)
+    matrix = csr_matrix((np.maximum(graph.weight[best], TINY_WEIGHT), (keys // n, keys % n)),
+                        shape=(n, n))
+    dist, pred = dijkstra(matrix, directed=False, indices=0, return_predecessors=True)
+    if not np.isfinite(dist[1]):
+        return None
+    nodes = [1]
+    while nodes[-1] != 0:
+        nodes.append(int(pred[nodes[-1]]))
+    nodes.reverse()
+    a, b = np.array(nodes[:-1]), np.array(nodes[1:])
+    edges = best[np.searchsorted(keys, np.minimum(a, b) * n + np.maximum(a, b))]
+    sweep = graph.sweep[edges]
+    arc = sweep != 0.0
+    ccw_from = np.where(sweep > 0, graph.u[edges], graph.v[edges])[arc]
+    return _Path(float(np.sum(graph.weight[edges])), _polyline(graph, nodes, edges, c, r, tol),
+                 graph.xy[a[~arc]], graph.xy[b[~arc]], graph.circle[a[arc]],
+                 graph.angle[ccw_from], np.abs(sweep[arc]))
+
+
+class _LazyGraph:
+    """The exact tangent graph among a growing subset of the disks (and every polygon): its
+    valid segments are kept as disks join, tested again only against the newcomers (a disk
+    can only block), and the newcomers' own candidate segments are added."""
+
+    def __init__(self, points: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float
+                 ) -> None:
+        self.points, self.index, self.polys, self.tol = points, index, polys, tol
+        self.chosen = np.zeros(len(index.r), dtype=bool)
+        pp = np.stack(np.triu_indices(len(points), k=1), axis=1)
+        none = np.zeros((0, 2), dtype=int)
+        self.u, self.v = _valid_segments(_Pairs(pp, none, none), points, index.c, index.r,
+                                         index.subset(self.chosen), polys, tol)
+
+    def __len__(self) -> int:
+        """The number of disks in the graph."""
+        return int(self.chosen.sum())
+
+    def add(self, new: np.ndarray) -> None:
+        """Add the disks ``new`` (indices, none in the graph yet)."""
+        index = self.index
+        ok = ~index.subset(new).blocked(self.u.xy, self.v.xy)
+        old = np.flatnonzero(self.chosen)
+        self.chosen[new] = True
+        i, j = np.triu_indices(len(new), k=1)
+        pairs = _Pairs(np.zeros((0, 2), dtype=int),
+                       np.stack(np.meshgrid(np.arange(len(self.points)), new, indexing="ij"),
+                                axis=-1).reshape(-1, 2),
+                       np.concatenate([np.stack(np.meshgrid(new, old, indexing="ij"),
+                                                axis=-1).reshape(-1, 2),
+                                       np.stack([new[i], new[j]], axis=1)]))
+        u, v = _valid_segments(pairs, self.points, index.c, index.r,
+                               index.subset(self.chosen), self.polys, self.tol)
+        self.u, self.v = _Ends.concat([self.u[ok], u]), _Ends.concat([self.v[ok], v])
+
+    def shortest(self) -> _Path | None:
+        """The shortest path among the graph's disks, or None when there is none."""
+        i, j, d = self.index.overlap
+        both = self.chosen[i] & self.chosen[j]
+        graph = _build_graph(self.points, self.u, self.v, self.index.c, self.index.r,
+                             (i[both], j[both], d[both]), self.polys, self.tol)
+        return _shortest(graph, self.index.c, self.index.r, self.tol)
+
+
+def _neighbour_pairs(points: np.ndarray, index: _DiskIndex) -> _Pairs:
+    """The restricted graph's pairs: every point pair, each point with its NEAR_POINT_DISKS
+    nearest disks, each disk with its NEAR_DISKS nearest, its Delaunay neighbours and the
+    disks overlapping it."""
+    c, k = index.c, len(index.r)
+    pp = np.stack(np.triu_indices(len(points), k=1), axis=1)
+    near = index.tree.query(points, k=min(k, NEAR_POINT_DISKS))[1].reshape(len(points), -1)
+    pc = np.stack([np.repeat(np.arange(len(points)), near.shape[1]), near.ravel()], axis=1)
+    nbr = index.tree.query(c, k=min(k, NEAR_DISKS + 1))[1].reshape(k, -1)
+    i, j, _ = index.overlap
+    cc = [np.stack([np.repeat(np.arange(k), nbr.shape[1]), nbr.ravel()], axis=1),
+          np.stack([i, j], axis=1)]
+    if k >= 3:
+        try:
+            tri = Delaunay(c).simplices
+            cc.append(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]))
+        except QhullError:  # all centres on a line: the nearest neighbours suffice
+            pass
+    cc_all = np.sort(np.concatenate(cc), axis=1)
+    cc_all = np.unique(cc_all[cc_all[:, 0] != cc_all[:, 1]], axis=0)
+    return _Pairs(pp, pc, cc_all)
+
+
+def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
+    """The polyline's points with more inserted so that none are farther apart than spacing
+    (or than a 4096th of its length, whichever is larger)."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    spacing = max(spacing, float(seg.sum()) / 4096, 1e-300)
+    count = np.maximum(np.ceil(seg / spacing), 1).astype(int)
+    owner, at = _ranges(np.zeros(len(seg), dtype=int), count)
+    t = (at / count[owner])[:, None]
+    return np.concatenate([points[owner] + t * (points[owner + 1] - points[owner]), points[-1:]])
+
+
 def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
                   polygons: Sequence[Sequence[ArrayLike]] = (),
                   walls: Sequence[ArrayLike] = ()) -> Geodesic:
-    """Exact shortest path from start to goal that enters no disk interior and no polygon and
-    crosses no wall.
+    """Shortest path from start to goal that enters no disk interior and no polygon and
+    crosses no wall: exact while the disks the exact graph needs are at most MAX_EXACT_DISKS,
+    else the restricted graph's (``exact`` False; see the module docstring).
 
     ``polygons``: each a list of rings (V, 2), the exterior first, then holes; ``walls``: open
     polylines (V, 2) that may be touched but not crossed (they force a homotopy class).
@@ -417,43 +825,67 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
             k = int(np.flatnonzero(inside)[0])
             raise UserError(f"geodesic: {name} {tuple(p)} lies inside no-fly disk {k} "
                             f"(centre {tuple(c[k])}, radius {r[k]:g})")
-        if _inside_polygons(p[None], polys)[0]:
+        if _inside_polygons(p[None], polys, tol)[0]:
             raise UserError(f"geodesic: {name} {tuple(p)} lies inside a no-fly polygon")
-    c, r = _drop_contained(c, r, tol)
+    kept = _drop_contained(_DiskIndex.of(c, r, tol))
+    index = _DiskIndex.of(c[kept], r[kept], tol)
     verts = polys.vertices
-    if len(verts):  # vertices inside a disk or another polygon never shape the path
-        dist = np.linalg.norm(verts[:, None] - c[None], axis=2) if len(r) else None
-        free = np.ones(len(verts), dtype=bool) if dist is None else np.all(dist >= r - tol, 1)
-        verts = verts[free]
-    graph = _build_graph(np.concatenate([[s, g], verts]), c, r, polys, tol)
-    n = len(graph.circle)
-    keys, best = _cheapest_edges(graph)
-    matrix = csr_matrix((np.maximum(graph.weight[best], TINY_WEIGHT), (keys // n, keys % n)),
-                        shape=(n, n))
-    dist, pred = dijkstra(matrix, directed=False, indices=0, return_predecessors=True)
-    if not np.isfinite(dist[1]):
-        raise UserError("geodesic: no collision-free path from start to goal "
-                        "(one of them is enclosed by no-fly zones)")
-    nodes = [1]
-    while nodes[-1] != 0:
-        nodes.append(int(pred[nodes[-1]]))
-    nodes.reverse()
-    a, b = np.array(nodes[:-1]), np.array(nodes[1:])
-    edges = best[np.searchsorted(keys, np.minimum(a, b) * n + np.maximum(a, b))]
-    length = float(np.sum(graph.weight[edges]))
-    return Geodesic(length=length, points=_polyline(graph, nodes, edges, c, r, tol))
+    # vertices inside a disk never shape the path; the disks holding them join the graph
+    # from the start, else the path could not wrap around a vertex it would need
+    holding = np.unique(index.entering(verts, verts)[1]) if len(verts) else np.zeros(0, int)
+    if len(verts):
+        verts = verts[~index.blocked(verts, verts)]
+    points = np.concatenate([[s, g], verts])
+    margin = NEAR_MARGIN * float(np.median(index.r)) if len(index.r) else 0.0
+    graph = _LazyGraph(points, index, polys, tol)
+    new = np.union1d(holding, index.near(_resample(points[:2], margin), margin))
+    lower = float(np.linalg.norm(g - s))
+    while len(graph) + len(new) <= MAX_EXACT_DISKS:
+        graph.add(new)
+        found = graph.shortest()
+        if found is None:
+            raise UserError("geodesic: no collision-free path from start to goal "
+                            "(one of them is enclosed by no-fly zones)")
+        new = np.setdiff1d(found.hits(index), np.flatnonzero(graph.chosen))
+        if len(new) == 0:
+            return Geodesic(found.length, found.points, True, found.length)
+        lower = found.length
+        new = np.union1d(new, index.near(_resample(found.points, margin), margin))
+        new = new[~graph.chosen[new]]
+    # the restricted graph, with the exact graph's segments that no other disk blocks
+    ok = ~index.blocked(graph.u.xy, graph.v.xy)
+    u, v = _valid_segments(_neighbour_pairs(points, index), points, index.c, index.r, index,
+                           polys, tol)
+    u, v = _Ends.concat([graph.u[ok], u]), _Ends.concat([graph.v[ok], v])
+    found = _shortest(_build_graph(points, u, v, index.c, index.r, index.overlap, polys, tol),
+                      index.c, index.r, tol)
+    if found is None:
+        raise UserError(f"geodesic: no collision-free path from start to goal found on the "
+                        f"restricted tangent graph ({len(index.r)} disks, more than"
+                        f" {MAX_EXACT_DISKS} near the way)")
+    return Geodesic(found.length, found.points, False, lower)
 
 
 def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
                     polygons: Sequence[Sequence[ArrayLike]] = ()) -> float:
-    """Exact length of the shortest collision-free path (see shortest_path)."""
+    """Length of the shortest collision-free path (see shortest_path)."""
     return shortest_path(start, goal, centers, radii, polygons).length
 
 
-def scenario_geodesic(scenario: Scenario) -> float | None:
-    """The exact shortest collision-free length of a 2D scenario (None in 3D, and above
-    MAX_EXACT_DISKS disks, where the exact tangent graph's K³ work would take minutes)."""
-    if scenario.dim != 2 or len(scenario.threats) > MAX_EXACT_DISKS:
+def scenario_geodesic_result(scenario: Scenario) -> Geodesic | None:
+    """The shortest collision-free path of a 2D scenario around its threat disks and zone
+    polygons (None in 3D): exact, or an upper bound (``exact`` False) above MAX_EXACT_DISKS
+    disks near the straight line."""
+    if scenario.dim != 2:
         return None
-    return shortest_length(scenario.start, scenario.goal, [t.center for t in scenario.threats],
-                           [t.radius for t in scenario.threats])
+    return shortest_path(scenario.start, scenario.goal,
+                         [t.center[:2] for t in scenario.threats],
+                         [t.radius for t in scenario.threats],
+                         polygons=[[z.polygon, *z.holes] for z in scenario.zones])
+
+
+def scenario_geodesic(scenario: Scenario) -> float | None:
+    """The exact shortest collision-free length of a 2D scenario (None in 3D and where only an
+    upper bound is known: a ratio to L* must not rest on a bound)."""
+    geo = scenario_geodesic_result(scenario)
+    return geo.length if geo is not None and geo.exact else None

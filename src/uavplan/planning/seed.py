@@ -35,8 +35,8 @@ from ..model.zones import interior_point
 CLASS_ROUTES = 4
 MAX_FLIPS = 8
 CLASS_SLACK = 0.02
-#: More disks than this: no geodesic seeds (the exact tangent graph's work grows as K³; the
-#: same bound as model.geodesic.MAX_EXACT_DISKS).
+#: More disks than this: no geodesic seeds (each class route is a geodesic with walls, and
+#: beyond model.geodesic.MAX_EXACT_DISKS those are only upper bounds).
 MAX_SEED_OBSTACLES = MAX_EXACT_DISKS
 #: The 3D graph: layers between start and goal, offsets and altitudes per layer, and the largest
 #: lateral jump between layers in offset steps.
@@ -131,7 +131,7 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
     """The shortest route and the shortest routes of up to count − 1 other homotopy classes,
     each flipped at one of the obstacles nearest the shortest route; polylines (M, 2). No new
     class is searched after ``deadline`` (time.perf_counter())."""
-    if len(obstacles.radii) > MAX_SEED_OBSTACLES:  # the exact tangent graph grows as K³
+    if len(obstacles.radii) > MAX_SEED_OBSTACLES:
         return []
     first = obstacles.path(start, goal)
     routes = [first]
