@@ -245,9 +245,38 @@ def pooled(records: list[dict[str, Any]], refs: dict[str, float]) -> list[str]:
     return lines
 
 
+def _group(name: str) -> str:
+    """A generated map's family (maps are named FAMILY-NN), else the scenario itself."""
+    head, _, tail = name.rpartition("-")
+    return f"family {head}" if head and tail.isdigit() else name
+
+
+def overview(records: list[dict[str, Any]], refs: dict[str, float]) -> list[str]:
+    """One line per row, one column per scenario or family: successes / runs and the median CPU
+    seconds per plan (the summary BENCHMARKS.md quotes)."""
+    groups = list(dict.fromkeys(_group(r["scenario"]) for r in records))
+    lines = ["### Overview: successes / runs (median CPU s per plan)", "",
+             "| row | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
+    for row in ROWS:
+        cells = []
+        for g in groups:
+            mine = [r for r in records if _group(r["scenario"]) == g and r["row"] == row.name
+                    and "J" in r]
+            ref = [r.get("reference") or refs.get(r["scenario"]) for r in mine]
+            if not mine or not all(ref):
+                cells.append("–")
+                continue
+            ok = sum(r["flown_feasible"] and r["J"] <= TARGET * f
+                     for r, f in zip(mine, ref, strict=True))
+            cells.append(f"{ok}/{len(mine)} ({np.median([r['cpu_s'] for r in mine]):.3f})")
+        if any(c != "–" for c in cells):
+            lines.append(f"| {row.name} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def render(records: list[dict[str, Any]], refs: dict[str, float]) -> str:
-    """Every scenario's table, then the families' pooled success rates."""
-    out = []
+    """The overview, every scenario's table, then the families' pooled success rates."""
+    out = overview(records, refs)
     for name in dict.fromkeys(r["scenario"] for r in records):
         rs = [r for r in records if r["scenario"] == name]
         out += table(rs, name, rs[0].get("reference") or refs.get(name)) + [""]

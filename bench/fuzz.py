@@ -37,8 +37,9 @@ import numpy as np
 
 from .harness import REPO, write_result
 
-#: The built-in scenarios every input starts from.
-SCENARIOS = ("paper-2d", "paper-3d", "jacksboro")
+#: The built-in scenarios every input starts from (jacksboro-airspace with its airspace files,
+#: which are mutated too).
+SCENARIOS = ("paper-2d", "paper-3d", "jacksboro", "jacksboro-airspace")
 #: Exit codes the command line may give: success, bad input, no feasible path.
 EXIT_CODES = (0, 2, 3)
 #: A tiny planning budget, so that an input runs in well under a second.
@@ -291,6 +292,42 @@ def scenario_text(ch: Chooser, name: str) -> tuple[str, str]:
     return text, "+".join(ops) or "none"
 
 
+def mutate_json(ch: Chooser, data: Any) -> Any:
+    """A parsed airspace file (GeoJSON or .plan) with one value replaced, retyped or deleted."""
+    paths = leaves(data)
+    if not paths:
+        return ch.choice(NASTY)
+    path = ch.choice(paths)
+    parent = _parent(data, path)
+    op = ch.choice(("replace", "replace", "delete", "retype"))
+    if op == "delete":
+        del parent[path[-1]]
+    elif op == "retype":
+        parent[path[-1]] = ch.choice(("text", [parent[path[-1]]], {"v": 1}, None))
+    else:
+        parent[path[-1]] = nasty_value(ch, parent[path[-1]])
+    return data
+
+
+def airspace_files(ch: Chooser, name: str) -> tuple[dict[str, str], str]:
+    """The built-in scenario's airspace files (its ``zones``) as text, one of them maybe
+    mutated (as JSON data or as raw text), and the operator applied."""
+    from uavplan.model.scenario_file import builtin_path
+
+    folder = builtin_path(name).parent
+    names = tomllib.loads(builtin_path(name).read_text(encoding="utf-8")).get("zones", [])
+    files = {n: (folder / n).read_text(encoding="utf-8") for n in names}
+    if not files or ch.unit() < 0.4:
+        return files, ""
+    target = ch.choice(sorted(files))
+    if ch.unit() < 0.75:
+        data = mutate_json(ch, json.loads(files[target]))
+        files[target] = json.dumps(data, allow_nan=True)
+        return files, f"airspace {target} json"
+    files[target] = mutate_text(ch, files[target])
+    return files, f"airspace {target} text"
+
+
 def path_csv(ch: Chooser, name: str) -> tuple[str, str]:
     """A path CSV from the built-in scenario's start to its goal, maybe mutated."""
     from uavplan.model.scenario_file import load_scenario
@@ -343,9 +380,13 @@ def make_case(ch: Chooser) -> Case:
     text, ops = scenario_text(ch, base) if mutate else ("", "builtin")
     scn = "s.toml" if mutate else base
     files = {"s.toml": text} if mutate else {}
+    if mutate:
+        extra, air_op = airspace_files(ch, base)
+        files.update(extra)
+        ops += f", {air_op}" if air_op else ""
     command = ch.choice(("info", "evaluate", "evaluate", "plan", "plan", "plan-out",
                          "export", "compare", "flags"))
-    origin = ["--origin", "47.4,8.5"] if base != "jacksboro" else []
+    origin = ["--origin", "47.4,8.5"] if not base.startswith("jacksboro") else []
     if command == "info":
         argv = ["info", scn] + (["--json"] if ch.unit() < 0.5 else [])
     elif command == "evaluate":
