@@ -400,7 +400,7 @@ class Harness:
         if self.args.cpu_mode:  # the CPU time left, at the polish's measured cost per evaluation
             per_eval = meta["polish_reserve_cpu_s"] / max(meta["polish_reserve"], 1.0)
             left = int(max(meta["cpu_budget_s"] - rec["cpu_s"], 0.0) / max(per_eval, 1e-9))
-        return finish_with_polish(problem, rec, meta["budget"], left)
+        return finish_with_polish(problem, rec, meta["budget"], start, left)
 
     def run_mealpy(self, spec: str | dict[str, Any], problem: Any, row: Row, python: Path,
                    meta: dict[str, Any], seeds: list[int]) -> None:

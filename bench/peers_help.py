@@ -9,8 +9,9 @@ A +help run is the bare method with two changes, all of it counted:
    band. Our own optimizers get the seed rows alone, as the pipeline passes them, and fill the
    rest their own way (CPFIBA by its guided start); the seed stage's CPU time (and the band's)
    is added to the run's cpu_s, and the trace is shifted by it.
-2. it ends with the pipeline's polish (uavplan.planning.polish.polish) from its best point,
-   given the evaluations left; they are added to the run's nfev.
+2. it ends with the pipeline's polish stage (uavplan.planning.polish.polish_best): a short
+   polish of its best point and of each promising seed route in another class, then a full
+   polish of the best of them, given the evaluations left; they are added to the run's nfev.
 
 The budget is shared. The search gets the budget less a *polish reserve*: the median
 evaluations the polish stage of the default pipeline spends on that scenario, measured once
@@ -49,6 +50,7 @@ class Start:
     routes: int
     cpu_s: float
     wall_s: float
+    promising: int = 0  # the first this many routes are worth polishing (Seeds.promising)
 
     @property
     def seeds(self) -> np.ndarray:
@@ -64,7 +66,8 @@ def seeded_start(problem: Any, seed: int, population: int = POPULATION) -> Start
     from uavplan.planning.stages import Stages
 
     started, wall = cpu_time(), time.perf_counter()
-    routes = seed_routes(problem).X[:population]
+    found = seed_routes(problem)
+    routes = found.X[:population]
     rng = np.random.default_rng(seed)
     lower, upper = np.asarray(problem.lower, float), np.asarray(problem.upper, float)
     X = lower + rng.random((population, problem.dims)) * (upper - lower)
@@ -76,7 +79,8 @@ def seeded_start(problem: Any, seed: int, population: int = POPULATION) -> Start
         X[len(routes):] = rest
     X[:len(routes)] = routes
     X = np.minimum(np.maximum(X, lower), upper)
-    return Start(X, len(routes), cpu_time() - started, time.perf_counter() - wall)
+    return Start(X, len(routes), cpu_time() - started, time.perf_counter() - wall,
+                 min(found.promising, len(routes)))
 
 
 def pipeline_profile(scenario: Any, seeds: int = RESERVE_SEEDS) -> dict[str, float]:
@@ -95,12 +99,13 @@ def pipeline_profile(scenario: Any, seeds: int = RESERVE_SEEDS) -> dict[str, flo
             "pipeline_cpu_s": float(np.median(total_s)), "seeds": seeds}
 
 
-def finish_with_polish(problem: Any, rec: dict[str, Any], budget: int,
+def finish_with_polish(problem: Any, rec: dict[str, Any], budget: int, start: Start,
                        evals_left: int | None = None) -> dict[str, Any]:
-    """Polish the run's best point with the evaluations it has left (``evals_left`` when
-    given, else the budget less those counted); fold the result into the record: nfev,
-    cpu_s, time_s, J, the breakdown and the trace."""
-    from uavplan.planning.polish import polish
+    """The pipeline's polish stage from the run's best point and the start's promising seed
+    routes, with the evaluations it has left (``evals_left`` when given, else the budget less
+    those counted); fold the result into the record: nfev, cpu_s, time_s, J, the breakdown
+    and the trace."""
+    from uavplan.planning.polish import polish_best
 
     left = budget - min(rec.get("nfev_counted", rec["nfev"]), budget)
     if evals_left is not None:
@@ -110,14 +115,16 @@ def finish_with_polish(problem: Any, rec: dict[str, Any], budget: int,
                          "message": "nothing left to polish with"}
         return rec
     cpu0, wall0 = cpu_time(), time.perf_counter()
-    result = polish(problem, np.asarray(rec["x"], dtype=float), max_evals=left)
+    result = polish_best(problem, np.asarray(rec["x"], dtype=float), float(rec["J"]),
+                         start.seeds[:start.promising], max_evals=left)
     cpu, wall = cpu_time() - cpu0, time.perf_counter() - wall0
     rec["nfev"] += result.evaluations
     rec["nfev_counted"] = rec.get("nfev_counted", 0) + result.evaluations
     rec["cpu_s"] += cpu
     rec["time_s"] += wall
     rec["polish"] = {"evaluations": result.evaluations, "cpu_s": cpu,
-                     "improved": bool(result.objective < rec["J"]), "message": result.message}
+                     "improved": bool(result.objective < rec["J"]),
+                     "message": f"{result.starts} starts screened, the best refined"}
     if result.objective < rec["J"]:
         ev = problem.evaluate(result.x[None])
         rec.update(J=float(result.objective), feasible=bool(ev.feasible[0]),

@@ -30,8 +30,8 @@ from ..model.scenario_file import load_scenario
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
-from .polish import polish
-from .seed import PlanarObstacles, seed_routes, side_signature
+from .polish import POLISH_MINIMUM, polish_best
+from .seed import seed_routes
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
 
@@ -56,12 +56,6 @@ BAND_SHARE = 0.5
 #: in 3D; without a reserve it got none, and paper-3d at 2 790 evaluations fell from 28/30 runs
 #: within 1 % of the reference to 0/30, bench/peers.py's uavplan-reserve row).
 EVAL_SEARCH_SHARE = 0.5
-#: Fewest evaluations left for a polish to start at all.
-POLISH_MINIMUM = 10
-#: Distinct paths the polish stage screens at most (the search's best first), and the SLSQP
-#: iterations of each screening polish before the best is refined to the end.
-POLISH_STARTS = 6
-SCREEN_ITERATIONS = 15
 
 
 @dataclass(frozen=True)
@@ -397,28 +391,13 @@ class _Pipeline:
                 "polish", 0, 0, 0.0, f"skipped: {problem.dims} variables, over"
                 f" {POLISH_MAX_VARIABLES} (SLSQP's dense subproblem grows as n³)"))
             return x, objective
-        starts = _distinct(problem, [x, *seeds])[:POLISH_STARTS]
-        evaluations = 0
-        screened: list[tuple[float, np.ndarray]] = [(objective, x)]
-        for x0 in starts if len(starts) > 1 else []:
-            if self.out_of_budget(evaluations):
-                break
-            result = polish(problem, x0, time_limit=self.left(reserve=True),
-                            max_iter=SCREEN_ITERATIONS, max_evals=self.evals_left(evaluations))
-            evaluations += result.evaluations
-            screened.append((result.objective, result.x))
-        best_f, best_x = min(screened, key=lambda item: item[0])
-        if not self.out_of_budget(evaluations):
-            result = polish(problem, best_x, time_limit=self.left(reserve=True),
-                            max_evals=self.evals_left(evaluations))
-            evaluations += result.evaluations
-            if result.objective < best_f:
-                best_x, best_f = result.x, result.objective
-        self.evaluations += evaluations
-        self.note(best_f)
-        self.reports.append(StageReport("polish", evaluations, 0, self.cpu() - started,
-                                        f"{len(starts)} starts screened, the best refined"))
-        return best_x, best_f
+        done = polish_best(problem, x, objective, seeds, time_limit=self.left(reserve=True),
+                           max_evals=self.evals_left())
+        self.evaluations += done.evaluations
+        self.note(done.objective)
+        self.reports.append(StageReport("polish", done.evaluations, 0, self.cpu() - started,
+                                        f"{done.starts} starts screened, the best refined"))
+        return done.x, done.objective
 
     def evals_left(self, pending: int = 0) -> int | None:
         """Evaluations the budget still allows (None: no budget)."""
@@ -457,23 +436,3 @@ def _lat_lon(points: np.ndarray, origin: tuple[float, float]) -> list[list[float
 
     lat, lon, _ = local_to_geodetic(points[:, 0], points[:, 1], np.zeros(len(points)), origin)
     return np.column_stack([lat, lon]).tolist()
-
-
-def _distinct(problem: PathProblem, starts: list[np.ndarray]) -> list[np.ndarray]:
-    """The starts in order, without those in the same class as an earlier one: in 2D the same
-    side of every disk and zone, in 3D the same side of the axis and altitude band."""
-    enc, scn = problem.encoding, problem.scenario
-    seen, out = set(), []
-    anchors = PlanarObstacles.of(scn).anchors if enc.dim == 2 else None
-    for x in starts:
-        path = enc.decode(x[None])[0]
-        if anchors is not None:
-            key = tuple(side_signature(path[:, :2], anchors, enc.normal))
-        else:
-            D = enc.count
-            key = (bool(np.mean(x[:D]) >= 0), bool(np.mean(x[D:]) >= np.mean(
-                [enc.lower[D], enc.upper[D]])))
-        if key not in seen:
-            seen.add(key)
-            out.append(x)
-    return out

@@ -19,6 +19,7 @@ from scipy.optimize import minimize
 
 from ..model.margins import MarginLayout
 from ..model.problem import PathProblem
+from .seed import PlanarObstacles, side_signature
 
 #: Zone pairs within this fraction of the area's extent of a segment get a no-fly margin.
 PAIR_REACH = 0.1
@@ -31,6 +32,12 @@ STEP = 1e-7
 #: CPU than an absolute 1e-10 on paper-3d and jacksboro, same successes over 30 and 12 seeds).
 MAX_ITER = 200
 TOLERANCE = 1e-8
+#: Distinct paths polish_best screens at most (the search's best first), the SLSQP iterations
+#: of each screening polish before the best is refined to the end, and the fewest evaluations
+#: left for a polish to start at all.
+POLISH_STARTS = 6
+SCREEN_ITERATIONS = 15
+POLISH_MINIMUM = 10
 
 
 class _OutOfBudget(Exception):
@@ -154,3 +161,71 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
     count["paths"] += 1  # the start, evaluated first
     return Polished(x, f, f < start_f, count["paths"], iterations,
                     time.process_time() - started, message)
+
+
+@dataclass(frozen=True)
+class Screened:
+    """polish_best's result: the best point, its penalised objective, the evaluations spent and
+    the distinct starts screened."""
+
+    x: np.ndarray
+    objective: float
+    evaluations: int
+    starts: int
+
+
+def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np.ndarray,
+                time_limit: float | None = None, max_evals: int | None = None) -> Screened:
+    """The polish stage: a short polish of the search's best x and of each seed route in
+    another class (a seed's own objective says little of where its polish ends), then a full
+    polish of the best; within ``time_limit`` wall seconds and ``max_evals`` evaluations."""
+    deadline = None if time_limit is None else time.perf_counter() + time_limit
+
+    def left() -> float | None:
+        return None if deadline is None else deadline - time.perf_counter()
+
+    def spent(pending: int) -> bool:
+        remaining = left()
+        return (remaining is not None and remaining <= 0) or (
+            max_evals is not None and pending + POLISH_MINIMUM > max_evals)
+
+    def evals(pending: int) -> int | None:
+        return None if max_evals is None else max_evals - pending
+
+    starts = distinct_classes(problem, [x, *seeds])[:POLISH_STARTS]
+    evaluations = 0
+    screened: list[tuple[float, np.ndarray]] = [(objective, x)]
+    for x0 in starts if len(starts) > 1 else []:
+        if spent(evaluations):
+            break
+        result = polish(problem, x0, time_limit=left(), max_iter=SCREEN_ITERATIONS,
+                        max_evals=evals(evaluations))
+        evaluations += result.evaluations
+        screened.append((result.objective, result.x))
+    best_f, best_x = min(screened, key=lambda item: item[0])
+    if not spent(evaluations):
+        result = polish(problem, best_x, time_limit=left(), max_evals=evals(evaluations))
+        evaluations += result.evaluations
+        if result.objective < best_f:
+            best_x, best_f = result.x, result.objective
+    return Screened(best_x, best_f, evaluations, len(starts))
+
+
+def distinct_classes(problem: PathProblem, starts: list[np.ndarray]) -> list[np.ndarray]:
+    """The starts in order, without those in the same class as an earlier one: in 2D the same
+    side of every disk and zone, in 3D the same side of the axis and altitude band."""
+    enc, scn = problem.encoding, problem.scenario
+    seen, out = set(), []
+    anchors = PlanarObstacles.of(scn).anchors if enc.dim == 2 else None
+    for x in starts:
+        path = enc.decode(x[None])[0]
+        if anchors is not None:
+            key = tuple(side_signature(path[:, :2], anchors, enc.normal))
+        else:
+            D = enc.count
+            key = (bool(np.mean(x[:D]) >= 0), bool(np.mean(x[D:]) >= np.mean(
+                [enc.lower[D], enc.upper[D]])))
+        if key not in seen:
+            seen.add(key)
+            out.append(x)
+    return out
