@@ -3,6 +3,8 @@
 # date, commit and command that made it). Run from anywhere; takes hours in full.
 #
 #   bench/run_all.sh           # the full set, as BENCHMARKS.md reports it
+#   BASELINE=../base bench/run_all.sh   # with bench.pipeline's side-by-side speed rows against
+#                              # the checkout ../base (git worktree add ../base cf25a99)
 #   bench/run_all.sh --quick   # every benchmark in its smallest form (a few minutes): checks the
 #                              # harness works, the figures are not for quoting
 set -euo pipefail
@@ -14,11 +16,16 @@ run() { echo "+ $*" >&2; "$@"; }
 
 if (( quick )); then
   run python -m bench.throughput --quick
+  run python -m bench.pipeline --runs 2 --family-size 2
+  run python -m bench.ablation --quick --out bench/results/ablation-quick
   run python -m bench.quality --runs 2
   run python -m bench.peers --quick --out bench/results/peers-quick --no-create-venv
   run python -m bench.fuzz --minutes 1
 else
-  run python -m bench.throughput --repeats 7
+  run python -m bench.throughput --repeats 5
+  run python -m bench.pipeline --runs 30 ${BASELINE:+--baseline "$BASELINE"}
+  run python -m bench.ablation --runs 30
+  run python -m bench.ablation --family 10 --family3d 10 --runs 3
   run python -m bench.quality --runs 30
   run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 30 --budget paper \
       --out bench/results/peers-paper

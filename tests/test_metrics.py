@@ -342,3 +342,22 @@ def test_plan_command_prints_the_metrics_in_text_and_json(tmp_path) -> None:
     flat = run_main("plan", "paper-2d", "--population", "10", "--iterations", "2")
     (row,) = [ln for ln in flat.stdout.splitlines() if ln.startswith("metrics ")]
     assert "clearance" not in row and "climb" not in row and " at 15 m/s" in row
+
+
+def test_evaluate_command_reports_the_paths_metrics(tmp_path) -> None:
+    """`uavplan evaluate`: the metrics of the given path (JSON key metrics, one text line);
+    a path through a disk has a negative closest no-fly distance."""
+    from helpers import run_main
+
+    path = tmp_path / "p.csv"
+    path.write_text("x,y\n0,0\n40,20\n70,40\n80,100\n")
+    proc = run_main("evaluate", "paper-2d", "--path", path, "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    points = np.array([[0, 0], [40, 20], [70, 40], [80, 100]], dtype=float)
+    want = flight_metrics(load_scenario("paper-2d"), points).to_dict()
+    assert out["metrics"] == pytest.approx(want, rel=1e-12)
+    assert out["metrics"]["min_zone_distance_m"] < 0 and not out["feasible"]
+    text = run_main("evaluate", "paper-2d", "--path", path)
+    (row,) = [ln for ln in text.stdout.splitlines() if ln.startswith("metrics ")]
+    assert f"flight {want['flight_time_s']:.1f} s at 15 m/s" in row

@@ -10,6 +10,7 @@ import click
 
 from ..errors import UserError
 from ..model.cost import FEASIBILITY_TOL
+from ..model.scenario import Scenario
 
 #: Exit code when no feasible path was found (0: success, 2: bad input, 1: a bug).
 EXIT_INFEASIBLE = 3
@@ -26,6 +27,8 @@ def check_finite(out: dict[str, Any], what: str) -> None:
     figures = {f"cost.{k}": v for k, v in out["cost"].items() if isinstance(v, float)}
     figures.update({f"violations.{k}": v for k, v in out["violations"].items()})
     figures["objective"] = out.get("objective", 0.0)
+    figures.update({f"metrics.{k}": v for k, v in out.get("metrics", {}).items()
+                    if isinstance(v, float)})
     bad = [k for k, v in figures.items() if not math.isfinite(v)]
     if bad:
         raise UserError(f"{what}: {', '.join(bad)} not finite (the input's values overflow the"
@@ -64,3 +67,16 @@ def print_summary(out: dict[str, Any]) -> None:
             click.echo(f"flown        {f['source']} path, length {f['path_length']:.3f},"
                        f" J {f['cost']['total']:.4f} ({f['cost']['altitude_term']} altitude term),"
                        f" {'feasible' if f['feasible'] else 'INFEASIBLE'}")
+
+
+def metrics_line(metrics: dict[str, Any], scn: Scenario) -> str:
+    """The one-line text summary of a plan's flight metrics (the JSON key ``metrics``)."""
+    parts = [f"flight {metrics['flight_time_s']:.1f} s at {scn.speed:g} m/s"]
+    if scn.dim == 3:
+        parts += [f"min clearance {metrics['min_clearance_m']:.2f} m",
+                  f"max climb {metrics['max_climb_deg']:.2f}°"]
+    radius = metrics["min_turn_radius_m"]
+    parts.append("no turns" if radius is None else f"tightest turn radius {radius:.2f} m")
+    zone = metrics["min_zone_distance_m"]
+    parts.append("no no-fly zones" if zone is None else f"closest no-fly boundary {zone:.2f} m")
+    return "metrics      " + ", ".join(parts)

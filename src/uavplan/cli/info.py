@@ -10,7 +10,7 @@ import click
 from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
-from .common import check_finite, echo_json, print_summary
+from .common import check_finite, echo_json, metrics_line, print_summary
 
 
 @click.command("scenarios")
@@ -82,14 +82,16 @@ def info_cmd(scenario: str, as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--smooth", is_flag=True, help="Also smooth the path (Section 3.4) and report it.")
 def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> None:
-    """Score a path: cost breakdown, violations and feasibility."""
+    """Score a path: cost breakdown, violations, feasibility and flight metrics."""
     from ..files import read_path_csv
     from ..model.cost import CostModel
+    from ..planning.metrics import flight_metrics
 
     scn = load_scenario(scenario)
     points = read_path_csv(path_file, scn)
     model = CostModel(scn)
     out = model.evaluate(points[None]).row(0)
+    out["metrics"] = flight_metrics(scn, points).to_dict()
     check_finite(out, str(path_file))
     if smooth:
         from ..limits import MAX_SMOOTH_POINTS
@@ -106,4 +108,6 @@ def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> 
     if as_json:
         echo_json(out)
     else:
+        metrics = out.pop("metrics")
         print_summary(out)
+        click.echo(metrics_line(metrics, scn))

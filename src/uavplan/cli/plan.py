@@ -10,9 +10,8 @@ from typing import Any
 import click
 
 from ..errors import UserError
-from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
-from .common import EXIT_INFEASIBLE, check_finite, echo_json, print_summary
+from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
 from .export import (
     export_cmd,
     export_message,
@@ -35,19 +34,6 @@ from .options import (
 
 #: cli/__init__ registers both commands from here.
 __all__ = ["export_cmd", "plan_cmd"]
-
-
-def metrics_line(metrics: dict[str, Any], scn: Scenario) -> str:
-    """The one-line text summary of a plan's flight metrics (the JSON key ``metrics``)."""
-    parts = [f"flight {metrics['flight_time_s']:.1f} s at {scn.speed:g} m/s"]
-    if scn.dim == 3:
-        parts += [f"min clearance {metrics['min_clearance_m']:.2f} m",
-                  f"max climb {metrics['max_climb_deg']:.2f}°"]
-    radius = metrics["min_turn_radius_m"]
-    parts.append("no turns" if radius is None else f"tightest turn radius {radius:.2f} m")
-    zone = metrics["min_zone_distance_m"]
-    parts.append("no no-fly zones" if zone is None else f"closest no-fly boundary {zone:.2f} m")
-    return "metrics      " + ", ".join(parts)
 
 
 def write_plan_outputs(result: Any, out_dir: Path) -> None:
