@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -185,6 +186,9 @@ class CountingObjective:
     field_s: float = 0.0  # CPU seconds inside the potential field
     field_calls: int = 0
     late: int = 0  # evaluations that ended past the CPU limit (not counted)
+    #: the potential field CPFIBA's guidance uses (None: the problem's own); our optimizers
+    #: get the field of their variant, as plan() gives it them
+    field_mode: str | None = None
     _cpu0: float = 0.0
     _wall0: float = 0.0
     _paused: float = 0.0
@@ -245,10 +249,17 @@ class CountingObjective:
     def guidance(self, X: np.ndarray, attract: float, repel: float) -> np.ndarray:
         """CPFIBA's potential-field hook, passed through and timed (not an evaluation)."""
         t = cpu_time()
-        G = self.problem.guidance(X, attract, repel)
+        G = (self.problem.guidance(X, attract, repel) if self.field_mode is None
+             else self._field(X, attract, repel))
         self.field_s += cpu_time() - t
         self.field_calls += 1
         return G
+
+    @cached_property
+    def _field(self) -> Any:
+        from uavplan.model.guidance import PotentialField
+
+        return PotentialField(self.problem.encoding, self.problem.cost, self.field_mode)
 
     def _record(self, X: np.ndarray, y: np.ndarray) -> None:
         t = self.cpu_elapsed()

@@ -67,7 +67,9 @@ class Method:
 def _ours(algorithm: str) -> RunFn:
     def run(obj: CountingObjective, seed: int, start: Start | None) -> dict[str, Any]:
         from uavplan.optimize import Termination, make_optimizer
+        from uavplan.planning.stages import parse_method
         opt = make_optimizer(algorithm, population=POPULATION)
+        obj.field_mode = parse_method(algorithm).search.variant.guidance  # as plan() runs it
         res = opt.run(obj, Termination(max_evals=obj.budget), rng=np.random.default_rng(seed),
                       initial=None if start is None else start.seeds)
         return {"lib_best": float(res.fun), "lib_nfev": int(res.nfev)}
