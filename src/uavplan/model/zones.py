@@ -140,6 +140,11 @@ def _segment_segment_distance(p: np.ndarray, v: np.ndarray, a: np.ndarray, w: np
 #: Most steps of the walk along a convex zone's depth envelope (each passes one breakpoint;
 #: a chord meets at most E + 2 lines, and in practice 1–3 steps reach the top).
 MAX_WALK = 64
+#: Most Newton steps of the convex kernel before the walk takes over (2–3 suffice in practice).
+NEWTON_STEPS = 3
+#: Convex depths up to this (the cost's feasibility tolerance) are confirmed by the clipping
+#: test, which gives an exact 0 where the segment only touches the zone.
+SMALL_DEPTH = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,11 +164,25 @@ class PolygonZones:
     vertices: np.ndarray = field(repr=False)  # (V, 2) every ring vertex
     #: (4, E, Z): rows a_x, a_y, w_x, w_y of every edge, gathered per pair as (E, n) arrays
     edge_rows: np.ndarray = field(init=False, repr=False)
+    #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
+    line_rows: np.ndarray = field(init=False, repr=False)
+    box_lo: np.ndarray = field(init=False, repr=False)  # (Z, 2) bounding box corners
+    box_hi: np.ndarray = field(init=False, repr=False)
+    circle_rows: np.ndarray = field(init=False, repr=False)  # (3, Z): c_x, c_y, r² (widened)
 
     def __post_init__(self) -> None:
         """Lay the edges out for the pair kernels (edges first, zones last)."""
         rows = np.concatenate([self.edges_a, self.edges_w], axis=2).transpose(2, 1, 0)
         object.__setattr__(self, "edge_rows", np.ascontiguousarray(rows))
+        # rows n_x, n_y, offset (3, E, Z): one gather per block in the convex kernel
+        lines = np.concatenate([self.normals, self.offsets[..., None]], axis=2)
+        object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
+        # each zone's bounding box (Z, 2) for the cheap first pass of depth()'s prefilter
+        object.__setattr__(self, "box_lo", self.edges_a.min(axis=1))
+        object.__setattr__(self, "box_hi", self.edges_a.max(axis=1))
+        # rows c_x, c_y, r² (3, Z) of the bounding circles, r widened by a rounding margin
+        reach = self.circles.radii * (1 + 1e-9) + 1e-12
+        object.__setattr__(self, "circle_rows", np.vstack([self.circles.centers.T, reach ** 2]))
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -240,10 +259,44 @@ class PolygonZones:
         out = np.zeros(M)
         if not len(self) or not M:
             return out
-        seg, zone = self.pairs(starts, steps)
+        seg, zone = self._candidates(starts, steps)
         if len(seg):
-            np.add.at(out, seg, self.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)[0])
+            # bincount, not np.add.at: 3500 → 3250 µs per call on the 50×20 convex row
+            depth = self.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)[0]
+            out = np.bincount(seg, depth, minlength=M)
         return out
+
+    def _candidates(self, starts: np.ndarray, steps: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """The (segment, zone) pairs that may meet (a superset of those whose depth is
+        positive): the segment's bounding box meets the zone's (and, in 3D, its altitude
+        range the zone's open band), then, per surviving pair, the segment passes within the
+        zone's bounding circle (widened by a rounding margin)."""
+        M = starts.shape[1]
+        ends = starts + steps
+        lo, hi = np.minimum(starts, ends), np.maximum(starts, ends)
+        seg_parts, zone_parts = [], []
+        for cols in row_blocks(M, len(self)):
+            near = self.box_lo[:, :1] <= hi[0, cols]
+            near &= self.box_hi[:, :1] >= lo[0, cols]
+            near &= self.box_lo[:, 1:2] <= hi[1, cols]
+            near &= self.box_hi[:, 1:2] >= lo[1, cols]
+            if len(starts) == 3:
+                near &= hi[2, cols] > self.floor[:, None]
+                near &= lo[2, cols] < self.top[:, None]
+            # flatnonzero + divmod, not np.nonzero on the 2-D mask: 163 → ~40 µs per block
+            k, m = np.divmod(np.flatnonzero(near), cols.stop - cols.start)
+            seg_parts.append(m + cols.start)
+            zone_parts.append(k)
+        seg, zone = np.concatenate(seg_parts), np.concatenate(zone_parts)
+        cx, cy, reach2 = self.circle_rows[:, zone]
+        sx, sy, vx, vy = starts[0, seg], starts[1, seg], steps[0, seg], steps[1, seg]
+        rx, ry = cx - sx, cy - sy
+        s = np.clip((rx * vx + ry * vy) / np.maximum(vx * vx + vy * vy, 1e-300), 0.0, 1.0)
+        rx -= s * vx
+        ry -= s * vy
+        keep = rx * rx + ry * ry <= reach2
+        return seg[keep], zone[keep]
 
     def pair_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -265,9 +318,12 @@ class PolygonZones:
         """The depth to each boundary line of a convex prism as α + β·t along each segment:
         α, β of shape (E [+ 2 for the floor and top in 3D], n), lines as rows (reductions over
         the first axis run 3–4× faster than over a short last one)."""
-        nrm = self.normals[zone].transpose(1, 2, 0)  # (E, 2, n)
-        alpha = nrm[:, 0] * p[:, 0] + nrm[:, 1] * p[:, 1] - self.offsets[zone].T
-        beta = nrm[:, 0] * v[:, 0] + nrm[:, 1] * v[:, 1]
+        nx, ny, off = self.line_rows[:, :, zone]  # each (E, n)
+        alpha = nx * p[:, 0]
+        alpha += ny * p[:, 1]
+        alpha -= off
+        beta = nx * v[:, 0]
+        beta += ny * v[:, 1]
         if p.shape[1] == 3:
             z0, vz = p[:, 2], v[:, 2]
             alpha = np.vstack([alpha, z0 - self.floor[zone], self.top[zone] - z0])
@@ -276,9 +332,78 @@ class PolygonZones:
 
     def _convex_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-        """Exact depth into convex prisms: clip, then walk the concave depth envelope."""
+        """Exact depth into convex prisms: the maximum over t ∈ [0, 1] of the envelope
+        g(t) = min_l(α_l + β_l·t), a concave piecewise-linear function.
+
+        g = min(g₊, g₋, c) with g₊ the least of the rising lines (β > 0), g₋ of the falling
+        ones and c of the flat ones; the maximum is where g₊ and g₋ cross (or at an end).
+        Newton steps on g₊ − g₋: from t, the crossing of the rising and the falling line
+        active at t, kept inside the bracket of the crossing found so far (else bisection).
+        A row stops when the step returns t itself, which certifies the maximum: the two
+        active lines cross there (or the crossing lies beyond an end and g rises towards it).
+        Rows still moving after NEWTON_STEPS finish with the exact envelope walk."""
         n = len(zone)
         alpha, beta = self._lines(p, v, zone)
+        inf = np.inf
+        # the rising and the falling lines apart (the others +∞ / slope 0 in each)
+        rising, falling = beta > 0.0, beta < 0.0
+        ar, br = np.where(rising, alpha, inf), np.where(rising, beta, 0.0)
+        af, bf = np.where(falling, alpha, inf), np.where(falling, beta, 0.0)
+        flat = np.where(beta == 0.0, alpha, inf).min(axis=0)  # padding: +∞
+        # start where the chord passes closest to the zone's centre (the top for round zones)
+        c = self.circles.centers[zone]
+        vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
+        t = ((c[:, 0] - p[:, 0]) * v[:, 0] + (c[:, 1] - p[:, 1]) * v[:, 1]) / np.maximum(vv, 1e-300)
+        np.clip(t, 0.0, 1.0, out=t)
+        best = np.empty(n)  # the envelope at the final t
+        # the working rows: `rows` (indices into the block), their lines, bracket and t
+        rows, lo, hi, tt = np.arange(n), np.zeros(n), np.ones(n), t.copy()
+        for _ in range(NEWTON_STEPS):
+            gr = ar + br * tt  # rising lines at t (+∞: none)
+            gf = af + bf * tt
+            cols = np.arange(len(rows))
+            i, j = gr.argmin(axis=0), gf.argmin(axis=0)
+            vr, vf = gr[i, cols], gf[j, cols]
+            best[rows] = np.minimum(np.minimum(vr, vf), flat[rows])
+            a_i, b_i, a_j, b_j = ar[i, cols], br[i, cols], af[j, cols], bf[j, cols]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                new = (a_j - a_i) / (b_i - b_j)  # the two active lines cross
+            # no rising line: g falls, its maximum is at 0; no falling line: at 1
+            new = np.where(vr < inf, np.where(vf < inf, new, 1.0), 0.0)
+            np.clip(new, 0.0, 1.0, out=new)
+            # a fixed point (to 4 ulps: tied active lines may trade ulps forever)
+            done = np.abs(new - tt) <= 1e-15
+            # the bracket: g₊ < g₋ at t puts the crossing to its right
+            lo = np.where(vr < vf, tt, lo)
+            hi = np.where(vr > vf, tt, hi)
+            new = np.where((new > lo) & (new < hi) | done, new, 0.5 * (lo + hi))
+            t[rows] = np.where(done, tt, new)
+            if done.all():
+                rows = rows[:0]
+                break
+            keep = ~done
+            rows, lo, hi, tt = rows[keep], lo[keep], hi[keep], new[keep]
+            ar, br, af, bf = ar[:, keep], br[:, keep], af[:, keep], bf[:, keep]
+        if len(rows):  # rare: finish with the walk from the last t
+            t[rows], best[rows] = self._walk(alpha[:, rows], beta[:, rows], t[rows],
+                                             np.zeros(len(rows)), np.ones(len(rows)))
+        depth = np.maximum(best, 0.0)
+        # rounding-level envelopes (either sign): clipping and the walk decide, as before,
+        # whether the segment enters at all (touching a vertex from outside leaves ±1e-15
+        # here, and must give 0)
+        small = np.flatnonzero(np.abs(best) <= SMALL_DEPTH)
+        if len(small):
+            depth[small], t[small] = self._clip_walk(alpha[:, small], beta[:, small], p[small],
+                                                     v[small], zone[small])
+        return depth, np.where(depth > 0.0, t, np.nan)
+
+    def _clip_walk(self, alpha: np.ndarray, beta: np.ndarray, p: np.ndarray, v: np.ndarray,
+                   zone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The depth by clipping (Cyrus–Beck: the interval where all lines are positive) and
+        walking the envelope up from the chord's point nearest the zone's centre: slower than
+        the Newton steps, kept for the rounding-level depths, where it gives an exact 0 when
+        the segment only touches the zone (e.g. at a vertex)."""
+        n = len(zone)
         with np.errstate(divide="ignore", invalid="ignore"):
             root = -alpha / beta  # where each line's depth crosses zero
         low = np.where(beta > 0.0, root, -np.inf).max(axis=0, initial=0.0)
@@ -288,12 +413,22 @@ class PolygonZones:
         depth, t_out = np.zeros(n), np.full(n, np.nan)
         if not enters.any():
             return depth, t_out
-        alpha, beta, a, b = alpha[:, enters], beta[:, enters], low[enters], high[enters]
-        # start where the chord passes closest to the zone's centre (the top for round zones)
+        a, b = low[enters], high[enters]
         c = self.circles.centers[zone[enters]]
         pe, ve = p[enters, :2], v[enters, :2]
         vv = np.einsum("nj,nj->n", ve, ve)
         t = np.clip(np.einsum("nj,nj->n", c - pe, ve) / np.maximum(vv, 1e-300), a, b)
+        t, top = self._walk(alpha[:, enters], beta[:, enters], t, a, b)
+        depth[enters] = np.maximum(top, 0.0)
+        t_out[enters] = t
+        return depth, t_out
+
+    @staticmethod
+    def _walk(alpha: np.ndarray, beta: np.ndarray, t: np.ndarray, a: np.ndarray,
+              b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Walk the envelope min_l(α_l + β_l·t) (lines as rows (L, n)) up from t to its
+        maximum on [a, b]: the final t and the envelope there."""
+        t = t.copy()
         top = np.empty(len(t))  # the envelope at the final t
         todo = np.arange(len(t))
         for _ in range(MAX_WALK):  # each step: the rows still moving
@@ -305,9 +440,7 @@ class PolygonZones:
                 break
         else:  # never reached: each step passes a breakpoint and there are at most L of them
             top[todo] = (alpha[:, todo] + beta[:, todo] * t[todo]).min(axis=0)
-        depth[enters] = np.maximum(top, 0.0)
-        t_out[enters] = t
-        return depth, t_out
+        return t, top
 
     def _general_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
