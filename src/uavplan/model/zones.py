@@ -142,6 +142,8 @@ def _segment_segment_distance(p: np.ndarray, v: np.ndarray, a: np.ndarray, w: np
 MAX_WALK = 64
 #: Most Newton steps of the convex kernel before the walk takes over (2–3 suffice in practice).
 NEWTON_STEPS = 3
+#: Added to α to keep a line out of the other kind's envelope in the Newton steps.
+BIG, HALF_BIG = 1e300, 5e299
 #: Convex depths up to this (the cost's feasibility tolerance) are confirmed by the clipping
 #: test, which gives an exact 0 where the segment only touches the zone.
 SMALL_DEPTH = 1e-9
@@ -167,6 +169,7 @@ class PolygonZones:
     #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
     line_rows: np.ndarray = field(init=False, repr=False)
     box_lo: np.ndarray = field(init=False, repr=False)  # (Z, 2) bounding box corners
+    safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
     box_hi: np.ndarray = field(init=False, repr=False)
     circle_rows: np.ndarray = field(init=False, repr=False)  # (3, Z): c_x, c_y, r² (widened)
 
@@ -179,6 +182,7 @@ class PolygonZones:
         object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
         # each zone's bounding box (Z, 2) for the cheap first pass of depth()'s prefilter
         object.__setattr__(self, "box_lo", self.edges_a.min(axis=1))
+        object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
         object.__setattr__(self, "box_hi", self.edges_a.max(axis=1))
         # rows c_x, c_y, r² (3, Z) of the bounding circles, r widened by a rounding margin
         reach = self.circles.radii * (1 + 1e-9) + 1e-12
@@ -289,8 +293,8 @@ class PolygonZones:
             seg_parts.append(m + cols.start)
             zone_parts.append(k)
         seg, zone = np.concatenate(seg_parts), np.concatenate(zone_parts)
-        cx, cy, reach2 = self.circle_rows[:, zone]
-        sx, sy, vx, vy = starts[0, seg], starts[1, seg], steps[0, seg], steps[1, seg]
+        cx, cy, reach2 = np.take(self.circle_rows, zone, axis=1)
+        sx, sy, vx, vy = (np.take(r, seg) for r in (starts[0], starts[1], steps[0], steps[1]))
         rx, ry = cx - sx, cy - sy
         s = np.clip((rx * vx + ry * vy) / np.maximum(vx * vx + vy * vy, 1e-300), 0.0, 1.0)
         rx -= s * vx
@@ -318,7 +322,9 @@ class PolygonZones:
         """The depth to each boundary line of a convex prism as α + β·t along each segment:
         α, β of shape (E [+ 2 for the floor and top in 3D], n), lines as rows (reductions over
         the first axis run 3–4× faster than over a short last one)."""
-        nx, ny, off = self.line_rows[:, :, zone]  # each (E, n)
+        # np.take, not line_rows[:, :, zone]: fancy indexing leaves the (E, n) result in pair-major
+        # memory, where every reduction over the edges runs 5–10× slower
+        nx, ny, off = np.take(self.line_rows, zone, axis=2)  # each (E, n), C order
         alpha = nx * p[:, 0]
         alpha += ny * p[:, 1]
         alpha -= off
@@ -335,21 +341,21 @@ class PolygonZones:
         """Exact depth into convex prisms: the maximum over t ∈ [0, 1] of the envelope
         g(t) = min_l(α_l + β_l·t), a concave piecewise-linear function.
 
-        g = min(g₊, g₋, c) with g₊ the least of the rising lines (β > 0), g₋ of the falling
-        ones and c of the flat ones; the maximum is where g₊ and g₋ cross (or at an end).
-        Newton steps on g₊ − g₋: from t, the crossing of the rising and the falling line
-        active at t, kept inside the bracket of the crossing found so far (else bisection).
-        A row stops when the step returns t itself, which certifies the maximum: the two
-        active lines cross there (or the crossing lies beyond an end and g rises towards it).
-        Rows still moving after NEWTON_STEPS finish with the exact envelope walk."""
+        g = min(g₊, g₋) with g₊ the least of the lines with β ≥ 0 (non-decreasing; the padding
+        lines, +∞, among them) and g₋ of the falling ones (decreasing); the maximum is where
+        they cross (or at an end). Newton steps on g₊ − g₋: from t, the crossing of the two
+        lines active at t, kept inside the bracket of the crossing found so far (else
+        bisection). A row stops when the step returns t itself, which certifies the maximum:
+        the two active lines cross there (or the crossing lies beyond an end and g rises
+        towards it). Rows still moving after NEWTON_STEPS finish with the exact walk."""
         n = len(zone)
         alpha, beta = self._lines(p, v, zone)
-        inf = np.inf
-        # the rising and the falling lines apart (the others +∞ / slope 0 in each)
-        rising, falling = beta > 0.0, beta < 0.0
-        ar, br = np.where(rising, alpha, inf), np.where(rising, beta, 0.0)
-        af, bf = np.where(falling, alpha, inf), np.where(falling, beta, 0.0)
-        flat = np.where(beta == 0.0, alpha, inf).min(axis=0)  # padding: +∞
+        # the non-falling and the falling lines apart: α plus BIG where a line is of the other
+        # kind (no np.where, no argmin: 3–10× slower than arithmetic and min on (E, n))
+        big_f = (beta < 0.0) * BIG
+        a_r = alpha + big_f  # the non-falling lines (β ≥ 0, padding +∞ among them)
+        big_f -= BIG
+        a_f = alpha - big_f  # the falling ones
         # start where the chord passes closest to the zone's centre (the top for round zones)
         c = self.circles.centers[zone]
         vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
@@ -358,18 +364,20 @@ class PolygonZones:
         best = np.empty(n)  # the envelope at the final t
         # the working rows: `rows` (indices into the block), their lines, bracket and t
         rows, lo, hi, tt = np.arange(n), np.zeros(n), np.ones(n), t.copy()
-        for _ in range(NEWTON_STEPS):
-            gr = ar + br * tt  # rising lines at t (+∞: none)
-            gf = af + bf * tt
+        ar, af, be = a_r, a_f, beta
+        for step in range(NEWTON_STEPS):
+            slope = be * tt
+            gr, gf = ar + slope, af + slope  # the lines at t, each kind apart
+            vr, vf = gr.min(axis=0), gf.min(axis=0)
+            best[rows] = np.minimum(vr, vf)
+            # the slopes of the active lines (the first of tied ones)
             cols = np.arange(len(rows))
-            i, j = gr.argmin(axis=0), gf.argmin(axis=0)
-            vr, vf = gr[i, cols], gf[j, cols]
-            best[rows] = np.minimum(np.minimum(vr, vf), flat[rows])
-            a_i, b_i, a_j, b_j = ar[i, cols], br[i, cols], af[j, cols], bf[j, cols]
+            b_i = be[(gr <= vr).argmax(axis=0), cols]
+            b_j = be[(gf <= vf).argmax(axis=0), cols]
             with np.errstate(divide="ignore", invalid="ignore"):
-                new = (a_j - a_i) / (b_i - b_j)  # the two active lines cross
-            # no rising line: g falls, its maximum is at 0; no falling line: at 1
-            new = np.where(vr < inf, np.where(vf < inf, new, 1.0), 0.0)
+                new = tt + (vf - vr) / (b_i - b_j)  # the two active lines cross
+            # no falling line: g rises, its maximum is at 1; no other line: at 0
+            new = np.where(vf < HALF_BIG, np.where(vr < HALF_BIG, new, 0.0), 1.0)
             np.clip(new, 0.0, 1.0, out=new)
             # a fixed point (to 4 ulps: tied active lines may trade ulps forever)
             done = np.abs(new - tt) <= 1e-15
@@ -381,9 +389,12 @@ class PolygonZones:
             if done.all():
                 rows = rows[:0]
                 break
+            if step == 0:  # the first step settles few rows: all go on (6 % less work)
+                tt = np.where(done, tt, new)
+                continue
             keep = ~done
             rows, lo, hi, tt = rows[keep], lo[keep], hi[keep], new[keep]
-            ar, br, af, bf = ar[:, keep], br[:, keep], af[:, keep], bf[:, keep]
+            ar, af, be = ar[:, keep], af[:, keep], be[:, keep]
         if len(rows):  # rare: finish with the walk from the last t
             t[rows], best[rows] = self._walk(alpha[:, rows], beta[:, rows], t[rows],
                                              np.zeros(len(rows)), np.ones(len(rows)))
@@ -449,8 +460,8 @@ class PolygonZones:
         out (edges, pairs) so that every reduction runs over the first axis."""
         n = len(zone)
         lo, hi = self._band(p, v, zone)
-        ax, ay, wx, wy = self.edge_rows[:, :, zone]  # each (E, n)
-        w2 = self.edge_len2.T[:, zone]
+        ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
+        w2 = np.take(self.edge_len2.T, zone, axis=1)
         px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
         rx, ry = ax - px, ay - py
         denom = vx * wy - vy * wx  # v × w
@@ -470,14 +481,14 @@ class PolygonZones:
         sines = np.vstack([np.full(n, np.inf), sv, np.full(n, np.inf)])
         t0, t1 = knots[:-1], knots[1:]  # (K + 1, n) pieces
         mid = 0.5 * (t0 + t1)
-        inside = np.zeros(t0.shape, dtype=bool)
-        for k in range(K + 1):
-            real = np.flatnonzero(t1[k] > t0[k])
-            x, y = px[real] + mid[k, real] * vx[real], py[real] + mid[k, real] * vy[real]
-            inside[k, real] = _inside_rows(x, y, ax[:, real], ay[:, real], wx[:, real],
-                                           wy[:, real])
+        # the even-odd rule at every piece of positive length at once, not piece by piece:
+        # 1.75 → 0.5 ms per call on the 50×20 concave row
+        ki, pi = np.nonzero(t1 > t0)
+        x, y = px[pi] + mid[ki, pi] * vx[pi], py[pi] + mid[ki, pi] * vy[pi]
+        # gathered from the zone tables (small, in cache), not from the block's (E, n) arrays
+        inside = _inside_rows(x, y, *np.take(self.edge_rows, zone[pi], axis=2))
         depth, t_out = np.zeros(n), np.full(n, np.nan)
-        ki, pi = np.nonzero(inside)
+        ki, pi = ki[inside], pi[inside]
         if len(pi) == 0:
             return depth, t_out
         s0, s1 = sines[ki, pi], sines[ki + 1, pi]
@@ -485,18 +496,23 @@ class PolygonZones:
             share = s1 / (s0 + s1)  # no entry nor exit edge (both infinite): the midpoint
         share = np.where(np.isfinite(share), share, 0.5)
         a0, span = t0[ki, pi], t1[ki, pi] - t0[ki, pi]
-        best_depth, best_t = np.zeros(len(pi)), np.zeros(len(pi))
-        # candidates: the midpoint, the bisector point and the quarter points of each piece
-        for fraction in (0.5, share, 0.25, 0.75):
-            tc = a0 + fraction * span
-            qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
-            d = np.sqrt(_edge_distance2(qx, qy, ax[:, pi], ay[:, pi], wx[:, pi], wy[:, pi],
-                                        w2[:, pi]).min(axis=0))
-            if p.shape[1] == 3:  # the prism: also the distance to its floor and top
-                z = p[pi, 2] + tc * v[pi, 2]
-                d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
-            better = d > best_depth
-            best_depth[better], best_t[better] = d[better], tc[better]
+        # candidates: the midpoint, the bisector point and the quarter points of each piece,
+        # all four against the edges gathered once (not once per candidate: 2.9 → 0.9 ms per
+        # call on the 50×20 concave row); the first of the deepest wins, as one by one
+        tc = a0 + np.vstack([np.full(len(pi), 0.5), share, np.full(len(pi), 0.25),
+                             np.full(len(pi), 0.75)]) * span  # (4, m)
+        qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
+        zp = zone[pi]
+        pe = [e[:, None] for e in np.take(self.edge_rows, zp, axis=2)]  # (E, 1, m) each
+        w2s = np.take(self.safe_len2.T, zp, axis=1)[:, None]
+        d = np.sqrt(_edge_distance2_fast(qx, qy, *pe, w2s).min(axis=0))  # (4, m)
+        if p.shape[1] == 3:  # the prism: also the distance to its floor and top
+            z = p[pi, 2] + tc * v[pi, 2]
+            d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
+        first = d.argmax(axis=0)
+        cols = np.arange(len(pi))
+        best_depth = np.maximum(d[first, cols], 0.0)
+        best_t = np.where(best_depth > 0.0, tc[first, cols], 0.0)
         order = np.argsort(best_depth, kind="stable")  # the deepest piece of a pair lands last
         depth[pi[order]] = best_depth[order]
         t_out[pi[order]] = best_t[order]
@@ -645,6 +661,25 @@ def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarr
     s = np.clip((rx * wx + ry * wy) / np.maximum(w2, 1e-300), 0.0, 1.0)
     dx, dy = rx - s * wx, ry - s * wy
     return dx * dx + dy * dy
+
+
+def _edge_distance2_fast(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+                         wx: np.ndarray, wy: np.ndarray, safe_len2: np.ndarray) -> np.ndarray:
+    """_edge_distance2 (broadcast, the same operations, so the same bits) with max(|w|², 1e-300)
+    given and in-place steps, no np.clip: 1.1 → 0.5 ms per block on the 50×20 concave row."""
+    rx = qx - ax
+    ry = qy - ay
+    s = rx * wx
+    s += ry * wy
+    s /= safe_len2
+    np.maximum(s, 0.0, out=s)
+    np.minimum(s, 1.0, out=s)
+    rx -= s * wx
+    ry -= s * wy
+    rx *= rx
+    ry *= ry
+    rx += ry
+    return rx
 
 
 def interior_point(rings: Sequence[Ring]) -> tuple[float, float]:
