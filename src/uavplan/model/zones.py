@@ -310,9 +310,12 @@ class PolygonZones:
         depth, t = np.zeros(n), np.full(n, np.nan)
         convex = self.convex[zone]
         E = self.edges_a.shape[1]
-        for mask, kernel in ((convex, self._convex_depth), (~convex, self._general_depth)):
+        # blocks of (E, n) arrays: the convex kernel's larger (fewer, longer operations: 1050 →
+        # 950 µs per call on the 50×20 convex row); the general kernel's make (E, 4n) ones
+        for mask, kernel, width in ((convex, self._convex_depth, E),
+                                    (~convex, self._general_depth, 4 * E)):
             index = np.flatnonzero(mask)
-            for rows in row_blocks(len(index), 4 * E):
+            for rows in row_blocks(len(index), width):
                 i = index[rows]
                 depth[i], t[i] = kernel(p[i], v[i], zone[i])
         return depth, t
@@ -363,14 +366,33 @@ class PolygonZones:
         np.clip(t, 0.0, 1.0, out=t)
         best = np.empty(n)  # the envelope at the final t
         # the working rows: `rows` (indices into the block), their lines, bracket and t
-        rows, lo, hi, tt = np.arange(n), np.zeros(n), np.ones(n), t.copy()
+        # (the bracket starts beyond the ends, so that an end is a valid step)
+        rows, lo, hi, tt = np.arange(n), np.full(n, -1.0), np.full(n, 2.0), t.copy()
         ar, af, be = a_r, a_f, beta
-        for step in range(NEWTON_STEPS):
+        for _ in range(NEWTON_STEPS):
             slope = be * tt
             gr, gf = ar + slope, af + slope  # the lines at t, each kind apart
             vr, vf = gr.min(axis=0), gf.min(axis=0)
             best[rows] = np.minimum(vr, vf)
-            # the slopes of the active lines (the first of tied ones)
+            # the bracket: g₊ < g₋ at t puts the crossing to its right
+            right, left = vr < vf, vr > vf
+            lo, hi = np.where(right, tt, lo), np.where(left, tt, hi)
+            # done at the crossing (to rounding: the maximum exceeds g(t) by at most
+            # |g₊ − g₋|), or at an end with g rising towards it; checked before the slopes
+            # (their argmax) are needed: 1450 → 1250 µs per call on the 50×20 convex row
+            done = (np.abs(vr - vf) <= 1e-14 * (1.0 + np.abs(best[rows]))) \
+                | (right & (tt == 1.0)) | (left & (tt == 0.0))
+            if done.all():
+                rows = rows[:0]
+                break
+            settled = None
+            if 4 * np.count_nonzero(done) > len(done):  # most rows settled: go on with the rest
+                keep = ~done
+                rows, lo, hi, tt, vr, vf = (x[keep] for x in (rows, lo, hi, tt, vr, vf))
+                ar, af, be, gr, gf = (x[:, keep] for x in (ar, af, be, gr, gf))
+            elif done.any():  # a few: cheaper to step them too and keep their t
+                settled = done
+            # Newton: the slopes of the active lines (the first of tied ones)
             cols = np.arange(len(rows))
             b_i = be[(gr <= vr).argmax(axis=0), cols]
             b_j = be[(gf <= vf).argmax(axis=0), cols]
@@ -379,22 +401,11 @@ class PolygonZones:
             # no falling line: g rises, its maximum is at 1; no other line: at 0
             new = np.where(vf < HALF_BIG, np.where(vr < HALF_BIG, new, 0.0), 1.0)
             np.clip(new, 0.0, 1.0, out=new)
-            # a fixed point (to 4 ulps: tied active lines may trade ulps forever)
-            done = np.abs(new - tt) <= 1e-15
-            # the bracket: g₊ < g₋ at t puts the crossing to its right
-            lo = np.where(vr < vf, tt, lo)
-            hi = np.where(vr > vf, tt, hi)
-            new = np.where((new > lo) & (new < hi) | done, new, 0.5 * (lo + hi))
-            t[rows] = np.where(done, tt, new)
-            if done.all():
-                rows = rows[:0]
-                break
-            if step == 0:  # the first step settles few rows: all go on (6 % less work)
-                tt = np.where(done, tt, new)
-                continue
-            keep = ~done
-            rows, lo, hi, tt = rows[keep], lo[keep], hi[keep], new[keep]
-            ar, af, be = ar[:, keep], af[:, keep], be[:, keep]
+            # kept inside the bracket, else bisection
+            step = np.where((new > lo) & (new < hi), new,
+                            0.5 * (np.maximum(lo, 0.0) + np.minimum(hi, 1.0)))
+            tt = step if settled is None else np.where(settled, tt, step)
+            t[rows] = tt
         if len(rows):  # rare: finish with the walk from the last t
             t[rows], best[rows] = self._walk(alpha[:, rows], beta[:, rows], t[rows],
                                              np.zeros(len(rows)), np.ones(len(rows)))
