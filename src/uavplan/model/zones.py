@@ -12,9 +12,11 @@ zone) pairs × edges:
    all pairs, the round-zone kernel of :mod:`.geometry`) and, in 3D, through its altitude band;
 2. convex zones without holes (the usual geofence): the depth of the point at t is the least of
    linear functions of t (the signed distances to the edges' lines, the floor and the top), so
-   the segment enters the zone exactly when the interval where all are positive meets [0, 1]
-   (Cyrus–Beck clipping), and the depth is the maximum of their lower envelope, found by
-   walking the envelope from the chord's midpoint (exact: a concave piecewise-linear function);
+   the segment enters the zone exactly when the largest value of their lower envelope on
+   [0, 1] is positive, and that value is the depth: the envelope is a concave piecewise-linear
+   function, whose maximum Newton steps find where its rising and falling parts cross (to
+   rounding; near-zero values are decided by Cyrus–Beck clipping and a walk along the
+   envelope, which give exact zeros for touching segments);
 3. other zones: the parameters t at which the segment meets an edge (vertices included, with a
    little slack: an extra event only splits a piece, a missed one could hide an entry). Between
    two consecutive events the segment meets no edge, so each piece lies wholly inside or
@@ -168,10 +170,7 @@ class PolygonZones:
     edge_rows: np.ndarray = field(init=False, repr=False)
     #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
     line_rows: np.ndarray = field(init=False, repr=False)
-    box_lo: np.ndarray = field(init=False, repr=False)  # (Z, 2) bounding box corners
     safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
-    box_hi: np.ndarray = field(init=False, repr=False)
-    circle_rows: np.ndarray = field(init=False, repr=False)  # (3, Z): c_x, c_y, r² (widened)
 
     def __post_init__(self) -> None:
         """Lay the edges out for the pair kernels (edges first, zones last)."""
@@ -180,13 +179,7 @@ class PolygonZones:
         # rows n_x, n_y, offset (3, E, Z): one gather per block in the convex kernel
         lines = np.concatenate([self.normals, self.offsets[..., None]], axis=2)
         object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
-        # each zone's bounding box (Z, 2) for the cheap first pass of depth()'s prefilter
-        object.__setattr__(self, "box_lo", self.edges_a.min(axis=1))
         object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
-        object.__setattr__(self, "box_hi", self.edges_a.max(axis=1))
-        # rows c_x, c_y, r² (3, Z) of the bounding circles, r widened by a rounding margin
-        reach = self.circles.radii * (1 + 1e-9) + 1e-12
-        object.__setattr__(self, "circle_rows", np.vstack([self.circles.centers.T, reach ** 2]))
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -250,7 +243,9 @@ class PolygonZones:
                 z1 = z0 + steps[2, cols]
                 near &= np.maximum(z0, z1)[None] > (self.floor - reach)[:, None]
                 near &= np.minimum(z0, z1)[None] < (self.top + reach)[:, None]
-            k, m = np.nonzero(near)
+            # flatnonzero + divmod (the same pairs in the same order), not np.nonzero on the
+            # 2-D mask: 187 → 31 µs on a (50, 1890) mask
+            k, m = np.divmod(np.flatnonzero(near), cols.stop - cols.start)
             seg_parts.append(m + cols.start)
             zone_parts.append(k)
         if not seg_parts:
@@ -263,44 +258,12 @@ class PolygonZones:
         out = np.zeros(M)
         if not len(self) or not M:
             return out
-        seg, zone = self._candidates(starts, steps)
+        seg, zone = self.pairs(starts, steps)
         if len(seg):
-            # bincount, not np.add.at: 3500 → 3250 µs per call on the 50×20 convex row
+            # bincount, not np.add.at: 3.3 → 2.7 µs (negligible; kept for brevity)
             depth = self.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)[0]
             out = np.bincount(seg, depth, minlength=M)
         return out
-
-    def _candidates(self, starts: np.ndarray, steps: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
-        """The (segment, zone) pairs that may meet (a superset of those whose depth is
-        positive): the segment's bounding box meets the zone's (and, in 3D, its altitude
-        range the zone's open band), then, per surviving pair, the segment passes within the
-        zone's bounding circle (widened by a rounding margin)."""
-        M = starts.shape[1]
-        ends = starts + steps
-        lo, hi = np.minimum(starts, ends), np.maximum(starts, ends)
-        seg_parts, zone_parts = [], []
-        for cols in row_blocks(M, len(self)):
-            near = self.box_lo[:, :1] <= hi[0, cols]
-            near &= self.box_hi[:, :1] >= lo[0, cols]
-            near &= self.box_lo[:, 1:2] <= hi[1, cols]
-            near &= self.box_hi[:, 1:2] >= lo[1, cols]
-            if len(starts) == 3:
-                near &= hi[2, cols] > self.floor[:, None]
-                near &= lo[2, cols] < self.top[:, None]
-            # flatnonzero + divmod, not np.nonzero on the 2-D mask: 163 → ~40 µs per block
-            k, m = np.divmod(np.flatnonzero(near), cols.stop - cols.start)
-            seg_parts.append(m + cols.start)
-            zone_parts.append(k)
-        seg, zone = np.concatenate(seg_parts), np.concatenate(zone_parts)
-        cx, cy, reach2 = np.take(self.circle_rows, zone, axis=1)
-        sx, sy, vx, vy = (np.take(r, seg) for r in (starts[0], starts[1], steps[0], steps[1]))
-        rx, ry = cx - sx, cy - sy
-        s = np.clip((rx * vx + ry * vy) / np.maximum(vx * vx + vy * vy, 1e-300), 0.0, 1.0)
-        rx -= s * vx
-        ry -= s * vy
-        keep = rx * rx + ry * ry <= reach2
-        return seg[keep], zone[keep]
 
     def pair_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -310,8 +273,9 @@ class PolygonZones:
         depth, t = np.zeros(n), np.full(n, np.nan)
         convex = self.convex[zone]
         E = self.edges_a.shape[1]
-        # blocks of (E, n) arrays: the convex kernel's larger (fewer, longer operations: 1050 →
-        # 950 µs per call on the 50×20 convex row); the general kernel's make (E, 4n) ones
+        # blocks of (E, n) arrays: the convex kernel's larger (fewer, longer operations: the
+        # kernel on the 1958 pairs of the 50×20 convex row ~1050 → ~950 µs); the general
+        # kernel's make (E, 4n) ones
         for mask, kernel, width in ((convex, self._convex_depth, E),
                                     (~convex, self._general_depth, 4 * E)):
             index = np.flatnonzero(mask)
@@ -326,7 +290,8 @@ class PolygonZones:
         α, β of shape (E [+ 2 for the floor and top in 3D], n), lines as rows (reductions over
         the first axis run 3–4× faster than over a short last one)."""
         # np.take, not line_rows[:, :, zone]: fancy indexing leaves the (E, n) result in pair-major
-        # memory, where every reduction over the edges runs 5–10× slower
+        # memory, where every reduction over the edges is slow (min over the edges of a
+        # (20, 1958) block: 90 → 7 µs)
         nx, ny, off = np.take(self.line_rows, zone, axis=2)  # each (E, n), C order
         alpha = nx * p[:, 0]
         alpha += ny * p[:, 1]
@@ -348,13 +313,15 @@ class PolygonZones:
         lines, +∞, among them) and g₋ of the falling ones (decreasing); the maximum is where
         they cross (or at an end). Newton steps on g₊ − g₋: from t, the crossing of the two
         lines active at t, kept inside the bracket of the crossing found so far (else
-        bisection). A row stops when the step returns t itself, which certifies the maximum:
-        the two active lines cross there (or the crossing lies beyond an end and g rises
-        towards it). Rows still moving after NEWTON_STEPS finish with the exact walk."""
+        bisection). A row stops when g₊(t) = g₋(t) to rounding (1e-14 relative; the maximum
+        exceeds g(t) by at most |g₊(t) − g₋(t)|, as g₊ rises and g₋ falls), or at an end
+        towards which g rises; 2 steps settle nearly every row, and rows still moving after
+        NEWTON_STEPS finish with the exact walk. Envelopes within SMALL_DEPTH of 0 are
+        decided by clipping and the walk (exact zeros where a segment only touches)."""
         n = len(zone)
         alpha, beta = self._lines(p, v, zone)
         # the non-falling and the falling lines apart: α plus BIG where a line is of the other
-        # kind (no np.where, no argmin: 3–10× slower than arithmetic and min on (E, n))
+        # kind (no np.where, no argmin: on a (20, 1958) block argmin takes 79 µs, min 7 µs)
         big_f = (beta < 0.0) * BIG
         a_r = alpha + big_f  # the non-falling lines (β ≥ 0, padding +∞ among them)
         big_f -= BIG
@@ -379,7 +346,8 @@ class PolygonZones:
             lo, hi = np.where(right, tt, lo), np.where(left, tt, hi)
             # done at the crossing (to rounding: the maximum exceeds g(t) by at most
             # |g₊ − g₋|), or at an end with g rising towards it; checked before the slopes
-            # (their argmax) are needed: 1450 → 1250 µs per call on the 50×20 convex row
+            # (their argmax) are needed; with the few-settled case below, the kernel on the
+            # 1958 pairs of the 50×20 convex row: ~1450 → ~950 µs
             done = (np.abs(vr - vf) <= 1e-14 * (1.0 + np.abs(best[rows]))) \
                 | (right & (tt == 1.0)) | (left & (tt == 0.0))
             if done.all():
@@ -493,7 +461,8 @@ class PolygonZones:
         t0, t1 = knots[:-1], knots[1:]  # (K + 1, n) pieces
         mid = 0.5 * (t0 + t1)
         # the even-odd rule at every piece of positive length at once, not piece by piece:
-        # 1.75 → 0.5 ms per call on the 50×20 concave row
+        # with the candidates below batched in the same change, the general kernel on the
+        # 50×20 concave row: 7.0 → 5.2 ms per call
         ki, pi = np.nonzero(t1 > t0)
         x, y = px[pi] + mid[ki, pi] * vx[pi], py[pi] + mid[ki, pi] * vy[pi]
         # gathered from the zone tables (small, in cache), not from the block's (E, n) arrays
@@ -508,8 +477,8 @@ class PolygonZones:
         share = np.where(np.isfinite(share), share, 0.5)
         a0, span = t0[ki, pi], t1[ki, pi] - t0[ki, pi]
         # candidates: the midpoint, the bisector point and the quarter points of each piece,
-        # all four against the edges gathered once (not once per candidate: 2.9 → 0.9 ms per
-        # call on the 50×20 concave row); the first of the deepest wins, as one by one
+        # all four against the edges gathered once, not once per candidate (see the even-odd
+        # comment above for the gain); the first of the deepest wins, as one by one
         tc = a0 + np.vstack([np.full(len(pi), 0.5), share, np.full(len(pi), 0.25),
                              np.full(len(pi), 0.75)]) * span  # (4, m)
         qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
@@ -677,7 +646,7 @@ def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarr
 def _edge_distance2_fast(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
                          wx: np.ndarray, wy: np.ndarray, safe_len2: np.ndarray) -> np.ndarray:
     """_edge_distance2 (broadcast, the same operations, so the same bits) with max(|w|², 1e-300)
-    given and in-place steps, no np.clip: 1.1 → 0.5 ms per block on the 50×20 concave row."""
+    given and in-place steps, no np.clip: 1250 → 880 µs on (20, 4, 1500) arrays."""
     rx = qx - ax
     ry = qy - ay
     s = rx * wx
