@@ -142,8 +142,10 @@ def _segment_segment_distance(p: np.ndarray, v: np.ndarray, a: np.ndarray, w: np
 #: Most steps of the walk along a convex zone's depth envelope (each passes one breakpoint;
 #: a chord meets at most E + 2 lines, and in practice 1–3 steps reach the top).
 MAX_WALK = 64
-#: Most Newton steps of the convex kernel before the walk takes over (2–3 suffice in practice).
-NEWTON_STEPS = 3
+#: Most Newton steps of the convex kernel before the walk takes over: 2 settle nearly every
+#: row; with 3, 46 of the 944 pairs of the 3D convex benchmark row ended in the walk, with 4,
+#: one (the time the same within the noise).
+NEWTON_STEPS = 4
 #: Added to α to keep a line out of the other kind's envelope in the Newton steps.
 BIG, HALF_BIG = 1e300, 5e299
 #: Convex depths up to this (the cost's feasibility tolerance) are confirmed by the clipping
