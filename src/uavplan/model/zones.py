@@ -12,9 +12,11 @@ zone) pairs × edges:
    all pairs, the round-zone kernel of :mod:`.geometry`) and, in 3D, through its altitude band;
 2. convex zones without holes (the usual geofence): the depth of the point at t is the least of
    linear functions of t (the signed distances to the edges' lines, the floor and the top), so
-   the segment enters the zone exactly when the interval where all are positive meets [0, 1]
-   (Cyrus–Beck clipping), and the depth is the maximum of their lower envelope, found by
-   walking the envelope from the chord's midpoint (exact: a concave piecewise-linear function);
+   the segment enters the zone exactly when the largest value of their lower envelope on
+   [0, 1] is positive, and that value is the depth: the envelope is a concave piecewise-linear
+   function, whose maximum Newton steps find where its rising and falling parts cross (to
+   rounding; near-zero values are decided by Cyrus–Beck clipping and a walk along the
+   envelope, which give exact zeros for touching segments);
 3. other zones: the parameters t at which the segment meets an edge (vertices included, with a
    little slack: an extra event only splits a piece, a missed one could hide an entry). Between
    two consecutive events the segment meets no edge, so each piece lies wholly inside or
@@ -140,6 +142,15 @@ def _segment_segment_distance(p: np.ndarray, v: np.ndarray, a: np.ndarray, w: np
 #: Most steps of the walk along a convex zone's depth envelope (each passes one breakpoint;
 #: a chord meets at most E + 2 lines, and in practice 1–3 steps reach the top).
 MAX_WALK = 64
+#: Most Newton steps of the convex kernel before the walk takes over: 2 settle nearly every
+#: row; with 3, 46 of the 944 pairs of the 3D convex benchmark row ended in the walk, with 4,
+#: one (the time the same within the noise).
+NEWTON_STEPS = 4
+#: Added to α to keep a line out of the other kind's envelope in the Newton steps.
+BIG, HALF_BIG = 1e300, 5e299
+#: Convex depths up to this (the cost's feasibility tolerance) are confirmed by the clipping
+#: test, which gives an exact 0 where the segment only touches the zone.
+SMALL_DEPTH = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,11 +170,18 @@ class PolygonZones:
     vertices: np.ndarray = field(repr=False)  # (V, 2) every ring vertex
     #: (4, E, Z): rows a_x, a_y, w_x, w_y of every edge, gathered per pair as (E, n) arrays
     edge_rows: np.ndarray = field(init=False, repr=False)
+    #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
+    line_rows: np.ndarray = field(init=False, repr=False)
+    safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
 
     def __post_init__(self) -> None:
         """Lay the edges out for the pair kernels (edges first, zones last)."""
         rows = np.concatenate([self.edges_a, self.edges_w], axis=2).transpose(2, 1, 0)
         object.__setattr__(self, "edge_rows", np.ascontiguousarray(rows))
+        # rows n_x, n_y, offset (3, E, Z): one gather per block in the convex kernel
+        lines = np.concatenate([self.normals, self.offsets[..., None]], axis=2)
+        object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
+        object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -227,7 +245,9 @@ class PolygonZones:
                 z1 = z0 + steps[2, cols]
                 near &= np.maximum(z0, z1)[None] > (self.floor - reach)[:, None]
                 near &= np.minimum(z0, z1)[None] < (self.top + reach)[:, None]
-            k, m = np.nonzero(near)
+            # flatnonzero + divmod (the same pairs in the same order), not np.nonzero on the
+            # 2-D mask: 187 → 31 µs on a (50, 1890) mask
+            k, m = np.divmod(np.flatnonzero(near), cols.stop - cols.start)
             seg_parts.append(m + cols.start)
             zone_parts.append(k)
         if not seg_parts:
@@ -242,7 +262,9 @@ class PolygonZones:
             return out
         seg, zone = self.pairs(starts, steps)
         if len(seg):
-            np.add.at(out, seg, self.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)[0])
+            # bincount, not np.add.at: 3.3 → 2.7 µs (negligible; kept for brevity)
+            depth = self.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)[0]
+            out = np.bincount(seg, depth, minlength=M)
         return out
 
     def pair_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
@@ -253,9 +275,13 @@ class PolygonZones:
         depth, t = np.zeros(n), np.full(n, np.nan)
         convex = self.convex[zone]
         E = self.edges_a.shape[1]
-        for mask, kernel in ((convex, self._convex_depth), (~convex, self._general_depth)):
+        # blocks of (E, n) arrays: the convex kernel's larger (fewer, longer operations: the
+        # kernel on the 1958 pairs of the 50×20 convex row ~1050 → ~950 µs); the general
+        # kernel's make (E, 4n) ones
+        for mask, kernel, width in ((convex, self._convex_depth, E),
+                                    (~convex, self._general_depth, 4 * E)):
             index = np.flatnonzero(mask)
-            for rows in row_blocks(len(index), 4 * E):
+            for rows in row_blocks(len(index), width):
                 i = index[rows]
                 depth[i], t[i] = kernel(p[i], v[i], zone[i])
         return depth, t
@@ -265,9 +291,15 @@ class PolygonZones:
         """The depth to each boundary line of a convex prism as α + β·t along each segment:
         α, β of shape (E [+ 2 for the floor and top in 3D], n), lines as rows (reductions over
         the first axis run 3–4× faster than over a short last one)."""
-        nrm = self.normals[zone].transpose(1, 2, 0)  # (E, 2, n)
-        alpha = nrm[:, 0] * p[:, 0] + nrm[:, 1] * p[:, 1] - self.offsets[zone].T
-        beta = nrm[:, 0] * v[:, 0] + nrm[:, 1] * v[:, 1]
+        # np.take, not line_rows[:, :, zone]: fancy indexing leaves the (E, n) result in pair-major
+        # memory, where every reduction over the edges is slow (min over the edges of a
+        # (20, 1958) block: 90 → 7 µs)
+        nx, ny, off = np.take(self.line_rows, zone, axis=2)  # each (E, n), C order
+        alpha = nx * p[:, 0]
+        alpha += ny * p[:, 1]
+        alpha -= off
+        beta = nx * v[:, 0]
+        beta += ny * v[:, 1]
         if p.shape[1] == 3:
             z0, vz = p[:, 2], v[:, 2]
             alpha = np.vstack([alpha, z0 - self.floor[zone], self.top[zone] - z0])
@@ -276,9 +308,94 @@ class PolygonZones:
 
     def _convex_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-        """Exact depth into convex prisms: clip, then walk the concave depth envelope."""
+        """Exact depth into convex prisms: the maximum over t ∈ [0, 1] of the envelope
+        g(t) = min_l(α_l + β_l·t), a concave piecewise-linear function.
+
+        g = min(g₊, g₋) with g₊ the least of the lines with β ≥ 0 (non-decreasing; the padding
+        lines, +∞, among them) and g₋ of the falling ones (decreasing); the maximum is where
+        they cross (or at an end). Newton steps on g₊ − g₋: from t, the crossing of the two
+        lines active at t, kept inside the bracket of the crossing found so far (else
+        bisection). A row stops when g₊(t) = g₋(t) to rounding (1e-14 relative; the maximum
+        exceeds g(t) by at most |g₊(t) − g₋(t)|, as g₊ rises and g₋ falls), or at an end
+        towards which g rises; 2 steps settle nearly every row, and rows still moving after
+        NEWTON_STEPS finish with the exact walk. Envelopes within SMALL_DEPTH of 0 are
+        decided by clipping and the walk (exact zeros where a segment only touches)."""
         n = len(zone)
         alpha, beta = self._lines(p, v, zone)
+        # the non-falling and the falling lines apart: α plus BIG where a line is of the other
+        # kind (no np.where, no argmin: on a (20, 1958) block argmin takes 79 µs, min 7 µs)
+        big_f = (beta < 0.0) * BIG
+        a_r = alpha + big_f  # the non-falling lines (β ≥ 0, padding +∞ among them)
+        big_f -= BIG
+        a_f = alpha - big_f  # the falling ones
+        # start where the chord passes closest to the zone's centre (the top for round zones)
+        c = self.circles.centers[zone]
+        vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
+        t = ((c[:, 0] - p[:, 0]) * v[:, 0] + (c[:, 1] - p[:, 1]) * v[:, 1]) / np.maximum(vv, 1e-300)
+        np.clip(t, 0.0, 1.0, out=t)
+        best = np.empty(n)  # the envelope at the final t
+        # the working rows: `rows` (indices into the block), their lines, bracket and t
+        # (the bracket starts beyond the ends, so that an end is a valid step)
+        rows, lo, hi, tt = np.arange(n), np.full(n, -1.0), np.full(n, 2.0), t.copy()
+        ar, af, be = a_r, a_f, beta
+        for _ in range(NEWTON_STEPS):
+            slope = be * tt
+            gr, gf = ar + slope, af + slope  # the lines at t, each kind apart
+            vr, vf = gr.min(axis=0), gf.min(axis=0)
+            best[rows] = np.minimum(vr, vf)
+            # the bracket: g₊ < g₋ at t puts the crossing to its right
+            right, left = vr < vf, vr > vf
+            lo, hi = np.where(right, tt, lo), np.where(left, tt, hi)
+            # done at the crossing (to rounding: the maximum exceeds g(t) by at most
+            # |g₊ − g₋|), or at an end with g rising towards it; checked before the slopes
+            # (their argmax) are needed; with the few-settled case below, the kernel on the
+            # 1958 pairs of the 50×20 convex row: ~1450 → ~950 µs
+            done = (np.abs(vr - vf) <= 1e-14 * (1.0 + np.abs(best[rows]))) \
+                | (right & (tt == 1.0)) | (left & (tt == 0.0))
+            if done.all():
+                rows = rows[:0]
+                break
+            settled = None
+            if 4 * np.count_nonzero(done) > len(done):  # most rows settled: go on with the rest
+                keep = ~done
+                rows, lo, hi, tt, vr, vf = (x[keep] for x in (rows, lo, hi, tt, vr, vf))
+                ar, af, be, gr, gf = (x[:, keep] for x in (ar, af, be, gr, gf))
+            elif done.any():  # a few: cheaper to step them too and keep their t
+                settled = done
+            # Newton: the slopes of the active lines (the first of tied ones)
+            cols = np.arange(len(rows))
+            b_i = be[(gr <= vr).argmax(axis=0), cols]
+            b_j = be[(gf <= vf).argmax(axis=0), cols]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                new = tt + (vf - vr) / (b_i - b_j)  # the two active lines cross
+            # no falling line: g rises, its maximum is at 1; no other line: at 0
+            new = np.where(vf < HALF_BIG, np.where(vr < HALF_BIG, new, 0.0), 1.0)
+            np.clip(new, 0.0, 1.0, out=new)
+            # kept inside the bracket, else bisection
+            step = np.where((new > lo) & (new < hi), new,
+                            0.5 * (np.maximum(lo, 0.0) + np.minimum(hi, 1.0)))
+            tt = step if settled is None else np.where(settled, tt, step)
+            t[rows] = tt
+        if len(rows):  # rare: finish with the walk from the last t
+            t[rows], best[rows] = self._walk(alpha[:, rows], beta[:, rows], t[rows],
+                                             np.zeros(len(rows)), np.ones(len(rows)))
+        depth = np.maximum(best, 0.0)
+        # rounding-level envelopes (either sign): clipping and the walk decide, as before,
+        # whether the segment enters at all (touching a vertex from outside leaves ±1e-15
+        # here, and must give 0)
+        small = np.flatnonzero(np.abs(best) <= SMALL_DEPTH)
+        if len(small):
+            depth[small], t[small] = self._clip_walk(alpha[:, small], beta[:, small], p[small],
+                                                     v[small], zone[small])
+        return depth, np.where(depth > 0.0, t, np.nan)
+
+    def _clip_walk(self, alpha: np.ndarray, beta: np.ndarray, p: np.ndarray, v: np.ndarray,
+                   zone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The depth by clipping (Cyrus–Beck: the interval where all lines are positive) and
+        walking the envelope up from the chord's point nearest the zone's centre: slower than
+        the Newton steps, kept for the rounding-level depths, where it gives an exact 0 when
+        the segment only touches the zone (e.g. at a vertex)."""
+        n = len(zone)
         with np.errstate(divide="ignore", invalid="ignore"):
             root = -alpha / beta  # where each line's depth crosses zero
         low = np.where(beta > 0.0, root, -np.inf).max(axis=0, initial=0.0)
@@ -288,12 +405,22 @@ class PolygonZones:
         depth, t_out = np.zeros(n), np.full(n, np.nan)
         if not enters.any():
             return depth, t_out
-        alpha, beta, a, b = alpha[:, enters], beta[:, enters], low[enters], high[enters]
-        # start where the chord passes closest to the zone's centre (the top for round zones)
+        a, b = low[enters], high[enters]
         c = self.circles.centers[zone[enters]]
         pe, ve = p[enters, :2], v[enters, :2]
         vv = np.einsum("nj,nj->n", ve, ve)
         t = np.clip(np.einsum("nj,nj->n", c - pe, ve) / np.maximum(vv, 1e-300), a, b)
+        t, top = self._walk(alpha[:, enters], beta[:, enters], t, a, b)
+        depth[enters] = np.maximum(top, 0.0)
+        t_out[enters] = t
+        return depth, t_out
+
+    @staticmethod
+    def _walk(alpha: np.ndarray, beta: np.ndarray, t: np.ndarray, a: np.ndarray,
+              b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Walk the envelope min_l(α_l + β_l·t) (lines as rows (L, n)) up from t to its
+        maximum on [a, b]: the final t and the envelope there."""
+        t = t.copy()
         top = np.empty(len(t))  # the envelope at the final t
         todo = np.arange(len(t))
         for _ in range(MAX_WALK):  # each step: the rows still moving
@@ -305,9 +432,7 @@ class PolygonZones:
                 break
         else:  # never reached: each step passes a breakpoint and there are at most L of them
             top[todo] = (alpha[:, todo] + beta[:, todo] * t[todo]).min(axis=0)
-        depth[enters] = np.maximum(top, 0.0)
-        t_out[enters] = t
-        return depth, t_out
+        return t, top
 
     def _general_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -316,8 +441,8 @@ class PolygonZones:
         out (edges, pairs) so that every reduction runs over the first axis."""
         n = len(zone)
         lo, hi = self._band(p, v, zone)
-        ax, ay, wx, wy = self.edge_rows[:, :, zone]  # each (E, n)
-        w2 = self.edge_len2.T[:, zone]
+        ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
+        w2 = np.take(self.edge_len2.T, zone, axis=1)
         px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
         rx, ry = ax - px, ay - py
         denom = vx * wy - vy * wx  # v × w
@@ -337,14 +462,15 @@ class PolygonZones:
         sines = np.vstack([np.full(n, np.inf), sv, np.full(n, np.inf)])
         t0, t1 = knots[:-1], knots[1:]  # (K + 1, n) pieces
         mid = 0.5 * (t0 + t1)
-        inside = np.zeros(t0.shape, dtype=bool)
-        for k in range(K + 1):
-            real = np.flatnonzero(t1[k] > t0[k])
-            x, y = px[real] + mid[k, real] * vx[real], py[real] + mid[k, real] * vy[real]
-            inside[k, real] = _inside_rows(x, y, ax[:, real], ay[:, real], wx[:, real],
-                                           wy[:, real])
+        # the even-odd rule at every piece of positive length at once, not piece by piece:
+        # with the candidates below batched in the same change, the general kernel on the
+        # 50×20 concave row: 7.0 → 5.2 ms per call
+        ki, pi = np.nonzero(t1 > t0)
+        x, y = px[pi] + mid[ki, pi] * vx[pi], py[pi] + mid[ki, pi] * vy[pi]
+        # gathered from the zone tables (small, in cache), not from the block's (E, n) arrays
+        inside = _inside_rows(x, y, *np.take(self.edge_rows, zone[pi], axis=2))
         depth, t_out = np.zeros(n), np.full(n, np.nan)
-        ki, pi = np.nonzero(inside)
+        ki, pi = ki[inside], pi[inside]
         if len(pi) == 0:
             return depth, t_out
         s0, s1 = sines[ki, pi], sines[ki + 1, pi]
@@ -352,18 +478,23 @@ class PolygonZones:
             share = s1 / (s0 + s1)  # no entry nor exit edge (both infinite): the midpoint
         share = np.where(np.isfinite(share), share, 0.5)
         a0, span = t0[ki, pi], t1[ki, pi] - t0[ki, pi]
-        best_depth, best_t = np.zeros(len(pi)), np.zeros(len(pi))
-        # candidates: the midpoint, the bisector point and the quarter points of each piece
-        for fraction in (0.5, share, 0.25, 0.75):
-            tc = a0 + fraction * span
-            qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
-            d = np.sqrt(_edge_distance2(qx, qy, ax[:, pi], ay[:, pi], wx[:, pi], wy[:, pi],
-                                        w2[:, pi]).min(axis=0))
-            if p.shape[1] == 3:  # the prism: also the distance to its floor and top
-                z = p[pi, 2] + tc * v[pi, 2]
-                d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
-            better = d > best_depth
-            best_depth[better], best_t[better] = d[better], tc[better]
+        # candidates: the midpoint, the bisector point and the quarter points of each piece,
+        # all four against the edges gathered once, not once per candidate (see the even-odd
+        # comment above for the gain); the first of the deepest wins, as one by one
+        tc = a0 + np.vstack([np.full(len(pi), 0.5), share, np.full(len(pi), 0.25),
+                             np.full(len(pi), 0.75)]) * span  # (4, m)
+        qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
+        zp = zone[pi]
+        pe = [e[:, None] for e in np.take(self.edge_rows, zp, axis=2)]  # (E, 1, m) each
+        w2s = np.take(self.safe_len2.T, zp, axis=1)[:, None]
+        d = np.sqrt(_edge_distance2_fast(qx, qy, *pe, w2s).min(axis=0))  # (4, m)
+        if p.shape[1] == 3:  # the prism: also the distance to its floor and top
+            z = p[pi, 2] + tc * v[pi, 2]
+            d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
+        first = d.argmax(axis=0)
+        cols = np.arange(len(pi))
+        best_depth = np.maximum(d[first, cols], 0.0)
+        best_t = np.where(best_depth > 0.0, tc[first, cols], 0.0)
         order = np.argsort(best_depth, kind="stable")  # the deepest piece of a pair lands last
         depth[pi[order]] = best_depth[order]
         t_out[pi[order]] = best_t[order]
@@ -512,6 +643,25 @@ def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarr
     s = np.clip((rx * wx + ry * wy) / np.maximum(w2, 1e-300), 0.0, 1.0)
     dx, dy = rx - s * wx, ry - s * wy
     return dx * dx + dy * dy
+
+
+def _edge_distance2_fast(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+                         wx: np.ndarray, wy: np.ndarray, safe_len2: np.ndarray) -> np.ndarray:
+    """_edge_distance2 (broadcast, the same operations, so the same bits) with max(|w|², 1e-300)
+    given and in-place steps, no np.clip: 1250 → 880 µs on (20, 4, 1500) arrays."""
+    rx = qx - ax
+    ry = qy - ay
+    s = rx * wx
+    s += ry * wy
+    s /= safe_len2
+    np.maximum(s, 0.0, out=s)
+    np.minimum(s, 1.0, out=s)
+    rx -= s * wx
+    ry -= s * wy
+    rx *= rx
+    ry *= ry
+    rx += ry
+    return rx
 
 
 def interior_point(rings: Sequence[Ring]) -> tuple[float, float]:
