@@ -443,6 +443,7 @@ class _Ends:
                    c[circle] + r[circle, None] * _unit(angle))
 
     def __getitem__(self, mask: np.ndarray) -> _Ends:
+        """The ends selected by a mask or index array."""
         return _Ends(self.point[mask], self.circle[mask], self.angle[mask], self.xy[mask])
 
     @staticmethod
