@@ -45,6 +45,13 @@ from .scenario import Ring, Zone
 #: Slack on an edge's parameter s ∈ [0, 1] when collecting events: a crossing through a vertex
 #: is found on both edges that meet there, whatever the rounding (extra events are harmless).
 EVENT_SLACK = 1e-9
+#: An event of the general kernel is a clean crossing, decided by its direction alone, when it
+#: lies this far (in the edge's parameter s) from the edge's ends, the sine of its angle is at
+#: least CLEAN_SINE and the pieces on either side are at least CLEAN_GAP (in t) and
+#: CLEAN_LENGTH (metres) long; other pairs take the even-odd test at every piece. Far wider
+#: than the rounding: only the pairs within them pay for it (none of the ~1 960 pairs of the
+#: benchmark's concave row).
+CLEAN_S, CLEAN_SINE, CLEAN_GAP, CLEAN_LENGTH = 1e-6, 1e-4, 1e-9, 1e-6
 #: (pair × edge) elements per block of the pair kernels.
 PAIR_BLOCK = 2 ** 17
 
@@ -173,6 +180,7 @@ class PolygonZones:
     #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
     line_rows: np.ndarray = field(init=False, repr=False)
     safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
+    edge_len: np.ndarray = field(init=False, repr=False)  # (Z · E,) |w|, flat
 
     def __post_init__(self) -> None:
         """Lay the edges out for the pair kernels (edges first, zones last)."""
@@ -182,6 +190,7 @@ class PolygonZones:
         lines = np.concatenate([self.normals, self.offsets[..., None]], axis=2)
         object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
         object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
+        object.__setattr__(self, "edge_len", np.sqrt(self.edge_len2).ravel())
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -436,9 +445,98 @@ class PolygonZones:
 
     def _general_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
-        """Depth into any zone: events, pieces, the even-odd rule at each piece's midpoint and
-        the depth at a few points of each inside piece (module doc, item 3). Arrays are laid
-        out (edges, pairs) so that every reduction runs over the first axis."""
+        """Depth into any zone (module doc, item 3), arrays laid out (edges, pairs). The events
+        are kept as a list (one entry per segment-edge hit, 2–3 per hitting pair), not as a
+        padded (K, n) table, and the even-odd rule runs once per pair, at the midpoint of its
+        first piece: where every event of the pair is a clean crossing of one edge (away from
+        the edge's ends, not grazing, no tiny piece on either side) the parity flips at each
+        event, which is the even-odd rule at every later piece's midpoint wherever that test
+        is exact (the midpoint off the boundary by more than rounding); the other pairs (an
+        event near a vertex, a grazing crossing, a tiny piece) go to :meth:`_pieces_depth`,
+        which tests every piece."""
+        n = len(zone)
+        E = self.edges_a.shape[1]
+        lo, hi = self._band(p, v, zone)
+        ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
+        px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
+        rx, ry = ax - px, ay - py
+        denom = vx * wy - vy * wx  # v × w
+        # s = (r × v) / (v × w) without the np.where guard: where v × w = 0 it is ±∞ or NaN,
+        # which fail both comparisons (the same hits, the same bits elsewhere)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = (rx * vy - ry * vx) / denom
+        near = s >= -EVENT_SLACK
+        near &= s <= 1 + EVENT_SLACK
+        # t only where the edge meets the segment's line: the same division, on ~4 of 20 edges
+        cand = np.flatnonzero(near)
+        d_c = denom.ravel()[cand]
+        t_c = (rx.ravel()[cand] * wy.ravel()[cand] - ry.ravel()[cand] * wx.ravel()[cand]) / d_c
+        edge_c, pair_c = np.divmod(cand, n)
+        keep = (t_c > lo[pair_c]) & (t_c < hi[pair_c])
+        sel = np.flatnonzero(keep)
+        # events by pair, then along it: one sort on 2·pair + t (t ∈ (0, 1): pairs never mix),
+        # not np.lexsort (130 → 19 µs on 1 600 events); keys round at ~1e-12, so events that
+        # close swap or tie, which leaves a gap < CLEAN_GAP, and their pair goes to the
+        # even-odd kernel, which sorts its own
+        sel = sel[np.argsort(2.0 * pair_c[sel] + t_c[sel])]
+        pe, te, de, se = pair_c[sel], t_c[sel], d_c[sel], s[edge_c[sel], pair_c[sel]]
+        flat_e = zone[pe] * E + edge_c[sel]
+        speed = np.hypot(vx, vy)
+        sine = np.abs(de) / np.maximum(speed[pe] * self.edge_len[flat_e], 1e-300)
+        h = len(pe)
+        first = np.ones(h, dtype=bool)
+        first[1:] = pe[1:] != pe[:-1]
+        last = np.ones(h, dtype=bool)
+        last[:-1] = first[1:]
+        before, after = _shifted(te, first, lo[pe], last, hi[pe])  # the knots either side
+        # clean: away from the edge's ends, not grazing, the pieces either side not tiny
+        gap = np.minimum(te - before, after - te)
+        dirty = (se < CLEAN_S) | (se > 1 - CLEAN_S) | (sine < CLEAN_SINE)
+        dirty |= (gap < CLEAN_GAP) | (gap * speed[pe] < CLEAN_LENGTH)
+        bad = np.zeros(n, dtype=bool)
+        bad[pe[dirty]] = True
+        # the even-odd rule at each pair's first piece [lo, first event or hi], on the block's
+        # (E, n) arrays (no gather): the same test, on the same bits, as the piece-by-piece
+        # kernel's at that piece
+        t1 = hi.copy()
+        t1[pe[first]] = te[first]
+        mid = 0.5 * (lo + t1)
+        odd = _inside_rows(px + mid * vx, py + mid * vy, ax, ay, wx, wy)
+        odd &= hi > lo  # never in the band: no piece
+        # pairs without events: wholly inside or wholly outside, that test decides
+        hits = np.zeros(n, dtype=bool)
+        hits[pe] = True
+        lone = np.flatnonzero(odd & ~hits)
+        # clean pairs' inside pieces, in order along each pair: the parity flips at each event
+        # (k-th event of its pair: the piece after it is inside iff the first piece's parity
+        # differs from k's), and the first piece itself when inside
+        rank = np.arange(h) - np.maximum.accumulate(np.where(first, np.arange(h), 0))
+        odd_e = odd[pe]
+        ok = ~bad[pe]
+        after_in = ok & (odd_e == (rank % 2 == 1))
+        before_in = ok & first & odd_e
+        piece = np.flatnonzero(after_in | before_in)
+        fwd = after_in[piece]
+        a0 = np.where(fwd, te[piece], before[piece])
+        a1 = np.where(fwd, after[piece], te[piece])
+        prev_sine, next_sine = _shifted(sine, first, np.inf, last, np.inf)
+        s0 = np.where(fwd, sine[piece], prev_sine[piece])
+        s1 = np.where(fwd, next_sine[piece], sine[piece])
+        inf = np.full(len(lone), np.inf)
+        depth, t_out = self._inside_depth(
+            p, v, zone, np.concatenate([lone, pe[piece]]),
+            np.concatenate([lo[lone], a0]), np.concatenate([hi[lone], a1]),
+            np.concatenate([inf, s0]), np.concatenate([inf, s1]), n)
+        rest = np.flatnonzero(bad)
+        if len(rest):
+            depth[rest], t_out[rest] = self._pieces_depth(p[rest], v[rest], zone[rest])
+        return depth, t_out
+
+    def _pieces_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """_general_depth for the pairs it does not settle by the crossing directions: the
+        events sorted per pair, the even-odd rule at every piece's midpoint, then the depth at
+        a few points of each inside piece (:meth:`_pieces_depth_at`)."""
         n = len(zone)
         lo, hi = self._band(p, v, zone)
         ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
@@ -469,15 +567,26 @@ class PolygonZones:
         x, y = px[pi] + mid[ki, pi] * vx[pi], py[pi] + mid[ki, pi] * vy[pi]
         # gathered from the zone tables (small, in cache), not from the block's (E, n) arrays
         inside = _inside_rows(x, y, *np.take(self.edge_rows, zone[pi], axis=2))
-        depth, t_out = np.zeros(n), np.full(n, np.nan)
         ki, pi = ki[inside], pi[inside]
+        s0, s1 = sines[ki, pi], sines[ki + 1, pi]
+        a0, a1 = t0[ki, pi], t1[ki, pi]
+        return self._inside_depth(p, v, zone, pi, a0, a1, s0, s1, n)
+
+    def _inside_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray, pi: np.ndarray,
+                      a0: np.ndarray, a1: np.ndarray, s0: np.ndarray, s1: np.ndarray, n: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The depth (n,) and its parameter t (NaN where 0) of pairs from their inside pieces
+        [a0, a1] of pairs pi (m,), the sines of the entry and exit edges s0, s1 (∞: the piece
+        starts or ends with the segment or the band); a pair's pieces in order along it (the
+        first of the deepest candidates of a piece wins, the last of the deepest pieces)."""
+        depth, t_out = np.zeros(n), np.full(n, np.nan)
         if len(pi) == 0:
             return depth, t_out
-        s0, s1 = sines[ki, pi], sines[ki + 1, pi]
         with np.errstate(invalid="ignore"):
             share = s1 / (s0 + s1)  # no entry nor exit edge (both infinite): the midpoint
         share = np.where(np.isfinite(share), share, 0.5)
-        a0, span = t0[ki, pi], t1[ki, pi] - t0[ki, pi]
+        span = a1 - a0
+        px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
         # candidates: the midpoint, the bisector point and the quarter points of each piece,
         # all four against the edges gathered once, not once per candidate (see the even-odd
         # comment above for the gain); the first of the deepest wins, as one by one
@@ -485,9 +594,14 @@ class PolygonZones:
                              np.full(len(pi), 0.75)]) * span  # (4, m)
         qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
         zp = zone[pi]
-        pe = [e[:, None] for e in np.take(self.edge_rows, zp, axis=2)]  # (E, 1, m) each
-        w2s = np.take(self.safe_len2.T, zp, axis=1)[:, None]
-        d = np.sqrt(_edge_distance2_fast(qx, qy, *pe, w2s).min(axis=0))  # (4, m)
+        pe = np.take(self.edge_rows, zp, axis=2)  # (4, E, m)
+        w2s = np.take(self.safe_len2.T, zp, axis=1)
+        # one candidate at a time on (E, m) arrays, not all four broadcast over (E, 4, m):
+        # the same operations (the same bits), 773 → 378 µs at E = 20, m = 800
+        d2 = np.empty((4, len(pi)))
+        for c in range(4):
+            d2[c] = _edge_distance2_fast(qx[c], qy[c], *pe, w2s).min(axis=0)
+        d = np.sqrt(d2)  # (4, m)
         if p.shape[1] == 3:  # the prism: also the distance to its floor and top
             z = p[pi, 2] + tc * v[pi, 2]
             d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
@@ -623,6 +737,18 @@ def _walk_step(alpha: np.ndarray, beta: np.ndarray, t: np.ndarray, a: np.ndarray
         nxt_l = np.where(ahead, cross, -np.inf).max(axis=0)
         new[moving] = np.where(up, np.minimum(nxt_r, b[moving]), np.maximum(nxt_l, a[moving]))
     return new, low
+
+
+def _shifted(x: np.ndarray, first: np.ndarray, before: np.ndarray | float, last: np.ndarray,
+             after: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """Each element's predecessor and successor in x (h,) within its run (``before`` at a
+    run's first element, ``after`` at its last): slices and np.where, not np.roll (≈ 3× faster
+    on 1 600 elements)."""
+    prev, succ = np.empty_like(x), np.empty_like(x)
+    prev[1:], succ[:-1] = x[:-1], x[1:]
+    if len(x):
+        prev[0], succ[-1] = 0.0, 0.0
+    return np.where(first, before, prev), np.where(last, after, succ)
 
 
 def _inside_rows(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray, wx: np.ndarray,
