@@ -181,6 +181,9 @@ class PolygonZones:
     line_rows: np.ndarray = field(init=False, repr=False)
     safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
     edge_len: np.ndarray = field(init=False, repr=False)  # (Z · E,) |w|, flat
+    #: (5, E, Z): rows a_x, a_y, ŵ_x, ŵ_y (the unit edge vector, x̂ for a zero-length edge)
+    #: and |w|/2 of every edge, the frame in which _inside_depth measures distances
+    frame_rows: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Lay the edges out for the pair kernels (edges first, zones last)."""
@@ -191,6 +194,12 @@ class PolygonZones:
         object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
         object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
         object.__setattr__(self, "edge_len", np.sqrt(self.edge_len2).ravel())
+        length = np.sqrt(self.edge_len2)
+        real = length > 0.0
+        unit = np.where(real[..., None], self.edges_w / np.where(real, length, 1.0)[..., None],
+                        np.array([1.0, 0.0]))
+        frame = np.concatenate([self.edges_a, unit, 0.5 * length[..., None]], axis=2)
+        object.__setattr__(self, "frame_rows", np.ascontiguousarray(frame.transpose(2, 1, 0)))
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -590,29 +599,63 @@ class PolygonZones:
         # candidates: the midpoint, the bisector point and the quarter points of each piece,
         # all four against the edges gathered once, not once per candidate (see the even-odd
         # comment above for the gain); the first of the deepest wins, as one by one
-        tc = a0 + np.vstack([np.full(len(pi), 0.5), share, np.full(len(pi), 0.25),
-                             np.full(len(pi), 0.75)]) * span  # (4, m)
-        qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
-        zp = zone[pi]
-        pe = np.take(self.edge_rows, zp, axis=2)  # (4, E, m)
-        w2s = np.take(self.safe_len2.T, zp, axis=1)
-        # one candidate at a time on (E, m) arrays, not all four broadcast over (E, 4, m):
-        # the same operations (the same bits), 773 → 378 µs at E = 20, m = 800
+        tc = np.empty((4, len(pi)))  # row by row, not a stacked (4, m) product: the same bits
+        for c, frac in enumerate((0.5, share, 0.25, 0.75)):
+            np.add(a0, frac * span, out=tc[c])
+        # the distance from p + t·v to an edge in the edge's frame (a, ŵ): with u = (p + t·v
+        # − a)·ŵ − |w|/2 along it (from its midpoint) and ν = (p + t·v − a) × ŵ across it,
+        # d² = ν² + max(|u| − |w|/2, 0)² (zero-length edges: ŵ = x̂, the distance to a);
+        # u and ν are linear in t, so after 15 operations per (edge, piece) each candidate
+        # takes 10, not the 16 of the clamped projection (_edge_distance2_fast): the four
+        # candidates on the 50×20 concave row 378 → ~300 µs per block (the bits change by
+        # rounding only)
+        ax, ay, ux, uy, half = np.take(self.frame_rows, zone[pi], axis=2)  # each (E, m)
+        ppx, ppy, pvx, pvy = px[pi], py[pi], vx[pi], vy[pi]
+        ax -= ppx
+        ay -= ppy  # a − p
+        along0 = ax * ux
+        along0 += ay * uy
+        along0 += half  # −u(0) = (a − p)·ŵ + |w|/2
+        slope = ux * pvx
+        slope += uy * pvy  # du/dt = v·ŵ: u(t) = slope·t − along0
+        across0 = ay * ux
+        across0 -= ax * uy  # ν(0) = (p − a) × ŵ = (a − p)_y ŵ_x − (a − p)_x ŵ_y
+        rate = uy * pvx
+        rate -= ux * pvy  # dν/dt = v × ŵ
         d2 = np.empty((4, len(pi)))
+        u, nu = np.empty_like(slope), np.empty_like(slope)
         for c in range(4):
-            d2[c] = _edge_distance2_fast(qx[c], qy[c], *pe, w2s).min(axis=0)
+            t = tc[c]
+            np.multiply(slope, t, out=u)
+            u -= along0
+            np.abs(u, out=u)
+            u -= half
+            np.maximum(u, 0.0, out=u)
+            u *= u
+            np.multiply(rate, t, out=nu)
+            nu += across0
+            nu *= nu
+            u += nu
+            np.min(u, axis=0, out=d2[c])
         d = np.sqrt(d2)  # (4, m)
         if p.shape[1] == 3:  # the prism: also the distance to its floor and top
             z = p[pi, 2] + tc * v[pi, 2]
             d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
-        first = d.argmax(axis=0)
-        cols = np.arange(len(pi))
-        best_depth = np.maximum(d[first, cols], 0.0)
-        best_t = np.where(best_depth > 0.0, tc[first, cols], 0.0)
-        order = np.argsort(best_depth, kind="stable")  # the deepest piece of a pair lands last
-        depth[pi[order]] = best_depth[order]
-        t_out[pi[order]] = best_t[order]
-        return depth, np.where(depth > 0.0, t_out, np.nan)
+        # the first of the deepest candidates: three comparisons, not argmax over the short
+        # first axis of (4, m) (the same choice)
+        best_depth, best_t = d[0].copy(), tc[0].copy()
+        for c in range(1, 4):
+            deeper = d[c] > best_depth
+            np.copyto(best_depth, d[c], where=deeper)
+            np.copyto(best_t, tc[c], where=deeper)
+        np.maximum(best_depth, 0.0, out=best_depth)
+        # each pair's deepest piece, the last of equals (a pair's pieces come in order along
+        # it): np.maximum.at, then the winners assigned in order, not a stable argsort of all
+        # pieces (the same result; 14 → 4 µs on 800 pieces)
+        np.maximum.at(depth, pi, best_depth)
+        win = np.flatnonzero((best_depth == depth[pi]) & (best_depth > 0.0))
+        t_out[pi[win]] = best_t[win]
+        return depth, t_out
 
     def _band(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
