@@ -293,11 +293,13 @@ class PolygonZones:
         depth, t = np.zeros(n), np.full(n, np.nan)
         convex = self.convex[zone]
         E = self.edges_a.shape[1]
-        # blocks of (E, n) arrays: the convex kernel's larger (fewer, longer operations: the
-        # kernel on the 1958 pairs of the 50×20 convex row ~1050 → ~950 µs); the general
-        # kernel's make (E, 4n) ones
+        # blocks of (E, n) arrays (fewer, longer operations: the convex kernel on the 1958
+        # pairs of the 50×20 convex row ~1050 → ~950 µs; the general kernel, whose largest
+        # arrays are now (E, n) too, on the 1943 pairs of the concave row 2.49 → 2.21 ms, 3D
+        # 1.05 → 0.82 ms, one block instead of three; it hands _pieces_depth, whose arrays
+        # are (E, 4n), blocks of its own)
         for mask, kernel, width in ((convex, self._convex_depth, E),
-                                    (~convex, self._general_depth, 4 * E)):
+                                    (~convex, self._general_depth, E)):
             index = np.flatnonzero(mask)
             for rows in row_blocks(len(index), width):
                 i = index[rows]
@@ -537,8 +539,9 @@ class PolygonZones:
             np.concatenate([lo[lone], a0]), np.concatenate([hi[lone], a1]),
             np.concatenate([inf, s0]), np.concatenate([inf, s1]), n)
         rest = np.flatnonzero(bad)
-        if len(rest):
-            depth[rest], t_out[rest] = self._pieces_depth(p[rest], v[rest], zone[rest])
+        for rows in row_blocks(len(rest), 4 * E):
+            i = rest[rows]
+            depth[i], t_out[i] = self._pieces_depth(p[i], v[i], zone[i])
         return depth, t_out
 
     def _pieces_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
