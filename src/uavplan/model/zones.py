@@ -605,38 +605,41 @@ class PolygonZones:
         tc = np.empty((4, len(pi)))  # row by row, not a stacked (4, m) product: the same bits
         for c, frac in enumerate((0.5, share, 0.25, 0.75)):
             np.add(a0, frac * span, out=tc[c])
-        # the distance from p + t·v to an edge in the edge's frame (a, ŵ): with u = (p + t·v
-        # − a)·ŵ − |w|/2 along it (from its midpoint) and ν = (p + t·v − a) × ŵ across it,
-        # d² = ν² + max(|u| − |w|/2, 0)² (zero-length edges: ŵ = x̂, the distance to a);
-        # u and ν are linear in t, so after 15 operations per (edge, piece) each candidate
-        # takes 10, not the 16 of the clamped projection (_edge_distance2_fast): the four
-        # candidates on the 50×20 concave row 378 → ~300 µs per block (the bits change by
-        # rounding only)
+        # the distance from a point q to an edge in the edge's frame (a, ŵ): with u = (q − a)·ŵ
+        # − |w|/2 along it (from its midpoint) and ν = (q − a) × ŵ across it, d² = ν² +
+        # max(|u| − |w|/2, 0)² (zero-length edges: ŵ = x̂, the distance to a). On a piece,
+        # q = q0 + f·(span·v) with q0 its start, so u = U0 + f·U1 and ν = V0 + f·V1: after 15
+        # operations per (edge, piece) each candidate takes 10, not the 16 of the clamped
+        # projection (_edge_distance2_fast), and three of the four (f = 0.5, 0.25, 0.75)
+        # multiply by a scalar, not by a row broadcast over the edges (~3× slower per
+        # operation): the general kernel on the 50×20 concave row's 1 943 pairs 2.13 → 2.05 ms
+        # against the same formula in t (eight broadcast products; that against the clamped
+        # projection: 3.24 → 3.10 ms in blocks of 819); the depth's bits change by rounding
         ax, ay, ux, uy, half = np.take(self.frame_rows, zone[pi], axis=2)  # each (E, m)
-        ppx, ppy, pvx, pvy = px[pi], py[pi], vx[pi], vy[pi]
-        ax -= ppx
-        ay -= ppy  # a − p
-        along0 = ax * ux
-        along0 += ay * uy
-        along0 += half  # −u(0) = (a − p)·ŵ + |w|/2
-        slope = ux * pvx
-        slope += uy * pvy  # du/dt = v·ŵ: u(t) = slope·t − along0
-        across0 = ay * ux
-        across0 -= ax * uy  # ν(0) = (p − a) × ŵ = (a − p)_y ŵ_x − (a − p)_x ŵ_y
-        rate = uy * pvx
-        rate -= ux * pvy  # dν/dt = v × ŵ
+        vpx, vpy = vx[pi], vy[pi]
+        np.subtract(px[pi] + a0 * vpx, ax, out=ax)
+        np.subtract(py[pi] + a0 * vpy, ay, out=ay)  # q0 − a
+        u0 = ax * ux
+        u0 += ay * uy
+        u0 -= half
+        v0 = ax * uy
+        v0 -= ay * ux
+        svx, svy = span * vpx, span * vpy
+        u1 = ux * svx
+        u1 += uy * svy  # (span·v)·ŵ
+        v1 = uy * svx
+        v1 -= ux * svy  # (span·v) × ŵ
         d2 = np.empty((4, len(pi)))
-        u, nu = np.empty_like(slope), np.empty_like(slope)
-        for c in range(4):
-            t = tc[c]
-            np.multiply(slope, t, out=u)
-            u -= along0
+        u, nu = ax, ay  # buffers
+        for c, frac in enumerate((0.5, share, 0.25, 0.75)):
+            np.multiply(u1, frac, out=u)
+            u += u0
             np.abs(u, out=u)
             u -= half
             np.maximum(u, 0.0, out=u)
             u *= u
-            np.multiply(rate, t, out=nu)
-            nu += across0
+            np.multiply(v1, frac, out=nu)
+            nu += v0
             nu *= nu
             u += nu
             np.min(u, axis=0, out=d2[c])
