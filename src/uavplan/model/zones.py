@@ -483,6 +483,7 @@ class PolygonZones:
         d_c = denom.ravel()[cand]
         t_c = (rx.ravel()[cand] * wy.ravel()[cand] - ry.ravel()[cand] * wx.ravel()[cand]) / d_c
         edge_c, pair_c = np.divmod(cand, n)
+        speed = np.hypot(vx, vy)
         keep = (t_c > lo[pair_c]) & (t_c < hi[pair_c])
         sel = np.flatnonzero(keep)
         # events by pair, then along it: one sort on 2·pair + t (t ∈ (0, 1): pairs never mix),
@@ -492,7 +493,6 @@ class PolygonZones:
         sel = sel[np.argsort(2.0 * pair_c[sel] + t_c[sel])]
         pe, te, de, se = pair_c[sel], t_c[sel], d_c[sel], s[edge_c[sel], pair_c[sel]]
         flat_e = zone[pe] * E + edge_c[sel]
-        speed = np.hypot(vx, vy)
         sine = np.abs(de) / np.maximum(speed[pe] * self.edge_len[flat_e], 1e-300)
         h = len(pe)
         first = np.ones(h, dtype=bool)
@@ -506,13 +506,32 @@ class PolygonZones:
         dirty |= (gap < CLEAN_GAP) | (gap * speed[pe] < CLEAN_LENGTH)
         bad = np.zeros(n, dtype=bool)
         bad[pe[dirty]] = True
-        # the even-odd rule at each pair's first piece [lo, first event or hi], on the block's
-        # (E, n) arrays (no gather): the same test, on the same bits, as the piece-by-piece
-        # kernel's at that piece
-        t1 = hi.copy()
-        t1[pe[first]] = te[first]
-        mid = 0.5 * (lo + t1)
-        odd = _inside_rows(px + mid * vx, py + mid * vy, ax, ay, wx, wy)
+        # the even-odd rule at each pair's first piece [lo, first event or hi], by a ray from
+        # it back along the segment's line: the parity of the edges that meet the line at
+        # t ≤ lo (computed above, no other test). Exact where each such crossing is clean
+        # (away from the edge's ends, not grazing); elsewhere, and for zero-length segments
+        # (no line), the even-odd test at the piece's midpoint as _pieces_depth runs it.
+        # General kernel on the 1 943 pairs of the 50×20 concave row (none of them unsure):
+        # 2.05–2.14 → 1.87–1.95 ms, 3D (913 pairs) 0.78 → 0.73 ms
+        back = t_c <= lo[pair_c]
+        pb, eb = pair_c[back], edge_c[back]
+        odd = np.bincount(pb, minlength=n) % 2 == 1
+        s_b = s[eb, pb]
+        sine_b = np.abs(d_c[back]) / np.maximum(speed[pb] * self.edge_len[zone[pb] * E + eb],
+                                                1e-300)
+        unsure = np.zeros(n, dtype=bool)
+        unsure[pb[(s_b < CLEAN_S) | (s_b > 1 - CLEAN_S) | (sine_b < CLEAN_SINE)]] = True
+        unsure |= speed == 0.0
+        test = np.flatnonzero(unsure)
+        if len(test):
+            t1 = hi[test]
+            at = np.searchsorted(pe, test)  # each tested pair's first event, if any
+            has = at < h
+            has[has] = pe[at[has]] == test[has]
+            t1[has] = te[at[has]]
+            mid = 0.5 * (lo[test] + t1)
+            odd[test] = _inside_rows(px[test] + mid * vx[test], py[test] + mid * vy[test],
+                                     *np.take(self.edge_rows, zone[test], axis=2))
         odd &= hi > lo  # never in the band: no piece
         # pairs without events: wholly inside or wholly outside, that test decides
         hits = np.zeros(n, dtype=bool)
