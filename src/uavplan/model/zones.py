@@ -20,12 +20,17 @@ zone) pairs × edges:
 3. other zones: the parameters t at which the segment meets an edge (vertices included, with a
    little slack: an extra event only splits a piece, a missed one could hide an entry). Between
    two consecutive events the segment meets no edge, so each piece lies wholly inside or
-   wholly outside, and the even-odd test of its midpoint decides which. The depth is the
-   largest depth at each inside piece's midpoint, quarter points and the point where the
-   distances to its entry and exit edges are equal (the bisector, where a chord is deepest
-   when those edges are the nearest): zero exactly when the segment stays out, otherwise a
-   lower bound of the largest depth (median 0.95–0.97 of it on random star-shaped polygons
-   with and without holes; tests/test_zones.py checks it never exceeds it).
+   wholly outside, which the even-odd rule at its midpoint decides. It is applied once per
+   pair, at the first piece, by counting the edges met by the segment's line behind it (a ray
+   back along the line), and the parity flips at each later event; where an event or such a
+   crossing lies near an edge's end or grazes it, or a piece is tiny, the even-odd test runs
+   at every piece's midpoint instead (the two agree wherever that test is exact). The depth
+   is the largest depth at each inside piece's midpoint, quarter points and the point where
+   the distances to its entry and exit edges are equal (the bisector, where a chord is
+   deepest when those edges are the nearest): zero exactly when the segment stays out,
+   otherwise a lower bound of the largest depth (median 0.95–0.97 of it on random
+   star-shaped polygons with and without holes; tests/test_zones.py checks it never exceeds
+   it).
 
 Zones are padded to the same edge count with zero-length edges at a vertex, which neither meet
 a segment anywhere new, nor count in the even-odd rule, nor change a distance; their lines in
@@ -179,7 +184,6 @@ class PolygonZones:
     edge_rows: np.ndarray = field(init=False, repr=False)
     #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
     line_rows: np.ndarray = field(init=False, repr=False)
-    safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
     edge_len: np.ndarray = field(init=False, repr=False)  # (Z · E,) |w|, flat
     #: (5, E, Z): rows a_x, a_y, ŵ_x, ŵ_y (the unit edge vector, x̂ for a zero-length edge)
     #: and |w|/2 of every edge, the frame in which _inside_depth measures distances
@@ -192,7 +196,6 @@ class PolygonZones:
         # rows n_x, n_y, offset (3, E, Z): one gather per block in the convex kernel
         lines = np.concatenate([self.normals, self.offsets[..., None]], axis=2)
         object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
-        object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
         object.__setattr__(self, "edge_len", np.sqrt(self.edge_len2).ravel())
         length = np.sqrt(self.edge_len2)
         real = length > 0.0
@@ -565,9 +568,10 @@ class PolygonZones:
 
     def _pieces_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-        """_general_depth for the pairs it does not settle by the crossing directions: the
-        events sorted per pair, the even-odd rule at every piece's midpoint, then the depth at
-        a few points of each inside piece (:meth:`_pieces_depth_at`)."""
+        """_general_depth for the pairs whose parity it cannot carry from piece to piece (an
+        event near an edge's end or grazing, a tiny piece): the events sorted per pair, the
+        even-odd rule at every piece's midpoint, then the depth at a few points of each
+        inside piece (:meth:`_inside_depth`)."""
         n = len(zone)
         lo, hi = self._band(p, v, zone)
         ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
@@ -629,11 +633,12 @@ class PolygonZones:
         # max(|u| − |w|/2, 0)² (zero-length edges: ŵ = x̂, the distance to a). On a piece,
         # q = q0 + f·(span·v) with q0 its start, so u = U0 + f·U1 and ν = V0 + f·V1: after 15
         # operations per (edge, piece) each candidate takes 10, not the 16 of the clamped
-        # projection (_edge_distance2_fast), and three of the four (f = 0.5, 0.25, 0.75)
-        # multiply by a scalar, not by a row broadcast over the edges (~3× slower per
-        # operation): the general kernel on the 50×20 concave row's 1 943 pairs 2.13 → 2.05 ms
-        # against the same formula in t (eight broadcast products; that against the clamped
-        # projection: 3.24 → 3.10 ms in blocks of 819); the depth's bits change by rounding
+        # projection (s = clip((q − a)·w/|w|², 0, 1), then |q − a − s·w|²), and three of the
+        # four (f = 0.5, 0.25, 0.75) multiply by a scalar, not by a row broadcast over the
+        # edges (~3× slower per operation): the general kernel on the 50×20 concave row's
+        # 1 943 pairs 2.13 → 2.05 ms against the same formula in t (eight broadcast products;
+        # that against the clamped projection: 3.24 → 3.10 ms in blocks of 819); the depth's
+        # bits change by rounding only
         ax, ay, ux, uy, half = np.take(self.frame_rows, zone[pi], axis=2)  # each (E, m)
         vpx, vpy = vx[pi], vy[pi]
         np.subtract(px[pi] + a0 * vpx, ax, out=ax)
@@ -828,34 +833,6 @@ def _inside_rows(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray, w
     with np.errstate(divide="ignore", invalid="ignore"):
         xs = ax + (y - ay) * wx / wy
     return np.count_nonzero(straddle & (xs > x), axis=0) % 2 == 1
-
-
-def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-                    wx: np.ndarray, wy: np.ndarray, w2: np.ndarray) -> np.ndarray:
-    """Squared distance from points (n,) to each of their zones' edges (E, n)."""
-    rx, ry = qx - ax, qy - ay
-    s = np.clip((rx * wx + ry * wy) / np.maximum(w2, 1e-300), 0.0, 1.0)
-    dx, dy = rx - s * wx, ry - s * wy
-    return dx * dx + dy * dy
-
-
-def _edge_distance2_fast(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-                         wx: np.ndarray, wy: np.ndarray, safe_len2: np.ndarray) -> np.ndarray:
-    """_edge_distance2 (broadcast, the same operations, so the same bits) with max(|w|², 1e-300)
-    given and in-place steps, no np.clip: 1250 → 880 µs on (20, 4, 1500) arrays."""
-    rx = qx - ax
-    ry = qy - ay
-    s = rx * wx
-    s += ry * wy
-    s /= safe_len2
-    np.maximum(s, 0.0, out=s)
-    np.minimum(s, 1.0, out=s)
-    rx -= s * wx
-    ry -= s * wy
-    rx *= rx
-    ry *= ry
-    rx += ry
-    return rx
 
 
 def interior_point(rings: Sequence[Ring]) -> tuple[float, float]:
