@@ -20,12 +20,17 @@ zone) pairs × edges:
 3. other zones: the parameters t at which the segment meets an edge (vertices included, with a
    little slack: an extra event only splits a piece, a missed one could hide an entry). Between
    two consecutive events the segment meets no edge, so each piece lies wholly inside or
-   wholly outside, and the even-odd test of its midpoint decides which. The depth is the
-   largest depth at each inside piece's midpoint, quarter points and the point where the
-   distances to its entry and exit edges are equal (the bisector, where a chord is deepest
-   when those edges are the nearest): zero exactly when the segment stays out, otherwise a
-   lower bound of the largest depth (median 0.95–0.97 of it on random star-shaped polygons
-   with and without holes; tests/test_zones.py checks it never exceeds it).
+   wholly outside, which the even-odd rule at its midpoint decides. It is applied once per
+   pair, at the first piece, by counting the edges met by the segment's line behind it (a ray
+   back along the line), and the parity flips at each later event; where an event or such a
+   crossing lies near an edge's end or grazes it, or a piece is tiny, the even-odd test runs
+   at every piece's midpoint instead (the two agree wherever that test is exact). The depth
+   is the largest depth at each inside piece's midpoint, quarter points and the point where
+   the distances to its entry and exit edges are equal (the bisector, where a chord is
+   deepest when those edges are the nearest): zero exactly when the segment stays out,
+   otherwise a lower bound of the largest depth (median 0.95–0.97 of it on random
+   star-shaped polygons with and without holes; tests/test_zones.py checks it never exceeds
+   it).
 
 Zones are padded to the same edge count with zero-length edges at a vertex, which neither meet
 a segment anywhere new, nor count in the even-odd rule, nor change a distance; their lines in
@@ -45,6 +50,13 @@ from .scenario import Ring, Zone
 #: Slack on an edge's parameter s ∈ [0, 1] when collecting events: a crossing through a vertex
 #: is found on both edges that meet there, whatever the rounding (extra events are harmless).
 EVENT_SLACK = 1e-9
+#: An event of the general kernel is a clean crossing, decided by its direction alone, when it
+#: lies this far (in the edge's parameter s) from the edge's ends, the sine of its angle is at
+#: least CLEAN_SINE and the pieces on either side are at least CLEAN_GAP (in t) and
+#: CLEAN_LENGTH (metres) long; other pairs take the even-odd test at every piece. Far wider
+#: than the rounding: only the pairs within them pay for it (none of the ~1 960 pairs of the
+#: benchmark's concave row).
+CLEAN_S, CLEAN_SINE, CLEAN_GAP, CLEAN_LENGTH = 1e-6, 1e-4, 1e-9, 1e-6
 #: (pair × edge) elements per block of the pair kernels.
 PAIR_BLOCK = 2 ** 17
 
@@ -172,7 +184,10 @@ class PolygonZones:
     edge_rows: np.ndarray = field(init=False, repr=False)
     #: (3, E, Z): rows n_x, n_y, offset of every edge's line (the convex kernel's gather)
     line_rows: np.ndarray = field(init=False, repr=False)
-    safe_len2: np.ndarray = field(init=False, repr=False)  # (Z, E) max(|w|², 1e-300)
+    edge_len: np.ndarray = field(init=False, repr=False)  # (Z · E,) |w|, flat
+    #: (5, E, Z): rows a_x, a_y, ŵ_x, ŵ_y (the unit edge vector, x̂ for a zero-length edge)
+    #: and |w|/2 of every edge, the frame in which _inside_depth measures distances
+    frame_rows: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Lay the edges out for the pair kernels (edges first, zones last)."""
@@ -181,7 +196,13 @@ class PolygonZones:
         # rows n_x, n_y, offset (3, E, Z): one gather per block in the convex kernel
         lines = np.concatenate([self.normals, self.offsets[..., None]], axis=2)
         object.__setattr__(self, "line_rows", np.ascontiguousarray(lines.transpose(2, 1, 0)))
-        object.__setattr__(self, "safe_len2", np.maximum(self.edge_len2, 1e-300))
+        object.__setattr__(self, "edge_len", np.sqrt(self.edge_len2).ravel())
+        length = np.sqrt(self.edge_len2)
+        real = length > 0.0
+        unit = np.where(real[..., None], self.edges_w / np.where(real, length, 1.0)[..., None],
+                        np.array([1.0, 0.0]))
+        frame = np.concatenate([self.edges_a, unit, 0.5 * length[..., None]], axis=2)
+        object.__setattr__(self, "frame_rows", np.ascontiguousarray(frame.transpose(2, 1, 0)))
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -275,11 +296,13 @@ class PolygonZones:
         depth, t = np.zeros(n), np.full(n, np.nan)
         convex = self.convex[zone]
         E = self.edges_a.shape[1]
-        # blocks of (E, n) arrays: the convex kernel's larger (fewer, longer operations: the
-        # kernel on the 1958 pairs of the 50×20 convex row ~1050 → ~950 µs); the general
-        # kernel's make (E, 4n) ones
+        # blocks of (E, n) arrays (fewer, longer operations: the convex kernel on the 1958
+        # pairs of the 50×20 convex row ~1050 → ~950 µs; the general kernel, whose largest
+        # arrays are now (E, n) too, on the 1943 pairs of the concave row 2.49 → 2.21 ms, 3D
+        # 1.05 → 0.82 ms, one block instead of three; it hands _pieces_depth, whose arrays
+        # are (E, 4n), blocks of its own)
         for mask, kernel, width in ((convex, self._convex_depth, E),
-                                    (~convex, self._general_depth, 4 * E)):
+                                    (~convex, self._general_depth, E)):
             index = np.flatnonzero(mask)
             for rows in row_blocks(len(index), width):
                 i = index[rows]
@@ -436,9 +459,119 @@ class PolygonZones:
 
     def _general_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
-        """Depth into any zone: events, pieces, the even-odd rule at each piece's midpoint and
-        the depth at a few points of each inside piece (module doc, item 3). Arrays are laid
-        out (edges, pairs) so that every reduction runs over the first axis."""
+        """Depth into any zone (module doc, item 3), arrays laid out (edges, pairs). The events
+        are kept as a list (one entry per segment-edge hit, 2–3 per hitting pair), not as a
+        padded (K, n) table, and the even-odd rule runs once per pair, at the midpoint of its
+        first piece: where every event of the pair is a clean crossing of one edge (away from
+        the edge's ends, not grazing, no tiny piece on either side) the parity flips at each
+        event, which is the even-odd rule at every later piece's midpoint wherever that test
+        is exact (the midpoint off the boundary by more than rounding); the other pairs (an
+        event near a vertex, a grazing crossing, a tiny piece) go to :meth:`_pieces_depth`,
+        which tests every piece."""
+        n = len(zone)
+        E = self.edges_a.shape[1]
+        lo, hi = self._band(p, v, zone)
+        ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
+        px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
+        rx, ry = ax - px, ay - py
+        denom = vx * wy - vy * wx  # v × w
+        # s = (r × v) / (v × w) without the np.where guard: where v × w = 0 it is ±∞ or NaN,
+        # which fail both comparisons (the same hits, the same bits elsewhere)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = (rx * vy - ry * vx) / denom
+        near = s >= -EVENT_SLACK
+        near &= s <= 1 + EVENT_SLACK
+        # t only where the edge meets the segment's line: the same division, on ~4 of 20 edges
+        cand = np.flatnonzero(near)
+        d_c = denom.ravel()[cand]
+        t_c = (rx.ravel()[cand] * wy.ravel()[cand] - ry.ravel()[cand] * wx.ravel()[cand]) / d_c
+        edge_c, pair_c = np.divmod(cand, n)
+        speed = np.hypot(vx, vy)
+        keep = (t_c > lo[pair_c]) & (t_c < hi[pair_c])
+        sel = np.flatnonzero(keep)
+        # events by pair, then along it: one sort on 2·pair + t (t ∈ (0, 1): pairs never mix),
+        # not np.lexsort (130 → 19 µs on 1 600 events); keys round at ~1e-12, so events that
+        # close swap or tie, which leaves a gap < CLEAN_GAP, and their pair goes to the
+        # even-odd kernel, which sorts its own
+        sel = sel[np.argsort(2.0 * pair_c[sel] + t_c[sel])]
+        pe, te, de, se = pair_c[sel], t_c[sel], d_c[sel], s[edge_c[sel], pair_c[sel]]
+        flat_e = zone[pe] * E + edge_c[sel]
+        sine = np.abs(de) / np.maximum(speed[pe] * self.edge_len[flat_e], 1e-300)
+        h = len(pe)
+        first = np.ones(h, dtype=bool)
+        first[1:] = pe[1:] != pe[:-1]
+        last = np.ones(h, dtype=bool)
+        last[:-1] = first[1:]
+        before, after = _shifted(te, first, lo[pe], last, hi[pe])  # the knots either side
+        # clean: away from the edge's ends, not grazing, the pieces either side not tiny
+        gap = np.minimum(te - before, after - te)
+        dirty = (se < CLEAN_S) | (se > 1 - CLEAN_S) | (sine < CLEAN_SINE)
+        dirty |= (gap < CLEAN_GAP) | (gap * speed[pe] < CLEAN_LENGTH)
+        bad = np.zeros(n, dtype=bool)
+        bad[pe[dirty]] = True
+        # the even-odd rule at each pair's first piece [lo, first event or hi], by a ray from
+        # it back along the segment's line: the parity of the edges that meet the line at
+        # t ≤ lo (computed above, no other test). Exact where each such crossing is clean
+        # (away from the edge's ends, not grazing); elsewhere, and for zero-length segments
+        # (no line), the even-odd test at the piece's midpoint as _pieces_depth runs it.
+        # General kernel on the 1 943 pairs of the 50×20 concave row (none of them unsure):
+        # 2.05–2.14 → 1.87–1.95 ms, 3D (913 pairs) 0.78 → 0.73 ms
+        back = t_c <= lo[pair_c]
+        pb, eb = pair_c[back], edge_c[back]
+        odd = np.bincount(pb, minlength=n) % 2 == 1
+        s_b = s[eb, pb]
+        sine_b = np.abs(d_c[back]) / np.maximum(speed[pb] * self.edge_len[zone[pb] * E + eb],
+                                                1e-300)
+        unsure = np.zeros(n, dtype=bool)
+        unsure[pb[(s_b < CLEAN_S) | (s_b > 1 - CLEAN_S) | (sine_b < CLEAN_SINE)]] = True
+        unsure |= speed == 0.0
+        test = np.flatnonzero(unsure)
+        if len(test):
+            t1 = hi[test]
+            at = np.searchsorted(pe, test)  # each tested pair's first event, if any
+            has = at < h
+            has[has] = pe[at[has]] == test[has]
+            t1[has] = te[at[has]]
+            mid = 0.5 * (lo[test] + t1)
+            odd[test] = _inside_rows(px[test] + mid * vx[test], py[test] + mid * vy[test],
+                                     *np.take(self.edge_rows, zone[test], axis=2))
+        odd &= hi > lo  # never in the band: no piece
+        # pairs without events: wholly inside or wholly outside, that test decides
+        hits = np.zeros(n, dtype=bool)
+        hits[pe] = True
+        lone = np.flatnonzero(odd & ~hits)
+        # clean pairs' inside pieces, in order along each pair: the parity flips at each event
+        # (k-th event of its pair: the piece after it is inside iff the first piece's parity
+        # differs from k's), and the first piece itself when inside
+        rank = np.arange(h) - np.maximum.accumulate(np.where(first, np.arange(h), 0))
+        odd_e = odd[pe]
+        ok = ~bad[pe]
+        after_in = ok & (odd_e == (rank % 2 == 1))
+        before_in = ok & first & odd_e
+        piece = np.flatnonzero(after_in | before_in)
+        fwd = after_in[piece]
+        a0 = np.where(fwd, te[piece], before[piece])
+        a1 = np.where(fwd, after[piece], te[piece])
+        prev_sine, next_sine = _shifted(sine, first, np.inf, last, np.inf)
+        s0 = np.where(fwd, sine[piece], prev_sine[piece])
+        s1 = np.where(fwd, next_sine[piece], sine[piece])
+        inf = np.full(len(lone), np.inf)
+        depth, t_out = self._inside_depth(
+            p, v, zone, np.concatenate([lone, pe[piece]]),
+            np.concatenate([lo[lone], a0]), np.concatenate([hi[lone], a1]),
+            np.concatenate([inf, s0]), np.concatenate([inf, s1]), n)
+        rest = np.flatnonzero(bad)
+        for rows in row_blocks(len(rest), 4 * E):
+            i = rest[rows]
+            depth[i], t_out[i] = self._pieces_depth(p[i], v[i], zone[i])
+        return depth, t_out
+
+    def _pieces_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """_general_depth for the pairs whose parity it cannot carry from piece to piece (an
+        event near an edge's end or grazing, a tiny piece): the events sorted per pair, the
+        even-odd rule at every piece's midpoint, then the depth at a few points of each
+        inside piece (:meth:`_inside_depth`)."""
         n = len(zone)
         lo, hi = self._band(p, v, zone)
         ax, ay, wx, wy = np.take(self.edge_rows, zone, axis=2)  # each (E, n), C order
@@ -469,36 +602,90 @@ class PolygonZones:
         x, y = px[pi] + mid[ki, pi] * vx[pi], py[pi] + mid[ki, pi] * vy[pi]
         # gathered from the zone tables (small, in cache), not from the block's (E, n) arrays
         inside = _inside_rows(x, y, *np.take(self.edge_rows, zone[pi], axis=2))
-        depth, t_out = np.zeros(n), np.full(n, np.nan)
         ki, pi = ki[inside], pi[inside]
+        s0, s1 = sines[ki, pi], sines[ki + 1, pi]
+        a0, a1 = t0[ki, pi], t1[ki, pi]
+        return self._inside_depth(p, v, zone, pi, a0, a1, s0, s1, n)
+
+    def _inside_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray, pi: np.ndarray,
+                      a0: np.ndarray, a1: np.ndarray, s0: np.ndarray, s1: np.ndarray, n: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The depth (n,) and its parameter t (NaN where 0) of pairs from their inside pieces
+        [a0, a1] of pairs pi (m,), the sines of the entry and exit edges s0, s1 (∞: the piece
+        starts or ends with the segment or the band); a pair's pieces in order along it (the
+        first of the deepest candidates of a piece wins, the last of the deepest pieces)."""
+        depth, t_out = np.zeros(n), np.full(n, np.nan)
         if len(pi) == 0:
             return depth, t_out
-        s0, s1 = sines[ki, pi], sines[ki + 1, pi]
         with np.errstate(invalid="ignore"):
             share = s1 / (s0 + s1)  # no entry nor exit edge (both infinite): the midpoint
         share = np.where(np.isfinite(share), share, 0.5)
-        a0, span = t0[ki, pi], t1[ki, pi] - t0[ki, pi]
+        span = a1 - a0
+        px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
         # candidates: the midpoint, the bisector point and the quarter points of each piece,
         # all four against the edges gathered once, not once per candidate (see the even-odd
         # comment above for the gain); the first of the deepest wins, as one by one
-        tc = a0 + np.vstack([np.full(len(pi), 0.5), share, np.full(len(pi), 0.25),
-                             np.full(len(pi), 0.75)]) * span  # (4, m)
-        qx, qy = px[pi] + tc * vx[pi], py[pi] + tc * vy[pi]
-        zp = zone[pi]
-        pe = [e[:, None] for e in np.take(self.edge_rows, zp, axis=2)]  # (E, 1, m) each
-        w2s = np.take(self.safe_len2.T, zp, axis=1)[:, None]
-        d = np.sqrt(_edge_distance2_fast(qx, qy, *pe, w2s).min(axis=0))  # (4, m)
+        tc = np.empty((4, len(pi)))  # row by row, not a stacked (4, m) product: the same bits
+        for c, frac in enumerate((0.5, share, 0.25, 0.75)):
+            np.add(a0, frac * span, out=tc[c])
+        # the distance from a point q to an edge in the edge's frame (a, ŵ): with u = (q − a)·ŵ
+        # − |w|/2 along it (from its midpoint) and ν = (q − a) × ŵ across it, d² = ν² +
+        # max(|u| − |w|/2, 0)² (zero-length edges: ŵ = x̂, the distance to a). On a piece,
+        # q = q0 + f·(span·v) with q0 its start, so u = U0 + f·U1 and ν = V0 + f·V1: after 15
+        # operations per (edge, piece) each candidate takes 10, not the 16 of the clamped
+        # projection (s = clip((q − a)·w/|w|², 0, 1), then |q − a − s·w|²), and three of the
+        # four (f = 0.5, 0.25, 0.75) multiply by a scalar, not by a row broadcast over the
+        # edges (~3× slower per operation): the general kernel on the 50×20 concave row's
+        # 1 943 pairs 2.13 → 2.05 ms against the same formula in t (eight broadcast products;
+        # that against the clamped projection: 3.24 → 3.10 ms in blocks of 819); the depth's
+        # bits change by rounding only
+        ax, ay, ux, uy, half = np.take(self.frame_rows, zone[pi], axis=2)  # each (E, m)
+        vpx, vpy = vx[pi], vy[pi]
+        np.subtract(px[pi] + a0 * vpx, ax, out=ax)
+        np.subtract(py[pi] + a0 * vpy, ay, out=ay)  # q0 − a
+        u0 = ax * ux
+        u0 += ay * uy
+        u0 -= half
+        v0 = ax * uy
+        v0 -= ay * ux
+        svx, svy = span * vpx, span * vpy
+        u1 = ux * svx
+        u1 += uy * svy  # (span·v)·ŵ
+        v1 = uy * svx
+        v1 -= ux * svy  # (span·v) × ŵ
+        d2 = np.empty((4, len(pi)))
+        u, nu = ax, ay  # buffers
+        for c, frac in enumerate((0.5, share, 0.25, 0.75)):
+            np.multiply(u1, frac, out=u)
+            u += u0
+            np.abs(u, out=u)
+            u -= half
+            np.maximum(u, 0.0, out=u)
+            u *= u
+            np.multiply(v1, frac, out=nu)
+            nu += v0
+            nu *= nu
+            u += nu
+            np.min(u, axis=0, out=d2[c])
+        d = np.sqrt(d2)  # (4, m)
         if p.shape[1] == 3:  # the prism: also the distance to its floor and top
             z = p[pi, 2] + tc * v[pi, 2]
             d = np.minimum(d, np.minimum(z - self.floor[zone[pi]], self.top[zone[pi]] - z))
-        first = d.argmax(axis=0)
-        cols = np.arange(len(pi))
-        best_depth = np.maximum(d[first, cols], 0.0)
-        best_t = np.where(best_depth > 0.0, tc[first, cols], 0.0)
-        order = np.argsort(best_depth, kind="stable")  # the deepest piece of a pair lands last
-        depth[pi[order]] = best_depth[order]
-        t_out[pi[order]] = best_t[order]
-        return depth, np.where(depth > 0.0, t_out, np.nan)
+        # the first of the deepest candidates: three comparisons, not argmax over the short
+        # first axis of (4, m) (the same choice)
+        best_depth, best_t = d[0].copy(), tc[0].copy()
+        for c in range(1, 4):
+            deeper = d[c] > best_depth
+            np.copyto(best_depth, d[c], where=deeper)
+            np.copyto(best_t, tc[c], where=deeper)
+        np.maximum(best_depth, 0.0, out=best_depth)
+        # each pair's deepest piece, the last of equals (a pair's pieces come in order along
+        # it): np.maximum.at, then the winners assigned in order, not a stable argsort of all
+        # pieces (the same result; 14 → 4 µs on 800 pieces)
+        np.maximum.at(depth, pi, best_depth)
+        win = np.flatnonzero((best_depth == depth[pi]) & (best_depth > 0.0))
+        t_out[pi[win]] = best_t[win]
+        return depth, t_out
 
     def _band(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
@@ -625,6 +812,18 @@ def _walk_step(alpha: np.ndarray, beta: np.ndarray, t: np.ndarray, a: np.ndarray
     return new, low
 
 
+def _shifted(x: np.ndarray, first: np.ndarray, before: np.ndarray | float, last: np.ndarray,
+             after: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """Each element's predecessor and successor in x (h,) within its run (``before`` at a
+    run's first element, ``after`` at its last): slices and np.where, not np.roll (≈ 3× faster
+    on 1 600 elements)."""
+    prev, succ = np.empty_like(x), np.empty_like(x)
+    prev[1:], succ[:-1] = x[:-1], x[1:]
+    if len(x):
+        prev[0], succ[-1] = 0.0, 0.0
+    return np.where(first, before, prev), np.where(last, after, succ)
+
+
 def _inside_rows(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray, wx: np.ndarray,
                  wy: np.ndarray) -> np.ndarray:
     """Even-odd rule for points (x, y) (n,) against their zones' edges (E, n) each. A point on
@@ -634,34 +833,6 @@ def _inside_rows(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray, w
     with np.errstate(divide="ignore", invalid="ignore"):
         xs = ax + (y - ay) * wx / wy
     return np.count_nonzero(straddle & (xs > x), axis=0) % 2 == 1
-
-
-def _edge_distance2(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-                    wx: np.ndarray, wy: np.ndarray, w2: np.ndarray) -> np.ndarray:
-    """Squared distance from points (n,) to each of their zones' edges (E, n)."""
-    rx, ry = qx - ax, qy - ay
-    s = np.clip((rx * wx + ry * wy) / np.maximum(w2, 1e-300), 0.0, 1.0)
-    dx, dy = rx - s * wx, ry - s * wy
-    return dx * dx + dy * dy
-
-
-def _edge_distance2_fast(qx: np.ndarray, qy: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-                         wx: np.ndarray, wy: np.ndarray, safe_len2: np.ndarray) -> np.ndarray:
-    """_edge_distance2 (broadcast, the same operations, so the same bits) with max(|w|², 1e-300)
-    given and in-place steps, no np.clip: 1250 → 880 µs on (20, 4, 1500) arrays."""
-    rx = qx - ax
-    ry = qy - ay
-    s = rx * wx
-    s += ry * wy
-    s /= safe_len2
-    np.maximum(s, 0.0, out=s)
-    np.minimum(s, 1.0, out=s)
-    rx -= s * wx
-    ry -= s * wy
-    rx *= rx
-    ry *= ry
-    rx += ry
-    return rx
 
 
 def interior_point(rings: Sequence[Ring]) -> tuple[float, float]:
