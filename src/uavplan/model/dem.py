@@ -238,33 +238,55 @@ class RasterTerrain:
         a, d = start[todo], delta[todo]
         horizontal = np.hypot(d[:, 0], d[:, 1])
         steps = np.maximum(1, np.ceil(horizontal / self.resolution).astype(np.int64))
+        # blocks of about _BLOCK steps; cumsum is monotone, so each block is a slice
         block = np.cumsum(steps) // _BLOCK
-        for b in np.unique(block):
-            group = np.flatnonzero(block == b)
-            worst[todo[group]] = self._shortfall_block(a[group], d[group], steps[group], offset)
+        edges = [0, *(np.flatnonzero(block[1:] != block[:-1]) + 1).tolist(), len(todo)]
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            worst[todo[lo:hi]] = self._shortfall_block(a[lo:hi], d[lo:hi], steps[lo:hi], offset)
         return worst
 
     def upper_bound_along(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """An upper bound of the ground anywhere on each segment (M, 2): the largest cell of a
         max-pyramid level at which the segment's pixel box spans at most 2 × 2 blocks."""
-        c0, r0 = self.pixel(start[:, 0], start[:, 1])
-        c1, r1 = self.pixel(start[:, 0] + delta[:, 0], start[:, 1] + delta[:, 1])
+        n = len(start)
+        # both ends in one pixel() call (elementwise, so the same values as two calls)
+        col, row = self.pixel(np.concatenate([start[:, 0], start[:, 0] + delta[:, 0]]),
+                              np.concatenate([start[:, 1], start[:, 1] + delta[:, 1]]))
+        c0, c1, r0, r1 = col[:n], col[n:], row[:n], row[n:]
         lo_c = np.clip(np.floor(np.minimum(c0, c1)) - 1, 0, self._cols - 1).astype(np.intp)
         hi_c = np.clip(np.floor(np.maximum(c0, c1)) + 2, 0, self._cols - 1).astype(np.intp)
         lo_r = np.clip(np.floor(np.minimum(r0, r1)) - 1, 0, self._rows - 1).astype(np.intp)
         hi_r = np.clip(np.floor(np.maximum(r0, r1)) + 2, 0, self._rows - 1).astype(np.intp)
+        if n and (lo_c | lo_r).min() < 0:  # a NaN pixel (cast to INT_MIN): as the per-level
+            # fancy indexing did, refuse instead of letting the flat index below wrap around
+            raise IndexError("segment end with a non-finite pixel coordinate")
         span = np.maximum(hi_c - lo_c, hi_r - lo_r) + 1
         level = np.ceil(np.log2(np.maximum(span, 1))).astype(np.intp)
-        bound = np.full(len(start), -np.inf)
-        for lev in np.unique(level):
-            sel = np.flatnonzero(level == lev)
-            grid = self._pyramid[min(lev, len(self._pyramid) - 1)]
-            shift = min(lev, len(self._pyramid) - 1)
-            for rr in (lo_r[sel] >> shift, hi_r[sel] >> shift):
-                for cc in (lo_c[sel] >> shift, hi_c[sel] >> shift):
-                    bound[sel] = np.maximum(bound[sel], grid[np.minimum(rr, grid.shape[0] - 1),
-                                                            np.minimum(cc, grid.shape[1] - 1)])
+        # every level at once: one flat gather from the concatenated levels per corner
+        flat, first, heights, widths = self._pyramid_flat
+        shift = np.minimum(level, len(heights) - 1)
+        base, h, w = first[shift], heights[shift], widths[shift]
+        bound = None
+        for rr in (lo_r >> shift, hi_r >> shift):
+            np.minimum(rr, h, out=rr)
+            rr *= w
+            rr += base
+            for cc in (lo_c >> shift, hi_c >> shift):
+                np.minimum(cc, w - 1, out=cc)
+                cc += rr
+                g = np.take(flat, cc)
+                bound = g if bound is None else np.maximum(bound, g, out=bound)
         return bound
+
+    @cached_property
+    def _pyramid_flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The _pyramid's levels raveled end to end, with each level's first flat index, last
+        row index and width (for upper_bound_along's one-gather lookup)."""
+        levels = self._pyramid
+        first = np.cumsum([0] + [g.size for g in levels[:-1]]).astype(np.intp)
+        last_row = np.array([g.shape[0] - 1 for g in levels], dtype=np.intp)
+        widths = np.array([g.shape[1] for g in levels], dtype=np.intp)
+        return np.concatenate([g.ravel() for g in levels]), first, last_row, widths
 
     @cached_property
     def _pyramid(self) -> list[np.ndarray]:
@@ -283,77 +305,155 @@ class RasterTerrain:
                                              g[1::2, 1::2]]))
         return levels
 
+    @cached_property
+    def _bilinear(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per cell (flat index i·width + j of the padded grid) the bilinear coefficients
+        z00, z01 − z00, z10 − z00, z11 − z10 − z01 + z00, evaluated as _steps_exact did per
+        piece (same operations, same order: the same values)."""
+        z00, z01, z10, z11 = self._corners
+        n = len(z11)  # every cell index _steps_exact forms is below this
+        z00, z01, z10 = z00[:n], z01[:n], z10[:n]
+        return z00.copy(), z01 - z00, z10 - z00, z11 - z10 - z01 + z00
+
     def _shortfall_block(self, start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                          offset: float) -> np.ndarray:
         """segment_shortfall of a block of segments cut into ``steps`` straight pieces each."""
         counts = steps + 1
-        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        index = np.repeat(np.arange(len(start)), counts)
-        t = (np.arange(counts.sum()) - np.repeat(first, counts)) / np.repeat(steps, counts)
-        col, row = self.pixel(start[index, 0] + t * delta[index, 0],
-                              start[index, 1] + t * delta[index, 1])
+        ends = np.cumsum(counts)
+        first = ends - counts  # each segment's first point
+        t = (np.arange(int(ends[-1])) - np.repeat(first, counts)) / np.repeat(steps, counts)
+        # points in segment-major order; np.repeat instead of fancy indexing (same values)
+        x = np.repeat(delta[:, 0], counts)
+        x *= t
+        x += np.repeat(start[:, 0], counts)
+        y = np.repeat(delta[:, 1], counts)
+        y *= t
+        y += np.repeat(start[:, 1], counts)
+        z = np.repeat(delta[:, 2], counts)
+        z *= t
+        z += np.repeat(start[:, 2], counts)
+        col, row = self.pixel(x, y)
         np.minimum(np.maximum(col, 0.0, out=col), self._cols - 1.0, out=col)
         np.minimum(np.maximum(row, 0.0, out=row), self._rows - 1.0, out=row)
-        # one straight step per consecutive pair of points of the same segment
-        keep = np.ones(counts.sum(), dtype=bool)
-        keep[first + counts - 1] = False
-        k0 = np.flatnonzero(keep)
-        seg = index[k0]
-        ta, tb = t[k0], t[k0 + 1]
-        z = start[seg, 2] + ta * delta[seg, 2], start[seg, 2] + tb * delta[seg, 2]
-        # a step of at most one cell stays within the 3 × 3 cell centres from its least cell:
+        # step q runs from point q to point q + 1: consecutive points, as views; the pairs that
+        # straddle two segments (at each segment's last point) are set to −inf below.
+        # A step of at most one cell stays within the 3 × 3 cell centres from its least cell:
         # its shortfall is at most their highest (the pyramid's level 0) + offset − its lowest
         # altitude; only the steps where that bound is positive are solved exactly
-        i0 = np.floor(np.minimum(row[k0], row[k0 + 1])).astype(np.intp)
-        j0 = np.floor(np.minimum(col[k0], col[k0 + 1])).astype(np.intp)
-        step_worst = self._pyramid[0][i0, j0] + offset - np.minimum(*z)
+        # (the values are ≥ 0, so astype's truncation is floor)
+        i0 = np.minimum(row[:-1], row[1:]).astype(np.intp)
+        i0 *= self._cols
+        i0 += np.minimum(col[:-1], col[1:]).astype(np.intp)
+        step_worst = np.take(self._pyramid[0].ravel(), i0)
+        step_worst += offset
+        step_worst -= np.minimum(z[:-1], z[1:])
+        step_worst[ends[:-1] - 1] = -np.inf
         close = np.flatnonzero(step_worst > 0.0)
         if len(close):
-            step_worst[close] = self._steps_exact(
-                col[k0[close]], col[k0[close] + 1], row[k0[close]], row[k0[close] + 1],
-                z[0][close], z[1][close], offset)
-        out = np.full(len(start), -np.inf)
-        np.maximum.at(out, seg, step_worst)
-        return out
+            nxt = close + 1
+            step_worst[close] = self._steps_exact(col[close], col[nxt], row[close], row[nxt],
+                                                  z[close], z[nxt], offset)
+        return np.maximum.reduceat(step_worst, first)
 
     def _steps_exact(self, c0: np.ndarray, c1: np.ndarray, r0: np.ndarray, r1: np.ndarray,
                      za: np.ndarray, zb: np.ndarray, offset: float) -> np.ndarray:
         """Exact largest ground + offset − z on straight pixel steps (c0, r0) → (c1, r1), z
-        linear from za to zb, each step crossing at most one column and one row line."""
-        cuts = [np.zeros(len(c0)), np.ones(len(c0))]
-        for a0, a1 in ((c0, c1), (r0, r1)):
-            line = np.maximum(np.floor(a0), np.floor(a1))
-            crosses = (np.floor(a0) != np.floor(a1)) & (a1 != a0)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                f = np.where(crosses, (line - a0) / np.where(crosses, a1 - a0, 1.0), 0.0)
-            cuts.append(np.clip(f, 0.0, 1.0))
-        fr = np.sort(np.stack(cuts, axis=1), axis=1)  # (n, 4) fractions of the step
-        fa, fb = fr[:, :-1].ravel(), fr[:, 1:].ravel()  # three pieces per step (some empty)
-        rep = np.repeat(np.arange(len(c0)), 3)
-        dc, dr = (c1 - c0)[rep], (r1 - r0)[rep]
-        ca, ra = c0[rep] + fa * dc, r0[rep] + fa * dr
-        cb, rb = c0[rep] + fb * dc, r0[rep] + fb * dr
+        linear from za to zb, each step crossing at most one column and one row line.
+
+        The fractions 0 ≤ fc, fr ≤ 1 of the step where it crosses its column and row line cut
+        it into three pieces (some empty), [0, lo], [lo, hi], [hi, 1] with lo, hi the min and
+        max of fc, fr; each piece lies in one cell, where the shortfall is a quadratic in the
+        piece's parameter τ ∈ [0, 1]. The pieces are laid out piece-major, (3, n), so each
+        piece's start and end are contiguous views of the four cut points (4, n)."""
+        n = len(c0)
+        cut = np.zeros((2, n))  # fc, fr: 0 where the step crosses no line
+        for k, (a0, a1) in enumerate(((c0, c1), (r0, r1))):
+            f0, f1 = np.floor(a0), np.floor(a1)
+            crosses = f0 != f1  # implies a1 != a0
+            line = np.maximum(f0, f1, out=f1)
+            line -= a0
+            # the line lies between a0 and a1, so the fraction is in [0, 1] without a clip
+            np.divide(line, a1 - a0, out=cut[k], where=crosses)
+        lo = np.minimum(cut[0], cut[1])  # the sort of (0, 1, fc, fr) is (0, lo, hi, 1)
+        hi = np.maximum(cut[0], cut[1], out=cut[1])
+        cp = np.empty((4, n))  # cut points c0 + f·(c1 − c0), f = 0, lo, hi, 1
+        rp = np.empty((4, n))
+        zp = np.empty((3, n))  # z at the pieces' starts
+        for pts, a0, a1 in ((cp, c0, c1), (rp, r0, r1), (zp, za, zb)):
+            d = a1 - a0
+            pts[0] = a0
+            np.multiply(lo, d, out=pts[1])
+            pts[1] += a0
+            np.multiply(hi, d, out=pts[2])
+            pts[2] += a0
+            if len(pts) == 4:
+                np.add(a0, d, out=pts[3])
+            else:
+                dz = d
+        ca, cb = cp[:3].ravel(), cp[1:].ravel()
+        ra, rb = rp[:3].ravel(), rp[1:].ravel()
         # the piece's cell, from its midpoint (at an edge cell the padded grid repeats values)
-        j = np.minimum(np.floor((ca + cb) / 2), self._cols - 1).astype(np.intp)
-        i = np.minimum(np.floor((ra + rb) / 2), self._rows - 1).astype(np.intp)
-        flat = i * self._width + j
-        z00, z01, z10, z11 = (np.take(z, flat, mode="clip") for z in self._corners)
-        u0, du = ca - j, cb - ca
-        v0, dv = ra - i, rb - ra
-        ex, ey, exy = z01 - z00, z10 - z00, z11 - z10 - z01 + z00
-        dz = (zb - za)[rep]
-        z_a = za[rep] + fa * dz
-        # s(τ) = h(τ) + offset − z(τ), τ ∈ [0, 1] over the piece: s0 + s1 τ + s2 τ²
-        s0 = z00 + ex * u0 + ey * v0 + exy * u0 * v0 + offset - z_a
-        s1 = ex * du + ey * dv + exy * (u0 * dv + v0 * du) - (fb - fa) * dz
-        s2 = exy * du * dv
-        best = np.maximum(s0, s0 + s1 + s2)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            tau = np.where(s2 < 0.0, -s1 / np.where(s2 < 0.0, 2.0 * s2, 1.0), -1.0)
-        inner = (tau > 0.0) & (tau < 1.0)
-        best[inner] = np.maximum(best[inner],
-                                 s0[inner] + tau[inner] * (s1[inner] + s2[inner] * tau[inner]))
-        return best.reshape(-1, 3).max(axis=1)
+        j = np.add(ca, cb)
+        j *= 0.5
+        np.floor(j, out=j)
+        np.minimum(j, self._cols - 1, out=j)
+        j = j.astype(np.intp)
+        i = np.add(ra, rb)
+        i *= 0.5
+        np.floor(i, out=i)
+        np.minimum(i, self._rows - 1, out=i)
+        i = i.astype(np.intp)
+        u0 = ca - j
+        v0 = ra - i
+        i *= self._width
+        i += j
+        z00, ex, ey, exy = (np.take(c, i) for c in self._bilinear)
+        du = cb - ca
+        dv = rb - ra
+        # s(τ) = h(τ) + offset − z(τ), τ ∈ [0, 1] over the piece: s0 + s1 τ + s2 τ², each
+        # evaluated with the same operations in the same order as before (in place)
+        s0 = ex * u0
+        s0 += z00
+        tmp = np.multiply(ey, v0, out=z00)
+        s0 += tmp
+        w = exy * u0
+        w *= v0
+        s0 += w
+        s0 += offset
+        s0 -= zp.ravel()
+        s1 = np.multiply(ex, du, out=ex)
+        np.multiply(ey, dv, out=tmp)
+        s1 += tmp
+        np.multiply(u0, dv, out=tmp)
+        np.multiply(v0, du, out=w)
+        tmp += w
+        tmp *= exy
+        s1 += tmp
+        span = np.empty((3, n))  # fb − fa: lo − 0, hi − lo, 1 − hi
+        span[0] = lo
+        np.subtract(hi, lo, out=span[1])
+        np.subtract(1.0, hi, out=span[2])
+        span *= dz
+        s1 -= span.ravel()
+        s2 = np.multiply(exy, du, out=exy)
+        s2 *= dv
+        best = s0 + s1
+        best += s2
+        np.maximum(best, s0, out=best)
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            tau = np.multiply(s2, -2.0, out=tmp)
+            np.divide(s1, tau, out=tau)  # −s1 / (2 s2), exactly
+            inner = s2 < 0.0
+            inner &= tau > 0.0
+            inner &= tau < 1.0
+            cand = np.multiply(s2, tau, out=w)
+            cand += s1
+            cand *= tau
+            cand += s0
+        np.maximum(best, cand, out=best, where=inner)
+        best = best.reshape(3, n)
+        out = np.maximum(best[0], best[1])
+        return np.maximum(out, best[2], out=out)
 
     # ---- coverage ------------------------------------------------------------------------
     def _pixel_box(self, xmin: float, xmax: float, ymin: float, ymax: float
