@@ -232,14 +232,14 @@ class RasterTerrain:
         """
         lowest = np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
         worst = self.upper_bound_along(start[:, :2], delta[:, :2]) + offset - lowest
-        todo = np.flatnonzero(worst > 0.0)  # the others clear the highest cell they pass
+        todo = (worst > 0.0).nonzero()[0]  # the others clear the highest cell they pass
         if len(todo) == 0:
             return worst
-        a, d = start[todo], delta[todo]
+        a, d = (start, delta) if len(todo) == len(start) else (start[todo], delta[todo])
         horizontal = np.hypot(d[:, 0], d[:, 1])
         steps = np.maximum(1, np.ceil(horizontal / self.resolution).astype(np.int64))
         # blocks of about _BLOCK steps; cumsum is monotone, so each block is a slice
-        block = np.cumsum(steps) // _BLOCK
+        block = steps.cumsum() // _BLOCK
         edges = [0, *(np.flatnonzero(block[1:] != block[:-1]) + 1).tolist(), len(todo)]
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             worst[todo[lo:hi]] = self._shortfall_block(a[lo:hi], d[lo:hi], steps[lo:hi], offset)
@@ -249,34 +249,46 @@ class RasterTerrain:
         """An upper bound of the ground anywhere on each segment (M, 2): the largest cell of a
         max-pyramid level at which the segment's pixel box spans at most 2 × 2 blocks."""
         n = len(start)
-        # both ends in one pixel() call (elementwise, so the same values as two calls)
+        # both ends in one pixel() call (elementwise, so the same values as two calls), and
+        # columns and rows side by side in (2, ·) arrays: half the NumPy calls
         col, row = self.pixel(np.concatenate([start[:, 0], start[:, 0] + delta[:, 0]]),
                               np.concatenate([start[:, 1], start[:, 1] + delta[:, 1]]))
-        c0, c1, r0, r1 = col[:n], col[n:], row[:n], row[n:]
-        lo_c = np.clip(np.floor(np.minimum(c0, c1)) - 1, 0, self._cols - 1).astype(np.intp)
-        hi_c = np.clip(np.floor(np.maximum(c0, c1)) + 2, 0, self._cols - 1).astype(np.intp)
-        lo_r = np.clip(np.floor(np.minimum(r0, r1)) - 1, 0, self._rows - 1).astype(np.intp)
-        hi_r = np.clip(np.floor(np.maximum(r0, r1)) + 2, 0, self._rows - 1).astype(np.intp)
-        if n and (lo_c | lo_r).min() < 0:  # a NaN pixel (cast to INT_MIN): as the per-level
-            # fancy indexing did, refuse instead of letting the flat index below wrap around
+        ends = np.concatenate([col, row]).reshape(2, 2, n)  # (col/row, start/end, segment)
+        box = np.empty((2, 2, n))  # (low/high, col/row, segment): the pixel box, widened
+        np.minimum(ends[:, 0], ends[:, 1], out=box[0])
+        np.maximum(ends[:, 0], ends[:, 1], out=box[1])
+        np.floor(box, out=box)
+        box += self._box_pad
+        np.maximum(box, 0.0, out=box)  # np.clip's operations, without its Python wrapper
+        np.minimum(box, self._box_lim, out=box)
+        box = box.astype(np.intp)
+        if n and box[0].min() < 0:  # a NaN pixel (cast to INT_MIN): as the per-level fancy
+            # indexing did, refuse instead of letting the flat index below wrap around
             raise IndexError("segment end with a non-finite pixel coordinate")
-        span = np.maximum(hi_c - lo_c, hi_r - lo_r) + 1
+        span = np.maximum.reduce(np.subtract(box[1], box[0]), axis=0)
+        span += 1
         level = np.ceil(np.log2(np.maximum(span, 1))).astype(np.intp)
-        # every level at once: one flat gather from the concatenated levels per corner
-        flat, first, heights, widths = self._pyramid_flat
-        shift = np.minimum(level, len(heights) - 1)
-        base, h, w = first[shift], heights[shift], widths[shift]
-        bound = None
-        for rr in (lo_r >> shift, hi_r >> shift):
-            np.minimum(rr, h, out=rr)
-            rr *= w
-            rr += base
-            for cc in (lo_c >> shift, hi_c >> shift):
-                np.minimum(cc, w - 1, out=cc)
-                cc += rr
-                g = np.take(flat, cc)
-                bound = g if bound is None else np.maximum(bound, g, out=bound)
-        return bound
+        # every level at once: one flat gather of the four corners from the concatenated levels
+        flat, first, last_row, widths = self._pyramid_flat
+        shift = np.minimum(level, len(widths) - 1)
+        w = widths[shift]
+        box >>= shift
+        rows = np.minimum(box[:, 1], last_row[shift])  # (low/high, segment)
+        rows *= w
+        rows += first[shift]
+        cols = np.minimum(box[:, 0], w - 1)
+        corners = flat.take(rows[:, None, :] + cols[None, :, :])  # (2, 2, segment)
+        return np.maximum.reduce(corners.reshape(4, n), axis=0)
+
+    @cached_property
+    def _box_pad(self) -> np.ndarray:
+        """upper_bound_along's widening of the floored pixel box: −1 low, +2 high."""
+        return np.array([-1.0, 2.0]).reshape(2, 1, 1)
+
+    @cached_property
+    def _box_lim(self) -> np.ndarray:
+        """upper_bound_along's clip of pixel columns and rows: the last column and row."""
+        return np.array([self._cols - 1.0, self._rows - 1.0]).reshape(1, 2, 1)
 
     @cached_property
     def _pyramid_flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -319,109 +331,96 @@ class RasterTerrain:
                          offset: float) -> np.ndarray:
         """segment_shortfall of a block of segments cut into ``steps`` straight pieces each."""
         counts = steps + 1
-        ends = np.cumsum(counts)
+        ends = counts.cumsum()
         first = ends - counts  # each segment's first point
-        t = (np.arange(int(ends[-1])) - np.repeat(first, counts)) / np.repeat(steps, counts)
-        # points in segment-major order; np.repeat instead of fancy indexing (same values)
-        x = np.repeat(delta[:, 0], counts)
-        x *= t
-        x += np.repeat(start[:, 0], counts)
-        y = np.repeat(delta[:, 1], counts)
-        y *= t
-        y += np.repeat(start[:, 1], counts)
-        z = np.repeat(delta[:, 2], counts)
-        z *= t
-        z += np.repeat(start[:, 2], counts)
-        col, row = self.pixel(x, y)
-        np.minimum(np.maximum(col, 0.0, out=col), self._cols - 1.0, out=col)
-        np.minimum(np.maximum(row, 0.0, out=row), self._rows - 1.0, out=row)
+        t = (np.arange(int(ends[-1])) - first.repeat(counts)) / steps.repeat(counts)
+        # points (x, y, z) in segment-major order, as one (3, points) array: start + t·delta
+        # by np.repeat instead of fancy indexing (same values); x, y become col, row in place
+        pts = delta.T.repeat(counts, axis=1)
+        pts *= t
+        pts += start.T.repeat(counts, axis=1)
+        col, row = self.pixel(pts[0], pts[1])
+        np.minimum(np.maximum(col, 0.0, out=pts[0]), self._cols - 1.0, out=pts[0])
+        np.minimum(np.maximum(row, 0.0, out=pts[1]), self._rows - 1.0, out=pts[1])
         # step q runs from point q to point q + 1: consecutive points, as views; the pairs that
         # straddle two segments (at each segment's last point) are set to −inf below.
         # A step of at most one cell stays within the 3 × 3 cell centres from its least cell:
         # its shortfall is at most their highest (the pyramid's level 0) + offset − its lowest
         # altitude; only the steps where that bound is positive are solved exactly
-        # (the values are ≥ 0, so astype's truncation is floor)
-        i0 = np.minimum(row[:-1], row[1:]).astype(np.intp)
-        i0 *= self._cols
-        i0 += np.minimum(col[:-1], col[1:]).astype(np.intp)
-        step_worst = np.take(self._pyramid[0].ravel(), i0)
+        low = np.minimum(pts[:, :-1], pts[:, 1:])  # least col, row, z of each step
+        cell = low[:2].astype(np.intp)  # the values are ≥ 0, so astype's truncation is floor
+        cell[1] *= self._cols
+        cell[1] += cell[0]
+        step_worst = self._pyramid[0].ravel().take(cell[1])
         step_worst += offset
-        step_worst -= np.minimum(z[:-1], z[1:])
+        step_worst -= low[2]
         step_worst[ends[:-1] - 1] = -np.inf
-        close = np.flatnonzero(step_worst > 0.0)
+        close = (step_worst > 0.0).nonzero()[0]
         if len(close):
-            nxt = close + 1
-            step_worst[close] = self._steps_exact(col[close], col[nxt], row[close], row[nxt],
-                                                  z[close], z[nxt], offset)
+            step_worst[close] = self._steps_exact(pts.take(close, axis=1), pts.take(close + 1, axis=1),
+                                                  offset)
         return np.maximum.reduceat(step_worst, first)
 
-    def _steps_exact(self, c0: np.ndarray, c1: np.ndarray, r0: np.ndarray, r1: np.ndarray,
-                     za: np.ndarray, zb: np.ndarray, offset: float) -> np.ndarray:
-        """Exact largest ground + offset − z on straight pixel steps (c0, r0) → (c1, r1), z
-        linear from za to zb, each step crossing at most one column and one row line.
+    def _steps_exact(self, a: np.ndarray, b: np.ndarray, offset: float) -> np.ndarray:
+        """Exact largest ground + offset − z on straight pixel steps a → b, each (3, n) of
+        (col, row, z), z linear along, each step crossing at most one column and one row line.
 
         The fractions 0 ≤ fc, fr ≤ 1 of the step where it crosses its column and row line cut
         it into three pieces (some empty), [0, lo], [lo, hi], [hi, 1] with lo, hi the min and
         max of fc, fr; each piece lies in one cell, where the shortfall is a quadratic in the
         piece's parameter τ ∈ [0, 1]. The pieces are laid out piece-major, (3, n), so each
-        piece's start and end are contiguous views of the four cut points (4, n)."""
-        n = len(c0)
-        cut = np.zeros((2, n))  # fc, fr: 0 where the step crosses no line
-        for k, (a0, a1) in enumerate(((c0, c1), (r0, r1))):
-            f0, f1 = np.floor(a0), np.floor(a1)
-            crosses = f0 != f1  # implies a1 != a0
-            line = np.maximum(f0, f1, out=f1)
-            line -= a0
-            # the line lies between a0 and a1, so the fraction is in [0, 1] without a clip
-            np.divide(line, a1 - a0, out=cut[k], where=crosses)
+        piece's start and end are contiguous views of the four cut points (4, n); columns,
+        rows and z are processed side by side as rows of (2 or 3, ·) arrays."""
+        n = a.shape[1]
+        d = b - a
+        f0, f1 = np.floor(a[:2]), np.floor(b[:2])
+        crosses = f0 != f1  # implies b != a
+        line = np.maximum(f0, f1, out=f1)
+        line -= a[:2]
+        # fc, fr, 0 where the step crosses no line; the line lies between a and b, so the
+        # fraction is in [0, 1] without a clip. A full divide and np.where: 1.7x faster than a
+        # divide with where= from 3000 steps (the masked loop is not vectorised), equal at 300
+        with np.errstate(invalid="ignore", divide="ignore"):
+            line /= d[:2]
+        cut = np.where(crosses, line, 0.0)
         lo = np.minimum(cut[0], cut[1])  # the sort of (0, 1, fc, fr) is (0, lo, hi, 1)
         hi = np.maximum(cut[0], cut[1], out=cut[1])
-        cp = np.empty((4, n))  # cut points c0 + f·(c1 − c0), f = 0, lo, hi, 1
-        rp = np.empty((4, n))
-        zp = np.empty((3, n))  # z at the pieces' starts
-        for pts, a0, a1 in ((cp, c0, c1), (rp, r0, r1), (zp, za, zb)):
-            d = a1 - a0
-            pts[0] = a0
-            np.multiply(lo, d, out=pts[1])
-            pts[1] += a0
-            np.multiply(hi, d, out=pts[2])
-            pts[2] += a0
-            if len(pts) == 4:
-                np.add(a0, d, out=pts[3])
-            else:
-                dz = d
-        ca, cb = cp[:3].ravel(), cp[1:].ravel()
-        ra, rb = rp[:3].ravel(), rp[1:].ravel()
+        p = np.empty((3, 4, n))  # (col/row/z, cut point a + f·d for f = 0, lo, hi, 1, step)
+        p[:, 0] = a
+        np.multiply(lo, d, out=p[:, 1])
+        p[:, 1] += a
+        np.multiply(hi, d, out=p[:, 2])
+        p[:, 2] += a
+        np.add(a, d, out=p[:, 3])
+        pa, pb = p[:2, :3], p[:2, 1:]  # the pieces' start and end (col/row, piece, step)
         # the piece's cell, from its midpoint (at an edge cell the padded grid repeats values)
-        j = np.add(ca, cb)
-        j *= 0.5
-        np.floor(j, out=j)
-        np.minimum(j, self._cols - 1, out=j)
-        j = j.astype(np.intp)
-        i = np.add(ra, rb)
-        i *= 0.5
-        np.floor(i, out=i)
-        np.minimum(i, self._rows - 1, out=i)
-        i = i.astype(np.intp)
-        u0 = ca - j
-        v0 = ra - i
-        i *= self._width
-        i += j
-        z00, ex, ey, exy = (np.take(c, i) for c in self._bilinear)
-        du = cb - ca
-        dv = rb - ra
+        cell = np.add(pa, pb)
+        cell *= 0.5
+        np.floor(cell, out=cell)
+        np.minimum(cell, self._cell_lim, out=cell)
+        cell = cell.astype(np.intp)
+        uv0 = pa - cell
+        duv = pb - pa
+        u0, v0 = uv0[0].ravel(), uv0[1].ravel()
+        du, dv = duv[0].ravel(), duv[1].ravel()
+        flat = cell[1].ravel()
+        flat *= self._width
+        flat += cell[0].ravel()
+        # one gather of 32-byte rows (z00, ex, ey, exy) instead of four: the four columns
+        # are then strided views, still ~10-25 % faster than four takes (microbenchmark)
+        z00, ex, ey, exy = self._bilinear_rows.take(flat, axis=0).T
         # s(τ) = h(τ) + offset − z(τ), τ ∈ [0, 1] over the piece: s0 + s1 τ + s2 τ², each
         # evaluated with the same operations in the same order as before (in place)
         s0 = ex * u0
         s0 += z00
-        tmp = np.multiply(ey, v0, out=z00)
+        tmp = ey * v0
         s0 += tmp
         w = exy * u0
         w *= v0
         s0 += w
         s0 += offset
-        s0 -= zp.ravel()
-        s1 = np.multiply(ex, du, out=ex)
+        s0 -= p[2, :3].ravel()
+        s1 = ex * du
         np.multiply(ey, dv, out=tmp)
         s1 += tmp
         np.multiply(u0, dv, out=tmp)
@@ -433,9 +432,9 @@ class RasterTerrain:
         span[0] = lo
         np.subtract(hi, lo, out=span[1])
         np.subtract(1.0, hi, out=span[2])
-        span *= dz
+        span *= d[2]
         s1 -= span.ravel()
-        s2 = np.multiply(exy, du, out=exy)
+        s2 = exy * du
         s2 *= dv
         best = s0 + s1
         best += s2
@@ -451,9 +450,17 @@ class RasterTerrain:
             cand *= tau
             cand += s0
         np.maximum(best, cand, out=best, where=inner)
-        best = best.reshape(3, n)
-        out = np.maximum(best[0], best[1])
-        return np.maximum(out, best[2], out=out)
+        return np.maximum.reduce(best.reshape(3, n), axis=0)
+
+    @cached_property
+    def _bilinear_rows(self) -> np.ndarray:
+        """_bilinear as one (cells, 4) array, a cell's four coefficients side by side."""
+        return np.stack(self._bilinear, axis=1)
+
+    @cached_property
+    def _cell_lim(self) -> np.ndarray:
+        """_steps_exact's clip of a piece's cell: the last column and row."""
+        return np.array([self._cols - 1.0, self._rows - 1.0]).reshape(2, 1, 1)
 
     # ---- coverage ------------------------------------------------------------------------
     def _pixel_box(self, xmin: float, xmax: float, ymin: float, ymax: float

@@ -164,7 +164,9 @@ class LocalToGeodetic:
         if np.ndim(x) == 0 and np.ndim(y) == 0:  # scalars: in-place ufuncs need arrays
             lat, dlon = self.radians(np.reshape(x, 1), np.reshape(y, 1))
             return lat.reshape(()), dlon.reshape(())
-        x, y = np.broadcast_arrays(x, y)
+        x, y = np.asarray(x), np.asarray(y)
+        if x.shape != y.shape:  # broadcast_arrays only when needed: ~6 us a call saved, the
+            x, y = np.broadcast_arrays(x, y)  # kernel of dem.segment_shortfall calls it often
         qb = self.b2 * y
         qb += self.b0
         m = x * x
