@@ -38,6 +38,9 @@ from .wgs84 import E2, A, LocalToGeodetic, Origin, check_origin, geodetic_to_loc
 
 #: Points per block in height(): blocks stay in cache and avoid fresh page-faulted buffers.
 _BLOCK = 8192
+#: Largest raster (cells) for which segment_shortfall keeps a table of bilinear coefficients
+#: (32 bytes a cell: 128 MiB here); above it they are computed per piece, to the same values.
+_TABLE_CELLS = 1 << 22
 
 Affine6 = tuple[float, float, float, float, float, float]  # a, b, c, d, e, f (GDAL order)
 
@@ -293,12 +296,16 @@ class RasterTerrain:
     @cached_property
     def _pyramid_flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The _pyramid's levels raveled end to end, with each level's first flat index, last
-        row index and width (for upper_bound_along's one-gather lookup)."""
+        row index and width (for upper_bound_along's one-gather lookup); _pyramid becomes
+        views into it, so the pyramid is held once."""
         levels = self._pyramid
         first = np.cumsum([0] + [g.size for g in levels[:-1]]).astype(np.intp)
         last_row = np.array([g.shape[0] - 1 for g in levels], dtype=np.intp)
         widths = np.array([g.shape[1] for g in levels], dtype=np.intp)
-        return np.concatenate([g.ravel() for g in levels]), first, last_row, widths
+        flat = np.concatenate([g.ravel() for g in levels])
+        self.__dict__["_pyramid"] = [flat[f:f + g.size].reshape(g.shape)
+                                     for f, g in zip(first.tolist(), levels, strict=True)]
+        return flat, first, last_row, widths
 
     @cached_property
     def _pyramid(self) -> list[np.ndarray]:
@@ -318,14 +325,27 @@ class RasterTerrain:
         return levels
 
     @cached_property
-    def _bilinear(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _bilinear_rows(self) -> np.ndarray | None:
         """Per cell (flat index i·width + j of the padded grid) the bilinear coefficients
-        z00, z01 − z00, z10 − z00, z11 − z10 − z01 + z00, evaluated as _steps_exact did per
-        piece (same operations, same order: the same values)."""
+        (z00, z01 − z00, z10 − z00, z11 − z10 − z01 + z00) side by side, (cells, 4), evaluated
+        as _bilinear_at does per piece (same operations, same order: the same values); None
+        over _TABLE_CELLS cells, where the table (32 bytes a cell) would cost too much memory."""
+        if self._rows * self._cols > _TABLE_CELLS:
+            return None
         z00, z01, z10, z11 = self._corners
         n = len(z11)  # every cell index _steps_exact forms is below this
         z00, z01, z10 = z00[:n], z01[:n], z10[:n]
-        return z00.copy(), z01 - z00, z10 - z00, z11 - z10 - z01 + z00
+        return np.stack([z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00], axis=1)
+
+    def _bilinear_at(self, flat: np.ndarray) -> tuple[np.ndarray, ...]:
+        """z00, ex, ey, exy of the cells at flat indices: from the table when there is one
+        (one gather of 32-byte rows instead of four; the four columns are then strided
+        views, still ~10-25 % faster than four takes, microbenchmark), else from the corners."""
+        table = self._bilinear_rows
+        if table is not None:
+            return tuple(table.take(flat, axis=0).T)
+        z00, z01, z10, z11 = (z.take(flat) for z in self._corners)
+        return z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00
 
     def _shortfall_block(self, start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                          offset: float) -> np.ndarray:
@@ -406,9 +426,7 @@ class RasterTerrain:
         flat = cell[1].ravel()
         flat *= self._width
         flat += cell[0].ravel()
-        # one gather of 32-byte rows (z00, ex, ey, exy) instead of four: the four columns
-        # are then strided views, still ~10-25 % faster than four takes (microbenchmark)
-        z00, ex, ey, exy = self._bilinear_rows.take(flat, axis=0).T
+        z00, ex, ey, exy = self._bilinear_at(flat)
         # s(τ) = h(τ) + offset − z(τ), τ ∈ [0, 1] over the piece: s0 + s1 τ + s2 τ², each
         # evaluated with the same operations in the same order as before (in place)
         s0 = ex * u0
@@ -451,11 +469,6 @@ class RasterTerrain:
             cand += s0
         np.maximum(best, cand, out=best, where=inner)
         return np.maximum.reduce(best.reshape(3, n), axis=0)
-
-    @cached_property
-    def _bilinear_rows(self) -> np.ndarray:
-        """_bilinear as one (cells, 4) array, a cell's four coefficients side by side."""
-        return np.stack(self._bilinear, axis=1)
 
     @cached_property
     def _cell_lim(self) -> np.ndarray:
