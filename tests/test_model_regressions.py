@@ -224,3 +224,21 @@ def test_the_integral_altitude_term_ignores_collinear_points(tmp_path: Path, ter
     else:
         assert once["cost"]["total"] < twice["cost"]["total"] < tenfold["cost"]["total"]
         assert tenfold["cost"]["fuel"] > 2 * once["cost"]["fuel"]
+
+
+def test_a_vertical_climb_between_two_turns_counts_the_same_either_way() -> None:
+    """A segment without heading (a vertical climb) lies between two legs: flown backwards the
+    path has the same turn term (half its length goes to each leg; it went wholly to the leg
+    before, so the two directions differed by the climb's length)."""
+    scenario = parse_scenario({"start": [0.0, 0.0, 0.0], "goal": [5.0, 0.0, 0.0],
+                               "area": [[0.0, 10.0], [0.0, 10.0]],
+                               "constraints": {"ceiling": 50.0, "min_clearance": 0.0,
+                                               "max_climb_deg": 90.0, "min_turn_radius": 0.5}})
+    model = CostModel(scenario)
+    path = np.array([[10.0, 0, 0], [5, 0, 0], [10, 0, 0], [10, 0, 4], [0, 0, 0]])
+    forward = model.evaluate(path[None]).violations["turn"][0]
+    backward = model.evaluate(path[::-1].copy()[None]).violations["turn"][0]
+    assert forward == backward > 1e9
+    # legs 5 | 5 + 4/2 | 4/2 + √116: the corners' room is min(5, 7)/2 + min(7, 2 + √116)/2 = 6
+    need = 2 * 0.5 * np.tan((np.pi - 1e-9) / 2)
+    assert forward == pytest.approx(need - 6.0, abs=1e-3)

@@ -401,8 +401,17 @@ class CostModel:
         if not corner.any():
             return np.zeros(N)
         leg = np.cumsum(corner, axis=1)  # leg number of each segment; a corner starts a leg
+        # a segment without heading (a vertical climb) lies between the leg before it and the
+        # leg of the next segment with a heading: half its length goes to each, so that a
+        # path flown backwards has the same turn term (all of it went to the leg before)
+        after = np.minimum.accumulate(np.where(valid, index, S)[:, ::-1], axis=1)[:, ::-1]
+        leg_after = np.take_along_axis(leg, np.minimum(after, S - 1), axis=1)
+        share = np.where(valid | (after >= S), seg_len, 0.5 * seg_len)
         flat = rows * (S + 1) + leg
-        leg_len = np.bincount(flat.ravel(), weights=seg_len.ravel(), minlength=N * (S + 1))
+        leg_len = np.bincount(flat.ravel(), weights=share.ravel(), minlength=N * (S + 1))
+        flat_after = (rows * (S + 1) + leg_after).ravel()
+        leg_len += np.bincount(flat_after, weights=(seg_len - share).ravel(),
+                               minlength=N * (S + 1))
         n, j = np.nonzero(corner)
         key = n * (S + 1) + leg[n, j]
         room = np.minimum(leg_len[key - 1], leg_len[key]) / 2
