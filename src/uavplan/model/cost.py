@@ -401,22 +401,31 @@ class CostModel:
         if not corner.any():
             return np.zeros(N)
         leg = np.cumsum(corner, axis=1)  # leg number of each segment; a corner starts a leg
-        # a segment without heading (a vertical climb) lies between the leg before it and the
-        # leg of the next segment with a heading: half its length goes to each, so that a
-        # path flown backwards has the same turn term (all of it went to the leg before)
-        after = np.minimum.accumulate(np.where(valid, index, S)[:, ::-1], axis=1)[:, ::-1]
-        leg_after = np.take_along_axis(leg, np.minimum(after, S - 1), axis=1)
-        share = np.where(valid | (after >= S), seg_len, 0.5 * seg_len)
-        flat = rows * (S + 1) + leg
-        leg_len = np.bincount(flat.ravel(), weights=share.ravel(), minlength=N * (S + 1))
-        flat_after = (rows * (S + 1) + leg_after).ravel()
-        leg_len += np.bincount(flat_after, weights=(seg_len - share).ravel(),
-                               minlength=N * (S + 1))
+        leg_len = leg_lengths(seg_len, valid, leg).ravel()
         n, j = np.nonzero(corner)
         key = n * (S + 1) + leg[n, j]
         room = np.minimum(leg_len[key - 1], leg_len[key]) / 2
         need = self.min_turn_radius * np.tan(dpsi[n, j] / 2)
         return np.bincount(n, weights=np.maximum(need - room, 0.0), minlength=N)
+
+
+def leg_lengths(seg_len: np.ndarray, valid: np.ndarray, leg: np.ndarray) -> np.ndarray:
+    """(N, S + 1) length of each leg of each path (legs numbered ``leg`` (N, S) per segment).
+
+    A segment without heading (``valid`` False: a vertical climb, a repeated waypoint) lies
+    between the leg before it and the leg of the next segment with a heading: half its length
+    goes to each, so that a path flown backwards has the same legs (all of it to the leg before
+    made the two directions differ)."""
+    N, S = seg_len.shape
+    index = np.broadcast_to(np.arange(S), (N, S))
+    after = np.minimum.accumulate(np.where(valid, index, S)[:, ::-1], axis=1)[:, ::-1]
+    leg_after = np.take_along_axis(leg, np.minimum(after, S - 1), axis=1)
+    share = np.where(valid | (after >= S), seg_len, 0.5 * seg_len)
+    rows = np.arange(N)[:, None] * (S + 1)
+    out = np.bincount((rows + leg).ravel(), weights=share.ravel(), minlength=N * (S + 1))
+    out += np.bincount((rows + leg_after).ravel(), weights=(seg_len - share).ravel(),
+                       minlength=N * (S + 1))
+    return out.reshape(N, S + 1)
 
 
 def _threat_weights(dim: int, disks: np.ndarray, spheres: np.ndarray) -> np.ndarray:

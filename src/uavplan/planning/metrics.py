@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..model.cost import COLLINEAR_ANGLE, MIN_HEADING_LENGTH
+from ..model.cost import COLLINEAR_ANGLE, MIN_HEADING_LENGTH, leg_lengths
 from ..model.geometry import row_blocks
 from ..model.scenario import Scenario
 from ..model.terrain import Terrain, smooth_shortfall
@@ -110,14 +110,9 @@ def min_turn_radius(seg: np.ndarray, seg_len: np.ndarray) -> float | None:
     corner = np.zeros(len(seg), dtype=bool)  # a corner starts a new leg at this segment
     corner[heading[1:][bends]] = True
     leg = np.cumsum(corner)
-    # a segment without heading gives half its length to the leg of the next segment with one
     valid = np.zeros(len(seg), dtype=bool)
     valid[heading] = True
-    ahead = np.minimum.accumulate(np.where(valid, np.arange(len(seg)), len(seg))[::-1])[::-1]
-    share = np.where(valid | (ahead >= len(seg)), seg_len, 0.5 * seg_len)
-    leg_len = np.bincount(leg, weights=share, minlength=leg[-1] + 1)
-    leg_len += np.bincount(leg[np.minimum(ahead, len(seg) - 1)], weights=seg_len - share,
-                           minlength=leg[-1] + 1)
+    leg_len = leg_lengths(seg_len[None], valid[None], leg[None])[0]
     after = leg[corner]
     room = np.minimum(leg_len[after - 1], leg_len[after]) / 2
     return float(np.min(room / np.tan(dpsi[bends] / 2)))
