@@ -242,14 +242,21 @@ def _ompl_stats(rs: list[dict[str, Any]]) -> dict[str, Any]:
             "wall": _median([r["time_s"] for r in rs])}
 
 
-def ompl_table(records: list[dict[str, Any]]) -> list[str]:
-    """OMPL planners and the default pipeline at equal wall time: path length vs the geodesic,
-    per scenario (the family pooled) and time budget."""
+def _ompl_groups(records: list[dict[str, Any]]
+                 ) -> dict[tuple[str, float], dict[str, list[dict[str, Any]]]]:
+    """The OMPL records by (scenario, the family pooled; time budget), then by planner."""
     groups: dict[tuple[str, float], dict[str, list[dict[str, Any]]]] = defaultdict(
         lambda: defaultdict(list))
     maps = len({r["scenario"] for r in records if r["scenario"].startswith("disks-")})
     for r in records:
         groups[(_ompl_group(r, maps), r["budget_s"])][r["planner"]].append(r)
+    return groups
+
+
+def ompl_table(records: list[dict[str, Any]]) -> list[str]:
+    """OMPL planners and the default pipeline at equal wall time: path length vs the geodesic,
+    per scenario (the family pooled) and time budget."""
+    groups = _ompl_groups(records)
     lines = ["| scenario | time budget s | planner | runs | returned | found (exact check)"
              " | median L/L* | best L/L* | median length | median J (our cost) | median wall s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -267,11 +274,7 @@ def ompl_table(records: list[dict[str, Any]]) -> list[str]:
 def ompl_summary(records: list[dict[str, Any]]) -> list[str]:
     """Per scenario and time budget: the best OMPL planner (most found, then the lowest median
     L/L*) against the default pipeline."""
-    groups: dict[tuple[str, float], dict[str, list[dict[str, Any]]]] = defaultdict(
-        lambda: defaultdict(list))
-    maps = len({r["scenario"] for r in records if r["scenario"].startswith("disks-")})
-    for r in records:
-        groups[(_ompl_group(r, maps), r["budget_s"])][r["planner"]].append(r)
+    groups = _ompl_groups(records)
     lines = ["| scenario | time budget s | best OMPL planner | its found | its median L/L*"
              " | uavplan found | uavplan median L/L* | uavplan median wall s |",
              "|---|---|---|---|---|---|---|---|"]
