@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -53,3 +55,38 @@ def assert_user_error(proc: subprocess.CompletedProcess, *fragments: str) -> str
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
     return lines[0]
+
+
+_MAVSDK_IMPORT = r"""
+import json, sys
+from mavsdk import Mavsdk, Configuration, ComponentType
+from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
+url = "127.0.0.1:" + sys.argv[2]
+ap = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
+gcs = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+gcs.add_any_connection("udpin://" + url)
+ap.add_any_connection("udpout://" + url)
+system = gcs.first_autopilot(10.0)
+data = MissionRaw(system).import_qgroundcontrol_mission(sys.argv[1])
+keys = ("seq", "frame", "command", "current", "autocontinue", "x", "y", "z")
+print(json.dumps({"mission": [{k: getattr(i, k) for k in keys} for i in data.mission_items],
+                  "fence": [{k: getattr(i, k) for k in ("command", "param1", "x", "y")}
+                            for i in data.geofence_items]}))
+"""
+
+
+def _free_udp_port() -> int:
+    """A UDP port nobody is using right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def mavsdk_import(plan_file: str | Path) -> dict:
+    """What MAVSDK's mission_raw QGroundControl importer reads from a .plan (a ground station
+    and an autopilot over loopback UDP, in a subprocess): {"mission": [items], "fence":
+    [geofence items]}. The caller skips the test when mavsdk is not installed."""
+    run = subprocess.run([sys.executable, "-c", _MAVSDK_IMPORT, str(plan_file),
+                          str(_free_udp_port())], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads(run.stdout.strip().splitlines()[-1])

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import json
-import socket
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import mavsdk_import
 
 from uavplan.errors import UserError
 from uavplan.export import (
@@ -151,41 +149,13 @@ def test_qgc_plan_carries_vehicle_firmware_and_speeds(tmp_path: Path) -> None:
     assert (default["firmwareType"], default["vehicleType"]) == (12, 2)  # PX4 multirotor
 
 
-_MAVSDK_IMPORT = r"""
-import json, sys
-from mavsdk import Mavsdk, Configuration, ComponentType
-from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
-url = "127.0.0.1:" + sys.argv[2]
-ap = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
-gcs = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-gcs.add_any_connection("udpin://" + url)
-ap.add_any_connection("udpout://" + url)
-system = gcs.first_autopilot(10.0)
-data = MissionRaw(system).import_qgroundcontrol_mission(sys.argv[1])
-keys = ("seq", "frame", "command", "current", "autocontinue", "x", "y", "z")
-print(json.dumps({"mission": [{k: getattr(i, k) for k in keys} for i in data.mission_items],
-                  "fence": [{k: getattr(i, k) for k in ("command", "param1", "x", "y")}
-                            for i in data.geofence_items]}))
-"""
-
-
-def _free_udp_port() -> int:
-    """A UDP port nobody is using right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.parametrize("mode", ["relative", "amsl"])
 def test_qgc_plan_imports_in_mavsdk(tmp_path: Path, mode: str) -> None:
     """MAVSDK's mission_raw QGC importer (a GCS and an autopilot over loopback UDP) reads it."""
     pytest.importorskip("mavsdk")
     path = write_qgc_plan(tmp_path / "m.plan", ROUTE, ExportOptions(altitude_mode=mode,
                                                                      fence=True))
-    run = subprocess.run([sys.executable, "-c", _MAVSDK_IMPORT, str(path),
-                          str(_free_udp_port())], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 0, run.stderr[-2000:]
-    got = json.loads(run.stdout.strip().splitlines()[-1])
+    got = mavsdk_import(path)
     items = got["mission"]
     assert [i["command"] for i in items] == [22, 16, 16, 16, 16, 21]
     assert [i["seq"] for i in items] == list(range(6))

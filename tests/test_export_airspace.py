@@ -6,16 +6,13 @@ terrain, and the bad values of each flag."""
 from __future__ import annotations
 
 import json
-import socket
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_main
+from helpers import assert_user_error, mavsdk_import, run_main
 
 from uavplan.export import ExportOptions, Route, export_route
 from uavplan.export.fence import fence_crossings, keyhole, route_fence
@@ -106,36 +103,12 @@ def test_no_fence_leaves_it_empty(planned: tuple[Path, Any], tmp_path: Path) -> 
     assert bare["mission"] == fenced["mission"]
 
 
-_MAVSDK_FENCE = r"""
-import json, sys
-from mavsdk import Mavsdk, Configuration, ComponentType
-from mavsdk.plugins.mission_raw.mission_raw import MissionRaw
-url = "127.0.0.1:" + sys.argv[2]
-ap = Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT))
-gcs = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-gcs.add_any_connection("udpin://" + url)
-ap.add_any_connection("udpout://" + url)
-data = MissionRaw(gcs.first_autopilot(10.0)).import_qgroundcontrol_mission(sys.argv[1])
-print(json.dumps([[i.command, i.param1] for i in data.geofence_items]))
-"""
-
-
-def _free_udp_port() -> int:
-    """A UDP port nobody is using right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def mavsdk_fences(plan_file: Path) -> list[tuple[int, int]]:
     """The fences MAVSDK's mission_raw importer reads from a .plan, as (command, vertices or
     radius): its geofence_items hold one item per polygon vertex (param 1: the polygon's vertex
     count) and one per circle (param 1: the radius), joined back here into fences."""
     pytest.importorskip("mavsdk")
-    run = subprocess.run([sys.executable, "-c", _MAVSDK_FENCE, str(plan_file),
-                          str(_free_udp_port())], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 0, run.stderr[-2000:]
-    items = json.loads(run.stdout.strip().splitlines()[-1])
+    items = [[f["command"], f["param1"]] for f in mavsdk_import(plan_file)["fence"]]
     fences, k = [], 0
     while k < len(items):
         command, param = items[k][0], items[k][1]
