@@ -222,13 +222,13 @@ def pooled(records: list[dict[str, Any]], refs: dict[str, float]) -> list[str]:
     runs and the median J / reference: the check on maps the defaults were not tuned on."""
     families: dict[str, list[dict[str, Any]]] = {}
     for r in records:
-        head, _, tail = r["scenario"].rpartition("-")
-        if head and tail.isdigit():
-            families.setdefault(head, []).append(r)
+        group = _group(r["scenario"])
+        if group != r["scenario"]:
+            families.setdefault(group, []).append(r)
     lines: list[str] = []
     for name, rs in families.items():
         maps = len({r["scenario"] for r in rs})
-        lines += [f"### family {name} ({maps} maps, pooled)", "",
+        lines += [f"### {name} ({maps} maps, pooled)", "",
                   "| row | runs | success | median J / reference | median CPU s |",
                   "|---|---:|---:|---:|---:|"]
         for row in ROWS:

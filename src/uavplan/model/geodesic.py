@@ -833,9 +833,11 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     verts = polys.vertices
     # vertices inside a disk never shape the path; the disks holding them join the graph
     # from the start, else the path could not wrap around a vertex it would need
-    holding = np.unique(index.entering(verts, verts)[1]) if len(verts) else np.zeros(0, int)
+    holding = np.zeros(0, dtype=int)
     if len(verts):
-        verts = verts[~index.blocked(verts, verts)]
+        inside, disk = index.entering(verts, verts)
+        holding = np.unique(disk)
+        verts = np.delete(verts, inside, axis=0)
     points = np.concatenate([[s, g], verts])
     margin = NEAR_MARGIN * float(np.median(index.r)) if len(index.r) else 0.0
     graph = _LazyGraph(points, index, polys, tol)
