@@ -102,6 +102,7 @@ class Row:
     kwargs: dict[str, Any]
     note: str
     base: str = "default"
+    measure: str = "J"  # the per-run value the rank-sum test compares ("flown_J": the flown path's)
 
 
 BARE = Stages()
@@ -110,6 +111,9 @@ ROWS = [
     Row("default", {}, "the planner's default (Stages.default())"),
     Row("no seed", {"stages": DEFAULT.without("seed")}, "default without the seed stage"),
     Row("no polish", {"stages": DEFAULT.without("polish")}, "default without the polish"),
+    Row("no smooth", {"smooth": False},
+        "default without smoothing and the taut flown path: the polyline is flown (p on the"
+        " flown path's J)", measure="flown_J"),
     Row("no search", {"algorithm": "seed+polish"},
         "the seed routes polished, no search (label seed+polish)"),
     Row("with band", {"stages": replace(DEFAULT, band=True)},
@@ -191,8 +195,6 @@ def references(path: Path) -> dict[str, float]:
 
 def table(records: list[dict[str, Any]], name: str, reference: float | None) -> list[str]:
     """The markdown rows of one scenario; p against each row's base row."""
-    samples = {row.name: [r["J"] for r in records if r["row"] == row.name and "J" in r]
-               for row in ROWS}
     lines = [f"### {name}" + (f" (reference {reference:.4f})" if reference else ""), "",
              "| row | runs | flown feasible | success | median J | best J | p vs base |"
              " median L/L* | median CPU s | evaluations | field steps | what |",
@@ -205,9 +207,11 @@ def table(records: list[dict[str, Any]], name: str, reference: float | None) -> 
         ok = sum(r["flown_feasible"] for r in rs)
         success = "–" if reference is None else str(
             sum(r["flown_feasible"] and r["J"] <= TARGET * reference for r in rs))
-        base = samples.get(row.base, [])
+        base = [r[row.measure] for r in records if r["row"] == row.base and "J" in r]
+        mine = [r[row.measure] for r in rs]
+        what = row.base if row.measure == "J" else f"{row.base}, {row.measure}"
         p = "–" if row.name == row.base or len(base) < 2 else (
-            f"{mannwhitneyu(J, base, alternative='two-sided').pvalue:.2g} ({row.base})")
+            f"{mannwhitneyu(mine, base, alternative='two-sided').pvalue:.2g} ({what})")
         ratios = [r["L_ratio"] for r in rs if r["L_ratio"] is not None and r["flown_feasible"]]
         ratio = f"{np.median(ratios):.5f}" if ratios else "–"
         lines.append(f"| {row.name} | {len(rs)} | {ok} | {success} | {np.median(J):.4f} |"
