@@ -1,0 +1,376 @@
+"""The compiled (numba) kernels of :mod:`.zones`: the penetration depth of (segment, zone)
+pairs, and the fused prefilter + depth sum the cost evaluates.
+
+Each pair is a short scalar loop over its zone's edges, so compiled code does in one pass what
+the NumPy version did in a dozen passes over (edges, pairs) blocks and their gathers, with the
+same arithmetic (bit-identical depths on 60 000 random pairs): on bench/throughput.py's
+50 × 20-vertex rows the cost evaluation ran 1.9× (convex) and 2.6× (concave) as fast, side by
+side. The algorithms are those of the :mod:`.zones` module doc. Imported lazily (numba takes
+~0.6 s to import); compiled on first use (~4 s) and cached next to this file.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Slack on an edge's parameter s ∈ [0, 1] when collecting events: a crossing through a vertex
+#: is found on both edges that meet there, whatever the rounding (extra events are harmless).
+EVENT_SLACK = 1e-9
+#: An event of the general kernel is a clean crossing, decided by its direction alone, when it
+#: lies this far (in the edge's parameter s) from the edge's ends, the sine of its angle is at
+#: least CLEAN_SINE and the pieces on either side are at least CLEAN_GAP (in t) and
+#: CLEAN_LENGTH (metres) long; other pairs take the even-odd test at every piece. Far wider
+#: than the rounding: only the pairs within them pay for it.
+CLEAN_S, CLEAN_SINE, CLEAN_GAP, CLEAN_LENGTH = 1e-6, 1e-4, 1e-9, 1e-6
+#: Convex depths up to this (the cost's feasibility tolerance) are confirmed by the clipping
+#: test, which gives an exact 0 where the segment only touches the zone.
+SMALL_DEPTH = 1e-9
+#: Most Newton steps of the convex kernel before the walk takes over (2 settle nearly every
+#: segment), and most steps of the walk (each passes one breakpoint of the envelope; a chord
+#: meets at most E + 2 lines).
+NEWTON_STEPS, MAX_WALK = 4, 64
+
+
+@njit(cache=True)
+def _walk(alpha: np.ndarray, beta: np.ndarray, count: int, t: float, a: float, b: float
+          ) -> tuple[float, float]:
+    """Walk the concave envelope min_l(α_l + β_l·t) (l < count) up from t to its maximum on
+    [a, b], one breakpoint per step, in the direction its one-sided slope (from the lines
+    active at t, to 1e-12 relative) rises: the final t and the envelope there."""
+    low = math.inf
+    for _ in range(MAX_WALK):
+        low = math.inf
+        for k in range(count):
+            low = min(low, alpha[k] + beta[k] * t)
+        tol = max(abs(low), 1.0) * 1e-12
+        right, left = math.inf, -math.inf
+        for k in range(count):
+            if alpha[k] + beta[k] * t <= low + tol:
+                right = min(right, beta[k])
+                left = max(left, beta[k])
+        if right > 0.0 and t < b:
+            new = math.inf
+            for k in range(count):
+                if beta[k] < right:
+                    cross = t + (alpha[k] + beta[k] * t - low) / (right - beta[k])
+                    if cross > t:
+                        new = min(new, cross)
+            new = min(new, b)
+        elif left < 0.0 and t > a:
+            new = -math.inf
+            for k in range(count):
+                if beta[k] > left:
+                    cross = t + (alpha[k] + beta[k] * t - low) / (left - beta[k])
+                    if cross < t:
+                        new = max(new, cross)
+            new = max(new, a)
+        else:
+            return t, low
+        if new == t:
+            return t, low
+        t = new
+    low = math.inf
+    for k in range(count):
+        low = min(low, alpha[k] + beta[k] * t)
+    return t, low
+
+
+@njit(cache=True)
+def _newton(alpha: np.ndarray, beta: np.ndarray, count: int, t: float) -> tuple[float, float]:
+    """The maximum on [0, 1] of the concave envelope g = min(g₊, g₋) (g₊ the least of the
+    lines with β ≥ 0, non-decreasing; g₋ of the falling ones) from t: Newton steps to the
+    crossing of the two lines active at t, kept inside the bracket of the crossing found so
+    far (else bisection), until g₊(t) = g₋(t) to rounding (1e-14 relative: the maximum exceeds
+    g(t) by at most |g₊ − g₋|) or t is an end towards which g rises; after NEWTON_STEPS (2
+    settle nearly every segment), the walk finishes. One pass over the lines per step, where
+    each step of the walk takes three."""
+    lo, hi = -1.0, 2.0
+    for _ in range(NEWTON_STEPS):
+        vr, vf, br, bf = math.inf, math.inf, 0.0, 0.0
+        for k in range(count):
+            value = alpha[k] + beta[k] * t
+            if beta[k] >= 0.0:
+                if value < vr:
+                    vr, br = value, beta[k]
+            elif value < vf:
+                vf, bf = value, beta[k]
+        best = min(vr, vf)
+        right, left = vr < vf, vr > vf
+        if (abs(vr - vf) <= 1e-14 * (1.0 + abs(best)) or (right and t == 1.0)
+                or (left and t == 0.0)):
+            return t, best
+        if right:
+            lo = t
+        if left:
+            hi = t
+        if vf == math.inf:  # no falling line: g rises, its maximum is at 1
+            new = 1.0
+        elif vr == math.inf:  # no rising one: at 0
+            new = 0.0
+        else:
+            new = t + (vf - vr) / (br - bf)  # the two active lines cross
+        new = min(max(new, 0.0), 1.0)
+        t = new if lo < new < hi else 0.5 * (max(lo, 0.0) + min(hi, 1.0))
+    return _walk(alpha, beta, count, t, 0.0, 1.0)
+
+
+@njit(cache=True)
+def _convex(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
+            three: bool, lines: np.ndarray, center: np.ndarray, floor: np.ndarray,
+            top: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> tuple[float, float]:
+    """Exact depth (and its t) of a segment into convex prism k: the envelope's maximum on
+    [0, 1]; rounding-level values are decided by Cyrus–Beck clipping, which gives an exact 0
+    where the segment only touches."""
+    E = lines.shape[2]
+    for e in range(E):  # padding: offset −∞, α = +∞, β = 0 (never binding)
+        alpha[e] = lines[0, k, e] * px + lines[1, k, e] * py - lines[2, k, e]
+        beta[e] = lines[0, k, e] * vx + lines[1, k, e] * vy
+    count = E
+    if three:
+        alpha[E], beta[E] = pz - floor[k], vz
+        alpha[E + 1], beta[E + 1] = top[k] - pz, -vz
+        count = E + 2
+    vv = vx * vx + vy * vy
+    t0 = ((center[k, 0] - px) * vx + (center[k, 1] - py) * vy) / max(vv, 1e-300)
+    t = min(max(t0, 0.0), 1.0)
+    t, best = _newton(alpha, beta, count, t)
+    if abs(best) <= SMALL_DEPTH:  # touching or barely entering: clip first
+        low, high = 0.0, 1.0
+        for e in range(count):
+            if beta[e] > 0.0:
+                low = max(low, -alpha[e] / beta[e])
+            elif beta[e] < 0.0:
+                high = min(high, -alpha[e] / beta[e])
+            elif alpha[e] <= 0.0:
+                return 0.0, math.nan
+        if not low < high:
+            return 0.0, math.nan
+        t, best = _walk(alpha, beta, count, min(max(t0, low), high), low, high)
+    if best > 0.0:
+        return best, t
+    return 0.0, math.nan
+
+
+@njit(cache=True)
+def _band(pz: float, vz: float, floor: float, top: float) -> tuple[float, float]:
+    """The parameter interval [lo, hi] of a segment within the open altitude band (floor, top)
+    (lo ≥ hi: never inside it)."""
+    if vz == 0.0:
+        if pz > floor and pz < top:
+            return 0.0, 1.0
+        return 1.0, 0.0
+    t_floor, t_top = (floor - pz) / vz, (top - pz) / vz
+    return max(min(t_floor, t_top), 0.0), min(max(t_floor, t_top), 1.0)
+
+
+@njit(cache=True)
+def _inside(x: float, y: float, k: int, edges: np.ndarray) -> bool:
+    """Even-odd rule for a point against zone k's edges (a point on an edge counts either
+    way: piece midpoints lie on no edge unless the piece runs along one, of depth 0)."""
+    odd = False
+    for e in range(edges.shape[2]):
+        ax, ay, wx, wy = edges[0, k, e], edges[1, k, e], edges[2, k, e], edges[3, k, e]
+        if (ay > y) != (ay + wy > y):
+            if ax + (y - ay) * wx / wy > x:
+                odd = not odd
+    return odd
+
+
+@njit(cache=True, inline="always")
+def _edge2(u0: float, u1: float, n0: float, n1: float, frac: float, half: float) -> float:
+    """Squared distance to an edge of the point at ``frac`` of a piece, from the piece's
+    coordinates along (u0 + frac·u1, from the edge's midpoint) and across (n0 + frac·n1)."""
+    u = max(abs(u1 * frac + u0) - half, 0.0)
+    n = n1 * frac + n0
+    return u * u + n * n
+
+
+@njit(cache=True)
+def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
+                 three: bool, a0: float, a1: float, s0: float, s1: float, edges: np.ndarray,
+                 frames: np.ndarray, floor: np.ndarray, top: np.ndarray
+                 ) -> tuple[float, float]:
+    """The deepest of four points of an inside piece [a0, a1] (its midpoint, the point where
+    the distances to its entry and exit edges of sines s0, s1 are equal, its quarter points;
+    the first of equals): the depth (distance to the nearest edge, and to the floor and top)
+    and its t. Distances in each edge's frame: with u the coordinate along the edge from its
+    midpoint and ν across it, d² = ν² + max(|u| − |w|/2, 0)²."""
+    share = s1 / (s0 + s1)
+    if not math.isfinite(share):  # no entry nor exit edge: the midpoint
+        share = 0.5
+    span = a1 - a0
+    qx, qy = px + a0 * vx, py + a0 * vy
+    svx, svy = span * vx, span * vy
+    # the four candidates side by side (four independent minima: 0.87 → see the commit)
+    d0 = d1 = d2 = d3 = math.inf
+    for e in range(edges.shape[2]):
+        rx, ry = qx - edges[0, k, e], qy - edges[1, k, e]
+        ux, uy, h = frames[0, k, e], frames[1, k, e], frames[2, k, e]
+        u0 = rx * ux + ry * uy - h
+        u1 = ux * svx + uy * svy
+        n0 = rx * uy - ry * ux
+        n1 = uy * svx - ux * svy
+        d0 = min(d0, _edge2(u0, u1, n0, n1, 0.5, h))
+        d1 = min(d1, _edge2(u0, u1, n0, n1, share, h))
+        d2 = min(d2, _edge2(u0, u1, n0, n1, 0.25, h))
+        d3 = min(d3, _edge2(u0, u1, n0, n1, 0.75, h))
+    best, best_t = -math.inf, math.nan
+    for frac, dd in ((0.5, d0), (share, d1), (0.25, d2), (0.75, d3)):
+        tc = a0 + frac * span
+        d = math.sqrt(dd)
+        if three:
+            z = pz + tc * vz
+            d = min(d, min(z - floor[k], top[k] - z))
+        if d > best:
+            best, best_t = d, tc
+    return max(best, 0.0), best_t
+
+
+@njit(cache=True)
+def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
+             three: bool, edges: np.ndarray, frames: np.ndarray, floor: np.ndarray,
+             top: np.ndarray, events: np.ndarray) -> tuple[float, float]:
+    """Depth (a lower bound, zero exactly when the segment stays out) and its t of a segment
+    into any zone k: the events where it meets an edge (with EVENT_SLACK at the edges' ends),
+    sorted; the first piece's parity from the edges its line meets behind it, flipped at each
+    clean event, or, where an event is not clean (near an edge's end, grazing, a tiny piece),
+    the even-odd rule at every piece's midpoint; then the deepest point of each inside piece
+    (the last of the deepest pieces)."""
+    lo, hi = 0.0, 1.0
+    if three:
+        lo, hi = _band(pz, vz, floor[k], top[k])
+    speed = math.hypot(vx, vy)
+    h = 0
+    behind = 0
+    sure = speed > 0.0
+    for e in range(edges.shape[2]):
+        wx, wy = edges[2, k, e], edges[3, k, e]
+        denom = vx * wy - vy * wx  # v × w
+        if denom == 0.0:  # parallel, or a padding edge: meets the line nowhere new
+            continue
+        rx, ry = edges[0, k, e] - px, edges[1, k, e] - py
+        num = rx * vy - ry * vx  # s = num / denom, tested without the division
+        scale = abs(denom)
+        if denom < 0.0:
+            num = -num
+        if num < -EVENT_SLACK * scale or num > (1 + EVENT_SLACK) * scale:
+            continue
+        s = num / scale
+        t = (rx * wy - ry * wx) / denom
+        sine = abs(denom) / max(speed * edges[4, k, e], 1e-300)
+        if t > lo and t < hi:
+            j = h  # insertion sort along the segment (≤ E events)
+            while j > 0 and events[0, j - 1] > t:
+                events[:, j] = events[:, j - 1]
+                j -= 1
+            events[0, j], events[1, j], events[2, j] = t, sine, s
+            h += 1
+        elif t <= lo:
+            behind += 1
+            if s < CLEAN_S or s > 1 - CLEAN_S or sine < CLEAN_SINE:
+                sure = False
+    clean = True
+    for j in range(h):
+        before = lo if j == 0 else events[0, j - 1]
+        after = hi if j == h - 1 else events[0, j + 1]
+        gap = min(events[0, j] - before, after - events[0, j])
+        if (events[2, j] < CLEAN_S or events[2, j] > 1 - CLEAN_S or events[1, j] < CLEAN_SINE
+                or gap < CLEAN_GAP or gap * speed < CLEAN_LENGTH):
+            clean = False
+    if clean:
+        odd = behind % 2 == 1
+        if not sure:
+            end = events[0, 0] if h else hi
+            mid = 0.5 * (lo + end)
+            odd = _inside(px + mid * vx, py + mid * vy, k, edges)
+    depth, t_out = 0.0, math.nan
+    if not hi > lo:
+        return depth, t_out
+    for j in range(h + 1):  # piece j: [knot j, knot j + 1]
+        a0 = lo if j == 0 else min(events[0, j - 1], hi)
+        a1 = hi if j == h else min(events[0, j], hi)
+        if clean:
+            inside = odd == (j % 2 == 0)
+        else:
+            inside = a1 > a0 and _inside(px + 0.5 * (a0 + a1) * vx,
+                                         py + 0.5 * (a0 + a1) * vy, k, edges)
+        if not inside:
+            continue
+        s0 = math.inf if j == 0 else events[1, j - 1]
+        s1 = math.inf if j == h else events[1, j]
+        d, tc = _piece_depth(px, py, pz, vx, vy, vz, k, three, a0, a1, s0, s1, edges,
+                             frames, floor, top)
+        if d > 0.0 and d >= depth:
+            depth, t_out = d, tc
+    return depth, t_out
+
+
+@njit(cache=True)
+def _pair(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
+          three: bool, convex: np.ndarray, lines: np.ndarray, edges: np.ndarray,
+          frames: np.ndarray, center: np.ndarray, floor: np.ndarray, top: np.ndarray,
+          alpha: np.ndarray, beta: np.ndarray, events: np.ndarray) -> tuple[float, float]:
+    """The depth and its t of one segment in zone k, by the zone's kind; ``alpha``, ``beta``
+    (E + 2,) and ``events`` (3, E) are the kernels' scratch space (allocated once per batch;
+    passed whole, not sliced per pair: slicing cost ~40 % of the concave kernel's time)."""
+    if convex[k]:
+        return _convex(px, py, pz, vx, vy, vz, k, three, lines, center, floor, top, alpha, beta)
+    return _general(px, py, pz, vx, vy, vz, k, three, edges, frames, floor, top, events)
+
+
+@njit(cache=True)
+def pair_depth(p: np.ndarray, v: np.ndarray, zone: np.ndarray, convex: np.ndarray,
+               lines: np.ndarray, edges: np.ndarray, frames: np.ndarray, center: np.ndarray,
+               floor: np.ndarray, top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Depth (n,) of segments p + t·v (n, dim) into zones ``zone`` (n,), and the t of the
+    deepest point found (NaN where 0). ``lines`` (3, Z, E): n_x, n_y, offset of each edge's
+    line; ``edges`` (5, Z, E): a_x, a_y, w_x, w_y, |w|; ``frames`` (3, Z, E): ŵ_x, ŵ_y, |w|/2."""
+    n = len(zone)
+    three = p.shape[1] == 3
+    depth, t_out = np.zeros(n), np.full(n, np.nan)
+    E = edges.shape[2]
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((3, E))
+    for i in range(n):
+        pz = p[i, 2] if three else 0.0
+        vz = v[i, 2] if three else 0.0
+        depth[i], t_out[i] = _pair(p[i, 0], p[i, 1], pz, v[i, 0], v[i, 1], vz, zone[i], three,
+                                   convex, lines, edges, frames, center, floor, top, alpha, beta,
+                                   events)
+    return depth, t_out
+
+
+@njit(cache=True)
+def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, lines: np.ndarray,
+              edges: np.ndarray, frames: np.ndarray, center: np.ndarray, radius: np.ndarray,
+              box: np.ndarray, floor: np.ndarray, top: np.ndarray) -> np.ndarray:
+    """Σ over zones of each segment's depth (M,), segments as rows (dim, M): only the pairs
+    whose segment's bounding box meets the zone's (``box`` (4, Z): x_min, x_max, y_min,
+    y_max), that pass within the zone's bounding circle and, in 3D, through its band."""
+    M = starts.shape[1]
+    three = starts.shape[0] == 3
+    out = np.zeros(M)
+    E = edges.shape[2]
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((3, E))
+    for m in range(M):
+        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+        pz = starts[2, m] if three else 0.0
+        vz = steps[2, m] if three else 0.0
+        x0, x1 = min(px, px + vx), max(px, px + vx)
+        y0, y1 = min(py, py + vy), max(py, py + vy)
+        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
+        for k in range(len(radius)):
+            if box[0, k] > x1 or box[1, k] < x0 or box[2, k] > y1 or box[3, k] < y0:
+                continue
+            cx, cy = center[k, 0] - px, center[k, 1] - py
+            t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            dx, dy = cx - t * vx, cy - t * vy
+            if dx * dx + dy * dy > radius[k] * radius[k]:
+                continue
+            if three and (max(pz, pz + vz) <= floor[k] or min(pz, pz + vz) >= top[k]):
+                continue
+            out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, lines, edges, frames,
+                            center, floor, top, alpha, beta, events)[0]
+    return out
