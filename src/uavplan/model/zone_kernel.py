@@ -246,19 +246,27 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
     h = 0
     behind = 0
     sure = speed > 0.0
-    for e in range(edges.shape[2]):
-        wx, wy = edges[2, k, e], edges[3, k, e]
-        denom = vx * wy - vy * wx  # v × w
-        if denom == 0.0:  # parallel, or a padding edge: meets the line nowhere new
-            continue
-        rx, ry = edges[0, k, e] - px, edges[1, k, e] - py
-        num = rx * vy - ry * vx  # s = num / denom, tested without the division
+    E = edges.shape[2]
+    near = events[3]
+    # which edges the segment's line meets (s ∈ [0, 1] with slack; never a parallel or padding
+    # edge, denominator 0) in a branch-free pass the compiler vectorises, then the few met
+    # (on bench/throughput.py's concave row this pass took ~1/3 of the kernel's time as one
+    # branchy loop)
+    for e in range(E):
+        denom = vx * edges[3, k, e] - vy * edges[2, k, e]  # v × w
+        num = (edges[0, k, e] - px) * vy - (edges[1, k, e] - py) * vx  # s = num / denom
         scale = abs(denom)
-        if denom < 0.0:
-            num = -num
-        if num < -EVENT_SLACK * scale or num > (1 + EVENT_SLACK) * scale:
+        num = num if denom >= 0.0 else -num
+        near[e] = (denom != 0.0) & (num >= -EVENT_SLACK * scale) \
+            & (num <= (1 + EVENT_SLACK) * scale)
+    for e in range(E):
+        if not near[e]:
             continue
-        s = num / scale
+        wx, wy = edges[2, k, e], edges[3, k, e]
+        denom = vx * wy - vy * wx
+        rx, ry = edges[0, k, e] - px, edges[1, k, e] - py
+        num = rx * vy - ry * vx
+        s = num / denom
         t = (rx * wy - ry * wx) / denom
         sine = abs(denom) / max(speed * edges[4, k, e], 1e-300)
         if t > lo and t < hi:
@@ -314,7 +322,7 @@ def _pair(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: i
           frames: np.ndarray, center: np.ndarray, floor: np.ndarray, top: np.ndarray,
           alpha: np.ndarray, beta: np.ndarray, events: np.ndarray) -> tuple[float, float]:
     """The depth and its t of one segment in zone k, by the zone's kind; ``alpha``, ``beta``
-    (E + 2,) and ``events`` (3, E) are the kernels' scratch space (allocated once per batch;
+    (E + 2,) and ``events`` (4, E) are the kernels' scratch space (allocated once per batch;
     passed whole, not sliced per pair: slicing cost ~40 % of the concave kernel's time)."""
     if convex[k]:
         return _convex(px, py, pz, vx, vy, vz, k, three, lines, center, floor, top, alpha, beta)
@@ -332,7 +340,7 @@ def pair_depth(p: np.ndarray, v: np.ndarray, zone: np.ndarray, convex: np.ndarra
     three = p.shape[1] == 3
     depth, t_out = np.zeros(n), np.full(n, np.nan)
     E = edges.shape[2]
-    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((3, E))
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
     for i in range(n):
         pz = p[i, 2] if three else 0.0
         vz = v[i, 2] if three else 0.0
@@ -353,23 +361,30 @@ def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, lines: 
     three = starts.shape[0] == 3
     out = np.zeros(M)
     E = edges.shape[2]
-    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((3, E))
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    Z = len(radius)
+    near = np.empty(Z, dtype=np.bool_)
+    center_x, center_y = center[:, 0].copy(), center[:, 1].copy()
+    radius2 = radius * radius
     for m in range(M):
         px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
         pz = starts[2, m] if three else 0.0
         vz = steps[2, m] if three else 0.0
         x0, x1 = min(px, px + vx), max(px, px + vx)
         y0, y1 = min(py, py + vy), max(py, py + vy)
+        z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
         inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
-        for k in range(len(radius)):
-            if box[0, k] > x1 or box[1, k] < x0 or box[2, k] > y1 or box[3, k] < y0:
-                continue
-            cx, cy = center[k, 0] - px, center[k, 1] - py
+        # the candidate zones in a branch-free pass the compiler vectorises, then the few
+        # found (as one branchy loop the prefilter took 0.34 of the concave row's 1.2 ms)
+        for k in range(Z):
+            cx, cy = center_x[k] - px, center_y[k] - py
             t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
             dx, dy = cx - t * vx, cy - t * vy
-            if dx * dx + dy * dy > radius[k] * radius[k]:
-                continue
-            if three and (max(pz, pz + vz) <= floor[k] or min(pz, pz + vz) >= top[k]):
+            near[k] = (box[0, k] <= x1) & (box[1, k] >= x0) & (box[2, k] <= y1) \
+                & (box[3, k] >= y0) & (dx * dx + dy * dy <= radius2[k]) \
+                & (z1 > floor[k]) & (z0 < top[k])
+        for k in range(Z):
+            if not near[k]:
                 continue
             out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, lines, edges, frames,
                             center, floor, top, alpha, beta, events)[0]
