@@ -188,7 +188,7 @@ def _edge2(u0: float, u1: float, n0: float, n1: float, frac: float, half: float)
     return u * u + n * n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined: see _pair
 def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
                  three: bool, a0: float, a1: float, s0: float, s1: float, edges: np.ndarray,
                  frames: np.ndarray, floor: np.ndarray, top: np.ndarray
@@ -229,7 +229,7 @@ def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: floa
     return max(best, 0.0), best_t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined: see _pair
 def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
              three: bool, edges: np.ndarray, frames: np.ndarray, floor: np.ndarray,
              top: np.ndarray, events: np.ndarray) -> tuple[float, float]:
@@ -247,7 +247,6 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
     behind = 0
     sure = speed > 0.0
     E = edges.shape[2]
-    near = events[3]
     # which edges the segment's line meets (s ∈ [0, 1] with slack; never a parallel or padding
     # edge, denominator 0) in a branch-free pass the compiler vectorises, then the few met
     # (on bench/throughput.py's concave row this pass took ~1/3 of the kernel's time as one
@@ -257,10 +256,10 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
         num = (edges[0, k, e] - px) * vy - (edges[1, k, e] - py) * vx  # s = num / denom
         scale = abs(denom)
         num = num if denom >= 0.0 else -num
-        near[e] = (denom != 0.0) & (num >= -EVENT_SLACK * scale) \
+        events[3, e] = (denom != 0.0) & (num >= -EVENT_SLACK * scale) \
             & (num <= (1 + EVENT_SLACK) * scale)
     for e in range(E):
-        if not near[e]:
+        if not events[3, e]:
             continue
         wx, wy = edges[2, k, e], edges[3, k, e]
         denom = vx * wy - vy * wx
@@ -323,7 +322,10 @@ def _pair(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: i
           alpha: np.ndarray, beta: np.ndarray, events: np.ndarray) -> tuple[float, float]:
     """The depth and its t of one segment in zone k, by the zone's kind; ``alpha``, ``beta``
     (E + 2,) and ``events`` (4, E) are the kernels' scratch space (allocated once per batch;
-    passed whole, not sliced per pair: slicing cost ~40 % of the concave kernel's time)."""
+    passed whole, not sliced per pair: slicing cost ~40 % of the concave kernel's time). The
+    general kernel and its piece depth are inlined here (numba's inline="always"): the calls
+    cost ~110 ns per pair, and on the concave row's population the depth sum took 0.87 →
+    0.72 ms; inlining this function or the convex kernel too made it slower (0.83 ms)."""
     if convex[k]:
         return _convex(px, py, pz, vx, vy, vz, k, three, lines, center, floor, top, alpha, beta)
     return _general(px, py, pz, vx, vy, vz, k, three, edges, frames, floor, top, events)
