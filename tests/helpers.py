@@ -22,6 +22,18 @@ def run_cli(*args: str, cwd: str | Path | None = None, timeout: float = 300,
                           text=True, cwd=cwd, timeout=timeout, env=env)
 
 
+def run_bounded(args: list[str], cwd: str | Path, megabytes: int = 1500
+                ) -> subprocess.CompletedProcess:
+    """run_cli under an address-space cap (and a 120 s timeout): a memory blow-up fails."""
+    import resource
+
+    def cap() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, megabytes << 20))
+
+    return subprocess.run([sys.executable, "-m", "uavplan", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=120, preexec_fn=cap)
+
+
 def run_main(*args: str, cwd: str | Path | None = None) -> subprocess.CompletedProcess:
     """Run the real entry point ``uavplan.cli.main(ARGS)`` in this process, as run_cli does in
     a new one: the exit code it raises, and what it writes on stdout and stderr.

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_cli, run_main
+from helpers import assert_user_error, run_bounded, run_cli, run_main
 
 from uavplan import limits
 from uavplan.experiment.store import STORE_NAME
@@ -504,17 +504,6 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path) -> None:
 
 # ---- reasonable sizes work, in bounded memory ---------------------------------------------
 
-def _bounded(args: list[str], cwd: Path, megabytes: int = 1500) -> subprocess.CompletedProcess:
-    """A real process under an address-space cap."""
-    import resource
-
-    def cap() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, megabytes << 20))
-
-    return subprocess.run([sys.executable, "-m", "uavplan", *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=120, preexec_fn=cap)
-
-
 def test_reasonable_sizes_work_in_bounded_memory(tmp_path) -> None:
     """10⁴ threats, a 10⁵-row path, 10³ peaks and 10³ waypoints, each under a 1.5 GB cap."""
     rng = np.random.default_rng(0)
@@ -524,21 +513,21 @@ def test_reasonable_sizes_work_in_bounded_memory(tmp_path) -> None:
                       for x, y in centers[keep])
     many = scenario(tmp_path, "start = [0, 0]\ngoal = [1000, 1000]\narea = [[0, 1000], [0, 1000]]"
                               "\n" + threats, "many.toml")
-    proc = _bounded(["plan", str(many), *TINY, "-a", "ba", "--json"], tmp_path)
+    proc = run_bounded(["plan", str(many), *TINY, "-a", "ba", "--json"], tmp_path)
     assert proc.returncode in (0, 3) and proc.stderr == "", proc.stderr[-500:]
     t = np.linspace(0.0, 1.0, 100_000)
     rows = [f"{80 * v!r},{100 * v!r}" for v in t.tolist()]
     long_path = straight_csv(tmp_path, rows)
-    proc = _bounded(["evaluate", "paper-2d", "--path", str(long_path), "--json"], tmp_path)
+    proc = run_bounded(["evaluate", "paper-2d", "--path", str(long_path), "--json"], tmp_path)
     assert proc.returncode == 0 and json.loads(proc.stdout)["path_length"] > 128
     peaks = "".join(f"[[terrain.peak]]\ncenter = [{x:.2f}, {y:.2f}]\nheight = 20\nspread = 6\n"
                     for x, y in rng.uniform(0, 100, (1000, 2)))
     hills = scenario(tmp_path, PAPER_3D.replace("ceiling = 200", "ceiling = 2000")
                      .replace("[100, 100, 100]", "[100, 100, 1500]")
                      .replace("[0, 0, 100]", "[0, 0, 1500]") + peaks, "hills.toml")
-    proc = _bounded(["plan", str(hills), *TINY, "--json"], tmp_path)
+    proc = run_bounded(["plan", str(hills), *TINY, "--json"], tmp_path)
     assert proc.returncode in (0, 3) and proc.stderr == "", proc.stderr[-500:]
-    proc = _bounded(["plan", "paper-2d", "--waypoints", "1000", *TINY, "--json"], tmp_path)
+    proc = run_bounded(["plan", "paper-2d", "--waypoints", "1000", *TINY, "--json"], tmp_path)
     assert proc.returncode in (0, 3) and len(json.loads(proc.stdout)["path"]) == 1002
 
 

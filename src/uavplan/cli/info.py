@@ -38,9 +38,21 @@ def algorithms_cmd(markdown: bool) -> None:
 
 def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
-    from ..model.geodesic import MAX_EXACT_DISKS, scenario_geodesic_result
+    from ..model.geodesic import (
+        MAX_EXACT_DISKS,
+        MAX_POLYGON_VERTICES,
+        polygon_vertices,
+        scenario_geodesic_result,
+    )
 
     geo = scenario_geodesic_result(scn)
+    vertices = polygon_vertices(scn)
+    kind = None if geo is None else "exact" if geo.exact else (
+        f"upper bound (restricted tangent graph, K > {MAX_EXACT_DISKS});"
+        f" the exact length is at least {geo.lower_bound:.3f}")
+    if scn.dim == 2 and vertices > MAX_POLYGON_VERTICES:
+        kind = (f"not computed: {vertices} zone vertices, over the tangent graph's limit of"
+                f" {MAX_POLYGON_VERTICES}")
     return {
         "name": scn.name,
         "description": scn.description,
@@ -52,9 +64,7 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "area": [list(scn.area[0]), list(scn.area[1])],
         "straight_length": math.dist(scn.start, scn.goal),
         "geodesic_length": None if geo is None else geo.length,
-        "geodesic_kind": None if geo is None else "exact" if geo.exact else
-        f"upper bound (restricted tangent graph, K > {MAX_EXACT_DISKS});"
-        f" the exact length is at least {geo.lower_bound:.3f}",
+        "geodesic_kind": kind,
         "reference_cost": scn.reference_cost,
         "origin": list(scn.origin) if scn.origin else None,
     }

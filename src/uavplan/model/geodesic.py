@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -68,6 +69,10 @@ TINY_WEIGHT = 1e-300  # stands in for zero-length edges, which sparse graphs wou
 #: Most disks the exact graph takes on (its candidate segments grow as their square);
 #: beyond, the restricted graph.
 MAX_EXACT_DISKS = 1500
+#: Most polygon vertices of the tangent graph (every pair of them is a candidate segment):
+#: 1 000 (50 zones of 20) take ~0.6 s; beyond this no geodesic is formed (``info`` says so,
+#: the planner's seed stage and taut flown path are skipped) instead of a graph of V² pairs.
+MAX_POLYGON_VERTICES = 3000
 #: Disks within this many median radii of a path the exact graph tried join it with the
 #: disks that path enters (fewer rounds; the answer does not depend on it).
 NEAR_MARGIN = 1.0
@@ -134,6 +139,22 @@ class Polygons:
     def __len__(self) -> int:
         """The number of edges."""
         return len(self.edges_a)
+
+    @cached_property
+    def groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """Runs of edges of one owner (a polygon, or the walls): their bounds (G + 1,) and
+        boxes (4, G) (x_min, x_max, y_min, y_max, widened by 1e-9 of their size and
+        coordinates, beyond rounding) for zone_kernel.segments_clear's prefilter."""
+        o = self.edge_polygon
+        bounds = np.flatnonzero(np.r_[True, o[1:] != o[:-1], True]) if len(o) else np.zeros(1)
+        bounds = bounds.astype(np.int64)
+        box = np.empty((4, len(bounds) - 1))
+        for g, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+            ends = np.concatenate([self.edges_a[lo:hi], self.edges_b[lo:hi]])
+            low, high = ends.min(axis=0), ends.max(axis=0)
+            pad = 1e-9 * (float(np.max(high - low)) + float(np.max(np.abs(ends))) + 1.0)
+            box[:, g] = low[0] - pad, high[0] + pad, low[1] - pad, high[1] + pad
+        return bounds, box
 
     @property
     def has_interior(self) -> bool:
@@ -340,54 +361,23 @@ def _drop_contained(index: _DiskIndex) -> np.ndarray:
 def _inside_polygons(p: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
     """Mask (M,): points inside some polygon (even-odd rule over its rings) and farther than
     tol from that polygon's boundary."""
-    out = np.zeros(len(p), dtype=bool)
     if not polys.has_interior or len(p) == 0:
-        return out
-    ring = polys.edge_polygon >= 0
-    a, b, owner = polys.edges_a[ring], polys.edges_b[ring], polys.edge_polygon[ring]
-    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])  # edges grouped by polygon
-    n_poly = int(owner.max()) + 1
-    e = b - a
-    ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
-    step = max(1, _BLOCK * 16 // len(a))
-    for s in range(0, len(p), step):
-        q = p[s:s + step]
-        y, x = q[:, None, 1], q[:, None, 0]
-        straddle = (a[None, :, 1] > y) != (b[None, :, 1] > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xs = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
-                b[None, :, 1] - a[None, :, 1])
-        rows, cols = np.nonzero(straddle & (xs > x))
-        counts = np.bincount(rows * n_poly + owner[cols], minlength=len(q) * n_poly)
-        odd = (counts.reshape(len(q), n_poly) % 2 == 1)[:, owner[starts]]
-        rel = q[:, None] - a[None]
-        t = np.clip(np.einsum("med,ed->me", rel, e) / ee, 0.0, 1.0)
-        gap = np.linalg.norm(rel - t[..., None] * e[None], axis=2)
-        out[s:s + len(q)] = (odd & (np.minimum.reduceat(gap, starts, axis=1) > tol)).any(1)
-    return out
+        return np.zeros(len(p), dtype=bool)
+    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    group, box = polys.groups
+    return zone_kernel.inside_polygons(np.ascontiguousarray(p, dtype=float), polys.edges_a,
+                                       polys.edges_b, polys.edge_polygon, group, box,
+                                       float(tol))
 
 
 def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
     """Mask (E,): segments a-b that cross no polygon edge or wall and run through no polygon
     interior (touching allowed)."""
-    ok = np.ones(len(a), dtype=bool)
-    pa, pb = polys.edges_a, polys.edges_b
-    e = pb - pa
-    e_len = np.linalg.norm(e, axis=1)
-    step = max(1, _BLOCK * 16 // len(polys))
-    for s in range(0, len(a), step):
-        sa, sb = a[s:s + step], b[s:s + step]
-        ab = sb - sa
-        # proper crossings: each segment's endpoints strictly on opposite sides of the edge's
-        # line and vice versa (touching at a vertex or along an edge is allowed)
-        d1 = _cross(e[None], sa[:, None] - pa[None])
-        d2 = _cross(e[None], sb[:, None] - pa[None])
-        d3 = _cross(ab[:, None], pa[None] - sa[:, None])
-        d4 = _cross(ab[:, None], pb[None] - sa[:, None])
-        scale = tol * (e_len[None] + np.linalg.norm(ab, axis=1)[:, None])
-        cross = ((d1 > scale) & (d2 < -scale) | (d1 < -scale) & (d2 > scale)) & (
-            (d3 > scale) & (d4 < -scale) | (d3 < -scale) & (d4 > scale))
-        ok[s:s + step] = ~cross.any(axis=1)
+    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    group, box = polys.groups
+    ok = zone_kernel.segments_clear(np.ascontiguousarray(a, dtype=float),
+                                    np.ascontiguousarray(b, dtype=float), polys.edges_a,
+                                    polys.edges_b, float(tol), group, box)
     if polys.has_interior and ok.any():
         ok[ok] = ~_enters_interior(a[ok], b[ok], polys, tol)
     return ok
@@ -397,26 +387,12 @@ def _enters_interior(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) 
     """Mask (E,): segments, crossing no edge, of which some piece between the polygon vertices
     they touch lies inside a polygon (each such piece is all inside, all outside or on the
     boundary, so its midpoint decides)."""
-    q = polys.edges_a[polys.edge_polygon >= 0]  # every ring vertex starts one ring edge
-    out = np.zeros(len(a), dtype=bool)
-    step = max(1, _BLOCK * 16 // len(q))
-    for s in range(0, len(a), step):
-        sa, ab = a[s:s + step], b[s:s + step] - a[s:s + step]
-        n = len(sa)
-        length = np.maximum(np.linalg.norm(ab, axis=1), 1e-300)[:, None]
-        rel = q[None] - sa[:, None]
-        along = np.einsum("med,md->me", rel, ab) / length
-        across = _cross(ab[:, None], rel) / length
-        rows, cols = np.nonzero((np.abs(across) <= tol) & (along > tol) & (along < length - tol))
-        seg = np.r_[np.arange(n), np.arange(n), rows]
-        t = np.r_[np.zeros(n), np.ones(n), along[rows, cols] / length[rows, 0]]
-        order = np.lexsort((t, seg))
-        seg, t = seg[order], t[order]
-        piece = seg[1:] == seg[:-1]
-        mid_seg, mid_t = seg[1:][piece], 0.5 * (t[1:] + t[:-1])[piece]
-        inside = _inside_polygons(sa[mid_seg] + mid_t[:, None] * ab[mid_seg], polys, tol)
-        out[s + mid_seg[inside]] = True
-    return out
+    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    group, box = polys.groups
+    return zone_kernel.enters_interior(np.ascontiguousarray(a, dtype=float),
+                                       np.ascontiguousarray(b, dtype=float), polys.edges_a,
+                                       polys.edges_b, polys.edge_polygon, group, box,
+                                       float(tol))
 
 
 @dataclass(frozen=True)
@@ -817,6 +793,9 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     """
     s, g, c, r = _validate(start, goal, centers, radii)
     polys = Polygons.of(polygons, walls)
+    if len(polys.vertices) > MAX_POLYGON_VERTICES:
+        raise UserError(f"geodesic: {len(polys.vertices)} polygon and wall vertices, over the"
+                        f" tangent graph's limit of {MAX_POLYGON_VERTICES}")
     extent = [s, g, c.ravel(), r, polys.vertices.ravel()]
     scale = max(1.0, float(np.max(np.abs(np.concatenate(extent)))))
     tol = 1e-9 * scale
@@ -875,11 +854,16 @@ def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii
     return shortest_path(start, goal, centers, radii, polygons).length
 
 
+def polygon_vertices(scenario: Scenario) -> int:
+    """The vertices of a scenario's zone polygons, holes included (the tangent graph's)."""
+    return sum(len(z.polygon) + sum(len(h) for h in z.holes) for z in scenario.zones)
+
+
 def scenario_geodesic_result(scenario: Scenario) -> Geodesic | None:
     """The shortest collision-free path of a 2D scenario around its threat disks and zone
-    polygons (None in 3D): exact, or an upper bound (``exact`` False) above MAX_EXACT_DISKS
-    disks near the straight line."""
-    if scenario.dim != 2:
+    polygons (None in 3D and above MAX_POLYGON_VERTICES): exact, or an upper bound (``exact``
+    False) above MAX_EXACT_DISKS disks near the straight line."""
+    if scenario.dim != 2 or polygon_vertices(scenario) > MAX_POLYGON_VERTICES:
         return None
     return shortest_path(scenario.start, scenario.goal,
                          [t.center[:2] for t in scenario.threats],

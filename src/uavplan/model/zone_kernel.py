@@ -119,15 +119,18 @@ def _newton(alpha: np.ndarray, beta: np.ndarray, count: int, t: float) -> tuple[
 
 @njit(cache=True)
 def _convex(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
-            three: bool, lines: np.ndarray, center: np.ndarray, floor: np.ndarray,
-            top: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> tuple[float, float]:
+            three: bool, first: np.ndarray, lines: np.ndarray, center: np.ndarray,
+            floor: np.ndarray, top: np.ndarray, alpha: np.ndarray, beta: np.ndarray
+            ) -> tuple[float, float]:
     """Exact depth (and its t) of a segment into convex prism k: the envelope's maximum on
     [0, 1]; rounding-level values are decided by Cyrus–Beck clipping, which gives an exact 0
     where the segment only touches."""
-    E = lines.shape[2]
-    for e in range(E):  # padding: offset −∞, α = +∞, β = 0 (never binding)
-        alpha[e] = lines[0, k, e] * px + lines[1, k, e] * py - lines[2, k, e]
-        beta[e] = lines[0, k, e] * vx + lines[1, k, e] * vy
+    f0 = first[k]
+    E = first[k + 1] - f0
+    for i in range(E):
+        e = f0 + i
+        alpha[i] = lines[0, e] * px + lines[1, e] * py - lines[2, e]
+        beta[i] = lines[0, e] * vx + lines[1, e] * vy
     count = E
     if three:
         alpha[E], beta[E] = pz - floor[k], vz
@@ -167,12 +170,12 @@ def _band(pz: float, vz: float, floor: float, top: float) -> tuple[float, float]
 
 
 @njit(cache=True)
-def _inside(x: float, y: float, k: int, edges: np.ndarray) -> bool:
+def _inside(x: float, y: float, k: int, first: np.ndarray, edges: np.ndarray) -> bool:
     """Even-odd rule for a point against zone k's edges (a point on an edge counts either
     way: piece midpoints lie on no edge unless the piece runs along one, of depth 0)."""
     odd = False
-    for e in range(edges.shape[2]):
-        ax, ay, wx, wy = edges[0, k, e], edges[1, k, e], edges[2, k, e], edges[3, k, e]
+    for e in range(first[k], first[k + 1]):
+        ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
         if (ay > y) != (ay + wy > y):
             if ax + (y - ay) * wx / wy > x:
                 odd = not odd
@@ -190,8 +193,8 @@ def _edge2(u0: float, u1: float, n0: float, n1: float, frac: float, half: float)
 
 @njit(cache=True, inline="always")  # inlined: see _pair
 def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
-                 three: bool, a0: float, a1: float, s0: float, s1: float, edges: np.ndarray,
-                 frames: np.ndarray, floor: np.ndarray, top: np.ndarray
+                 three: bool, a0: float, a1: float, s0: float, s1: float, first: np.ndarray,
+                 edges: np.ndarray, frames: np.ndarray, floor: np.ndarray, top: np.ndarray
                  ) -> tuple[float, float]:
     """The deepest of four points of an inside piece [a0, a1] (its midpoint, the point where
     the distances to its entry and exit edges of sines s0, s1 are equal, its quarter points;
@@ -206,9 +209,9 @@ def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: floa
     svx, svy = span * vx, span * vy
     # the four candidates side by side (four independent minima: 0.87 → see the commit)
     d0 = d1 = d2 = d3 = math.inf
-    for e in range(edges.shape[2]):
-        rx, ry = qx - edges[0, k, e], qy - edges[1, k, e]
-        ux, uy, h = frames[0, k, e], frames[1, k, e], frames[2, k, e]
+    for e in range(first[k], first[k + 1]):
+        rx, ry = qx - edges[0, e], qy - edges[1, e]
+        ux, uy, h = frames[0, e], frames[1, e], frames[2, e]
         u0 = rx * ux + ry * uy - h
         u1 = ux * svx + uy * svy
         n0 = rx * uy - ry * ux
@@ -231,8 +234,8 @@ def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: floa
 
 @njit(cache=True, inline="always")  # inlined: see _pair
 def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
-             three: bool, edges: np.ndarray, frames: np.ndarray, floor: np.ndarray,
-             top: np.ndarray, events: np.ndarray) -> tuple[float, float]:
+             three: bool, first: np.ndarray, edges: np.ndarray, frames: np.ndarray,
+             floor: np.ndarray, top: np.ndarray, events: np.ndarray) -> tuple[float, float]:
     """Depth (a lower bound, zero exactly when the segment stays out) and its t of a segment
     into any zone k: the events where it meets an edge (with EVENT_SLACK at the edges' ends),
     sorted; the first piece's parity from the edges its line meets behind it, flipped at each
@@ -246,28 +249,28 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
     h = 0
     behind = 0
     sure = speed > 0.0
-    E = edges.shape[2]
-    # which edges the segment's line meets (s ∈ [0, 1] with slack; never a parallel or padding
-    # edge, denominator 0) in a branch-free pass the compiler vectorises, then the few met
-    # (on bench/throughput.py's concave row this pass took ~1/3 of the kernel's time as one
-    # branchy loop)
-    for e in range(E):
-        denom = vx * edges[3, k, e] - vy * edges[2, k, e]  # v × w
-        num = (edges[0, k, e] - px) * vy - (edges[1, k, e] - py) * vx  # s = num / denom
+    f0, f1 = first[k], first[k + 1]
+    # which edges the segment's line meets (s ∈ [0, 1] with slack; never a parallel or
+    # zero-length edge, denominator 0) in a branch-free pass the compiler vectorises, then the
+    # few met (on bench/throughput.py's concave row this pass took ~1/3 of the kernel's time
+    # as one branchy loop)
+    for e in range(f0, f1):
+        denom = vx * edges[3, e] - vy * edges[2, e]  # v × w
+        num = (edges[0, e] - px) * vy - (edges[1, e] - py) * vx  # s = num / denom
         scale = abs(denom)
         num = num if denom >= 0.0 else -num
-        events[3, e] = (denom != 0.0) & (num >= -EVENT_SLACK * scale) \
+        events[3, e - f0] = (denom != 0.0) & (num >= -EVENT_SLACK * scale) \
             & (num <= (1 + EVENT_SLACK) * scale)
-    for e in range(E):
-        if not events[3, e]:
+    for e in range(f0, f1):
+        if not events[3, e - f0]:
             continue
-        wx, wy = edges[2, k, e], edges[3, k, e]
+        wx, wy = edges[2, e], edges[3, e]
         denom = vx * wy - vy * wx
-        rx, ry = edges[0, k, e] - px, edges[1, k, e] - py
+        rx, ry = edges[0, e] - px, edges[1, e] - py
         num = rx * vy - ry * vx
         s = num / denom
         t = (rx * wy - ry * wx) / denom
-        sine = abs(denom) / max(speed * edges[4, k, e], 1e-300)
+        sine = abs(denom) / max(speed * edges[4, e], 1e-300)
         if t > lo and t < hi:
             j = h  # insertion sort along the segment (≤ E events)
             while j > 0 and events[0, j - 1] > t:
@@ -292,7 +295,7 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
         if not sure:
             end = events[0, 0] if h else hi
             mid = 0.5 * (lo + end)
-            odd = _inside(px + mid * vx, py + mid * vy, k, edges)
+            odd = _inside(px + mid * vx, py + mid * vy, k, first, edges)
     depth, t_out = 0.0, math.nan
     if not hi > lo:
         return depth, t_out
@@ -303,13 +306,13 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
             inside = odd == (j % 2 == 0)
         else:
             inside = a1 > a0 and _inside(px + 0.5 * (a0 + a1) * vx,
-                                         py + 0.5 * (a0 + a1) * vy, k, edges)
+                                         py + 0.5 * (a0 + a1) * vy, k, first, edges)
         if not inside:
             continue
         s0 = math.inf if j == 0 else events[1, j - 1]
         s1 = math.inf if j == h else events[1, j]
-        d, tc = _piece_depth(px, py, pz, vx, vy, vz, k, three, a0, a1, s0, s1, edges,
-                             frames, floor, top)
+        d, tc = _piece_depth(px, py, pz, vx, vy, vz, k, three, a0, a1, s0, s1, first,
+                             edges, frames, floor, top)
         if d > 0.0 and d >= depth:
             depth, t_out = d, tc
     return depth, t_out
@@ -317,52 +320,67 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
 
 @njit(cache=True)
 def _pair(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
-          three: bool, convex: np.ndarray, lines: np.ndarray, edges: np.ndarray,
-          frames: np.ndarray, center: np.ndarray, floor: np.ndarray, top: np.ndarray,
-          alpha: np.ndarray, beta: np.ndarray, events: np.ndarray) -> tuple[float, float]:
+          three: bool, convex: np.ndarray, first: np.ndarray, lines: np.ndarray,
+          edges: np.ndarray, frames: np.ndarray, center: np.ndarray, floor: np.ndarray,
+          top: np.ndarray, alpha: np.ndarray, beta: np.ndarray, events: np.ndarray
+          ) -> tuple[float, float]:
     """The depth and its t of one segment in zone k, by the zone's kind; ``alpha``, ``beta``
-    (E + 2,) and ``events`` (4, E) are the kernels' scratch space (allocated once per batch;
-    passed whole, not sliced per pair: slicing cost ~40 % of the concave kernel's time). The
-    general kernel and its piece depth are inlined here (numba's inline="always"): the calls
-    cost ~110 ns per pair, and on the concave row's population the depth sum took 0.87 →
-    0.72 ms; inlining this function or the convex kernel too made it slower (0.83 ms)."""
+    (E + 2,) and ``events`` (4, E), E the most edges of a zone, are the kernels' scratch space
+    (allocated once per batch; passed whole, not sliced per pair: slicing cost ~40 % of the
+    concave kernel's time). The general kernel and its piece depth are inlined here (numba's
+    inline="always"): the calls cost ~110 ns per pair, and on the concave row's population
+    the depth sum took 0.87 → 0.72 ms; inlining this function or the convex kernel too made
+    it slower (0.83 ms)."""
     if convex[k]:
-        return _convex(px, py, pz, vx, vy, vz, k, three, lines, center, floor, top, alpha, beta)
-    return _general(px, py, pz, vx, vy, vz, k, three, edges, frames, floor, top, events)
+        return _convex(px, py, pz, vx, vy, vz, k, three, first, lines, center, floor, top,
+                       alpha, beta)
+    return _general(px, py, pz, vx, vy, vz, k, three, first, edges, frames, floor, top, events)
+
+
+@njit(cache=True)
+def _most_edges(first: np.ndarray) -> int:
+    """The most edges of one zone (the scratch space's size)."""
+    most = 0
+    for k in range(len(first) - 1):
+        most = max(most, first[k + 1] - first[k])
+    return most
 
 
 @njit(cache=True)
 def pair_depth(p: np.ndarray, v: np.ndarray, zone: np.ndarray, convex: np.ndarray,
-               lines: np.ndarray, edges: np.ndarray, frames: np.ndarray, center: np.ndarray,
-               floor: np.ndarray, top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+               first: np.ndarray, lines: np.ndarray, edges: np.ndarray, frames: np.ndarray,
+               center: np.ndarray, floor: np.ndarray, top: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Depth (n,) of segments p + t·v (n, dim) into zones ``zone`` (n,), and the t of the
-    deepest point found (NaN where 0). ``lines`` (3, Z, E): n_x, n_y, offset of each edge's
-    line; ``edges`` (5, Z, E): a_x, a_y, w_x, w_y, |w|; ``frames`` (3, Z, E): ŵ_x, ŵ_y, |w|/2."""
+    deepest point found (NaN where 0). Zone k's edges are first[k]:first[k + 1] of the tables:
+    ``lines`` (3, E): n_x, n_y, offset of each edge's line; ``edges`` (5, E): a_x, a_y, w_x,
+    w_y, |w|; ``frames`` (3, E): ŵ_x, ŵ_y, |w|/2."""
     n = len(zone)
     three = p.shape[1] == 3
     depth, t_out = np.zeros(n), np.full(n, np.nan)
-    E = edges.shape[2]
+    E = _most_edges(first)
     alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
     for i in range(n):
         pz = p[i, 2] if three else 0.0
         vz = v[i, 2] if three else 0.0
         depth[i], t_out[i] = _pair(p[i, 0], p[i, 1], pz, v[i, 0], v[i, 1], vz, zone[i], three,
-                                   convex, lines, edges, frames, center, floor, top, alpha, beta,
-                                   events)
+                                   convex, first, lines, edges, frames, center, floor, top,
+                                   alpha, beta, events)
     return depth, t_out
 
 
 @njit(cache=True)
-def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, lines: np.ndarray,
-              edges: np.ndarray, frames: np.ndarray, center: np.ndarray, radius: np.ndarray,
-              box: np.ndarray, floor: np.ndarray, top: np.ndarray) -> np.ndarray:
+def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, first: np.ndarray,
+              lines: np.ndarray, edges: np.ndarray, frames: np.ndarray, center: np.ndarray,
+              radius: np.ndarray, box: np.ndarray, floor: np.ndarray, top: np.ndarray
+              ) -> np.ndarray:
     """Σ over zones of each segment's depth (M,), segments as rows (dim, M): only the pairs
     whose segment's bounding box meets the zone's (``box`` (4, Z): x_min, x_max, y_min,
     y_max), that pass within the zone's bounding circle and, in 3D, through its band."""
     M = starts.shape[1]
     three = starts.shape[0] == 3
     out = np.zeros(M)
-    E = edges.shape[2]
+    E = _most_edges(first)
     alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
     Z = len(radius)
     near = np.empty(Z, dtype=np.bool_)
@@ -377,7 +395,8 @@ def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, lines: 
         z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
         inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
         # the candidate zones in a branch-free pass the compiler vectorises, then the few
-        # found (as one branchy loop the prefilter took 0.34 of the concave row's 1.2 ms)
+        # found (as one branchy loop the prefilter took 0.34 of the concave row's 1.2 ms;
+        # with the centres' columns contiguous 0.11)
         for k in range(Z):
             cx, cy = center_x[k] - px, center_y[k] - py
             t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
@@ -388,6 +407,248 @@ def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, lines: 
         for k in range(Z):
             if not near[k]:
                 continue
-            out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, lines, edges, frames,
-                            center, floor, top, alpha, beta, events)[0]
+            out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, first, lines, edges,
+                            frames, center, floor, top, alpha, beta, events)[0]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _point_segment2(qx: float, qy: float, ax: float, ay: float, wx: float, wy: float,
+                    w2: float) -> float:
+    """Squared distance from a point to the segment a + s·w, s ∈ [0, 1] (w2 = |w|²)."""
+    rx, ry = qx - ax, qy - ay
+    s = min(max((rx * wx + ry * wy) / max(w2, 1e-300), 0.0), 1.0)
+    dx, dy = rx - s * wx, ry - s * wy
+    return dx * dx + dy * dy
+
+
+@njit(cache=True)
+def segment_distance(px: float, py: float, vx: float, vy: float, ax: float, ay: float,
+                     wx: float, wy: float) -> float:
+    """Distance between segments p + t·v and a + s·w: zero when they cross properly, else the
+    least of the four endpoint-to-segment distances."""
+    v2, w2 = vx * vx + vy * vy, wx * wx + wy * wy
+    d2 = min(min(_point_segment2(px, py, ax, ay, wx, wy, w2),
+                 _point_segment2(px + vx, py + vy, ax, ay, wx, wy, w2)),
+             min(_point_segment2(ax, ay, px, py, vx, vy, v2),
+                 _point_segment2(ax + wx, ay + wy, px, py, vx, vy, v2)))
+    rx, ry = ax - px, ay - py
+    d1, d2s = vx * ry - vy * rx, vx * (ry + wy) - vy * (rx + wx)  # the edge's ends vs the line
+    d3, d4 = wx * -ry - wy * -rx, wx * (-ry + vy) - wy * (-rx + vx)  # the segment's ends
+    if d1 * d2s < 0 and d3 * d4 < 0:
+        return 0.0
+    return math.sqrt(d2)
+
+
+@njit(cache=True)
+def pair_distance(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarray,
+                  edges: np.ndarray) -> np.ndarray:
+    """Horizontal distance (n,) from segments p + t·v (n, ≥ 2) to their zones' boundaries."""
+    out = np.empty(len(zone))
+    for i in range(len(zone)):
+        k = zone[i]
+        best = math.inf
+        for e in range(first[k], first[k + 1]):
+            best = min(best, segment_distance(p[i, 0], p[i, 1], v[i, 0], v[i, 1], edges[0, e],
+                                              edges[1, e], edges[2, e], edges[3, e]))
+        out[i] = best
+    return out
+
+
+@njit(cache=True)
+def pair_extent(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarray,
+                edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per pair, the largest and smallest coordinate along the segment's left normal of the
+    zone's boundary points within the segment's slab (see PolygonZones.pair_extent)."""
+    n = len(zone)
+    n_max, n_min = np.full(n, -np.inf), np.full(n, np.inf)
+    for i in range(n):
+        length = math.hypot(v[i, 0], v[i, 1])
+        if not length > 0.0:
+            continue
+        ux, uy = v[i, 0] / length, v[i, 1] / length
+        k = zone[i]
+        for e in range(first[k], first[k + 1]):
+            rx, ry = edges[0, e] - p[i, 0], edges[1, e] - p[i, 1]
+            wx, wy = edges[2, e], edges[3, e]
+            u_a, n_a = rx * ux + ry * uy, ry * ux - rx * uy  # n̂ = (−u_y, u_x)
+            du, dn = wx * ux + wy * uy, wy * ux - wx * uy
+            if du == 0.0:  # an edge perpendicular to the segment: all or nothing
+                if not (u_a >= 0.0 and u_a <= length):
+                    continue
+                lo, hi = 0.0, 1.0
+            else:
+                s0, s1 = -u_a / du, (length - u_a) / du
+                lo, hi = max(min(s0, s1), 0.0), min(max(s0, s1), 1.0)
+                if not lo <= hi:
+                    continue
+            n_lo, n_hi = n_a + lo * dn, n_a + hi * dn
+            n_max[i] = max(n_max[i], max(n_lo, n_hi))
+            n_min[i] = min(n_min[i], min(n_lo, n_hi))
+    return n_max, n_min
+
+
+@njit(cache=True)
+def first_meeting(a: np.ndarray, b: np.ndarray, ring: np.ndarray, sizes: np.ndarray,
+                  tol: float, across_only: bool) -> tuple[int, int]:
+    """The first pair (i, j), i < j, of edges a[i] → b[i] (V, 2) within ``tol`` of each other,
+    in lexicographic order, or (−1, −1): pairs of edges of different rings (``ring`` (V,), ring
+    r having sizes[r] edges, numbered in order) and, unless ``across_only``, non-adjacent
+    edges of one ring. A sweep along x over the edges' boxes widened by tol, not all V² pairs:
+    a 99 000-vertex ring, hours before, takes milliseconds."""
+    V = len(a)
+    x_lo, x_hi = np.empty(V), np.empty(V)
+    y_lo, y_hi = np.empty(V), np.empty(V)
+    local = np.empty(V, dtype=np.int64)
+    count = 0
+    for i in range(V):
+        x_lo[i] = min(a[i, 0], b[i, 0]) - tol
+        x_hi[i] = max(a[i, 0], b[i, 0]) + tol
+        y_lo[i] = min(a[i, 1], b[i, 1]) - tol
+        y_hi[i] = max(a[i, 1], b[i, 1]) + tol
+        if i > 0 and ring[i] != ring[i - 1]:
+            count = 0
+        local[i] = count
+        count += 1
+    order = np.argsort(x_lo, kind="mergesort")
+    best_i, best_j = -1, -1
+    for q in range(V):
+        i = order[q]
+        for r in range(q + 1, V):
+            j = order[r]
+            if x_lo[j] > x_hi[i]:
+                break
+            if y_lo[j] > y_hi[i] or y_lo[i] > y_hi[j]:
+                continue
+            lo, hi = min(i, j), max(i, j)
+            if best_i >= 0 and (lo > best_i or (lo == best_i and hi >= best_j)):
+                continue
+            if ring[i] == ring[j]:
+                if across_only:
+                    continue
+                size = sizes[ring[i]]
+                li, lj = local[lo], local[hi]
+                if lj == li + 1 or (li == 0 and lj == size - 1):
+                    continue
+            d = segment_distance(a[i, 0], a[i, 1], b[i, 0] - a[i, 0], b[i, 1] - a[i, 1],
+                                 a[j, 0], a[j, 1], b[j, 0] - a[j, 0], b[j, 1] - a[j, 1])
+            if d <= tol:
+                best_i, best_j = lo, hi
+    return best_i, best_j
+
+
+@njit(cache=True)
+def segments_clear(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                   tol: float, group: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """Mask (S,): segments a → b (S, 2) that properly cross none of the edges pa → pb (E, 2):
+    for no edge are the segment's ends strictly (beyond tol·(|edge| + |segment|)) on opposite
+    sides of the edge's line and the edge's ends on opposite sides of the segment's.
+    ``group`` (G + 1,): edges group[g]:group[g + 1] lie in ``box`` (4, G) (x_min, x_max,
+    y_min, y_max, widened beyond rounding), skipped where the segment's box misses it; a
+    segment stops at its first crossing. The same test as the array version it replaced,
+    which took 24 of the 33 s of the geodesic among 50 zones of 20 vertices."""
+    S = len(a)
+    ok = np.ones(S, dtype=np.bool_)
+    e_len = np.empty(len(pa))
+    for e in range(len(pa)):
+        ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
+        e_len[e] = math.sqrt(ex * ex + ey * ey)
+    for s in range(S):
+        sax, say, sbx, sby = a[s, 0], a[s, 1], b[s, 0], b[s, 1]
+        abx, aby = sbx - sax, sby - say
+        ab_len = math.sqrt(abx * abx + aby * aby)
+        x0, x1, y0, y1 = min(sax, sbx), max(sax, sbx), min(say, sby), max(say, sby)
+        for g in range(len(group) - 1):
+            if box[0, g] > x1 or box[1, g] < x0 or box[2, g] > y1 or box[3, g] < y0:
+                continue
+            for e in range(group[g], group[g + 1]):
+                ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
+                d1 = ex * (say - pa[e, 1]) - ey * (sax - pa[e, 0])
+                d2 = ex * (sby - pa[e, 1]) - ey * (sbx - pa[e, 0])
+                scale = tol * (e_len[e] + ab_len)
+                if not ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)):
+                    continue
+                d3 = abx * (pa[e, 1] - say) - aby * (pa[e, 0] - sax)
+                d4 = abx * (pb[e, 1] - say) - aby * (pb[e, 0] - sax)
+                if (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale):
+                    ok[s] = False
+                    break
+            if not ok[s]:
+                break
+    return ok
+
+
+@njit(cache=True)
+def _inside_any(x: float, y: float, pa: np.ndarray, pb: np.ndarray, owner: np.ndarray,
+                group: np.ndarray, box: np.ndarray, tol: float) -> bool:
+    """Whether a point lies inside some polygon (the even-odd rule over its rings) farther
+    than tol from that polygon's boundary; walls (owner −1) have no inside."""
+    for g in range(len(group) - 1):
+        lo, hi = group[g], group[g + 1]
+        if (owner[lo] < 0 or box[0, g] > x + tol or box[1, g] < x - tol or box[2, g] > y + tol
+                or box[3, g] < y - tol):
+            continue
+        odd = False
+        gap = math.inf
+        for e in range(lo, hi):
+            ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
+            if (ay > y) != (by > y) and ax + (y - ay) * (bx - ax) / (by - ay) > x:
+                odd = not odd
+            ex, ey = bx - ax, by - ay
+            rx, ry = x - ax, y - ay
+            t = min(max((rx * ex + ry * ey) / max(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
+            dx, dy = rx - t * ex, ry - t * ey
+            gap = min(gap, math.sqrt(dx * dx + dy * dy))
+        if odd and gap > tol:
+            return True
+    return False
+
+
+@njit(cache=True)
+def inside_polygons(p: np.ndarray, pa: np.ndarray, pb: np.ndarray, owner: np.ndarray,
+                    group: np.ndarray, box: np.ndarray, tol: float) -> np.ndarray:
+    """Mask (M,): points p (M, 2) inside some polygon and farther than tol from its boundary
+    (polygons as the edge runs of segments_clear, owner (E,) −1 for walls)."""
+    out = np.zeros(len(p), dtype=np.bool_)
+    for i in range(len(p)):
+        out[i] = _inside_any(p[i, 0], p[i, 1], pa, pb, owner, group, box, tol)
+    return out
+
+
+@njit(cache=True)
+def enters_interior(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                    owner: np.ndarray, group: np.ndarray, box: np.ndarray, tol: float
+                    ) -> np.ndarray:
+    """Mask (S,): segments a → b, crossing no edge, of which a piece between the polygon
+    vertices they touch (within tol) lies inside a polygon: each such piece is all inside,
+    all outside or on the boundary, so its midpoint decides."""
+    S = len(a)
+    out = np.zeros(S, dtype=np.bool_)
+    cuts = np.empty(len(pa) + 2)
+    for s in range(S):
+        sax, say = a[s, 0], a[s, 1]
+        abx, aby = b[s, 0] - sax, b[s, 1] - say
+        length = max(math.sqrt(abx * abx + aby * aby), 1e-300)
+        x0, x1 = min(sax, b[s, 0]) - tol, max(sax, b[s, 0]) + tol
+        y0, y1 = min(say, b[s, 1]) - tol, max(say, b[s, 1]) + tol
+        cuts[0], cuts[1] = 0.0, 1.0
+        n = 2
+        for g in range(len(group) - 1):
+            lo, hi = group[g], group[g + 1]
+            if owner[lo] < 0 or box[0, g] > x1 or box[1, g] < x0 or box[2, g] > y1 \
+                    or box[3, g] < y0:
+                continue
+            for e in range(lo, hi):  # every ring vertex starts one ring edge
+                rx, ry = pa[e, 0] - sax, pa[e, 1] - say
+                along = (rx * abx + ry * aby) / length
+                across = (abx * ry - aby * rx) / length
+                if abs(across) <= tol and along > tol and along < length - tol:
+                    cuts[n] = along / length
+                    n += 1
+        ts = np.sort(cuts[:n])
+        for k in range(n - 1):
+            mid = 0.5 * (ts[k + 1] + ts[k])
+            if _inside_any(sax + mid * abx, say + mid * aby, pa, pb, owner, group, box, tol):
+                out[s] = True
+                break
     return out

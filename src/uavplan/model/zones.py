@@ -33,9 +33,9 @@ the other tests here are vectorised over pairs × edges:
    star-shaped polygons with and without holes; tests/test_zones.py checks it never exceeds
    it).
 
-Zones are padded to the same edge count with zero-length edges at a vertex, which neither meet
-a segment anywhere new, nor count in the even-odd rule, nor change a distance; their lines in
-the convex test are +∞ (never binding).
+The edges are stored zone after zone (no padding), so memory grows with the total vertex count
+however uneven the zones; ring validity (simple rings, holes apart) is checked by a sweep over
+the edges' boxes, not over all pairs of edges.
 """
 
 from __future__ import annotations
@@ -67,23 +67,21 @@ def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:
 
 def ring_problem(ring: np.ndarray, tol: float) -> str | None:
     """Why a ring (V, 2) is no simple polygon (too few vertices, no area, repeated vertices,
-    crossing or touching edges), or None. O(V²) over edge pairs, in blocks."""
+    crossing or touching edges), or None: the first pair of non-adjacent edges within ``tol``
+    of each other, found by a sweep over the edges' boxes (zone_kernel.first_meeting)."""
     if len(ring) < 3:
         return f"has {len(ring)} vertices (needs at least 3)"
     a, b = ring, np.roll(ring, -1, axis=0)
     if np.any(np.hypot(*(b - a).T) <= tol):
         return "repeats a vertex"
-    V = len(ring)
-    for rows in row_blocks(V, V):
-        i = np.arange(rows.start, rows.stop)[:, None]
-        j = np.arange(V)[None, :]
-        hit = _segments_meet(a[i], b[i], a[j], b[j], tol)
-        adjacent = (j == i) | (j == (i + 1) % V) | (i == (j + 1) % V)
-        bad = hit & ~adjacent
-        if bad.any():
-            k, m = np.argwhere(bad)[0]
-            return (f"is self-intersecting (edge {rows.start + k} meets edge {m}); a zone must be"
-                    f" a simple polygon")
+    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    i, j = zone_kernel.first_meeting(np.ascontiguousarray(a, dtype=float),
+                                     np.ascontiguousarray(b, dtype=float),
+                                     np.zeros(len(a), dtype=np.int64),
+                                     np.array([len(a)], dtype=np.int64), float(tol), False)
+    if i >= 0:
+        return (f"is self-intersecting (edge {i} meets edge {j}); a zone must be a simple"
+                f" polygon")
     if abs(ring_area(ring)) <= tol * tol:
         return "has no area (its vertices are collinear)"
     return None
@@ -92,18 +90,12 @@ def ring_problem(ring: np.ndarray, tol: float) -> str | None:
 def rings_cross(outer: np.ndarray, inner: np.ndarray, tol: float) -> bool:
     """True when an edge of one ring meets an edge of the other (a hole must lie strictly
     inside its exterior, apart from the other holes)."""
-    a, b = outer, np.roll(outer, -1, axis=0)
-    c, d = inner, np.roll(inner, -1, axis=0)
-    for rows in row_blocks(len(a), len(c)):
-        if _segments_meet(a[rows, None], b[rows, None], c[None], d[None], tol).any():
-            return True
-    return False
-
-
-def _segments_meet(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray,
-                   tol: float) -> np.ndarray:
-    """Whether closed segments ab and cd come within ``tol`` of each other (broadcast)."""
-    return _segment_segment_distance(a, b - a, c, d - c) <= tol
+    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    a = np.concatenate([outer, inner]).astype(float)
+    b = np.concatenate([np.roll(outer, -1, axis=0), np.roll(inner, -1, axis=0)]).astype(float)
+    ring = np.repeat(np.arange(2, dtype=np.int64), [len(outer), len(inner)])
+    sizes = np.array([len(outer), len(inner)], dtype=np.int64)
+    return zone_kernel.first_meeting(a, b, ring, sizes, float(tol), True)[0] >= 0
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -111,81 +103,27 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-def _point_segment_distance2(q: np.ndarray, a: np.ndarray, w: np.ndarray, w2: np.ndarray
-                             ) -> np.ndarray:
-    """Squared distance from points q to segments a + s·w, s ∈ [0, 1] (broadcast, last axis 2;
-    w2 = |w|², with zero-length segments allowed)."""
-    r = q - a
-    s = np.clip((r[..., 0] * w[..., 0] + r[..., 1] * w[..., 1]) / np.maximum(w2, 1e-300), 0, 1)
-    dx = r[..., 0] - s * w[..., 0]
-    dy = r[..., 1] - s * w[..., 1]
-    return dx * dx + dy * dy
-
-
-def _segment_segment_distance(p: np.ndarray, v: np.ndarray, a: np.ndarray, w: np.ndarray
-                              ) -> np.ndarray:
-    """Distance between segments p + t·v and a + s·w (broadcast, last axis 2): zero when they
-    meet, else the least of the four endpoint-to-segment distances."""
-    v2 = np.einsum("...j,...j->...", v, v)
-    w2 = np.einsum("...j,...j->...", w, w)
-    d2 = np.minimum.reduce([_point_segment_distance2(p, a, w, w2),
-                            _point_segment_distance2(p + v, a, w, w2),
-                            _point_segment_distance2(a, p, v, v2),
-                            _point_segment_distance2(a + w, p, v, v2)])
-    r = a - p
-    d1, d2s = _cross(v, r), _cross(v, r + w)  # the edge's ends on either side of the segment
-    d3, d4 = _cross(w, -r), _cross(w, -r + v)  # the segment's ends on either side of the edge
-    proper = (d1 * d2s < 0) & (d3 * d4 < 0)
-    return np.where(proper, 0.0, np.sqrt(d2))
-
-
-
-
 @dataclass(frozen=True, eq=False)
 class PolygonZones:
-    """Polygonal prisms as padded edge arrays (Z, E, 2), in a frame shifted by ``origin``."""
+    """Polygonal prisms as edge tables, zone after zone (zone k's edges are
+    first[k]:first[k + 1], rings one after the other), in a frame shifted by ``origin``:
+    memory in the total vertex count, however uneven the zones."""
 
-    edges_a: np.ndarray  # (Z, E, 2) edge starts
-    edges_w: np.ndarray  # (Z, E, 2) edge vectors (zero for padding)
-    edge_len2: np.ndarray  # (Z, E) |w|²
-    normals: np.ndarray  # (Z, E, 2) inward unit normals of the edges (zero for padding)
-    offsets: np.ndarray  # (Z, E) n·a per edge, −∞ for padding: depth to the line = n·q − offset
+    first: np.ndarray  # (Z + 1,) int64
+    edges: np.ndarray  # (5, E) rows a_x, a_y, w_x, w_y, |w|: edge starts, vectors, lengths
+    #: (3, E) rows n_x, n_y, offset: the inward unit normal of each edge's line and n·a, so
+    #: that the depth of q to the line is n·q − offset (−∞ offset for a zero-length edge)
+    lines: np.ndarray
+    #: (3, E) rows ŵ_x, ŵ_y, |w|/2: the unit edge vector (x̂ for a zero-length edge) and half
+    #: the length, the frame in which the depth kernels measure distances to an edge
+    frames: np.ndarray
+    box: np.ndarray  # (4, Z) rows x_min, x_max, y_min, y_max of each zone
     convex: np.ndarray  # (Z,) bool: a convex ring without holes (the exact linear test)
     floor: np.ndarray  # (Z,), −inf when unlimited
     top: np.ndarray  # (Z,), +inf when unlimited
     circles: RoundZones  # bounding circles (centre, radius) for the pair prefilter
     names: tuple[str, ...]
     vertices: np.ndarray = field(repr=False)  # (V, 2) every ring vertex
-    #: (4, E, Z): rows a_x, a_y, w_x, w_y of every edge, gathered per pair as (E, n) arrays
-    edge_rows: np.ndarray = field(init=False, repr=False)
-    #: the compiled kernels' tables (zone_kernel.pair_depth): (3, Z, E) rows n_x, n_y, offset
-    #: of each edge's line; (5, Z, E) a_x, a_y, w_x, w_y, |w|; (3, Z, E) ŵ_x, ŵ_y (the unit
-    #: edge vector, x̂ for a zero-length edge), |w|/2; (4, Z) each zone's x_min, x_max,
-    #: y_min, y_max
-    kernel_lines: np.ndarray = field(init=False, repr=False)
-    kernel_edges: np.ndarray = field(init=False, repr=False)
-    kernel_frames: np.ndarray = field(init=False, repr=False)
-    kernel_box: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        """Lay the edges out for the pair kernels."""
-        rows = np.concatenate([self.edges_a, self.edges_w], axis=2).transpose(2, 1, 0)
-        object.__setattr__(self, "edge_rows", np.ascontiguousarray(rows))
-        length = np.sqrt(self.edge_len2)
-        real = length > 0.0
-        unit = np.where(real[..., None], self.edges_w / np.where(real, length, 1.0)[..., None],
-                        np.array([1.0, 0.0]))
-        a, w = self.edges_a, self.edges_w
-        object.__setattr__(self, "kernel_lines", np.stack(
-            [self.normals[..., 0], self.normals[..., 1], self.offsets]))
-        object.__setattr__(self, "kernel_edges", np.stack(
-            [a[..., 0], a[..., 1], w[..., 0], w[..., 1], length]))
-        object.__setattr__(self, "kernel_frames", np.stack(
-            [unit[..., 0], unit[..., 1], 0.5 * length]))
-        # padding edges start at a vertex: the box of all edge starts is the zone's
-        object.__setattr__(self, "kernel_box", np.stack(
-            [a[..., 0].min(axis=1, initial=np.inf), a[..., 0].max(axis=1, initial=-np.inf),
-             a[..., 1].min(axis=1, initial=np.inf), a[..., 1].max(axis=1, initial=-np.inf)]))
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -196,34 +134,38 @@ class PolygonZones:
         lift = float(origin[2]) if len(origin) > 2 else 0.0
         rings = [[np.asarray(r, dtype=float).reshape(-1, 2) - shift
                   for r in (z.polygon, *z.holes)] for z in zones]
-        E = max((sum(len(r) for r in rs) for rs in rings), default=1)
         Z = len(zones)
-        a, w = np.zeros((Z, E, 2)), np.zeros((Z, E, 2))
+        counts = [sum(len(r) for r in rs) for rs in rings]
+        first = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)]).astype(np.int64)
         centers, radii = np.zeros((Z, 2)), np.zeros(Z)
         convex = np.zeros(Z, dtype=bool)
+        box = np.zeros((4, Z))
         for k, rs in enumerate(rings):
-            starts = np.concatenate(rs)
-            steps = np.concatenate([np.roll(r, -1, axis=0) - r for r in rs])
-            a[k, :len(starts)], w[k, :len(steps)] = starts, steps
-            a[k, len(starts):] = starts[0]  # padding: zero-length edges at a vertex
+            steps = np.roll(rs[0], -1, axis=0) - rs[0]
             lo, hi = rs[0].min(axis=0), rs[0].max(axis=0)
+            box[:, k] = lo[0], hi[0], lo[1], hi[1]
             centers[k] = (lo + hi) / 2
             radii[k] = np.sqrt(np.max(np.sum((rs[0] - centers[k]) ** 2, axis=1)))
-            turns = _cross(steps[:len(rs[0])], np.roll(steps[:len(rs[0])], -1, axis=0))
+            turns = _cross(steps, np.roll(steps, -1, axis=0))
             convex[k] = len(rs) == 1 and bool(np.all(turns >= 0.0))
-        len2 = np.einsum("zej,zej->ze", w, w)
-        length = np.sqrt(len2)
+        flat = [r for rs in rings for r in rs]
+        a = np.concatenate(flat) if flat else np.zeros((0, 2))
+        w = np.concatenate([np.roll(r, -1, axis=0) - r for r in flat]) if flat else a.copy()
+        length = np.sqrt(np.einsum("ej,ej->e", w, w))
         real = length > 0.0
-        normals = np.zeros_like(w)
-        normals[..., 0] = np.where(real, -w[..., 1] / np.where(real, length, 1.0), 0.0)
-        normals[..., 1] = np.where(real, w[..., 0] / np.where(real, length, 1.0), 0.0)
-        offsets = np.where(real, np.einsum("zej,zej->ze", normals, a), -np.inf)
+        safe = np.where(real, length, 1.0)
+        nx = np.where(real, -w[:, 1] / safe, 0.0)
+        ny = np.where(real, w[:, 0] / safe, 0.0)
+        offsets = np.where(real, nx * a[:, 0] + ny * a[:, 1], -np.inf)
+        ux = np.where(real, w[:, 0] / safe, 1.0)
+        uy = np.where(real, w[:, 1] / safe, 0.0)
         floor = np.array([-np.inf if z.floor is None else z.floor - lift for z in zones],
                          dtype=float)
         top = np.array([np.inf if z.top is None else z.top - lift for z in zones], dtype=float)
-        verts = np.concatenate([r for rs in rings for r in rs]) if Z else np.zeros((0, 2))
-        return cls(a, w, len2, normals, offsets, convex, floor, top,
-                   RoundZones(centers, radii, 0), tuple(z.name for z in zones), verts)
+        return cls(first, np.stack([a[:, 0], a[:, 1], w[:, 0], w[:, 1], length]),
+                   np.stack([nx, ny, offsets]), np.stack([ux, uy, 0.5 * length]), box,
+                   convex, floor, top, RoundZones(centers, radii, 0),
+                   tuple(z.name for z in zones), a.copy())
 
     def __len__(self) -> int:
         """The number of zones."""
@@ -265,8 +207,8 @@ class PolygonZones:
         from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
         return zone_kernel.depth_sum(
             np.ascontiguousarray(starts, dtype=float), np.ascontiguousarray(steps, dtype=float),
-            self.convex, self.kernel_lines, self.kernel_edges, self.kernel_frames,
-            self.circles.centers, self.circles.radii, self.kernel_box, self.floor, self.top)
+            self.convex, self.first, self.lines, self.edges, self.frames, self.circles.centers,
+            self.circles.radii, self.box, self.floor, self.top)
 
     def pair_depth(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -277,8 +219,8 @@ class PolygonZones:
         from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
         return zone_kernel.pair_depth(
             np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
-            np.asarray(zone, dtype=np.int64), self.convex, self.kernel_lines,
-            self.kernel_edges, self.kernel_frames, self.circles.centers, self.floor, self.top)
+            np.asarray(zone, dtype=np.int64), self.convex, self.first, self.lines, self.edges,
+            self.frames, self.circles.centers, self.floor, self.top)
 
     def points_depth(self, q: np.ndarray) -> np.ndarray:
         """Depth of points q (n, dim) inside the zones, the largest over zones (0 outside)."""
@@ -292,15 +234,11 @@ class PolygonZones:
     def pair_distance(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
         """Horizontal distance from segments p + t·v (n, ≥ 2) to their zones' boundaries (n,):
         zero when a segment meets an edge; altitude bands are not considered."""
-        n = len(zone)
-        out = np.empty(n)
-        E = self.edges_a.shape[1]
-        for rows in row_blocks(n, 4 * E):
-            z = zone[rows]
-            d = _segment_segment_distance(p[rows, None, :2], v[rows, None, :2],
-                                          self.edges_a[z], self.edges_w[z])
-            out[rows] = d.min(axis=1)
-        return out
+        from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+        return zone_kernel.pair_distance(np.ascontiguousarray(p, dtype=float),
+                                         np.ascontiguousarray(v, dtype=float),
+                                         np.asarray(zone, dtype=np.int64), self.first,
+                                         self.edges)
 
     def pair_extent(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
@@ -309,35 +247,11 @@ class PolygonZones:
         (n_max, n_min) (n,), the largest and smallest n̂-coordinate of the zone's points in
         the slab relative to the segment's line (−inf, +inf: none). Translating the segment by
         n_max·n̂ or n_min·n̂ takes it clear of the zone; zero-length segments get (−inf, +inf)."""
-        n = len(zone)
-        n_max, n_min = np.full(n, -np.inf), np.full(n, np.inf)
-        E = self.edges_a.shape[1]
-        for rows in row_blocks(n, 4 * E):
-            n_max[rows], n_min[rows] = self._block_extent(p[rows], v[rows], zone[rows])
-        return n_max, n_min
-
-    def _block_extent(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray]:
-        """pair_extent for one block, arrays (edges, pairs)."""
-        ax, ay, wx, wy = self.edge_rows[:, :, zone]
-        length = np.hypot(v[:, 0], v[:, 1])
-        real = length > 0.0
-        ux, uy = np.where(real, v[:, 0], 1.0) / np.where(real, length, 1.0), \
-            np.where(real, v[:, 1], 0.0) / np.where(real, length, 1.0)
-        rx, ry = ax - p[:, 0], ay - p[:, 1]
-        u_a, n_a = rx * ux + ry * uy, ry * ux - rx * uy  # n̂ = (−u_y, u_x)
-        du, dn = wx * ux + wy * uy, wy * ux - wx * uy
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s0, s1 = -u_a / du, (length - u_a) / du
-        across = du == 0.0  # an edge perpendicular to the segment: all or nothing
-        inside = (u_a >= 0.0) & (u_a <= length)
-        lo = np.where(across, np.where(inside, 0.0, 1.0), np.maximum(np.minimum(s0, s1), 0.0))
-        hi = np.where(across, np.where(inside, 1.0, 0.0), np.minimum(np.maximum(s0, s1), 1.0))
-        valid = lo <= hi
-        n_lo, n_hi = n_a + lo * dn, n_a + hi * dn
-        top = np.where(valid, np.maximum(n_lo, n_hi), -np.inf).max(axis=0)
-        bottom = np.where(valid, np.minimum(n_lo, n_hi), np.inf).min(axis=0)
-        return np.where(real, top, -np.inf), np.where(real, bottom, np.inf)
+        from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+        return zone_kernel.pair_extent(np.ascontiguousarray(p, dtype=float),
+                                       np.ascontiguousarray(v, dtype=float),
+                                       np.asarray(zone, dtype=np.int64), self.first,
+                                       self.edges)
 
     def signed_margin(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
         """Per pair, the distance to the zone (≥ 0: clear) or minus the penetration depth:

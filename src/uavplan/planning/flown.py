@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import UserError
 from ..model.cost import CostModel, Evaluation
 from ..model.scenario import Scenario
-from .seed import MAX_SEED_OBSTACLES, PlanarObstacles, side_signature
+from .seed import PlanarObstacles, side_signature
 from .smoothing import Smoothed
 
 #: The taut path keeps this margin outside every disk, relative to the radius (and at least
@@ -76,7 +76,7 @@ def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarra
     polygons (2D), arcs as circumscribed polygons just outside the disks and polygon corners
     moved just outside; None when it cannot be formed."""
     obstacles = PlanarObstacles.of(scenario)
-    if len(obstacles.radii) > MAX_SEED_OBSTACLES:
+    if not obstacles.graphable:
         return None
     start, goal = np.asarray(scenario.start, float), np.asarray(scenario.goal, float)
     axis = (goal - start) / np.linalg.norm(goal - start)

@@ -174,7 +174,7 @@ def polygon_distance(scenario: Scenario, points: np.ndarray) -> float | None:
     p = points.copy()
     p[:, :2] -= centre
     starts, steps = p[:-1], np.diff(p, axis=0)
-    first = zones.edges_a[:, 0]  # (Z, 2) a boundary point of each zone
+    first = zones.edges[:2, zones.first[:-1]].T  # (Z, 2) a boundary point of each zone
     reach = math.inf
     for rows in row_blocks(len(starts), 4 * len(first)):
         bound = segment_point_distance(starts[rows, :2], steps[rows, :2], first)  # (s, Z)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import UserError
-from ..model.geodesic import MAX_EXACT_DISKS, shortest_path
+from ..model.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES, shortest_path
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
 from ..model.terrain import sampled_shortfall
@@ -109,6 +109,13 @@ class PlanarObstacles:
         """The number of obstacles (disks and polygons)."""
         return len(self.anchors)
 
+    @property
+    def graphable(self) -> bool:
+        """Whether the tangent graph can be formed: at most MAX_SEED_OBSTACLES disks and
+        MAX_POLYGON_VERTICES polygon vertices."""
+        vertices = sum(len(r) for rings in self.polygons for r in rings)
+        return len(self.radii) <= MAX_SEED_OBSTACLES and vertices <= MAX_POLYGON_VERTICES
+
     def gaps(self, route: np.ndarray) -> np.ndarray:
         """How close the route comes to each obstacle (K + Z,): the clearance of its points
         from each disk, and from each polygon's vertices."""
@@ -131,7 +138,7 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
     """The shortest route and the shortest routes of up to count − 1 other homotopy classes,
     each flipped at one of the obstacles nearest the shortest route; polylines (M, 2). No new
     class is searched after ``deadline`` (time.perf_counter())."""
-    if len(obstacles.radii) > MAX_SEED_OBSTACLES:
+    if not obstacles.graphable:
         return []
     first = obstacles.path(start, goal)
     routes = [first]

@@ -1,0 +1,65 @@
+"""Zones at scale, through the command line: a ring of tens of thousands of vertices is
+validated by a sweep (not V² edge pairs), zones of very uneven sizes are stored without padding
+to the largest, and the tangent graph declines more vertices than it can hold, in bounded
+memory and without a hang."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+from helpers import assert_user_error, run_bounded
+from shapely.geometry import LineString
+
+from uavplan.model.geodesic import MAX_POLYGON_VERTICES
+
+#: Vertices of the large ring: before the sweep its validation checked 2·10⁸ edge pairs, and
+#: 300 triangles beside it padded to its size took ~1.7 GB.
+LARGE = 20_000
+
+
+def circle(n: int, centre: tuple[float, float], radius: float) -> np.ndarray:
+    """A regular n-gon, counter-clockwise."""
+    angle = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    return np.asarray(centre) + radius * np.c_[np.cos(angle), np.sin(angle)]
+
+
+def scenario(tmp_path: Path, large: np.ndarray, small: int = 300) -> Path:
+    """A 2D scenario with the large zone and ``small`` triangles in a corner."""
+    zones = [large] + [np.array([[5.0 + 3 * (k % 20), 150.0 + 3 * (k // 20)],
+                                 [6.0 + 3 * (k % 20), 150.0 + 3 * (k // 20)],
+                                 [5.0 + 3 * (k % 20), 151.0 + 3 * (k // 20)]])
+                       for k in range(small)]
+    text = "start = [0, 0]\ngoal = [200, 200]\narea = [[0, 200], [0, 200]]\n" + "".join(
+        "[[zone]]\npolygon = [" + ", ".join(f"[{x!r}, {y!r}]" for x, y in z.tolist()) + "]\n"
+        for z in zones)
+    path = tmp_path / "scale.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_a_large_ring_beside_small_zones_is_checked_and_described(tmp_path) -> None:
+    """`info` on a 20 000-vertex zone and 300 triangles: exit 0 under a 1.5 GB cap, and the
+    geodesic reported as not computed (over the tangent graph's vertex limit)."""
+    path = scenario(tmp_path, circle(LARGE, (100.0, 100.0), 40.0))
+    proc = run_bounded(["info", path, "--json"], tmp_path)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-800:]
+    info = json.loads(proc.stdout)
+    assert info["geodesic_length"] is None
+    assert f"limit of {MAX_POLYGON_VERTICES}" in info["geodesic_kind"]
+    assert str(LARGE + 3 * 300) in info["geodesic_kind"]
+
+
+def test_a_large_self_intersecting_ring_names_two_edges_that_meet(tmp_path) -> None:
+    """Two neighbouring vertices of the large ring swapped: exit 2, one line naming the zone's
+    first pair of edges that meet, and shapely agrees that those edges do meet."""
+    ring = circle(LARGE, (100.0, 100.0), 40.0)
+    ring[[7000, 7001]] = ring[[7001, 7000]]
+    proc = run_bounded(["info", scenario(tmp_path, ring, small=0)], tmp_path)
+    line = assert_user_error(proc, "self-intersecting")
+    i, j = map(int, re.search(r"edge (\d+) meets edge (\d+)", line).groups())
+    edge = [LineString([ring[k], ring[(k + 1) % LARGE]]) for k in (i, j)]
+    assert edge[0].intersects(edge[1]) and abs(i - j) > 1
+    assert 6998 <= i <= 7001 <= j <= 7002
