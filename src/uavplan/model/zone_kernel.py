@@ -1,12 +1,15 @@
-"""The compiled (numba) kernels of :mod:`.zones`: the penetration depth of (segment, zone)
-pairs, and the fused prefilter + depth sum the cost evaluates.
+"""The compiled (numba) kernels of :mod:`.zones` and of the geodesic's polygon tests: the
+penetration depth of (segment, zone) pairs and the fused prefilter + depth sum the cost
+evaluates, segment-to-boundary distances and extents, the sweep that finds meeting edges of a
+ring, and the geodesic's crossing and inside tests with a per-polygon box prefilter.
 
-Each pair is a short scalar loop over its zone's edges, so compiled code does in one pass what
-the NumPy version did in a dozen passes over (edges, pairs) blocks and their gathers, with the
-same arithmetic (bit-identical depths on 60 000 random pairs): on bench/throughput.py's
-50 × 20-vertex rows the cost evaluation ran 1.9× (convex) and 2.6× (concave) as fast, side by
+Each pair is a short scalar loop over its zone's edges (zones stored edge after edge, zone k's
+edges first[k]:first[k + 1]), so compiled code does in one pass what the NumPy version did in a
+dozen passes over (edges, pairs) blocks and their gathers, with the same arithmetic
+(bit-identical depths, distances and extents on 120 000 random pairs): on bench/throughput.py's
+50 × 20-vertex rows the cost evaluation ran 1.8× (convex) and 2.5× (concave) as fast, side by
 side. The algorithms are those of the :mod:`.zones` module doc. Imported lazily (numba takes
-~0.6 s to import); compiled on first use (~4 s) and cached next to this file.
+~0.6 s to import); compiled on first use (~15 s for all of them) and cached next to this file.
 """
 
 from __future__ import annotations
@@ -423,7 +426,7 @@ def _point_segment2(qx: float, qy: float, ax: float, ay: float, wx: float, wy: f
 
 
 @njit(cache=True)
-def segment_distance(px: float, py: float, vx: float, vy: float, ax: float, ay: float,
+def segment_gap(px: float, py: float, vx: float, vy: float, ax: float, ay: float,
                      wx: float, wy: float) -> float:
     """Distance between segments p + t·v and a + s·w: zero when they cross properly, else the
     least of the four endpoint-to-segment distances."""
@@ -449,7 +452,7 @@ def pair_distance(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndar
         k = zone[i]
         best = math.inf
         for e in range(first[k], first[k + 1]):
-            best = min(best, segment_distance(p[i, 0], p[i, 1], v[i, 0], v[i, 1], edges[0, e],
+            best = min(best, segment_gap(p[i, 0], p[i, 1], v[i, 0], v[i, 1], edges[0, e],
                                               edges[1, e], edges[2, e], edges[3, e]))
         out[i] = best
     return out
@@ -530,7 +533,7 @@ def first_meeting(a: np.ndarray, b: np.ndarray, ring: np.ndarray, sizes: np.ndar
                 li, lj = local[lo], local[hi]
                 if lj == li + 1 or (li == 0 and lj == size - 1):
                     continue
-            d = segment_distance(a[i, 0], a[i, 1], b[i, 0] - a[i, 0], b[i, 1] - a[i, 1],
+            d = segment_gap(a[i, 0], a[i, 1], b[i, 0] - a[i, 0], b[i, 1] - a[i, 1],
                                  a[j, 0], a[j, 1], b[j, 0] - a[j, 0], b[j, 1] - a[j, 1])
             if d <= tol:
                 best_i, best_j = lo, hi

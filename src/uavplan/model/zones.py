@@ -5,12 +5,13 @@ A segment violates a zone when some part of it lies in the zone's open interior:
 edge, lying wholly inside, or passing through a vertex into the interior; touching the boundary
 from outside (a vertex, or running along an edge) is allowed, as touching a disk is. Its
 penetration depth is the largest depth of a point of the segment inside the zone (the distance
-to the zone's boundary, the floor and top included). The depth is computed per (segment, zone)
-pair by compiled kernels (:mod:`.zone_kernel`, one short loop over the zone's edges per pair);
-the other tests here are vectorised over pairs × edges:
+to the zone's boundary, the floor and top included). Depths, distances and extents are
+computed per (segment, zone) pair by compiled kernels (:mod:`.zone_kernel`, one short loop over
+the zone's edges per pair):
 
 1. candidate pairs: the segment's bounding box meets the zone's, it passes within the zone's
-   bounding circle and, in 3D, through its altitude band;
+   bounding circle and, in 3D, through its altitude band (for the other tests: vectorised
+   over segments × zones, :meth:`PolygonZones.pairs`);
 2. convex zones without holes (the usual geofence): the depth of the point at t is the least of
    linear functions of t (the signed distances to the edges' lines, the floor and the top), so
    the segment enters the zone exactly when the largest value of their lower envelope on
