@@ -63,3 +63,21 @@ def test_a_large_self_intersecting_ring_names_two_edges_that_meet(tmp_path) -> N
     edge = [LineString([ring[k], ring[(k + 1) % LARGE]]) for k in (i, j)]
     assert edge[0].intersects(edge[1]) and abs(i - j) > 1
     assert 6998 <= i <= 7001 <= j <= 7002
+
+
+def test_interior_point_of_a_large_ring_with_a_hole_is_inside() -> None:
+    """Above ALL_CANDIDATES vertices the interior point comes from scanlines: still inside the
+    zone (outside its hole), and well inside (1 or more from its boundary)."""
+    from shapely.geometry import Point, Polygon
+
+    from uavplan.model.zones import ALL_CANDIDATES, interior_point, oriented
+
+    n = 4 * ALL_CANDIDATES
+    angle = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    radius = 10.0 * (1 + 0.3 * np.sin(7 * angle))  # a 7-lobed flower, concave
+    outer = np.c_[radius * np.cos(angle), radius * np.sin(angle)]
+    hole = circle(64, (0.0, 0.0), 3.0)
+    point = interior_point([oriented(outer), oriented(hole, ccw=False)])
+    polygon = Polygon(outer, [hole])
+    assert polygon.contains(Point(point))
+    assert polygon.boundary.distance(Point(point)) >= 1.0  # the flower lies 4–10 out of the hole

@@ -272,14 +272,39 @@ class PolygonZones:
         return np.where(depth > 0.0, -depth, gap)
 
 
+#: Rings up to this many vertices take every ear-diagonal candidate in interior_point (V
+#: candidates against V edges); larger ones take the midpoints of the inside intervals of
+#: SCANLINES horizontal lines (a 99 000-vertex ring took ~30 s a call the first way).
+ALL_CANDIDATES = 512
+SCANLINES = 16
+
+
 def interior_point(rings: Sequence[Ring]) -> tuple[float, float]:
     """A point well inside a polygon (exterior, then holes): the deepest of its centroid and
     the midpoints of the diagonals v_{i−1}v_{i+1} (an ear's diagonal lies inside any simple
-    polygon, so some candidate is inside)."""
+    polygon, so some candidate is inside); for rings over ALL_CANDIDATES vertices, of the
+    midpoints of the intervals where horizontal lines across it lie inside (even-odd)."""
     ring = np.asarray(rings[0], dtype=float)
-    candidates = np.vstack([ring.mean(axis=0), 0.5 * (np.roll(ring, 1, axis=0)
-                                                      + np.roll(ring, -1, axis=0))])
     holes = tuple(tuple(map(tuple, np.asarray(h, dtype=float))) for h in rings[1:])
     zone = PolygonZones.of([Zone(tuple(map(tuple, ring)), holes)])
+    if len(ring) <= ALL_CANDIDATES:
+        candidates = np.vstack([ring.mean(axis=0), 0.5 * (np.roll(ring, 1, axis=0)
+                                                          + np.roll(ring, -1, axis=0))])
+    else:
+        candidates = _scanline_midpoints(zone.edges[:4], ring[:, 1].min(), ring[:, 1].max())
     best = candidates[int(np.argmax(zone.points_depth(candidates)))]
     return float(best[0]), float(best[1])
+
+
+def _scanline_midpoints(edges: np.ndarray, y_lo: float, y_hi: float) -> np.ndarray:
+    """Midpoints (n, 2) of the inside intervals of SCANLINES horizontal lines between y_lo and
+    y_hi across the edges (rows a_x, a_y, w_x, w_y): between consecutive crossings, sorted,
+    the first of each pair is an entry (even-odd)."""
+    ax, ay, wx, wy = edges
+    out = []
+    for y in y_lo + (np.arange(SCANLINES) + 0.5) / SCANLINES * (y_hi - y_lo):
+        straddle = (ay > y) != (ay + wy > y)
+        x = np.sort(ax[straddle] + (y - ay[straddle]) * wx[straddle] / wy[straddle])
+        mid = 0.5 * (x[0:-1:2] + x[1::2])
+        out.append(np.column_stack([mid, np.full(len(mid), y)]))
+    return np.concatenate(out)
