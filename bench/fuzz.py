@@ -168,20 +168,54 @@ def _parent(data: Any, path: tuple) -> Any:
     return data
 
 
+def _area_box(data: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The scenario's area box as ((xmin, xmax), (ymin, ymax)), or the unit field's."""
+    try:
+        (xmin, xmax), (ymin, ymax) = (tuple(map(float, a)) for a in data["area"])
+    except (KeyError, TypeError, ValueError, OverflowError):
+        (xmin, xmax), (ymin, ymax) = (0.0, 100.0), (0.0, 100.0)
+    return (xmin, xmax), (ymin, ymax)
+
+
+def add_zones(ch: Chooser, data: dict[str, Any], xs: tuple[float, float],
+              ys: tuple[float, float]) -> None:
+    """Add [[zone]] polygons inside the area box: 1–100 small triangles and, half the time,
+    one large regular ring of 1 000–20 000 vertices, a third of those self-intersecting (two
+    neighbouring vertices swapped) — sizes where a V² validation or padding blows up."""
+    zones = data.setdefault("zone", [])
+    if not isinstance(zones, list):
+        return
+    (xmin, xmax), (ymin, ymax) = xs, ys
+    w, h = xmax - xmin, ymax - ymin
+    for _ in range(ch.choice((1, 10, 100))):
+        x, y = xmin + ch.unit() * w, ymin + ch.unit() * h
+        d = 0.01 * min(w, h)
+        zones.append({"polygon": [[x, y], [x + d, y], [x, y + d]]})
+    if ch.unit() < 0.5:
+        n = ch.choice((1000, 5000, 20000))
+        cx, cy, r = xmin + ch.unit() * w, ymin + ch.unit() * h, ch.unit() * 0.3 * min(w, h)
+        ring = [[cx + r * math.cos(2 * math.pi * k / n), cy + r * math.sin(2 * math.pi * k / n)]
+                for k in range(n)]
+        if ch.unit() < 0.3:
+            k = ch.integer(0, n - 2)
+            ring[k], ring[k + 1] = ring[k + 1], ring[k]
+        zones.append({"polygon": ring, "name": f"large-{n}"})
+
+
 def mutate_data(ch: Chooser, data: dict[str, Any]) -> str:
     """Mutate a parsed scenario in place by one operator; returns the operator's name."""
     paths = leaves(data)
     op = ch.choice(("replace", "replace", "replace", "delete", "unknown", "threats", "peaks",
-                    "retype", "edge", "edge", "edge"))
+                    "zones", "retype", "edge", "edge", "edge"))
     if op == "edge":
         edge(ch, data)
         return op
+    (xmin, xmax), (ymin, ymax) = _area_box(data)
+    if op == "zones":
+        add_zones(ch, data, (xmin, xmax), (ymin, ymax))
+        return op
     if op == "threats":
         count = ch.choice((1, 5, 50, 300))
-        try:
-            (xmin, xmax), (ymin, ymax) = (tuple(map(float, a)) for a in data["area"])
-        except (KeyError, TypeError, ValueError, OverflowError):
-            (xmin, xmax), (ymin, ymax) = (0.0, 100.0), (0.0, 100.0)
         threats = data.setdefault("threat", [])
         if not isinstance(threats, list):
             return op
