@@ -81,3 +81,15 @@ def test_interior_point_of_a_large_ring_with_a_hole_is_inside() -> None:
     polygon = Polygon(outer, [hole])
     assert polygon.contains(Point(point))
     assert polygon.boundary.distance(Point(point)) >= 1.0  # the flower lies 4–10 out of the hole
+
+
+def test_plan_around_a_large_ring_runs_without_the_tangent_graph(tmp_path) -> None:
+    """`plan` beside the 20 000-vertex ring: the seed stage and the taut path are skipped (over
+    the graph's limit), the rest runs, in bounded memory, and the plan flies clear of it."""
+    path = scenario(tmp_path, circle(LARGE, (100.0, 100.0), 40.0), small=30)
+    proc = run_bounded(["plan", path, "--json", "--iterations", "5"], tmp_path)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-800:]
+    out = json.loads(proc.stdout)
+    assert out["feasible"] is True
+    assert out["metrics"]["min_zone_distance_m"] >= 0.0
+    assert "no tangent graph" in out["stages"][0]["note"]

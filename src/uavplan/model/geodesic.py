@@ -793,9 +793,10 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     """
     s, g, c, r = _validate(start, goal, centers, radii)
     polys = Polygons.of(polygons, walls)
-    if len(polys.vertices) > MAX_POLYGON_VERTICES:
-        raise UserError(f"geodesic: {len(polys.vertices)} polygon and wall vertices, over the"
-                        f" tangent graph's limit of {MAX_POLYGON_VERTICES}")
+    ring_vertices = int(np.count_nonzero(polys.edge_polygon >= 0))  # walls aside
+    if ring_vertices > MAX_POLYGON_VERTICES:
+        raise UserError(f"geodesic: {ring_vertices} polygon vertices, over the tangent graph's"
+                        f" limit of {MAX_POLYGON_VERTICES}")
     extent = [s, g, c.ravel(), r, polys.vertices.ravel()]
     scale = max(1.0, float(np.max(np.abs(np.concatenate(extent)))))
     tol = 1e-9 * scale

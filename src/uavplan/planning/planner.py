@@ -325,7 +325,8 @@ class _Pipeline:
                             time.perf_counter() + SEED_SHARE * left)
         self.routes = seeds.routes
         X = seeds.X[:self.population]
-        note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}"
+        note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}" if len(X) else \
+            f"0 routes{': ' + seeds.why_none if seeds.why_none else ''}"
         if seeds.segments_scored:
             note += f"; {seeds.segments_scored} graph edges scored"
         self.reports.append(StageReport("seed", 0, 0, self.cpu() - started, note))

@@ -56,6 +56,7 @@ class Seeds:
     segments_scored: int  # edges of the 3D graph scored with the true cost (0 in 2D)
     promising: int = 0  # the first this many are worth refining (2D: routes within
     # CLASS_SLACK of the shortest's length; 3D: all, a coarse route's cost says little)
+    why_none: str = ""  # why there are no routes, when that is known
 
 
 def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES,
@@ -110,11 +111,15 @@ class PlanarObstacles:
         return len(self.anchors)
 
     @property
+    def vertices(self) -> int:
+        """The polygons' vertices, holes included."""
+        return sum(len(r) for rings in self.polygons for r in rings)
+
+    @property
     def graphable(self) -> bool:
         """Whether the tangent graph can be formed: at most MAX_SEED_OBSTACLES disks and
         MAX_POLYGON_VERTICES polygon vertices."""
-        vertices = sum(len(r) for rings in self.polygons for r in rings)
-        return len(self.radii) <= MAX_SEED_OBSTACLES and vertices <= MAX_POLYGON_VERTICES
+        return len(self.radii) <= MAX_SEED_OBSTACLES and self.vertices <= MAX_POLYGON_VERTICES
 
     def gaps(self, route: np.ndarray) -> np.ndarray:
         """How close the route comes to each obstacle (K + Z,): the clearance of its points
@@ -181,9 +186,15 @@ def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
 
 def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> Seeds:
     scn = problem.scenario
+    obstacles = PlanarObstacles.of(scn)
+    if not obstacles.graphable:
+        return Seeds(np.zeros((0, problem.dims)), (), (), 0, 0,
+                     f"no tangent graph over {len(obstacles.radii)} disks and"
+                     f" {obstacles.vertices} zone vertices (limits {MAX_SEED_OBSTACLES} and"
+                     f" {MAX_POLYGON_VERTICES})")
     try:
         routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
-                                 PlanarObstacles.of(scn), count, deadline=deadline)
+                                 obstacles, count, deadline=deadline)
     except UserError:  # enclosed start or goal: no geodesic, no seed
         routes = []
     X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
