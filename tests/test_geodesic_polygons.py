@@ -144,3 +144,23 @@ def test_mixed_disk_and_polygon_maps_lie_between_polygon_bounds(seed):
     assert not polyline_enters(geo.points, polys)
     dist = np.linalg.norm(geo.points[:, None] - centers[None], axis=2)
     assert np.all(dist >= radii - 1e-6)
+
+
+def test_the_two_crossing_tests_agree() -> None:
+    """The walls-only array test (_crosses_any) and the compiled one (segments_clear) decide
+    the same on random segments against random polygon edges and walls, touching cases
+    included (segments from one edge's vertex to another's)."""
+    from uavplan.model import zone_kernel
+    from uavplan.model.geodesic import Polygons, _crosses_any
+
+    rng = np.random.default_rng(11)
+    rings = [[np.asarray(random_polygon(rng).exterior.coords)[:-1]] for _ in range(6)]
+    polys = Polygons.of(rings, [rng.uniform(0, 100, (3, 2)) for _ in range(3)])
+    n = len(polys.vertices)
+    a = np.vstack([rng.uniform(0, 100, (3000, 2)), polys.vertices[rng.integers(0, n, 500)]])
+    b = np.vstack([rng.uniform(0, 100, (3000, 2)), polys.vertices[rng.integers(0, n, 500)]])
+    group, box = polys.groups
+    compiled = ~zone_kernel.segments_clear(a, b, polys.edges_a, polys.edges_b, 1e-7, group, box)
+    arrays = _crosses_any(a, b, polys.edges_a, polys.edges_b, 1e-7)
+    assert compiled.any() and not compiled.all()
+    np.testing.assert_array_equal(compiled, arrays)

@@ -373,14 +373,39 @@ def _inside_polygons(p: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
 def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
     """Mask (E,): segments a-b that cross no polygon edge or wall and run through no polygon
     interior (touching allowed)."""
+    if not polys.has_interior:  # walls only (a few edges): no need to import numba
+        return ~_crosses_any(a, b, polys.edges_a, polys.edges_b, tol)
     from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
     group, box = polys.groups
     ok = zone_kernel.segments_clear(np.ascontiguousarray(a, dtype=float),
                                     np.ascontiguousarray(b, dtype=float), polys.edges_a,
                                     polys.edges_b, float(tol), group, box)
-    if polys.has_interior and ok.any():
+    if ok.any():
         ok[ok] = ~_enters_interior(a[ok], b[ok], polys, tol)
     return ok
+
+
+def _crosses_any(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray, tol: float
+                 ) -> np.ndarray:
+    """Mask (S,): segments a-b that properly cross some edge pa-pb, zone_kernel.segments_clear's
+    test in arrays (S × E), for the planner's few walls: each segment's ends strictly (beyond
+    tol·(|edge| + |segment|)) on opposite sides of the edge's line and vice versa."""
+    out = np.zeros(len(a), dtype=bool)
+    e = pb - pa
+    e_len = np.linalg.norm(e, axis=1)
+    step = max(1, _BLOCK * 16 // max(len(pa), 1))
+    for s in range(0, len(a), step):
+        sa, sb = a[s:s + step], b[s:s + step]
+        ab = sb - sa
+        d1 = _cross(e[None], sa[:, None] - pa[None])
+        d2 = _cross(e[None], sb[:, None] - pa[None])
+        d3 = _cross(ab[:, None], pa[None] - sa[:, None])
+        d4 = _cross(ab[:, None], pb[None] - sa[:, None])
+        scale = tol * (e_len[None] + np.linalg.norm(ab, axis=1)[:, None])
+        cross = ((d1 > scale) & (d2 < -scale) | (d1 < -scale) & (d2 > scale)) & (
+            (d3 > scale) & (d4 < -scale) | (d3 < -scale) & (d4 > scale))
+        out[s:s + step] = cross.any(axis=1)
+    return out
 
 
 def _enters_interior(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
