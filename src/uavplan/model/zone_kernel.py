@@ -210,7 +210,7 @@ def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: floa
     span = a1 - a0
     qx, qy = px + a0 * vx, py + a0 * vy
     svx, svy = span * vx, span * vy
-    # the four candidates side by side (four independent minima: 0.87 → see the commit)
+    # the four candidates side by side: one pass over the edges, four independent minima
     d0 = d1 = d2 = d3 = math.inf
     for e in range(first[k], first[k + 1]):
         rx, ry = qx - edges[0, e], qy - edges[1, e]
@@ -427,7 +427,7 @@ def _point_segment2(qx: float, qy: float, ax: float, ay: float, wx: float, wy: f
 
 @njit(cache=True)
 def segment_gap(px: float, py: float, vx: float, vy: float, ax: float, ay: float,
-                     wx: float, wy: float) -> float:
+                wx: float, wy: float) -> float:
     """Distance between segments p + t·v and a + s·w: zero when they cross properly, else the
     least of the four endpoint-to-segment distances."""
     v2, w2 = vx * vx + vy * vy, wx * wx + wy * wy
@@ -453,7 +453,7 @@ def pair_distance(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndar
         best = math.inf
         for e in range(first[k], first[k + 1]):
             best = min(best, segment_gap(p[i, 0], p[i, 1], v[i, 0], v[i, 1], edges[0, e],
-                                              edges[1, e], edges[2, e], edges[3, e]))
+                                         edges[1, e], edges[2, e], edges[3, e]))
         out[i] = best
     return out
 
@@ -534,7 +534,7 @@ def first_meeting(a: np.ndarray, b: np.ndarray, ring: np.ndarray, sizes: np.ndar
                 if lj == li + 1 or (li == 0 and lj == size - 1):
                     continue
             d = segment_gap(a[i, 0], a[i, 1], b[i, 0] - a[i, 0], b[i, 1] - a[i, 1],
-                                 a[j, 0], a[j, 1], b[j, 0] - a[j, 0], b[j, 1] - a[j, 1])
+                            a[j, 0], a[j, 1], b[j, 0] - a[j, 0], b[j, 1] - a[j, 1])
             if d <= tol:
                 best_i, best_j = lo, hi
     return best_i, best_j
@@ -598,10 +598,7 @@ def _inside_any(x: float, y: float, pa: np.ndarray, pb: np.ndarray, owner: np.nd
             if (ay > y) != (by > y) and ax + (y - ay) * (bx - ax) / (by - ay) > x:
                 odd = not odd
             ex, ey = bx - ax, by - ay
-            rx, ry = x - ax, y - ay
-            t = min(max((rx * ex + ry * ey) / max(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
-            dx, dy = rx - t * ex, ry - t * ey
-            gap = min(gap, math.sqrt(dx * dx + dy * dy))
+            gap = min(gap, math.sqrt(_point_segment2(x, y, ax, ay, ex, ey, ex * ex + ey * ey)))
         if odd and gap > tol:
             return True
     return False

@@ -42,7 +42,7 @@ the edges' boxes, not over all pairs of edges.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -124,7 +124,6 @@ class PolygonZones:
     top: np.ndarray  # (Z,), +inf when unlimited
     circles: RoundZones  # bounding circles (centre, radius) for the pair prefilter
     names: tuple[str, ...]
-    vertices: np.ndarray = field(repr=False)  # (V, 2) every ring vertex
 
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
@@ -166,7 +165,7 @@ class PolygonZones:
         return cls(first, np.stack([a[:, 0], a[:, 1], w[:, 0], w[:, 1], length]),
                    np.stack([nx, ny, offsets]), np.stack([ux, uy, 0.5 * length]), box,
                    convex, floor, top, RoundZones(centers, radii, 0),
-                   tuple(z.name for z in zones), a.copy())
+                   tuple(z.name for z in zones))
 
     def __len__(self) -> int:
         """The number of zones."""
