@@ -187,11 +187,6 @@ def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
 def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> Seeds:
     scn = problem.scenario
     obstacles = PlanarObstacles.of(scn)
-    if not obstacles.graphable:
-        return Seeds(np.zeros((0, problem.dims)), (), (), 0, 0,
-                     f"no tangent graph over {len(obstacles.radii)} disks and"
-                     f" {obstacles.vertices} zone vertices (limits {MAX_SEED_OBSTACLES} and"
-                     f" {MAX_POLYGON_VERTICES})")
     try:
         routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
                                  obstacles, count, deadline=deadline)
@@ -201,7 +196,10 @@ def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> S
     labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
     lengths = [float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in routes]
     promising = sum(length <= (1 + CLASS_SLACK) * lengths[0] for length in lengths)
-    return Seeds(X, labels, tuple(routes), 0, promising)
+    why = "" if obstacles.graphable else (
+        f"no tangent graph over {len(obstacles.radii)} disks and {obstacles.vertices} zone"
+        f" vertices (limits {MAX_SEED_OBSTACLES} and {MAX_POLYGON_VERTICES})")
+    return Seeds(X, labels, tuple(routes), 0, promising, why)
 
 
 def _graph_seeds(problem: PathProblem) -> Seeds:
