@@ -177,15 +177,14 @@ def _area_box(data: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, f
     return (xmin, xmax), (ymin, ymax)
 
 
-def add_zones(ch: Chooser, data: dict[str, Any], xs: tuple[float, float],
-              ys: tuple[float, float]) -> None:
+def add_zones(ch: Chooser, data: dict[str, Any]) -> None:
     """Add [[zone]] polygons inside the area box: 1–100 small triangles and, half the time,
     one large regular ring of 1 000–20 000 vertices, a third of those self-intersecting (two
     neighbouring vertices swapped) — sizes where a V² validation or padding blows up."""
     zones = data.setdefault("zone", [])
     if not isinstance(zones, list):
         return
-    (xmin, xmax), (ymin, ymax) = xs, ys
+    (xmin, xmax), (ymin, ymax) = _area_box(data)
     w, h = xmax - xmin, ymax - ymin
     for _ in range(ch.choice((1, 10, 100))):
         x, y = xmin + ch.unit() * w, ymin + ch.unit() * h
@@ -210,12 +209,12 @@ def mutate_data(ch: Chooser, data: dict[str, Any]) -> str:
     if op == "edge":
         edge(ch, data)
         return op
-    (xmin, xmax), (ymin, ymax) = _area_box(data)
     if op == "zones":
-        add_zones(ch, data, (xmin, xmax), (ymin, ymax))
+        add_zones(ch, data)
         return op
     if op == "threats":
         count = ch.choice((1, 5, 50, 300))
+        (xmin, xmax), (ymin, ymax) = _area_box(data)
         threats = data.setdefault("threat", [])
         if not isinstance(threats, list):
             return op
