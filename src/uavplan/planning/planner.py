@@ -30,7 +30,7 @@ from ..model.scenario_file import load_scenario
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
-from .polish import POLISH_MINIMUM, polish_best
+from .polish import polish_best
 from .seed import seed_routes
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
@@ -400,17 +400,9 @@ class _Pipeline:
                                         f"{done.starts} starts screened, the best refined"))
         return done.x, done.objective
 
-    def evals_left(self, pending: int = 0) -> int | None:
+    def evals_left(self) -> int | None:
         """Evaluations the budget still allows (None: no budget)."""
-        return None if self.max_evals is None else self.max_evals - self.evaluations - pending
-
-    def out_of_budget(self, pending: int = 0) -> bool:
-        """True once the time limit or the evaluation budget is spent."""
-        left = self.left(reserve=True)
-        if left is not None and left <= 0:
-            return True
-        return self.max_evals is not None and self.evaluations + pending + POLISH_MINIMUM > (
-            self.max_evals)
+        return None if self.max_evals is None else self.max_evals - self.evaluations
 
 
 class _FieldCounter:
