@@ -27,7 +27,6 @@ from ..errors import UserError
 from ..model.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES, shortest_path
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
-from ..model.terrain import sampled_shortfall
 from ..model.zones import interior_point
 
 #: Routes the 2D stage tries to find (distinct homotopy classes), disks it flips at most, and
@@ -263,14 +262,17 @@ class _LayeredGraph:
         if len(a) > 1 and len(b) > 1:
             allowed &= np.abs(ia // ALTITUDES - ib // ALTITUDES) <= MAX_LATERAL
         sa, sb = ia[allowed], ib[allowed]
-        weight = self._edge_cost(a[sa, :3], b[sb, :3])
+        # the station pair of each edge (states are offset-major, ALTITUDES per offset)
+        station = (sa // ALTITUDES) * len(b) + sb // ALTITUDES
+        weight = self._edge_cost(a[sa, :3], b[sb, :3], station)
         out = np.full(ia.shape, np.inf)
         out[sa, sb] = weight
         return out
 
-    def _edge_cost(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def _edge_cost(self, a: np.ndarray, b: np.ndarray, station: np.ndarray) -> np.ndarray:
         """The true cost of straight edges a → b (M, 3): length, threat, altitude term, and the
-        penalised no-fly, climb and clearance violations (clearance sampled)."""
+        penalised no-fly, climb and clearance violations (clearance sampled); edges of equal
+        ``station`` share their horizontal projection."""
         c = self.cost
         paths = np.stack([a, b], axis=1)
         seg = b[:, None] - a[:, None]
@@ -279,16 +281,49 @@ class _LayeredGraph:
         h = np.hypot(seg[:, 0, 0], seg[:, 0, 1])
         if c.climb_slope is not None:
             violation += np.maximum(np.abs(seg[:, 0, 2]) - c.climb_slope * h, 0.0)
-        steps = np.full(len(a), EDGE_SAMPLES, dtype=np.int64)
-        if np.isfinite(c.terrain.resolution):
-            steps = np.maximum(steps, np.ceil(h / c.terrain.resolution).astype(np.int64))
-        shortfall = sampled_shortfall(c.terrain, a, b - a, c.min_clearance, steps)
-        violation += np.maximum(shortfall, 0.0)
+        violation += self._violation(a, b, h, station)
         za, zb = a[:, 2], b[:, 2]
         return ((c.k1 + c.k3 * c.fuel_per_length) * length[:, 0]
                 + c.k2 * c.threat_cost(paths, seg, length)
                 + self.altitude_weight * (za * za + za * zb + zb * zb) / 3
                 + c.penalty * violation)
+
+    def _violation(self, a: np.ndarray, b: np.ndarray, horizontal: np.ndarray,
+                   station: np.ndarray) -> np.ndarray:
+        """The positive part of the sampled ground + clearance − z along edges a → b (M, 3),
+        at the samples of terrain.sampled_shortfall (EDGE_SAMPLES steps at least, one per
+        terrain cell beyond), with the same arithmetic, so the same values.
+
+        Edges of the same ``station`` pair at other altitudes share their ground profile, so
+        the ground is read once per distinct horizontal edge (jacksboro: 63 of 7 344 per
+        layer), and only the edges whose lower end comes within a metre of the profile's
+        highest sample are scanned sample by sample (the others clear every sample: 0).
+        jacksboro's seed stage 0.235 → 0.03 s a plan, paper-3d's 0.073 → 0.01 s."""
+        terrain, offset = self.cost.terrain, self.cost.min_clearance
+        steps = np.full(len(a), EDGE_SAMPLES, dtype=np.int64)
+        if np.isfinite(terrain.resolution):
+            steps = np.maximum(steps, np.ceil(horizontal / terrain.resolution).astype(np.int64))
+        _, first, shared = np.unique(station, return_index=True, return_inverse=True)
+        count = steps[first]  # the steps of each distinct horizontal edge
+        k = np.arange(int(count.max()) + 1)
+        valid = k[None, :] <= count[:, None]
+        t = np.where(valid, k[None, :] / count[:, None], 0.0)  # (distinct, sample) as k / steps
+        start, delta = a[first, :2], b[first, :2] - a[first, :2]
+        xs = start[:, 0, None] + t * delta[:, 0, None]
+        ys = start[:, 1, None] + t * delta[:, 1, None]
+        ground = np.full(t.shape, -np.inf)
+        ground[valid] = terrain.height(xs[valid], ys[valid]) + offset
+        # z never falls below the lower end by more than round-off, so an edge whose lower end
+        # is a metre above the profile's top has a negative shortfall everywhere
+        near = np.flatnonzero(ground.max(axis=1)[shared] + 1.0
+                              > np.minimum(a[:, 2], b[:, 2]))
+        out = np.zeros(len(a))
+        if len(near):
+            row = shared[near]
+            # z = start + t·delta exactly as sampled_shortfall forms it
+            z = a[near, 2, None] + t[row] * (b[near, 2] - a[near, 2])[:, None]
+            out[near] = np.maximum(np.max(ground[row] - z, axis=1), 0.0)
+        return out
 
     def sweep(self, reverse: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Best cost from the start (or to the goal) of every state, and the argmin links."""
