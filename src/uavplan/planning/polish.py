@@ -84,7 +84,7 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
             member[colour, hit] = support[hit, j]
     count = {"paths": 0}
     best = {"x": x0, "f": float(start_ev.objective[0])}
-    iterates: list[np.ndarray] = []  # the points SLSQP took derivatives at: its iterates
+    iterates: list[np.ndarray] = []  # the points SLSQP evaluated (its iterates, line search)
     deadline = None if time_limit is None else wall + time_limit
     # evaluations kept for the exact check at the end: the start, the end, the best seen
     budget = None if max_evals is None else max_evals - 3
@@ -96,26 +96,23 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
         count["paths"] += len(X)
         return layout.evaluate(enc.decode(X))
 
-    value_cache: dict[bytes, tuple[float, np.ndarray]] = {}
-    grad_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    cache: dict[bytes, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def value(x: np.ndarray) -> tuple[float, np.ndarray]:
+    def at(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """J, the margins, the gradient and the margins' Jacobian at x, from one batch of x and
+        its perturbations: SLSQP asks for the derivatives at almost every point it asks the
+        value of (it backtracks rarely), and one batch of 1 + 3·blocks paths costs about what
+        the derivatives alone did (jacksboro: 0.53 ms for 8 paths, 0.28 ms for 1), so the
+        polish evaluates nearly half as many batches as with separate value calls."""
         key = x.tobytes()
-        if key not in value_cache:
+        if key not in cache:
             if deadline is not None and time.perf_counter() > deadline:
                 raise _OutOfBudget
-            p = pieces(x[None])
-            value_cache.clear()
-            value_cache[key] = (float(p.cost[0]), p.margins[0])
-            if (p.margins[0] >= 0).all() and p.cost[0] < best["f"]:
-                best["x"], best["f"] = x.copy(), float(p.cost[0])
-        return value_cache[key]
-
-    def derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = x.tobytes()
-        if key not in grad_cache:
             iterates.append(x.copy())
             p = pieces(np.vstack([x, x + perturb]))
+            f, margin = float(p.cost[0]), p.margins[0]
+            if (margin >= 0).all() and f < best["f"]:
+                best["x"], best["f"] = x.copy(), f
             dseg = (p.segment_cost[1:] - p.segment_cost[0]) / h
             dpoint = (p.point_cost[1:] - p.point_cost[0]) / h
             dmargin = (p.margins[1:] - p.margins[0]) / h
@@ -127,16 +124,16 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
                 grad[b * D + wp] = dseg[row, wp] + dseg[row, wp + 1] + dpoint[row, wp + 1]
                 m = np.flatnonzero(member[colour] >= 0)
                 jac[m, b * D + member[colour, m]] = dmargin[row, m]
-            grad_cache.clear()
-            grad_cache[key] = (grad, jac)
-        return grad_cache[key]
+            cache.clear()
+            cache[key] = (f, margin, grad, jac)
+        return cache[key]
 
     message, iterations = "", 0
     try:
-        res = minimize(lambda x: value(x)[0], x0, jac=lambda x: derivatives(x)[0],
+        res = minimize(lambda x: at(x)[0], x0, jac=lambda x: at(x)[2],
                        method="SLSQP", bounds=list(zip(problem.lower, problem.upper, strict=True)),
-                       constraints=[{"type": "ineq", "fun": lambda x: value(x)[1] - safety,
-                                     "jac": lambda x: derivatives(x)[1]}],
+                       constraints=[{"type": "ineq", "fun": lambda x: at(x)[1] - safety,
+                                     "jac": lambda x: at(x)[3]}],
                        options={"maxiter": max_iter,
                                 "ftol": TOLERANCE * max(1.0, abs(float(start_ev.total[0])))})
         message, iterations = str(res.message), int(res.nit)
