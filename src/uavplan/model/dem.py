@@ -38,9 +38,6 @@ from .wgs84 import E2, A, LocalToGeodetic, Origin, check_origin, geodetic_to_loc
 
 #: Points per block in height(): blocks stay in cache and avoid fresh page-faulted buffers.
 _BLOCK = 8192
-#: Largest raster (cells) for which segment_shortfall keeps a table of bilinear coefficients
-#: (32 bytes a cell: 128 MiB here); above it they are computed per piece, to the same values.
-_TABLE_CELLS = 1 << 22
 
 Affine6 = tuple[float, float, float, float, float, float]  # a, b, c, d, e, f (GDAL order)
 
@@ -251,47 +248,17 @@ class RasterTerrain:
     def upper_bound_along(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """An upper bound of the ground anywhere on each segment (M, 2): the largest cell of a
         max-pyramid level at which the segment's pixel box spans at most 2 × 2 blocks."""
-        n = len(start)
-        # both ends in one pixel() call (elementwise, so the same values as two calls), and
-        # columns and rows side by side in (2, ·) arrays: half the NumPy calls
+        from . import dem_kernel  # here, not at the top: numba takes ~0.1 s to import
+
+        # both ends in one pixel() call (elementwise, so the same values as two calls)
         col, row = self.pixel(np.concatenate([start[:, 0], start[:, 0] + delta[:, 0]]),
                               np.concatenate([start[:, 1], start[:, 1] + delta[:, 1]]))
-        ends = np.concatenate([col, row]).reshape(2, 2, n)  # (col/row, start/end, segment)
-        box = np.empty((2, 2, n))  # (low/high, col/row, segment): the pixel box, widened
-        np.minimum(ends[:, 0], ends[:, 1], out=box[0])
-        np.maximum(ends[:, 0], ends[:, 1], out=box[1])
-        np.floor(box, out=box)
-        box += self._box_pad
-        np.maximum(box, 0.0, out=box)  # np.clip's operations, without its Python wrapper
-        np.minimum(box, self._box_lim, out=box)
-        box = box.astype(np.intp)
-        if n and box[0].min() < 0:  # a NaN pixel (cast to INT_MIN): as the per-level fancy
-            # indexing did, refuse instead of letting the flat index below wrap around
-            raise IndexError("segment end with a non-finite pixel coordinate")
-        span = np.maximum.reduce(np.subtract(box[1], box[0]), axis=0)
-        span += 1
-        level = np.ceil(np.log2(np.maximum(span, 1))).astype(np.intp)
-        # every level at once: one flat gather of the four corners from the concatenated levels
         flat, first, last_row, widths = self._pyramid_flat
-        shift = np.minimum(level, len(widths) - 1)
-        w = widths[shift]
-        box >>= shift
-        rows = np.minimum(box[:, 1], last_row[shift])  # (low/high, segment)
-        rows *= w
-        rows += first[shift]
-        cols = np.minimum(box[:, 0], w - 1)
-        corners = flat.take(rows[:, None, :] + cols[None, :, :])  # (2, 2, segment)
-        return np.maximum.reduce(corners.reshape(4, n), axis=0)
-
-    @cached_property
-    def _box_pad(self) -> np.ndarray:
-        """upper_bound_along's widening of the floored pixel box: −1 low, +2 high."""
-        return np.array([-1.0, 2.0]).reshape(2, 1, 1)
-
-    @cached_property
-    def _box_lim(self) -> np.ndarray:
-        """upper_bound_along's clip of pixel columns and rows: the last column and row."""
-        return np.array([self._cols - 1.0, self._rows - 1.0]).reshape(1, 2, 1)
+        bound, undefined = dem_kernel.segment_bound(col, row, flat, first, last_row, widths,
+                                                    self._cols - 1.0, self._rows - 1.0)
+        if undefined:
+            raise IndexError("segment end with a non-finite pixel coordinate")
+        return bound
 
     @cached_property
     def _pyramid_flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -324,156 +291,22 @@ class RasterTerrain:
                                              g[1::2, 1::2]]))
         return levels
 
-    @cached_property
-    def _bilinear_rows(self) -> np.ndarray | None:
-        """Per cell (flat index i·width + j of the padded grid) the bilinear coefficients
-        (z00, z01 − z00, z10 − z00, z11 − z10 − z01 + z00) side by side, (cells, 4), evaluated
-        as _bilinear_at does per piece (same operations, same order: the same values); None
-        over _TABLE_CELLS cells, where the table (32 bytes a cell) would cost too much memory."""
-        if self._rows * self._cols > _TABLE_CELLS:
-            return None
-        z00, z01, z10, z11 = self._corners
-        n = len(z11)  # every cell index _steps_exact forms is below this
-        z00, z01, z10 = z00[:n], z01[:n], z10[:n]
-        return np.stack([z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00], axis=1)
-
-    def _bilinear_at(self, flat: np.ndarray) -> tuple[np.ndarray, ...]:
-        """z00, ex, ey, exy of the cells at flat indices: from the table when there is one
-        (one gather of 32-byte rows instead of four; the four columns are then strided
-        views, still ~10-25 % faster than four takes, microbenchmark), else from the corners."""
-        table = self._bilinear_rows
-        if table is not None:
-            return tuple(table.take(flat, axis=0).T)
-        z00, z01, z10, z11 = (z.take(flat) for z in self._corners)
-        return z00, z01 - z00, z10 - z00, z11 - z10 - z01 + z00
-
     def _shortfall_block(self, start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                          offset: float) -> np.ndarray:
-        """segment_shortfall of a block of segments cut into ``steps`` straight pieces each."""
-        counts = steps + 1
-        ends = counts.cumsum()
-        first = ends - counts  # each segment's first point
-        t = (np.arange(int(ends[-1])) - first.repeat(counts)) / steps.repeat(counts)
-        # points (x, y, z) in segment-major order, as one (3, points) array: start + t·delta
-        # by np.repeat instead of fancy indexing (same values); x, y become col, row in place
-        pts = delta.T.repeat(counts, axis=1)
-        pts *= t
-        pts += start.T.repeat(counts, axis=1)
+        """segment_shortfall of a block of segments cut into ``steps`` straight pieces each.
+
+        A step of at most one cell stays within the 3 × 3 cell centres from its least cell: its
+        shortfall is at most their highest (the pyramid's level 0) + offset − its lowest
+        altitude, and only the steps where that bound is positive are solved exactly, each cut
+        at its column and row line into pieces within one cell (dem_kernel.steps_worst)."""
+        from . import dem_kernel  # here, not at the top: numba takes ~0.1 s to import
+
+        pts = dem_kernel.step_points(start, delta, steps)  # (3, points), segment after segment
         col, row = self.pixel(pts[0], pts[1])
-        np.minimum(np.maximum(col, 0.0, out=pts[0]), self._cols - 1.0, out=pts[0])
-        np.minimum(np.maximum(row, 0.0, out=pts[1]), self._rows - 1.0, out=pts[1])
-        # step q runs from point q to point q + 1: consecutive points, as views; the pairs that
-        # straddle two segments (at each segment's last point) are set to −inf below.
-        # A step of at most one cell stays within the 3 × 3 cell centres from its least cell:
-        # its shortfall is at most their highest (the pyramid's level 0) + offset − its lowest
-        # altitude; only the steps where that bound is positive are solved exactly
-        low = np.minimum(pts[:, :-1], pts[:, 1:])  # least col, row, z of each step
-        cell = low[:2].astype(np.intp)  # the values are ≥ 0, so astype's truncation is floor
-        cell[1] *= self._cols
-        cell[1] += cell[0]
-        step_worst = self._pyramid[0].ravel().take(cell[1])
-        step_worst += offset
-        step_worst -= low[2]
-        step_worst[ends[:-1] - 1] = -np.inf
-        close = (step_worst > 0.0).nonzero()[0]
-        if len(close):
-            step_worst[close] = self._steps_exact(pts.take(close, axis=1), pts.take(close + 1, axis=1),
-                                                  offset)
-        return np.maximum.reduceat(step_worst, first)
-
-    def _steps_exact(self, a: np.ndarray, b: np.ndarray, offset: float) -> np.ndarray:
-        """Exact largest ground + offset − z on straight pixel steps a → b, each (3, n) of
-        (col, row, z), z linear along, each step crossing at most one column and one row line.
-
-        The fractions 0 ≤ fc, fr ≤ 1 of the step where it crosses its column and row line cut
-        it into three pieces (some empty), [0, lo], [lo, hi], [hi, 1] with lo, hi the min and
-        max of fc, fr; each piece lies in one cell, where the shortfall is a quadratic in the
-        piece's parameter τ ∈ [0, 1]. The pieces are laid out piece-major, (3, n), so each
-        piece's start and end are contiguous views of the four cut points (4, n); columns,
-        rows and z are processed side by side as rows of (2 or 3, ·) arrays."""
-        n = a.shape[1]
-        d = b - a
-        f0, f1 = np.floor(a[:2]), np.floor(b[:2])
-        crosses = f0 != f1  # implies b != a
-        line = np.maximum(f0, f1, out=f1)
-        line -= a[:2]
-        # fc, fr, 0 where the step crosses no line; the line lies between a and b, so the
-        # fraction is in [0, 1] without a clip. A full divide and np.where: 1.7x faster than a
-        # divide with where= from 3000 steps (the masked loop is not vectorised), equal at 300
-        with np.errstate(invalid="ignore", divide="ignore"):
-            line /= d[:2]
-        cut = np.where(crosses, line, 0.0)
-        lo = np.minimum(cut[0], cut[1])  # the sort of (0, 1, fc, fr) is (0, lo, hi, 1)
-        hi = np.maximum(cut[0], cut[1], out=cut[1])
-        p = np.empty((3, 4, n))  # (col/row/z, cut point a + f·d for f = 0, lo, hi, 1, step)
-        p[:, 0] = a
-        np.multiply(lo, d, out=p[:, 1])
-        p[:, 1] += a
-        np.multiply(hi, d, out=p[:, 2])
-        p[:, 2] += a
-        np.add(a, d, out=p[:, 3])
-        pa, pb = p[:2, :3], p[:2, 1:]  # the pieces' start and end (col/row, piece, step)
-        # the piece's cell, from its midpoint (at an edge cell the padded grid repeats values)
-        cell = np.add(pa, pb)
-        cell *= 0.5
-        np.floor(cell, out=cell)
-        np.minimum(cell, self._cell_lim, out=cell)
-        cell = cell.astype(np.intp)
-        uv0 = pa - cell
-        duv = pb - pa
-        u0, v0 = uv0[0].ravel(), uv0[1].ravel()
-        du, dv = duv[0].ravel(), duv[1].ravel()
-        flat = cell[1].ravel()
-        flat *= self._width
-        flat += cell[0].ravel()
-        z00, ex, ey, exy = self._bilinear_at(flat)
-        # s(τ) = h(τ) + offset − z(τ), τ ∈ [0, 1] over the piece: s0 + s1 τ + s2 τ², each
-        # evaluated with the same operations in the same order as before (in place)
-        s0 = ex * u0
-        s0 += z00
-        tmp = ey * v0
-        s0 += tmp
-        w = exy * u0
-        w *= v0
-        s0 += w
-        s0 += offset
-        s0 -= p[2, :3].ravel()
-        s1 = ex * du
-        np.multiply(ey, dv, out=tmp)
-        s1 += tmp
-        np.multiply(u0, dv, out=tmp)
-        np.multiply(v0, du, out=w)
-        tmp += w
-        tmp *= exy
-        s1 += tmp
-        span = np.empty((3, n))  # fb − fa: lo − 0, hi − lo, 1 − hi
-        span[0] = lo
-        np.subtract(hi, lo, out=span[1])
-        np.subtract(1.0, hi, out=span[2])
-        span *= d[2]
-        s1 -= span.ravel()
-        s2 = exy * du
-        s2 *= dv
-        best = s0 + s1
-        best += s2
-        np.maximum(best, s0, out=best)
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            tau = np.multiply(s2, -2.0, out=tmp)
-            np.divide(s1, tau, out=tau)  # −s1 / (2 s2), exactly
-            inner = s2 < 0.0
-            inner &= tau > 0.0
-            inner &= tau < 1.0
-            cand = np.multiply(s2, tau, out=w)
-            cand += s1
-            cand *= tau
-            cand += s0
-        np.maximum(best, cand, out=best, where=inner)
-        return np.maximum.reduce(best.reshape(3, n), axis=0)
-
-    @cached_property
-    def _cell_lim(self) -> np.ndarray:
-        """_steps_exact's clip of a piece's cell: the last column and row."""
-        return np.array([self._cols - 1.0, self._rows - 1.0]).reshape(2, 1, 1)
+        level0 = self._pyramid_flat[0][:self._rows * self._cols]
+        return dem_kernel.steps_worst(col, row, pts[2], steps, level0, self._corners[0],
+                                      self._cols, self._width, self._cols - 1.0,
+                                      self._rows - 1.0, offset)
 
     # ---- coverage ------------------------------------------------------------------------
     def _pixel_box(self, xmin: float, xmax: float, ymin: float, ymax: float
