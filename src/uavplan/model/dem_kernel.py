@@ -5,11 +5,11 @@ exact maximum of the bilinear surface over the step's three cell pieces).
 
 The algorithm and the arithmetic are those of the NumPy version these replace (see
 RasterTerrain.segment_shortfall): the same operations in the same order, without contraction
-into fused multiply-adds, so the same values bit for bit (checked on 120 000 random segments
+into fused multiply-adds, so the same values bit for bit (checked on 60 000 random segments
 over jacksboro's DEM and two projected rasters, nodata included). The WGS84 inverse that maps
 the points to pixels stays in NumPy (its arctan2 is not reproducible bit for bit here). One
 pass per segment instead of some sixty NumPy calls over step arrays: jacksboro's default plan
-0.50 → 0.39 s CPU. Imported lazily by dem.py; compiled on first use and cached next to this
+0.50 → 0.37 s CPU. Imported lazily by dem.py; compiled on first use and cached next to this
 file.
 """
 
