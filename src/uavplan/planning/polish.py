@@ -82,6 +82,20 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
         for j in range(3):
             hit = (support[:, j] >= 0) & (support[:, j] % 3 == colour)
             member[colour, hit] = support[hit, j]
+    # where the finite differences go, as index arrays (one gather each instead of a loop over
+    # the perturbation rows): variable j of block b at waypoint w moves with row 3·b + w % 3;
+    # margin m's entry in that row belongs to the variable of its waypoint member[colour, m]
+    var_wp = np.arange(enc.dims) % D
+    var_row = 3 * (np.arange(enc.dims) // D) + var_wp % 3
+    jac_row, jac_margin, jac_var = [], [], []
+    for row in range(len(perturb)):
+        b, colour = divmod(row, 3)
+        m = np.flatnonzero(member[colour] >= 0)
+        jac_row.append(np.full(len(m), row))
+        jac_margin.append(m)
+        jac_var.append(b * D + member[colour, m])
+    jac_row, jac_margin, jac_var = (np.concatenate(v).astype(np.intp)
+                                    for v in (jac_row, jac_margin, jac_var))
     count = {"paths": 0}
     best = {"x": x0, "f": float(start_ev.objective[0])}
     iterates: list[np.ndarray] = []  # the points SLSQP evaluated (its iterates, line search)
@@ -116,14 +130,10 @@ def polish(problem: PathProblem, x0: np.ndarray, time_limit: float | None = None
             dseg = (p.segment_cost[1:] - p.segment_cost[0]) / h
             dpoint = (p.point_cost[1:] - p.point_cost[0]) / h
             dmargin = (p.margins[1:] - p.margins[0]) / h
-            grad = np.zeros(enc.dims)
+            grad = (dseg[var_row, var_wp] + dseg[var_row, var_wp + 1]
+                    + dpoint[var_row, var_wp + 1])
             jac = np.zeros((len(layout), enc.dims))
-            for row in range(len(perturb)):
-                b, colour = divmod(row, 3)
-                wp = np.arange(colour, D, 3)
-                grad[b * D + wp] = dseg[row, wp] + dseg[row, wp + 1] + dpoint[row, wp + 1]
-                m = np.flatnonzero(member[colour] >= 0)
-                jac[m, b * D + member[colour, m]] = dmargin[row, m]
+            jac[jac_margin, jac_var] = dmargin[jac_row, jac_margin]
             cache.clear()
             cache[key] = (f, margin, grad, jac)
         return cache[key]
