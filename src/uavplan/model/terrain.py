@@ -227,7 +227,10 @@ class PeaksTerrain:
 
     def _profile(self, quad: tuple[np.ndarray, ...], t: np.ndarray) -> np.ndarray:
         A, B, C = quad
-        e = (A[..., None] * t + B[..., None]) * t + C[..., None]  # (M, K, T)
+        e = A[..., None] * t  # (M, K, T): (A t + B) t + C, in place (one temporary, not three)
+        e += B[..., None]
+        e *= t
+        e += C[..., None]
         np.negative(e, out=e)
         np.exp(e, out=e)
         return self.base + np.einsum("mkt,k->mt", e, self.heights)
