@@ -242,3 +242,52 @@ def test_a_vertical_climb_between_two_turns_counts_the_same_either_way() -> None
     # legs 5 | 5 + 4/2 | 4/2 + √116: the corners' room is min(5, 7)/2 + min(7, 2 + √116)/2 = 6
     need = 2 * 0.5 * np.tan((np.pi - 1e-9) / 2)
     assert forward == pytest.approx(need - 6.0, abs=1e-3)
+
+
+def test_geographic_raster_shortfall_is_exact_against_dense_sampling() -> None:
+    """Over jacksboro's WGS84 DEM (the compiled kernel, the exact local → pixel map): never
+    below the densest sampling, and a positive shortfall within the sampling's slack of it."""
+    terrain = load_scenario("jacksboro").ground
+    x0, x1, y0, y1 = terrain.bounds
+    rng = np.random.default_rng(4)
+    m = 30
+    start = np.column_stack([rng.uniform(x0, x1, m), rng.uniform(y0, y1, m),
+                             rng.uniform(300, 700, m)])
+    end = np.column_stack([np.clip(start[:, 0] + rng.normal(0, 800, m), x0, x1),
+                           np.clip(start[:, 1] + rng.normal(0, 800, m), y0, y1),
+                           rng.uniform(300, 700, m)])
+    delta = end - start
+    exact = terrain.segment_shortfall(start, delta, 30.0)
+    assert (exact > 0).sum() >= 5
+    for k in range(m):
+        horizontal = float(np.hypot(*delta[k, :2]))
+        n = max(2, int(np.ceil(horizontal / (terrain.resolution / 50))) + 1)
+        t = np.linspace(0.0, 1.0, n)
+        p = start[k] + t[:, None] * delta[k]
+        brute = float(np.max(terrain.height(p[:, 0], p[:, 1]) + 30.0 - p[:, 2]))
+        assert exact[k] >= brute - 1e-6
+        if exact[k] > 0:
+            assert exact[k] <= brute + 0.5  # the samples are 1.5 m apart; slopes stay below 1/3
+
+
+def test_raster_shortfall_beside_nodata_is_a_number_and_over_it_nan() -> None:
+    """Nodata cells (NaN) beside the segments must not poison their bounds: the max-pyramid
+    treats them as unbounded, so segments on valid cells get their exact shortfall (found
+    when a void two cells away made every nearby segment's shortfall NaN, so its cost NaN);
+    a segment over the void itself has no verdict (NaN); a non-finite end is refused."""
+    from uavplan.model import dem
+
+    z = np.full((20, 20), 50.0)
+    z[10, 10] = np.nan  # the cell centred at x = 105, y = 95
+    terrain = dem.RasterTerrain(dem.GeoRaster(z, (10.0, 0.0, 0.0, 0.0, -10.0, 200.0),
+                                              "EPSG:32617", "t"), 10.0, None)
+    start = np.array([[5.0, 95.0, 40.0], [5.0, 15.0, 40.0], [5.0, 15.0, 500.0],
+                      [5.0, 125.0, 40.0]])
+    delta = np.tile([190.0, 0.0, 0.0], (4, 1))
+    out = terrain.segment_shortfall(start, delta, 5.0)
+    assert np.isnan(out[0])  # crosses the nodata cell
+    assert out[1] == pytest.approx(15.0)  # 50 + 5 − 40 all along, far from the void
+    assert out[2] == pytest.approx(-445.0)  # far above, exact
+    assert out[3] == pytest.approx(15.0)  # three cells from the void's centre
+    with pytest.raises(IndexError):
+        terrain.segment_shortfall(np.array([[np.nan, 5.0, 40.0]]), delta[:1], 5.0)

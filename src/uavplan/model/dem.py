@@ -279,8 +279,11 @@ class RasterTerrain:
         """Max-pyramid of the elevation: level 0 holds, per cell (i, j), the maximum of the
         3 × 3 cell centres from (i, j), so it bounds the bilinear surface anywhere in the two
         bilinear cells each way from (i, j) (a step of at most one cell starting in cell
-        (i, j) stays there); level k + 1 the maximum of 2 × 2 blocks of level k."""
+        (i, j) stays there); level k + 1 the maximum of 2 × 2 blocks of level k. A nodata
+        cell bounds nothing (+inf, not NaN): the segments and steps near one are solved from
+        their own cells, so a void outside the area cannot turn their shortfall into NaN."""
         z = np.pad(np.asarray(self.raster.elevation, dtype=float), ((0, 2), (0, 2)), mode="edge")
+        z[np.isnan(z)] = np.inf
         rows, cols = self._rows, self._cols
         top = np.max([z[a:a + rows, b:b + cols] for a in range(3) for b in range(3)], axis=0)
         levels = [top]

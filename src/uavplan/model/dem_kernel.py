@@ -46,10 +46,10 @@ def segment_bound(col: np.ndarray, row: np.ndarray, flat: np.ndarray, first: np.
     levels = len(widths)
     for i in range(n):
         # the pixel box, floored, widened by one cell down and two up, clipped to the raster
-        lc = _min(_max(math.floor(_min(col[i], col[n + i])) + -1.0, 0.0), col_max)
-        lr = _min(_max(math.floor(_min(row[i], row[n + i])) + -1.0, 0.0), row_max)
-        hc = _min(_max(math.floor(_max(col[i], col[n + i])) + 2.0, 0.0), col_max)
-        hr = _min(_max(math.floor(_max(row[i], row[n + i])) + 2.0, 0.0), row_max)
+        lc = _min(_max(np.floor(_min(col[i], col[n + i])) + -1.0, 0.0), col_max)
+        lr = _min(_max(np.floor(_min(row[i], row[n + i])) + -1.0, 0.0), row_max)
+        hc = _min(_max(np.floor(_max(col[i], col[n + i])) + 2.0, 0.0), col_max)
+        hr = _min(_max(np.floor(_max(row[i], row[n + i])) + 2.0, 0.0), row_max)
         if lc != lc or lr != lr or hc != hc or hr != hr:
             return out, True
         c0, r0, c1, r1 = int(lc), int(lr), int(hc), int(hr)
@@ -94,8 +94,8 @@ def _piece(ac: float, ar: float, bc: float, br: float, z: float, span_dz: float,
            ) -> float:
     """Largest ground + offset − z over a piece a → b of a step lying in one cell: the
     bilinear surface less the linear z is a quadratic s0 + s1 τ + s2 τ² in τ ∈ [0, 1]."""
-    cc = _min(math.floor((ac + bc) * 0.5), col_max)  # the cell, from the piece's midpoint
-    cr = _min(math.floor((ar + br) * 0.5), row_max)
+    cc = _min(np.floor((ac + bc) * 0.5), col_max)  # the cell, from the piece's midpoint
+    cr = _min(np.floor((ar + br) * 0.5), row_max)
     u0, v0 = ac - cc, ar - cr
     du, dv = bc - ac, br - ar
     f = int(cr) * width + int(cc)
@@ -130,8 +130,8 @@ def _step(ac: float, ar: float, az: float, bc: float, br: float, bz: float,
     """Exact largest ground + offset − z on a straight pixel step a → b of at most one cell:
     cut where it crosses its column and row line into three one-cell pieces (some empty)."""
     dc, dr, dz = bc - ac, br - ar, bz - az
-    f0c, f1c = math.floor(ac), math.floor(bc)
-    f0r, f1r = math.floor(ar), math.floor(br)
+    f0c, f1c = np.floor(ac), np.floor(bc)
+    f0r, f1r = np.floor(ar), np.floor(br)
     cut_c = (max(f0c, f1c) - ac) / dc if f0c != f1c else 0.0
     cut_r = (max(f0r, f1r) - ar) / dr if f0r != f1r else 0.0
     lo, hi = _min(cut_c, cut_r), _max(cut_c, cut_r)
