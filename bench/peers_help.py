@@ -14,12 +14,18 @@ A +help run is the bare method with two changes, all of it counted:
    polish of the best of them, given the evaluations left; they are added to the run's nfev.
 
 The budget is shared. The search gets the budget less a *polish reserve*: the median
-evaluations the polish stage of the default pipeline spends on that scenario, measured once
-per scenario on RESERVE_SEEDS seeds of ``plan(scenario, seed)`` with no evaluation cap (the
-default 30 iterations, then the polish to its own end). It is measured uncapped because under
+evaluations the polish stage spends on that scenario, measured once per scenario on
+RESERVE_SEEDS seeds with no evaluation cap, in the default pipeline (``plan(scenario, seed)``:
+the default 30 iterations, then the polish to its own end) and in ``seed+polish`` (the polish
+from the seed routes alone), the larger of the two. It is measured uncapped because under
 ``max_evals = 2 790`` the default pipeline's search spends the whole budget and its polish gets
 nothing, so a capped measurement would say 0; uncapped, it says what the polish needs when it
-is free to finish. In equal-CPU mode the reserve is the polish's median CPU time instead, and
+is free to finish. The seed+polish measure is there because a +help run's polish starts from
+the seed routes when its method finds nothing better, and from them it needs more than the
+default pipeline's polish (paper-3d: ~1 500 evaluations to reach the low basin against the
+default's median 1 074; with the default's figure alone the +help rows stopped at 186.19, and
+whether they got there had hung on how their search's budget rounded to whole batches). In
+equal-CPU mode the reserve is the polish's median CPU time instead (the larger too), and
 the polish gets the CPU time left, converted to evaluations at the measured polish's CPU cost
 per evaluation (polish() has only a wall-clock limit, which on a loaded machine would stop it
 well short of its CPU share).
@@ -84,19 +90,28 @@ def seeded_start(problem: Any, seed: int, population: int = POPULATION) -> Start
 
 
 def pipeline_profile(scenario: Any, seeds: int = RESERVE_SEEDS) -> dict[str, float]:
-    """The uncapped default pipeline's median polish evaluations and CPU seconds, and its
-    median total CPU seconds, over ``seeds`` seeds: the polish reserve of the +help rows."""
+    """The polish reserve of the +help rows, over ``seeds`` seeds: the median polish evaluations
+    and CPU seconds of the uncapped default pipeline or of the uncapped ``seed+polish`` (the
+    closing polish from the seed routes alone, what a +help run's polish does when its method
+    adds nothing), whichever is larger; and the default pipeline's median total CPU seconds."""
     from uavplan.planning.planner import plan
 
-    evals, polish_s, total_s = [], [], []
-    for seed in range(seeds):
-        p = plan(scenario, seed=seed)
-        stage = next((s for s in p.stages if s.name == "polish"), None)
-        evals.append(stage.evaluations if stage else 0)
-        polish_s.append(stage.cpu_s if stage else 0.0)
-        total_s.append(p.cpu_s)
-    return {"polish_evals": float(np.median(evals)), "polish_cpu_s": float(np.median(polish_s)),
-            "pipeline_cpu_s": float(np.median(total_s)), "seeds": seeds}
+    def polish_medians(algorithm: str) -> tuple[float, float, float]:
+        evals, polish_s, total_s = [], [], []
+        for seed in range(seeds):
+            p = plan(scenario, algorithm=algorithm, seed=seed)
+            stage = next((s for s in p.stages if s.name == "polish"), None)
+            evals.append(stage.evaluations if stage else 0)
+            polish_s.append(stage.cpu_s if stage else 0.0)
+            total_s.append(p.cpu_s)
+        return float(np.median(evals)), float(np.median(polish_s)), float(np.median(total_s))
+
+    default_evals, default_s, total_s = polish_medians("cpfiba")
+    seeded_evals, seeded_s, _ = polish_medians("seed+polish")
+    return {"polish_evals": max(default_evals, seeded_evals),
+            "polish_cpu_s": max(default_s, seeded_s), "pipeline_cpu_s": total_s,
+            "default_polish_evals": default_evals, "seeded_polish_evals": seeded_evals,
+            "seeds": seeds}
 
 
 def finish_with_polish(problem: Any, rec: dict[str, Any], budget: int, start: Start,
