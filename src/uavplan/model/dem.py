@@ -248,7 +248,7 @@ class RasterTerrain:
     def upper_bound_along(self, start: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """An upper bound of the ground anywhere on each segment (M, 2): the largest cell of a
         max-pyramid level at which the segment's pixel box spans at most 2 × 2 blocks."""
-        from . import dem_kernel  # here, not at the top: numba takes ~0.1 s to import
+        from . import dem_kernel  # here, not at the top: numba takes tenths of a second to import
 
         # both ends in one pixel() call (elementwise, so the same values as two calls)
         col, row = self.pixel(np.concatenate([start[:, 0], start[:, 0] + delta[:, 0]]),
@@ -302,7 +302,7 @@ class RasterTerrain:
         shortfall is at most their highest (the pyramid's level 0) + offset − its lowest
         altitude, and only the steps where that bound is positive are solved exactly, each cut
         at its column and row line into pieces within one cell (dem_kernel.steps_worst)."""
-        from . import dem_kernel  # here, not at the top: numba takes ~0.1 s to import
+        from . import dem_kernel  # here, not at the top: numba takes tenths of a second to import
 
         pts = dem_kernel.step_points(start, delta, steps)  # (3, points), segment after segment
         col, row = self.pixel(pts[0], pts[1])

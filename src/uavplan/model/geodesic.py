@@ -363,7 +363,7 @@ def _inside_polygons(p: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
     tol from that polygon's boundary."""
     if not polys.has_interior or len(p) == 0:
         return np.zeros(len(p), dtype=bool)
-    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
     group, box = polys.groups
     return zone_kernel.inside_polygons(np.ascontiguousarray(p, dtype=float), polys.edges_a,
                                        polys.edges_b, polys.edge_polygon, group, box,
@@ -375,7 +375,7 @@ def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -
     interior (touching allowed)."""
     if not polys.has_interior:  # walls only (a few edges): no need to import numba
         return ~_crosses_any(a, b, polys.edges_a, polys.edges_b, tol)
-    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
     group, box = polys.groups
     ok = zone_kernel.segments_clear(np.ascontiguousarray(a, dtype=float),
                                     np.ascontiguousarray(b, dtype=float), polys.edges_a,
@@ -412,7 +412,7 @@ def _enters_interior(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) 
     """Mask (E,): segments, crossing no edge, of which some piece between the polygon vertices
     they touch lies inside a polygon (each such piece is all inside, all outside or on the
     boundary, so its midpoint decides)."""
-    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
     group, box = polys.groups
     return zone_kernel.enters_interior(np.ascontiguousarray(a, dtype=float),
                                        np.ascontiguousarray(b, dtype=float), polys.edges_a,

@@ -75,7 +75,7 @@ def ring_problem(ring: np.ndarray, tol: float) -> str | None:
     a, b = ring, np.roll(ring, -1, axis=0)
     if np.any(np.hypot(*(b - a).T) <= tol):
         return "repeats a vertex"
-    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
     i, j = zone_kernel.first_meeting(np.ascontiguousarray(a, dtype=float),
                                      np.ascontiguousarray(b, dtype=float),
                                      np.zeros(len(a), dtype=np.int64),
@@ -91,7 +91,7 @@ def ring_problem(ring: np.ndarray, tol: float) -> str | None:
 def rings_cross(outer: np.ndarray, inner: np.ndarray, tol: float) -> bool:
     """True when an edge of one ring meets an edge of the other (a hole must lie strictly
     inside its exterior, apart from the other holes)."""
-    from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+    from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
     a = np.concatenate([outer, inner]).astype(float)
     b = np.concatenate([np.roll(outer, -1, axis=0), np.roll(inner, -1, axis=0)]).astype(float)
     ring = np.repeat(np.arange(2, dtype=np.int64), [len(outer), len(inner)])
@@ -204,7 +204,7 @@ class PolygonZones:
         """Σ over zones of each segment's penetration depth (M,), segments as rows (dim, M)."""
         if not len(self) or not starts.shape[1]:
             return np.zeros(starts.shape[1])
-        from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
         return zone_kernel.depth_sum(
             np.ascontiguousarray(starts, dtype=float), np.ascontiguousarray(steps, dtype=float),
             self.convex, self.first, self.lines, self.edges, self.frames, self.circles.centers,
@@ -216,7 +216,7 @@ class PolygonZones:
         parameter t of the deepest point found (NaN where the depth is 0)."""
         if not len(zone):
             return np.zeros(0), np.zeros(0)
-        from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
         return zone_kernel.pair_depth(
             np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
             np.asarray(zone, dtype=np.int64), self.convex, self.first, self.lines, self.edges,
@@ -234,7 +234,7 @@ class PolygonZones:
     def pair_distance(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
         """Horizontal distance from segments p + t·v (n, ≥ 2) to their zones' boundaries (n,):
         zero when a segment meets an edge; altitude bands are not considered."""
-        from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
         return zone_kernel.pair_distance(np.ascontiguousarray(p, dtype=float),
                                          np.ascontiguousarray(v, dtype=float),
                                          np.asarray(zone, dtype=np.int64), self.first,
@@ -247,7 +247,7 @@ class PolygonZones:
         (n_max, n_min) (n,), the largest and smallest n̂-coordinate of the zone's points in
         the slab relative to the segment's line (−inf, +inf: none). Translating the segment by
         n_max·n̂ or n_min·n̂ takes it clear of the zone; zero-length segments get (−inf, +inf)."""
-        from . import zone_kernel  # here, not at the top: numba takes ~0.6 s to import
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
         return zone_kernel.pair_extent(np.ascontiguousarray(p, dtype=float),
                                        np.ascontiguousarray(v, dtype=float),
                                        np.asarray(zone, dtype=np.int64), self.first,
