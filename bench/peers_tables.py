@@ -344,11 +344,13 @@ def render(runs: list[dict[str, Any]], ompl: list[dict[str, Any]], order: list[s
         geo = rs[0].get("geodesic")
         geo_txt = f", geodesic L* = {geo:.3f}" if geo else ""
         versions = ", ".join(sorted({str(r.get("source", "?")) for r in rs}))
-        reserve = next((r["polish_reserve"] for r in rs if r.get("polish_reserve") is not None),
-                       None)
-        res_txt = "" if reserve is None else (
-            f" Polish reserve of the +help rows: {reserve:.0f} evaluations"
-            + (f" ({_fmt(rs[0].get('polish_reserve_cpu_s', math.nan), 3)} CPU s)"
+        # the reserve the +help rows ran with (the newest of them, as the tables keep)
+        helped_rs = [r for r in rs if r.get("polish_reserve") is not None
+                     and str(r["method"]).endswith("+help")]
+        with_reserve = max(helped_rs, key=lambda r: str(r.get("date", "")), default=None)
+        res_txt = "" if with_reserve is None else (
+            f" Polish reserve of the +help rows: {with_reserve['polish_reserve']:.0f} evaluations"
+            + (f" ({_fmt(with_reserve.get('polish_reserve_cpu_s', math.nan), 3)} CPU s)"
                if bname == "cpu" else "") + ".")
         out += [_title(scn, bname, budget, rs), "",
                 f"Reference J = {_fmt(ref, 3)} ({kind}){geo_txt}. Source: {versions}.{res_txt}",
