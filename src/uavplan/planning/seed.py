@@ -298,7 +298,7 @@ class _LayeredGraph:
         the ground is read once per distinct horizontal edge (jacksboro: 63 of 7 344 per
         layer), and only the edges whose lower end comes within a metre of the profile's
         highest sample are scanned sample by sample (the others clear every sample: 0).
-        jacksboro's seed stage 0.235 → 0.03 s a plan, paper-3d's 0.073 → 0.01 s."""
+        jacksboro's seed stage 0.235 → 0.045 s a plan, paper-3d's 0.073 → 0.013 s."""
         terrain, offset = self.cost.terrain, self.cost.min_clearance
         steps = np.full(len(a), EDGE_SAMPLES, dtype=np.int64)
         if np.isfinite(terrain.resolution):
