@@ -111,6 +111,8 @@ ROWS = [
     Row("default", {}, "the planner's default (Stages.default())"),
     Row("no seed", {"stages": DEFAULT.without("seed")}, "default without the seed stage"),
     Row("no polish", {"stages": DEFAULT.without("polish")}, "default without the polish"),
+    Row("polish to 200", {"polish_iterations": 200},
+        "default, the polish's SLSQP allowed 200 iterations instead of 150"),
     Row("no smooth", {"smooth": False},
         "default without smoothing and the taut flown path: the polyline is flown (p on the"
         " flown path's J)", measure="flown_J"),

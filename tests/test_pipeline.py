@@ -347,3 +347,16 @@ def test_the_exported_mission_is_the_flown_path(tmp_path: Path) -> None:
                                                      home_altitude=0.0)).path
     assert mission.feasible is True
     assert mission.source == p.flown.source
+
+
+def test_polish_iterations_bound_the_full_polish() -> None:
+    """jacksboro's full polish runs to its iteration limit: a lower limit stops it at a higher
+    J, the default (150) lies between, and 200 refines further (bench/ablation.py's row
+    "polish to 200" measures what that costs and gains over 30 seeds)."""
+    from uavplan.planning.polish import MAX_ITER
+
+    scn = load_scenario("jacksboro")
+    J = {n: float(plan(scn, seed=1, polish_iterations=n).evaluation.total[0])
+         for n in (20, MAX_ITER, 200)}
+    assert J[200] < J[MAX_ITER] < J[20]
+    assert float(plan(scn, seed=1).evaluation.total[0]) == J[MAX_ITER]

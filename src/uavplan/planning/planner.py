@@ -30,7 +30,7 @@ from ..model.scenario_file import load_scenario
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
-from .polish import polish_best
+from .polish import MAX_ITER, polish_best
 from .seed import seed_routes
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
@@ -200,7 +200,9 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     label without stages runs ``Stages.default()`` unless ``stages`` says otherwise (compare
     passes its labels' stages exactly). ``max_evals`` bounds the evaluations of all stages
     together; ``time_limit`` (wall seconds) the whole pipeline; ``iterations=0`` has the search
-    evaluate its initial population only. ``params`` go to the search.
+    evaluate its initial population only. ``params`` go to the search, but for three the
+    pipeline takes: ``guidance_mode`` and ``band_mode`` (the fields) and ``polish_iterations``
+    (the full polish's SLSQP iteration limit, default MAX_ITER).
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
@@ -231,6 +233,7 @@ class _Pipeline:
         self.max_evals, self.callback = max_evals, callback
         self.guidance_mode = params.pop("guidance_mode", method.search.variant.guidance)
         self.band_mode = params.pop("band_mode", BAND_MODE)
+        self.polish_iterations = int(params.pop("polish_iterations", MAX_ITER))
         self.params = params
         self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
         self.rng = np.random.default_rng(seed)
@@ -393,7 +396,7 @@ class _Pipeline:
                 f" {POLISH_MAX_VARIABLES} (SLSQP's dense subproblem grows as n³)"))
             return x, objective
         done = polish_best(problem, x, objective, seeds, time_limit=self.left(reserve=True),
-                           max_evals=self.evals_left())
+                           max_evals=self.evals_left(), max_iter=self.polish_iterations)
         self.evaluations += done.evaluations
         self.note(done.objective)
         self.reports.append(StageReport("polish", done.evaluations, 0, self.cpu() - started,

@@ -185,10 +185,12 @@ class Screened:
 
 
 def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np.ndarray,
-                time_limit: float | None = None, max_evals: int | None = None) -> Screened:
+                time_limit: float | None = None, max_evals: int | None = None,
+                max_iter: int = MAX_ITER) -> Screened:
     """The polish stage: a short polish of the search's best x and of each seed route in
     another class (a seed's own objective says little of where its polish ends), then a full
-    polish of the best; within ``time_limit`` wall seconds and ``max_evals`` evaluations."""
+    polish of the best (up to ``max_iter`` SLSQP iterations); within ``time_limit`` wall
+    seconds and ``max_evals`` evaluations."""
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
     def left() -> float | None:
@@ -214,7 +216,8 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
         screened.append((result.objective, result.x))
     best_f, best_x = min(screened, key=lambda item: item[0])
     if not spent(evaluations):
-        result = polish(problem, best_x, time_limit=left(), max_evals=evals(evaluations))
+        result = polish(problem, best_x, time_limit=left(), max_iter=max_iter,
+                        max_evals=evals(evaluations))
         evaluations += result.evaluations
         if result.objective < best_f:
             best_x, best_f = result.x, result.objective
