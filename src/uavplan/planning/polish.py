@@ -31,8 +31,9 @@ STEP = 1e-7
 #: SLSQP's iteration limit and its tolerance on J, relative to the start's J (1e-8: 12 % less
 #: CPU than an absolute 1e-10 on paper-3d and jacksboro, same successes over 30 and 12 seeds).
 #: Of paper-3d (30 seeds), jacksboro (6) and the 3D family (10 maps × 3), only jacksboro's
-#: polish reaches the limit; 150 instead of 200 costs it 0.03 % of J (median; 0.15 % at 100)
-#: and saves 17 % of its plan's CPU, the others' plans unchanged.
+#: polish reaches the limit; 150 instead of 200 (bench/ablation.py, row "polish to 200", 30
+#: seeds) costs it 0.03 % of the median J (p = 1e-6, successes 29/30 either way) and saves 13 %
+#: of its plan's CPU; paper-2d's and paper-3d's plans are the same.
 MAX_ITER = 150
 TOLERANCE = 1e-8
 #: Distinct paths polish_best screens at most (the search's best first), the SLSQP iterations
