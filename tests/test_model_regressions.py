@@ -102,6 +102,20 @@ def test_inserting_collinear_points_never_changes_feasibility(inner, data) -> No
     assert MODEL.evaluate(split[None]).feasible[0] == both.feasible[0]
 
 
+
+def test_a_point_nanometres_past_a_corner_makes_no_second_corner() -> None:
+    """hypothesis's counterexample: splitting the leg after the corner at (36, 0) 1e-10 of
+    the way along left a piece of 8.8 nm whose heading, rounded, differed by 1e-6 rad from the
+    leg's; it counted as a corner with an 8.8 nm leg and the feasible path became infeasible."""
+    points = np.array([TURN_SCENARIO.start, [36.0, 0.0], TURN_SCENARIO.goal], dtype=float)
+    split = np.insert(points, 2, points[1] + 1e-10 * (points[2] - points[1]), axis=0)
+    assert MODEL.evaluate(points[None]).feasible[0]
+    assert MODEL.evaluate(split[None]).feasible[0]
+    from uavplan.planning.metrics import flight_metrics
+
+    assert flight_metrics(TURN_SCENARIO, split).min_turn_radius_m == pytest.approx(
+        flight_metrics(TURN_SCENARIO, points).min_turn_radius_m)
+
 # ---- item 2: exact clearance over a bilinear DEM, conservative over peaks ------------------
 
 SPIKE_3D = """start = [10, 195, 100]

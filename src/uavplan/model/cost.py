@@ -41,6 +41,9 @@ _MAX_COLUMN_BLOCKS = 32
 MIN_HEADING_LENGTH = 1e-9
 #: Heading changes below this (radians) are no corners: the vertex splits a straight leg.
 COLLINEAR_ANGLE = 1e-9
+#: A segment's heading, computed from end points of magnitude X, is off by up to about
+#: 2ε·X / L (their rounding); a vertex is collinear within that too (collinear_tolerance).
+HEADING_ROUNDING = 4 * np.finfo(float).eps
 
 
 @dataclass
@@ -297,7 +300,7 @@ class CostModel:
                 out["climb"] = np.sum(np.maximum(excess, 0), axis=1)
             out["clearance"] = self.clearance(paths, seg)
         if self.min_turn_radius > 0 and paths.shape[1] > 2:
-            out["turn"] = self.turn(seg, seg_len)
+            out["turn"] = self.turn(seg, seg_len, coordinate_scale(paths))
         return out
 
     def no_fly(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray | None = None
@@ -375,7 +378,7 @@ class CostModel:
                                   seg.reshape(N * S, 3), self.min_clearance)
         return np.maximum(worst, 0.0).reshape(N, S).sum(axis=1)
 
-    def turn(self, seg: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+    def turn(self, seg: np.ndarray, seg_len: np.ndarray, scale: np.ndarray) -> np.ndarray:
         """Eq. 6 at every corner of the horizontal track: r_min·tan(Δψ/2) ≤ min(L_before,
         L_after)/2, summed excess.
 
@@ -383,7 +386,8 @@ class CostModel:
         either side. Segments without horizontal length (a repeated waypoint, a vertical climb)
         carry no heading, and collinear vertices are no corners, so neither repeating a waypoint
         nor splitting a leg into collinear pieces changes the result (for a path with a corner
-        at every vertex this is Eq. 6 as printed, segment by segment).
+        at every vertex this is Eq. 6 as printed, segment by segment); ``scale`` (N,) is each
+        path's coordinate magnitude, for the rounding of short segments' headings.
         """
         N, S = seg_len.shape
         horizontal = np.hypot(seg[..., 0], seg[..., 1])
@@ -397,7 +401,9 @@ class CostModel:
         cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
         dot = np.einsum("nsd,nsd->ns", u, v)
         dpsi = np.minimum(np.abs(np.arctan2(cross, dot)), math.pi - 1e-9)
-        corner = valid & (prev >= 0) & (dpsi > COLLINEAR_ANGLE)
+        tolerance = collinear_tolerance(horizontal[rows, np.maximum(prev, 0)], horizontal,
+                                        scale[:, None])
+        corner = valid & (prev >= 0) & (dpsi > tolerance)
         if not corner.any():
             return np.zeros(N)
         leg = np.cumsum(corner, axis=1)  # leg number of each segment; a corner starts a leg
@@ -407,6 +413,22 @@ class CostModel:
         room = np.minimum(leg_len[key - 1], leg_len[key]) / 2
         need = self.min_turn_radius * np.tan(dpsi[n, j] / 2)
         return np.bincount(n, weights=np.maximum(need - room, 0.0), minlength=N)
+
+
+def coordinate_scale(paths: np.ndarray) -> np.ndarray:
+    """(N,) the largest horizontal coordinate magnitude of each path (N, P, dim), at least 1."""
+    return np.maximum(np.abs(paths[..., :2]).max(axis=(1, 2)), 1.0)
+
+
+def collinear_tolerance(u_len: np.ndarray, v_len: np.ndarray, scale: np.ndarray | float
+                        ) -> np.ndarray:
+    """The largest heading change (radians) between consecutive segments of horizontal lengths
+    u_len and v_len, in coordinates of magnitude ``scale``, that is no corner: COLLINEAR_ANGLE
+    plus what rounding their end points can turn a straight line by. Without the second
+    term a point 1e-10 of the way along a segment (8.8 nm from a corner, coordinates ~100 m)
+    made a corner of its own, with a leg of 8.8 nm beside the real one (hypothesis)."""
+    short = np.maximum(np.minimum(u_len, v_len), MIN_HEADING_LENGTH)
+    return COLLINEAR_ANGLE + 2 * HEADING_ROUNDING * scale / short
 
 
 def leg_lengths(seg_len: np.ndarray, valid: np.ndarray, leg: np.ndarray) -> np.ndarray:

@@ -12,7 +12,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..model.cost import COLLINEAR_ANGLE, MIN_HEADING_LENGTH, leg_lengths
+from ..model.cost import (
+    MIN_HEADING_LENGTH,
+    collinear_tolerance,
+    coordinate_scale,
+    leg_lengths,
+)
 from ..model.geometry import row_blocks
 from ..model.scenario import Scenario
 from ..model.terrain import Terrain, smooth_shortfall
@@ -66,7 +71,7 @@ def flight_metrics(scenario: Scenario, points: np.ndarray, speed: float | None =
         flight_time_s=float(seg_len.sum() / cruise),
         min_clearance_m=min_clearance(scenario.ground, pts) if scenario.dim == 3 else None,
         max_climb_deg=float(np.max(climb)),
-        min_turn_radius_m=min_turn_radius(seg, seg_len),
+        min_turn_radius_m=min_turn_radius(seg, seg_len, float(coordinate_scale(pts[None])[0])),
         min_zone_distance_m=min_zone_distance(scenario, pts))
 
 
@@ -93,18 +98,20 @@ def min_clearance(terrain: Terrain, points: np.ndarray) -> float:
     return float(h - np.max(shortfall))
 
 
-def min_turn_radius(seg: np.ndarray, seg_len: np.ndarray) -> float | None:
+def min_turn_radius(seg: np.ndarray, seg_len: np.ndarray, scale: float) -> float | None:
     """The least radius min(L_before, L_after)/2 / tan(Δψ/2) over the corners of the horizontal
     track, with CostModel.turn's corners and legs (segments without horizontal length carry no
     heading, collinear vertices are no corners), so the cost's turn rule holds exactly when
-    this is at least r_min; None without a corner."""
-    heading = np.flatnonzero(np.hypot(seg[:, 0], seg[:, 1]) > MIN_HEADING_LENGTH)
+    this is at least r_min; None without a corner. ``scale``: the path's coordinate magnitude
+    (model.cost.coordinate_scale)."""
+    horizontal = np.hypot(seg[:, 0], seg[:, 1])
+    heading = np.flatnonzero(horizontal > MIN_HEADING_LENGTH)
     if len(heading) < 2:
         return None
     u, v = seg[heading[:-1], :2], seg[heading[1:], :2]
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     dpsi = np.minimum(np.abs(np.arctan2(cross, np.einsum("sd,sd->s", u, v))), math.pi - 1e-9)
-    bends = dpsi > COLLINEAR_ANGLE
+    bends = dpsi > collinear_tolerance(horizontal[heading[:-1]], horizontal[heading[1:]], scale)
     if not bends.any():
         return None
     corner = np.zeros(len(seg), dtype=bool)  # a corner starts a new leg at this segment
