@@ -22,14 +22,14 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-from uavplan.model.geodesic import scenario_geodesic
+from uavplan.model.shortest import scenario_geodesic
 from uavplan.optimize import Algorithm, Optimizer, register
 from uavplan.optimize.registry import algorithms
 from uavplan.planning.planner import plan
 from uavplan.planning.stages import Stages
 
+from .family import family, family3d
 from .harness import RESULTS, build_scenario, setup_process, source_version, write_result
-from .peers_family import family, family3d
 
 #: Success: the polyline's J + ρ·V within this factor of the reference.
 TARGET = 1.01

@@ -26,11 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from uavplan.model.geodesic import scenario_geodesic
+from uavplan.model.shortest import scenario_geodesic
 from uavplan.planning.planner import plan
 
+from .family import family, family3d
 from .harness import REPO, build_scenario, cpu_time, setup_process, write_result
-from .peers_family import family, family3d
 
 WAYPOINTS = (20, 50, 100, 200)
 TARGET = 1.01

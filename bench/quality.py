@@ -16,7 +16,7 @@ import json
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-from uavplan.model.geodesic import scenario_geodesic
+from uavplan.model.shortest import scenario_geodesic
 from uavplan.optimize import Termination, make_optimizer
 
 from .harness import (

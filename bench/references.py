@@ -20,8 +20,8 @@ from uavplan.experiment.reference import LONG_POLISH, compute_reference
 from uavplan.model.problem import PathProblem
 from uavplan.planning.polish import polish
 
+from .family import family, family3d
 from .harness import build_scenario, setup_process
-from .peers_family import family, family3d
 
 OUT = Path(__file__).with_name("references.json")
 #: The CMA-ES run beside the reference search: evaluations, initial step (share of the box).

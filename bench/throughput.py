@@ -14,10 +14,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from uavplan.airspace.zones import oriented
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario import Threat, Zone
 from uavplan.model.scenario_file import load_scenario
-from uavplan.model.zones import oriented
 
 from .harness import POPULATION, median_rate, setup_process, write_result
 

@@ -102,3 +102,21 @@ def mavsdk_import(plan_file: str | Path) -> dict:
                           str(_free_udp_port())], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr[-2000:]
     return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def approx_values(want: dict, rel: float = 1e-12, abs: float = 0.0) -> dict:
+    """``want`` with every number compared to relative tolerance ``rel`` (and ``abs``), and
+    None left as is (pytest.approx refuses None since pytest 9.2): ``got == approx_values(want)``.
+    Recomputed floats can differ in the last digit between NumPy builds (summation order)."""
+    import pytest
+
+    return {k: v if v is None or isinstance(v, bool | str) else pytest.approx(v, rel=rel, abs=abs)
+            for k, v in want.items()}
+
+
+def decoded_page(text: str) -> str:
+    """An HTML page with the JSON escapes plotly writes (``\\u03c1``, ``\\u003c``) decoded,
+    so that tests compare the text a reader sees whatever plotly version escaped it."""
+    import re
+
+    return re.sub(r"\\u([0-9a-fA-F]{4})", lambda m: chr(int(m.group(1), 16)), text)

@@ -22,16 +22,16 @@ from shapely.geometry import LineString, Point, Polygon
 
 import uavplan
 from uavplan import load_scenario
-from uavplan.errors import UserError
-from uavplan.model import airspace_files
-from uavplan.model.airspace_files import (
+from uavplan.airspace import readers as airspace_files
+from uavplan.airspace.readers import (
     CIRCLE_VERTICES,
     Airspace,
     GeoCircle,
     GeoZone,
     read_airspace,
 )
-from uavplan.model.wgs84 import geodetic_to_local, local_to_geodetic
+from uavplan.errors import UserError
+from uavplan.terrain.wgs84 import geodetic_to_local, local_to_geodetic
 
 LatLon = tuple[float, float]
 SQUARE = [[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.1], [10.0, 50.0]]  # [lon, lat]

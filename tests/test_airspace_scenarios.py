@@ -13,13 +13,13 @@ import pytest
 from helpers import assert_user_error, run_main
 from shapely.geometry import LineString, Polygon
 
+from uavplan.airspace.geodesic import shortest_path
 from uavplan.model.cost import CostModel
-from uavplan.model.geodesic import shortest_path
 from uavplan.model.guidance import PotentialField
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario_file import load_scenario
-from uavplan.model.wgs84 import geodetic_to_local, local_to_geodetic
 from uavplan.planning.planner import plan
+from uavplan.terrain.wgs84 import geodetic_to_local, local_to_geodetic
 
 SQUARE_2D = """name = "zones-2d"
 start = [0, 0]

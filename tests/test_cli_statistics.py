@@ -8,7 +8,7 @@ from itertools import combinations
 from pathlib import Path
 
 import pytest
-from helpers import run_main
+from helpers import decoded_page, run_main
 from scipy import stats as sps
 
 from uavplan.experiment.campaign import load_campaign
@@ -74,8 +74,7 @@ def test_tables_name_the_penalised_objective(campaign: Path) -> None:
 
 
 def test_report_hover_and_axes_say_j_plus_rho_v(campaign: Path) -> None:
-    page = (campaign / "report.html").read_text()
-    page = page.replace("\\u003c", "<").replace("\\u003e", ">")  # plotly's JSON escapes
+    page = decoded_page((campaign / "report.html").read_text())
     assert "feasible %{customdata[1]}<br>J + ρ·V %{y:.4f}" in page  # box plot hover
     assert "best-so-far J + ρ·V" in page and "final penalised cost J + ρ·V" in page
     assert "<br>J %{y" not in page

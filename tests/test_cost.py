@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from uavplan.airspace.geometry import segment_distance, segment_offsets
 from uavplan.heap import retain_freed_memory
 from uavplan.model.cost import MIN_THREAT_DISTANCE, VIOLATION_KINDS, CostModel
-from uavplan.model.geometry import segment_distance, segment_offsets
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario_file import load_scenario, parse_scenario
 

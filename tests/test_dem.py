@@ -12,8 +12,8 @@ from matplotlib import cbook
 from rasterio.transform import Affine
 
 from uavplan.errors import UserError
-from uavplan.model import dem
-from uavplan.model import wgs84 as geo
+from uavplan.terrain import dem
+from uavplan.terrain import wgs84 as geo
 
 ORIGIN = (36.60, -84.25)  # inside the Jacksboro excerpt, off its centre
 
@@ -79,7 +79,7 @@ def test_broadcasting_and_shape(jacksboro) -> None:
 
 def test_satisfies_the_terrain_protocol(jacksboro) -> None:
     """RasterTerrain is a uavplan.terrain.Terrain with a metric resolution and bounds."""
-    from uavplan.model.terrain import Terrain
+    from uavplan.terrain.ground import Terrain
 
     assert isinstance(jacksboro, Terrain)
     # 3″ of longitude at 36.73° N is ~74.4 m, 3″ of latitude ~92.5 m

@@ -21,9 +21,9 @@ from uavplan.export import (
     write_qgc_plan,
 )
 from uavplan.export.mission import mission_origin
-from uavplan.model import dem
-from uavplan.model import wgs84 as geo
 from uavplan.model.scenario_file import load_scenario
+from uavplan.terrain import dem
+from uavplan.terrain import wgs84 as geo
 
 ORIGIN = (36.60, -84.25)
 HOME_ALT = 380.0

@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from helpers import assert_user_error, mavsdk_import, run_main
 
+from uavplan.airspace.zones import oriented
 from uavplan.export import ExportOptions, Route, export_route
 from uavplan.export.fence import fence_crossings, keyhole, route_fence
 from uavplan.model.scenario import Zone
 from uavplan.model.scenario_file import load_scenario
-from uavplan.model.wgs84 import geodetic_to_local
-from uavplan.model.zones import oriented
+from uavplan.terrain.wgs84 import geodetic_to_local
 
 pytest.importorskip("rasterio")
 pytestmark = pytest.mark.e2e

@@ -76,7 +76,7 @@ def test_bad_arguments_raise_user_error() -> None:
 
 def test_thin_path_clear_puts_back_points_over_a_ridge() -> None:
     """A path hugging a sharp ridge: plain thinning shortcuts into it, the clear variant not."""
-    from uavplan.model.terrain import PeaksTerrain
+    from uavplan.terrain.ground import PeaksTerrain
 
     ridge = PeaksTerrain(base=0.0, centers=np.array([[500.0, 0.0]]), heights=np.array([300.0]),
                          spreads=np.array([[40.0, 4000.0]]))

@@ -223,7 +223,7 @@ def test_plan_png_draws_zones_area_and_degrees_of_a_geographic_scenario(monkeypa
                                                                         plan_airspace) -> None:
     from matplotlib.patches import PathPatch, Polygon
 
-    from uavplan.model.wgs84 import geodetic_to_local
+    from uavplan.terrain.wgs84 import geodetic_to_local
 
     figures = captured(monkeypatch, mapplot, "png_bytes")
     mapplot.plan_figure(plan_airspace)
@@ -297,9 +297,9 @@ def test_zone_with_a_hole_is_drawn_open_inside_the_hole() -> None:
 
     from matplotlib.patches import PathPatch
 
+    from uavplan.airspace.zones import oriented
     from uavplan.model.scenario import Zone
     from uavplan.model.scenario_file import load_scenario
-    from uavplan.model.zones import oriented
 
     hole = oriented([(30, 70), (50, 70), (50, 85), (30, 85)], ccw=False)
     zone = Zone(oriented([(20, 60), (60, 60), (60, 95), (20, 95)]), (hole,), "ring")

@@ -7,7 +7,7 @@ import pytest
 from pyproj import Transformer
 
 from uavplan.errors import UserError
-from uavplan.model import wgs84 as geo
+from uavplan.terrain import wgs84 as geo
 
 ORIGINS = [(36.5896, -84.2458), (-33.87, 151.21), (0.0, 0.0), (78.2, 15.6), (51.5, -179.99)]
 

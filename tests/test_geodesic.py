@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from uavplan.airspace.geodesic import Geodesic, shortest_length, shortest_path
 from uavplan.errors import UserError
-from uavplan.model.geodesic import Geodesic, shortest_length, shortest_path
 
 PAPER_CENTERS = np.array(
     [(10, 50), (30, 80), (90, 80), (20, 20), (50, 55), (65, 38), (60, 80), (30, 42), (60, 10),
@@ -240,7 +240,7 @@ def test_a_polygon_vertex_inside_a_disk_far_from_the_way_still_shapes_the_path()
 def test_above_the_exact_limit_the_length_is_a_valid_upper_bound(monkeypatch):
     """With the exact graph capped at 3 disks the restricted graph answers: not exact, its
     path collision-free, the exact length within [lower_bound, length]."""
-    import uavplan.model.geodesic as geodesic
+    import uavplan.airspace.geodesic as geodesic
 
     rng = np.random.default_rng(5)
     centers = rng.uniform(5, 95, (80, 2))

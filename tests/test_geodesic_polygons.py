@@ -15,7 +15,7 @@ import shapely
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from uavplan.model.geodesic import shortest_path
+from uavplan.airspace.geodesic import shortest_path
 
 FIELD = 100.0
 MAPS = 240
@@ -150,8 +150,8 @@ def test_the_two_crossing_tests_agree() -> None:
     """The walls-only array test (_crosses_any) and the compiled one (segments_clear) decide
     the same on random segments against random polygon edges and walls, touching cases
     included (segments from one edge's vertex to another's)."""
-    from uavplan.model import zone_kernel
-    from uavplan.model.geodesic import Polygons, _crosses_any
+    from uavplan.airspace import zone_kernel
+    from uavplan.airspace.geodesic import Polygons, _crosses_any
 
     rng = np.random.default_rng(11)
     rings = [[np.asarray(random_polygon(rng).exterior.coords)[:-1]] for _ in range(6)]

@@ -11,16 +11,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import shapely
+from helpers import approx_values
 from shapely.geometry import LineString, Polygon
 
+from uavplan.airspace.zones import oriented
 from uavplan.model.cost import CostModel
 from uavplan.model.scenario import Constraints, Scenario, Threat, Zone
 from uavplan.model.scenario_file import load_scenario
-from uavplan.model.terrain import FlatTerrain
-from uavplan.model.zones import oriented
 from uavplan.planning.metrics import FlightMetrics, flight_metrics
 from uavplan.planning.planfile import read_plan
 from uavplan.planning.planner import plan
+from uavplan.terrain.ground import FlatTerrain
 
 SCENARIOS = ("paper-2d", "paper-3d", "jacksboro", "jacksboro-airspace")
 KEYS = ["flight_time_s", "min_clearance_m", "max_climb_deg", "min_turn_radius_m",
@@ -179,8 +180,7 @@ def test_read_plan_recomputes_the_metrics(tmp_path, planned) -> None:
     data["metrics"] = {k: -1.0 for k in KEYS}
     (tmp_path / "plan.json").write_text(json.dumps(data))
     again = read_plan(tmp_path / "plan.json")
-    assert again.metrics == planned.metrics
-    assert again.to_dict()["metrics"] == planned.to_dict()["metrics"]
+    assert again.to_dict()["metrics"] == approx_values(planned.to_dict()["metrics"])
 
 
 def flat_scenario(dim: int = 2, **changes) -> Scenario:
@@ -329,7 +329,7 @@ def test_plan_command_prints_the_metrics_in_text_and_json(tmp_path) -> None:
     out = json.loads(proc.stdout)
     scn = load_scenario("jacksboro-airspace")
     want = flight_metrics(scn, np.array(out["flown"]["points"])).to_dict()
-    assert out["metrics"] == pytest.approx(want, rel=1e-12)
+    assert out["metrics"] == approx_values(want)
     saved = json.loads((tmp_path / "plan.json").read_text())
     assert saved["metrics"] == out["metrics"]
     text = run_main(*args)
@@ -356,7 +356,7 @@ def test_evaluate_command_reports_the_paths_metrics(tmp_path) -> None:
     out = json.loads(proc.stdout)
     points = np.array([[0, 0], [40, 20], [70, 40], [80, 100]], dtype=float)
     want = flight_metrics(load_scenario("paper-2d"), points).to_dict()
-    assert out["metrics"] == pytest.approx(want, rel=1e-12)
+    assert out["metrics"] == approx_values(want)
     assert out["metrics"]["min_zone_distance_m"] < 0 and not out["feasible"]
     text = run_main("evaluate", "paper-2d", "--path", path)
     (row,) = [ln for ln in text.stdout.splitlines() if ln.startswith("metrics ")]

@@ -11,7 +11,7 @@ import pytest
 from helpers import assert_user_error, run_main
 
 from uavplan.model.scenario_file import builtin_path, load_scenario
-from uavplan.model.wgs84 import geodetic_to_local
+from uavplan.terrain.wgs84 import geodetic_to_local
 
 pytest.importorskip("rasterio")
 
@@ -87,7 +87,7 @@ def test_export_command_matches_plan_export(jacksboro_plan, tmp_path):
 
 def test_plan_on_a_geotiff_scenario(tmp_path):
     """The same DEM written as a GeoTIFF, read back through rasterio by a scenario file."""
-    from uavplan.model import dem
+    from uavplan.terrain import dem
 
     dem.write_geotiff(tmp_path / "jacksboro.tif", dem.load_matplotlib_jacksboro())
     text = builtin_path("jacksboro").read_text().replace('"matplotlib:jacksboro"',

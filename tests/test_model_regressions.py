@@ -133,7 +133,7 @@ def spike_dem(folder: Path) -> None:
     """Flat ground at 0 on 10 m cells (projected CRS, so the local frame is the CRS), one cell
     of 120 m whose centre is at x = 105, y = 195."""
     pytest.importorskip("rasterio")
-    from uavplan.model import dem
+    from uavplan.terrain import dem
 
     z = np.zeros((40, 40))
     z[20, 10] = 120.0  # centre at x = 10.5 * 10, y = 400 - 20.5 * 10
@@ -159,7 +159,7 @@ def test_a_segment_between_the_samples_dips_below_the_clearance(tmp_path: Path) 
 @pytest.mark.parametrize("seed", range(3))
 def test_raster_shortfall_is_exact_against_sampling_at_a_hundredth_cell(tmp_path, seed) -> None:
     pytest.importorskip("rasterio")
-    from uavplan.model import dem
+    from uavplan.terrain import dem
 
     rng = np.random.default_rng(seed)
     cell = 10.0
@@ -289,7 +289,7 @@ def test_raster_shortfall_beside_nodata_is_a_number_and_over_it_nan() -> None:
     treats them as unbounded, so segments on valid cells get their exact shortfall (found
     when a void two cells away made every nearby segment's shortfall NaN, so its cost NaN);
     a segment over the void itself has no verdict (NaN); a non-finite end is refused."""
-    from uavplan.model import dem
+    from uavplan.terrain import dem
 
     z = np.full((20, 20), 50.0)
     z[10, 10] = np.nan  # the cell centred at x = 105, y = 95

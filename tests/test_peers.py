@@ -17,7 +17,7 @@ from bench.harness import (
     fingerprint,
     timed_run,
 )
-from bench.peers_methods import HELP, METHODS, PIPELINES, all_names
+from bench.peers.methods import HELP, METHODS, PIPELINES, all_names
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"

@@ -13,9 +13,9 @@ import pytest
 from helpers import assert_user_error, run_main
 
 from uavplan.errors import UserError
-from uavplan.model.geodesic import scenario_geodesic
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario_file import builtin_path, load_scenario
+from uavplan.model.shortest import scenario_geodesic
 from uavplan.optimize import Termination, make_optimizer, parse_label
 from uavplan.planning.planner import plan
 from uavplan.planning.stages import STAGE_NAMES, PlanMethod, Stages, parse_method

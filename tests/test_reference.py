@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uavplan.airspace.geodesic import shortest_length
 from uavplan.cli import main
 from uavplan.experiment.reference import set_reference_cost_text
 from uavplan.model.cost import CostModel
-from uavplan.model.geodesic import shortest_length
 from uavplan.model.scenario_file import builtin_path, load_scenario
 
 QUICK = ["--restarts", "1", "--evals", "1500"]

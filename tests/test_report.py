@@ -382,7 +382,7 @@ def closed_ring(ring) -> np.ndarray:
 
 
 def test_report_map_draws_the_zones_and_area_with_units_and_lat_lon(airspace_page) -> None:
-    from uavplan.model.wgs84 import geodetic_to_local
+    from uavplan.terrain.wgs84 import geodetic_to_local
 
     p, page = airspace_page
     scn = p.scenario

@@ -13,7 +13,7 @@ import numpy as np
 from helpers import assert_user_error, run_bounded
 from shapely.geometry import LineString
 
-from uavplan.model.geodesic import MAX_POLYGON_VERTICES
+from uavplan.airspace.geodesic import MAX_POLYGON_VERTICES
 
 #: Vertices of the large ring: before the sweep its validation checked 2·10⁸ edge pairs, and
 #: 300 triangles beside it padded to its size took ~1.7 GB.
@@ -70,7 +70,7 @@ def test_interior_point_of_a_large_ring_with_a_hole_is_inside() -> None:
     zone (outside its hole), and well inside (1 or more from its boundary)."""
     from shapely.geometry import Point, Polygon
 
-    from uavplan.model.zones import ALL_CANDIDATES, interior_point, oriented
+    from uavplan.airspace.zones import ALL_CANDIDATES, interior_point, oriented
 
     n = 4 * ALL_CANDIDATES
     angle = np.linspace(0.0, 2 * np.pi, n, endpoint=False)

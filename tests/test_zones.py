@@ -9,8 +9,8 @@ import shapely
 from scipy.spatial import ConvexHull
 from shapely.geometry import LineString, Point, Polygon
 
+from uavplan.airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from uavplan.model.scenario import Zone
-from uavplan.model.zones import PolygonZones, oriented, ring_problem, rings_cross
 
 #: Depths at most this count as touching (the cost's FEASIBILITY_TOL).
 TOL = 1e-9

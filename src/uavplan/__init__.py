@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from .version import __version__ as __version__
 
 __all__ = ["PathProblem", "Plan", "Scenario", "compare", "evaluate", "load_scenario", "plan"]
 
@@ -42,12 +42,24 @@ def evaluate(scenario: Any, paths: Any) -> Any:
     return evaluate_paths(scenario, paths)
 
 
-def compare(scenario: Any, out_dir: Any, **kwargs: Any) -> list[Any]:
-    """Run (or resume) a campaign into out_dir, write its tables and figures, return the runs
-    (see uavplan.experiment.campaign.compare for the options)."""
-    from .experiment.campaign import compare as _compare
+def compare(scenario: Any, out_dir: Any, algorithms: Any = None, runs: int = 30, seed: int = 0,
+            population: int | None = None, iterations: int | None = None,
+            waypoints: int | None = None, workers: int = 1, dask: str | None = None,
+            force: bool = False, on_result: Any = None) -> list[Any]:
+    """The Python API of `uavplan compare`: run (or resume) a campaign into out_dir, write its
+    tables and figures, return the runs (labels and options as in uavplan.experiment.campaign)."""
+    from .experiment.campaign import DEFAULT_ALGORITHMS, make_campaign, run_campaign
+    from .experiment.outputs import CampaignResults, write_outputs
+    from .optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION
+    from .viz.plots import campaign_figures
 
-    return _compare(scenario, out_dir, **kwargs)
+    campaign = make_campaign(scenario, DEFAULT_ALGORITHMS if algorithms is None else algorithms,
+                             runs, seed, DEFAULT_POPULATION if population is None else population,
+                             DEFAULT_ITERATIONS if iterations is None else iterations, waypoints)
+    records = run_campaign(campaign, out_dir, workers=workers, dask=dask, force=force,
+                           on_result=on_result)
+    write_outputs(CampaignResults.of(campaign, records), out_dir, campaign_figures)
+    return records
 
 
 def __getattr__(name: str) -> Any:

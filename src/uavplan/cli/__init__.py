@@ -10,8 +10,8 @@ import sys
 
 import click
 
-from .. import __version__
 from ..errors import UserError
+from ..version import __version__
 from .compare import compare_cmd
 from .info import algorithms_cmd, evaluate_cmd, info_cmd, scenarios_cmd
 from .plan import export_cmd, plan_cmd

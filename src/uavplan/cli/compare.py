@@ -130,8 +130,10 @@ def compare_cmd(scenario: str | None, **opt: Any) -> None:
                 bar.close()
         for w in caught:
             click.echo(f"uavplan: warning: {w.message}", err=True)
-    written = write_outputs(campaign, records, out)
+    from ..viz.plots import campaign_figures
+
     results = CampaignResults.of(campaign, records)
+    written = write_outputs(results, out, campaign_figures)
     if opt["with_report"]:
         from ..files import write_atomic
         from .report import report_module

@@ -19,7 +19,7 @@ def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
     a 2D plan need --home-altitude)."""
     from ..export import ExportOptions
     from ..export.mission import check_export
-    from ..model.wgs84 import parse_origin
+    from ..terrain.wgs84 import parse_origin
 
     speed = opt["speed"]
     options = ExportOptions(formats=formats,

@@ -38,12 +38,8 @@ def algorithms_cmd(markdown: bool) -> None:
 
 def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
-    from ..model.geodesic import (
-        MAX_EXACT_DISKS,
-        MAX_POLYGON_VERTICES,
-        polygon_vertices,
-        scenario_geodesic_result,
-    )
+    from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES
+    from ..model.shortest import polygon_vertices, scenario_geodesic_result
 
     geo = scenario_geodesic_result(scn)
     vertices = polygon_vertices(scn)
@@ -93,8 +89,8 @@ def info_cmd(scenario: str, as_json: bool) -> None:
 @click.option("--smooth", is_flag=True, help="Also smooth the path (Section 3.4) and report it.")
 def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> None:
     """Score a path: cost breakdown, violations, feasibility and flight metrics."""
-    from ..files import read_path_csv
     from ..model.cost import CostModel
+    from ..model.path_csv import read_path_csv
     from ..planning.metrics import flight_metrics
 
     scn = load_scenario(scenario)

@@ -38,7 +38,8 @@ __all__ = ["export_cmd", "plan_cmd"]
 
 def write_plan_outputs(result: Any, out_dir: Path) -> None:
     """plan.json, path.csv, smoothed.csv and plan.png of one plan."""
-    from ..files import ensure_dir, path_csv_text, write_atomic
+    from ..files import ensure_dir, write_atomic
+    from ..model.path_csv import path_csv_text
 
     ensure_dir(out_dir)
     write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")

@@ -15,7 +15,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
 from ..errors import UserError
 from ..limits import MAX_ITERATIONS, MAX_POPULATION, MAX_RUNS, MAX_SEED, MAX_WAYPOINTS
 from ..model.reachability import check_reachable
@@ -23,6 +22,7 @@ from ..model.scenario import Scenario
 from ..model.scenario_file import parse_scenario_text, scenario_text
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION
 from ..planning.stages import parse_method
+from ..version import __version__
 from .executors import run_dask, run_pool, run_serial
 from .records import RunRecord
 from .store import STORE_NAME, Store, open_store
@@ -274,19 +274,3 @@ def load_campaign(out_dir: str | Path) -> tuple[Campaign, list[RunRecord]]:
         return campaign, campaign_records(store, campaign)
     finally:
         store.close()
-
-
-def compare(scenario: str | Path, out: str | Path, algorithms: Iterable[str] = DEFAULT_ALGORITHMS,
-            runs: int = 30, seed: int = 0, population: int = DEFAULT_POPULATION,
-            iterations: int = DEFAULT_ITERATIONS, waypoints: int | None = None, workers: int = 1,
-            dask: str | None = None, force: bool = False,
-            on_result: OnResult | None = None) -> list[RunRecord]:
-    """The Python API of `uavplan compare`: run (or resume) a campaign, write every output."""
-    from .outputs import write_outputs
-
-    campaign = make_campaign(scenario, algorithms, runs, seed, population, iterations,
-                             waypoints)
-    records = run_campaign(campaign, out, workers=workers, dask=dask, force=force,
-                           on_result=on_result)
-    write_outputs(campaign, records, out)
-    return records

@@ -3,11 +3,12 @@ regenerated from the records, each written atomically."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..files import write_atomic
-from ..model.geodesic import scenario_geodesic
+from ..model.shortest import scenario_geodesic
 from . import stats
 from .campaign import SUCCESS_FACTOR, Campaign
 from .records import RunRecord, by_algorithm, runs_csv
@@ -137,21 +138,22 @@ def stats_markdown(results: CampaignResults) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(campaign: Campaign, records: list[RunRecord], out_dir: str | Path
-                  ) -> list[Path]:
-    """Regenerate every output file from the records, each written atomically; return them."""
-    from ..viz import plots
+#: Draws a campaign's figures: file name → PNG bytes (uavplan.viz.plots.campaign_figures).
+Figures = Callable[[CampaignResults], dict[str, bytes]]
 
+
+def write_outputs(results: CampaignResults, out_dir: str | Path, figures: Figures | None = None
+                  ) -> list[Path]:
+    """Regenerate every output file from a campaign's results, each written atomically, and the
+    figures ``figures`` draws (the caller passes the drawing: experiment does not import viz);
+    return the files."""
     out_dir = Path(out_dir)
-    results = CampaignResults.of(campaign, records)
     files: dict[str, str | bytes] = {
-        "runs.csv": runs_csv(records),
+        "runs.csv": runs_csv(results.records),
         "summary.csv": summary_csv(results.summaries),
         "summary.md": summary_markdown(results),
         "stats.md": stats_markdown(results),
-        "convergence.png": plots.convergence_png(results),
-        "boxplot.png": plots.boxplot_png(results),
-        "paths.png": plots.paths_png(results),
+        **(figures(results) if figures is not None else {}),
     }
     written = []
     for name, data in files.items():

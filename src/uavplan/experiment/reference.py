@@ -22,9 +22,9 @@ import numpy as np
 
 from ..errors import UserError
 from ..files import write_atomic
-from ..model.geodesic import scenario_geodesic_result
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
+from ..model.shortest import scenario_geodesic_result
 from ..optimize import DEFAULT_POPULATION
 
 #: SLSQP iterations of each long polish.

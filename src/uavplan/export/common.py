@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.scenario import Ring, Zone
-from ..model.wgs84 import Origin, local_to_geodetic
+from ..terrain.wgs84 import Origin, local_to_geodetic
 from .options import Route, ThreatSpec
 
 #: Decimal places for latitude / longitude in every file (1e-7° ≈ 1.1 cm), as QGC writes them.

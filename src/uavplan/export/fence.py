@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..airspace.zones import PolygonZones
 from ..model.cost import FEASIBILITY_TOL
 from ..model.scenario import Ring, Zone
-from ..model.zones import PolygonZones
 from .common import zone_name
 from .options import Route
 

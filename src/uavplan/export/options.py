@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import UserError
 from ..limits import HOME_ALTITUDE_RANGE, MAX_FLIGHT_ALTITUDE
 from ..model.scenario import Ring, Scenario, Zone
-from ..model.wgs84 import Origin, check_origin
+from ..terrain.wgs84 import Origin, check_origin
 
 #: Export format → file name inside the output directory.
 FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..files import write_atomic
-from ..model.wgs84 import Origin, local_to_geodetic
+from ..terrain.wgs84 import Origin, local_to_geodetic
 from .common import LATLON_DECIMALS, latlon_ring
 from .fence import Fence, route_fence
 from .items import ALTITUDE_FRAMES, Mission, build_mission

@@ -1,3 +1,3 @@
-"""The planning model: scenario types and files, terrain and DEMs, WGS84 frames, the path
-encoding, geometry kernels, the vectorised cost, the potential field and the problem that joins
-them. Nothing here knows about optimizers."""
+"""The planning model: scenario types and files, the path encoding, the vectorised cost, the
+potential field and the problem that joins them. It reads airspace and terrain; nothing here
+knows about optimizers."""

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import RoundZones, row_blocks, segment_distance
+from ..airspace.geometry import RoundZones, row_blocks, segment_distance
+from ..airspace.zones import PolygonZones
+from ..terrain.ground import Terrain, segment_shortfall
 from .scenario import Scenario, Zone
-from .terrain import Terrain, segment_shortfall
-from .zones import PolygonZones
 
 VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn")
 #: A constraint counts as met when its violation measure is at most this (metres).

@@ -12,8 +12,8 @@ from functools import cached_property
 
 import numpy as np
 
+from ..terrain.ground import ground_range
 from .scenario import Scenario
-from .terrain import ground_range
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,10 +30,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..airspace.geometry import row_blocks
+from ..terrain.ground import low_segments
 from .cost import CostModel
 from .encoding import Encoding
-from .geometry import row_blocks
-from .terrain import low_segments
 
 GUIDANCE_MODES = ("band", "jacobi", "paper")
 #: Smallest normalised boundary distance in the paper's repulsive force (inside a zone → this).

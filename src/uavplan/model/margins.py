@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..airspace.geometry import segment_distance
+from ..terrain.ground import smooth_shortfall
 from .cost import CostModel
-from .geometry import segment_distance
-from .terrain import smooth_shortfall
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class MarginLayout:
 
     No-fly margins are kept for the (segment, zone) pairs whose distance was below ``reach``
     on the path the layout was made from (round zones: distance − radius; polygonal zones:
-    the signed margin of model.zones, distance outside and minus the depth inside); with an
+    the signed margin of airspace.zones, distance outside and minus the depth inside); with an
     area polygon, every interior point's signed distance to its boundary (positive inside);
     climb and clearance (terrain.smooth_shortfall, a smooth stand-in for the exact check) for
     every segment in 3D; the turn margin r·tan(Δψ/2) ≤ min(l_{i−1}, l_i)/2 at every interior

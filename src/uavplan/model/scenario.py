@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from .terrain import FlatTerrain, Terrain
+from ..airspace.types import Ring, Zone
+from ..terrain.ground import FlatTerrain, Terrain
+
+__all__ = ["Area", "Constraints", "CostSettings", "Ring", "Scenario", "Threat", "Zone"]
 
 Area = tuple[tuple[float, float], tuple[float, float]]
-Ring = tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True)
@@ -23,19 +25,6 @@ class Threat:
     def is_sphere(self) -> bool:
         """True for a 3-coordinate center (a sphere); otherwise a disk or an infinite cylinder."""
         return len(self.center) == 3
-
-
-@dataclass(frozen=True)
-class Zone:
-    """A polygonal no-fly zone (a geofence exclusion, no threat cost): the prism
-    floor ≤ z ≤ top over a simple polygon, holes flyable; local metres, rings counter-clockwise
-    (holes clockwise), not closed (the last vertex is not the first repeated)."""
-
-    polygon: Ring
-    holes: tuple[Ring, ...] = ()
-    name: str = ""
-    floor: float | None = None  # None: unlimited below
-    top: float | None = None  # None: unlimited above
 
 
 @dataclass(frozen=True)

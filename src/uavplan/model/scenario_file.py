@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
     MAX_COORDINATE,
@@ -28,10 +29,9 @@ from ..limits import (
     MIN_CEILING,
     MIN_SPREAD_FRACTION,
 )
+from ..terrain.ground import PeaksTerrain, Terrain
+from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
 from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
-from .terrain import PeaksTerrain, Terrain
-from .wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
-from .zones import PolygonZones, oriented, ring_problem, rings_cross
 
 
 def builtin_names() -> list[str]:
@@ -362,7 +362,7 @@ class _Parser:
                      ) -> Ring | None:
         """zones = ["file", …]: GeoJSON / KML / QGroundControl airspace, appended to the zones
         (polygons) and threats (no-fly cylinders); returns the inclusion area, if one."""
-        from .airspace_files import read_airspace
+        from ..airspace.readers import read_airspace
 
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             raise self.fail("zones", "must be an array of file names (GeoJSON, KML or"
@@ -592,7 +592,7 @@ class _Parser:
                                               " 'matplotlib:jacksboro')")
         source = self.text(table["source"], "terrain.source", SOURCE_LENGTH)
         try:
-            from . import dem
+            from ..terrain import dem
         except ImportError as exc:  # rasterio/pyproj missing
             raise self.fail("terrain", f"raster terrain needs the 'terrain' extra"
                                        f" (pip install 'uavplan[terrain]'): {exc}") from None

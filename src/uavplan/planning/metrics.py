@@ -12,16 +12,16 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..airspace.geometry import row_blocks
+from ..airspace.zones import PolygonZones
 from ..model.cost import (
     MIN_HEADING_LENGTH,
     collinear_tolerance,
     coordinate_scale,
     leg_lengths,
 )
-from ..model.geometry import row_blocks
 from ..model.scenario import Scenario
-from ..model.terrain import Terrain, smooth_shortfall
-from ..model.zones import PolygonZones
+from ..terrain.ground import Terrain, smooth_shortfall
 
 #: Pieces each segment is cut into for the clearance (over analytic peaks the bound's error
 #: falls with the square of the spacing: 2.8 cm on paper-3d uncut, 2 mm in four pieces).

@@ -54,7 +54,7 @@ BAND_SHARE = 0.5
 #: Under an evaluation budget (max_evals), the share the search may spend before a polish: the
 #: rest is the polish's (the default pipeline's polish takes about 500 evaluations in 2D and 1 500
 #: in 3D; without a reserve it got none, and paper-3d at 2 790 evaluations fell from 28/30 runs
-#: within 1 % of the reference to 0/30, bench/peers.py's uavplan-reserve row).
+#: within 1 % of the reference to 0/30, bench/peers/'s uavplan-reserve row).
 EVAL_SEARCH_SHARE = 0.5
 
 
@@ -428,7 +428,7 @@ class _FieldCounter:
 
 def _lat_lon(points: np.ndarray, origin: tuple[float, float]) -> list[list[float]]:
     """[lat, lon] (degrees) of each point's local x, y about the origin."""
-    from ..model.wgs84 import local_to_geodetic
+    from ..terrain.wgs84 import local_to_geodetic
 
     lat, lon, _ = local_to_geodetic(points[:, 0], points[:, 1], np.zeros(len(points)), origin)
     return np.column_stack([lat, lon]).tolist()

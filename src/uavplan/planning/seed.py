@@ -3,7 +3,7 @@
 * 2D: the exact tangent-graph geodesic around the disks and zone polygons, and the shortest
   routes of other homotopy classes. A class is flipped at one obstacle by a wall, a ray from
   its anchor (a disk's centre, a point inside a polygon) along the side the shortest route
-  passes, which the route may not cross (model.geodesic takes walls); routes are kept when
+  passes, which the route may not cross (airspace.geodesic takes walls); routes are kept when
   their side signature (for every obstacle, which side of it the route passes) is new.
 * 3D: a coarse layered graph over (station, offset, altitude) between start and goal, scored
   with the true cost of each edge (length, threat, the altitude term of Eq. 4, and the penalised
@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES, shortest_path
+from ..airspace.zones import interior_point
 from ..errors import UserError
-from ..model.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES, shortest_path
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
-from ..model.zones import interior_point
 
 #: Routes the 2D stage tries to find (distinct homotopy classes), disks it flips at most, and
 #: how much longer than the shortest a class's route may be to be refined.
@@ -35,7 +35,7 @@ CLASS_ROUTES = 4
 MAX_FLIPS = 8
 CLASS_SLACK = 0.02
 #: More disks than this: no geodesic seeds (each class route is a geodesic with walls, and
-#: beyond model.geodesic.MAX_EXACT_DISKS those are only upper bounds).
+#: beyond airspace.geodesic.MAX_EXACT_DISKS those are only upper bounds).
 MAX_SEED_OBSTACLES = MAX_EXACT_DISKS
 #: The 3D graph: layers between start and goal, offsets and altitudes per layer, and the largest
 #: lateral jump between layers in offset steps.

@@ -16,7 +16,7 @@ from matplotlib.patheffects import withStroke
 from matplotlib.ticker import FormatStrFormatter, MaxNLocator
 
 from ..model.scenario import Scenario
-from ..model.wgs84 import LocalToGeodetic
+from ..terrain.wgs84 import LocalToGeodetic
 from .style import (
     AREA_COLOR,
     ZONE_COLOR,

@@ -121,3 +121,9 @@ def paths_png(results: CampaignResults) -> bytes:
         ax_z.grid(alpha=0.3)
     fig.tight_layout()
     return _png(fig)
+
+
+def campaign_figures(results: CampaignResults) -> dict[str, bytes]:
+    """A campaign's figures by file name: convergence, box plot and paths (PNG bytes)."""
+    return {"convergence.png": convergence_png(results), "boxplot.png": boxplot_png(results),
+            "paths.png": paths_png(results)}

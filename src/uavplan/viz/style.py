@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.dem import RasterTerrain
 from ..model.scenario import Scenario, Zone
-from ..model.wgs84 import LocalToGeodetic
+from ..terrain.dem import RasterTerrain
+from ..terrain.wgs84 import LocalToGeodetic
 
 #: An axis goes logarithmic when its positive values span more than this factor.
 LOG_SPAN = 20.0

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from .harness import POPULATION, CountingObjective, build_problem, fingerprint, timed_run
-from .peers_methods import BAT_PAPER
+from ..harness import POPULATION, CountingObjective, build_problem, fingerprint, timed_run
+from .methods import BAT_PAPER
 
 BIG_EPOCH = 100_000  # mealpy's largest epoch count; the evaluation budget (max_fe) stops it
 

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .harness import POPULATION, cpu_time
+from ..harness import POPULATION, cpu_time
 
 #: Seeds of the uncapped default pipeline that the polish reserve is the median over.
 RESERVE_SEEDS = 5

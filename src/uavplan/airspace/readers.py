@@ -35,7 +35,7 @@ from ..limits import (
     MAX_ZONE_VERTICES,
     MAX_ZONES,
 )
-from .wgs84 import LocalToGeodetic
+from ..terrain.wgs84 import LocalToGeodetic
 
 LatLon = tuple[float, float]
 #: A ring of (lat, lon) vertices, not closed (the first vertex is not repeated at the end).
@@ -279,7 +279,7 @@ def _json(sink: _Sink, path: Path, what: str) -> Any:
 
 def _circle_ring(center: LatLon, radius: float) -> Ring:
     """The 64-gon inscribed in a circle, clockwise from north: its vertices lie at ``radius``
-    from the centre in the centre's local map frame (uavplan.model.wgs84), which is the
+    from the centre in the centre's local map frame (uavplan.terrain.wgs84), which is the
     geodesic distance to a relative (radius / 6371 km)² / 6 (< 1e-6 up to 15 km)."""
     if abs(center[0]) == 90.0:
         raise _Bad("an inclusion circle cannot be centred on a pole")

@@ -6,10 +6,10 @@
     python -m bench.peers --quick                      # a few minutes, for checks
     python -m bench.peers --tables-only --out DIR      # re-render DIR/tables.md
 
-Rows (bench/peers_methods.py): "uavplan" is the planner's default pipeline, plan(), measured by
+Rows (bench/methods.py): "uavplan" is the planner's default pipeline, plan(), measured by
 its own accounting at the same total evaluation budget (max_evals = budget); every method
 (ours bare: ba, deba, cpfiba; the peers) runs bare and as "<method>+help", from the pipeline's
-seeded initial population and ending with its polish, the budget shared (bench/peers_help.py).
+seeded initial population and ending with its polish, the budget shared (bench/help.py).
 
 Every method minimises the same PathProblem (same bounds, same budget) through a counting
 wrapper (bench/harness.py); each run is one JSON line in OUT/runs.jsonl, OMPL runs go
@@ -45,7 +45,8 @@ import numpy as np
 
 from uavplan.model.cost import evaluate_paths
 
-from .harness import (
+from ..family import family
+from ..harness import (
     BUDGETS,
     CPU_MODE_EVALS,
     POPULATION,
@@ -62,8 +63,7 @@ from .harness import (
     source_version,
     timed_run,
 )
-from .peers_family import family
-from .peers_help import (
+from .help import (
     RESERVE_SEEDS,
     Start,
     finish_with_polish,
@@ -72,8 +72,8 @@ from .peers_help import (
     seeded_start,
     shift_trace,
 )
-from .peers_methods import HELP, PIPELINES, Method, all_names, lookup, unavailable_reason
-from .peers_tables import read_jsonl, render
+from .methods import HELP, PIPELINES, Method, all_names, lookup, unavailable_reason
+from .tables import read_jsonl, render
 
 BENCH = REPO / "bench"
 OMPL_TIMES = (0.01, 0.05, 0.2, 1.0)
@@ -155,7 +155,7 @@ def scenario_specs(names: list[str], family_size: int) -> list[str | dict[str, A
 
 def geodesic_of(spec: str | dict[str, Any]) -> float | None:
     """Exact shortest collision-free length for 2D scenarios (None in 3D or if unavailable)."""
-    from uavplan.model.geodesic import scenario_geodesic
+    from uavplan.model.shortest import scenario_geodesic
 
     return scenario_geodesic(build_scenario(spec))
 
@@ -420,7 +420,7 @@ class Harness:
         job = {"scenario": spec, "waypoints": problem.waypoints, "method": row.method.name,
                "runs": runs}
         env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO / "src"), str(REPO)])}
-        proc = subprocess.Popen([str(python), "-m", "bench.peers_mealpy_worker"], cwd=REPO,
+        proc = subprocess.Popen([str(python), "-m", "bench.peers.mealpy_worker"], cwd=REPO,
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, env=env)
         assert proc.stdin is not None and proc.stdout is not None
@@ -438,12 +438,12 @@ class Harness:
 
     def run_ompl(self, problem: Any, meta: dict[str, Any], rows: list[Row]) -> None:
         """OMPL planners by wall-clock time, and the default pipeline at the same limit."""
-        from . import peers_ompl
-        reason = peers_ompl.unavailable_reason()
+        from . import ompl_planners
+        reason = ompl_planners.unavailable_reason()
         if reason:
             self.skip("ompl", reason)
             return
-        planners, missing = peers_ompl.available()
+        planners, missing = ompl_planners.available()
         for planner, why in missing.items():
             self.skip(f"ompl {planner}", why)
         scn, geo = problem.scenario, meta["geodesic"]
@@ -452,8 +452,8 @@ class Harness:
         if any(r.name == "uavplan" for r in rows):
             planners = [*planners, "uavplan"]
         solve: dict[str, Callable[[float, int], dict[str, Any]]] = {
-            p: (lambda t, i, p=p: peers_ompl.plan(scn, p, t)) for p in planners}
-        solve["uavplan"] = lambda t, i: peers_ompl.pipeline(scn, t, seed=i)
+            p: (lambda t, i, p=p: ompl_planners.plan(scn, p, t)) for p in planners}
+        solve["uavplan"] = lambda t, i: ompl_planners.pipeline(scn, t, seed=i)
         for budget_s in self.args.ompl_times:  # time by time, every planner in turn
             for planner in planners:
                 todo = [i for i in range(self.args.ompl_runs)
@@ -495,6 +495,3 @@ def main(argv: list[str] | None = None) -> int:
     print(write_tables(args, skipped))
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

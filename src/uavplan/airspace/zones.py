@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import RoundZones, row_blocks, segment_distance
-from .scenario import Ring, Zone
+from .types import Ring, Zone
 
 
 def ring_area(ring: np.ndarray) -> float:

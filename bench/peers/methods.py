@@ -14,16 +14,16 @@ Settings (the same for every scenario, never tuned on the generated family):
 - pyswarms: Clerc's constriction constants w = 0.7298, c1 = c2 = 1.49618 (it has no defaults);
 - cma: search in the unit cube (x = lower + u · (upper − lower)), x0 = centre, σ0 = 0.3.
 
-"+help" (bench/peers_help.py): every adapter also takes a Start, the pipeline's seeded initial
+"+help" (bench/help.py): every adapter also takes a Start, the pipeline's seeded initial
 population, and hands it to its library the way that library takes one: ours through
 ``Optimizer.run(..., initial=<the seed rows>)``, scipy DE ``init=``, pyswarms ``init_pos=``, NiaPy
 its ``initialization_function`` hook, mealpy ``starting_solutions`` (in the worker), and cma
 x0 = the best row of the population (evaluated and counted), σ0 as without help.
 
 "uavplan" is not an adapter: it is ``plan()`` itself, measured by its own accounting
-(bench/peers_help.pipeline_run), at the same total evaluation budget; "uavplan-reserve" is the
+(bench/help.pipeline_run), at the same total evaluation budget; "uavplan-reserve" is the
 same pipeline with its search cut short so that the polish reserve is left, the split of the
-+help rows (see bench/peers_help.py).
++help rows (see bench/help.py).
 
 Budget: every evaluation counts, the initial population included. NiaPy stops exactly at the
 budget; ours, scipy, pyswarms and cma stop at the last whole batch that fits; mealpy checks its
@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from .harness import POPULATION, CountingObjective
-from .peers_help import Start
+from ..harness import POPULATION, CountingObjective
+from .help import Start
 
 BAT_PAPER = {"loudness": 0.95, "pulse_rate": 0.6, "alpha": 0.9, "gamma": 0.9,
              "f_min": 0.0, "f_max": 2.0}

@@ -49,7 +49,6 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -58,9 +57,6 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from ..errors import UserError
-
-if TYPE_CHECKING:
-    from .scenario import Scenario
 
 TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
@@ -878,27 +874,3 @@ def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii
                     polygons: Sequence[Sequence[ArrayLike]] = ()) -> float:
     """Length of the shortest collision-free path (see shortest_path)."""
     return shortest_path(start, goal, centers, radii, polygons).length
-
-
-def polygon_vertices(scenario: Scenario) -> int:
-    """The vertices of a scenario's zone polygons, holes included (the tangent graph's)."""
-    return sum(len(z.polygon) + sum(len(h) for h in z.holes) for z in scenario.zones)
-
-
-def scenario_geodesic_result(scenario: Scenario) -> Geodesic | None:
-    """The shortest collision-free path of a 2D scenario around its threat disks and zone
-    polygons (None in 3D and above MAX_POLYGON_VERTICES): exact, or an upper bound (``exact``
-    False) above MAX_EXACT_DISKS disks near the straight line."""
-    if scenario.dim != 2 or polygon_vertices(scenario) > MAX_POLYGON_VERTICES:
-        return None
-    return shortest_path(scenario.start, scenario.goal,
-                         [t.center[:2] for t in scenario.threats],
-                         [t.radius for t in scenario.threats],
-                         polygons=[[z.polygon, *z.holes] for z in scenario.zones])
-
-
-def scenario_geodesic(scenario: Scenario) -> float | None:
-    """The exact shortest collision-free length of a 2D scenario (None in 3D and where only an
-    upper bound is known: a ratio to L* must not rest on a bound)."""
-    geo = scenario_geodesic_result(scenario)
-    return geo.length if geo is not None and geo.exact else None
