@@ -16,6 +16,7 @@ from .compare import compare_cmd
 from .info import algorithms_cmd, evaluate_cmd, info_cmd, scenarios_cmd
 from .plan import export_cmd, plan_cmd
 from .reference import reference_cmd
+from .replan import replan_cmd
 from .report import report_cmd
 
 
@@ -26,7 +27,7 @@ def cli() -> None:
 
 
 for command in (scenarios_cmd, algorithms_cmd, info_cmd, evaluate_cmd, plan_cmd, export_cmd,
-                compare_cmd, reference_cmd, report_cmd):
+                compare_cmd, reference_cmd, report_cmd, replan_cmd):
     cli.add_command(command)
 
 

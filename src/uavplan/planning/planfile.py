@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import UserError
 from ..files import read_text_file
 from ..limits import MAX_COORDINATE, MAX_PATH_POINTS, MAX_PLAN_BYTES, MAX_SEED, MAX_WAYPOINTS
+from ..model.continuation import continuation_scenario
 from ..model.cost import CostModel
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
@@ -39,7 +40,25 @@ def read_plan_json(path: str | Path) -> dict[str, Any]:
 
 
 def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
-    """The scenario a plan.json was made on: its recorded file, else its (built-in) name."""
+    """The scenario a plan.json was made on: its recorded file, else its (built-in) name; for
+    a replan's continuation, that scenario re-read from the recorded state with the airspace
+    files it added."""
+    base = _recorded_scenario(data, plan_file)
+    record = data.get("replan")
+    if record is None:
+        return base
+    try:
+        start, added = record["state"]["position"], record["added"]
+        if not (isinstance(added, list) and all(isinstance(f, str) for f in added)):
+            raise TypeError
+    except (KeyError, TypeError):
+        raise UserError(f"{plan_file}: replan: must hold state.position and added (the layout"
+                        " `uavplan replan` writes)") from None
+    return continuation_scenario(base, start, added)
+
+
+def _recorded_scenario(data: dict[str, Any], plan_file: str | Path) -> Scenario:
+    """The scenario of a plan.json's recorded file, else of its (built-in) name."""
     recorded = data.get("scenario_file")
     if recorded is not None and not isinstance(recorded, str):
         raise UserError(f"{plan_file}: scenario_file: must be a string, got"

@@ -1,0 +1,251 @@
+"""replan(): a new continuation from a state in flight, with airspace added, within a deadline.
+
+    state (position, heading, time) + added zone files
+      → the continuation scenario (the plan's scenario file re-read from the state)
+      → a lead-in along the current heading (fixed-wing: the first turn fits the turn radius)
+      → plan() from the lead-in's end under what is left of the deadline
+      → the joined continuation, checked whole with the exact cost model from the state
+      → or, when none is feasible in time, the safe fallback (hover, or a loiter circle)
+
+The deadline is wall time from the call, building the scenario (reading the added files)
+included. The continuation is a Plan like any other (its polyline starts at the state), so
+export and report read it back from plan.json through the ``replan`` record it carries.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UserError
+from ..model.continuation import continuation_scenario
+from ..model.cost import CostModel
+from ..model.scenario import Scenario
+from .flown import Flown
+from .metrics import flight_metrics
+from .planner import Plan, plan
+from .smoothing import Smoothed
+
+#: Default deadline of a replan (wall seconds).
+DEFAULT_TIME_LIMIT = 1.0
+#: Lead-in lengths tried, in turn radii: 2 r lets the first turn reach 90° when the next leg is
+#: as long; the longer ones allow sharper turns back.
+LEAD_IN_RADII = (2.0, 4.0, 8.0)
+#: Share of the deadline's remainder one planning attempt may take (the rest: checks, retries).
+ATTEMPT_SHARE = 0.6
+#: Sides of the polygon circumscribing a loiter circle (its feasibility is checked on it).
+LOITER_SIDES = 36
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """Where the vehicle is: local position (scenario dim), horizontal heading (radians from
+    +x, counter-clockwise) and the time since the plan's departure (seconds)."""
+
+    position: tuple[float, ...]
+    heading: float
+    time_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (the heading in degrees clockwise from north, as autopilots give it)."""
+        return {"position": list(self.position), "time_s": self.time_s,
+                "heading_deg": (90.0 - math.degrees(self.heading)) % 360.0}
+
+
+@dataclass(frozen=True)
+class Fallback:
+    """What the vehicle does when no continuation is found in time: hover where it is
+    (multirotor) or a loiter circle of the turn radius (fixed-wing), with its own feasibility."""
+
+    kind: str  # "hover" or "loiter"
+    center: tuple[float, ...]
+    radius: float
+    feasible: bool
+    why: str  # "" when feasible
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"kind": self.kind, "center": list(self.center), "radius": self.radius,
+                "feasible": self.feasible, "why": self.why}
+
+
+@dataclass(frozen=True, eq=False)
+class Replan:
+    """A replan's outcome: the continuation (a Plan from the state, None when none was found
+    in time), the flown prefix, the fallback, and the wall time it took."""
+
+    state: FlightState
+    scenario: Scenario
+    continuation: Plan | None
+    prefix: np.ndarray  # (K, dim): the original flown path up to the state
+    fallback: Fallback
+    added: tuple[str, ...]
+    time_s: float
+    attempts: int
+
+    @property
+    def feasible(self) -> bool:
+        """Whether a feasible continuation was found."""
+        return self.continuation is not None and self.continuation.feasible
+
+    def record(self) -> dict[str, Any]:
+        """plan.json's ``replan`` record: enough to rebuild the continuation's scenario."""
+        return {"state": self.state.to_dict(), "added": list(self.added),
+                "prefix": self.prefix.tolist(), "fallback": self.fallback.to_dict(),
+                "time_s": self.time_s, "attempts": self.attempts,
+                "feasible": self.feasible}
+
+
+def flown_times(plan_: Plan) -> np.ndarray:
+    """Seconds after departure at each point of the plan's flown path (constant cruise speed)."""
+    points = _flown_points(plan_)
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)]) / plan_.scenario.speed
+
+
+def state_at(plan_: Plan, at_s: float) -> FlightState:
+    """The state ``at_s`` seconds after departure along the plan's flown path, at cruise speed;
+    UserError at or after arrival."""
+    if not (math.isfinite(at_s) and at_s >= 0):
+        raise UserError(f"--at: must be a finite number of seconds ≥ 0, got {at_s!r}")
+    points, times = _flown_points(plan_), flown_times(plan_)
+    if at_s >= times[-1]:
+        raise UserError(f"--at: {at_s:g} s is at or after the arrival ({times[-1]:.1f} s after"
+                        " departure): nothing is left to replan")
+    k = int(np.searchsorted(times, at_s, side="right") - 1)
+    k = min(k, len(points) - 2)
+    while k + 1 < len(points) - 1 and times[k + 1] <= times[k]:  # skip repeated points
+        k += 1
+    u = (at_s - times[k]) / max(times[k + 1] - times[k], 1e-300)
+    position = points[k] + u * (points[k + 1] - points[k])
+    step = points[k + 1] - points[k]
+    return FlightState(tuple(float(v) for v in position), math.atan2(step[1], step[0]),
+                       float(at_s))
+
+
+def prefix_until(plan_: Plan, state: FlightState) -> np.ndarray:
+    """The flown path's points before the state's time, then the state's position."""
+    points, times = _flown_points(plan_), flown_times(plan_)
+    return np.vstack([points[times < state.time_s], np.asarray(state.position)[None]])
+
+
+def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (),
+           time_limit: float = DEFAULT_TIME_LIMIT, seed: int = 0,
+           **plan_options: Any) -> Replan:
+    """A feasible continuation from ``state`` to the goal with the airspace files ``added``,
+    respecting the turn radius from the current heading and the climb limit, found within
+    ``time_limit`` wall seconds (building the scenario included); otherwise the fallback."""
+    started = time.perf_counter()
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit!r}")
+    files = tuple(str(Path(f).resolve()) for f in added)
+    scenario = continuation_scenario(original.scenario, state.position, files)
+    radius = scenario.constraints.min_turn_radius
+    attempts, found = 0, None
+    for lead in (LEAD_IN_RADII if radius > 0 else (0.0,)):
+        left = time_limit - (time.perf_counter() - started)
+        if left <= 0.02 * time_limit:
+            break
+        attempts += 1
+        candidate = _attempt(scenario, state, lead * radius, ATTEMPT_SHARE * left, seed,
+                             plan_options)
+        if candidate is not None and (found is None or candidate.feasible):
+            found = candidate
+        if found is not None and found.feasible:
+            break
+    fallback = safe_fallback(scenario, state)
+    return Replan(state, scenario, found, prefix_until(original, state), fallback, files,
+                  time.perf_counter() - started, attempts)
+
+
+def _attempt(scenario: Scenario, state: FlightState, lead_in: float, time_limit: float,
+             seed: int, plan_options: dict[str, Any]) -> Plan | None:
+    """One continuation: plan from the end of a lead-in of ``lead_in`` metres along the heading
+    (none when 0), joined to the state and evaluated whole; None when the lead-in's end is
+    unusable (outside the area)."""
+    start = np.asarray(scenario.start, dtype=float)
+    direction = np.zeros(scenario.dim)
+    direction[:2] = math.cos(state.heading), math.sin(state.heading)
+    entry = start + lead_in * direction
+    (lo_x, hi_x), (lo_y, hi_y) = scenario.area
+    if lead_in > 0 and not (lo_x <= entry[0] <= hi_x and lo_y <= entry[1] <= hi_y):
+        return None
+    if lead_in > 0 and math.dist(entry[:2], scenario.goal[:2]) <= 1e-6:
+        return None
+    sub_scenario = replace(scenario, start=tuple(float(v) for v in entry)) if lead_in > 0 \
+        else scenario
+    sub = plan(sub_scenario, seed=seed, time_limit=max(time_limit, 1e-3), **plan_options)
+    return _joined(scenario, sub) if lead_in > 0 else sub
+
+
+def _joined(scenario: Scenario, sub: Plan) -> Plan:
+    """The sub-plan with the state's position put before each of its paths, evaluated with the
+    continuation scenario's cost model (so the lead-in and its turn are checked)."""
+    start = np.asarray(scenario.start, dtype=float)[None]
+    model, integral = CostModel(scenario), CostModel(scenario, altitude_term="integral")
+    path = np.vstack([start, sub.path])
+    smooth_pts = np.vstack([start, sub.smoothed.points])
+    smooth_ev = model.evaluate(smooth_pts[None])
+    smoothed = Smoothed(smooth_pts, float(smooth_ev.length[0]), bool(smooth_ev.feasible[0]),
+                        sub.smoothed.method)
+    flown = None
+    if sub.flown is not None:
+        points = np.vstack([start, sub.flown.points])
+        flown = Flown(points, sub.flown.source, integral.evaluate(points[None]))
+    return replace(sub, scenario=scenario.with_waypoints(len(path) - 2), path=path,
+                   evaluation=model.evaluate(path[None]), smoothed=smoothed, flown=flown,
+                   x=None)
+
+
+def safe_fallback(scenario: Scenario, state: FlightState) -> Fallback:
+    """Hover at the state (no turn radius) or loiter on a circle of the turn radius beside the
+    heading, on the side whose circle is clear; feasibility checked with the exact cost."""
+    position = np.asarray(scenario.start, dtype=float)
+    radius = scenario.constraints.min_turn_radius
+    if radius <= 0:
+        ahead = position.copy()
+        ahead[0] += 1e-6 * max(1.0, float(np.max(np.abs(position))))  # a zero-length hop
+        clear = flight_metrics(scenario, np.vstack([position, ahead])).min_zone_distance_m
+        inside = clear is None or clear > 0
+        return Fallback("hover", tuple(position.tolist()), 0.0, inside,
+                        "" if inside else "the state is inside a no-fly zone")
+    best = None
+    for side in (1.0, -1.0):  # left, then right of the heading
+        normal = np.array([-math.sin(state.heading), math.cos(state.heading)]) * side
+        center = position.copy()
+        center[:2] += radius * normal
+        fallback = _loiter(scenario, center, radius)
+        if fallback.feasible:
+            return fallback
+        best = best or fallback
+    assert best is not None
+    return best
+
+
+def _loiter(scenario: Scenario, center: np.ndarray, radius: float) -> Fallback:
+    """A loiter circle checked on its circumscribing polygon (which contains it) and by its
+    centre's distance to the zones (a zone inside the polygon would not touch its edges)."""
+    angles = np.linspace(0.0, 2.0 * math.pi, LOITER_SIDES + 1)
+    outer = radius / math.cos(math.pi / LOITER_SIDES)
+    ring = np.repeat(center[None], LOITER_SIDES + 1, axis=0)
+    ring[:, 0] += outer * np.cos(angles)
+    ring[:, 1] += outer * np.sin(angles)
+    evaluation = CostModel(scenario).evaluate(ring[None])
+    broken = [k for k, v in evaluation.violations.items() if k != "turn" and v[0] > 0]
+    ahead = center.copy()
+    ahead[0] += 1e-6 * max(1.0, float(np.max(np.abs(center))))
+    clear = flight_metrics(scenario, np.vstack([center, ahead])).min_zone_distance_m
+    if clear is not None and clear <= outer:
+        broken.append("no_fly")
+    why = "" if not broken else "the loiter circle breaks " + ", ".join(sorted(set(broken)))
+    return Fallback("loiter", tuple(center.tolist()), radius, not broken, why)
+
+
+def _flown_points(plan_: Plan) -> np.ndarray:
+    """The path the plan flies (its smoothed path when it has no flown one)."""
+    return plan_.flown.points if plan_.flown is not None else plan_.smoothed.points
