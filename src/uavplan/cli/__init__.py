@@ -13,6 +13,7 @@ import click
 from ..errors import UserError
 from ..version import __version__
 from .compare import compare_cmd
+from .fleet import fleet_cmd
 from .info import algorithms_cmd, evaluate_cmd, info_cmd, scenarios_cmd
 from .plan import export_cmd, plan_cmd
 from .reference import reference_cmd
@@ -27,7 +28,7 @@ def cli() -> None:
 
 
 for command in (scenarios_cmd, algorithms_cmd, info_cmd, evaluate_cmd, plan_cmd, export_cmd,
-                compare_cmd, reference_cmd, report_cmd, replan_cmd):
+                compare_cmd, reference_cmd, report_cmd, replan_cmd, fleet_cmd):
     cli.add_command(command)
 
 

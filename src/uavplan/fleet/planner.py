@@ -1,0 +1,397 @@
+"""plan_fleet(): many flights in one airspace, each planned against the 4D intents of those
+planned before it (ASTM F3548-21 strategic coordination), moved within its departure window
+when it cannot fit, and checked afterwards by an independent separation test.
+
+    flights in priority order (higher first, ties by earliest departure, then file order)
+      → per flight: the airspace scenario re-read with its endpoints, vehicle and departure,
+        plus the intents of the earlier flights it may meet (space-time boxes)
+      → plan(); when infeasible, later departures within its window
+      → its folder DIR/NAME/ (plan.json, path.csv, intent.json), committed as it completes
+      → the fleet's pairwise separation (model/separation.py) and summary
+
+Resumable: a flight whose folder holds a plan.json made from the same inputs (its key: the
+flight, the airspace file, the seed, and the keys of the flights it was planned against) is
+read back, not replanned. Parallel: flights whose space-time boxes meet no earlier unfinished
+flight's are planned at the same time (--workers), with the same inputs as in a serial run,
+hence the same plans.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UserError
+from ..files import ensure_dir, write_atomic
+from ..model.path_csv import path_csv_text
+from ..model.scenario import Scenario
+from ..model.scenario_file import parse_scenario, scenario_text
+from ..model.separation import PairSeparation, Trajectory, fleet_separation, pair_separation
+from ..planning.planfile import read_plan
+from ..planning.planner import Plan, plan
+from .file import Fleet, FleetFlight
+
+#: Later departures tried within a window: this many steps from earliest to latest.
+WINDOW_STEPS = 8
+#: A flight's time box lasts at most this many times its straight-line flight time (checked
+#: after planning; a longer flight is replanned in order, so serial and parallel agree).
+DURATION_FACTOR = 4.0
+KEY_FILE = "fleet-key.txt"
+
+
+@dataclass(frozen=True)
+class FlightTask:
+    """Everything one flight's plan depends on, as plain data (it travels to worker processes):
+    its scenario mapping (file names absolute; endpoints, vehicle and the earlier flights'
+    intents set), the departures to try, its folder, its seed and its key."""
+
+    name: str
+    data: dict[str, Any]
+    departures: tuple[Any, ...]
+    folder: str
+    seed: int
+    solo: bool
+    key: str
+
+
+@dataclass(frozen=True, eq=False)
+class FlightResult:
+    """One flight's outcome: its plan (the last one tried when none fits), the departure it got
+    and its delay (seconds after its earliest), the departures tried, its length planned alone,
+    and for an unplannable flight the earlier flights its best plan conflicts with."""
+
+    name: str
+    plan: Plan
+    departure: Any
+    delay_s: float
+    tried: int
+    solo_length: float | None = None
+    conflicts_with: tuple[str, ...] = ()
+    reused: bool = False
+
+    @property
+    def planned(self) -> bool:
+        """Whether a feasible plan was found within the departure window."""
+        return self.plan.feasible
+
+    @property
+    def length(self) -> float:
+        """The flown length of its plan."""
+        return float(self.plan.flown.evaluation.length[0]) if self.plan.flown is not None \
+            else float(self.plan.smoothed.length)
+
+
+@dataclass(frozen=True, eq=False)
+class FleetResult:
+    """Every flight's result (in planning order) and the pairwise separation of the planned
+    ones, recomputed from their trajectories."""
+
+    fleet: Fleet
+    flights: tuple[FlightResult, ...]
+    pairs: tuple[PairSeparation, ...] = field(default_factory=tuple)
+
+    @property
+    def conflicts(self) -> int:
+        """Pairs of planned flights that lose separation."""
+        return sum(p.conflict for p in self.pairs)
+
+
+def flight_order(fleet: Fleet) -> list[FleetFlight]:
+    """Higher priority first; ties by earliest departure, then by the file's order."""
+    def key(item: tuple[int, FleetFlight]) -> tuple[float, float, int]:
+        i, f = item
+        return (-f.priority, _seconds(f.earliest) if f.earliest is not None else -math.inf, i)
+
+    return [f for _, f in sorted(enumerate(fleet.flights), key=key)]
+
+
+def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
+               workers: int = 1, on_flight: Callable[[FlightResult], Any] | None = None,
+               solo: bool = True) -> FleetResult:
+    """Plan every flight of the fleet (see the module docstring). Each flight's folder is
+    written under ``out_dir`` (a temporary folder without one) as it completes and reused on a
+    rerun with the same inputs. ``solo``: also plan each flight alone, for its delay and length
+    against the fleet plan."""
+    text, path = scenario_text(fleet.scenario)
+    base = _absolute_files(tomllib.loads(text), Path(path).parent)
+    scratch = None
+    if out_dir is None:
+        import tempfile
+
+        scratch = tempfile.TemporaryDirectory(prefix="uavplan-fleet-")
+        root = Path(scratch.name)
+    else:
+        root = ensure_dir(out_dir)
+    try:
+        order = flight_order(fleet)
+        done: dict[str, FlightResult] = {}
+        boxes: dict[str, tuple[float, float]] = {}
+        keys: dict[str, str] = {}
+        pending = list(order)
+        while pending:
+            wave = _wave(pending, base)
+            tasks = [_task(f, fleet, base, boxes, keys, root, seed, solo) for f in wave]
+            for flight, task, outcome in zip(wave, tasks, _run(tasks, workers), strict=True):
+                # A serial run would give this flight the wave's earlier flights too, when
+                # their boxes turned out to meet its own: then it is planned again, later.
+                if _task(flight, fleet, base, boxes, keys, root, seed, solo).key != task.key:
+                    break
+                result = _finish(flight, task, outcome, done, fleet.separation)
+                done[flight.name] = result
+                keys[flight.name] = task.key
+                boxes[flight.name] = _actual_box(result.plan)
+                pending.remove(flight)
+                if on_flight is not None:
+                    on_flight(result)
+        results = tuple(done[f.name] for f in order)
+        trajectories = [trajectory(r.plan, r.name) for r in results if r.planned]
+        return FleetResult(fleet, results, tuple(fleet_separation(trajectories,
+                                                                  *fleet.separation)))
+    finally:
+        if scratch is not None:
+            scratch.cleanup()
+
+
+def trajectory(plan_: Plan, name: str) -> Trajectory:
+    """A plan's flown path at its times on the scenario's clock (departure + flown times)."""
+    points = plan_.flown.points if plan_.flown is not None else plan_.smoothed.points
+    times = getattr(plan_.flown, "times", None)
+    if times is None:
+        seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        times = np.concatenate([[0.0], np.cumsum(seg)]) / plan_.scenario.speed
+    return Trajectory(name, np.asarray(points, float),
+                      np.asarray(times, float) + _departure_s(plan_.scenario))
+
+
+def _departure_s(scenario: Scenario) -> float:
+    """The scenario's departure on its clock (0 without one)."""
+    return float(getattr(scenario, "departure_s", 0.0) or 0.0)
+
+
+def _seconds(value: Any) -> float:
+    """A departure as seconds: RFC 3339 text as POSIX seconds, a number as it is."""
+    if isinstance(value, str):
+        try:
+            stamp = datetime.fromisoformat(value.strip().replace("z", "Z"))
+        except ValueError:
+            raise UserError(f"departure: {value!r} is not an RFC 3339 date-time") from None
+        if stamp.tzinfo is None:
+            raise UserError(f"departure: {value!r} has no time zone (add Z for UTC)")
+        return stamp.timestamp()
+    return float(value)
+
+
+def _as_clock(seconds: float, like: Any) -> Any:
+    """Seconds written back in the form of ``like`` (RFC 3339 UTC text, or a number)."""
+    if isinstance(like, str):
+        return datetime.fromtimestamp(seconds, UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return float(seconds)
+
+
+def _departures(flight: FleetFlight) -> tuple[Any, ...]:
+    """The departures tried: the earliest, then WINDOW_STEPS equal steps to the latest."""
+    if flight.earliest is None:
+        return (None,)
+    lo, hi = _seconds(flight.earliest), _seconds(flight.latest)
+    if hi < lo:
+        raise UserError(f"flight {flight.name}: its departure window ends before it begins")
+    if hi == lo:
+        return (flight.earliest,)
+    return tuple(_as_clock(lo + (hi - lo) * k / WINDOW_STEPS, flight.earliest)
+                 for k in range(WINDOW_STEPS + 1))
+
+
+def _absolute_files(data: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """The scenario mapping with its file names (zones, intents, a raster terrain's source)
+    made absolute, so that it can be written into another folder."""
+    def absolute(name: Any) -> Any:
+        return str((folder / name).resolve()) if isinstance(name, str) else name
+
+    out = dict(data)
+    for key in ("zones", "intents"):
+        if isinstance(out.get(key), list):
+            out[key] = [absolute(f) for f in out[key]]
+    terrain = out.get("terrain")
+    if isinstance(terrain, dict) and isinstance(terrain.get("source"), str) and not \
+            terrain["source"].startswith("matplotlib:"):
+        out["terrain"] = {**terrain, "source": absolute(terrain["source"])}
+    return out
+
+
+def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
+          boxes: dict[str, tuple[float, float]], keys: dict[str, str], root: Path, seed: int,
+          solo: bool) -> FlightTask:
+    """The flight's task: the intents of the earlier flights whose boxes meet its own."""
+    mine = _potential_box(flight, base)
+    earlier = sorted(name for name in boxes if _meet(boxes[name], mine))
+    data = json.loads(json.dumps(base))  # a deep copy of plain TOML data
+    data["start"], data["goal"] = list(flight.start), list(flight.goal)
+    data["name"] = flight.name
+    vehicle = dict(flight.vehicle)
+    if "speed" in vehicle:
+        data.setdefault("vehicle", {})["speed"] = vehicle["speed"]
+    for key in ("max_climb_deg", "min_turn_radius"):
+        if key in vehicle:
+            data.setdefault("constraints", {})[key] = vehicle[key]
+    if earlier:
+        data["intents"] = [*data.get("intents", []),
+                           *(str(root / name / "intent.json") for name in earlier)]
+        data["intent_margin"] = [fleet.separation[0], 0.0]
+    departures = _departures(flight)
+    digest = hashlib.sha256(json.dumps(
+        {"data": data, "departures": [str(d) for d in departures], "seed": seed,
+         "solo": solo, "separation": fleet.separation,
+         "against": [keys[name] for name in earlier]}, sort_keys=True).encode())
+    return FlightTask(flight.name, data, departures, str(root / flight.name), seed, solo,
+                      digest.hexdigest())
+
+
+def flight_scenario(task: FlightTask, departure: Any, with_intents: bool = True) -> Scenario:
+    """The flight's scenario at one departure (without the earlier flights' intents for its
+    solo plan)."""
+    data = dict(task.data)
+    if departure is not None:
+        data["departure"] = departure
+    if not with_intents:
+        data.pop("intents", None)
+        data.pop("intent_margin", None)
+    return parse_scenario(data, source=str(Path(task.folder) / "scenario.toml"))
+
+
+def run_flight(task: FlightTask) -> dict[str, Any]:
+    """Plan one flight: each departure in turn until a plan is feasible, and alone at its
+    earliest departure; plain data back (it runs in worker processes)."""
+    result = departure = None
+    tried = 0
+    for departure in task.departures:
+        tried += 1
+        result = plan(flight_scenario(task, departure), seed=task.seed)
+        if result.feasible:
+            break
+    assert result is not None
+    solo = None
+    if task.solo:
+        alone = plan(flight_scenario(task, task.departures[0], with_intents=False),
+                     seed=task.seed)
+        solo = float(alone.flown.evaluation.length[0]) if alone.flown is not None else None
+    return {"plan": result.to_dict(), "departure": departure, "tried": tried, "solo": solo}
+
+
+def _run(tasks: list[FlightTask], workers: int) -> list[dict[str, Any]]:
+    """Each task's outcome: None when its folder holds a finished result with the same key,
+    else planned (in worker processes when several are pending and workers > 1)."""
+    outcomes: dict[str, dict[str, Any] | None] = {}
+    todo = []
+    for task in tasks:
+        key_file = Path(task.folder) / KEY_FILE
+        if key_file.is_file() and key_file.read_text() == task.key:
+            outcomes[task.name] = None
+        else:
+            todo.append(task)
+    if workers > 1 and len(todo) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
+            for task, outcome in zip(todo, pool.map(run_flight, todo), strict=True):
+                outcomes[task.name] = outcome
+    else:
+        for task in todo:
+            outcomes[task.name] = run_flight(task)
+    return [outcomes[t.name] for t in tasks]
+
+
+def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | None,
+            done: dict[str, FlightResult], separation: tuple[float, float]) -> FlightResult:
+    """Commit a new outcome to the flight's folder (its key written last: a folder without it
+    is planned again), or read a finished folder back; the FlightResult either way."""
+    folder = Path(task.folder)
+    if outcome is not None:
+        ensure_dir(folder)
+        data = dict(task.data)
+        if outcome["departure"] is not None:
+            data["departure"] = outcome["departure"]
+        import tomli_w
+
+        write_atomic(folder / "scenario.toml", tomli_w.dumps(data))
+        write_atomic(folder / "plan.json", json.dumps(outcome["plan"], indent=1) + "\n")
+    result = read_plan(folder / "plan.json")
+    if outcome is not None:
+        origin = result.scenario.origin
+        points = result.flown.points if result.flown is not None else result.smoothed.points
+        write_atomic(folder / "path.csv", path_csv_text(points, origin))
+        write_intent(result, folder / "intent.json")
+        meta = {"departure": outcome["departure"], "tried": outcome["tried"],
+                "solo_length": outcome["solo"]}
+        write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
+        write_atomic(folder / KEY_FILE, task.key)
+    meta = json.loads((folder / "fleet-flight.json").read_text())
+    conflicts: tuple[str, ...] = ()
+    if not result.feasible:  # which earlier flights its best plan would lose separation with
+        mine = trajectory(result, flight.name)
+        conflicts = tuple(name for name, other in done.items() if other.planned and
+                          pair_separation(mine, trajectory(other.plan, name),
+                                          *separation).conflict)
+    earliest = task.departures[0]
+    delay = 0.0 if earliest is None or meta["departure"] is None else \
+        _seconds(meta["departure"]) - _seconds(earliest)
+    return FlightResult(flight.name, result, meta["departure"], delay, meta["tried"],
+                        meta["solo_length"], conflicts, reused=outcome is None)
+
+
+def write_intent(result: Plan, path: Path) -> None:
+    """The flight's F3548 operational intent, for the flights planned after it."""
+    from ..export.intent import intent_json
+
+    write_atomic(path, intent_json(result))
+
+
+def _wave(pending: list[FleetFlight], base: dict[str, Any]) -> list[FleetFlight]:
+    """The next flights that can be planned now: the first pending one, and after it those
+    whose potential boxes meet no earlier pending flight's (a serial run would give them the
+    same earlier flights)."""
+    wave = [pending[0]]
+    for i, flight in enumerate(pending[1:], 1):
+        mine = _potential_box(flight, base)
+        if all(not _meet(_potential_box(e, base), mine) for e in pending[:i]):
+            wave.append(flight)
+    return wave
+
+
+def _potential_box(flight: FleetFlight, base: dict[str, Any]) -> tuple[float, float]:
+    """The time box a flight may occupy before it is planned: from its earliest departure to
+    its latest plus DURATION_FACTOR × its straight-line flight time (the airspace is shared,
+    so only time keeps flights apart here)."""
+    lo = _seconds(flight.earliest) if flight.earliest is not None else 0.0
+    hi = _seconds(flight.latest) if flight.latest is not None else 0.0
+    speed = dict(flight.vehicle).get("speed") or float(base.get("vehicle", {}).get("speed", 15))
+    return lo, hi + DURATION_FACTOR * _straight_m(flight, base) / max(speed, 1e-9)
+
+
+def _straight_m(flight: FleetFlight, base: dict[str, Any]) -> float:
+    """The straight distance between the flight's endpoints (metres; lat/lon on a sphere)."""
+    a, b = flight.start, flight.goal
+    if base.get("coordinates") == "wgs84":
+        lat = math.radians((a[0] + b[0]) / 2)
+        return 6371e3 * math.hypot(math.radians(b[1] - a[1]) * math.cos(lat),
+                                   math.radians(b[0] - a[0]))
+    return math.hypot(b[0] - a[0], b[1] - a[1])
+
+
+def _actual_box(plan_: Plan) -> tuple[float, float]:
+    """The time box a planned flight occupies."""
+    times = trajectory(plan_, "").times
+    return float(times[0]), float(times[-1])
+
+
+def _meet(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether two time boxes overlap."""
+    return a[0] <= b[1] and b[0] <= a[1]
