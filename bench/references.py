@@ -1,6 +1,7 @@
 """Best-known costs of the generated maps, by a long search independent of any single plan.
 
     python -m bench.references --family 10 --family3d 10 [--restarts 4] [--evals 12000]
+    python -m bench.references --family 0 --family3d 0 --terrain3d 12 --restarts 10 --evals 30000
 
 For every map: `uavplan reference`'s search (every seed route and each of ``restarts``
 pipeline runs of ``evals`` evaluations, all polished to convergence) and, beside it, a long
@@ -20,7 +21,7 @@ from uavplan.experiment.reference import LONG_POLISH, compute_reference
 from uavplan.model.problem import PathProblem
 from uavplan.planning.polish import polish
 
-from .family import family, family3d
+from .family import family, family3d, terrain3d
 from .harness import build_scenario, setup_process
 
 OUT = Path(__file__).with_name("references.json")
@@ -51,13 +52,16 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--family", type=int, default=10)
     p.add_argument("--family3d", type=int, default=10)
+    p.add_argument("--terrain3d", type=int, default=0,
+                   help="maps of each half of the widened 3D family (bench/family.py)")
     p.add_argument("--restarts", type=int, default=4)
     p.add_argument("--evals", type=int, default=12_000)
     p.add_argument("--force", action="store_true", help="recompute maps already in the file")
     args = p.parse_args()
     setup_process()
     refs = json.loads(OUT.read_text()) if OUT.exists() else {}
-    for spec in [*family(args.family), *family3d(args.family3d)]:
+    widened = [*terrain3d(args.terrain3d, "tune"), *terrain3d(args.terrain3d, "held-out")]
+    for spec in [*family(args.family), *family3d(args.family3d), *widened]:
         scenario = build_scenario(spec)
         if scenario.name in refs and not args.force:
             continue
