@@ -74,6 +74,7 @@ class FlightResult:
     departure: Any
     delay_s: float
     tried: int
+    solo: Trajectory | None = None  # its plan alone at its earliest departure (None: not made)
     solo_length: float | None = None
     conflicts_with: tuple[str, ...] = ()
     reused: bool = False
@@ -282,7 +283,11 @@ def run_flight(task: FlightTask) -> dict[str, Any]:
     if task.solo:
         alone = plan(flight_scenario(task, task.departures[0], with_intents=False),
                      seed=task.seed)
-        solo = float(alone.flown.evaluation.length[0]) if alone.flown is not None else None
+        if alone.flown is not None:
+            path = trajectory(alone, task.name)
+            solo = {"length": float(alone.flown.evaluation.length[0]),
+                    "feasible": alone.feasible, "points": path.points.tolist(),
+                    "times": path.times.tolist()}
     return {"plan": result.to_dict(), "departure": departure, "tried": tried, "solo": solo}
 
 
@@ -330,7 +335,7 @@ def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | Non
         write_atomic(folder / "path.csv", path_csv_text(points, origin))
         write_intent(result, folder / "intent.json")
         meta = {"departure": outcome["departure"], "tried": outcome["tried"],
-                "solo_length": outcome["solo"]}
+                "solo": outcome["solo"]}
         write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
         write_atomic(folder / KEY_FILE, task.key)
     meta = json.loads((folder / "fleet-flight.json").read_text())
@@ -343,8 +348,11 @@ def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | Non
     earliest = task.departures[0]
     delay = 0.0 if earliest is None or meta["departure"] is None else \
         _seconds(meta["departure"]) - _seconds(earliest)
-    return FlightResult(flight.name, result, meta["departure"], delay, meta["tried"],
-                        meta["solo_length"], conflicts, reused=outcome is None)
+    solo = meta["solo"]
+    alone = None if not solo or not solo["feasible"] else Trajectory(
+        flight.name, np.array(solo["points"], float), np.array(solo["times"], float))
+    return FlightResult(flight.name, result, meta["departure"], delay, meta["tried"], alone,
+                        solo["length"] if solo else None, conflicts, reused=outcome is None)
 
 
 def write_intent(result: Plan, path: Path) -> None:
