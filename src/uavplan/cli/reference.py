@@ -52,7 +52,7 @@ def reference_cmd(scenario: str, restarts: int, evals: int, time_limit: float | 
         return
     click.echo(f"reference_cost {ref.cost:.6f}  (path length {ref.length:.4f},"
                f" {'feasible' if ref.feasible else 'INFEASIBLE'})")
-    click.echo(f"found by       {ref.method} (seed {ref.seed}); polish improved"
+    click.echo(f"found by       {ref.method}; polish improved"
                f" {ref.before_polish:.6f} -> {ref.cost:.6f}")
     if ref.lower_bound is not None:
         click.echo(f"lower bound    {ref.lower_bound:.6f}  ((k1 + k3*K) * geodesic"

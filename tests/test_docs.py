@@ -1,0 +1,38 @@
+"""The docs match the program: what README.md and docs/*.md say a command prints or writes is
+what it prints or writes, through the real command line."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from helpers import run_main
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+QUICK = ("--population", "10", "--iterations", "2")
+
+#: A 2D scenario whose only way from start to goal crosses a zone without a height band.
+WALL = """name = "wall"
+start = [0, 0]
+goal = [100, 0]
+area = [[-10, 110], [-50, 50]]
+origin = [36.6, -84.2]
+waypoints = 4
+
+[[zone]]
+name = "wall"
+polygon = [[45, -60], [55, -60], [55, 60], [45, 60]]
+"""
+
+
+@pytest.mark.e2e
+def test_reference_names_how_it_found_the_path_once() -> None:
+    """`found by restart (seed 0)`, not `restart (seed 0) (seed 0)`."""
+    proc = run_main("reference", "paper-2d", "--restarts", "1", "--evals", "1500")
+    assert proc.returncode == 0, proc.stderr
+    (line,) = [ln for ln in proc.stdout.splitlines() if ln.startswith("found by")]
+    assert re.fullmatch(r"found by {7}(seed route \d+ \([^()]+\)|restart \(seed \d+\));"
+                        r" polish improved \S+ -> \S+", line), line
