@@ -36,3 +36,17 @@ def test_reference_names_how_it_found_the_path_once() -> None:
     (line,) = [ln for ln in proc.stdout.splitlines() if ln.startswith("found by")]
     assert re.fullmatch(r"found by {7}(seed route \d+ \([^()]+\)|restart \(seed \d+\));"
                         r" polish improved \S+ -> \S+", line), line
+
+
+@pytest.mark.e2e
+def test_2d_metrics_have_no_climb_or_clearance(tmp_path: Path) -> None:
+    """docs/outputs.md: null where a metric does not apply (2D: no clearance or climb), in the
+    JSON of `plan --json` and in plan.json."""
+    proc = run_main("plan", "paper-2d", *QUICK, "--json", "--out", tmp_path)
+    assert proc.returncode in (0, 3), proc.stderr
+    for metrics in (json.loads(proc.stdout)["metrics"],
+                    json.loads((tmp_path / "plan.json").read_text())["metrics"]):
+        assert metrics["max_climb_deg"] is None and metrics["min_clearance_m"] is None
+        assert metrics["flight_time_s"] > 0
+    text = (ROOT / "docs" / "outputs.md").read_text()
+    assert "null where they do not apply (2D: no clearance or climb)" in text

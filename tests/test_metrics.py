@@ -209,12 +209,12 @@ def test_straight_path_has_no_turn_and_no_zone_distance() -> None:
     scn = flat_scenario()
     m = flight_metrics(scn, np.array([[0.0, 0.0], [50.0, 25.0], [100.0, 50.0]]))
     assert m.min_turn_radius_m is None and m.min_zone_distance_m is None
-    assert m.min_clearance_m is None and m.max_climb_deg == 0.0
+    assert m.min_clearance_m is None and m.max_climb_deg is None  # 2D: do not apply
     assert m.flight_time_s == pytest.approx(math.hypot(100, 50) / 15.0)
     assert flight_metrics(scn, np.array([[0.0, 0.0], [100.0, 50.0]]),
                           speed=5.0).flight_time_s == pytest.approx(math.hypot(100, 50) / 5)
     assert m.to_dict() == {"flight_time_s": m.flight_time_s, "min_clearance_m": None,
-                           "max_climb_deg": 0.0, "min_turn_radius_m": None,
+                           "max_climb_deg": None, "min_turn_radius_m": None,
                            "min_zone_distance_m": None}
     assert isinstance(m, FlightMetrics)
     with pytest.raises(ValueError, match="speed"):

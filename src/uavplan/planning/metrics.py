@@ -37,8 +37,8 @@ class FlightMetrics:
     #: Lowest height above ground anywhere along the path (3D only): exact over flat ground and
     #: rasters, a guaranteed lower bound over analytic peaks.
     min_clearance_m: float | None
-    #: Steepest segment, atan2(|dz|, horizontal length); 0 in 2D.
-    max_climb_deg: float
+    #: Steepest segment, atan2(|dz|, horizontal length) (3D only).
+    max_climb_deg: float | None
     #: Tightest turn the path asks for: over its corners min(L_before, L_after)/2 / tan(Δψ/2),
     #: legs as in Eq. 6 (CostModel.turn); None for a path without corners.
     min_turn_radius_m: float | None
@@ -66,11 +66,11 @@ def flight_metrics(scenario: Scenario, points: np.ndarray, speed: float | None =
     seg = np.diff(pts, axis=0)
     seg_len = np.sqrt(np.einsum("sd,sd->s", seg, seg))
     horizontal = np.hypot(seg[:, 0], seg[:, 1])
-    climb = np.degrees(np.arctan2(np.abs(seg[:, 2]), horizontal)) if scenario.dim == 3 else [0.0]
+    climb = np.degrees(np.arctan2(np.abs(seg[:, 2]), horizontal)) if scenario.dim == 3 else None
     return FlightMetrics(
         flight_time_s=float(seg_len.sum() / cruise),
         min_clearance_m=min_clearance(scenario.ground, pts) if scenario.dim == 3 else None,
-        max_climb_deg=float(np.max(climb)),
+        max_climb_deg=None if climb is None else float(np.max(climb)),
         min_turn_radius_m=min_turn_radius(seg, seg_len, float(coordinate_scale(pts[None])[0])),
         min_zone_distance_m=min_zone_distance(scenario, pts))
 
