@@ -50,3 +50,24 @@ def test_2d_metrics_have_no_climb_or_clearance(tmp_path: Path) -> None:
         assert metrics["flight_time_s"] > 0
     text = (ROOT / "docs" / "outputs.md").read_text()
     assert "null where they do not apply (2D: no clearance or climb)" in text
+
+
+@pytest.mark.e2e
+def test_speed_sets_the_flight_time_and_says_so(tmp_path: Path) -> None:
+    """`plan --export ... --speed 12`: the metrics are at 12 m/s (text line, --json and
+    plan.json), as is the mission's cruise speed."""
+    args = ("plan", "paper-2d", *QUICK, "--out", tmp_path, "--export", "plan",
+            "--origin", "36.6,-84.2", "--speed", "12")
+    proc = run_main(*args, "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["metrics"]["flight_time_s"] == pytest.approx(out["flown"]["path_length"] / 12,
+                                                            rel=1e-12)
+    saved = json.loads((tmp_path / "plan.json").read_text())
+    assert saved["metrics"]["flight_time_s"] == out["metrics"]["flight_time_s"]
+    mission = json.loads((tmp_path / "mission.plan").read_text())["mission"]
+    assert mission["cruiseSpeed"] == 12.0
+    text = run_main(*args)
+    (line,) = [ln for ln in text.stdout.splitlines() if ln.startswith("metrics ")]
+    assert line.startswith(f"metrics      flight {out['metrics']['flight_time_s']:.1f} s at"
+                           f" 12 m/s, "), line

@@ -4,6 +4,7 @@ it shares with `uavplan export` in .export) its missions."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +111,8 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
     scn = load_scenario(scenario)
+    if opt["speed"] is not None:  # the metrics (flight time) at the speed the mission will fly
+        scn = replace(scn, speed=opt["speed"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
     options = export_settings(scn, opt, opt["export_formats"]) if exporting else None
     check_reachable(scn)
