@@ -71,3 +71,17 @@ def test_speed_sets_the_flight_time_and_says_so(tmp_path: Path) -> None:
     (line,) = [ln for ln in text.stdout.splitlines() if ln.startswith("metrics ")]
     assert line.startswith(f"metrics      flight {out['metrics']['flight_time_s']:.1f} s at"
                            f" 12 m/s, "), line
+
+
+@pytest.mark.e2e
+def test_a_path_into_an_unbanded_zone_is_not_said_to_pass_under_or_over(tmp_path: Path) -> None:
+    """A 2D path through a zone (no height band) enters it: the export calls the path
+    INFEASIBLE and does not say it passes under or over the zone."""
+    scenario = tmp_path / "wall.toml"
+    scenario.write_text(WALL)
+    proc = run_main("plan", scenario, *QUICK, "--out", tmp_path / "out", "--export", "plan",
+                    "--allow-infeasible", "--json")
+    assert proc.returncode == 3, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["violations"]["no_fly"] > 0 and out["export"]["fence_crossed"] == []
+    assert "INFEASIBLE" in proc.stderr and "under or over" not in proc.stderr

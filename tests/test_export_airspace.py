@@ -214,8 +214,8 @@ def test_a_zone_with_holes_is_one_keyhole_fence_polygon_with_its_holes_open() ->
 
 def test_holes_reach_geojson_kml_and_the_fence(tmp_path: Path) -> None:
     """A zone with holes: GeoJSON and KML keep the holes; the .plan has one keyhole polygon;
-    a path inside a hole crosses no fence, one across the zone (and a sphere) at 150 m is named
-    as crossing them."""
+    a path inside a hole crosses no fence; one over the zone (and a sphere) at 250 m is named as
+    flying over them, one through them at 150 m (a violation, not a pass) is not."""
     from shapely.geometry import shape
 
     in_hole = np.array([[80.0, 100.0, 150.0], [100.0, 150.0, 150.0], [120.0, 200.0, 150.0]])
@@ -229,9 +229,13 @@ def test_holes_reach_geojson_kml_and_the_fence(tmp_path: Path) -> None:
     fence = json.loads(files["plan"].read_text())["geoFence"]
     assert len(fence["polygons"]) == 1 and len(fence["polygons"][0]["polygon"]) == 16
     assert fence_crossings(route, route_fence(route)) == ()
-    across = Route(np.array([[-50.0, 150.0, 150.0], [450.0, 150.0, 150.0]]), (36.6, -84.2),
-                   100.0, threats=(((200.0, 150.0, 150.0), 30.0),), zones=(HOLED,))
-    assert fence_crossings(across, route_fence(across)) == ("holed", "threat 1")
+    threats = (((200.0, 150.0, 150.0), 30.0), ((100.0, 150.0), 10.0))  # a sphere, a cylinder
+    over = Route(np.array([[-50.0, 150.0, 250.0], [450.0, 150.0, 250.0]]), (36.6, -84.2),
+                 100.0, threats=threats, zones=(HOLED,))
+    assert fence_crossings(over, route_fence(over)) == ("holed", "threat 1")
+    through = Route(over.points - [0.0, 0.0, 100.0], (36.6, -84.2), 100.0, threats=threats,
+                    zones=(HOLED,))  # at 150 m: into the zone and the sphere, not under or over
+    assert fence_crossings(through, route_fence(through)) == ()
 
 
 def test_vehicle_shapes_takeoff_and_landing(planned: tuple[Path, Any], scn: Any,

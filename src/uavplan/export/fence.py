@@ -140,25 +140,42 @@ def _bridge_end(ring: np.ndarray, hole: np.ndarray, m: int, blockers: list[np.nd
 
 
 def fence_crossings(route: Route, fence: Fence) -> tuple[str, ...]:
-    """Names of the fence's exclusion items that the route's own path enters (by more than the
-    feasibility tolerance): zones flown under or over, spheres passed above or below, and, for
-    an infeasible path, any it violates."""
-    p = route.points[:, :2]
-    starts, steps = p[:-1].T, np.diff(p, axis=0).T
+    """Names of the fence's exclusion items that the route's path flies under or over: it
+    enters their footprint (by more than the feasibility tolerance) but not the item itself,
+    which only a zone with a floor or a top and a sphere allow. An item the path does enter
+    (a violation, reported as one) is not named, nor a disk, a cylinder or an unbounded zone."""
+    p = route.points
     names: list[str] = []
-    if route.zones:
-        footprints = [Zone(z.polygon, z.holes) for z in route.zones]
-        zones = PolygonZones.of(footprints)
-        seg, zone = zones.pairs(starts, steps)
-        if len(seg):
-            depth, _ = zones.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)
-            hit = set(zone[depth > FEASIBILITY_TOL].tolist())
-            names += [f.name for k, f in enumerate(fence.polygons[:len(route.zones)]) if k in hit]
-    for circle in fence.circles:
-        q = np.asarray(circle.center) - p[:-1]
-        w = steps.T
-        s = np.clip(np.einsum("ij,ij->i", q, w) / np.maximum(np.einsum("ij,ij->i", w, w),
-                                                              1e-300), 0.0, 1.0)
-        if np.min(np.hypot(*(q - s[:, None] * w).T)) < circle.radius - FEASIBILITY_TOL:
+    banded = [k for k, z in enumerate(route.zones) if z.floor is not None or z.top is not None]
+    if banded:
+        zones = [route.zones[k] for k in banded]
+        footprint = _zone_depths(PolygonZones.of([Zone(z.polygon, z.holes) for z in zones]),
+                                 p[:, :2])
+        inside = _zone_depths(PolygonZones.of(zones), p)
+        flown_by = (footprint > FEASIBILITY_TOL) & (inside <= FEASIBILITY_TOL)
+        names += [fence.polygons[k].name for k, by in zip(banded, flown_by, strict=True) if by]
+    for circle, (center, radius) in zip(fence.circles, route.threats, strict=True):
+        if len(center) == 3 and (_distance(p[:, :2], center[:2]) < radius - FEASIBILITY_TOL
+                                 <= _distance(p, center)):
             names.append(circle.name)
     return tuple(names)
+
+
+def _zone_depths(zones: PolygonZones, points: np.ndarray) -> np.ndarray:
+    """The deepest penetration of a path (M, dim) into each zone (Z,): 0 where it stays out."""
+    starts, steps = points[:-1].T, np.diff(points, axis=0).T
+    deepest = np.zeros(len(zones))
+    seg, zone = zones.pairs(starts, steps)
+    if len(seg):
+        depth, _ = zones.pair_depth(starts[:, seg].T, steps[:, seg].T, zone)
+        np.maximum.at(deepest, zone, depth)
+    return deepest
+
+
+def _distance(points: np.ndarray, center: Sequence[float]) -> float:
+    """The least distance from a path (M, dim) to a point of the same dimension."""
+    q = np.asarray(center, dtype=float) - points[:-1]
+    w = np.diff(points, axis=0)
+    s = np.clip(np.einsum("ij,ij->i", q, w) / np.maximum(np.einsum("ij,ij->i", w, w), 1e-300),
+                0.0, 1.0)
+    return float(np.min(np.linalg.norm(q - s[:, None] * w, axis=1)))

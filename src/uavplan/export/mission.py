@@ -218,7 +218,7 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
     at home)."""
     p = path.points
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
-    threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    threats = tuple((t.center, t.radius) for t in scenario.threats)  # spheres: 3D
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
                  zones=scenario.zones, area=scenario.area_polygon, ground=ground,
