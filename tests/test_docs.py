@@ -85,3 +85,18 @@ def test_a_path_into_an_unbanded_zone_is_not_said_to_pass_under_or_over(tmp_path
     out = json.loads(proc.stdout)
     assert out["violations"]["no_fly"] > 0 and out["export"]["fence_crossed"] == []
     assert "INFEASIBLE" in proc.stderr and "under or over" not in proc.stderr
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    """.ci/run's command is the README's test command, a fresh .venv (git-ignored) with the
+    latest versions pyproject allows; the quick start installs into the same .venv."""
+    text = (ROOT / "README.md").read_text()
+    readme = re.findall(r"^```bash\n(.*?)^```", text, re.M | re.S)
+    (test,) = [b.strip() for b in readme if "pytest" in b]
+    ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()[-1]
+    assert ci == test
+    assert test.startswith("python -m venv .venv && .venv/bin/python -m pip install --upgrade")
+    assert "scripts/setup-test-env.sh" in test and test.endswith(".venv/bin/python -m pytest")
+    quick = readme[0].strip()
+    assert quick.startswith("python -m venv .venv && .venv/bin/python -m pip install --upgrade")
+    assert ".venv/" in (ROOT / ".gitignore").read_text().splitlines()
