@@ -4,7 +4,12 @@ what it prints or writes, through the real command line."""
 from __future__ import annotations
 
 import json
+import os
 import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -87,16 +92,145 @@ def test_a_path_into_an_unbanded_zone_is_not_said_to_pass_under_or_over(tmp_path
     assert "INFEASIBLE" in proc.stderr and "under or over" not in proc.stderr
 
 
+# ---- every code block of README.md and docs/*.md runs, each on its own from an empty folder
+
+#: Before a block: `<!-- not run: why -->` leaves it out of test_every_doc_block_runs.
+NOT_RUN = re.compile(r"<!-- not run: (.+?) -->")
+#: The install and test commands of the README: run by CI (.ci/run), checked against it here.
+SETUP = (re.compile(r"python -m venv \.venv"),
+         re.compile(r"(\.venv/bin/)?python -m pip install .*"),
+         re.compile(r"scripts/setup-test-env\.sh"),
+         re.compile(r"\.venv/bin/python -m pytest"))
+
+
+@dataclass(frozen=True)
+class Block:
+    """A fenced code block of a doc: its language, text, where it starts and why it is not
+    run (None: it is)."""
+
+    doc: str
+    line: int
+    language: str
+    text: str
+    not_run: str | None
+
+    @property
+    def name(self) -> str:
+        return f"{self.doc}:{self.line}"
+
+
+def doc_blocks(path: Path) -> list[Block]:
+    """The fenced code blocks of a Markdown file, each with the marker before it."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    blocks, k = [], 0
+    while k < len(lines):
+        fence = re.match(r"^```(\S*)\s*$", lines[k])
+        if fence is None:
+            k += 1
+            continue
+        end = next(j for j in range(k + 1, len(lines)) if lines[j].startswith("```"))
+        before = next((ln for ln in reversed(lines[:k]) if ln.strip()), "")
+        marker = NOT_RUN.fullmatch(before.strip())
+        blocks.append(Block(str(path.relative_to(ROOT)), k + 1, fence.group(1),
+                            "\n".join(lines[k + 1:end]) + "\n",
+                            marker.group(1) if marker else None))
+        k = end + 1
+    return blocks
+
+
+ALL_BLOCKS = [b for doc in DOCS for b in doc_blocks(doc)]
+#: Python and shell blocks; blocks without a language are expected output, TOML a file's text.
+CODE = [b for b in ALL_BLOCKS if b.language in ("python", "bash")]
+
+
+def shell_commands(text: str) -> list[list[str] | tuple[str, str]]:
+    """The commands of a bash block, in order: argv lists, or ("python-stdin", script) for a
+    `python - <<'EOF'` here-document. Comments dropped, `&&` chains split."""
+    lines, out, k = text.splitlines(), [], 0
+    while k < len(lines):
+        line = lines[k].split(" #")[0].strip() if not lines[k].lstrip().startswith("#") else ""
+        k += 1
+        here = re.fullmatch(r"python - <<'(\w+)'", line)
+        if here:
+            end = lines.index(here.group(1), k)
+            out.append(("python-stdin", "\n".join(lines[k:end]) + "\n"))
+            k = end + 1
+        elif line:
+            out += [shlex.split(part) for part in line.split(" && ")]
+    return out
+
+
+def runnable(argv: list[str]) -> list[str] | None:
+    """The argv to run for a doc command (uavplan and python through this interpreter); None
+    for the README's install and test commands; AssertionError for anything else."""
+    if argv[0] in ("uavplan", ".venv/bin/uavplan"):
+        return [sys.executable, "-m", "uavplan", *argv[1:]]
+    if any(p.fullmatch(shlex.join(argv)) for p in SETUP):
+        return None
+    if argv[:2] == ["python", "-c"]:
+        return [sys.executable, *argv[1:]]
+    raise AssertionError(f"{shlex.join(argv)}: not a command the docs test runs; mark the"
+                         f" block `<!-- not run: why -->`")
+
+
+def run_block(block: Block, folder: Path) -> list[subprocess.CompletedProcess]:
+    """Run a block in ``folder`` as a user would from there, with this checkout's package."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        p for p in (str(ROOT / "src"), os.environ.get("PYTHONPATH", "")) if p)}
+    env.pop("UAVPLAN_SCREENSHOT_DIR", None)
+
+    def run(argv: list[str], stdin: str | None = None) -> subprocess.CompletedProcess:
+        return subprocess.run(argv, cwd=folder, env=env, input=stdin, capture_output=True,
+                              text=True, timeout=300)
+
+    if block.language == "python":
+        return [run([sys.executable, "-"], block.text)]
+    done = []
+    for command in shell_commands(block.text):
+        if isinstance(command, tuple):
+            done.append(run([sys.executable, "-"], command[1]))
+        elif (argv := runnable(command)) is not None:
+            done.append(run(argv))
+        if done and done[-1].returncode != 0:
+            break
+    return done
+
+
+@pytest.fixture(scope="module")
+def block_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list]:
+    """Every runnable block, run once in its own empty folder."""
+    return {b.name: run_block(b, tmp_path_factory.mktemp("block"))
+            for b in CODE if b.not_run is None}
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("block", [b for b in CODE if b.not_run is None], ids=lambda b: b.name)
+def test_every_doc_block_runs(block: Block, block_runs: dict[str, list]) -> None:
+    """Each Python block and each bash block's commands exit 0 from an empty folder."""
+    for proc in block_runs[block.name]:
+        assert proc.returncode == 0, (proc.args, proc.stdout[-2000:], proc.stderr[-2000:])
+        assert "Traceback" not in proc.stderr, proc.stderr[-2000:]
+
+
+def test_few_blocks_are_left_out_and_each_says_why() -> None:
+    """The blocks not run are the long benchmarks, each marked with its reason."""
+    left_out = {b.name: b.not_run for b in CODE if b.not_run is not None}
+    assert len(left_out) <= 4, left_out
+    assert all(len(why) >= 10 for why in left_out.values()), left_out
+    assert len(CODE) - len(left_out) >= 8
+    for b in ALL_BLOCKS:  # a marker is only for a block that would run
+        assert b.not_run is None or b.language in ("python", "bash"), b.name
+
+
 def test_ci_runs_the_readme_test_command() -> None:
     """.ci/run's command is the README's test command, a fresh .venv (git-ignored) with the
     latest versions pyproject allows; the quick start installs into the same .venv."""
-    text = (ROOT / "README.md").read_text()
-    readme = re.findall(r"^```bash\n(.*?)^```", text, re.M | re.S)
-    (test,) = [b.strip() for b in readme if "pytest" in b]
+    readme = [b for b in ALL_BLOCKS if b.doc == "README.md" and b.language == "bash"]
+    (test,) = [b.text.strip() for b in readme if "pytest" in b.text]
     ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()[-1]
     assert ci == test
     assert test.startswith("python -m venv .venv && .venv/bin/python -m pip install --upgrade")
     assert "scripts/setup-test-env.sh" in test and test.endswith(".venv/bin/python -m pytest")
-    quick = readme[0].strip()
+    quick = readme[0].text.strip()
     assert quick.startswith("python -m venv .venv && .venv/bin/python -m pip install --upgrade")
     assert ".venv/" in (ROOT / ".gitignore").read_text().splitlines()
