@@ -197,17 +197,21 @@ def run_block(block: Block, folder: Path) -> list[subprocess.CompletedProcess]:
 
 
 @pytest.fixture(scope="module")
-def block_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list]:
-    """Every runnable block, run once in its own empty folder."""
-    return {b.name: run_block(b, tmp_path_factory.mktemp("block"))
-            for b in CODE if b.not_run is None}
+def block_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, list]]:
+    """Every runnable block, run once in its own empty folder: (the folder, its runs)."""
+    runs = {}
+    for b in CODE:
+        if b.not_run is None:
+            folder = tmp_path_factory.mktemp("block")
+            runs[b.name] = (folder, run_block(b, folder))
+    return runs
 
 
 @pytest.mark.e2e
 @pytest.mark.parametrize("block", [b for b in CODE if b.not_run is None], ids=lambda b: b.name)
-def test_every_doc_block_runs(block: Block, block_runs: dict[str, list]) -> None:
+def test_every_doc_block_runs(block: Block, block_runs: dict[str, tuple[Path, list]]) -> None:
     """Each Python block and each bash block's commands exit 0 from an empty folder."""
-    for proc in block_runs[block.name]:
+    for proc in block_runs[block.name][1]:
         assert proc.returncode == 0, (proc.args, proc.stdout[-2000:], proc.stderr[-2000:])
         assert "Traceback" not in proc.stderr, proc.stderr[-2000:]
 
@@ -234,3 +238,99 @@ def test_ci_runs_the_readme_test_command() -> None:
     quick = readme[0].text.strip()
     assert quick.startswith("python -m venv .venv && .venv/bin/python -m pip install --upgrade")
     assert ".venv/" in (ROOT / ".gitignore").read_text().splitlines()
+
+
+def readme_block(needle: str, runs: dict[str, tuple[Path, list]]) -> tuple[Path, list]:
+    """The folder and runs of the one README block that holds ``needle``."""
+    (name,) = [b.name for b in CODE if b.doc == "README.md" and needle in b.text]
+    return runs[name]
+
+
+@pytest.mark.e2e
+def test_jacksboro_airspace_exports_as_the_docs_say(block_runs) -> None:
+    """README: the path flies under the 500–650 m polygon and the export warns so;
+    docs/airspace.md: 3 + 1 fence polygons and 3 circles, the .plan's circle is `threat 3`."""
+    folder, (proc,) = readme_block("plan jacksboro-airspace", block_runs)
+    assert "passes under or over Airport approach, whose geofence items" in proc.stderr
+    fence = json.loads((folder / "out" / "jba" / "mission.plan").read_text())["geoFence"]
+    assert len(fence["polygons"]) == 4 and len(fence["circles"]) == 3
+    circle = json.loads((ROOT / "src" / "uavplan" / "scenarios" / "jacksboro-airspace.plan")
+                        .read_text())["geoFence"]["circles"][0]["circle"]
+    assert fence["circles"][2]["circle"]["center"] == pytest.approx(circle["center"], abs=1e-7)
+    features = json.loads((folder / "out" / "jba" / "path.geojson").read_text())["features"]
+    (third,) = [f for f in features if f["properties"]["name"] == "threat 3"]
+    assert third["properties"]["radius_m"] == circle["radius"]
+    lon, lat = zip(*third["geometry"]["coordinates"][0], strict=True)
+    assert (sum(lat[:-1]) / len(lat[:-1]), sum(lon[:-1]) / len(lon[:-1])) == pytest.approx(
+        tuple(circle["center"]), abs=1e-6)
+    text = (ROOT / "docs" / "airspace.md").read_text()
+    assert "fence circle is thus\n`threat 3`" in text
+
+
+def help_flags(*command: str) -> set[str]:
+    """The --flags that `uavplan COMMAND --help` lists."""
+    proc = run_main(*command, "--help")
+    assert proc.returncode == 0, proc.stderr
+    return set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", proc.stdout))
+
+
+def commands() -> list[str]:
+    """The commands `uavplan --help` lists."""
+    proc = run_main("--help")
+    return re.findall(r"^  ([a-z]+)  ", proc.stdout.split("Commands:")[1], re.M)
+
+
+def test_every_command_is_in_the_readme_table() -> None:
+    table = {m for m in re.findall(r"^\| `uavplan ([a-z]+)", (ROOT / "README.md").read_text(),
+                                   re.M)}
+    assert set(commands()) == table and len(table) == 9
+
+
+def test_every_builtin_scenario_is_documented() -> None:
+    from uavplan.model.scenario_file import builtin_names
+
+    names = builtin_names()
+    assert "jacksboro-airspace" in names
+    listing = run_main("scenarios").stdout
+    for name in names:
+        assert re.search(rf"^{re.escape(name)} ", listing, re.M), name
+        for doc in ("README.md", "docs/scenarios.md"):
+            assert f"`{name}`" in (ROOT / doc).read_text(), (doc, name)
+
+
+#: A command that flags follow on a line: `uavplan CMD`, `CMD --…` in code, or a bench tool.
+CONTEXT = re.compile(r"`?(?:\.venv/bin/)?uavplan (?P<cmd>[a-z]+)\b|`(?P<code>[a-z]+)\b"
+                     r"|python -m (?P<bench>bench\.[a-z_.]+)|(?P<script>bench/run_all\.sh)"
+                     r"|(?P<other>python -m (?:pip|venv|pytest))")
+
+
+def test_every_flag_in_the_docs_exists_where_it_is_given() -> None:
+    """Each --flag in README.md and docs/*.md is in the help of the command before it on its
+    line (a bench tool: its source; pip, venv, pytest: not checked), or of some command."""
+    names = commands()
+    flags = {name: help_flags(name) for name in names}
+    anywhere = set().union(*flags.values())
+    bench_text = "".join(p.read_text() for p in (ROOT / "bench").rglob("*.py"))
+    bench_text += (ROOT / "bench" / "run_all.sh").read_text()
+    checked = 0
+    for doc in DOCS:
+        for number, line in enumerate(doc.read_text().splitlines(), start=1):
+            where, owner = f"{doc.name}:{number}", None
+            tokens = re.finditer(rf"{CONTEXT.pattern}|(?P<flag>(?<![\w-])--[a-z][a-z0-9-]*)",
+                                 line)
+            for m in tokens:
+                if m.group("flag") is None:
+                    named = m.group("cmd") or m.group("code")  # `plan --export` too
+                    if named:
+                        owner = named if named in names else owner
+                    else:
+                        owner = m.group("bench") or m.group("script") or "other"
+                    continue
+                flag, checked = m.group("flag"), checked + 1
+                if owner in flags:
+                    assert flag in flags[owner], f"{where}: {flag} is not a flag of {owner}"
+                elif owner and owner.startswith("bench"):
+                    assert f'"{flag}"' in bench_text or f"{flag})" in bench_text, (where, flag)
+                elif owner != "other":
+                    assert flag in anywhere or f'"{flag}"' in bench_text, (where, flag)
+    assert checked > 100
