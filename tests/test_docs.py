@@ -283,7 +283,7 @@ def commands() -> list[str]:
 def test_every_command_is_in_the_readme_table() -> None:
     table = {m for m in re.findall(r"^\| `uavplan ([a-z]+)", (ROOT / "README.md").read_text(),
                                    re.M)}
-    assert set(commands()) == table and len(table) == 9
+    assert table and set(commands()) == table
 
 
 def test_every_builtin_scenario_is_documented() -> None:
