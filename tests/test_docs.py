@@ -334,3 +334,21 @@ def test_every_flag_in_the_docs_exists_where_it_is_given() -> None:
                 elif owner != "other":
                     assert flag in anywhere or f'"{flag}"' in bench_text, (where, flag)
     assert checked > 100
+
+
+def test_benchmarks_is_a_guide_with_its_full_tables_in_git() -> None:
+    """BENCHMARKS.md stays at most 250 lines; each table it cuts to its main rows links its
+    full version in bench/tables/, and every row it shows is a row of that table."""
+    text = (ROOT / "BENCHMARKS.md").read_text()
+    assert len(text.splitlines()) <= 250
+    linked = re.findall(r"\]\((bench/tables/[\w-]+\.md)\)", text)
+    assert sorted(linked) == ["bench/tables/ablation.md", "bench/tables/peers.md"]
+    lines = text.splitlines()
+    for name in linked:
+        full = (ROOT / name).read_text()
+        rows = re.findall(r"^\|.*\|$", full, re.M)
+        start = lines.index(rows[0])  # the guide's cut of the table: the same header
+        end = next(k for k in range(start, len(lines)) if not lines[k].startswith("|"))
+        shown = lines[start:end]
+        assert all(r in rows for r in shown) and 4 < len(shown) < len(rows), name
+        assert "python -m bench." in full and "Machine:" in full, name
