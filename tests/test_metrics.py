@@ -122,9 +122,12 @@ def test_metrics_of_real_plans_against_brute_force(planned) -> None:
     assert m.flight_time_s == pytest.approx(length / scenario.speed, rel=1e-12)
     if scenario.name.startswith("jacksboro-airspace"):
         assert scenario.speed == 18  # [vehicle] speed
-    climbs = [math.degrees(math.atan2(abs(b[2] - a[2]), math.hypot(b[0] - a[0], b[1] - a[1])))
-              for a, b in zip(pts[:-1], pts[1:], strict=True)] if scenario.dim == 3 else [0.0]
-    assert m.max_climb_deg == pytest.approx(max(climbs), abs=1e-12)
+    if scenario.dim == 3:
+        climbs = [math.degrees(math.atan2(abs(b[2] - a[2]), math.hypot(b[0] - a[0], b[1] - a[1])))
+                  for a, b in zip(pts[:-1], pts[1:], strict=True)]
+        assert m.max_climb_deg == pytest.approx(max(climbs), abs=1e-12)
+    else:
+        assert m.max_climb_deg is None  # no climb in 2D
     radius = brute_turn_radius(pts)
     assert (m.min_turn_radius_m is None) == (radius is None)
     if radius is not None:
