@@ -69,6 +69,10 @@ MAX_EXACT_DISKS = 1500
 #: 1 000 (50 zones of 20) take ~0.6 s; beyond this no geodesic is formed (``info`` says so,
 #: the planner's seed stage and taut flown path are skipped) instead of a graph of V² pairs.
 MAX_POLYGON_VERTICES = 3000
+#: Up to this many zone vertices in all, every zone joins the tangent graph at once; beyond,
+#: only the zones the paths found enter (round after round, as disks join), so that zones far
+#: from the way cost nothing. Both give the exact answer.
+EAGER_POLYGON_VERTICES = 1000
 #: Disks within this many median radii of a path the exact graph tried join it with the
 #: disks that path enters (fewer rounds; the answer does not depend on it).
 NEAR_MARGIN = 1.0
@@ -81,6 +85,10 @@ NEAR_POINT_DISKS = 16
 _BLOCK = 4096
 _SEGMENTS = 1 << 16
 _DIRECT = 1 << 16
+
+
+class TooManyVertices(UserError):
+    """More zone vertices near the way than the tangent graph takes (MAX_POLYGON_VERTICES)."""
 
 
 @dataclass(frozen=True)
@@ -804,21 +812,24 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
 
 def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
                   polygons: Sequence[Sequence[ArrayLike]] = (),
-                  walls: Sequence[ArrayLike] = ()) -> Geodesic:
-    """Shortest path from start to goal that enters no disk interior and no polygon and
-    crosses no wall: exact while the disks the exact graph needs are at most MAX_EXACT_DISKS,
-    else the restricted graph's (``exact`` False; see the module docstring).
+                  walls: Sequence[ArrayLike] = (),
+                  area: Sequence[ArrayLike] | None = None) -> Geodesic:
+    """Shortest path from start to goal that enters no disk interior and no polygon, crosses
+    no wall and stays in the area: exact while the disks the exact graph needs are at most
+    MAX_EXACT_DISKS, else the restricted graph's (``exact`` False; see the module docstring).
 
     ``polygons``: each a list of rings (V, 2), the exterior first, then holes; ``walls``: open
-    polylines (V, 2) that may be touched but not crossed (they force a homotopy class).
+    polylines (V, 2) that may be touched but not crossed (they force a homotopy class);
+    ``area``: the rings (exterior, then holes) of the region the path must stay in (None: the
+    plane). Polygons join the tangent graph as the paths found enter them (all at once up to
+    EAGER_POLYGON_VERTICES vertices); the vertices of those that joined count against
+    MAX_POLYGON_VERTICES.
     """
     s, g, c, r = _validate(start, goal, centers, radii)
-    polys = Polygons.of(polygons, walls)
-    ring_vertices = int(np.count_nonzero(polys.edge_polygon >= 0))  # walls aside
-    if ring_vertices > MAX_POLYGON_VERTICES:
-        raise UserError(f"geodesic: {ring_vertices} polygon vertices, over the tangent graph's"
-                        f" limit of {MAX_POLYGON_VERTICES}")
-    extent = [s, g, c.ravel(), r, polys.vertices.ravel()]
+    obstacles = _Obstacles.of(polygons, area)
+    wall_rings = [np.asarray(w, dtype=float).reshape(-1, 2) for w in walls]
+    extent = [s, g, c.ravel(), r, obstacles.vertices.ravel(),
+              *(w.ravel() for w in wall_rings)]
     scale = max(1.0, float(np.max(np.abs(np.concatenate(extent)))))
     tol = 1e-9 * scale
     for name, p in (("start", s), ("goal", g)):
@@ -827,10 +838,127 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
             k = int(np.flatnonzero(inside)[0])
             raise UserError(f"geodesic: {name} {tuple(p)} lies inside no-fly disk {k} "
                             f"(centre {tuple(c[k])}, radius {r[k]:g})")
-        if _inside_polygons(p[None], polys, tol)[0]:
-            raise UserError(f"geodesic: {name} {tuple(p)} lies inside a no-fly polygon")
+        holder = obstacles.holding(p, tol)
+        if holder is not None:
+            where = "outside the area" if holder == obstacles.area else \
+                "inside a no-fly polygon"
+            raise UserError(f"geodesic: {name} {tuple(p)} lies {where}")
     kept = _drop_contained(_DiskIndex.of(c, r, tol))
     index = _DiskIndex.of(c[kept], r[kept], tol)
+    chosen = np.zeros(len(obstacles), dtype=bool)
+    if obstacles.ring_vertices <= EAGER_POLYGON_VERTICES:
+        chosen[:obstacles.zones] = True
+    else:
+        chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
+    while True:
+        vertices = int(obstacles.counts[chosen].sum())
+        if vertices > MAX_POLYGON_VERTICES:
+            raise TooManyVertices(f"geodesic: {vertices} polygon vertices near the way, over the"
+                            f" tangent graph's limit of {MAX_POLYGON_VERTICES}")
+        polys = Polygons.of([obstacles.rings[k] for k in np.flatnonzero(chosen)], wall_rings)
+        found, exact, lower = _among(s, g, index, polys, tol)
+        new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
+        if len(new) == 0:
+            return Geodesic(found.length, found.points, exact, lower)
+        chosen[new] = True
+
+
+@dataclass(frozen=True)
+class _Obstacles:
+    """The polygons a geodesic may meet, indexed by their boxes so that the ones a path
+    enters are found without testing them all; the area, when there is one, is the last: the
+    polygon "a frame far out with the area's rings as holes" (even-odd: holes of the area are
+    inside it again)."""
+
+    rings: tuple[tuple[np.ndarray, ...], ...]
+    counts: np.ndarray  # (Z,) vertices of each (the area's frame included)
+    boxes: np.ndarray  # (Z, 4) x_min, x_max, y_min, y_max
+    zones: int  # how many are zones (the area, if any, follows)
+    vertices: np.ndarray  # (V, 2) the zones' vertices (the scale of the tolerance)
+
+    @property
+    def area(self) -> int | None:
+        """The area's index, or None."""
+        return self.zones if len(self.rings) > self.zones else None
+
+    @property
+    def ring_vertices(self) -> int:
+        """The zones' vertices."""
+        return int(self.counts[:self.zones].sum())
+
+    def __len__(self) -> int:
+        return len(self.rings)
+
+    @classmethod
+    def of(cls, polygons: Sequence[Sequence[ArrayLike]], area: Sequence[ArrayLike] | None
+           ) -> _Obstacles:
+        """The zones' rings (closing vertices dropped) and the area's frame polygon."""
+        rings = [tuple(_open_ring(ring) for ring in rs) for rs in polygons]
+        zones = len(rings)
+        own = [ring for rs in rings for ring in rs]
+        if area is not None:
+            area_rings = tuple(_open_ring(ring) for ring in area)
+            lo, hi = area_rings[0].min(axis=0), area_rings[0].max(axis=0)
+            pad = float(np.max(hi - lo)) + 1.0
+            frame = np.array([[lo[0] - pad, lo[1] - pad], [hi[0] + pad, lo[1] - pad],
+                              [hi[0] + pad, hi[1] + pad], [lo[0] - pad, hi[1] + pad]])
+            rings.append((frame, *area_rings))
+        counts = np.array([sum(len(x) for x in rs) for rs in rings], dtype=int)
+        boxes = np.array([[rs[0][:, 0].min(), rs[0][:, 0].max(), rs[0][:, 1].min(),
+                           rs[0][:, 1].max()] for rs in rings]).reshape(-1, 4)
+        vertices = np.concatenate(own) if own else np.zeros((0, 2))
+        return cls(tuple(rings), counts, boxes, zones, vertices)
+
+    def holding(self, p: np.ndarray, tol: float) -> int | None:
+        """The first polygon whose inside (beyond tol) holds the point p (2,), or None."""
+        b = self.boxes
+        near = np.flatnonzero((b[:, 0] <= p[0] + tol) & (b[:, 1] >= p[0] - tol)
+                              & (b[:, 2] <= p[1] + tol) & (b[:, 3] >= p[1] - tol))
+        for k in near:
+            if _inside_polygons(p[None], Polygons.of([self.rings[k]]), tol)[0]:
+                return int(k)
+        return None
+
+    def hit(self, a: np.ndarray, b: np.ndarray, path: _Path | Sequence, index: _DiskIndex,
+            tol: float, among: np.ndarray | None = None) -> np.ndarray:
+        """The polygons (indices; of ``among``, a mask, when given) that the segments a-b
+        (S, 2) or the path's arcs enter or cross."""
+        if among is None:
+            among = np.ones(len(self), dtype=bool)
+        lo, hi = np.minimum(a, b) - tol, np.maximum(a, b) + tol
+        arcs = isinstance(path, _Path) and len(path.arc_circle) > 0
+        if arcs:
+            k = path.arc_circle
+            lo = np.concatenate([lo, index.c[k] - index.r[k, None] - tol])
+            hi = np.concatenate([hi, index.c[k] + index.r[k, None] + tol])
+        candidates = np.flatnonzero(among)
+        box = self.boxes[candidates]
+        meets = ((lo[:, None, 0] <= box[None, :, 1]) & (hi[:, None, 0] >= box[None, :, 0])
+                 & (lo[:, None, 1] <= box[None, :, 3]) & (hi[:, None, 1] >= box[None, :, 2]))
+        out = []
+        for m in np.flatnonzero(meets.any(axis=0)):
+            piece = np.flatnonzero(meets[:, m])
+            seg, arc = piece[piece < len(a)], piece[piece >= len(a)] - len(a)
+            polys = Polygons.of([self.rings[candidates[m]]])
+            if len(seg) and not np.all(_polygons_clear(a[seg], b[seg], polys, tol)):
+                out.append(candidates[m])
+            elif len(arc) and np.any(_arcs_cross_edges(
+                    path.arc_circle[arc], path.arc_start[arc], path.arc_length[arc], index.c,
+                    index.r, polys, tol)):
+                out.append(candidates[m])
+        return np.array(out, dtype=int)
+
+
+def _open_ring(ring: ArrayLike) -> np.ndarray:
+    """A ring (V, 2) without a repeated closing vertex."""
+    r = np.asarray(ring, dtype=float).reshape(-1, 2)
+    return r[:-1] if len(r) > 1 and np.array_equal(r[0], r[-1]) else r
+
+
+def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float
+           ) -> tuple[_Path, bool, float]:
+    """The shortest path among the disks of the index and the polygons (and walls) polys:
+    the path, whether it is exact, and a lower bound of its length."""
     verts = polys.vertices
     # vertices inside a disk never shape the path; the disks holding them join the graph
     # from the start, else the path could not wrap around a vertex it would need
@@ -852,7 +980,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
                             "(one of them is enclosed by no-fly zones)")
         new = np.setdiff1d(found.hits(index), np.flatnonzero(graph.chosen))
         if len(new) == 0:
-            return Geodesic(found.length, found.points, True, found.length)
+            return found, True, found.length
         lower = found.length
         new = np.union1d(new, index.near(_resample(found.points, margin), margin))
         new = new[~graph.chosen[new]]
@@ -867,7 +995,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         raise UserError(f"geodesic: no collision-free path from start to goal found on the "
                         f"restricted tangent graph ({len(index.r)} disks, more than"
                         f" {MAX_EXACT_DISKS} near the way)")
-    return Geodesic(found.length, found.points, False, lower)
+    return found, False, lower
 
 
 def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,

@@ -38,17 +38,15 @@ def algorithms_cmd(markdown: bool) -> None:
 
 def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
-    from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES
-    from ..model.shortest import polygon_vertices, scenario_geodesic_result
+    from ..airspace.geodesic import MAX_EXACT_DISKS
+    from ..model.shortest import scenario_geodesic_why
 
-    geo = scenario_geodesic_result(scn)
-    vertices = polygon_vertices(scn)
+    geo, why = scenario_geodesic_why(scn)
     kind = None if geo is None else "exact" if geo.exact else (
         f"upper bound (restricted tangent graph, K > {MAX_EXACT_DISKS});"
         f" the exact length is at least {geo.lower_bound:.3f}")
-    if scn.dim == 2 and vertices > MAX_POLYGON_VERTICES:
-        kind = (f"not computed: {vertices} zone vertices, over the tangent graph's limit of"
-                f" {MAX_POLYGON_VERTICES}")
+    if why:
+        kind = f"not computed: {why}"
     return {
         "name": scn.name,
         "description": scn.description,
@@ -56,6 +54,8 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "start": list(scn.start),
         "goal": list(scn.goal),
         "threats": len(scn.threats),
+        "zones": f"{len(scn.zones) + scn.dropped_zones} read, {len(scn.zones)} relevant"
+                 f" (touching the flight area)",
         "waypoints": scn.waypoints,
         "area": [list(scn.area[0]), list(scn.area[1])],
         "straight_length": math.dist(scn.start, scn.goal),

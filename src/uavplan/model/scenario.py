@@ -83,6 +83,9 @@ class Scenario:
     coordinates: str = "local"
     #: Cruise speed of the vehicle (m/s), for flight times and mission files.
     speed: float = 15.0
+    #: Zones and imported no-fly circles left out at loading: they cannot touch the flight
+    #: area (model.relevance); ``zones`` holds the others.
+    dropped_zones: int = 0
 
     @property
     def dim(self) -> int:

@@ -31,6 +31,7 @@ from ..limits import (
 )
 from ..terrain.ground import PeaksTerrain, Terrain
 from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
+from .relevance import default_area, touching
 from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
 
 
@@ -283,18 +284,23 @@ class _Parser:
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
         threats = list(self.threats(data.get("threat", []), dim))
+        tables = len(threats)  # the imported no-fly circles follow
         zones = list(self.zone_tables(data.get("zone", []), dim))
         inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
         cost = self.cost(data.get("cost", {}))
         constraints = self.constraints(data.get("constraints", {}), dim)
-        area, area_polygon = self.area(data.get("area"), start, goal, threats, zones, inclusion)
+        area, area_polygon = self.area(data.get("area"), start, goal, threats[:tables], zones,
+                                       threats[tables:], inclusion)
+        relevant = touching(area, zones, threats[tables:])  # the others cannot matter
+        zones, threats = list(relevant.zones), threats[:tables] + list(relevant.circles)
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
                        waypoints=waypoints, threats=tuple(threats), cost=cost,
                        constraints=constraints, terrain=terrain, reference_cost=reference,
                        origin=self.origin, source=self.file, zones=tuple(zones),
                        area_polygon=area_polygon, coordinates=coordinates,
-                       speed=self.vehicle(data.get("vehicle", {})))
+                       speed=self.vehicle(data.get("vehicle", {})),
+                       dropped_zones=relevant.dropped)
         self.check_endpoints(scn)
         return scn
 
@@ -495,22 +501,17 @@ class _Parser:
         )
 
     def area(self, value: Any, start: tuple[float, ...], goal: tuple[float, ...],
-             threats: list[Threat], zones: list[Zone], inclusion: Ring | None
-             ) -> tuple[Area, Ring | None]:
+             threats: list[Threat], zones: list[Zone], circles: list[Threat],
+             inclusion: Ring | None) -> tuple[Area, Ring | None]:
         """The flight area: its bounding box and, when it is a polygon (given as >= 3 vertices,
-        a lat/lon box, or an imported inclusion area), the polygon."""
+        a lat/lon box, or an imported inclusion area), the polygon; by default the padded box
+        around what can matter (model.relevance)."""
         if value is not None and inclusion is not None:
             raise self.fail("area", "given twice: here and as the inclusion area of an airspace"
                                     " file in `zones`; keep one")
         polygon = inclusion
         if value is None and polygon is None:
-            xs = [start[0], goal[0]] + [t.center[0] + s * t.radius for t in threats for s in (-1, 1)]
-            ys = [start[1], goal[1]] + [t.center[1] + s * t.radius for t in threats for s in (-1, 1)]
-            for z in zones:
-                xs += [p[0] for p in z.polygon]
-                ys += [p[1] for p in z.polygon]
-            pad = 0.1 * math.dist(start[:2], goal[:2])
-            return ((min(xs) - pad, max(xs) + pad), (min(ys) - pad, max(ys) + pad)), None
+            return default_area(start, goal, threats, zones, circles), None
         if value is not None:
             box = "[[lat_min, lat_max], [lon_min, lon_max]]" if self.geographic else \
                 "[[xmin, xmax], [ymin, ymax]]"

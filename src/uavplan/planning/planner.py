@@ -159,7 +159,11 @@ class Plan:
                                    " what the optimizers minimise (= J when feasible)",
                       "feasible": "of the flown path (flown.points), the path exported",
                       "metrics": "of the flown path at the scenario's cruise speed (metres,"
-                                 " seconds, degrees; null where they do not apply)"},
+                                 " seconds, degrees; null where they do not apply)",
+                      **({"zones": f"{len(self.scenario.zones)} zones relevant,"
+                                   f" {self.scenario.dropped_zones} left out (they cannot"
+                                   f" touch the flight area)"}
+                         if self.scenario.dropped_zones else {})},
             "cost": row["cost"],
             "objective": row["objective"],
             "violations": row["violations"],

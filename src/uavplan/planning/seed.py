@@ -23,11 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES, shortest_path
+from ..airspace.geodesic import MAX_EXACT_DISKS, shortest_path
 from ..airspace.zones import interior_point
 from ..errors import UserError
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
+from ..model.shortest import area_rings
 
 #: Routes the 2D stage tries to find (distinct homotopy classes), disks it flips at most, and
 #: how much longer than the shortest a class's route may be to be refined.
@@ -93,6 +94,8 @@ class PlanarObstacles:
     radii: np.ndarray  # (K,)
     polygons: tuple[tuple[np.ndarray, ...], ...]  # per zone: exterior, then holes
     anchors: np.ndarray  # (K + Z, 2): disk centres, then the polygons' interior points
+    #: The flight area's rings (exterior, then holes) when it is a polygon: the routes stay in.
+    area: tuple[np.ndarray, ...] | None = None
 
     @classmethod
     def of(cls, scenario: Scenario) -> PlanarObstacles:
@@ -103,7 +106,7 @@ class PlanarObstacles:
                          for z in scenario.zones)
         inner = [interior_point(rings) for rings in polygons]
         anchors = np.vstack([centers, np.array(inner, dtype=float).reshape(-1, 2)])
-        return cls(centers, radii, polygons, anchors)
+        return cls(centers, radii, polygons, anchors, area_rings(scenario))
 
     def __len__(self) -> int:
         """The number of obstacles (disks and polygons)."""
@@ -116,9 +119,9 @@ class PlanarObstacles:
 
     @property
     def graphable(self) -> bool:
-        """Whether the tangent graph can be formed: at most MAX_SEED_OBSTACLES disks and
-        MAX_POLYGON_VERTICES polygon vertices."""
-        return len(self.radii) <= MAX_SEED_OBSTACLES and self.vertices <= MAX_POLYGON_VERTICES
+        """Whether the tangent graph can be formed: at most MAX_SEED_OBSTACLES disks (the
+        polygon vertices near the way are counted by the geodesic itself)."""
+        return len(self.radii) <= MAX_SEED_OBSTACLES
 
     def gaps(self, route: np.ndarray) -> np.ndarray:
         """How close the route comes to each obstacle (K + Z,): the clearance of its points
@@ -133,7 +136,8 @@ class PlanarObstacles:
              ) -> np.ndarray:
         """The shortest route around every obstacle (and across no wall): points (M, 2)."""
         return shortest_path(start, goal, self.centers, self.radii, polygons=self.polygons,
-                             walls=walls or ()).points
+                             walls=walls or (), area=self.area).points
+
 
 
 def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstacles,
@@ -186,18 +190,17 @@ def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
 def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> Seeds:
     scn = problem.scenario
     obstacles = PlanarObstacles.of(scn)
+    why = "" if obstacles.graphable else (
+        f"no tangent graph over {len(obstacles.radii)} disks (limit {MAX_SEED_OBSTACLES})")
     try:
         routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
                                  obstacles, count, deadline=deadline)
-    except UserError:  # enclosed start or goal: no geodesic, no seed
-        routes = []
+    except UserError as exc:  # enclosed start or goal, too many vertices: no seed
+        routes, why = [], str(exc)
     X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
     labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
     lengths = [float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in routes]
     promising = sum(length <= (1 + CLASS_SLACK) * lengths[0] for length in lengths)
-    why = "" if obstacles.graphable else (
-        f"no tangent graph over {len(obstacles.radii)} disks and {obstacles.vertices} zone"
-        f" vertices (limits {MAX_SEED_OBSTACLES} and {MAX_POLYGON_VERTICES})")
     return Seeds(X, labels, tuple(routes), 0, promising, why)
 
 
