@@ -113,14 +113,20 @@ class Polygons:
     edges_b: np.ndarray  # (E, 2)
     edge_polygon: np.ndarray  # (E,) polygon of each edge; -1 for wall edges
     vertices: np.ndarray  # (V, 2)
+    #: (V,) the vertices a taut path can bend at: the obstacle's convex corners (its inside
+    #: angle below 180 degrees) and every wall vertex; a path never bends at the others.
+    bend: np.ndarray
 
     @classmethod
     def of(cls, polygons: Sequence[Sequence[ArrayLike]] = (),
-           walls: Sequence[ArrayLike] = ()) -> Polygons:
-        """From polygons (lists of rings (V_i, 2)) and walls (polylines (V_i, 2))."""
-        a, b, owner, verts = [], [], [], []
+           walls: Sequence[ArrayLike] = (), depths: Sequence[Sequence[int]] | None = None
+           ) -> Polygons:
+        """From polygons (lists of rings (V_i, 2)) and walls (polylines (V_i, 2)); ``depths``:
+        per polygon, how many of its rings enclose each ring (default: 0 for the exterior, 1
+        for holes), whose parity says on which side the inside lies."""
+        a, b, owner, verts, bend = [], [], [], [], []
         for k, rings in enumerate(polygons):
-            for ring in rings:
+            for j, ring in enumerate(rings):
                 r = np.asarray(ring, dtype=float).reshape(-1, 2)
                 if len(r) > 1 and np.array_equal(r[0], r[-1]):
                     r = r[:-1]
@@ -128,17 +134,22 @@ class Polygons:
                 b.append(np.roll(r, -1, axis=0))
                 owner.append(np.full(len(r), k))
                 verts.append(r)
+                depth = (0 if j == 0 else 1) if depths is None else depths[k][j]
+                turn = _cross(r - np.roll(r, 1, axis=0), np.roll(r, -1, axis=0) - r)
+                inside_left = (_ring_area(r) > 0) == (depth % 2 == 0)
+                bend.append(turn > 0 if inside_left else turn < 0)
         for wall in walls:
             w = np.asarray(wall, dtype=float).reshape(-1, 2)
             a.append(w[:-1])
             b.append(w[1:])
             owner.append(np.full(len(w) - 1, -1))
             verts.append(w)
+            bend.append(np.ones(len(w), dtype=bool))
         if not a:
             z = np.zeros((0, 2))
-            return cls(z, z, np.zeros(0, dtype=int), z)
+            return cls(z, z, np.zeros(0, dtype=int), z, np.zeros(0, dtype=bool))
         return cls(np.concatenate(a), np.concatenate(b), np.concatenate(owner),
-                   np.concatenate(verts))
+                   np.concatenate(verts), np.concatenate(bend))
 
     def __len__(self) -> int:
         """The number of edges."""
@@ -164,6 +175,12 @@ class Polygons:
     def has_interior(self) -> bool:
         """True when some edge belongs to a polygon (walls have no interior)."""
         return bool(np.any(self.edge_polygon >= 0))
+
+
+def _ring_area(r: np.ndarray) -> float:
+    """Signed area of a ring (V, 2), positive when counter-clockwise."""
+    return 0.5 * float(np.dot(r[:, 0], np.roll(r[:, 1], -1)) - np.dot(np.roll(r[:, 0], -1),
+                                                                     r[:, 1]))
 
 
 def _unit(theta: np.ndarray) -> np.ndarray:
@@ -851,11 +868,9 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     else:
         chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
     while True:
-        vertices = int(obstacles.counts[chosen].sum())
-        if vertices > MAX_POLYGON_VERTICES:
-            raise TooManyVertices(f"geodesic: {vertices} polygon vertices near the way, over the"
-                            f" tangent graph's limit of {MAX_POLYGON_VERTICES}")
-        polys = Polygons.of([obstacles.rings[k] for k in np.flatnonzero(chosen)], wall_rings)
+        picked = np.flatnonzero(chosen)
+        polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
+                            [obstacles.depths[k] for k in picked])
         found, exact, lower = _among(s, g, index, polys, tol)
         new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
         if len(new) == 0:
@@ -871,6 +886,7 @@ class _Obstacles:
     inside it again)."""
 
     rings: tuple[tuple[np.ndarray, ...], ...]
+    depths: tuple[tuple[int, ...], ...]  # per polygon, how many rings enclose each ring
     counts: np.ndarray  # (Z,) vertices of each (the area's frame included)
     boxes: np.ndarray  # (Z, 4) x_min, x_max, y_min, y_max
     zones: int  # how many are zones (the area, if any, follows)
@@ -904,10 +920,13 @@ class _Obstacles:
                               [hi[0] + pad, hi[1] + pad], [lo[0] - pad, hi[1] + pad]])
             rings.append((frame, *area_rings))
         counts = np.array([sum(len(x) for x in rs) for rs in rings], dtype=int)
+        depths = [(0,) + (1,) * (len(rs) - 1) for rs in rings]
+        if area is not None:  # the frame, the area's exterior in it, the holes in that
+            depths[-1] = (0, 1) + (2,) * (len(rings[-1]) - 2)
         boxes = np.array([[rs[0][:, 0].min(), rs[0][:, 0].max(), rs[0][:, 1].min(),
                            rs[0][:, 1].max()] for rs in rings]).reshape(-1, 4)
         vertices = np.concatenate(own) if own else np.zeros((0, 2))
-        return cls(tuple(rings), counts, boxes, zones, vertices)
+        return cls(tuple(rings), tuple(depths), counts, boxes, zones, vertices)
 
     def holding(self, p: np.ndarray, tol: float) -> int | None:
         """The first polygon whose inside (beyond tol) holds the point p (2,), or None."""
@@ -915,7 +934,8 @@ class _Obstacles:
         near = np.flatnonzero((b[:, 0] <= p[0] + tol) & (b[:, 1] >= p[0] - tol)
                               & (b[:, 2] <= p[1] + tol) & (b[:, 3] >= p[1] - tol))
         for k in near:
-            if _inside_polygons(p[None], Polygons.of([self.rings[k]]), tol)[0]:
+            if _inside_polygons(p[None], Polygons.of([self.rings[k]], (), [self.depths[k]]),
+                                tol)[0]:
                 return int(k)
         return None
 
@@ -939,7 +959,7 @@ class _Obstacles:
         for m in np.flatnonzero(meets.any(axis=0)):
             piece = np.flatnonzero(meets[:, m])
             seg, arc = piece[piece < len(a)], piece[piece >= len(a)] - len(a)
-            polys = Polygons.of([self.rings[candidates[m]]])
+            polys = Polygons.of([self.rings[candidates[m]]], (), [self.depths[candidates[m]]])
             if len(seg) and not np.all(_polygons_clear(a[seg], b[seg], polys, tol)):
                 out.append(candidates[m])
             elif len(arc) and np.any(_arcs_cross_edges(
@@ -959,7 +979,12 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
            ) -> tuple[_Path, bool, float]:
     """The shortest path among the disks of the index and the polygons (and walls) polys:
     the path, whether it is exact, and a lower bound of its length."""
-    verts = polys.vertices
+    # a path bends only at a convex corner of an obstacle, and never at one inside another
+    verts = polys.vertices[polys.bend]
+    verts = verts[~_inside_polygons(verts, polys, tol)]
+    if len(verts) > MAX_POLYGON_VERTICES:
+        raise TooManyVertices(f"geodesic: {len(verts)} polygon vertices near the way, over"
+                              f" the tangent graph's limit of {MAX_POLYGON_VERTICES}")
     # vertices inside a disk never shape the path; the disks holding them join the graph
     # from the start, else the path could not wrap around a vertex it would need
     holding = np.zeros(0, dtype=int)

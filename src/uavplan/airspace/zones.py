@@ -53,7 +53,11 @@ from .types import Ring, Zone
 def ring_area(ring: np.ndarray) -> float:
     """Signed area of a ring (V, 2): positive when counter-clockwise (shoelace formula)."""
     x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    if len(ring) < 2:
+        return 0.0
+    # x·roll(y, −1) − roll(x, −1)·y without the rolled copies
+    return 0.5 * (float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]))
+                  + float(x[-1] * y[0] - x[0] * y[-1]))
 
 
 def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:
@@ -63,7 +67,7 @@ def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:
         r = r[:-1]
     if (ring_area(r) > 0) != ccw:
         r = r[::-1]
-    return tuple((float(x), float(y)) for x, y in r)
+    return tuple(map(tuple, r.tolist()))
 
 
 def ring_problem(ring: np.ndarray, tol: float) -> str | None:

@@ -420,8 +420,9 @@ class _Parser:
             if problem:
                 part = "polygon" if j == 0 else f"hole {j}"
                 raise UserError(f"{where}: {part} {problem}")
-        outer = PolygonZones.of([Zone(oriented(rings[0]))])
+        outer = PolygonZones.of([Zone(oriented(rings[0]))]) if len(rings) > 1 else None
         for j, hole in enumerate(arrays[1:], 1):
+            assert outer is not None
             if rings_cross(arrays[0], hole, tol) or outer.points_depth(hole[:1])[0] <= 0.0:
                 raise UserError(f"{where}: hole {j} must lie inside the polygon")
             for m, other in enumerate(arrays[j + 1:], j + 1):

@@ -1,0 +1,188 @@
+"""Planning at national scale: generated national drone-restriction GeoJSON files (thousands
+of zones across 500 km, seeded) with a flight of a few km, planned through the command line;
+CPU time, exit code, and the flown length against the exact shortest length computed
+independently with shapely (a visibility graph over the zones that touch the area).
+
+    PYTHONPATH=src python bench/scale.py [--case NAME] [--keep DIR]
+
+Each case is run twice (the first compiles the kernels, if needed); the second is reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+#: Where the generated countries lie (degrees) and how wide they are (km).
+ORIGIN = (51.0, 10.0)
+WIDTH_KM = 500.0
+#: The cases: zones across the country, their vertices each, and zones packed near the
+#: flight (the start–goal line, length_km long).
+CASES = {
+    "national": {"zones": 4000, "vertices": (6, 40), "near": 60, "length_km": 6.0},
+    "national-900": {"zones": 900, "vertices": (15, 27), "near": 40, "length_km": 5.0},
+    "near-1000": {"zones": 40, "vertices": (15, 25), "near": 1000, "length_km": 8.0,
+                  "radius": (30.0, 120.0)},
+}
+M_PER_DEG = 111_320.0
+
+
+def _star(rng: np.random.Generator, centre: np.ndarray, radius: float, n: int) -> np.ndarray:
+    """A star-shaped ring (n, 2) about centre, counter-clockwise, metres."""
+    angle = (np.arange(n) + rng.uniform(0.2, 0.8, n)) * (2 * np.pi / n)
+    r = radius * rng.uniform(0.55, 1.0, n)
+    return centre + np.c_[r * np.cos(angle), r * np.sin(angle)]
+
+
+def national_zones(seed: int, zones: int, vertices: tuple[int, int], near: int,
+                   length_km: float, radius: tuple[float, float] = (80.0, 400.0)
+                   ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """Zones (rings in metres about ORIGIN) across a WIDTH_KM country, ``near`` of them
+    within a few km of the flight from start to goal (metres), none holding either."""
+    rng = np.random.default_rng(seed)
+    half = WIDTH_KM * 500.0
+    start = np.array([-length_km * 500.0, -length_km * 150.0])
+    goal = -start
+    rings = []
+    while len(rings) < zones + near:
+        if len(rings) < near:
+            t = rng.uniform(-0.1, 1.1)
+            centre = start + t * (goal - start) + rng.normal(0, length_km * 150.0, 2)
+            size = rng.uniform(*radius)
+        else:
+            centre = rng.uniform(-half, half, 2)
+            size = rng.uniform(200.0, 3000.0)
+        if min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) < size + 50:
+            continue
+        rings.append(_star(rng, centre, size, int(rng.integers(*vertices))))
+    return rings, start, goal
+
+
+def to_wgs84(points: np.ndarray) -> np.ndarray:
+    """Local metres → (lon, lat) by uavplan's exact frame about ORIGIN."""
+    from uavplan.terrain.wgs84 import local_to_geodetic
+
+    lat, lon, _ = local_to_geodetic(points[:, 0], points[:, 1], np.zeros(len(points)), ORIGIN)
+    return np.c_[lon, lat]
+
+
+def write_case(folder: Path, name: str, seed: int = 0) -> Path:
+    """The GeoJSON and the scenario of a case; the scenario's path."""
+    spec = CASES[name]
+    rings, start, goal = national_zones(seed, spec["zones"], spec["vertices"], spec["near"],
+                                        spec["length_km"], spec.get("radius", (80.0, 400.0)))
+    features = []
+    for k, ring in enumerate(rings):
+        lonlat = to_wgs84(np.vstack([ring, ring[:1]]))
+        features.append({"type": "Feature", "properties": {"name": f"zone {k}"},
+                         "geometry": {"type": "Polygon",
+                                      "coordinates": [np.round(lonlat, 8).tolist()]}})
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{name}.geojson").write_text(json.dumps(
+        {"type": "FeatureCollection", "features": features}), encoding="utf-8")
+    (s_lon, s_lat), (g_lon, g_lat) = to_wgs84(np.vstack([start, goal]))
+    path = folder / f"{name}.toml"
+    path.write_text(f'coordinates = "wgs84"\norigin = [{ORIGIN[0]}, {ORIGIN[1]}]\n'
+                    f"start = [{float(s_lat)!r}, {float(s_lon)!r}]\ngoal = [{float(g_lat)!r}, {float(g_lon)!r}]\n"
+                    f'zones = ["{name}.geojson"]\n', encoding="utf-8")
+    return path
+
+
+#: Most vertices the independent visibility graph takes on (every pair is a shapely test).
+MAX_CHECK_VERTICES = 2000
+
+
+def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
+    """The shortest length inside the area (a shapely visibility graph over the convex
+    vertices of the zones within the ellipse of the flown length, which holds every shorter
+    path; Dijkstra), None above MAX_CHECK_VERTICES; and whether the flown path stays clear of
+    every zone and inside the area (shapely)."""
+    import shapely
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from shapely.geometry import LineString, Polygon, box
+
+    from uavplan.model.scenario_file import load_scenario
+
+    scn = load_scenario(scenario)
+    polys = [Polygon(z.polygon, z.holes) for z in scn.zones]
+    (x0, x1), (y0, y1) = scn.area
+    area = box(x0, y0, x1, y1)
+    flown = LineString(plan["flown"]["points"])
+    shrunk = [p.buffer(-1e-6) for p in polys]
+    tree = shapely.STRtree(shrunk)
+    clear = area.covers(flown) and len(tree.query(flown, predicate="intersects")) == 0
+    s, g = np.array(scn.start[:2]), np.array(scn.goal[:2])
+    bound = plan["flown"]["path_length"] * (1 + 1e-9)
+    nodes = [s, g]
+    for z, p in zip(scn.zones, polys, strict=True):
+        if p.distance(shapely.Point(s)) + p.distance(shapely.Point(g)) > bound:
+            continue
+        ring = np.array(z.polygon)
+        turn = np.cross(ring - np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0) - ring)
+        nodes += list(ring[turn > 0])  # a taut path bends at convex vertices only
+    if len(nodes) > MAX_CHECK_VERTICES:
+        return None, bool(clear)
+    pts = np.array(nodes)
+    i, j = np.triu_indices(len(pts), k=1)
+    lines = shapely.linestrings(np.stack([pts[i], pts[j]], axis=1))
+    bad = np.zeros(len(lines), dtype=bool)
+    bad[tree.query(lines, predicate="intersects")[0]] = True
+    bad |= ~shapely.covers(area, lines)
+    keep = ~bad
+    graph = csr_matrix((shapely.length(lines[keep]), (i[keep], j[keep])),
+                       shape=(len(pts), len(pts)))
+    return float(dijkstra(graph, directed=False, indices=0)[1]), bool(clear)
+
+
+def run(name: str, folder: Path) -> dict:
+    """Plan the case twice; the second run's CPU, exit code and length ratio."""
+    scenario = write_case(folder, name)
+    out = folder / f"{name}-out"
+    command = [sys.executable, "-m", "uavplan", "plan", str(scenario), "--out", str(out),
+               "--export", "plan"]
+    for _ in range(2):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        wall = time.perf_counter()
+        proc = subprocess.run(command, capture_output=True, text=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    row = {"case": name, "exit": proc.returncode, "cpu_s": round(cpu, 2),
+           "wall_s": round(time.perf_counter() - wall, 2),
+           "max_rss_mb": round(after.ru_maxrss / 1024, 1)}
+    if proc.returncode in (0, 3):
+        plan = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+        best, clear = exact_length(plan, scenario)
+        length = plan["flown"]["path_length"]
+        row.update(feasible=plan["feasible"], clear=clear, length=length, exact=best,
+                   ratio=None if best is None else length / best,
+                   note=plan["notes"].get("zones", ""))
+    else:
+        row["stderr"] = proc.stderr.strip()[-300:]
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", choices=sorted(CASES), action="append")
+    parser.add_argument("--keep", type=Path, help="Write the cases here (else a temp dir).")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.keep or Path(tmp)
+        for name in args.case or list(CASES):
+            row = run(name, folder)
+            print(json.dumps({k: round(v, 4) if isinstance(v, float) and math.isfinite(v)
+                              else v for k, v in row.items()}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
