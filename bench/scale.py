@@ -92,7 +92,8 @@ def write_case(folder: Path, name: str, seed: int = 0) -> Path:
     (s_lon, s_lat), (g_lon, g_lat) = to_wgs84(np.vstack([start, goal]))
     path = folder / f"{name}.toml"
     path.write_text(f'coordinates = "wgs84"\norigin = [{ORIGIN[0]}, {ORIGIN[1]}]\n'
-                    f"start = [{float(s_lat)!r}, {float(s_lon)!r}]\ngoal = [{float(g_lat)!r}, {float(g_lon)!r}]\n"
+                    f"start = [{float(s_lat)!r}, {float(s_lon)!r}]\n"
+                    f"goal = [{float(g_lat)!r}, {float(g_lon)!r}]\n"
                     f'zones = ["{name}.geojson"]\n', encoding="utf-8")
     return path
 
@@ -128,7 +129,8 @@ def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
         if p.distance(shapely.Point(s)) + p.distance(shapely.Point(g)) > bound:
             continue
         ring = np.array(z.polygon)
-        turn = np.cross(ring - np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0) - ring)
+        u, v = ring - np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0) - ring
+        turn = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
         nodes += list(ring[turn > 0])  # a taut path bends at convex vertices only
     if len(nodes) > MAX_CHECK_VERTICES:
         return None, bool(clear)

@@ -73,6 +73,13 @@ MAX_POLYGON_VERTICES = 3000
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
 EAGER_POLYGON_VERTICES = 1000
+#: More polygon edges than this: the crossing test finds the edges near a segment through a
+#: grid of about one cell per edge (at most GRID_SIDE cells a side), not per polygon's box.
+GRID_EDGES = 512
+GRID_SIDE = 1024
+#: Edges longer than this many median edge lengths (walls, the area's frame) are tested
+#: against every segment instead of being filed in the grid, which they would stretch.
+LONG_EDGE = 64.0
 #: Disks within this many median radii of a path the exact graph tried join it with the
 #: disks that path enters (fewer rounds; the answer does not depend on it).
 NEAR_MARGIN = 1.0
@@ -91,6 +98,10 @@ class TooManyVertices(UserError):
     """More zone vertices near the way than the tangent graph takes (MAX_POLYGON_VERTICES)."""
 
 
+class NoShorterPath(UserError):
+    """No path within the bound a geodesic was asked for."""
+
+
 @dataclass(frozen=True)
 class Geodesic:
     """Shortest collision-free path: its length, a finely sampled polyline, and whether the
@@ -101,6 +112,9 @@ class Geodesic:
     points: np.ndarray  # (M, 2), start first, goal last, arcs sampled at <= 2 degrees
     exact: bool
     lower_bound: float
+    #: The polygons (indices into ``polygons``) that were in the final graph: the ones near
+    #: the way, a good start for another geodesic among the same polygons (``include``).
+    zones: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -170,6 +184,28 @@ class Polygons:
             pad = 1e-9 * (float(np.max(high - low)) + float(np.max(np.abs(ends))) + 1.0)
             box[:, g] = low[0] - pad, high[0] + pad, low[1] - pad, high[1] + pad
         return bounds, box
+
+    @cached_property
+    def grid(self) -> tuple:
+        """The edges filed in square cells (about one cell per edge, at most GRID_SIDE a side)
+        for zone_kernel.segments_clear_grid: (first, members, x0, y0, size, nx, ny, margin,
+        long), the edges over LONG_EDGE median lengths (walls, the area's frame) kept apart."""
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
+        length = np.linalg.norm(self.edges_b - self.edges_a, axis=1)
+        long = length > LONG_EDGE * float(np.median(length))
+        short = np.flatnonzero(~long)
+        ends = np.concatenate([self.edges_a[short], self.edges_b[short]])
+        low, high = ends.min(axis=0), ends.max(axis=0)
+        margin = 1e-9 * max(1.0, float(np.max(np.abs(ends))))
+        span = np.maximum(high - low, margin) + 4 * margin
+        size = max(float(np.sqrt(span[0] * span[1] / len(short))),
+                   float(span.max()) / GRID_SIDE)
+        nx, ny = (int(v) for v in np.minimum(np.ceil(span / size), GRID_SIDE).astype(int))
+        x0, y0 = float(low[0] - 2 * margin), float(low[1] - 2 * margin)
+        first, members = zone_kernel.edge_grid(self.edges_a[short], self.edges_b[short], x0,
+                                               y0, size, nx, ny, margin)
+        return (first, short[members], x0, y0, size, nx, ny, margin,
+                np.flatnonzero(long).astype(np.int64))
 
     @property
     def has_interior(self) -> bool:
@@ -397,10 +433,14 @@ def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -
     if not polys.has_interior:  # walls only (a few edges): no need to import numba
         return ~_crosses_any(a, b, polys.edges_a, polys.edges_b, tol)
     from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-    group, box = polys.groups
-    ok = zone_kernel.segments_clear(np.ascontiguousarray(a, dtype=float),
-                                    np.ascontiguousarray(b, dtype=float), polys.edges_a,
-                                    polys.edges_b, float(tol), group, box)
+    a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+    if len(polys) > GRID_EDGES:
+        ok = zone_kernel.segments_clear_grid(a, b, polys.edges_a, polys.edges_b, float(tol),
+                                             *polys.grid)
+    else:
+        group, box = polys.groups
+        ok = zone_kernel.segments_clear(a, b, polys.edges_a, polys.edges_b, float(tol), group,
+                                        box)
     if ok.any():
         ok[ok] = ~_enters_interior(a[ok], b[ok], polys, tol)
     return ok
@@ -830,7 +870,8 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
 def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
                   polygons: Sequence[Sequence[ArrayLike]] = (),
                   walls: Sequence[ArrayLike] = (),
-                  area: Sequence[ArrayLike] | None = None) -> Geodesic:
+                  area: Sequence[ArrayLike] | None = None,
+                  include: Sequence[int] = (), bound: float = np.inf) -> Geodesic:
     """Shortest path from start to goal that enters no disk interior and no polygon, crosses
     no wall and stays in the area: exact while the disks the exact graph needs are at most
     MAX_EXACT_DISKS, else the restricted graph's (``exact`` False; see the module docstring).
@@ -841,6 +882,10 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     plane). Polygons join the tangent graph as the paths found enter them (all at once up to
     EAGER_POLYGON_VERTICES vertices); the vertices of those that joined count against
     MAX_POLYGON_VERTICES.
+    ``include``: polygons to take from the start (a
+    previous geodesic's ``zones``); ``bound``: only paths no longer than this are sought
+    (vertices outside the ellipse it draws about start and goal are left out), a longer
+    answer raises NoShorterPath.
     """
     s, g, c, r = _validate(start, goal, centers, radii)
     obstacles = _Obstacles.of(polygons, area)
@@ -867,14 +912,18 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         chosen[:obstacles.zones] = True
     else:
         chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
+        chosen[np.asarray(include, dtype=int)] = True
     while True:
         picked = np.flatnonzero(chosen)
         polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
                             [obstacles.depths[k] for k in picked])
-        found, exact, lower = _among(s, g, index, polys, tol)
+        found, exact, lower = _among(s, g, index, polys, tol, bound)
+        if found.length > bound + tol:
+            raise NoShorterPath(f"geodesic: no path of at most {bound:g}")
         new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
         if len(new) == 0:
-            return Geodesic(found.length, found.points, exact, lower)
+            zones = tuple(int(k) for k in picked if k < obstacles.zones)
+            return Geodesic(found.length, found.points, exact, lower, zones)
         chosen[new] = True
 
 
@@ -975,12 +1024,16 @@ def _open_ring(ring: ArrayLike) -> np.ndarray:
     return r[:-1] if len(r) > 1 and np.array_equal(r[0], r[-1]) else r
 
 
-def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float
-           ) -> tuple[_Path, bool, float]:
-    """The shortest path among the disks of the index and the polygons (and walls) polys:
-    the path, whether it is exact, and a lower bound of its length."""
+def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
+           bound: float = np.inf) -> tuple[_Path, bool, float]:
+    """The shortest path among the disks of the index and the polygons (and walls) polys
+    (of those no longer than bound: the vertices beyond its ellipse left out): the path,
+    whether it is exact, and a lower bound of its length."""
     # a path bends only at a convex corner of an obstacle, and never at one inside another
     verts = polys.vertices[polys.bend]
+    if np.isfinite(bound):
+        reach = np.linalg.norm(verts - s, axis=1) + np.linalg.norm(verts - g, axis=1)
+        verts = verts[reach <= bound + tol]
     verts = verts[~_inside_polygons(verts, polys, tol)]
     if len(verts) > MAX_POLYGON_VERTICES:
         raise TooManyVertices(f"geodesic: {len(verts)} polygon vertices near the way, over"

@@ -652,3 +652,111 @@ def enters_interior(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray
                 out[s] = True
                 break
     return out
+
+
+@njit(cache=True)
+def _row_span(ax: float, ay: float, bx: float, by: float, y_lo: float, y_hi: float,
+              margin: float) -> tuple[float, float]:
+    """The x-range of segment a → b where its y lies in [y_lo, y_hi], widened by margin
+    (an empty range, lo > hi, when it does not reach the band)."""
+    if by == ay:
+        if ay < y_lo - margin or ay > y_hi + margin:
+            return 1.0, 0.0
+        return min(ax, bx) - margin, max(ax, bx) + margin
+    t0 = (y_lo - margin - ay) / (by - ay)
+    t1 = (y_hi + margin - ay) / (by - ay)
+    t0, t1 = max(min(t0, t1), 0.0), min(max(t0, t1), 1.0)
+    if t0 > t1:
+        return 1.0, 0.0
+    x0, x1 = ax + t0 * (bx - ax), ax + t1 * (bx - ax)
+    return min(x0, x1) - margin, max(x0, x1) + margin
+
+
+@njit(cache=True)
+def _cells(ax: float, ay: float, bx: float, by: float, x0: float, y0: float, size: float,
+           nx: int, ny: int, margin: float, out: np.ndarray) -> int:
+    """The grid cells (row-major indices into out) that segment a → b, widened by margin,
+    passes through, row by row from a's side; their count."""
+    r0 = int(min(max(math.floor((min(ay, by) - margin - y0) / size), 0), ny - 1))
+    r1 = int(min(max(math.floor((max(ay, by) + margin - y0) / size), 0), ny - 1))
+    rows = r1 - r0 + 1
+    n = 0
+    for k in range(rows):
+        row = r0 + k if ay <= by else r1 - k
+        lo, hi = _row_span(ax, ay, bx, by, y0 + row * size, y0 + (row + 1) * size, margin)
+        if lo > hi:
+            continue
+        c0 = int(min(max(math.floor((lo - x0) / size), 0), nx - 1))
+        c1 = int(min(max(math.floor((hi - x0) / size), 0), nx - 1))
+        for m in range(c1 - c0 + 1):
+            out[n] = row * nx + (c0 + m if ax <= bx else c1 - m)
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def edge_grid(pa: np.ndarray, pb: np.ndarray, x0: float, y0: float, size: float, nx: int,
+              ny: int, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """The edges pa → pb filed in a grid of square cells (nx × ny from (x0, y0), side
+    size), each in every cell it passes within margin: (first (nx·ny + 1,), members), the
+    edges of cell c being members[first[c]:first[c + 1]]."""
+    buf = np.empty(nx * ny, dtype=np.int64)
+    counts = np.zeros(nx * ny + 1, dtype=np.int64)
+    for e in range(len(pa)):
+        n = _cells(pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1], x0, y0, size, nx, ny, margin, buf)
+        for k in range(n):
+            counts[buf[k] + 1] += 1
+    first = np.cumsum(counts)
+    members = np.empty(first[-1], dtype=np.int64)
+    fill = first[:-1].copy()
+    for e in range(len(pa)):
+        n = _cells(pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1], x0, y0, size, nx, ny, margin, buf)
+        for k in range(n):
+            members[fill[buf[k]]] = e
+            fill[buf[k]] += 1
+    return first, members
+
+
+@njit(cache=True)
+def segments_clear_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                        tol: float, first: np.ndarray, members: np.ndarray, x0: float,
+                        y0: float, size: float, nx: int, ny: int, margin: float,
+                        long: np.ndarray) -> np.ndarray:
+    """segments_clear's mask with the edges found through their grid (edge_grid): only the
+    edges filed in the cells a segment passes, and the ``long`` ones not filed, are tested,
+    each once, with the same test; a proper crossing lies in a cell both pass, so the answers
+    are the same."""
+    S = len(a)
+    ok = np.ones(S, dtype=np.bool_)
+    e_len = np.empty(len(pa))
+    for e in range(len(pa)):
+        ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
+        e_len[e] = math.sqrt(ex * ex + ey * ey)
+    stamp = np.full(len(pa), -1, dtype=np.int64)
+    buf = np.empty(nx * ny, dtype=np.int64)
+    for s in range(S):
+        sax, say, sbx, sby = a[s, 0], a[s, 1], b[s, 0], b[s, 1]
+        abx, aby = sbx - sax, sby - say
+        ab_len = math.sqrt(abx * abx + aby * aby)
+        n = _cells(sax, say, sbx, sby, x0, y0, size, nx, ny, margin, buf)
+        for k in range(n + 1):
+            lo, hi = (0, len(long)) if k == n else (first[buf[k]], first[buf[k] + 1])
+            for m in range(lo, hi):
+                e = long[m] if k == n else members[m]
+                if stamp[e] == s:
+                    continue
+                stamp[e] = s
+                ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
+                d1 = ex * (say - pa[e, 1]) - ey * (sax - pa[e, 0])
+                d2 = ex * (sby - pa[e, 1]) - ey * (sbx - pa[e, 0])
+                scale = tol * (e_len[e] + ab_len)
+                if not ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)):
+                    continue
+                d3 = abx * (pa[e, 1] - say) - aby * (pa[e, 0] - sax)
+                d4 = abx * (pb[e, 1] - say) - aby * (pb[e, 0] - sax)
+                if (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale):
+                    ok[s] = False
+                    break
+            if not ok[s]:
+                break
+    return ok

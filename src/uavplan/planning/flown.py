@@ -62,6 +62,16 @@ def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
         if route is not None:
             candidates.append(("taut", route))
     evs = [model.evaluate(p[None]) for _, p in candidates]
+    if taut and scenario.dim == 2 and routes and not any(bool(ev.feasible[0]) for ev in evs):
+        # none feasible (a polyline of D waypoints may not thread dense zones): the seed
+        # stage's class geodesics, corners cleared as the taut path's
+        obstacles = PlanarObstacles.of(scenario)
+        margin = TAUT_ABSOLUTE_MARGIN * float(np.ptp(np.asarray(scenario.area, dtype=float)))
+        for route in routes:
+            clear = _clear_corners(_circumscribe(route, obstacles.centers, obstacles.radii,
+                                                 margin), obstacles, margin)
+            candidates.append(("taut", clear))
+            evs.append(model.evaluate(clear[None]))
     best = 0
     for i, ev in enumerate(evs):
         better = ev.objective[0] < evs[best].objective[0]
@@ -90,9 +100,16 @@ def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarra
             return _clear_corners(_circumscribe(route, obstacles.centers, obstacles.radii,
                                                 margin), obstacles, margin)
     walls: list[np.ndarray] = []
+    # the taut path of a feasible polyline's class is no longer than the polyline; an
+    # infeasible one's class is not worth geodesics of its own when seed routes are known
+    bound = np.inf
+    if bool(CostModel(scenario).evaluate(polyline[None]).feasible[0]):
+        bound = float(np.sum(np.linalg.norm(np.diff(polyline, axis=0), axis=1))) * (1 + 1e-9)
+    elif routes:
+        return None
     for _ in range(CLASS_ROUNDS):
         try:
-            route = obstacles.path(start, goal, walls)
+            route = obstacles.path(start, goal, walls, bound=bound)
         except UserError:
             return None
         have = side_signature(route, anchors, normal)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..airspace.geodesic import MAX_EXACT_DISKS, shortest_path
+from ..airspace.geodesic import MAX_EXACT_DISKS, Geodesic, shortest_path
 from ..airspace.zones import interior_point
 from ..errors import UserError
 from ..model.problem import PathProblem
@@ -35,6 +35,9 @@ from ..model.shortest import area_rings
 CLASS_ROUTES = 4
 MAX_FLIPS = 8
 CLASS_SLACK = 0.02
+#: Past this many zone vertices in the shortest route's tangent graph, the other classes are
+#: not searched (each costs another geodesic of that size: 0.6 s at 1 500 vertices).
+CLASS_MAX_VERTICES = 1500
 #: More disks than this: no geodesic seeds (each class route is a geodesic with walls, and
 #: beyond airspace.geodesic.MAX_EXACT_DISKS those are only upper bounds).
 MAX_SEED_OBSTACLES = MAX_EXACT_DISKS
@@ -132,12 +135,22 @@ class PlanarObstacles:
                  for p in self.polygons]
         return np.concatenate([disks, np.array(rings, dtype=float)])
 
-    def path(self, start: np.ndarray, goal: np.ndarray, walls: list[np.ndarray] | None = None
-             ) -> np.ndarray:
+    def path(self, start: np.ndarray, goal: np.ndarray, walls: list[np.ndarray] | None = None,
+             include: tuple[int, ...] = (), bound: float = np.inf) -> np.ndarray:
         """The shortest route around every obstacle (and across no wall): points (M, 2)."""
-        return shortest_path(start, goal, self.centers, self.radii, polygons=self.polygons,
-                             walls=walls or (), area=self.area).points
+        return self.geodesic(start, goal, walls, include, bound).points
 
+    def geodesic(self, start: np.ndarray, goal: np.ndarray,
+                 walls: list[np.ndarray] | None = None, include: tuple[int, ...] = (),
+                 bound: float = np.inf) -> Geodesic:
+        """The shortest route as airspace.geodesic gives it (``include``: polygons to start
+        with; ``bound``: the longest route sought)."""
+        return shortest_path(start, goal, self.centers, self.radii, polygons=self.polygons,
+                             walls=walls or (), area=self.area, include=include, bound=bound)
+
+    def zone_vertices(self, zones: tuple[int, ...]) -> int:
+        """The vertices of the given polygons."""
+        return sum(len(r) for k in zones for r in self.polygons[k])
 
 
 def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstacles,
@@ -148,9 +161,11 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
     class is searched after ``deadline`` (time.perf_counter())."""
     if not obstacles.graphable:
         return []
-    first = obstacles.path(start, goal)
+    shortest = obstacles.geodesic(start, goal)
+    first = shortest.points
     routes = [first]
-    if count <= 1 or not len(obstacles):
+    if count <= 1 or not len(obstacles) or \
+            obstacles.zone_vertices(shortest.zones) > CLASS_MAX_VERTICES:
         return routes
     axis = (goal - start) / np.linalg.norm(goal - start)
     normal = np.array([-axis[1], axis[0]])
@@ -162,7 +177,7 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
             break
         wall = np.array([anchors[j], anchors[j] + reach * side[j] * normal])
         try:
-            route = obstacles.path(start, goal, [wall])
+            route = obstacles.path(start, goal, [wall], include=shortest.zones)
         except UserError:  # no route on the other side of this obstacle
             continue
         signature = tuple(side_signature(route, anchors, normal))

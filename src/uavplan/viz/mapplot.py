@@ -42,10 +42,18 @@ def png_bytes(fig: Figure, **savefig: object) -> bytes:
     return buf.getvalue()
 
 
-def draw_map(ax: Axes, scenario: Scenario) -> None:
+#: More zones than this are drawn as one unhatched patch, only the LABELLED_ZONES nearest
+#: the route named (3 000 hatched, named zones took 37 s to draw), and the legend placed
+#: without matplotlib's search for the emptiest corner (quadratic in the artists).
+DETAIL_ZONES = 60
+LABELLED_ZONES = 20
+
+
+def draw_map(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) -> None:
     """Scenario background: terrain contours (3D), threat disks shaded by factor, hatched
     polygon zones, the area's outline, start and goal; axes in metres (and degrees when the
-    scenario has an origin)."""
+    scenario has an origin). ``route``: the points (M, ≥ 2) the zones nearest which are named
+    when there are many (default: start and goal)."""
     (xmin, xmax), (ymin, ymax) = scenario.area
     geo = geodetic(scenario)
     if scenario.dim == 3:
@@ -61,7 +69,7 @@ def draw_map(ax: Axes, scenario: Scenario) -> None:
         ax.add_patch(Circle(t.center[:2], t.radius, facecolor=shade, edgecolor="darkred",
                             alpha=0.55 if not t.is_sphere else 0.35, lw=1.0,
                             ls="-" if not t.is_sphere else "--"))
-    draw_zones(ax, scenario)
+    draw_zones(ax, scenario, route)
     if scenario.area_polygon is not None:
         ax.add_patch(Polygon(scenario.area_polygon, closed=True, fill=False, edgecolor=AREA_COLOR,
                              lw=1.2, ls="-.", label="flight area"))
@@ -77,19 +85,36 @@ def draw_map(ax: Axes, scenario: Scenario) -> None:
         draw_degrees(ax, scenario, geo)
 
 
-def draw_zones(ax: Axes, scenario: Scenario) -> None:
+def draw_zones(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) -> None:
     """The polygon zones as hatched patches (holes open), each named at its northernmost
-    vertex with its altitude band when it has one; one legend entry for them all."""
+    vertex with its altitude band when it has one; one legend entry for them all. Over
+    DETAIL_ZONES zones: one plain patch for them all, the LABELLED_ZONES nearest the route
+    named."""
     unit = altitude_unit(scenario)
-    for i, zone in enumerate(scenario.zones):
-        label = zone_label(i, zone, unit)
-        rings = zone_rings(zone)
-        patch = PathPatch(MplPath.make_compound_path(*(MplPath(r, closed=True) for r in rings)),
-                          facecolor=(*to_rgb(ZONE_COLOR), 0.3), edgecolor=ZONE_COLOR, lw=1.5,
-                          hatch=ZONE_HATCH, label="no-fly zones" if i == 0 else "_nolegend_",
-                          zorder=3)
-        patch.set_gid(label)
-        ax.add_patch(patch)
+    zones = scenario.zones
+    rings_of = [zone_rings(zone) for zone in zones]
+    named: range | np.ndarray = range(len(zones))
+    if len(zones) > DETAIL_ZONES:
+        ax.add_patch(PathPatch(MplPath.make_compound_path(
+            *(MplPath(r, closed=True) for rings in rings_of for r in rings)),
+            facecolor=(*to_rgb(ZONE_COLOR), 0.3), edgecolor=ZONE_COLOR, lw=0.6,
+            label="no-fly zones", zorder=3))
+        points = np.asarray(route if route is not None else [scenario.start, scenario.goal],
+                            dtype=float)[:, :2]
+        gap = [float(np.min(np.linalg.norm(points[:, None] - rings[0][None], axis=2)))
+               for rings in rings_of]
+        named = np.argsort(gap, kind="stable")[:LABELLED_ZONES]
+    for i in named:
+        label = zone_label(int(i), zones[i], unit)
+        rings = rings_of[i]
+        if len(zones) <= DETAIL_ZONES:
+            patch = PathPatch(MplPath.make_compound_path(*(MplPath(r, closed=True)
+                                                           for r in rings)),
+                              facecolor=(*to_rgb(ZONE_COLOR), 0.3), edgecolor=ZONE_COLOR,
+                              lw=1.5, hatch=ZONE_HATCH,
+                              label="no-fly zones" if i == 0 else "_nolegend_", zorder=3)
+            patch.set_gid(label)
+            ax.add_patch(patch)
         top = rings[0][np.argmax(rings[0][:, 1])]
         ax.annotate(label, top, xytext=(0, 3), textcoords="offset points", ha="center",
                     va="bottom", fontsize=7, color=ZONE_COLOR, zorder=6,
@@ -158,9 +183,9 @@ def plan_figure(plan: Plan) -> bytes:
     else:
         fig = Figure(figsize=(12, 5.2))
         ax_map, ax_conv = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.15, 1]})
-    draw_map(ax_map, plan.scenario)
     raw = plan.path
     flown = plan.flown.points if plan.flown is not None else plan.smoothed.points
+    draw_map(ax_map, plan.scenario, flown)
     source = plan.flown.source if plan.flown is not None else plan.smoothed.method
     ax_map.plot(raw[:, 0], raw[:, 1], "o--", color="0.25", ms=3, lw=1, label="optimised polyline")
     ax_map.plot(flown[:, 0], flown[:, 1], "-", color="tab:blue", lw=2.2,
@@ -168,7 +193,8 @@ def plan_figure(plan: Plan) -> bytes:
     status = "feasible" if plan.feasible else "INFEASIBLE"
     ax_map.set_title(f"{plan.scenario.name}: {plan.algorithm.upper()} seed {plan.seed}\n"
                      f"length {plan.evaluation.length[0]:.2f}, {status}")
-    ax_map.legend(loc="best", fontsize=8, framealpha=0.85)
+    many = len(plan.scenario.zones) > DETAIL_ZONES
+    ax_map.legend(loc="upper right" if many else "best", fontsize=8, framealpha=0.85)
     if plan.trace is not None and len(plan.trace.objective):  # every stage, seed to polish
         history = np.asarray(plan.trace.objective)
         ax_conv.step(plan.trace.evaluations, history, "-", where="post", color="tab:blue")
