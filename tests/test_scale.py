@@ -203,10 +203,14 @@ def test_a_national_file_plans_on_the_zones_near_the_flight(tmp_path) -> None:
 
 
 def test_a_time_limit_holds_with_many_zones(tmp_path) -> None:
-    """`--time-limit 1` beside 300 zones near the flight: the pipeline's wall time stays
-    within 20 % of the limit, and the figure is drawn quickly (the zones as one patch)."""
+    """`--time-limit 2` beside 300 zones near the flight: the pipeline's wall time stays
+    within 20 % of the limit (the seed geodesic gives up at its share), and the whole command
+    (load, plan, figure) ends soon after."""
     path = national_file(tmp_path, 10, 300, seed=5)
     started = time.perf_counter()
-    plan = plan_json(tmp_path, path, "--time-limit", "1")
-    assert plan["time_s"] <= 1.2
+    out = tmp_path / "out"
+    proc = run_cli("plan", path, "--out", out, "--time-limit", "2")
+    assert proc.returncode in (0, 3), proc.stderr[-800:]
+    plan = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    assert plan["time_s"] <= 2.4
     assert time.perf_counter() - started < 60

@@ -46,6 +46,7 @@ outside the exact rounds, whose size MAX_EXACT_DISKS bounds.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -100,6 +101,16 @@ class TooManyVertices(UserError):
 
 class NoShorterPath(UserError):
     """No path within the bound a geodesic was asked for."""
+
+
+class OutOfTime(UserError):
+    """The deadline a geodesic was given passed before it was found."""
+
+
+def _check(deadline: float | None) -> None:
+    """OutOfTime when the deadline (time.perf_counter()) has passed."""
+    if deadline is not None and time.perf_counter() > deadline:
+        raise OutOfTime("geodesic: out of time")
 
 
 @dataclass(frozen=True)
@@ -584,11 +595,13 @@ class _Graph:
 
 
 def _valid_segments(pairs: _Pairs, points: np.ndarray, c: np.ndarray, r: np.ndarray,
-                    index: _DiskIndex, polys: Polygons, tol: float) -> tuple[_Ends, _Ends]:
+                    index: _DiskIndex, polys: Polygons, tol: float,
+                    deadline: float | None = None) -> tuple[_Ends, _Ends]:
     """The candidate segments of the pairs (circles numbered as in c, r) that enter none of
-    the index's disks and no polygon."""
+    the index's disks and no polygon (OutOfTime after ``deadline``, time.perf_counter())."""
     us, vs = [], []
     for u, v in _candidates(pairs, points, c, r):
+        _check(deadline)
         ok = ~index.blocked(u.xy, v.xy)
         if len(polys) and ok.any():
             ok[ok] = _polygons_clear(u.xy[ok], v.xy[ok], polys, tol)
@@ -794,14 +807,15 @@ class _LazyGraph:
     valid segments are kept as disks join, tested again only against the newcomers (a disk
     can only block), and the newcomers' own candidate segments are added."""
 
-    def __init__(self, points: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float
-                 ) -> None:
+    def __init__(self, points: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
+                 deadline: float | None = None) -> None:
         self.points, self.index, self.polys, self.tol = points, index, polys, tol
+        self.deadline = deadline
         self.chosen = np.zeros(len(index.r), dtype=bool)
         pp = np.stack(np.triu_indices(len(points), k=1), axis=1)
         none = np.zeros((0, 2), dtype=int)
         self.u, self.v = _valid_segments(_Pairs(pp, none, none), points, index.c, index.r,
-                                         index.subset(self.chosen), polys, tol)
+                                         index.subset(self.chosen), polys, tol, deadline)
 
     def __len__(self) -> int:
         """The number of disks in the graph."""
@@ -821,7 +835,7 @@ class _LazyGraph:
                                                 axis=-1).reshape(-1, 2),
                                        np.stack([new[i], new[j]], axis=1)]))
         u, v = _valid_segments(pairs, self.points, index.c, index.r,
-                               index.subset(self.chosen), self.polys, self.tol)
+                               index.subset(self.chosen), self.polys, self.tol, self.deadline)
         self.u, self.v = _Ends.concat([self.u[ok], u]), _Ends.concat([self.v[ok], v])
 
     def shortest(self) -> _Path | None:
@@ -871,7 +885,8 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
                   polygons: Sequence[Sequence[ArrayLike]] = (),
                   walls: Sequence[ArrayLike] = (),
                   area: Sequence[ArrayLike] | None = None,
-                  include: Sequence[int] = (), bound: float = np.inf) -> Geodesic:
+                  include: Sequence[int] = (), bound: float = np.inf,
+                  deadline: float | None = None) -> Geodesic:
     """Shortest path from start to goal that enters no disk interior and no polygon, crosses
     no wall and stays in the area: exact while the disks the exact graph needs are at most
     MAX_EXACT_DISKS, else the restricted graph's (``exact`` False; see the module docstring).
@@ -885,7 +900,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     ``include``: polygons to take from the start (a
     previous geodesic's ``zones``); ``bound``: only paths no longer than this are sought
     (vertices outside the ellipse it draws about start and goal are left out), a longer
-    answer raises NoShorterPath.
+    answer raises NoShorterPath; ``deadline`` (time.perf_counter()): OutOfTime when it passes.
     """
     s, g, c, r = _validate(start, goal, centers, radii)
     obstacles = _Obstacles.of(polygons, area)
@@ -917,7 +932,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         picked = np.flatnonzero(chosen)
         polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
                             [obstacles.depths[k] for k in picked])
-        found, exact, lower = _among(s, g, index, polys, tol, bound)
+        found, exact, lower = _among(s, g, index, polys, tol, bound, deadline)
         if found.length > bound + tol:
             raise NoShorterPath(f"geodesic: no path of at most {bound:g}")
         new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
@@ -1025,7 +1040,8 @@ def _open_ring(ring: ArrayLike) -> np.ndarray:
 
 
 def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
-           bound: float = np.inf) -> tuple[_Path, bool, float]:
+           bound: float = np.inf, deadline: float | None = None
+           ) -> tuple[_Path, bool, float]:
     """The shortest path among the disks of the index and the polygons (and walls) polys
     (of those no longer than bound: the vertices beyond its ellipse left out): the path,
     whether it is exact, and a lower bound of its length."""
@@ -1047,7 +1063,7 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
         verts = np.delete(verts, inside, axis=0)
     points = np.concatenate([[s, g], verts])
     margin = NEAR_MARGIN * float(np.median(index.r)) if len(index.r) else 0.0
-    graph = _LazyGraph(points, index, polys, tol)
+    graph = _LazyGraph(points, index, polys, tol, deadline)
     new = np.union1d(holding, index.near(_resample(points[:2], margin), margin))
     lower = float(np.linalg.norm(g - s))
     while len(graph) + len(new) <= MAX_EXACT_DISKS:
@@ -1065,7 +1081,7 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
     # the restricted graph, with the exact graph's segments that no other disk blocks
     ok = ~index.blocked(graph.u.xy, graph.v.xy)
     u, v = _valid_segments(_neighbour_pairs(points, index), points, index.c, index.r, index,
-                           polys, tol)
+                           polys, tol, deadline)
     u, v = _Ends.concat([graph.u[ok], u]), _Ends.concat([graph.v[ok], v])
     found = _shortest(_build_graph(points, u, v, index.c, index.r, index.overlap, polys, tol),
                       index.c, index.r, tol)

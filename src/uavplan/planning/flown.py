@@ -49,23 +49,28 @@ class Flown:
 
 
 def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
-               taut: bool = True, routes: tuple[np.ndarray, ...] = ()) -> Flown:
+               taut: bool = True, routes: tuple[np.ndarray, ...] = (),
+               deadline: float | None = None, obstacles: PlanarObstacles | None = None
+               ) -> Flown:
     """The feasible candidate of least cost (integral form); the polyline when none is.
     ``routes``: class geodesics already known (the seed stage's), reused when one is of the
-    polyline's class."""
+    polyline's class; no new geodesic is sought after ``deadline`` (time.perf_counter());
+    ``obstacles``: the scenario's, when already formed."""
     model = CostModel(scenario, altitude_term="integral")
     candidates = [("polyline", polyline)]
     if smoothed.method != "polyline":
         candidates.append(("smoothed", smoothed.points))
     if taut and scenario.dim == 2:
-        route = taut_route(scenario, polyline, routes)
+        obstacles = obstacles or PlanarObstacles.of(scenario)
+        feasible = bool(model.evaluate(polyline[None]).feasible[0])
+        route = taut_route(scenario, polyline, routes, deadline, obstacles, feasible)
         if route is not None:
             candidates.append(("taut", route))
     evs = [model.evaluate(p[None]) for _, p in candidates]
     if taut and scenario.dim == 2 and routes and not any(bool(ev.feasible[0]) for ev in evs):
         # none feasible (a polyline of D waypoints may not thread dense zones): the seed
         # stage's class geodesics, corners cleared as the taut path's
-        obstacles = PlanarObstacles.of(scenario)
+        obstacles = obstacles or PlanarObstacles.of(scenario)
         margin = TAUT_ABSOLUTE_MARGIN * float(np.ptp(np.asarray(scenario.area, dtype=float)))
         for route in routes:
             clear = _clear_corners(_circumscribe(route, obstacles.centers, obstacles.radii,
@@ -80,12 +85,13 @@ def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
     return Flown(np.asarray(candidates[best][1], dtype=float), candidates[best][0], evs[best])
 
 
-def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarray, ...] = ()
-               ) -> np.ndarray | None:
+def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarray, ...] = (),
+               deadline: float | None = None, obstacles: PlanarObstacles | None = None,
+               feasible: bool | None = None) -> np.ndarray | None:
     """The taut path of the polyline's homotopy class among the scenario's disks and zone
     polygons (2D), arcs as circumscribed polygons just outside the disks and polygon corners
     moved just outside; None when it cannot be formed."""
-    obstacles = PlanarObstacles.of(scenario)
+    obstacles = obstacles or PlanarObstacles.of(scenario)
     if not obstacles.graphable:
         return None
     start, goal = np.asarray(scenario.start, float), np.asarray(scenario.goal, float)
@@ -103,13 +109,15 @@ def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarra
     # the taut path of a feasible polyline's class is no longer than the polyline; an
     # infeasible one's class is not worth geodesics of its own when seed routes are known
     bound = np.inf
-    if bool(CostModel(scenario).evaluate(polyline[None]).feasible[0]):
+    if feasible is None:
+        feasible = bool(CostModel(scenario).evaluate(polyline[None]).feasible[0])
+    if feasible:
         bound = float(np.sum(np.linalg.norm(np.diff(polyline, axis=0), axis=1))) * (1 + 1e-9)
     elif routes:
         return None
     for _ in range(CLASS_ROUNDS):
         try:
-            route = obstacles.path(start, goal, walls, bound=bound)
+            route = obstacles.path(start, goal, walls, bound=bound, deadline=deadline)
         except UserError:
             return None
         have = side_signature(route, anchors, normal)

@@ -248,6 +248,7 @@ class _Pipeline:
         self.trace: list[tuple[float, int, float]] = []
         self.evaluations = 0
         self.routes: tuple[np.ndarray, ...] = ()
+        self.obstacles = None  # the seed stage's planar obstacles (2D), for the flown path
 
     def cpu(self) -> float:
         """CPU seconds since the pipeline began."""
@@ -309,7 +310,8 @@ class _Pipeline:
             smoothed = Smoothed(path, float(evaluation.length[0]),
                                 bool(evaluation.feasible[0]), "polyline")
         flown = flown_path(self.scenario, path, smoothed, taut=self.smooth,
-                           routes=self.routes)
+                           routes=self.routes, deadline=self.deadline,
+                           obstacles=self.obstacles)
         self.reports.append(StageReport("smooth", 0, 0, self.cpu() - started,
                                         f"flown: {flown.source}"))
         trace = Trace(*(np.array(v) for v in zip(*self.trace, strict=False))) if self.trace else None
@@ -330,7 +332,7 @@ class _Pipeline:
         left = self.left(reserve=True)
         seeds = seed_routes(self.problem, deadline=None if left is None else
                             time.perf_counter() + SEED_SHARE * left)
-        self.routes = seeds.routes
+        self.routes, self.obstacles = seeds.routes, seeds.obstacles
         X = seeds.X[:self.population]
         note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}" if len(X) else \
             f"0 routes{': ' + seeds.why_none if seeds.why_none else ''}"

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..airspace.geodesic import MAX_EXACT_DISKS, Geodesic, shortest_path
+from ..airspace.geodesic import MAX_EXACT_DISKS, Geodesic, OutOfTime, shortest_path
 from ..airspace.zones import interior_point
 from ..errors import UserError
 from ..model.problem import PathProblem
@@ -60,6 +60,7 @@ class Seeds:
     promising: int = 0  # the first this many are worth refining (2D: routes within
     # CLASS_SLACK of the shortest's length; 3D: all, a coarse route's cost says little)
     why_none: str = ""  # why there are no routes, when that is known
+    obstacles: PlanarObstacles | None = None  # 2D: the obstacles, for the flown path
 
 
 def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES,
@@ -136,17 +137,19 @@ class PlanarObstacles:
         return np.concatenate([disks, np.array(rings, dtype=float)])
 
     def path(self, start: np.ndarray, goal: np.ndarray, walls: list[np.ndarray] | None = None,
-             include: tuple[int, ...] = (), bound: float = np.inf) -> np.ndarray:
+             include: tuple[int, ...] = (), bound: float = np.inf,
+             deadline: float | None = None) -> np.ndarray:
         """The shortest route around every obstacle (and across no wall): points (M, 2)."""
-        return self.geodesic(start, goal, walls, include, bound).points
+        return self.geodesic(start, goal, walls, include, bound, deadline).points
 
     def geodesic(self, start: np.ndarray, goal: np.ndarray,
                  walls: list[np.ndarray] | None = None, include: tuple[int, ...] = (),
-                 bound: float = np.inf) -> Geodesic:
+                 bound: float = np.inf, deadline: float | None = None) -> Geodesic:
         """The shortest route as airspace.geodesic gives it (``include``: polygons to start
-        with; ``bound``: the longest route sought)."""
+        with; ``bound``: the longest route sought; OutOfTime after ``deadline``)."""
         return shortest_path(start, goal, self.centers, self.radii, polygons=self.polygons,
-                             walls=walls or (), area=self.area, include=include, bound=bound)
+                             walls=walls or (), area=self.area, include=include, bound=bound,
+                             deadline=deadline)
 
     def zone_vertices(self, zones: tuple[int, ...]) -> int:
         """The vertices of the given polygons."""
@@ -161,7 +164,7 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
     class is searched after ``deadline`` (time.perf_counter())."""
     if not obstacles.graphable:
         return []
-    shortest = obstacles.geodesic(start, goal)
+    shortest = obstacles.geodesic(start, goal, deadline=deadline)
     first = shortest.points
     routes = [first]
     if count <= 1 or not len(obstacles) or \
@@ -177,7 +180,10 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
             break
         wall = np.array([anchors[j], anchors[j] + reach * side[j] * normal])
         try:
-            route = obstacles.path(start, goal, [wall], include=shortest.zones)
+            route = obstacles.path(start, goal, [wall], include=shortest.zones,
+                                   deadline=deadline)
+        except OutOfTime:
+            break
         except UserError:  # no route on the other side of this obstacle
             continue
         signature = tuple(side_signature(route, anchors, normal))
@@ -216,7 +222,7 @@ def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> S
     labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
     lengths = [float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in routes]
     promising = sum(length <= (1 + CLASS_SLACK) * lengths[0] for length in lengths)
-    return Seeds(X, labels, tuple(routes), 0, promising, why)
+    return Seeds(X, labels, tuple(routes), 0, promising, why, obstacles)
 
 
 def _graph_seeds(problem: PathProblem) -> Seeds:
