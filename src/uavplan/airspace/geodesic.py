@@ -46,6 +46,7 @@ outside the exact rounds, whose size MAX_EXACT_DISKS bounds.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -69,6 +70,17 @@ MAX_EXACT_DISKS = 1500
 #: 1 000 (50 zones of 20) take ~0.6 s; beyond this no geodesic is formed (``info`` says so,
 #: the planner's seed stage and taut flown path are skipped) instead of a graph of V² pairs.
 MAX_POLYGON_VERTICES = 3000
+#: Up to this many zone vertices in all, every zone joins the tangent graph at once; beyond,
+#: only the zones the paths found enter (round after round, as disks join), so that zones far
+#: from the way cost nothing. Both give the exact answer.
+EAGER_POLYGON_VERTICES = 1000
+#: More polygon edges than this: the crossing test finds the edges near a segment through a
+#: grid of about one cell per edge (at most GRID_SIDE cells a side), not per polygon's box.
+GRID_EDGES = 512
+GRID_SIDE = 1024
+#: Edges longer than this many median edge lengths (walls, the area's frame) are tested
+#: against every segment instead of being filed in the grid, which they would stretch.
+LONG_EDGE = 64.0
 #: Disks within this many median radii of a path the exact graph tried join it with the
 #: disks that path enters (fewer rounds; the answer does not depend on it).
 NEAR_MARGIN = 1.0
@@ -83,6 +95,24 @@ _SEGMENTS = 1 << 16
 _DIRECT = 1 << 16
 
 
+class TooManyVertices(UserError):
+    """More zone vertices near the way than the tangent graph takes (MAX_POLYGON_VERTICES)."""
+
+
+class NoShorterPath(UserError):
+    """No path within the bound a geodesic was asked for."""
+
+
+class OutOfTime(UserError):
+    """The deadline a geodesic was given passed before it was found."""
+
+
+def _check(deadline: float | None) -> None:
+    """OutOfTime when the deadline (time.perf_counter()) has passed."""
+    if deadline is not None and time.perf_counter() > deadline:
+        raise OutOfTime("geodesic: out of time")
+
+
 @dataclass(frozen=True)
 class Geodesic:
     """Shortest collision-free path: its length, a finely sampled polyline, and whether the
@@ -93,6 +123,9 @@ class Geodesic:
     points: np.ndarray  # (M, 2), start first, goal last, arcs sampled at <= 2 degrees
     exact: bool
     lower_bound: float
+    #: The polygons (indices into ``polygons``) that were in the final graph: the ones near
+    #: the way, a good start for another geodesic among the same polygons (``include``).
+    zones: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -105,14 +138,20 @@ class Polygons:
     edges_b: np.ndarray  # (E, 2)
     edge_polygon: np.ndarray  # (E,) polygon of each edge; -1 for wall edges
     vertices: np.ndarray  # (V, 2)
+    #: (V,) the vertices a taut path can bend at: the obstacle's convex corners (its inside
+    #: angle below 180 degrees) and every wall vertex; a path never bends at the others.
+    bend: np.ndarray
 
     @classmethod
     def of(cls, polygons: Sequence[Sequence[ArrayLike]] = (),
-           walls: Sequence[ArrayLike] = ()) -> Polygons:
-        """From polygons (lists of rings (V_i, 2)) and walls (polylines (V_i, 2))."""
-        a, b, owner, verts = [], [], [], []
+           walls: Sequence[ArrayLike] = (), depths: Sequence[Sequence[int]] | None = None
+           ) -> Polygons:
+        """From polygons (lists of rings (V_i, 2)) and walls (polylines (V_i, 2)); ``depths``:
+        per polygon, how many of its rings enclose each ring (default: 0 for the exterior, 1
+        for holes), whose parity says on which side the inside lies."""
+        a, b, owner, verts, bend = [], [], [], [], []
         for k, rings in enumerate(polygons):
-            for ring in rings:
+            for j, ring in enumerate(rings):
                 r = np.asarray(ring, dtype=float).reshape(-1, 2)
                 if len(r) > 1 and np.array_equal(r[0], r[-1]):
                     r = r[:-1]
@@ -120,17 +159,22 @@ class Polygons:
                 b.append(np.roll(r, -1, axis=0))
                 owner.append(np.full(len(r), k))
                 verts.append(r)
+                depth = (0 if j == 0 else 1) if depths is None else depths[k][j]
+                turn = _cross(r - np.roll(r, 1, axis=0), np.roll(r, -1, axis=0) - r)
+                inside_left = (_ring_area(r) > 0) == (depth % 2 == 0)
+                bend.append(turn > 0 if inside_left else turn < 0)
         for wall in walls:
             w = np.asarray(wall, dtype=float).reshape(-1, 2)
             a.append(w[:-1])
             b.append(w[1:])
             owner.append(np.full(len(w) - 1, -1))
             verts.append(w)
+            bend.append(np.ones(len(w), dtype=bool))
         if not a:
             z = np.zeros((0, 2))
-            return cls(z, z, np.zeros(0, dtype=int), z)
+            return cls(z, z, np.zeros(0, dtype=int), z, np.zeros(0, dtype=bool))
         return cls(np.concatenate(a), np.concatenate(b), np.concatenate(owner),
-                   np.concatenate(verts))
+                   np.concatenate(verts), np.concatenate(bend))
 
     def __len__(self) -> int:
         """The number of edges."""
@@ -152,10 +196,38 @@ class Polygons:
             box[:, g] = low[0] - pad, high[0] + pad, low[1] - pad, high[1] + pad
         return bounds, box
 
+    @cached_property
+    def grid(self) -> tuple:
+        """The edges filed in square cells (about one cell per edge, at most GRID_SIDE a side)
+        for zone_kernel.segments_clear_grid: (first, members, x0, y0, size, nx, ny, margin,
+        long), the edges over LONG_EDGE median lengths (walls, the area's frame) kept apart."""
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
+        length = np.linalg.norm(self.edges_b - self.edges_a, axis=1)
+        long = length > LONG_EDGE * float(np.median(length))
+        short = np.flatnonzero(~long)
+        ends = np.concatenate([self.edges_a[short], self.edges_b[short]])
+        low, high = ends.min(axis=0), ends.max(axis=0)
+        margin = 1e-9 * max(1.0, float(np.max(np.abs(ends))))
+        span = np.maximum(high - low, margin) + 4 * margin
+        size = max(float(np.sqrt(span[0] * span[1] / len(short))),
+                   float(span.max()) / GRID_SIDE)
+        nx, ny = (int(v) for v in np.minimum(np.ceil(span / size), GRID_SIDE).astype(int))
+        x0, y0 = float(low[0] - 2 * margin), float(low[1] - 2 * margin)
+        first, members = zone_kernel.edge_grid(self.edges_a[short], self.edges_b[short], x0,
+                                               y0, size, nx, ny, margin)
+        return (first, short[members], x0, y0, size, nx, ny, margin,
+                np.flatnonzero(long).astype(np.int64))
+
     @property
     def has_interior(self) -> bool:
         """True when some edge belongs to a polygon (walls have no interior)."""
         return bool(np.any(self.edge_polygon >= 0))
+
+
+def _ring_area(r: np.ndarray) -> float:
+    """Signed area of a ring (V, 2), positive when counter-clockwise."""
+    return 0.5 * float(np.dot(r[:, 0], np.roll(r[:, 1], -1)) - np.dot(np.roll(r[:, 0], -1),
+                                                                     r[:, 1]))
 
 
 def _unit(theta: np.ndarray) -> np.ndarray:
@@ -372,10 +444,14 @@ def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -
     if not polys.has_interior:  # walls only (a few edges): no need to import numba
         return ~_crosses_any(a, b, polys.edges_a, polys.edges_b, tol)
     from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-    group, box = polys.groups
-    ok = zone_kernel.segments_clear(np.ascontiguousarray(a, dtype=float),
-                                    np.ascontiguousarray(b, dtype=float), polys.edges_a,
-                                    polys.edges_b, float(tol), group, box)
+    a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+    if len(polys) > GRID_EDGES:
+        ok = zone_kernel.segments_clear_grid(a, b, polys.edges_a, polys.edges_b, float(tol),
+                                             *polys.grid)
+    else:
+        group, box = polys.groups
+        ok = zone_kernel.segments_clear(a, b, polys.edges_a, polys.edges_b, float(tol), group,
+                                        box)
     if ok.any():
         ok[ok] = ~_enters_interior(a[ok], b[ok], polys, tol)
     return ok
@@ -519,11 +595,13 @@ class _Graph:
 
 
 def _valid_segments(pairs: _Pairs, points: np.ndarray, c: np.ndarray, r: np.ndarray,
-                    index: _DiskIndex, polys: Polygons, tol: float) -> tuple[_Ends, _Ends]:
+                    index: _DiskIndex, polys: Polygons, tol: float,
+                    deadline: float | None = None) -> tuple[_Ends, _Ends]:
     """The candidate segments of the pairs (circles numbered as in c, r) that enter none of
-    the index's disks and no polygon."""
+    the index's disks and no polygon (OutOfTime after ``deadline``, time.perf_counter())."""
     us, vs = [], []
     for u, v in _candidates(pairs, points, c, r):
+        _check(deadline)
         ok = ~index.blocked(u.xy, v.xy)
         if len(polys) and ok.any():
             ok[ok] = _polygons_clear(u.xy[ok], v.xy[ok], polys, tol)
@@ -729,14 +807,15 @@ class _LazyGraph:
     valid segments are kept as disks join, tested again only against the newcomers (a disk
     can only block), and the newcomers' own candidate segments are added."""
 
-    def __init__(self, points: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float
-                 ) -> None:
+    def __init__(self, points: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
+                 deadline: float | None = None) -> None:
         self.points, self.index, self.polys, self.tol = points, index, polys, tol
+        self.deadline = deadline
         self.chosen = np.zeros(len(index.r), dtype=bool)
         pp = np.stack(np.triu_indices(len(points), k=1), axis=1)
         none = np.zeros((0, 2), dtype=int)
         self.u, self.v = _valid_segments(_Pairs(pp, none, none), points, index.c, index.r,
-                                         index.subset(self.chosen), polys, tol)
+                                         index.subset(self.chosen), polys, tol, deadline)
 
     def __len__(self) -> int:
         """The number of disks in the graph."""
@@ -756,7 +835,7 @@ class _LazyGraph:
                                                 axis=-1).reshape(-1, 2),
                                        np.stack([new[i], new[j]], axis=1)]))
         u, v = _valid_segments(pairs, self.points, index.c, index.r,
-                               index.subset(self.chosen), self.polys, self.tol)
+                               index.subset(self.chosen), self.polys, self.tol, self.deadline)
         self.u, self.v = _Ends.concat([self.u[ok], u]), _Ends.concat([self.v[ok], v])
 
     def shortest(self) -> _Path | None:
@@ -804,21 +883,30 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
 
 def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,
                   polygons: Sequence[Sequence[ArrayLike]] = (),
-                  walls: Sequence[ArrayLike] = ()) -> Geodesic:
-    """Shortest path from start to goal that enters no disk interior and no polygon and
-    crosses no wall: exact while the disks the exact graph needs are at most MAX_EXACT_DISKS,
-    else the restricted graph's (``exact`` False; see the module docstring).
+                  walls: Sequence[ArrayLike] = (),
+                  area: Sequence[ArrayLike] | None = None,
+                  include: Sequence[int] = (), bound: float = np.inf,
+                  deadline: float | None = None) -> Geodesic:
+    """Shortest path from start to goal that enters no disk interior and no polygon, crosses
+    no wall and stays in the area: exact while the disks the exact graph needs are at most
+    MAX_EXACT_DISKS, else the restricted graph's (``exact`` False; see the module docstring).
 
     ``polygons``: each a list of rings (V, 2), the exterior first, then holes; ``walls``: open
-    polylines (V, 2) that may be touched but not crossed (they force a homotopy class).
+    polylines (V, 2) that may be touched but not crossed (they force a homotopy class);
+    ``area``: the rings (exterior, then holes) of the region the path must stay in (None: the
+    plane). Polygons join the tangent graph as the paths found enter them (all at once up to
+    EAGER_POLYGON_VERTICES vertices); the vertices of those that joined count against
+    MAX_POLYGON_VERTICES.
+    ``include``: polygons to take from the start (a
+    previous geodesic's ``zones``); ``bound``: only paths no longer than this are sought
+    (vertices outside the ellipse it draws about start and goal are left out), a longer
+    answer raises NoShorterPath; ``deadline`` (time.perf_counter()): OutOfTime when it passes.
     """
     s, g, c, r = _validate(start, goal, centers, radii)
-    polys = Polygons.of(polygons, walls)
-    ring_vertices = int(np.count_nonzero(polys.edge_polygon >= 0))  # walls aside
-    if ring_vertices > MAX_POLYGON_VERTICES:
-        raise UserError(f"geodesic: {ring_vertices} polygon vertices, over the tangent graph's"
-                        f" limit of {MAX_POLYGON_VERTICES}")
-    extent = [s, g, c.ravel(), r, polys.vertices.ravel()]
+    obstacles = _Obstacles.of(polygons, area)
+    wall_rings = [np.asarray(w, dtype=float).reshape(-1, 2) for w in walls]
+    extent = [s, g, c.ravel(), r, obstacles.vertices.ravel(),
+              *(w.ravel() for w in wall_rings)]
     scale = max(1.0, float(np.max(np.abs(np.concatenate(extent)))))
     tol = 1e-9 * scale
     for name, p in (("start", s), ("goal", g)):
@@ -827,11 +915,145 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
             k = int(np.flatnonzero(inside)[0])
             raise UserError(f"geodesic: {name} {tuple(p)} lies inside no-fly disk {k} "
                             f"(centre {tuple(c[k])}, radius {r[k]:g})")
-        if _inside_polygons(p[None], polys, tol)[0]:
-            raise UserError(f"geodesic: {name} {tuple(p)} lies inside a no-fly polygon")
+        holder = obstacles.holding(p, tol)
+        if holder is not None:
+            where = "outside the area" if holder == obstacles.area else \
+                "inside a no-fly polygon"
+            raise UserError(f"geodesic: {name} {tuple(p)} lies {where}")
     kept = _drop_contained(_DiskIndex.of(c, r, tol))
     index = _DiskIndex.of(c[kept], r[kept], tol)
-    verts = polys.vertices
+    chosen = np.zeros(len(obstacles), dtype=bool)
+    if obstacles.ring_vertices <= EAGER_POLYGON_VERTICES:
+        chosen[:obstacles.zones] = True
+    else:
+        chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
+        chosen[np.asarray(include, dtype=int)] = True
+    while True:
+        picked = np.flatnonzero(chosen)
+        polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
+                            [obstacles.depths[k] for k in picked])
+        found, exact, lower = _among(s, g, index, polys, tol, bound, deadline)
+        if found.length > bound + tol:
+            raise NoShorterPath(f"geodesic: no path of at most {bound:g}")
+        new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
+        if len(new) == 0:
+            zones = tuple(int(k) for k in picked if k < obstacles.zones)
+            return Geodesic(found.length, found.points, exact, lower, zones)
+        chosen[new] = True
+
+
+@dataclass(frozen=True)
+class _Obstacles:
+    """The polygons a geodesic may meet, indexed by their boxes so that the ones a path
+    enters are found without testing them all; the area, when there is one, is the last: the
+    polygon "a frame far out with the area's rings as holes" (even-odd: holes of the area are
+    inside it again)."""
+
+    rings: tuple[tuple[np.ndarray, ...], ...]
+    depths: tuple[tuple[int, ...], ...]  # per polygon, how many rings enclose each ring
+    counts: np.ndarray  # (Z,) vertices of each (the area's frame included)
+    boxes: np.ndarray  # (Z, 4) x_min, x_max, y_min, y_max
+    zones: int  # how many are zones (the area, if any, follows)
+    vertices: np.ndarray  # (V, 2) the zones' vertices (the scale of the tolerance)
+
+    @property
+    def area(self) -> int | None:
+        """The area's index, or None."""
+        return self.zones if len(self.rings) > self.zones else None
+
+    @property
+    def ring_vertices(self) -> int:
+        """The zones' vertices."""
+        return int(self.counts[:self.zones].sum())
+
+    def __len__(self) -> int:
+        return len(self.rings)
+
+    @classmethod
+    def of(cls, polygons: Sequence[Sequence[ArrayLike]], area: Sequence[ArrayLike] | None
+           ) -> _Obstacles:
+        """The zones' rings (closing vertices dropped) and the area's frame polygon."""
+        rings = [tuple(_open_ring(ring) for ring in rs) for rs in polygons]
+        zones = len(rings)
+        own = [ring for rs in rings for ring in rs]
+        if area is not None:
+            area_rings = tuple(_open_ring(ring) for ring in area)
+            lo, hi = area_rings[0].min(axis=0), area_rings[0].max(axis=0)
+            pad = float(np.max(hi - lo)) + 1.0
+            frame = np.array([[lo[0] - pad, lo[1] - pad], [hi[0] + pad, lo[1] - pad],
+                              [hi[0] + pad, hi[1] + pad], [lo[0] - pad, hi[1] + pad]])
+            rings.append((frame, *area_rings))
+        counts = np.array([sum(len(x) for x in rs) for rs in rings], dtype=int)
+        depths = [(0,) + (1,) * (len(rs) - 1) for rs in rings]
+        if area is not None:  # the frame, the area's exterior in it, the holes in that
+            depths[-1] = (0, 1) + (2,) * (len(rings[-1]) - 2)
+        boxes = np.array([[rs[0][:, 0].min(), rs[0][:, 0].max(), rs[0][:, 1].min(),
+                           rs[0][:, 1].max()] for rs in rings]).reshape(-1, 4)
+        vertices = np.concatenate(own) if own else np.zeros((0, 2))
+        return cls(tuple(rings), tuple(depths), counts, boxes, zones, vertices)
+
+    def holding(self, p: np.ndarray, tol: float) -> int | None:
+        """The first polygon whose inside (beyond tol) holds the point p (2,), or None."""
+        b = self.boxes
+        near = np.flatnonzero((b[:, 0] <= p[0] + tol) & (b[:, 1] >= p[0] - tol)
+                              & (b[:, 2] <= p[1] + tol) & (b[:, 3] >= p[1] - tol))
+        for k in near:
+            if _inside_polygons(p[None], Polygons.of([self.rings[k]], (), [self.depths[k]]),
+                                tol)[0]:
+                return int(k)
+        return None
+
+    def hit(self, a: np.ndarray, b: np.ndarray, path: _Path | Sequence, index: _DiskIndex,
+            tol: float, among: np.ndarray | None = None) -> np.ndarray:
+        """The polygons (indices; of ``among``, a mask, when given) that the segments a-b
+        (S, 2) or the path's arcs enter or cross."""
+        if among is None:
+            among = np.ones(len(self), dtype=bool)
+        lo, hi = np.minimum(a, b) - tol, np.maximum(a, b) + tol
+        arcs = isinstance(path, _Path) and len(path.arc_circle) > 0
+        if arcs:
+            k = path.arc_circle
+            lo = np.concatenate([lo, index.c[k] - index.r[k, None] - tol])
+            hi = np.concatenate([hi, index.c[k] + index.r[k, None] + tol])
+        candidates = np.flatnonzero(among)
+        box = self.boxes[candidates]
+        meets = ((lo[:, None, 0] <= box[None, :, 1]) & (hi[:, None, 0] >= box[None, :, 0])
+                 & (lo[:, None, 1] <= box[None, :, 3]) & (hi[:, None, 1] >= box[None, :, 2]))
+        out = []
+        for m in np.flatnonzero(meets.any(axis=0)):
+            piece = np.flatnonzero(meets[:, m])
+            seg, arc = piece[piece < len(a)], piece[piece >= len(a)] - len(a)
+            polys = Polygons.of([self.rings[candidates[m]]], (), [self.depths[candidates[m]]])
+            if len(seg) and not np.all(_polygons_clear(a[seg], b[seg], polys, tol)):
+                out.append(candidates[m])
+            elif len(arc) and np.any(_arcs_cross_edges(
+                    path.arc_circle[arc], path.arc_start[arc], path.arc_length[arc], index.c,
+                    index.r, polys, tol)):
+                out.append(candidates[m])
+        return np.array(out, dtype=int)
+
+
+def _open_ring(ring: ArrayLike) -> np.ndarray:
+    """A ring (V, 2) without a repeated closing vertex."""
+    r = np.asarray(ring, dtype=float).reshape(-1, 2)
+    return r[:-1] if len(r) > 1 and np.array_equal(r[0], r[-1]) else r
+
+
+def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
+           bound: float = np.inf, deadline: float | None = None
+           ) -> tuple[_Path, bool, float]:
+    """The shortest path among the disks of the index and the polygons (and walls) polys
+    (of those no longer than bound: the vertices beyond its ellipse left out): the path,
+    whether it is exact, and a lower bound of its length."""
+    # a path bends only at a convex corner of an obstacle, and never at one inside another
+    verts = polys.vertices[polys.bend]
+    if np.isfinite(bound):
+        reach = np.linalg.norm(verts - s, axis=1) + np.linalg.norm(verts - g, axis=1)
+        verts = verts[reach <= bound + tol]
+    verts = verts[~_inside_polygons(verts, polys, tol)]
+    if len(verts) > MAX_POLYGON_VERTICES:
+        raise TooManyVertices(f"geodesic: {len(verts)} polygon vertices near the way, over"
+                              f" the tangent graph's limit of {MAX_POLYGON_VERTICES}")
     # vertices inside a disk never shape the path; the disks holding them join the graph
     # from the start, else the path could not wrap around a vertex it would need
     holding = np.zeros(0, dtype=int)
@@ -841,7 +1063,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         verts = np.delete(verts, inside, axis=0)
     points = np.concatenate([[s, g], verts])
     margin = NEAR_MARGIN * float(np.median(index.r)) if len(index.r) else 0.0
-    graph = _LazyGraph(points, index, polys, tol)
+    graph = _LazyGraph(points, index, polys, tol, deadline)
     new = np.union1d(holding, index.near(_resample(points[:2], margin), margin))
     lower = float(np.linalg.norm(g - s))
     while len(graph) + len(new) <= MAX_EXACT_DISKS:
@@ -852,14 +1074,14 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
                             "(one of them is enclosed by no-fly zones)")
         new = np.setdiff1d(found.hits(index), np.flatnonzero(graph.chosen))
         if len(new) == 0:
-            return Geodesic(found.length, found.points, True, found.length)
+            return found, True, found.length
         lower = found.length
         new = np.union1d(new, index.near(_resample(found.points, margin), margin))
         new = new[~graph.chosen[new]]
     # the restricted graph, with the exact graph's segments that no other disk blocks
     ok = ~index.blocked(graph.u.xy, graph.v.xy)
     u, v = _valid_segments(_neighbour_pairs(points, index), points, index.c, index.r, index,
-                           polys, tol)
+                           polys, tol, deadline)
     u, v = _Ends.concat([graph.u[ok], u]), _Ends.concat([graph.v[ok], v])
     found = _shortest(_build_graph(points, u, v, index.c, index.r, index.overlap, polys, tol),
                       index.c, index.r, tol)
@@ -867,7 +1089,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         raise UserError(f"geodesic: no collision-free path from start to goal found on the "
                         f"restricted tangent graph ({len(index.r)} disks, more than"
                         f" {MAX_EXACT_DISKS} near the way)")
-    return Geodesic(found.length, found.points, False, lower)
+    return found, False, lower
 
 
 def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,

@@ -23,17 +23,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES, shortest_path
+from ..airspace.geodesic import MAX_EXACT_DISKS, Geodesic, OutOfTime, shortest_path
 from ..airspace.zones import interior_point
 from ..errors import UserError
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
+from ..model.shortest import area_rings
 
 #: Routes the 2D stage tries to find (distinct homotopy classes), disks it flips at most, and
 #: how much longer than the shortest a class's route may be to be refined.
 CLASS_ROUTES = 4
 MAX_FLIPS = 8
 CLASS_SLACK = 0.02
+#: Past this many zone vertices in the shortest route's tangent graph, the other classes are
+#: not searched (each costs another geodesic of that size: 0.6 s at 1 500 vertices).
+CLASS_MAX_VERTICES = 1500
 #: More disks than this: no geodesic seeds (each class route is a geodesic with walls, and
 #: beyond airspace.geodesic.MAX_EXACT_DISKS those are only upper bounds).
 MAX_SEED_OBSTACLES = MAX_EXACT_DISKS
@@ -56,6 +60,7 @@ class Seeds:
     promising: int = 0  # the first this many are worth refining (2D: routes within
     # CLASS_SLACK of the shortest's length; 3D: all, a coarse route's cost says little)
     why_none: str = ""  # why there are no routes, when that is known
+    obstacles: PlanarObstacles | None = None  # 2D: the obstacles, for the flown path
 
 
 def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES,
@@ -93,6 +98,8 @@ class PlanarObstacles:
     radii: np.ndarray  # (K,)
     polygons: tuple[tuple[np.ndarray, ...], ...]  # per zone: exterior, then holes
     anchors: np.ndarray  # (K + Z, 2): disk centres, then the polygons' interior points
+    #: The flight area's rings (exterior, then holes) when it is a polygon: the routes stay in.
+    area: tuple[np.ndarray, ...] | None = None
 
     @classmethod
     def of(cls, scenario: Scenario) -> PlanarObstacles:
@@ -103,7 +110,7 @@ class PlanarObstacles:
                          for z in scenario.zones)
         inner = [interior_point(rings) for rings in polygons]
         anchors = np.vstack([centers, np.array(inner, dtype=float).reshape(-1, 2)])
-        return cls(centers, radii, polygons, anchors)
+        return cls(centers, radii, polygons, anchors, area_rings(scenario))
 
     def __len__(self) -> int:
         """The number of obstacles (disks and polygons)."""
@@ -116,9 +123,9 @@ class PlanarObstacles:
 
     @property
     def graphable(self) -> bool:
-        """Whether the tangent graph can be formed: at most MAX_SEED_OBSTACLES disks and
-        MAX_POLYGON_VERTICES polygon vertices."""
-        return len(self.radii) <= MAX_SEED_OBSTACLES and self.vertices <= MAX_POLYGON_VERTICES
+        """Whether the tangent graph can be formed: at most MAX_SEED_OBSTACLES disks (the
+        polygon vertices near the way are counted by the geodesic itself)."""
+        return len(self.radii) <= MAX_SEED_OBSTACLES
 
     def gaps(self, route: np.ndarray) -> np.ndarray:
         """How close the route comes to each obstacle (K + Z,): the clearance of its points
@@ -129,11 +136,24 @@ class PlanarObstacles:
                  for p in self.polygons]
         return np.concatenate([disks, np.array(rings, dtype=float)])
 
-    def path(self, start: np.ndarray, goal: np.ndarray, walls: list[np.ndarray] | None = None
-             ) -> np.ndarray:
+    def path(self, start: np.ndarray, goal: np.ndarray, walls: list[np.ndarray] | None = None,
+             include: tuple[int, ...] = (), bound: float = np.inf,
+             deadline: float | None = None) -> np.ndarray:
         """The shortest route around every obstacle (and across no wall): points (M, 2)."""
+        return self.geodesic(start, goal, walls, include, bound, deadline).points
+
+    def geodesic(self, start: np.ndarray, goal: np.ndarray,
+                 walls: list[np.ndarray] | None = None, include: tuple[int, ...] = (),
+                 bound: float = np.inf, deadline: float | None = None) -> Geodesic:
+        """The shortest route as airspace.geodesic gives it (``include``: polygons to start
+        with; ``bound``: the longest route sought; OutOfTime after ``deadline``)."""
         return shortest_path(start, goal, self.centers, self.radii, polygons=self.polygons,
-                             walls=walls or ()).points
+                             walls=walls or (), area=self.area, include=include, bound=bound,
+                             deadline=deadline)
+
+    def zone_vertices(self, zones: tuple[int, ...]) -> int:
+        """The vertices of the given polygons."""
+        return sum(len(r) for k in zones for r in self.polygons[k])
 
 
 def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstacles,
@@ -144,9 +164,11 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
     class is searched after ``deadline`` (time.perf_counter())."""
     if not obstacles.graphable:
         return []
-    first = obstacles.path(start, goal)
+    shortest = obstacles.geodesic(start, goal, deadline=deadline)
+    first = shortest.points
     routes = [first]
-    if count <= 1 or not len(obstacles):
+    if count <= 1 or not len(obstacles) or \
+            obstacles.zone_vertices(shortest.zones) > CLASS_MAX_VERTICES:
         return routes
     axis = (goal - start) / np.linalg.norm(goal - start)
     normal = np.array([-axis[1], axis[0]])
@@ -158,7 +180,10 @@ def class_geodesics(start: np.ndarray, goal: np.ndarray, obstacles: PlanarObstac
             break
         wall = np.array([anchors[j], anchors[j] + reach * side[j] * normal])
         try:
-            route = obstacles.path(start, goal, [wall])
+            route = obstacles.path(start, goal, [wall], include=shortest.zones,
+                                   deadline=deadline)
+        except OutOfTime:
+            break
         except UserError:  # no route on the other side of this obstacle
             continue
         signature = tuple(side_signature(route, anchors, normal))
@@ -186,19 +211,18 @@ def route_decision(problem: PathProblem, points: np.ndarray) -> np.ndarray:
 def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> Seeds:
     scn = problem.scenario
     obstacles = PlanarObstacles.of(scn)
+    why = "" if obstacles.graphable else (
+        f"no tangent graph over {len(obstacles.radii)} disks (limit {MAX_SEED_OBSTACLES})")
     try:
         routes = class_geodesics(np.asarray(scn.start, float), np.asarray(scn.goal, float),
                                  obstacles, count, deadline=deadline)
-    except UserError:  # enclosed start or goal: no geodesic, no seed
-        routes = []
+    except UserError as exc:  # enclosed start or goal, too many vertices: no seed
+        routes, why = [], str(exc)
     X = np.array([route_decision(problem, r) for r in routes]).reshape(-1, problem.dims)
     labels = tuple(["geodesic"] + [f"class {k}" for k in range(1, len(routes))])[:len(routes)]
     lengths = [float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in routes]
     promising = sum(length <= (1 + CLASS_SLACK) * lengths[0] for length in lengths)
-    why = "" if obstacles.graphable else (
-        f"no tangent graph over {len(obstacles.radii)} disks and {obstacles.vertices} zone"
-        f" vertices (limits {MAX_SEED_OBSTACLES} and {MAX_POLYGON_VERTICES})")
-    return Seeds(X, labels, tuple(routes), 0, promising, why)
+    return Seeds(X, labels, tuple(routes), 0, promising, why, obstacles)
 
 
 def _graph_seeds(problem: PathProblem) -> Seeds:
