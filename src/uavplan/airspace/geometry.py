@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..workspace import Workspace, work_array
+
 #: Elements of one temporary block (rows × segments × threats); small enough to stay in cache.
 CHUNK_ELEMENTS = 2 ** 16
 
@@ -17,10 +19,10 @@ def row_blocks(rows: int, elements_per_row: int) -> list[slice]:
     return [slice(i, min(rows, i + step)) for i in range(0, rows, step)]
 
 
-def segment_frames(starts: np.ndarray, steps: np.ndarray, length: np.ndarray | None = None
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def segment_frames(starts: np.ndarray, steps: np.ndarray, length: np.ndarray | None = None,
+                   work: Workspace | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Each segment's frame as rows (w, M) → rows (û, a × û, a · û) and its length |ab| (given
-    or computed).
+    or computed; the rows in ``work``'s array "frames" when given).
 
     û = ab/|ab| is the unit direction (x̂ for a zero-length segment, which is then a point);
     a × û is a scalar in 2D and a vector in 3D. With these rows the projection u = (c − a)·û
@@ -29,7 +31,7 @@ def segment_frames(starts: np.ndarray, steps: np.ndarray, length: np.ndarray | N
     w = len(starts)
     if length is None:
         length = np.sqrt(np.einsum("jm,jm->m", steps, steps))
-    rows = np.empty((4 if w == 2 else 7, starts.shape[1]))
+    rows = work_array(work, "frames", (4 if w == 2 else 7, starts.shape[1]))
     unit = rows[:w]
     np.divide(steps, np.where(length > 0.0, length, 1.0), out=unit)
     unit[0][length == 0.0] = 1.0
@@ -64,12 +66,12 @@ def frame_weights(centers: np.ndarray) -> np.ndarray:
 
 
 def segment_offsets(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                    weights: np.ndarray | None = None, length: np.ndarray | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    weights: np.ndarray | None = None, length: np.ndarray | None = None,
+                    work: Workspace | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Where each of K centers (K, w) lies from the closest point of each of M segments a + t·ab,
     t ∈ [0, 1] (starts a and steps ab as rows (w, M)), in the segment's frame; ``weights`` =
     frame_weights(centers); ``length`` = the segments' lengths, when known. Returns (offsets,
-    frames), frames from segment_frames.
+    frames), frames from segment_frames (both ``work``'s arrays when given).
 
     offsets has K rows of u − τ (the center's projection u = (c − a)·û on the segment's line,
     less the closest point's τ = clip(u, 0, |ab|)), then one (2D) or three (3D) blocks of K rows
@@ -78,10 +80,12 @@ def segment_offsets(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
     so the error is a few ulps of the coordinates (exact to rounding, like the direct formula).
     """
     K = len(centers)
-    frames, length = segment_frames(starts, steps, length)
-    offsets = (frame_weights(centers) if weights is None else weights) @ frames
+    frames, length = segment_frames(starts, steps, length, work)
+    weights = frame_weights(centers) if weights is None else weights
+    offsets = np.matmul(weights, frames,
+                        out=work_array(work, "offsets", (len(weights), frames.shape[1])))
     u = offsets[:K]
-    tau = np.maximum(u, 0.0)
+    tau = np.maximum(u, 0.0, out=work_array(work, "tau", u.shape))
     np.minimum(tau, length, out=tau)
     u -= tau
     return offsets, frames
@@ -98,12 +102,13 @@ def offset_norm2(offsets: np.ndarray, K: int, out: np.ndarray | None = None) -> 
 
 
 def segment_distance(starts: np.ndarray, steps: np.ndarray, centers: np.ndarray,
-                     weights: np.ndarray | None = None, length: np.ndarray | None = None
-                     ) -> np.ndarray:
+                     weights: np.ndarray | None = None, length: np.ndarray | None = None,
+                     work: Workspace | None = None) -> np.ndarray:
     """Distance from each of K centers (K, w) to each of M segments, (K, M): the norm of
-    segment_offsets' offsets (same arguments)."""
-    offsets = segment_offsets(starts, steps, centers, weights, length)[0]
-    return np.sqrt(offset_norm2(offsets, len(centers), out=offsets))
+    segment_offsets' offsets (same arguments; ``work``'s array "distance" when given)."""
+    offsets = segment_offsets(starts, steps, centers, weights, length, work)[0]
+    total = offset_norm2(offsets, len(centers), out=offsets)
+    return np.sqrt(total, out=work_array(work, "distance", total.shape))
 
 
 @dataclass(frozen=True, eq=False)

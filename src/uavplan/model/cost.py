@@ -19,6 +19,7 @@ import numpy as np
 from ..airspace.geometry import RoundZones, row_blocks, segment_distance
 from ..airspace.zones import PolygonZones
 from ..terrain.ground import Terrain, segment_shortfall
+from ..workspace import Workspace
 from .scenario import Scenario, Zone
 
 VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn")
@@ -170,6 +171,8 @@ class CostModel:
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
         self._samplers: dict[int, np.ndarray] = {}
         self._column_blocks: dict[tuple[bytes, int], np.ndarray] = {}
+        #: The evaluation's work arrays, sized by the batch (N, points) on first use and reused.
+        self.work = Workspace()
 
     def evaluate(self, paths: np.ndarray) -> Evaluation:
         """Cost breakdown and violations of a batch of paths (N, P, dim)."""
@@ -241,23 +244,25 @@ class CostModel:
         """Σ_k t_k / d_k⁴ at every sample point, (N, samples, S)."""
         N, P = paths.shape[:2]
         q = self._sample_points(paths)  # (dim, M), columns ordered (path, sample, segment)
-        inv4 = np.empty(q.shape[1])
+        inv4 = self.work("inv4", (q.shape[1],))
+        weights = self._threat_weights
         for cols in row_blocks(q.shape[1], len(self.threat_factors)):
-            d2 = self._threat_weights @ self._monomials(q[:, cols])  # (K, M)
+            mono = self._monomials(q[:, cols])
+            d2 = np.matmul(weights, mono, out=self.work("d2", (len(weights), mono.shape[1])))
             if d2.min() < MIN_THREAT_DISTANCE ** 2:  # a sample (nearly) on a center: rare
                 np.maximum(d2, MIN_THREAT_DISTANCE ** 2, out=d2)
             np.multiply(d2, d2, out=d2)
             np.divide(1.0, d2, out=d2)
-            inv4[cols] = self.threat_factors @ d2
+            np.matmul(self.threat_factors, d2, out=inv4[cols])
         return inv4.reshape(N, self.samples, P - 1)
 
     def _monomials(self, q: np.ndarray) -> np.ndarray:
         """Rows x, y[, z], x² + y²[, z²], 1 of sample points q (dim, M): d² to every threat
         center is then one matrix product with the threat weights."""
-        mono = np.empty((self._threat_weights.shape[1], q.shape[1]))
+        mono = self.work("monomials", (self._threat_weights.shape[1], q.shape[1]))
         mono[:self.dim] = q
         np.multiply(q[0], q[0], out=mono[self.dim])
-        mono[self.dim] += q[1] * q[1]
+        mono[self.dim] += np.multiply(q[1], q[1], out=self.work("y2", (q.shape[1],)))
         if self.dim == 3:
             np.multiply(q[2], q[2], out=mono[4])
         mono[-1] = 1.0
@@ -281,8 +286,10 @@ class CostModel:
             sampler[seg_index, :, seg_index] = 1.0 - f
             sampler[seg_index + 1, :, seg_index] = f
             sampler = self._samplers[P] = sampler.reshape(P, -1)
-        coords = (paths - self.origin).transpose(2, 0, 1).reshape(dim * N, P)
-        return (coords @ sampler).reshape(dim, -1)
+        coords = np.subtract(paths.transpose(2, 0, 1), self.origin[:, None, None],
+                             out=self.work("coords", (dim, N, P))).reshape(dim * N, P)
+        q = np.matmul(coords, sampler, out=self.work("samples", (dim * N, sampler.shape[1])))
+        return q.reshape(dim, -1)
 
     def violations(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray
                    ) -> dict[str, np.ndarray]:
@@ -308,14 +315,15 @@ class CostModel:
         """Σ over segments and zones of how deep the segment cuts into the no-fly zone (seg_len:
         the segment lengths, when known, for the zones measured in all dimensions)."""
         N, S = seg.shape[:2]
-        starts, steps = self.segment_rows(paths, seg)
+        starts, steps = self._segment_rows(paths, seg)
         per_segment = np.zeros(N * S)
         for zones in self.zone_groups:
             width = zones.width
             length = seg_len.reshape(-1) if seg_len is not None and width == self.dim else None
             for cols in row_blocks(N * S, zones.weights.shape[0]):
                 dist = segment_distance(starts[:width, cols], steps[:width, cols], zones.centers,
-                                        zones.weights, None if length is None else length[cols])
+                                        zones.weights, None if length is None else length[cols],
+                                        self.work)
                 np.subtract(self.column_block(zones.radii, dist.shape[1]), dist, out=dist)
                 np.maximum(dist, 0.0, out=dist)
                 per_segment[cols] += dist.sum(axis=0)
@@ -351,6 +359,19 @@ class CostModel:
         rows = paths.transpose(2, 0, 1)  # (dim, N, P), a view
         starts = rows[:, :, :-1] - self.origin[:dim, None, None]
         steps = np.subtract(rows[:, :, 1:], rows[:, :, :-1]) if seg is None else seg.transpose(2, 0, 1)
+        return starts.reshape(dim, -1), steps.reshape(dim, -1)
+
+    def _segment_rows(self, paths: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """segment_rows in the workspace (the evaluation's own use; valid until the next call)."""
+        N, P, dim = paths.shape
+        rows = paths.transpose(2, 0, 1)
+        starts = np.subtract(rows[:, :, :-1], self.origin[:dim, None, None],
+                             out=self.work("starts", (dim, N, P - 1)))
+        steps = seg.transpose(2, 0, 1)
+        if not steps.flags.c_contiguous:  # seg of C-ordered paths: copied, as reshape would
+            copy = self.work("steps", steps.shape)
+            copy[...] = steps
+            steps = copy
         return starts.reshape(dim, -1), steps.reshape(dim, -1)
 
     def column_block(self, values: np.ndarray, width: int) -> np.ndarray:
