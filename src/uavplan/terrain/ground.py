@@ -333,21 +333,53 @@ class PeaksTerrain:
 
     def _sampled(self, start: np.ndarray, delta: np.ndarray, offset: float, steps: np.ndarray
                  ) -> np.ndarray:
-        """sampled_shortfall, with the common 20-step segments through the quadratic profile."""
+        """sampled_shortfall, with the common 20-step segments through the quadratic profile;
+        compiled (terrain.peaks_kernel), the same values bit for bit."""
+        from . import peaks_kernel  # here, not at the top: numba takes tenths of a second to import
+
         worst = np.empty(len(start))
         regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
         t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
         step = max(1, 2 ** 16 // (len(t) * self.complexity))
         for s in range(0, len(regular), step):  # blocks keep (segments, peaks, t) in cache
             idx = regular[s:s + step]
-            ground = self.height_along(start[idx, :2], delta[idx, :2], t)
-            worst[idx] = np.max(ground + offset - (start[idx, None, 2] + t * delta[idx, None, 2]),
-                                axis=1)
+            A, B, C = self._quadratic(start[idx, :2], delta[idx, :2])
+            out = np.empty(len(idx))
+            peaks_kernel.profile_shortfall(A, B, C, t, self.heights, float(self.base),
+                                           float(offset), start[idx, 2], delta[idx, 2], out)
+            worst[idx] = out
         longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)
         if len(longer):
-            worst[longer] = sampled_shortfall(self, start[longer], delta[longer], offset,
-                                              steps[longer], 2 ** 16 // self.complexity)
+            worst[longer] = self._sampled_evenly(start[longer], delta[longer], offset,
+                                                 steps[longer], 2 ** 16 // self.complexity)
         return worst
+
+    def _sampled_evenly(self, start: np.ndarray, delta: np.ndarray, offset: float,
+                        steps: np.ndarray, block_points: int) -> np.ndarray:
+        """sampled_shortfall over the peaks, compiled: the same blocks of segments (so that
+        the peaks' sum, a matrix product, rounds as it did) and the same values."""
+        from . import peaks_kernel
+
+        worst = np.empty(len(start))
+        start, delta = np.ascontiguousarray(start), np.ascontiguousarray(delta)
+        counts = steps + 1
+        block = np.cumsum(counts) // max(1, block_points)
+        cuts = np.flatnonzero(np.diff(block)) + 1
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(start)]]),
+                        strict=True):
+            exps = np.empty((int(counts[a:b].sum()), len(self.heights)))
+            peaks_kernel.sample_exponentials(start[a:b], delta[a:b], steps[a:b], self.centers,
+                                             self._inverse_spreads, exps)
+            out = worst[a:b]
+            peaks_kernel.largest_shortfall(start[a:b], delta[a:b], steps[a:b],
+                                           exps @ self.heights, float(self.base), float(offset),
+                                           out)
+        return worst
+
+    @cached_property
+    def _inverse_spreads(self) -> np.ndarray:
+        """1 / spreads (K, 2), as _height scales by them."""
+        return np.ascontiguousarray(1.0 / np.asarray(self.spreads, dtype=float))
 
 
 def low_segments(terrain: Terrain, start: np.ndarray, delta: np.ndarray, lowest: np.ndarray,
