@@ -61,6 +61,9 @@ class SegmentClearance(Protocol):
 MIN_CLEARANCE_STEPS = 20
 #: Refinement factor of the samples of a segment whose conservative bound is undecided.
 REFINE = 8
+#: Samples per stretch that the peaks' clearance bounds as a whole and skips when it cannot
+#: hold a segment's largest shortfall (terrain.peaks_kernel).
+PRUNE_SPAN = 4
 
 
 def segment_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
@@ -346,7 +349,8 @@ class PeaksTerrain:
             A, B, C = self._quadratic(start[idx, :2], delta[idx, :2])
             out = np.empty(len(idx))
             peaks_kernel.profile_shortfall(A, B, C, t, self.heights, float(self.base),
-                                           float(offset), start[idx, 2], delta[idx, 2], out)
+                                           float(offset), start[idx, 2], delta[idx, 2],
+                                           PRUNE_SPAN, out)
             worst[idx] = out
         longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)
         if len(longer):
@@ -367,13 +371,17 @@ class PeaksTerrain:
         cuts = np.flatnonzero(np.diff(block)) + 1
         for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(start)]]),
                         strict=True):
-            exps = np.empty((int(counts[a:b].sum()), len(self.heights)))
+            total = int(counts[a:b].sum())
+            exps = np.empty((total, len(self.heights)))
+            computed = np.empty(total, dtype=np.bool_)
             peaks_kernel.sample_exponentials(start[a:b], delta[a:b], steps[a:b], self.centers,
-                                             self._inverse_spreads, exps)
+                                             self._inverse_spreads, self.heights,
+                                             float(self.base), float(offset), PRUNE_SPAN, exps,
+                                             computed)
             out = worst[a:b]
             peaks_kernel.largest_shortfall(start[a:b], delta[a:b], steps[a:b],
-                                           exps @ self.heights, float(self.base), float(offset),
-                                           out)
+                                           exps @ self.heights, computed, float(self.base),
+                                           float(offset), out)
         return worst
 
     @cached_property

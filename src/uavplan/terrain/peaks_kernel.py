@@ -19,6 +19,15 @@ import math
 import numpy as np
 from numba import njit
 
+#: A stretch of samples is skipped when its bound is below a sampled shortfall by more than
+#: this fraction of the magnitudes involved (ground, offset, altitude): far above the rounding
+#: of either (a few ulps), so a skipped sample can never be the largest.
+PRUNE_MARGIN = 1e-9
+#: A peak whose scaled squared distance stays above this along a whole segment (its height
+#: times exp(−16) ≈ 1e-7 of it, a bound kept as it is) is bounded once per segment, not per
+#: stretch.
+NEAR = 16.0
+
 
 @njit(cache=True, inline="always")
 def _max(a: float, b: float) -> float:
@@ -26,39 +35,130 @@ def _max(a: float, b: float) -> float:
     return a if (a >= b or a != a) else b
 
 
+@njit(cache=True, inline="always")
+def _exp_bound(q: float) -> float:
+    """An upper bound of exp(−q) without exp: 1 / Σ_{i ≤ 6} qⁱ/i! (the series of e^q, whose
+    terms are all positive for q ≥ 0; within 2 % of exp(−q) up to q = 1, 30 % at q = 5)."""
+    q = max(q, 0.0)
+    return 1.0 / (1.0 + q * (1.0 + q * (0.5 + q * (1.0 / 6.0 + q * (1.0 / 24.0 + q * (
+        1.0 / 120.0 + q * (1.0 / 720.0)))))))
+
+
+@njit(cache=True, inline="always")
+def _peak_bound(a: float, b: float, c: float, d: float, ta: float, tb: float) -> tuple[float,
+                                                                                       float]:
+    """Least and largest (a + t·b)² + (c + t·d)² over t ∈ [ta, tb] (a peak's scaled squared
+    distance along a stretch of segment: least at the foot of the peak's perpendicular)."""
+    qa = (a + ta * b) ** 2 + (c + ta * d) ** 2
+    qb = (a + tb * b) ** 2 + (c + tb * d) ** 2
+    w = b * b + d * d
+    low = min(qa, qb)
+    if w > 0.0:
+        t = min(max(-(a * b + c * d) / w, ta), tb)
+        low = min(low, (a + t * b) ** 2 + (c + t * d) ** 2)
+    return low, max(qa, qb)
+
+
 @njit(cache=True)
 def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
-                        centers: np.ndarray, inverse_spreads: np.ndarray, out: np.ndarray
-                        ) -> None:
+                        centers: np.ndarray, inverse_spreads: np.ndarray, heights: np.ndarray,
+                        base: float, offset: float, span: int, out: np.ndarray,
+                        computed: np.ndarray) -> None:
     """out[q, k] = exp(−(((x − cx_k)·(1/sx_k))² + ((y − cy_k)·(1/sy_k))²)) at the samples
-    start + (j / steps)·delta, j = 0 … steps, of each segment, segment after segment."""
-    q = 0
+    start + (j / steps)·delta, j = 0 … steps, of each segment, segment after segment — except
+    in stretches of ``span`` samples that cannot hold the segment's largest shortfall: their
+    bound (the peaks' heights at their least scaled distance over the stretch, less the
+    stretch's lowest altitude) lies below a shortfall already sampled on the segment, by more
+    than the rounding (PRUNE_MARGIN of the magnitudes). Those rows are 0 and computed[q] False;
+    the largest of the others is the largest of all, bit for bit."""
+    K = len(heights)
+    scale = abs(base) + abs(offset) + 1.0
+    for k in range(K):
+        scale += abs(heights[k])
+    longest = 0
+    for i in range(len(steps)):
+        longest = max(longest, steps[i] // span + 1)
+    bound = np.empty(longest)
+    near = np.empty(K, dtype=np.int64)
+    q0 = 0
     for i in range(len(steps)):
         n = steps[i]
-        for j in range(n + 1):
-            t = j / n
-            x = start[i, 0] + t * delta[i, 0]
-            y = start[i, 1] + t * delta[i, 1]
-            for k in range(len(centers)):
-                u = (x - centers[k, 0]) * inverse_spreads[k, 0]
-                v = (y - centers[k, 1]) * inverse_spreads[k, 1]
-                out[q, k] = math.exp(-(u * u + v * v))
-            q += 1
+        sx, sy, sz = start[i, 0], start[i, 1], start[i, 2]
+        dx, dy, dz = delta[i, 0], delta[i, 1], delta[i, 2]
+        margin = PRUNE_MARGIN * (scale + max(abs(sz), abs(sz + dz)))
+        far, count = base, 0  # peaks far from the whole segment: bounded once for all stretches
+        for k in range(K):
+            ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
+            low = _peak_bound((sx - centers[k, 0]) * ix, dx * ix, (sy - centers[k, 1]) * iy,
+                              dy * iy, 0.0, 1.0)[0]
+            if heights[k] >= 0.0 and low > NEAR:
+                far += heights[k] * _exp_bound(low)
+            else:
+                near[count] = k
+                count += 1
+        stretches = n // span + 1
+        first = 0
+        for r in range(stretches):
+            ja, jb = r * span, min(r * span + span - 1, n)
+            ta, tb = ja / n, jb / n
+            ground = far
+            for c in range(count):
+                k = near[c]
+                ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
+                low, high = _peak_bound((sx - centers[k, 0]) * ix, dx * ix,
+                                        (sy - centers[k, 1]) * iy, dy * iy, ta, tb)
+                if heights[k] >= 0.0:
+                    ground += heights[k] * _exp_bound(low)
+                else:  # a pit: lowest at the farthest point
+                    ground += heights[k] * math.exp(-high)
+            bound[r] = ground + offset - min(sz + ta * dz, sz + tb * dz)
+            if bound[r] > bound[first]:
+                first = r
+        best = -math.inf
+        for pick in range(stretches + 1):  # the most promising stretch first, then in order
+            r = first if pick == 0 else pick - 1
+            if pick > 0 and r == first:
+                continue
+            ja, jb = r * span, min(r * span + span - 1, n)
+            skip = bound[r] + margin < best - margin
+            for j in range(ja, jb + 1):
+                q = q0 + j
+                computed[q] = not skip
+                if skip:
+                    for k in range(K):
+                        out[q, k] = 0.0
+                    continue
+                t = j / n
+                x = sx + t * dx
+                y = sy + t * dy
+                total = 0.0
+                for k in range(K):
+                    u = (x - centers[k, 0]) * inverse_spreads[k, 0]
+                    v = (y - centers[k, 1]) * inverse_spreads[k, 1]
+                    e = math.exp(-(u * u + v * v))
+                    out[q, k] = e
+                    total += e * heights[k]
+                best = max(best, base + total + offset - (sz + t * dz))
+        q0 += n + 1
 
 
 @njit(cache=True)
 def largest_shortfall(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
-                      peak_sum: np.ndarray, base: float, offset: float, out: np.ndarray) -> None:
-    """out[i] = max over segment i's samples of (base + peak_sum) + offset − z, peak_sum the
-    peaks' heights summed at the samples of sample_exponentials (same order)."""
+                      peak_sum: np.ndarray, computed: np.ndarray, base: float, offset: float,
+                      out: np.ndarray) -> None:
+    """out[i] = max over segment i's computed samples of (base + peak_sum) + offset − z,
+    peak_sum the peaks' heights summed at the samples of sample_exponentials (same order)."""
     q = 0
     for i in range(len(steps)):
         n = steps[i]
         best = 0.0
+        found = False
         for j in range(n + 1):
-            t = j / n
-            value = base + peak_sum[q] + offset - (start[i, 2] + t * delta[i, 2])
-            best = value if j == 0 else _max(best, value)
+            if computed[q]:
+                t = j / n
+                value = base + peak_sum[q] + offset - (start[i, 2] + t * delta[i, 2])
+                best = value if not found else _max(best, value)
+                found = True
             q += 1
         out[i] = best
 
@@ -66,19 +166,68 @@ def largest_shortfall(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
 @njit(cache=True)
 def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray,
                       heights: np.ndarray, base: float, offset: float, z: np.ndarray,
-                      dz: np.ndarray, out: np.ndarray) -> None:
+                      dz: np.ndarray, span: int, out: np.ndarray) -> None:
     """out[m] = max over the fractions t of base + Σ_k h_k·exp(−((A t + B) t + C)) + offset −
-    (z + t·dz) for segment m, the peaks' scaled squared distances A t² + B t + C (M, K)."""
+    (z + t·dz) for segment m, the peaks' scaled squared distances A t² + B t + C (M, K);
+    stretches of ``span`` fractions are skipped as in sample_exponentials."""
+    K, T = len(heights), len(t)
+    scale = abs(base) + abs(offset) + 1.0
+    for k in range(K):
+        scale += abs(heights[k])
+    stretches = (T + span - 1) // span
+    bound = np.empty(stretches)
+    near = np.empty(K, dtype=np.int64)
     for m in range(A.shape[0]):
+        margin = PRUNE_MARGIN * (scale + max(abs(z[m]), abs(z[m] + dz[m])))
+        far, count = base, 0
+        for k in range(K):
+            a, b, c = A[m, k], B[m, k], C[m, k]
+            low = min(c, a + b + c)
+            if a > 0.0:
+                tm = min(max(-b / (2.0 * a), 0.0), 1.0)
+                low = min(low, (a * tm + b) * tm + c)
+            if heights[k] >= 0.0 and low > NEAR:
+                far += heights[k] * _exp_bound(low)
+            else:
+                near[count] = k
+                count += 1
+        first = 0
+        for r in range(stretches):
+            ja, jb = r * span, min(r * span + span, T) - 1
+            ta, tb = t[ja], t[jb]
+            ground = far
+            for i in range(count):
+                k = near[i]
+                a, b, c = A[m, k], B[m, k], C[m, k]
+                qa, qb = (a * ta + b) * ta + c, (a * tb + b) * tb + c
+                low, high = min(qa, qb), max(qa, qb)
+                if a > 0.0:
+                    tm = min(max(-b / (2.0 * a), ta), tb)
+                    low = min(low, (a * tm + b) * tm + c)
+                if heights[k] >= 0.0:
+                    ground += heights[k] * _exp_bound(low)
+                else:  # a pit: lowest at the farthest point
+                    ground += heights[k] * math.exp(-high)
+            bound[r] = ground + offset - min(z[m] + ta * dz[m], z[m] + tb * dz[m])
+            if bound[r] > bound[first]:
+                first = r
         best = 0.0
-        for j in range(len(t)):
-            total = 0.0
-            for k in range(len(heights)):
-                e = A[m, k] * t[j]
-                e += B[m, k]
-                e *= t[j]
-                e += C[m, k]
-                total += math.exp(-e) * heights[k]
-            value = base + total + offset - (z[m] + t[j] * dz[m])
-            best = value if j == 0 else _max(best, value)
+        found = False
+        for pick in range(stretches + 1):
+            r = first if pick == 0 else pick - 1
+            if pick > 0 and r == first:
+                continue
+            if found and bound[r] + margin < best - margin:
+                continue
+            for j in range(r * span, min(r * span + span, T)):
+                total = 0.0
+                for k in range(K):
+                    e = A[m, k] * t[j]
+                    e += B[m, k]
+                    e *= t[j]
+                    e += C[m, k]
+                    total += math.exp(-e) * heights[k]
+                value = base + total + offset - (z[m] + t[j] * dz[m])
+                best = value if not found else _max(best, value)
+                found = True
         out[m] = best
