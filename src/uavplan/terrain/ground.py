@@ -8,6 +8,7 @@ interchangeable.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol, runtime_checkable
@@ -62,8 +63,25 @@ MIN_CLEARANCE_STEPS = 20
 #: Refinement factor of the samples of a segment whose conservative bound is undecided.
 REFINE = 8
 #: Samples per stretch that the peaks' clearance bounds as a whole and skips when it cannot
-#: hold a segment's largest shortfall (terrain.peaks_kernel).
+#: hold a segment's largest shortfall (terrain.peaks_kernel): 4 ran the random population of
+#: paper-3d 1.5 % faster than 8 and 20 % faster than 16 (2, with more bounds, 40 % slower).
 PRUNE_SPAN = 4
+#: Clearance samples the NumPy version takes in a process before the compiled one takes over
+#: (at once if numba is loaded already). Loading numba and the kernels costs ~0.7–0.9 s of CPU,
+#: what NumPy spends on about this many samples (~0.2 µs each): a one-off plan over the peaks
+#: (paper-3d's default plan: 0.47 million samples) never pays for numba, a long run pays once,
+#: and neither pays more than about twice the better choice.
+COMPILE_AFTER_SAMPLES = 4_000_000
+_numpy_samples = [0]  # clearance samples taken in NumPy so far in this process
+
+
+def compiled_sampling(samples: int) -> bool:
+    """Whether to take these peaks-clearance samples compiled (see COMPILE_AFTER_SAMPLES);
+    counts them when not."""
+    if "numba" in sys.modules or _numpy_samples[0] >= COMPILE_AFTER_SAMPLES:
+        return True
+    _numpy_samples[0] += samples
+    return False
 
 
 def segment_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
@@ -336,8 +354,36 @@ class PeaksTerrain:
 
     def _sampled(self, start: np.ndarray, delta: np.ndarray, offset: float, steps: np.ndarray
                  ) -> np.ndarray:
-        """sampled_shortfall, with the common 20-step segments through the quadratic profile;
-        compiled (terrain.peaks_kernel), the same values bit for bit."""
+        """sampled_shortfall, with the common 20-step segments through the quadratic profile:
+        in NumPy, or compiled once the process has sampled enough (compiled_sampling; the
+        same values bit for bit either way)."""
+        if compiled_sampling(int(np.sum(steps)) + len(steps)):
+            return self._sampled_compiled(start, delta, offset, steps)
+        return self._sampled_numpy(start, delta, offset, steps)
+
+    def _sampled_numpy(self, start: np.ndarray, delta: np.ndarray, offset: float,
+                       steps: np.ndarray) -> np.ndarray:
+        """_sampled in NumPy: the 20-step segments through height_along, the others through
+        sampled_shortfall."""
+        worst = np.empty(len(start))
+        regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
+        t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
+        step = max(1, 2 ** 16 // (len(t) * self.complexity))
+        for s in range(0, len(regular), step):  # blocks keep (segments, peaks, t) in cache
+            idx = regular[s:s + step]
+            ground = self.height_along(start[idx, :2], delta[idx, :2], t)
+            worst[idx] = np.max(ground + offset - (start[idx, None, 2] + t * delta[idx, None, 2]),
+                                axis=1)
+        longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)
+        if len(longer):
+            worst[longer] = sampled_shortfall(self, start[longer], delta[longer], offset,
+                                              steps[longer], 2 ** 16 // self.complexity)
+        return worst
+
+    def _sampled_compiled(self, start: np.ndarray, delta: np.ndarray, offset: float,
+                          steps: np.ndarray) -> np.ndarray:
+        """_sampled through terrain.peaks_kernel: one pass per segment, stretches that cannot
+        hold its largest shortfall skipped."""
         from . import peaks_kernel  # here, not at the top: numba takes tenths of a second to import
 
         worst = np.empty(len(start))
