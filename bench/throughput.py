@@ -4,7 +4,9 @@
 
 Measures paper-2d and paper-3d at N = 90 (the paper's population), then scaling with the number
 of waypoints (10 → 200), of threats (10 → 1000, random disks on paper-2d's field) and of the
-population (10 → 10 000). Each figure is the median over repeats of a timed loop.
+population (10 → 10 000). Each figure is the median over repeats of a timed loop, through the
+plain API a notebook uses, ``PathProblem(load_scenario(name))(X)``: no process tuning beyond one
+BLAS thread, after a warm-up that a long run also has behind it (compiled peaks clearance).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from uavplan.airspace.zones import oriented
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario import Threat, Zone
 from uavplan.model.scenario_file import load_scenario
+from uavplan.terrain.ground import COMPILE_AFTER_SAMPLES, compiled_sampling
 
 from .harness import POPULATION, median_rate, setup_process, write_result
 
@@ -62,9 +65,20 @@ def random_zones(count: int, vertices: int, convex: bool, seed: int = 0,
     return tuple(out)
 
 
+def warm_up(problem: PathProblem) -> None:
+    """Evaluate random populations of a terrain scenario until the peaks clearance runs
+    compiled, as it does in any run past its first COMPILE_AFTER_SAMPLES samples."""
+    X = np.random.default_rng(1).uniform(problem.lower, problem.upper, (POPULATION, problem.dims))
+    for _ in range(COMPILE_AFTER_SAMPLES // (POPULATION * problem.waypoints) + 1):
+        if compiled_sampling(0):
+            return
+        problem(X)
+
+
 def measure(repeats: int, quick: bool) -> dict[str, list[tuple[str, float]]]:
     """Every table's rows: (label, paths/s)."""
     p2, p3 = load_scenario("paper-2d"), load_scenario("paper-3d")
+    warm_up(PathProblem(p3))
     rows: dict[str, list[tuple[str, float]]] = {}
     rows[f"headline (N = {POPULATION}, D = 20)"] = [
         ("paper-2d", paths_per_second(PathProblem(p2), POPULATION, repeats)),
@@ -104,7 +118,9 @@ def main() -> None:
     args = parser.parse_args()
     setup_process()
     repeats = 3 if args.quick else args.repeats
-    lines = [f"Median of {repeats} repeats, paths per CPU second.", ""]
+    lines = [f"Median of {repeats} repeats, paths per CPU second, through the plain API"
+             " (PathProblem(load_scenario(name))(X); no malloc or other process tuning, one"
+             " BLAS thread).", ""]
     for title, entries in measure(repeats, args.quick).items():
         lines += [f"| {title} | paths/s | µs/path |", "|---|---:|---:|"]
         lines += [f"| {k} | {v:,.0f} | {1e6 / v:.1f} |" for k, v in entries]

@@ -154,3 +154,20 @@ def test_numpy_samples_until_the_compiled_ones_pay_off(monkeypatch) -> None:
     monkeypatch.setattr(ground, "_numpy_samples", [0])
     monkeypatch.setitem(ground.sys.modules, "numba", object())
     assert ground.compiled_sampling(1)
+
+
+@pytest.mark.parametrize("pits", [False, True])
+def test_compiled_bounds_match_numpy_bit_for_bit(pits: bool, monkeypatch) -> None:
+    """The peaks' upper bound along segments and their curvature bound, compiled and not."""
+    terrain = uavplan.load_scenario("paper-3d").ground
+    if pits:
+        heights = terrain.heights * np.where(np.arange(len(terrain.heights)) % 2, -0.5, 1.0)
+        terrain = PeaksTerrain(terrain.base, terrain.centers, heights, terrain.spreads)
+    rng = np.random.default_rng(6)
+    a = rng.uniform(-20, 120, (5000, 2))
+    d = np.where(rng.random((5000, 1)) < 0.1, 0.0, rng.normal(0, 30, (5000, 2)))
+    monkeypatch.setattr(ground, "compiled_sampling", lambda samples: True)
+    compiled = terrain.upper_bound_along(a, d), terrain.curvature_bound(a, d)
+    monkeypatch.setattr(ground, "compiled_sampling", lambda samples: False)
+    plain = terrain.upper_bound_along(a, d), terrain.curvature_bound(a, d)
+    assert np.array_equal(compiled[0], plain[0]) and np.array_equal(compiled[1], plain[1])

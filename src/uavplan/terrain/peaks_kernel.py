@@ -80,6 +80,8 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
         longest = max(longest, steps[i] // span + 1)
     bound = np.empty(longest)
     near = np.empty(K, dtype=np.int64)
+    is_near = np.empty(K, dtype=np.bool_)
+    alpha, beta, gamma, foot = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     q0 = 0
     for i in range(len(steps)):
         n = steps[i]
@@ -91,11 +93,18 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
             ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
             low = _peak_bound((sx - centers[k, 0]) * ix, dx * ix, (sy - centers[k, 1]) * iy,
                               dy * iy, 0.0, 1.0)[0]
-            if heights[k] >= 0.0 and low > NEAR:
-                far += heights[k] * _exp_bound(low)
-            else:
+            is_near[k] = not (heights[k] >= 0.0 and low > NEAR)
+            if is_near[k]:
+                # q(t) = γ + t·(β + α·t), least at t* (clipped to each stretch below)
+                a, b = (sx - centers[k, 0]) * ix, dx * ix
+                c, d = (sy - centers[k, 1]) * iy, dy * iy
+                alpha[count], beta[count] = b * b + d * d, 2.0 * (a * b + c * d)
+                gamma[count] = a * a + c * c
+                foot[count] = -(a * b + c * d) / alpha[count] if alpha[count] > 0.0 else 0.0
                 near[count] = k
                 count += 1
+            else:
+                far += heights[k] * _exp_bound(low)
         stretches = n // span + 1
         first = 0
         for r in range(stretches):
@@ -104,12 +113,12 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
             ground = far
             for c in range(count):
                 k = near[c]
-                ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
-                low, high = _peak_bound((sx - centers[k, 0]) * ix, dx * ix,
-                                        (sy - centers[k, 1]) * iy, dy * iy, ta, tb)
                 if heights[k] >= 0.0:
-                    ground += heights[k] * _exp_bound(low)
+                    tm = min(max(foot[c], ta), tb)
+                    ground += heights[k] * _exp_bound(gamma[c] + tm * (beta[c] + alpha[c] * tm))
                 else:  # a pit: lowest at the farthest point
+                    high = max(gamma[c] + ta * (beta[c] + alpha[c] * ta),
+                               gamma[c] + tb * (beta[c] + alpha[c] * tb))
                     ground += heights[k] * math.exp(-high)
             bound[r] = ground + offset - min(sz + ta * dz, sz + tb * dz)
             if bound[r] > bound[first]:
@@ -131,14 +140,28 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 t = j / n
                 x = sx + t * dx
                 y = sy + t * dy
-                total = 0.0
-                for k in range(K):
+                z = sz + t * dz
+                partial = far  # the sample's bound: the near peaks exactly, the far ones bounded
+                for c in range(count):
+                    k = near[c]
                     u = (x - centers[k, 0]) * inverse_spreads[k, 0]
                     v = (y - centers[k, 1]) * inverse_spreads[k, 1]
                     e = math.exp(-(u * u + v * v))
                     out[q, k] = e
-                    total += e * heights[k]
-                best = max(best, base + total + offset - (sz + t * dz))
+                    partial += e * heights[k]
+                if partial + offset - z + margin < best - margin:
+                    computed[q] = False
+                    for k in range(K):
+                        out[q, k] = 0.0
+                    continue
+                total = 0.0
+                for k in range(K):
+                    if not is_near[k]:
+                        u = (x - centers[k, 0]) * inverse_spreads[k, 0]
+                        v = (y - centers[k, 1]) * inverse_spreads[k, 1]
+                        out[q, k] = math.exp(-(u * u + v * v))
+                    total += out[q, k] * heights[k]
+                best = max(best, base + total + offset - z)
         q0 += n + 1
 
 
@@ -177,6 +200,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
     stretches = (T + span - 1) // span
     bound = np.empty(stretches)
     near = np.empty(K, dtype=np.int64)
+    foot = np.empty(K)
     for m in range(A.shape[0]):
         margin = PRUNE_MARGIN * (scale + max(abs(z[m]), abs(z[m] + dz[m])))
         far, count = base, 0
@@ -189,6 +213,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
             if heights[k] >= 0.0 and low > NEAR:
                 far += heights[k] * _exp_bound(low)
             else:
+                foot[count] = min(max(-b / (2.0 * a), 0.0), 1.0) if a > 0.0 else 0.0
                 near[count] = k
                 count += 1
         first = 0
@@ -199,14 +224,11 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
             for i in range(count):
                 k = near[i]
                 a, b, c = A[m, k], B[m, k], C[m, k]
-                qa, qb = (a * ta + b) * ta + c, (a * tb + b) * tb + c
-                low, high = min(qa, qb), max(qa, qb)
-                if a > 0.0:
-                    tm = min(max(-b / (2.0 * a), ta), tb)
-                    low = min(low, (a * tm + b) * tm + c)
                 if heights[k] >= 0.0:
-                    ground += heights[k] * _exp_bound(low)
+                    tm = min(max(foot[i], ta), tb)
+                    ground += heights[k] * _exp_bound((a * tm + b) * tm + c)
                 else:  # a pit: lowest at the farthest point
+                    high = max((a * ta + b) * ta + c, (a * tb + b) * tb + c)
                     ground += heights[k] * math.exp(-high)
             bound[r] = ground + offset - min(z[m] + ta * dz[m], z[m] + tb * dz[m])
             if bound[r] > bound[first]:
@@ -231,3 +253,41 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 best = value if not found else _max(best, value)
                 found = True
         out[m] = best
+
+
+@njit(cache=True, inline="always")
+def _min(a: float, b: float) -> float:
+    """np.minimum's rule: a NaN either side wins, the first on a tie."""
+    return a if (a <= b or a != a) else b
+
+
+@njit(cache=True, inline="always")
+def _least_on_segment(a: float, b: float, c: float) -> tuple[float, float]:
+    """The least of a t² + b t + c over t ∈ [0, 1] as PeaksTerrain._bound computes it, and
+    its value at t = 0 and 1's larger: np.clip(−b / max(2a, 1e-300), 0, 1) and minima."""
+    q0, q1 = c, a + b + c
+    t = _min(_max(-b / _max(2.0 * a, 1e-300), 0.0), 1.0)
+    return _min(c + t * (b + a * t), _min(q0, q1)), _max(q0, q1)
+
+
+@njit(cache=True)
+def bound_exponentials(A: np.ndarray, B: np.ndarray, C: np.ndarray, heights: np.ndarray,
+                       out: np.ndarray) -> None:
+    """PeaksTerrain._bound's exp(−q) (M, K): q the least scaled squared distance to a peak
+    along the segment (the largest, for a pit)."""
+    for m in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            low, high = _least_on_segment(A[m, k], B[m, k], C[m, k])
+            out[m, k] = math.exp(-(low if heights[k] >= 0 else high))
+
+
+@njit(cache=True)
+def curvature_terms(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarray,
+                    out: np.ndarray) -> None:
+    """PeaksTerrain.curvature_bound's γ·g(q_min) (M, K), before the sum over |heights|."""
+    for m in range(A.shape[0]):
+        length2 = _max(delta[m, 0] ** 2 + delta[m, 1] ** 2, 1e-300)
+        for k in range(A.shape[1]):
+            q = _max(_least_on_segment(A[m, k], B[m, k], C[m, k])[0], 0.0)
+            g = 2.0 if q <= 1.0 else 4.0 * q * math.exp(-q)
+            out[m, k] = A[m, k] / length2 * g
