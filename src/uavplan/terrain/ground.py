@@ -8,6 +8,7 @@ interchangeable.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol, runtime_checkable
@@ -61,6 +62,26 @@ class SegmentClearance(Protocol):
 MIN_CLEARANCE_STEPS = 20
 #: Refinement factor of the samples of a segment whose conservative bound is undecided.
 REFINE = 8
+#: Samples per stretch that the peaks' clearance bounds as a whole and skips when it cannot
+#: hold a segment's largest shortfall (terrain.peaks_kernel): 4 ran the random population of
+#: paper-3d 1.5 % faster than 8 and 20 % faster than 16 (2, with more bounds, 40 % slower).
+PRUNE_SPAN = 4
+#: Clearance samples the NumPy version takes in a process before the compiled one takes over
+#: (at once if numba is loaded already). Loading numba and the kernels costs ~0.7–0.9 s of CPU,
+#: what NumPy spends on about this many samples (~0.2 µs each): a one-off plan over the peaks
+#: (paper-3d's default plan: 0.47 million samples) never pays for numba, a long run pays once,
+#: and neither pays more than about twice the better choice.
+COMPILE_AFTER_SAMPLES = 4_000_000
+_numpy_samples = [0]  # clearance samples taken in NumPy so far in this process
+
+
+def compiled_sampling(samples: int) -> bool:
+    """Whether to take these peaks-clearance samples compiled (see COMPILE_AFTER_SAMPLES);
+    counts them when not."""
+    if "numba" in sys.modules or _numpy_samples[0] >= COMPILE_AFTER_SAMPLES:
+        return True
+    _numpy_samples[0] += samples
+    return False
 
 
 def segment_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
@@ -241,6 +262,12 @@ class PeaksTerrain:
 
     def _bound(self, quad: tuple[np.ndarray, ...]) -> np.ndarray:
         A, B, C = quad
+        if compiled_sampling(0):  # the same exp(−q), one pass instead of ten (−40 % here)
+            from . import peaks_kernel
+
+            exps = np.empty(A.shape)
+            peaks_kernel.bound_exponentials(A, B, C, self.heights, exps)
+            return self.base + exps @ self.heights
         q0, q1 = C, A + B + C
         t_min = np.clip(-B / np.maximum(2.0 * A, 1e-300), 0.0, 1.0)
         q_min = np.minimum(C + t_min * (B + A * t_min), np.minimum(q0, q1))
@@ -283,6 +310,12 @@ class PeaksTerrain:
         segment. Summed over the peaks.
         """
         A, B, C = self._quadratic(start, delta)
+        if compiled_sampling(0):  # the same terms, one pass instead of a dozen
+            from . import peaks_kernel
+
+            terms = np.empty(A.shape)
+            peaks_kernel.curvature_terms(A, B, C, np.ascontiguousarray(delta), terms)
+            return terms @ np.abs(self.heights)
         t = np.clip(-B / np.maximum(2.0 * A, 1e-300), 0.0, 1.0)
         q_min = np.maximum(np.minimum(C + t * (B + A * t), np.minimum(C, A + B + C)), 0.0)
         g = np.where(q_min <= 1.0, 2.0, 4.0 * q_min * np.exp(-q_min))
@@ -333,7 +366,17 @@ class PeaksTerrain:
 
     def _sampled(self, start: np.ndarray, delta: np.ndarray, offset: float, steps: np.ndarray
                  ) -> np.ndarray:
-        """sampled_shortfall, with the common 20-step segments through the quadratic profile."""
+        """sampled_shortfall, with the common 20-step segments through the quadratic profile:
+        in NumPy, or compiled once the process has sampled enough (compiled_sampling; the
+        same values bit for bit either way)."""
+        if compiled_sampling(int(np.sum(steps)) + len(steps)):
+            return self._sampled_compiled(start, delta, offset, steps)
+        return self._sampled_numpy(start, delta, offset, steps)
+
+    def _sampled_numpy(self, start: np.ndarray, delta: np.ndarray, offset: float,
+                       steps: np.ndarray) -> np.ndarray:
+        """_sampled in NumPy: the 20-step segments through height_along, the others through
+        sampled_shortfall."""
         worst = np.empty(len(start))
         regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
         t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
@@ -348,6 +391,61 @@ class PeaksTerrain:
             worst[longer] = sampled_shortfall(self, start[longer], delta[longer], offset,
                                               steps[longer], 2 ** 16 // self.complexity)
         return worst
+
+    def _sampled_compiled(self, start: np.ndarray, delta: np.ndarray, offset: float,
+                          steps: np.ndarray) -> np.ndarray:
+        """_sampled through terrain.peaks_kernel: one pass per segment, stretches that cannot
+        hold its largest shortfall skipped."""
+        from . import peaks_kernel  # here, not at the top: numba takes tenths of a second to import
+
+        worst = np.empty(len(start))
+        regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
+        t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
+        step = max(1, 2 ** 16 // (len(t) * self.complexity))
+        for s in range(0, len(regular), step):  # blocks keep (segments, peaks, t) in cache
+            idx = regular[s:s + step]
+            A, B, C = self._quadratic(start[idx, :2], delta[idx, :2])
+            out = np.empty(len(idx))
+            peaks_kernel.profile_shortfall(A, B, C, t, self.heights, float(self.base),
+                                           float(offset), start[idx, 2], delta[idx, 2],
+                                           PRUNE_SPAN, out)
+            worst[idx] = out
+        longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)
+        if len(longer):
+            worst[longer] = self._sampled_evenly(start[longer], delta[longer], offset,
+                                                 steps[longer], 2 ** 16 // self.complexity)
+        return worst
+
+    def _sampled_evenly(self, start: np.ndarray, delta: np.ndarray, offset: float,
+                        steps: np.ndarray, block_points: int) -> np.ndarray:
+        """sampled_shortfall over the peaks, compiled: the same blocks of segments (so that
+        the peaks' sum, a matrix product, rounds as it did) and the same values."""
+        from . import peaks_kernel
+
+        worst = np.empty(len(start))
+        start, delta = np.ascontiguousarray(start), np.ascontiguousarray(delta)
+        counts = steps + 1
+        block = np.cumsum(counts) // max(1, block_points)
+        cuts = np.flatnonzero(np.diff(block)) + 1
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(start)]]),
+                        strict=True):
+            total = int(counts[a:b].sum())
+            exps = np.empty((total, len(self.heights)))
+            computed = np.empty(total, dtype=np.bool_)
+            peaks_kernel.sample_exponentials(start[a:b], delta[a:b], steps[a:b], self.centers,
+                                             self._inverse_spreads, self.heights,
+                                             float(self.base), float(offset), PRUNE_SPAN, exps,
+                                             computed)
+            out = worst[a:b]
+            peaks_kernel.largest_shortfall(start[a:b], delta[a:b], steps[a:b],
+                                           exps @ self.heights, computed, float(self.base),
+                                           float(offset), out)
+        return worst
+
+    @cached_property
+    def _inverse_spreads(self) -> np.ndarray:
+        """1 / spreads (K, 2), as _height scales by them."""
+        return np.ascontiguousarray(1.0 / np.asarray(self.spreads, dtype=float))
 
 
 def low_segments(terrain: Terrain, start: np.ndarray, delta: np.ndarray, lowest: np.ndarray,
