@@ -10,7 +10,7 @@ import click
 
 from ..model.scenario import Scenario
 from .common import EXIT_INFEASIBLE
-from .options import export_options
+from .options import export_options, zone_margin_option
 
 
 def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
@@ -97,13 +97,14 @@ def export_warnings(export: Any) -> list[str]:
               help="Any of plan,waypoints,geojson,kml (comma-separated).")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for the files (default: the plan's folder).")
+@zone_margin_option
 @export_options
 def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) -> None:
     """Export an earlier plan (plan.json) as QGroundControl / MAVLink / GeoJSON / KML files,
     after checking its path against the scenario again (exit 3, no file, if it fails)."""
     from ..planning.planfile import read_plan
 
-    result = read_plan(plan_file)
+    result = read_plan(plan_file, opt.pop("zone_margin"))
     options = export_settings(result.scenario, opt, formats)
     folder = Path(out_dir) if out_dir else Path(plan_file).parent
     export, refused = export_or_refuse(result, folder, options)

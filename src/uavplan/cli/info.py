@@ -11,6 +11,7 @@ from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
 from .common import check_finite, echo_json, metrics_line, print_summary
+from .options import load_with_margin, zone_margin_option
 
 
 @click.command("scenarios")
@@ -46,6 +47,10 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
     kind = None if geo is None else "exact" if geo.exact else (
         f"upper bound (restricted tangent graph, K > {MAX_EXACT_DISKS});"
         f" the exact length is at least {geo.lower_bound:.3f}")
+    margin = scn.constraints.zone_margin
+    if kind is not None and margin > 0 and (scn.zones or scn.threats or scn.area_polygon):
+        kind += (f", around the zones and circles grown (the area polygon shrunk) by the zone"
+                 f" margin of {margin:g} m")
     if scn.dim == 2 and vertices > MAX_POLYGON_VERTICES:
         kind = (f"not computed: {vertices} zone vertices, over the tangent graph's limit of"
                 f" {MAX_POLYGON_VERTICES}")
@@ -56,6 +61,7 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "start": list(scn.start),
         "goal": list(scn.goal),
         "threats": len(scn.threats),
+        "zone_margin": scn.constraints.zone_margin,
         "waypoints": scn.waypoints,
         "area": [list(scn.area[0]), list(scn.area[1])],
         "straight_length": math.dist(scn.start, scn.goal),
@@ -69,9 +75,10 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
 @click.command("info")
 @click.argument("scenario")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def info_cmd(scenario: str, as_json: bool) -> None:
+@zone_margin_option
+def info_cmd(scenario: str, as_json: bool, zone_margin: float | None) -> None:
     """Describe a scenario: geometry, straight-line and exact shortest lengths."""
-    info = scenario_info(load_scenario(scenario))
+    info = scenario_info(load_with_margin(scenario, zone_margin))
     if as_json:
         echo_json(info)
         return
@@ -87,13 +94,15 @@ def info_cmd(scenario: str, as_json: bool) -> None:
               help="CSV with header x,y (or x,y,z); first row start, last row goal.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--smooth", is_flag=True, help="Also smooth the path (Section 3.4) and report it.")
-def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> None:
+@zone_margin_option
+def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool,
+                 zone_margin: float | None) -> None:
     """Score a path: cost breakdown, violations, feasibility and flight metrics."""
     from ..model.cost import CostModel
     from ..model.path_csv import read_path_csv
     from ..planning.metrics import flight_metrics
 
-    scn = load_scenario(scenario)
+    scn = load_with_margin(scenario, zone_margin)
     points = read_path_csv(path_file, scn)
     model = CostModel(scn)
     out = model.evaluate(points[None]).row(0)

@@ -9,6 +9,7 @@ from typing import Any
 
 import click
 
+from ..airspace.buffer import MAX_ZONE_MARGIN
 from ..errors import UserError
 from ..limits import (
     HOME_ALTITUDE_RANGE,
@@ -19,7 +20,8 @@ from ..limits import (
     MAX_SEED,
     MAX_WAYPOINTS,
 )
-from ..model.scenario_file import MAX_SPEED
+from ..model.scenario import Scenario
+from ..model.scenario_file import MAX_SPEED, load_scenario, with_zone_margin
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, labels, parse_label
 
 #: --seed: a non-negative 64-bit integer (what SQLite stores and NumPy's generators take).
@@ -74,6 +76,22 @@ class FiniteFloat(click.ParamType):
             self.fail(f"{value!r} is not a finite number in {bracket}{self.lo:g}, {self.hi:g}]",
                       param, ctx)
         return number
+
+
+def zone_margin_option(func: Any) -> Any:
+    """--zone-margin: the scenario's constraints.zone_margin, overridden."""
+    return click.option("--zone-margin", type=FiniteFloat(0.0, MAX_ZONE_MARGIN), default=None,
+                        metavar="METRES",
+                        help="Stand-off kept from every no-fly zone and circle as drawn, and"
+                             " inside the area polygon (default: the scenario's"
+                             " constraints.zone_margin: 5 with coordinates = \"wgs84\", else"
+                             " 0).")(func)
+
+
+def load_with_margin(spec: str, margin: float | None) -> Scenario:
+    """The scenario of a file or built-in name, with --zone-margin when it was given."""
+    scn = load_scenario(spec)
+    return scn if margin is None else with_zone_margin(scn, margin)
 
 
 def budget_options(func: Any) -> Any:

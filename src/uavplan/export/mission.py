@@ -213,13 +213,14 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
 
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
                   home: float, home_known: bool) -> Route:
-    """The Route of a checked mission path: its scenario's threats, zones, area polygon,
-    climb limit and, in 3D, the ground height under each waypoint (a 2D path's ground is flat
-    at home)."""
+    """The Route of a checked mission path: its scenario's threats, zones and area polygon as
+    drawn (without the zone margin the path keeps from them), climb limit and, in 3D, the
+    ground height under each waypoint (a 2D path's ground is flat at home)."""
     p = path.points
+    drawn = scenario.as_drawn()
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
-    threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    threats = tuple((t.center[:2], t.radius) for t in drawn.threats)
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
-                 zones=scenario.zones, area=scenario.area_polygon, ground=ground,
+                 zones=drawn.zones, area=drawn.area_polygon, ground=ground,
                  max_climb_deg=scenario.constraints.max_climb_deg)

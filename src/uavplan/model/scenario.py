@@ -49,12 +49,16 @@ class CostSettings:
 
 @dataclass(frozen=True)
 class Constraints:
-    """Flight constraints: the ceiling H, clearance h_min, climb angle θ (Eq. 5), turn radius (Eq. 6)."""
+    """Flight constraints: the ceiling H, clearance h_min, climb angle θ (Eq. 5), turn radius
+    (Eq. 6), and the stand-off kept from every no-fly zone and circle as drawn."""
 
     ceiling: float | None = None
     min_clearance: float = 0.0
     max_climb_deg: float = 90.0
     min_turn_radius: float = 0.0
+    #: Metres between the path and any zone or circle as drawn (and inside the flight-area
+    #: polygon): the scenario's zones, threats and area polygon are already buffered by it.
+    zone_margin: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,6 +87,9 @@ class Scenario:
     coordinates: str = "local"
     #: Cruise speed of the vehicle (m/s), for flight times and mission files.
     speed: float = 15.0
+    #: With a zone margin: the scenario as drawn (zones, threats and area polygon without the
+    #: margin), which the exported fence holds and the closest-approach metric measures from.
+    drawn: Scenario | None = None
 
     @property
     def dim(self) -> int:
@@ -94,6 +101,12 @@ class Scenario:
         """The terrain, or flat ground at 0 for 3D scenarios without one."""
         return self.terrain if self.terrain is not None else FlatTerrain(0.0)
 
+    def as_drawn(self) -> Scenario:
+        """The scenario with its zones, threats and area polygon as drawn (itself without a
+        zone margin): every planning stage uses the buffered ones, the fence these."""
+        return self if self.drawn is None else self.drawn
+
     def with_waypoints(self, count: int) -> Scenario:
         """A copy with another number of interior waypoints."""
-        return replace(self, waypoints=int(count))
+        drawn = None if self.drawn is None else self.drawn.with_waypoints(count)
+        return replace(self, waypoints=int(count), drawn=drawn)

@@ -8,12 +8,14 @@ import difflib
 import math
 import os
 import tomllib
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..airspace.buffer import MAX_ZONE_MARGIN, buffer_zone, shrink_area
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
@@ -104,7 +106,11 @@ MAX_SPEED = 1000.0
 COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty",
              "altitude_term")
 ALTITUDE_TERMS = ("waypoints", "integral")
-CONSTRAINT_KEYS = ("ceiling", "min_clearance", "max_climb_deg", "min_turn_radius")
+CONSTRAINT_KEYS = ("ceiling", "min_clearance", "max_climb_deg", "min_turn_radius",
+                   "zone_margin")
+#: constraints.zone_margin when the file does not set it (metres): 5 m where positions are
+#: real (lat/lon), 0 in local scenarios (their maps are drawn to be touched, as the paper's).
+DEFAULT_ZONE_MARGIN = {"local": 0.0, "wgs84": 5.0}
 CONSTRAINTS_3D = ("ceiling", "min_clearance", "max_climb_deg")
 #: Longest name, description and terrain source (characters).
 NAME_LENGTH, DESCRIPTION_LENGTH, SOURCE_LENGTH = 200, 10_000, 4_096
@@ -295,8 +301,7 @@ class _Parser:
                        origin=self.origin, source=self.file, zones=tuple(zones),
                        area_polygon=area_polygon, coordinates=coordinates,
                        speed=self.vehicle(data.get("vehicle", {})))
-        self.check_endpoints(scn)
-        return scn
+        return with_zone_margin(scn, constraints.zone_margin, "constraints.zone_margin")
 
     def vehicle(self, table: Any) -> float:
         """[vehicle]: the cruise speed (m/s)."""
@@ -492,6 +497,9 @@ class _Parser:
                                       "constraints.max_climb_deg", lo=0.0, hi=90.0, lo_open=True),
             min_turn_radius=self.coordinate(table.get("min_turn_radius", d.min_turn_radius),
                                             "constraints.min_turn_radius", lo=0.0),
+            zone_margin=self.number(table.get("zone_margin", DEFAULT_ZONE_MARGIN[
+                "wgs84" if self.geographic else "local"]), "constraints.zone_margin", lo=0.0,
+                hi=MAX_ZONE_MARGIN),
         )
 
     def area(self, value: Any, start: tuple[float, ...], goal: tuple[float, ...],
@@ -645,6 +653,43 @@ class _Parser:
                 if p[2] < floor - 1e-9:
                     raise self.fail(key, f"altitude {p[2]:g} is below ground + clearance"
                                          f" ({ground:.2f} + {scn.constraints.min_clearance:g})")
+
+
+def with_zone_margin(scn: Scenario, margin: float, key: str = "--zone-margin") -> Scenario:
+    """The scenario with its zones and no-fly circles grown, and its flight-area polygon shrunk,
+    by ``margin`` metres from their drawn shapes (airspace.buffer; the drawn ones kept in
+    ``drawn``); start and goal checked against both. Margin 0 gives the scenario as drawn.
+    ScenarioError naming ``key`` when the margin leaves no room for them."""
+    base = scn.as_drawn()
+    base = replace(base, constraints=replace(base.constraints, zone_margin=0.0), drawn=None)
+    parser = _Parser(scn.source)
+    parser.check_endpoints(base)
+    if margin == 0.0:
+        return base
+    area, polygon = base.area, base.area_polygon
+    if polygon is not None:
+        polygon = shrink_area(polygon, margin)
+        if polygon is None:
+            raise ScenarioError(scn.source, key, f"{margin:g} m leaves no single flight area"
+                                                 f" (the area polygon is narrower than twice"
+                                                 f" that somewhere); lower it")
+        ring = np.array(polygon)
+        lo, hi = ring.min(axis=0), ring.max(axis=0)
+        area = ((float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1])))
+    zones = tuple(piece for zone in base.zones for piece in buffer_zone(zone, margin))
+    if len(zones) > MAX_THREATS:
+        raise ScenarioError(scn.source, key, f"{margin:g} m makes {len(zones)} zone pieces,"
+                                             f" over the limit of {MAX_THREATS}")
+    threats = tuple(Threat(t.center, t.radius + margin, t.factor) for t in base.threats)
+    out = replace(base, zones=zones, threats=threats, area=area, area_polygon=polygon,
+                  constraints=replace(base.constraints, zone_margin=margin), drawn=base)
+    try:
+        parser.check_endpoints(out)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.file, exc.key, f"{exc.reason}, as grown (the area shrunk) by"
+                                               f" the zone margin of {margin:g} m; lower it"
+                                               f" with {key}") from None
+    return out
 
 
 def _fmt(p: tuple[float, ...]) -> str:

@@ -42,9 +42,10 @@ class FlightMetrics:
     #: Tightest turn the path asks for: over its corners min(L_before, L_after)/2 / tan(Δψ/2),
     #: legs as in Eq. 6 (CostModel.turn); None for a path without corners.
     min_turn_radius_m: float | None
-    #: Closest approach to any no-fly boundary (threats and polygon zones), minus the depth
-    #: inside one; a lower bound near a prism with a floor or top (min_zone_distance); None
-    #: without zones and threats.
+    #: Closest approach to any no-fly boundary (threats and polygon zones) as drawn, minus the
+    #: depth inside one (a feasible path keeps the scenario's zone_margin from them); a lower
+    #: bound near a prism with a floor or top (min_zone_distance); None without zones and
+    #: threats.
     min_zone_distance_m: float | None
 
     def to_dict(self) -> dict[str, float | None]:
@@ -72,7 +73,7 @@ def flight_metrics(scenario: Scenario, points: np.ndarray, speed: float | None =
         min_clearance_m=min_clearance(scenario.ground, pts) if scenario.dim == 3 else None,
         max_climb_deg=float(np.max(climb)),
         min_turn_radius_m=min_turn_radius(seg, seg_len, float(coordinate_scale(pts[None])[0])),
-        min_zone_distance_m=min_zone_distance(scenario, pts))
+        min_zone_distance_m=min_zone_distance(scenario.as_drawn(), pts))
 
 
 def min_clearance(terrain: Terrain, points: np.ndarray) -> float:

@@ -13,12 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from ..airspace.buffer import MAX_ZONE_MARGIN
 from ..errors import UserError
 from ..files import read_text_file
 from ..limits import MAX_COORDINATE, MAX_PATH_POINTS, MAX_PLAN_BYTES, MAX_SEED, MAX_WAYPOINTS
 from ..model.cost import CostModel
 from ..model.scenario import Scenario
-from ..model.scenario_file import load_scenario
+from ..model.scenario_file import load_scenario, with_zone_margin
 from .flown import Flown
 from .planner import Plan, Trace
 from .smoothing import Smoothed
@@ -56,6 +57,18 @@ def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
     return load_scenario(name)
 
 
+def plan_margin(data: dict[str, Any], plan_file: str | Path) -> float | None:
+    """The zone margin a plan.json records (metres), or None (written before it was kept)."""
+    value = data.get("zone_margin")
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            0.0 <= value <= MAX_ZONE_MARGIN):
+        raise UserError(f"{plan_file}: zone_margin: must be a number of metres in"
+                        f" [0, {MAX_ZONE_MARGIN:g}]")
+    return float(value)
+
+
 def _points(data: dict[str, Any], key: str, value: Any, dim: int, file: Path,
             scenario: str) -> np.ndarray:
     """A (P, dim) finite array from a JSON list, or UserError naming the key."""
@@ -84,14 +97,19 @@ def _number(data: dict[str, Any], key: str, default: float, file: Path) -> float
     return float(value)
 
 
-def read_plan(path: str | Path) -> Plan:
-    """A Plan from plan.json, its paths re-evaluated against the scenario it names."""
+def read_plan(path: str | Path, zone_margin: float | None = None) -> Plan:
+    """A Plan from plan.json, its paths re-evaluated against the scenario it names with the
+    zone margin it was planned with (or ``zone_margin``, given)."""
     file = Path(path)
     data = read_plan_json(file)
     for key in ("path", "smoothed"):
         if key not in data:
             raise UserError(f"{file}: {key}: missing (not written by `uavplan plan --out`?)")
     scenario = scenario_of_plan(data, file)
+    margin = plan_margin(data, file) if zone_margin is None else zone_margin
+    if margin is not None and margin != scenario.constraints.zone_margin:
+        key = "--zone-margin" if zone_margin is not None else f"zone_margin (of {file})"
+        scenario = with_zone_margin(scenario, margin, key)
     waypoints = data.get("waypoints")
     if waypoints is not None:
         if isinstance(waypoints, bool) or not isinstance(waypoints, int) or not (

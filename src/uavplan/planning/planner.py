@@ -152,6 +152,7 @@ class Plan:
             "cpu_s": self.cpu_s,
             "time_to_target_s": self.time_to_target(),
             "reference_cost": self.scenario.reference_cost,
+            "zone_margin": self.scenario.constraints.zone_margin,
             "feasible": self.feasible,
             "metrics": self.metrics.to_dict(),
             "notes": {"cost": "J, the flight cost of Eq. (1): k1·length + k2·threat + k3·fuel",

@@ -1,0 +1,194 @@
+"""Stand-off buffers: a zone grown by a margin d (its Minkowski sum with a disk of radius d),
+as polygons that contain the exact buffer, and a flight area shrunk by d the same way.
+
+The exact buffer of a ring is bounded by the ring's edges moved d outward, joined at the
+convex vertices by circular arcs of radius d about the vertex. Each arc is replaced by the
+polygon that circumscribes it: tangent lines at most ARC_STEP apart, so the buffer is exact
+along the edges and at most ARC_EXCESS · d too wide at the corners (1.96 %: 9.8 cm at 5 m),
+never too narrow. Every edge and every tangent is a line n·(x − a) = s moving outward with
+the offset s; consecutive lines meet in the ring's vertices, and a line whose piece shrinks to
+nothing before s reaches d is hidden by its neighbours (a concave corner filled in, a hole
+shrinking away) and is dropped in the order the pieces vanish, as in a straight skeleton. Where
+distant parts of a ring meet (a notch narrower than 2d closing, a hole pinched in two), the
+offset ring is no simple polygon; the zone is then represented by the zone as drawn and one
+convex capsule (the circumscribed stadium of radius d) around each of its edges, whose union is
+the same buffer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .types import Ring, Zone
+from .zones import ring_area, ring_problem
+
+#: The largest turn between two tangent lines of a circumscribed arc (radians).
+ARC_STEP = math.radians(22.5)
+#: How far beyond the margin the circumscribed arcs reach, as a fraction of the margin.
+ARC_EXCESS = 1.0 / math.cos(ARC_STEP / 2) - 1.0
+#: Largest zone_margin accepted (metres): a margin beyond any airspace's size only buries the
+#: start or the goal; the bound keeps every buffered coordinate far inside MAX_COORDINATE.
+MAX_ZONE_MARGIN = 100_000.0
+#: Relative size below which the offset's vertices count as one (times the ring's extent).
+MERGE_TOL = 1e-9
+
+
+def _turns(u: np.ndarray) -> np.ndarray:
+    """The signed turn at each vertex j, from edge j − 1 to edge j (left positive)."""
+    prev = np.roll(u, 1, axis=0)
+    cross = prev[:, 0] * u[:, 1] - prev[:, 1] * u[:, 0]
+    return np.arctan2(cross, np.einsum("ij,ij->i", prev, u))
+
+
+def _lines(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The offset lines of a ring (V, 2) in order: at each convex vertex the tangents between
+    its edges' normals, then the edge. Returns the unit outward normals (M, 2), an anchor
+    point of each line (M, 2), and the ring vertices each line starts and ends at (M,)."""
+    V = len(r)
+    e = np.roll(r, -1, axis=0) - r
+    u = e / np.hypot(e[:, 0], e[:, 1])[:, None]
+    normal_angle = np.arctan2(-u[:, 0], u[:, 1])  # of the right normal (u_y, −u_x)
+    turn = _turns(u)
+    steps = np.where(turn > 0.0, np.ceil(turn / ARC_STEP), 1.0).astype(np.int64)
+    # at vertex j: tangents m = 1 .. steps − 1 between the normals of edges j − 1 and j
+    count = steps  # steps − 1 tangents plus the edge itself
+    vertex = np.repeat(np.arange(V), count)
+    m = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count) + 1
+    is_edge = m == np.repeat(count, count)
+    prev_angle = np.roll(normal_angle, 1)[vertex]
+    angle = np.where(is_edge, normal_angle[vertex],
+                     prev_angle + turn[vertex] * m / np.repeat(steps, count))
+    normals = np.column_stack([np.cos(angle), np.sin(angle)])
+    tail = vertex
+    head = np.where(is_edge, (vertex + 1) % V, vertex)
+    return normals, r[vertex], tail, head
+
+
+def _meet(n1: np.ndarray, a1: np.ndarray, n2: np.ndarray, a2: np.ndarray, s: float,
+          shared: np.ndarray) -> np.ndarray:
+    """Where the lines n1·(x − a1) = s and n2·(x − a2) = s meet (K, 2). Lines through a
+    common vertex (``shared``, then a2 is it) by the mitre formula a2 + s(n1 + n2)/(1 + n1·n2),
+    stable for nearly collinear edges; others by Cramer's rule about a1."""
+    dot = np.einsum("ij,ij->i", n1, n2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mitre = a2 + s * (n1 + n2) / (1.0 + dot)[:, None]
+        b2 = np.einsum("ij,ij->i", n2, a2 - a1) + s
+        det = n1[:, 0] * n2[:, 1] - n1[:, 1] * n2[:, 0]
+        y = np.column_stack([(s * n2[:, 1] - b2 * n1[:, 1]) / det,
+                             (n1[:, 0] * b2 - n2[:, 0] * s) / det])
+    return np.where(shared[:, None], mitre, a1 + y)
+
+
+def offset_ring(ring: np.ndarray, d: float) -> np.ndarray | None:
+    """The ring (V, 2) of the region on its left grown by d (a polygon containing the exact
+    Minkowski sum with a disk, same orientation); an empty (0, 2) array when the region's
+    boundary vanishes (a hole narrower than 2d); None when the offset meets itself."""
+    ring = np.asarray(ring, dtype=float)
+    shift = ring[0].copy()
+    r = ring - shift
+    extent = max(1.0, float(np.max(np.abs(ring))))
+    tol = MERGE_TOL * extent
+    s = float(d) + tol  # vertices merged below tol move the boundary by less than that
+    normals, anchors, tail, head = _lines(r)
+    alive = np.arange(len(normals))
+    for _ in range(len(normals) + 1):
+        if len(alive) < 3:
+            return np.zeros((0, 2))
+        nxt = np.roll(alive, -1)
+        shared = head[alive] == tail[nxt]
+        same = ~shared & (np.einsum("ij,ij->i", normals[alive], normals[nxt]) > 1.0 - 1e-15)
+        if same.any():  # parallel neighbours (equal teeth filled in): one line, or a step
+            step = np.einsum("ij,ij->i", normals[alive], anchors[nxt] - anchors[alive])
+            if np.any(np.abs(step[same]) > tol):
+                return None
+            alive = alive[~np.roll(same, 1)]
+            continue
+        ends = [_meet(normals[alive], anchors[alive], normals[nxt], anchors[nxt], t,
+                      shared) for t in (0.0, s)]
+        if not all(np.isfinite(w).all() for w in ends):
+            return None
+        direction = np.column_stack([-normals[alive, 1], normals[alive, 0]])
+        lengths = [np.einsum("ij,ij->i", direction, w - np.roll(w, 1, axis=0)) for w in ends]
+        gone = lengths[1] <= 0.0
+        if not gone.any():
+            break
+        # when each piece vanishes (its length is linear in s): drop the first in each run
+        start = np.maximum(lengths[0], 0.0)
+        vanish = s * start / np.maximum(start - lengths[1], 1e-300)
+        big = np.where(gone, vanish, np.inf)
+        first = gone & (big < np.roll(big, 1)) & (big <= np.roll(big, -1))
+        if not first.any():  # every piece vanishing at once: the whole ring does
+            return np.zeros((0, 2))
+        alive = alive[~first]
+    else:
+        return None
+    out = ends[1]
+    keep = np.hypot(*(out - np.roll(out, 1, axis=0)).T) > tol
+    out = out[keep] + shift
+    if len(out) < 3:
+        return np.zeros((0, 2))
+    if np.sign(ring_area(out)) != np.sign(ring_area(ring)):
+        return np.zeros((0, 2)) if ring_area(ring) < 0 else None
+    if ring_problem(out, tol) is not None:
+        return None
+    return out
+
+
+def capsule(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
+    """The convex polygon (counter-clockwise) circumscribing the stadium of radius d about the
+    segment a–b: straight sides d either side, half-disks at the ends, tangents ARC_STEP apart
+    (a point if a = b: a circumscribed disk)."""
+    v = b - a
+    length = math.hypot(*v)
+    heading = math.atan2(v[1], v[0]) if length > 0 else 0.0
+    k = math.ceil(math.pi / ARC_STEP)
+    delta = math.pi / k
+    reach = d / math.cos(delta / 2)
+    parts = []
+    for centre, base in ((b, heading - math.pi / 2), (a, heading + math.pi / 2)):
+        angles = base + (np.arange(k) + 0.5) * delta
+        ends = np.array([base, base + math.pi])
+        parts += [centre + d * np.column_stack([np.cos(ends[:1]), np.sin(ends[:1])]),
+                  centre + reach * np.column_stack([np.cos(angles), np.sin(angles)]),
+                  centre + d * np.column_stack([np.cos(ends[1:]), np.sin(ends[1:])])]
+    points = np.concatenate(parts)
+    keep = np.hypot(*(points - np.roll(points, 1, axis=0)).T) > MERGE_TOL * max(
+        1.0, float(np.max(np.abs(points))))
+    return points[keep]
+
+
+def _ring(points: np.ndarray) -> Ring:
+    return tuple((float(x), float(y)) for x, y in points)
+
+
+def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
+    """The zone grown by d (floor lowered and top raised by d): one zone when its offset is a
+    simple polygon, else the zone as drawn and a capsule about each edge (same name)."""
+    floor = None if zone.floor is None else zone.floor - d
+    top = None if zone.top is None else zone.top + d
+    if d <= 0.0:
+        return (Zone(zone.polygon, zone.holes, zone.name, floor, top),)
+    rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
+    grown = [offset_ring(r, d) for r in rings]
+    if all(g is not None for g in grown) and len(grown[0]):
+        holes = tuple(_ring(h) for h in grown[1:] if len(h))
+        return (Zone(_ring(grown[0]), holes, zone.name, floor, top),)
+    pieces = [Zone(zone.polygon, zone.holes, zone.name, floor, top)]
+    for r in rings:
+        for a, b in zip(r, np.roll(r, -1, axis=0), strict=True):
+            pieces.append(Zone(_ring(capsule(a, b, d)), (), zone.name, floor, top))
+    return tuple(pieces)
+
+
+def shrink_area(ring: Ring, d: float) -> Ring | None:
+    """A counter-clockwise flight-area ring shrunk by d (every point of the result at least d
+    inside; arcs at its concave corners circumscribed, so a little more), or None when the
+    shrunk area is no longer one simple polygon (narrower than 2d somewhere)."""
+    if d <= 0.0:
+        return ring
+    grown = offset_ring(np.asarray(ring, dtype=float)[::-1], d)
+    if grown is None or len(grown) < 3:
+        return None
+    return _ring(grown[::-1])
