@@ -93,8 +93,9 @@ def test_3d_zone_band_is_checked(tmp_path: Path) -> None:
 
 def test_geographic_scenario_matches_the_local_one() -> None:
     """jacksboro-airspace gives jacksboro's start, goal and threats in degrees: the same local
-    positions to a few centimetres (7 decimals), plus the imported zones and circle."""
-    geo, local = load_scenario("jacksboro-airspace"), load_scenario("jacksboro")
+    positions to a few centimetres (7 decimals), plus the imported zones and circle (as drawn:
+    the planning ones are grown by the default zone margin of 5 m, tests/test_standoff.py)."""
+    geo, local = load_scenario("jacksboro-airspace").as_drawn(), load_scenario("jacksboro")
     assert geo.coordinates == "wgs84" and geo.origin == local.origin and geo.speed == 18
     for a, b in ((geo.start, local.start), (geo.goal, local.goal)):
         assert math.dist(a[:2], b[:2]) < 0.02 and a[2] == b[2]

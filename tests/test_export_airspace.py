@@ -34,8 +34,9 @@ VERTEX_IN, VERTEX_OUT, CIRCLE_IN, CIRCLE_OUT = 5001, 5002, 5003, 5004
 
 @pytest.fixture(scope="module")
 def scn() -> Any:
-    """The built-in jacksboro-airspace scenario."""
-    return load_scenario("jacksboro-airspace")
+    """The built-in jacksboro-airspace scenario as drawn (what the fence holds; the planning
+    zones are grown by its default zone margin of 5 m)."""
+    return load_scenario("jacksboro-airspace").as_drawn()
 
 
 @pytest.fixture(scope="module")

@@ -129,15 +129,16 @@ def test_metrics_of_real_plans_against_brute_force(planned) -> None:
     assert (m.min_turn_radius_m is None) == (radius is None)
     if radius is not None:
         assert m.min_turn_radius_m == pytest.approx(radius, rel=1e-9)
-    brute = brute_zone_distance(scenario, pts)
+    brute = brute_zone_distance(scenario.as_drawn(), pts)  # as drawn, as the metric
     if scenario.dim == 2:  # exact: the sampled distance to the disks is within 0.05 m above it
         assert m.min_zone_distance_m <= brute + 1e-9
         assert m.min_zone_distance_m == pytest.approx(brute, abs=2e-3)
     else:  # a lower bound near bounded prisms, exact near threats and unbounded zones
         assert m.min_zone_distance_m <= brute + 1e-9
         assert m.min_zone_distance_m == pytest.approx(brute, abs=0.05)
-    for k, zone in enumerate(scenario.zones):  # each polygon zone alone
-        alone = replace(scenario, threats=(), zones=(zone,))
+    drawn = scenario.as_drawn()
+    for k, zone in enumerate(drawn.zones):  # each polygon zone alone
+        alone = replace(drawn, threats=(), zones=(zone,))
         got, want = flight_metrics(alone, pts).min_zone_distance_m, brute_zone_distance(alone, pts)
         assert got <= want + 1e-6, k
         if zone.floor is None and zone.top is None:  # exact (horizontal distance)

@@ -10,9 +10,9 @@ the offset s; consecutive lines meet in the ring's vertices, and a line whose pi
 nothing before s reaches d is hidden by its neighbours (a concave corner filled in, a hole
 shrinking away) and is dropped in the order the pieces vanish, as in a straight skeleton. Where
 distant parts of a ring meet (a notch narrower than 2d closing, a hole pinched in two), the
-offset ring is no simple polygon; the zone is then represented by the zone as drawn and one
-convex capsule (the circumscribed stadium of radius d) around each of its edges, whose union is
-the same buffer.
+offset ring is no simple polygon (or a hole seems to vanish while a point of it lies deeper
+than d); the zone is then represented by the zone as drawn and one convex capsule (the
+circumscribed stadium of radius d) around each of its edges, whose union is the same buffer.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from .types import Ring, Zone
-from .zones import ring_area, ring_problem
+from .zones import PolygonZones, interior_point, oriented, ring_area, ring_problem
 
 #: The largest turn between two tangent lines of a circumscribed arc (radians).
 ARC_STEP = math.radians(22.5)
@@ -172,6 +172,8 @@ def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
         return (Zone(zone.polygon, zone.holes, zone.name, floor, top),)
     rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
     grown = [offset_ring(r, d) for r in rings]
+    grown[1:] = [None if g is not None and not len(g) and _deeper(h, d) else g
+                 for g, h in zip(grown[1:], zone.holes, strict=True)]
     if all(g is not None for g in grown) and len(grown[0]):
         holes = tuple(_ring(h) for h in grown[1:] if len(h))
         return (Zone(_ring(grown[0]), holes, zone.name, floor, top),)
@@ -180,6 +182,16 @@ def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
         for a, b in zip(r, np.roll(r, -1, axis=0), strict=True):
             pieces.append(Zone(_ring(capsule(a, b, d)), (), zone.name, floor, top))
     return tuple(pieces)
+
+
+def _deeper(hole: Ring, d: float) -> bool:
+    """True when a point of the hole lies more than d from its boundary, so that it does not
+    vanish at d (it was pinched into parts instead): the deepest of zones.interior_point's
+    candidates, a lower bound of the hole's inradius."""
+    ring = oriented(hole)
+    zone = PolygonZones.of([Zone(ring)])
+    point = np.array([interior_point([ring])])
+    return bool(zone.points_depth(point)[0] > d)
 
 
 def shrink_area(ring: Ring, d: float) -> Ring | None:

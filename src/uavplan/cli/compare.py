@@ -13,11 +13,11 @@ import click
 
 from ..errors import UserError
 from ..limits import MAX_RUNS, MAX_WORKERS
-from .options import SEED, budget_options, check_batch, flag_name, given
+from .options import SEED, budget_options, check_batch, flag_name, given, zone_margin_option
 
 #: The options that set up runs, which --report-only does not make.
 RUN_OPTIONS = ("algorithms", "runs", "seed", "population", "iterations", "waypoints", "workers",
-               "dask_address", "force")
+               "dask_address", "force", "zone_margin")
 
 
 class ProgressBar:
@@ -89,6 +89,7 @@ def _duration(seconds: float) -> str:
 @click.option("--report", "with_report", is_flag=True,
               help="Also write the interactive DIR/report.html.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary on stdout.")
+@zone_margin_option
 def compare_cmd(scenario: str | None, **opt: Any) -> None:
     """Compare algorithms over many seeded runs: store, tables, tests and figures (resumable)."""
     from ..experiment.campaign import DEFAULT_ALGORITHMS, load_campaign, make_campaign, run_campaign
@@ -115,7 +116,8 @@ def compare_cmd(scenario: str | None, **opt: Any) -> None:
         algorithms = (opt["algorithms"].split(",") if opt["algorithms"] is not None
                       else DEFAULT_ALGORITHMS)
         campaign = make_campaign(scenario, algorithms, opt["runs"], opt["seed"],
-                                 opt["population"], opt["iterations"], opt["waypoints"])
+                                 opt["population"], opt["iterations"], opt["waypoints"],
+                                 opt["zone_margin"])
         check_batch(campaign.population, campaign.waypoints)
         bar = ProgressBar(sys.stderr, campaign.algorithms) if (
             not opt["quiet"] and sys.stderr.isatty()) else None

@@ -15,11 +15,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from ..airspace.buffer import MAX_ZONE_MARGIN
 from ..errors import UserError
 from ..limits import MAX_ITERATIONS, MAX_POPULATION, MAX_RUNS, MAX_SEED, MAX_WAYPOINTS
 from ..model.reachability import check_reachable
 from ..model.scenario import Scenario
-from ..model.scenario_file import parse_scenario_text, scenario_text
+from ..model.scenario_file import parse_scenario_text, scenario_text, with_zone_margin
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION
 from ..planning.stages import parse_method
 from ..version import __version__
@@ -44,19 +45,22 @@ class RunTask:
     population: int
     iterations: int
     waypoints: int
+    zone_margin: float | None = None
 
 
 @functools.lru_cache(maxsize=4)
-def _parse(text: str, file: str) -> Scenario:
-    """The scenario of a stored file text (cached per worker process)."""
-    return parse_scenario_text(text, file)
+def _parse(text: str, file: str, zone_margin: float | None = None) -> Scenario:
+    """The scenario of a stored file text, with the campaign's --zone-margin when it had one
+    (cached per worker process)."""
+    scn = parse_scenario_text(text, file)
+    return scn if zone_margin is None else with_zone_margin(scn, zone_margin)
 
 
 def execute_run(task: RunTask) -> RunRecord:
     """Run one (algorithm, seed) and return its record."""
     from ..planning.planner import plan
 
-    scenario = _parse(task.scenario_text, task.scenario_file)
+    scenario = _parse(task.scenario_text, task.scenario_file, task.zone_margin)
     method = parse_method(task.algorithm)
     result = plan(scenario, algorithm=task.algorithm, seed=task.seed, population=task.population,
                   iterations=task.iterations, waypoints=task.waypoints, stages=method.stages,
@@ -89,6 +93,7 @@ class Campaign:
     waypoints: int
     version: str = __version__
     code_hash: str = ""
+    zone_margin: float | None = None  # --zone-margin (None: the scenario's own)
 
     @property
     def scenario_hash(self) -> str:
@@ -98,7 +103,7 @@ class Campaign:
     @property
     def scenario(self) -> Scenario:
         """The parsed scenario."""
-        return _parse(self.scenario_text, self.scenario_file)
+        return _parse(self.scenario_text, self.scenario_file, self.zone_margin)
 
     def settings(self) -> dict[str, Any]:
         """The settings recorded in the store (JSON-friendly)."""
@@ -125,6 +130,13 @@ class Campaign:
                                  f" {str(value)[:40]}")
             return value
 
+        def margin(value: Any) -> float | None:
+            if value is not None and (isinstance(value, bool) or not isinstance(
+                    value, int | float) or not 0.0 <= value <= MAX_ZONE_MARGIN):
+                raise ValueError(f"zone_margin: must be null or a number in"
+                                 f" [0, {MAX_ZONE_MARGIN:g}], got {str(value)[:40]}")
+            return None if value is None else float(value)
+
         algorithms = d.get("algorithms")
         if not isinstance(algorithms, list) or not algorithms or not all(
                 isinstance(a, str) for a in algorithms):
@@ -140,9 +152,9 @@ class Campaign:
                        count("population", 2, MAX_POPULATION),
                        count("iterations", 1, MAX_ITERATIONS),
                        count("waypoints", 1, MAX_WAYPOINTS), text("version"),
-                       str(d.get("code_hash", "")))
+                       str(d.get("code_hash", "")), margin(d.get("zone_margin")))
         try:
-            _parse(campaign.scenario_text, campaign.scenario_file)
+            _parse(campaign.scenario_text, campaign.scenario_file, campaign.zone_margin)
         except UserError as exc:
             raise ValueError(f"scenario_text: {exc}") from None
         return campaign
@@ -157,7 +169,7 @@ class Campaign:
         for s in self.seeds():
             for a in self.algorithms:
                 yield RunTask(self.scenario_text, self.scenario_file, a, s, self.population,
-                              self.iterations, self.waypoints)
+                              self.iterations, self.waypoints, self.zone_margin)
 
     def success(self, record: RunRecord) -> bool | None:
         """Feasible and J ≤ 1.01 × reference_cost; None when the scenario has no reference."""
@@ -169,11 +181,12 @@ class Campaign:
 
 def make_campaign(scenario: str | Path, algorithms: Iterable[str] = DEFAULT_ALGORITHMS,
                   runs: int = 30, seed: int = 0, population: int = DEFAULT_POPULATION,
-                  iterations: int = DEFAULT_ITERATIONS, waypoints: int | None = None
-                  ) -> Campaign:
-    """Load and validate the scenario and the settings of a campaign."""
+                  iterations: int = DEFAULT_ITERATIONS, waypoints: int | None = None,
+                  zone_margin: float | None = None) -> Campaign:
+    """Load and validate the scenario and the settings of a campaign (``zone_margin``: the
+    scenario's constraints.zone_margin overridden)."""
     text, path = scenario_text(scenario)
-    scn = parse_scenario_text(text, path)
+    scn = _parse(text, str(path), zone_margin)
     labels = []
     for given in algorithms:
         if not given.strip():
@@ -196,7 +209,7 @@ def make_campaign(scenario: str | Path, algorithms: Iterable[str] = DEFAULT_ALGO
     check_reachable(scn)
     return Campaign(text, scn.source, tuple(labels), runs, seed, population, iterations,
                     waypoints if waypoints is not None else scn.waypoints,
-                    code_hash=source_hash())
+                    code_hash=source_hash(), zone_margin=zone_margin)
 
 
 @functools.lru_cache(maxsize=1)

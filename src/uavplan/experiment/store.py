@@ -21,7 +21,7 @@ from .records import STORE_COLUMNS, RunRecord, create_table_sql
 STORE_NAME = "campaign.sqlite"
 #: Settings that must match between a store and the command that resumes it.
 CHECKED_SETTINGS = ("scenario_hash", "algorithms", "seed", "population", "iterations",
-                    "waypoints", "version")
+                    "waypoints", "version", "zone_margin")
 
 
 class CodeChangedWarning(UserWarning):
