@@ -11,12 +11,16 @@ nothing before s reaches d is hidden by its neighbours (a concave corner filled 
 shrinking away) and is dropped in the order the pieces vanish, as in a straight skeleton. Where
 distant parts of a ring meet (a notch narrower than 2d closing, a hole pinched in two), the
 offset ring is no simple polygon (or a hole seems to vanish while a point of it lies deeper
-than d); the zone is then represented by the zone as drawn and one convex capsule (the
-circumscribed stadium of radius d) around each of its edges, whose union is the same buffer.
+than d). A zone without holes is then cut along a diagonal into two simple polygons, each grown
+the same way (the buffer of a union is the union of the buffers; the pieces overlap), and so on
+where a piece still fails; a piece that finds no diagonal, and a zone with holes, are kept as
+drawn with one convex capsule (the circumscribed stadium of radius d) around each edge, whose
+union is the same buffer.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -33,6 +37,12 @@ ARC_EXCESS = 1.0 / math.cos(ARC_STEP / 2) - 1.0
 MAX_ZONE_MARGIN = 100_000.0
 #: Relative size below which the offset's vertices count as one (times the ring's extent).
 MERGE_TOL = 1e-9
+#: Cuts of a zone whose offset meets itself (at most 2**SPLIT_DEPTH pieces), and candidate
+#: diagonals tried per cut: at least SPLIT_TRIES, and as many as SPLIT_WORK edge tests allow
+#: (each candidate is tested against every edge).
+SPLIT_DEPTH = 16
+SPLIT_TRIES = 64
+SPLIT_WORK = 4_000_000
 
 
 def _turns(u: np.ndarray) -> np.ndarray:
@@ -165,7 +175,9 @@ def _ring(points: np.ndarray) -> Ring:
 
 def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
     """The zone grown by d (floor lowered and top raised by d): one zone when its offset is a
-    simple polygon, else the zone as drawn and a capsule about each edge (same name)."""
+    simple polygon; else a zone without holes cut along diagonals into pieces grown alone (the
+    buffer of a union is the union of the buffers), a piece that still fails, or a zone with
+    holes, kept as drawn with a capsule about each edge (all with the zone's name)."""
     floor = None if zone.floor is None else zone.floor - d
     top = None if zone.top is None else zone.top + d
     if d <= 0.0:
@@ -177,11 +189,88 @@ def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
     if all(g is not None for g in grown) and len(grown[0]):
         holes = tuple(_ring(h) for h in grown[1:] if len(h))
         return (Zone(_ring(grown[0]), holes, zone.name, floor, top),)
-    pieces = [Zone(zone.polygon, zone.holes, zone.name, floor, top)]
-    for r in rings:
-        for a, b in zip(r, np.roll(r, -1, axis=0), strict=True):
-            pieces.append(Zone(_ring(capsule(a, b, d)), (), zone.name, floor, top))
-    return tuple(pieces)
+    if zone.holes:
+        pieces = [Zone(zone.polygon, zone.holes, zone.name, floor, top)]
+        pieces += [Zone(_ring(c), (), zone.name, floor, top) for r in rings for c in _capsules(r, d)]
+        return tuple(pieces)
+    tol = MERGE_TOL * max(1.0, float(np.max(np.abs(rings[0]))))
+    return tuple(Zone(_ring(r), (), zone.name, floor, top)
+                 for r in _cut_and_grow(rings[0], d, tol, SPLIT_DEPTH))
+
+
+def _capsules(ring: np.ndarray, d: float) -> list[np.ndarray]:
+    """The capsule of radius d about each edge of a ring."""
+    return [capsule(a, b, d) for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True)]
+
+
+def _cut_and_grow(ring: np.ndarray, d: float, tol: float, depth: int) -> list[np.ndarray]:
+    """Rings whose union contains the counter-clockwise ring grown by d: its offset, or the
+    pieces of its halves on either side of a diagonal, grown the same way (``depth`` cuts at
+    most); a ring that cannot be cut, as drawn and with a capsule about each edge."""
+    grown = offset_ring(ring, d)
+    if grown is not None and len(grown):
+        return [grown]
+    cut = _diagonal(ring, tol) if depth > 0 and len(ring) > 3 else None
+    if cut is None:
+        return [ring, *_capsules(ring, d)]
+    s, t = cut
+    halves = (ring[s:t + 1], np.concatenate([ring[t:], ring[:s + 1]]))
+    return [piece for half in halves for piece in _cut_and_grow(half, d, tol, depth - 1)]
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """z of u × v on the last axis."""
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Distances from points p to the segments a + t·w, t ∈ [0, 1] (broadcast over rows)."""
+    ww = np.maximum(np.einsum("...j,...j->...", w, w), 1e-300)
+    t = np.clip(np.einsum("...j,...j->...", p - a, w) / ww, 0.0, 1.0)
+    return np.hypot(*np.moveaxis(p - a - t[..., None] * w, -1, 0))
+
+
+def _in_cone(ring: np.ndarray, s: int, q: np.ndarray) -> bool:
+    """True when the direction from vertex s to q lies strictly inside the polygon's interior
+    angle at s (counter-clockwise ring; O'Rourke's InCone)."""
+    p, prev, nxt = ring[s], ring[s - 1], ring[(s + 1) % len(ring)]
+    if _cross(p - prev, nxt - p) >= 0.0:  # convex vertex
+        return bool(_cross(q - p, prev - p) > 0.0 and _cross(p - q, nxt - q) > 0.0)
+    return not bool(_cross(q - p, nxt - p) >= 0.0 and _cross(p - q, prev - q) >= 0.0)
+
+
+def _diagonal(ring: np.ndarray, tol: float) -> tuple[int, int] | None:
+    """A diagonal (s, t), s < t, of a counter-clockwise simple ring, as near its middle by
+    vertex count as found: the segment between the two vertices leaves each into the interior
+    and keeps more than tol from every other edge, so it cuts the polygon into two simple ones.
+    Candidates from eight vertices spread along the ring to the vertices opposite, then ever
+    farther from opposite, at most max(SPLIT_TRIES, SPLIT_WORK / vertices); None if all fail."""
+    m = len(ring)
+    a, w = ring, np.roll(ring, -1, axis=0) - ring
+    starts = np.linspace(0, m, 9, endpoint=False).astype(int)[:8]
+    candidates = ((int(s), int((s + m // 2 + sign * k) % m)) for k in range(m // 2 + 1)
+                  for sign in (1, -1) for s in starts)
+    for s, t in itertools.islice(candidates, max(SPLIT_TRIES, SPLIT_WORK // m)):
+        lo, hi = min(s, t), max(s, t)
+        if hi - lo < 2 or (lo == 0 and hi == m - 1):
+            continue
+        p, q = ring[lo], ring[hi]
+        if not (_in_cone(ring, lo, q) and _in_cone(ring, hi, p)):
+            continue
+        others = np.ones(m, dtype=bool)
+        others[[lo - 1, lo, hi - 1, hi]] = False
+        ea, ew = a[others], w[others]
+        v = q - p
+        o1, o2 = _cross(v, ea - p), _cross(v, ea + ew - p)
+        o3, o4 = _cross(ew, p - ea), _cross(ew, q - ea)
+        if np.any((o1 * o2 < 0.0) & (o3 * o4 < 0.0)):
+            continue
+        gap = np.minimum.reduce([_point_segment(p, ea, ew), _point_segment(q, ea, ew),
+                                 _point_segment(ea, p, v), _point_segment(ea + ew, p, v)])
+        if gap.size and gap.min() <= tol:
+            continue
+        return lo, hi
+    return None
 
 
 def _deeper(hole: Ring, d: float) -> bool:
