@@ -11,7 +11,6 @@ from typing import Any
 import click
 
 from ..errors import UserError
-from ..model.scenario_file import load_scenario
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
 from .export import (
     export_cmd,
@@ -31,6 +30,8 @@ from .options import (
     export_options,
     flag_name,
     given,
+    load_with_margin,
+    zone_margin_option,
 )
 
 #: cli/__init__ registers both commands from here.
@@ -91,6 +92,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
               help="Evaluation budget of all stages together.")
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
               metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
+@zone_margin_option
 @export_options
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
@@ -110,7 +112,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                 raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
-    scn = load_scenario(scenario)
+    scn = load_with_margin(scenario, opt["zone_margin"])
     if opt["speed"] is not None:  # the metrics (flight time) at the speed the mission will fly
         scn = replace(scn, speed=opt["speed"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
