@@ -19,7 +19,7 @@ from ..limits import (
     MAX_SEED,
     MAX_WAYPOINTS,
 )
-from ..model.scenario_file import MAX_SPEED
+from ..model.scenario_file import GLIDE_SLOPE_RANGE, MAX_SPEED
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, labels, parse_label
 
 #: --seed: a non-negative 64-bit integer (what SQLite stores and NumPy's generators take).
@@ -90,11 +90,15 @@ def budget_options(func: Any) -> Any:
 
 #: The parameters of the export options (refused on `plan` without --export).
 EXPORT_FLAGS = ("origin", "altitude_mode", "tolerance", "altitude", "home_altitude",
-                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence")
+                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence", "glide_slope")
 
 
 def export_options(func: Any) -> Any:
     """The options shared by `plan --export` and `export`."""
+    func = click.option("--glide-slope", type=FiniteFloat(*GLIDE_SLOPE_RANGE), default=None,
+                        metavar="DEG",
+                        help="Fixed-wing landing glide slope in degrees (default: the"
+                             " scenario's [vehicle] glide_slope_deg, 5).")(func)
     func = click.option("--no-fence", is_flag=True,
                         help="Leave the .plan's geofence empty (by default it holds every no-fly"
                              " zone and threat, and the flight-area polygon).")(func)

@@ -4,13 +4,13 @@ goal, shaped for the vehicle.
 * multirotor: MAV_CMD_NAV_TAKEOFF (22) at the start, climbing to the path's first altitude;
   every later path point a MAV_CMD_NAV_WAYPOINT (16); MAV_CMD_NAV_LAND (21) at the goal,
   straight down (the autopilot detects the touchdown; the item's altitude is 0 relative).
-* fixed-wing: the take-off item carries a climb pitch (param 1: the lesser of
-  TAKEOFF_PITCH_DEG and the scenario's max_climb_deg) and climbs on the launch heading; the
-  waypoints up to the last interior one; then the landing approach: MAV_CMD_DO_LAND_START (189,
-  the marker an autopilot's return-to-land jumps to), MAV_CMD_NAV_LOITER_TO_ALT (31) at the last
-  interior waypoint at its planned altitude (heading not required, so the aircraft goes on at
-  once along the planned last leg), and MAV_CMD_NAV_LAND at the goal at the ground height there
-  (the touchdown altitude a fixed-wing glides to).
+* fixed-wing: the route's own checked legs (:mod:`uavplan.export.legs`): MAV_CMD_NAV_TAKEOFF
+  where the climb-out from the ground at the start reaches its altitude (param 1, the pitch:
+  the climb-out angle, the lesser of TAKEOFF_CLIMB_DEG and the scenario's max_climb_deg); the
+  waypoints the route flies; then the landing approach as plain items: MAV_CMD_DO_LAND_START
+  (189, the marker an autopilot's return-to-land jumps to), a MAV_CMD_NAV_WAYPOINT at the
+  approach entry and at the clearance gate, both on the glide-slope line, and MAV_CMD_NAV_LAND
+  at touchdown on the ground at the goal.
 * with ``change_speed``, MAV_CMD_DO_CHANGE_SPEED (178) after the take-off: the cruise speed
   (param 2), as airspeed for a fixed-wing and ground speed for a multirotor (param 1: 0 / 1),
   throttle unchanged (param 3: −1), as QGC's speed section writes it.
@@ -35,13 +35,11 @@ from ..errors import UserError
 from .common import ALT_DECIMALS, geo_path
 from .options import DEFAULT_SPEED, ExportOptions, Route
 
-CMD_WAYPOINT, CMD_LOITER_TO_ALT, CMD_LAND, CMD_TAKEOFF = 16, 31, 21, 22
+CMD_WAYPOINT, CMD_LAND, CMD_TAKEOFF = 16, 21, 22
 CMD_CHANGE_SPEED, CMD_LAND_START = 178, 189
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_TERRAIN_ALT = 0, 2, 3, 10
 ALTITUDE_FRAMES = {"relative": FRAME_GLOBAL_RELATIVE_ALT, "amsl": FRAME_GLOBAL,
                    "terrain": FRAME_GLOBAL_TERRAIN_ALT}
-#: Climb pitch of a fixed-wing take-off (degrees), unless the scenario allows less.
-TAKEOFF_PITCH_DEG = 15.0
 
 
 @dataclass(frozen=True)
@@ -112,16 +110,21 @@ def build_mission(route: Route, options: ExportOptions) -> Mission:
         """An item without a position."""
         return MissionItem(command, FRAME_MISSION, (p1, p2, p3, 0.0, 0.0, 0.0, 0.0))
 
-    pitch = min(TAKEOFF_PITCH_DEG, route.max_climb_deg) if fixed_wing else 0.0
-    items = [at(CMD_TAKEOFF, 0, frame, alt[0], p1=pitch)]
+    legs = route.legs if fixed_wing else None
+    if fixed_wing and legs is None:
+        raise UserError("--vehicle: a fixed-wing mission needs its checked take-off climb-out"
+                        " and landing approach (export a plan: uavplan.export.mission"
+                        ".export_plan places them)")
+    first = legs.takeoff if legs is not None else 0
+    pitch = legs.climb_deg if legs is not None else 0.0
+    items = [at(CMD_TAKEOFF, first, frame, alt[first], p1=pitch)]
     if options.change_speed:
         speed = options.cruise_speed or DEFAULT_SPEED
         items.append(do(CMD_CHANGE_SPEED, 0.0 if fixed_wing else 1.0, speed, -1.0))
-    if fixed_wing:
-        approach = max(last - 1, 0)
-        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, approach)]
-        items += [do(CMD_LAND_START), at(CMD_LOITER_TO_ALT, approach, frame, alt[approach],
-                                         p4=0.0)]
+    if legs is not None:
+        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(first + 1, legs.approach)]
+        items.append(do(CMD_LAND_START))
+        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(legs.approach, last)]
         items.append(at(CMD_LAND, last, frame, _touchdown(route, mode)))
     else:
         items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, len(alt))]

@@ -4,13 +4,15 @@ The smoothed path is exported when it is feasible, else the optimised polyline. 
 thinned (Douglas–Peucker) to a stated cross-track tolerance; the thinned path is re-checked with
 the scenario's own cost model and the tolerance halved until it is feasible again, so thinning
 never trades away a constraint. A path that fails its constraints gets no mission file unless
-asked for (allow_infeasible), and then files named and marked INFEASIBLE.
+asked for (allow_infeasible), and then files named and marked INFEASIBLE. A fixed-wing's
+route adds a climb-out and a landing approach (:mod:`uavplan.export.legs`), checked by the same
+cost model; when none fits, no file is written (LegsRefused, exit 3) unless allow_infeasible.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -23,7 +25,8 @@ from ..model.scenario import Scenario
 from ..terrain.wgs84 import NEEDS_ORIGIN
 from . import export_route
 from .fence import fence_crossings, route_fence
-from .options import ExportOptions, Route, mission_filename
+from .legs import LegsError, fixed_wing_legs
+from .options import ExportOptions, FixedWingLegs, Route, mission_filename
 from .thin import thin_path
 
 if TYPE_CHECKING:
@@ -48,6 +51,22 @@ class InfeasibleMissionError(Exception):
         super().__init__(f"no mission files written: the {path.source} path is infeasible"
                          f" ({violation_text(path.violations)}); --allow-infeasible writes"
                          f" them anyway as {names}{gone}")
+
+
+class LegsRefused(InfeasibleMissionError):
+    """A fixed-wing's climb-out or landing approach cannot meet the constraints (and
+    allow_infeasible is not set): no mission file was written (exit 3, one line)."""
+
+    def __init__(self, path: MissionPath, options: ExportOptions, removed: list[Path],
+                 reason: str) -> None:
+        """Remember the path, the options, the stale files removed, and why."""
+        self.path, self.options, self.removed = path, options, removed
+        gone = (f"; removed the earlier {', '.join(str(f) for f in removed)} (not this path)"
+                if removed else "")
+        Exception.__init__(self, f"no mission files written: {reason}; --allow-infeasible"
+                                 f" writes the least bad as"
+                                 f" {', '.join(mission_filename(f, False) for f in options.formats)}"
+                                 f"{gone}")
 
 
 @dataclass(frozen=True)
@@ -203,7 +222,21 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     if not path.feasible and not options.allow_infeasible:
         _remove(stale)
         raise InfeasibleMissionError(path, options, stale)
-    route = mission_route(scenario, path, origin, home, known)
+    legs = None
+    if options.vehicle == "fixed-wing":
+        try:
+            legs = fixed_wing_legs(scenario, path.points, home, options.glide_slope or 5.0,
+                                   options.allow_infeasible)
+        except LegsError as exc:
+            stale = [out / mission_filename(f) for f in options.formats
+                     if (out / mission_filename(f)).exists()]
+            _remove(stale)
+            raise LegsRefused(path, options, stale, str(exc)) from None
+        extra = legs[2]
+        if any(v > FEASIBILITY_TOL for v in extra.values()):  # allowed through: marked
+            path = replace(path, feasible=False, violations={
+                k: v + extra.get(k, 0.0) for k, v in path.violations.items()})
+    route = mission_route(scenario, path, origin, home, known, legs)
     files = export_route(out, route, options)
     _remove(stale)
     crossed = (fence_crossings(route, route_fence(route))
@@ -212,14 +245,18 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
 
 
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
-                  home: float, home_known: bool) -> Route:
-    """The Route of a checked mission path: its scenario's threats, zones, area polygon,
-    climb limit and, in 3D, the ground height under each waypoint (a 2D path's ground is flat
-    at home)."""
-    p = path.points
+                  home: float, home_known: bool,
+                  legs: tuple[np.ndarray, FixedWingLegs, dict[str, float]] | None = None
+                  ) -> Route:
+    """The Route of a checked mission path (with a fixed-wing's legs: its whole route, launch
+    to touchdown): its scenario's threats, zones, area polygon, climb
+    limit, rally points and, in 3D, the ground height under each waypoint (a 2D path's ground
+    is flat at home)."""
+    p, where = (path.points, None) if legs is None else legs[:2]
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
     threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    rally = tuple((r.position[0], r.position[1], r.altitude) for r in scenario.rally)
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
                  zones=scenario.zones, area=scenario.area_polygon, ground=ground,
-                 max_climb_deg=scenario.constraints.max_climb_deg)
+                 max_climb_deg=scenario.constraints.max_climb_deg, legs=where, rally=rally)

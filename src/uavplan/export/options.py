@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import UserError
 from ..limits import HOME_ALTITUDE_RANGE, MAX_FLIGHT_ALTITUDE
 from ..model.scenario import Ring, Scenario, Zone
+from ..model.scenario_file import GLIDE_SLOPE_RANGE
 from ..terrain.wgs84 import Origin, check_origin
 
 #: Export format → file name inside the output directory.
@@ -68,9 +69,9 @@ class ExportOptions:
     """How a plan becomes mission files. None means: ``altitude_mode`` AMSL in 3D and relative
     to home in 2D; ``origin`` the scenario's; ``altitude`` DEFAULT_2D_ALTITUDE (2D only, as is
     ``home_altitude``); ``vehicle`` fixed-wing when the scenario asks for a turn radius, else
-    multirotor; ``cruise_speed`` the scenario's speed; ``hover_speed`` the cruise speed
-    (:meth:`for_scenario` resolves them; a writer given None reads relative, multirotor and
-    DEFAULT_SPEED)."""
+    multirotor; ``cruise_speed`` the scenario's speed; ``hover_speed`` the cruise speed;
+    ``glide_slope`` the scenario's [vehicle] glide_slope_deg (:meth:`for_scenario` resolves
+    them; a writer given None reads relative, multirotor and DEFAULT_SPEED)."""
 
     formats: tuple[str, ...] = ("plan",)
     origin: Origin | None = None
@@ -85,6 +86,7 @@ class ExportOptions:
     hover_speed: float | None = None  # m/s: QGC's hoverSpeed
     change_speed: bool = False  # also command cruise_speed (DO_CHANGE_SPEED after take-off)
     fence: bool = False  # the .plan geofence: zones, threats, area (the CLI: on unless --no-fence)
+    glide_slope: float | None = None  # fixed-wing landing glide slope (degrees; the scenario's)
 
     def __post_init__(self) -> None:
         """Normalise the formats and reject values no writer could use, naming the flag."""
@@ -111,6 +113,11 @@ class ExportOptions:
                             f" {self.firmware!r}")
         if self.vehicle is not None:
             object.__setattr__(self, "vehicle", vehicle_name(self.vehicle))
+        low, high = GLIDE_SLOPE_RANGE
+        if self.glide_slope is not None and not (math.isfinite(self.glide_slope)
+                                                 and low <= self.glide_slope <= high):
+            raise UserError(f"--glide-slope: must be a finite number in [{low:g}, {high:g}]"
+                            f" degrees, got {self.glide_slope}")
         for name in ("cruise_speed", "hover_speed"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
@@ -127,8 +134,9 @@ class ExportOptions:
                                    else "multirotor")
         cruise = self.cruise_speed if self.cruise_speed is not None else scenario.speed
         hover = self.hover_speed if self.hover_speed is not None else cruise
+        glide = self.glide_slope if self.glide_slope is not None else scenario.glide_slope_deg
         return replace(self, altitude_mode=mode, altitude=altitude, vehicle=vehicle,
-                       cruise_speed=cruise, hover_speed=hover)
+                       cruise_speed=cruise, hover_speed=hover, glide_slope=glide)
 
     def frame(self, fmt: str) -> str:
         """Short name of the altitude frame a format's file uses: "relative to home", "above
@@ -140,6 +148,21 @@ class ExportOptions:
                 "amsl": "AMSL"}[self.altitude_mode or "relative"]
 
 
+@dataclass(frozen=True)
+class FixedWingLegs:
+    """Where a fixed-wing route's own legs are (uavplan.export.legs places and checks them):
+    its point 0 is the launch on the ground at the start, point ``takeoff`` the end of the
+    climb-out at ``climb_deg`` (the take-off item), points ``approach`` … the last the landing
+    approach (its entry, the clearance gate, touchdown on the ground at the goal) down
+    ``glide_slope_deg`` on the compass heading ``approach_heading_deg``."""
+
+    takeoff: int
+    approach: int
+    climb_deg: float
+    glide_slope_deg: float
+    approach_heading_deg: float
+
+
 @dataclass(frozen=True, eq=False)
 class Route:
     """What every mission file carries: waypoints (M, 3) in the local frame (x east, y north, z
@@ -148,7 +171,9 @@ class Route:
     home, which sits at 0), the no-fly threats, polygon zones and flight-area polygon to draw
     or fence, the AMSL ground height under each waypoint (``ground``, None when unknown: no
     terrain altitudes), the steepest climb the scenario allows, and whether the path meets its
-    scenario's constraints (``violations`` says how it does not)."""
+    scenario's constraints (``violations`` says how it does not); a fixed-wing route also says
+    where its checked climb-out and approach are (``legs``), and any route may carry rally
+    points."""
 
     points: np.ndarray
     origin: Origin
@@ -162,6 +187,8 @@ class Route:
     area: Ring | None = None
     ground: np.ndarray | None = None
     max_climb_deg: float = 90.0
+    legs: FixedWingLegs | None = None  # a fixed-wing's climb-out and approach in ``points``
+    rally: tuple[tuple[float, float, float], ...] = ()  # local x, y and metres above home
 
     def altitudes(self, frame: str) -> str:
         """The altitude frame of a file in words (its metadata note)."""
@@ -193,6 +220,9 @@ class Route:
                 raise UserError(f"mission export needs a finite ground height under each of the"
                                 f" {len(p)} waypoints, got shape {g.shape}")
             object.__setattr__(self, "ground", g)
+        if self.legs is not None and not 0 < self.legs.takeoff < self.legs.approach < len(p) - 1:
+            raise UserError(f"mission export: the fixed-wing legs (take-off {self.legs.takeoff},"
+                            f" approach {self.legs.approach}) do not fit the {len(p)} points")
         object.__setattr__(self, "origin", check_origin(*self.origin))
         if not math.isfinite(self.home_alt):
             raise UserError(f"home altitude must be a finite AMSL height, got {self.home_alt}")

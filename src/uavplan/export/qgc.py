@@ -6,9 +6,12 @@ holds firmware/vehicle type, speeds, ``plannedHomePosition`` [lat, lon, AMSL alt
 SimpleItems (a DO_* item, having no position, carries no Altitude keys); ``geoFence`` (version
 2) holds ``polygons`` ``{"inclusion", "polygon": [[lat, lon], …] (not closed), "version": 1}``
 and ``circles`` ``{"circle": {"center": [lat, lon], "radius"}, "inclusion", "version": 1}``
-(:mod:`uavplan.export.fence` says what goes in; QGC's fence has no names); ``rallyPoints`` is
-always present and empty.  A top-level "uavplan" object, which QGC ignores, says whether the
-path is feasible and which altitude frame the items use (as their AltitudeMode and frame do).
+(:mod:`uavplan.export.fence` says what goes in; QGC's fence has no names); ``rallyPoints``
+(version 2, as QGC's RallyPointController reads it) holds the route's rally points as
+[lat, lon, altitude above home] (the frame QGC uploads them in), empty when it has none.
+A top-level "uavplan" object, which QGC ignores, says whether the path is feasible and which
+altitude frame the items use (as their AltitudeMode and frame do), and for a fixed-wing the
+climb-out angle, glide slope and approach heading.
 Keys are sorted and no time stamp is written, so the same plan gives the same bytes.
 """
 
@@ -71,11 +74,23 @@ def _item(k: int, it: Any) -> dict[str, Any]:
     return out
 
 
+def rally_points(route: Route) -> list[list[float]]:
+    """The route's rally points as QGC's [lat, lon, alt above home], rounded as every position."""
+    out = []
+    for x, y, altitude in route.rally:
+        lat, lon, _ = local_to_geodetic(np.array([x]), np.array([y]), 0.0, route.origin)
+        out.append([round(float(lat[0]), LATLON_DECIMALS), round(float(lon[0]), LATLON_DECIMALS),
+                    round(float(altitude), 3)])
+    return out
+
+
 def plan_document(mission: Mission, options: ExportOptions,
                   fence: dict[str, Any] | None = None,
-                  about: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The .plan JSON object for a mission and its geoFence object (empty when None); ``about``
-    is our note under the top-level key "uavplan" (QGC reads only its own keys)."""
+                  about: dict[str, Any] | None = None,
+                  rally: list[list[float]] | None = None) -> dict[str, Any]:
+    """The .plan JSON object for a mission, its geoFence object (empty when None) and rally
+    points; ``about`` is our note under the top-level key "uavplan" (QGC reads only its own
+    keys)."""
     cruise = options.cruise_speed or DEFAULT_SPEED
     return {
         "fileType": "Plan",
@@ -91,7 +106,7 @@ def plan_document(mission: Mission, options: ExportOptions,
             "vehicleType": VEHICLE[options.vehicle or "multirotor"],
             "version": 2,
         },
-        "rallyPoints": {"points": [], "version": 2},
+        "rallyPoints": {"points": rally or [], "version": 2},
         **({} if about is None else {"uavplan": about}),
         "version": 1,
     }
@@ -103,7 +118,10 @@ def about_route(route: Route, options: ExportOptions) -> dict[str, Any]:
     return {"feasible": route.feasible, "status": route.status(),
             "altitudes": route.altitudes(options.frame("plan")),
             "home_amsl_m": round(float(route.home_alt), 3) if route.home_known else None,
-            "altitude_mode": mode}
+            "altitude_mode": mode, **({} if route.legs is None else {"fixed_wing": {
+                "climb_out_deg": route.legs.climb_deg,
+                "glide_slope_deg": route.legs.glide_slope_deg,
+                "approach_heading_deg": route.legs.approach_heading_deg}})}
 
 
 def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Path:
@@ -111,7 +129,7 @@ def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Pa
     path."""
     mission = build_mission(route, options)
     fence = fence_document(route_fence(route), route.origin) if options.fence else None
-    doc = plan_document(mission, options, fence, about_route(route, options))
+    doc = plan_document(mission, options, fence, about_route(route, options), rally_points(route))
     p = Path(path)
     write_atomic(p, json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
     return p

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field, replace
 from ..airspace.types import Ring, Zone
 from ..terrain.ground import FlatTerrain, Terrain
 
-__all__ = ["Area", "Constraints", "CostSettings", "Ring", "Scenario", "Threat", "Zone"]
+__all__ = ["Area", "Constraints", "CostSettings", "RallyPoint", "Ring", "Scenario", "Threat",
+           "Zone"]
 
 Area = tuple[tuple[float, float], tuple[float, float]]
 
@@ -57,6 +58,15 @@ class Constraints:
     min_turn_radius: float = 0.0
 
 
+@dataclass(frozen=True)
+class RallyPoint:
+    """A place to return to instead of home: local (x, y) metres and the altitude above home
+    (the take-off point) it is flown at, as QGroundControl's rally points are."""
+
+    position: tuple[float, float]
+    altitude: float
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """Everything a planning problem needs, already validated."""
@@ -83,6 +93,10 @@ class Scenario:
     coordinates: str = "local"
     #: Cruise speed of the vehicle (m/s), for flight times and mission files.
     speed: float = 15.0
+    #: A fixed-wing's landing glide slope (degrees below the horizontal), for mission files.
+    glide_slope_deg: float = 5.0
+    #: Rally points ([[rally]] and those of a QGC .plan in `zones`), for mission files.
+    rally: tuple[RallyPoint, ...] = ()
 
     @property
     def dim(self) -> int:

@@ -18,6 +18,7 @@ from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
     MAX_COORDINATE,
+    MAX_FLIGHT_ALTITUDE,
     MAX_PEAKS,
     MAX_PENALTY,
     MAX_SAMPLES,
@@ -31,7 +32,7 @@ from ..limits import (
 )
 from ..terrain.ground import PeaksTerrain, Terrain
 from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
-from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
+from .scenario import Area, Constraints, CostSettings, RallyPoint, Ring, Scenario, Threat, Zone
 
 
 def builtin_names() -> list[str]:
@@ -94,11 +95,15 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
-            "terrain", "origin")
+            "terrain", "origin", "rally")
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
 ZONE_KEYS = ("polygon", "name", "floor", "top")
-VEHICLE_KEYS = ("speed",)
+VEHICLE_KEYS = ("speed", "glide_slope_deg")
+#: A fixed-wing's landing glide slope (degrees): PX4's landing-slope parameter FW_LND_ANG
+#: takes 1-15 (5 by default); below 1° an approach needs > 57 m per metre of height.
+GLIDE_SLOPE_RANGE = (1.0, 15.0)
+RALLY_KEYS = ("position", "altitude")
 #: Fastest cruise speed accepted (m/s).
 MAX_SPEED = 1000.0
 COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty",
@@ -117,6 +122,7 @@ class _Parser:
         self.file = file
         self.geographic = False  # positions given as [lat, lon] (coordinates = "wgs84")
         self.origin: tuple[float, float] | None = None
+        self.rally: list[tuple[str, RallyPoint]] = []  # (where it was given, the point)
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -283,6 +289,7 @@ class _Parser:
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
         threats = list(self.threats(data.get("threat", []), dim))
+        self.rally_tables(data.get("rally", []))
         zones = list(self.zone_tables(data.get("zone", []), dim))
         inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
         cost = self.cost(data.get("cost", {}))
@@ -294,8 +301,11 @@ class _Parser:
                        constraints=constraints, terrain=terrain, reference_cost=reference,
                        origin=self.origin, source=self.file, zones=tuple(zones),
                        area_polygon=area_polygon, coordinates=coordinates,
-                       speed=self.vehicle(data.get("vehicle", {})))
+                       speed=self.vehicle(data.get("vehicle", {})),
+                       glide_slope_deg=self.glide_slope(data.get("vehicle", {})),
+                       rally=tuple(point for _, point in self.rally))
         self.check_endpoints(scn)
+        self.check_rally(scn)
         return scn
 
     def vehicle(self, table: Any) -> float:
@@ -303,6 +313,51 @@ class _Parser:
         self.check_keys(table, VEHICLE_KEYS, "vehicle.")
         return self.number(table.get("speed", 15.0), "vehicle.speed", lo=0.0, hi=MAX_SPEED,
                            lo_open=True)
+
+    def glide_slope(self, table: dict[str, Any]) -> float:
+        """[vehicle] glide_slope_deg: a fixed-wing's landing glide slope (degrees)."""
+        low, high = GLIDE_SLOPE_RANGE
+        return self.number(table.get("glide_slope_deg", 5.0), "vehicle.glide_slope_deg", lo=low,
+                           hi=high)
+
+    def rally_tables(self, items: Any) -> None:
+        """[[rally]] tables: a position (x, y or lat, lon) and an altitude above home."""
+        for key, item in self.records(items, "rally", RALLY_KEYS, MAX_THREATS):
+            x, y = self.position(item["position"], f"{key}.position", (2,))
+            altitude = self.number(item["altitude"], f"{key}.altitude", lo=0.0, lo_open=True,
+                                   hi=MAX_FLIGHT_ALTITUDE)
+            self.rally.append((key, RallyPoint((x, y), altitude)))
+
+    def check_rally(self, scn: Scenario) -> None:
+        """Every rally point inside the flight area and outside every zone's and threat's
+        footprint (whatever the zone's floor and top): an aircraft sent there must not leave
+        the area or enter a no-fly zone (ScenarioError naming the point)."""
+        (xmin, xmax), (ymin, ymax) = scn.area
+        if not self.rally:
+            return
+        n = len(scn.zones)
+        zones = PolygonZones.of([Zone(z.polygon, z.holes, z.name) for z in scn.zones]) if n \
+            else None  # the footprints: no floor, no top
+        area = PolygonZones.of([Zone(scn.area_polygon)]) if scn.area_polygon else None
+        for where, rally in self.rally:
+            p = np.array([rally.position], dtype=float)
+            depth = np.zeros(0) if zones is None else zones.pair_depth(
+                np.tile(p, (n, 1)), np.zeros((n, 2)), np.arange(n))[0]
+            problem = ""
+            if not (xmin <= p[0, 0] <= xmax and ymin <= p[0, 1] <= ymax) or (
+                    area is not None and area.points_depth(p)[0] <= 0.0):
+                problem = "lies outside the flight area"
+            elif np.any(depth > 0.0):
+                zone = scn.zones[int(np.flatnonzero(depth > 0.0)[0])].name
+                problem = f"lies inside zone {zone!r}"
+            else:
+                for i, t in enumerate(scn.threats):
+                    if math.dist(rally.position, t.center[:2]) < t.radius:
+                        problem = f"lies inside threat[{i}] (radius {t.radius:g})"
+                        break
+            if problem:
+                raise self.fail(where, f"{_fmt(rally.position)} {problem}: a vehicle sent"
+                                       f" there would leave the area or fly into a no-fly zone")
 
     def zone_tables(self, items: Any, dim: int) -> list[Zone]:
         """[[zone]] tables: a simple polygon, a name, and in 3D a floor and a top."""
@@ -362,6 +417,7 @@ class _Parser:
                      ) -> Ring | None:
         """zones = ["file", …]: GeoJSON / KML / QGroundControl airspace, appended to the zones
         (polygons) and threats (no-fly cylinders); returns the inclusion area, if one."""
+        from ..airspace.rally import read_rally_points
         from ..airspace.readers import read_airspace
 
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
@@ -377,6 +433,13 @@ class _Parser:
                 path = Path(self.file).parent / path
             airspace = read_airspace(path)
             where = shorten(str(path))
+            if path.suffix.lower() == ".plan":
+                for k, (lat, lon, alt) in enumerate(read_rally_points(path), start=1):
+                    if not 0.0 < alt <= MAX_FLIGHT_ALTITUDE:
+                        raise UserError(f"{where}: rally point {k}: altitude {alt:g} must be in"
+                                        f" (0, {MAX_FLIGHT_ALTITUDE:g}] m above home")
+                    point = RallyPoint(self.to_local([(lat, lon)])[0], alt)
+                    self.rally.append((f"zones[{i}] rally point {k}", point))
             for k, geo in enumerate(airspace.zones):
                 label = geo.name or f"zone {k + 1}"
                 rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
