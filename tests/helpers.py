@@ -83,7 +83,9 @@ data = MissionRaw(system).import_qgroundcontrol_mission(sys.argv[1])
 keys = ("seq", "frame", "command", "current", "autocontinue", "x", "y", "z")
 print(json.dumps({"mission": [{k: getattr(i, k) for k in keys} for i in data.mission_items],
                   "fence": [{k: getattr(i, k) for k in ("command", "param1", "x", "y")}
-                            for i in data.geofence_items]}))
+                            for i in data.geofence_items],
+                  "rally": [{k: getattr(i, k) for k in ("command", "frame", "x", "y", "z")}
+                            for i in data.rally_items]}))
 """
 
 
@@ -97,7 +99,7 @@ def _free_udp_port() -> int:
 def mavsdk_import(plan_file: str | Path) -> dict:
     """What MAVSDK's mission_raw QGroundControl importer reads from a .plan (a ground station
     and an autopilot over loopback UDP, in a subprocess): {"mission": [items], "fence":
-    [geofence items]}. The caller skips the test when mavsdk is not installed."""
+    [geofence items], "rally": [rally items]}. The caller skips the test when mavsdk is not installed."""
     run = subprocess.run([sys.executable, "-c", _MAVSDK_IMPORT, str(plan_file),
                           str(_free_udp_port())], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr[-2000:]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from uavplan.export import (
     write_qgc_plan,
 )
 from uavplan.export.mission import mission_origin
+from uavplan.export.options import FixedWingLegs
 from uavplan.model.scenario_file import load_scenario
 from uavplan.terrain import dem
 from uavplan.terrain import wgs84 as geo
@@ -52,13 +54,18 @@ def _is_num(v: object) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
-def _check_plan_schema(doc: dict) -> None:
-    """Every key and type of QGC's documented Plan file format (SimpleItems only), plus our
-    "uavplan" note (feasibility and the altitude frame in words), which QGC does not read."""
+def _check_plan_schema(doc: dict, rally_count: int = 0) -> None:
+    """Every key and type of QGC's documented Plan file format (SimpleItems only; a DO_* item
+    without a position carries no altitude keys), its rally points as QGC's
+    RallyPointController loads them (version 2, ``rally_count`` [lat, lon, alt] triples), plus our
+    "uavplan" note (feasibility and the altitude frame in words, a fixed-wing's legs), which
+    QGC does not read."""
     assert set(doc) == {"fileType", "geoFence", "groundStation", "mission", "rallyPoints",
                         "version", "uavplan"}
     about = doc["uavplan"]
-    assert set(about) == {"feasible", "status", "altitudes", "home_amsl_m", "altitude_mode"}
+    fixed_wing = doc["mission"]["vehicleType"] == 1
+    assert set(about) == {"feasible", "status", "altitudes", "home_amsl_m", "altitude_mode"} | (
+        {"fixed_wing"} if fixed_wing else set())
     assert about["altitude_mode"] == {1: "relative", 2: "amsl"}[
         doc["mission"]["globalPlanAltitudeMode"]]
     assert about["altitudes"].startswith({"relative": "metres above home",
@@ -69,7 +76,11 @@ def _check_plan_schema(doc: dict) -> None:
     fence, rally, m = doc["geoFence"], doc["rallyPoints"], doc["mission"]
     assert fence["version"] == 2 and isinstance(fence["circles"], list)
     assert isinstance(fence["polygons"], list)
-    assert rally == {"points": [], "version": 2}
+    assert set(rally) == {"points", "version"} and rally["version"] == 2
+    assert isinstance(rally["points"], list) and len(rally["points"]) == rally_count
+    for point in rally["points"]:
+        assert len(point) == 3 and all(_is_num(v) for v in point)
+        assert -90 <= point[0] <= 90 and -180 <= point[1] <= 180 and point[2] > 0
     assert set(m) == {"cruiseSpeed", "firmwareType", "globalPlanAltitudeMode", "hoverSpeed",
                       "items", "plannedHomePosition", "vehicleType", "version"}
     assert m["version"] == 2
@@ -81,6 +92,12 @@ def _check_plan_schema(doc: dict) -> None:
     assert len(home) == 3 and all(_is_num(v) for v in home)
     assert isinstance(m["items"], list) and m["items"]
     for k, it in enumerate(m["items"], start=1):
+        assert isinstance(it["command"], int) and isinstance(it["frame"], int)
+        if it["frame"] == 2:  # MAV_FRAME_MISSION: a DO_* item without a position
+            assert set(it) == {"autoContinue", "command", "doJumpId", "frame", "params", "type"}
+            assert it["type"] == "SimpleItem" and it["doJumpId"] == k
+            assert len(it["params"]) == 7 and all(_is_num(v) for v in it["params"])
+            continue
         assert set(it) == {"AMSLAltAboveTerrain", "Altitude", "AltitudeMode", "autoContinue",
                            "command", "doJumpId", "frame", "params", "type"}
         assert it["type"] == "SimpleItem" and it["autoContinue"] is True
@@ -89,7 +106,7 @@ def _check_plan_schema(doc: dict) -> None:
         assert len(it["params"]) == 7
         assert all(v is None or _is_num(v) for v in it["params"])
         assert it["Altitude"] == it["params"][6]
-        assert (it["frame"], it["AltitudeMode"]) in {(3, 1), (0, 2)}
+        assert (it["frame"], it["AltitudeMode"]) in {(3, 1), (0, 2), (10, 4)}
         for v in it["params"][4:6]:
             assert round(v, 7) == v
     for c in fence["circles"]:
@@ -141,9 +158,13 @@ def test_qgc_plan_carries_vehicle_firmware_and_speeds(tmp_path: Path) -> None:
     """The options' firmware, vehicle and speeds are QGC's MAV_AUTOPILOT / MAV_TYPE codes."""
     options = ExportOptions(firmware="ardupilot", vehicle="fixedwing", cruise_speed=22.5,
                             hover_speed=3.0)
-    m = json.loads(write_qgc_plan(tmp_path / "m.plan", BARE, options).read_text())["mission"]
+    with pytest.raises(UserError, match="fixed-wing mission needs its checked take-off"):
+        write_qgc_plan(tmp_path / "m.plan", BARE, options)  # no legs: nothing checked them
+    flying = replace(BARE, legs=FixedWingLegs(1, 3, 15.0, 5.0, 90.0))
+    m = json.loads(write_qgc_plan(tmp_path / "m.plan", flying, options).read_text())["mission"]
     assert (m["firmwareType"], m["vehicleType"], m["cruiseSpeed"], m["hoverSpeed"]) == (
         3, 1, 22.5, 3.0)
+    assert [it["command"] for it in m["items"]] == [22, 16, 189, 16, 21]
     default = json.loads(write_qgc_plan(tmp_path / "d.plan", BARE,
                                         ExportOptions()).read_text())["mission"]
     assert (default["firmwareType"], default["vehicleType"]) == (12, 2)  # PX4 multirotor
@@ -322,3 +343,24 @@ def test_terrain_following_path_over_jacksboro_exports_safely(tmp_path: Path) ->
     assert np.all((wx > xmin) & (wx < xmax) & (wy > ymin) & (wy < ymax))
     assert terrain.covers(wx.min(), wx.max(), wy.min(), wy.max())
     assert np.all(alt >= terrain.height(wx, wy) + 100.0)
+
+
+@pytest.mark.parametrize("mode, plan_digest, waypoints_digest", [
+    ("relative", "6315500ca6d9fea61922", "a295000313c454d2561d"),
+    ("amsl", "7e68c3f77c50bfb7b55e", "1ae94992af40734cdbf6")])
+def test_multirotor_missions_are_unchanged_by_the_fixed_wing_legs(
+        tmp_path: Path, mode: str, plan_digest: str, waypoints_digest: str) -> None:
+    """The multirotor mission, fence and rally objects of the .plan and the .waypoints bytes
+    are those written before fixed-wing routes got their checked legs (digests of the same route
+    exported by 42a52cc, before them): a multirotor takes off straight up and lands straight
+    down, as it did."""
+    import hashlib
+
+    files = export_route(tmp_path, ROUTE, ExportOptions(
+        formats="plan,waypoints", altitude_mode=mode, fence=True, cruise_speed=12.0,
+        hover_speed=12.0, change_speed=True))
+    doc = json.loads(files["plan"].read_text())
+    part = json.dumps({k: doc[k] for k in ("mission", "geoFence", "rallyPoints")},
+                      sort_keys=True).encode()
+    assert hashlib.sha256(part).hexdigest()[:20] == plan_digest
+    assert hashlib.sha256(files["waypoints"].read_bytes()).hexdigest()[:20] == waypoints_digest

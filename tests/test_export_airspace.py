@@ -240,21 +240,20 @@ def test_vehicle_shapes_takeoff_and_landing(planned: tuple[Path, Any], scn: Any,
     assert scn.constraints.min_turn_radius > 0 and default["vehicleType"] == 1  # fixed-wing
     items = default["items"]
     assert items[0]["command"] == 22 and items[0]["params"][0] == 15.0  # take-off pitch
-    assert [it["command"] for it in items[-3:]] == [189, 31, 21]
+    assert [it["command"] for it in items[-3:]] == [189, 16, 21]  # land start, entry, land
     assert items[-3]["frame"] == 2 and "Altitude" not in items[-3]
     land = items[-1]
     x, y = to_local([land["params"][4:6]], scn.origin)[0]
     assert land["frame"] == 0 and land["Altitude"] == pytest.approx(
         float(scn.ground.height(np.array(x), np.array(y))), abs=0.02)  # touchdown on the DEM
     rows = (tmp_path / "fw" / "mission.waypoints").read_text().splitlines()
-    assert [r.split("\t")[3] for r in rows[-3:]] == ["189", "31", "21"]
+    assert [r.split("\t")[3] for r in rows[-3:]] == ["189", "16", "21"]
     multi = export(planned[0], tmp_path / "mc", "--vehicle", "multirotor")["mission"]
     assert multi["vehicleType"] == 2
     commands = [it["command"] for it in multi["items"]]
     assert commands == [22] + [16] * (len(commands) - 2) + [21]
     assert multi["items"][0]["params"][0] == 0.0
     assert (multi["items"][-1]["frame"], multi["items"][-1]["Altitude"]) == (3, 0.0)
-    assert len(multi["items"]) == len(items)  # LAND_START + LOITER_TO_ALT: one waypoint
 
 
 def test_firmware_sets_the_firmware_type(planned: tuple[Path, Any], tmp_path: Path) -> None:

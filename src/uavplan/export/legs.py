@@ -232,10 +232,15 @@ def fixed_wing_legs(scenario: Scenario, path: np.ndarray, home: float,
     glides = _glides(touchdown, _entry_heights(scenario, path, touchdown), glide, checker)
     approaches = [leg for k in vertices for leg in _approaches(joins, touchdown, k, glides,
                                                                checker)]
+    if allow_infeasible:  # the straight fallbacks, when nothing could even be placed
+        climbs = climbs or [_straight(np.vstack([launch, joins[1]]), 1, 1, True, False,
+                                      checker)]
+        approaches = approaches or [_straight(np.vstack([joins[-3], joins[-2], touchdown]),
+                                              len(joins) - 3, 1, False, True, checker)]
     if not climbs:
         raise LegsError(f"no take-off fits: a climb at {climb_deg:g}° from the ground at the"
                         f" start reaches no waypoint's altitude before that waypoint")
-    if not glides:
+    if not approaches:
         raise LegsError(f"no landing approach fits: every glide line down {glide_slope_deg:g}°"
                         f" to the ground at the goal from {APPROACH_HEADINGS} headings and"
                         f" {ENTRY_LEVELS} entry heights up to the ceiling fails the scenario's"
@@ -257,6 +262,13 @@ def fixed_wing_legs(scenario: Scenario, path: np.ndarray, home: float,
         approach_leg = min(later, key=lambda leg: (leg.violation, leg.length))
         return _join(joins, kept, climb_leg, approach_leg, climb_deg, glide_slope_deg, checker)
     raise LegsError(_why(climbs, approaches, climb_deg, glide_slope_deg))
+
+
+def _straight(points: np.ndarray, vertex: int, item: int, from_ground: bool, to_ground: bool,
+              checker: _Checker) -> _Leg:
+    """A leg as given (the straight fallback allow_infeasible flies when none fits), checked."""
+    return _Leg(points, item, vertex, 0.0,
+                _one(checker.violations(points[None], from_ground, to_ground)))
 
 
 def _join_points(path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
