@@ -100,10 +100,9 @@ def build_mission(route: Route, options: ExportOptions) -> Mission:
     nan = math.nan
     last = len(alt) - 1
 
-    def at(command: int, k: int, fr: int, z: float, p1: float = 0.0, p2: float = 0.0,
-           p4: float = nan) -> MissionItem:
+    def at(command: int, k: int, fr: int, z: float, p1: float = 0.0) -> MissionItem:
         """A positioned item at path point k."""
-        return MissionItem(command, fr, (p1, p2, 0.0, p4, float(g.lat[k]), float(g.lon[k]),
+        return MissionItem(command, fr, (p1, 0.0, 0.0, nan, float(g.lat[k]), float(g.lon[k]),
                                          float(z)))
 
     def do(command: int, p1: float = 0.0, p2: float = 0.0, p3: float = 0.0) -> MissionItem:

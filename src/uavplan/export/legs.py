@@ -17,8 +17,9 @@ scenario's constraints, checked with the scenario's own cost model.
   grows from 0 at the ground end with the height of the leg above a surface rising at half its
   angle (an obstacle clearance surface under the glide path, as instrument approaches have),
   up to min_clearance; the leg is checked in TAPER_STEPS pieces, each at the clearance asked
-  for at its ground-side end. Of the routes that pass, the shortest is flown; none passing is a
-  LegsError (the command line exits 3).
+  for at its ground-side end. Of the routes that pass, the one that keeps the most of the
+  planned path (then the shortest) is flown; none passing is a LegsError (the command line
+  exits 3).
 """
 
 from __future__ import annotations
@@ -43,6 +44,9 @@ HEADING_STEP_DEG = 360.0 / APPROACH_HEADINGS
 ENTRY_LEVELS = 24
 #: Where legs may join the path: its waypoints and JOIN_STEPS − 1 points evenly along each leg.
 JOIN_STEPS = 4
+#: Approaches kept per join point (the shortest that pass on their own), and the most whole
+#: routes checked (shortest first): bounds the work whatever the scenario.
+KEEP_PER_JOIN, MAX_ROUTES_CHECKED = 8, 500
 #: Pieces of the clearance taper on a leg that touches the ground.
 TAPER_STEPS = 8
 #: Shorter horizontal gaps (metres) are one point: a climb that ends at its waypoint.
@@ -192,6 +196,14 @@ def _approaches(path: np.ndarray, touchdown: np.ndarray, k: int,
             if float(np.hypot(*(route[1, :2] - route[0, :2]))) > SAME_POINT]
 
 
+def _kept(legs: list[_Leg]) -> list[_Leg]:
+    """The KEEP_PER_JOIN shortest legs that pass on their own, and the least bad of the rest."""
+    good = sorted((leg for leg in legs if leg.violation <= FEASIBILITY_TOL),
+                  key=lambda leg: leg.length)[:KEEP_PER_JOIN]
+    bad = [leg for leg in legs if leg.violation > FEASIBILITY_TOL]
+    return good + ([min(bad, key=lambda leg: leg.violation)] if bad else [])
+
+
 def _entry_heights(scenario: Scenario, path: np.ndarray, touchdown: np.ndarray) -> list[float]:
     """Approach entry heights above touchdown: in 3D ENTRY_LEVELS evenly up to the ceiling, in
     2D the path's own (it flies level)."""
@@ -229,9 +241,10 @@ def fixed_wing_legs(scenario: Scenario, path: np.ndarray, home: float,
     vertices = range(1, len(joins))
     climbs = [leg for j in vertices
               if (leg := _climb_out(launch, joins, j, climb, checker)) is not None]
-    glides = _glides(touchdown, _entry_heights(scenario, path, touchdown), glide, checker)
-    approaches = [leg for k in vertices for leg in _approaches(joins, touchdown, k, glides,
-                                                               checker)]
+    heights = _entry_heights(scenario, path, touchdown)
+    glides = _glides(touchdown, heights, glide, checker)
+    approaches = [leg for k in vertices for leg in _kept(_approaches(joins, touchdown, k, glides,
+                                                                     checker))]
     if allow_infeasible:  # the straight fallbacks, when nothing could even be placed
         climbs = climbs or [_straight(np.vstack([launch, joins[1]]), 1, 1, True, False,
                                       checker)]
@@ -243,22 +256,22 @@ def fixed_wing_legs(scenario: Scenario, path: np.ndarray, home: float,
     if not approaches:
         raise LegsError(f"no landing approach fits: every glide line down {glide_slope_deg:g}°"
                         f" to the ground at the goal from {APPROACH_HEADINGS} headings and"
-                        f" {ENTRY_LEVELS} entry heights up to the ceiling fails the scenario's"
-                        f" constraints")
+                        f" {len(heights)} entry heights fails the scenario's constraints")
     along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(joins, axis=0), axis=1))])
     good_climbs = [c for c in climbs if c.violation <= FEASIBILITY_TOL]
     good_approaches = [a for a in approaches if a.violation <= FEASIBILITY_TOL]
-    pairs = sorted((c.length + along[a.vertex] - along[c.vertex] + a.length, n, m)
+    pairs = sorted((along[c.vertex] + along[-1] - along[a.vertex],  # the plan not flown
+                    c.length + along[a.vertex] - along[c.vertex] + a.length, n, m)
                    for n, c in enumerate(good_climbs) for m, a in enumerate(good_approaches)
                    if c.vertex < a.vertex)
-    for _, n, m in pairs:
+    for _, _, n, m in pairs[:MAX_ROUTES_CHECKED]:
         joined = _join(joins, kept, good_climbs[n], good_approaches[m], climb_deg,
                        glide_slope_deg, checker)
         if all(v <= FEASIBILITY_TOL for v in joined[2].values()):
             return joined
-    if allow_infeasible:
-        climb_leg = min(climbs, key=lambda leg: (leg.violation, leg.vertex))
-        later = [a for a in approaches if a.vertex > climb_leg.vertex] or approaches
+    climb_leg = min(climbs, key=lambda leg: (leg.violation, leg.vertex))
+    later = [a for a in approaches if a.vertex > climb_leg.vertex]
+    if allow_infeasible and later:
         approach_leg = min(later, key=lambda leg: (leg.violation, leg.length))
         return _join(joins, kept, climb_leg, approach_leg, climb_deg, glide_slope_deg, checker)
     raise LegsError(_why(climbs, approaches, climb_deg, glide_slope_deg))

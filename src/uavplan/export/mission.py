@@ -225,8 +225,9 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     legs = None
     if options.vehicle == "fixed-wing":
         try:
-            legs = fixed_wing_legs(scenario, path.points, home, options.glide_slope or 5.0,
-                                   options.allow_infeasible)
+            glide = (options.glide_slope if options.glide_slope is not None
+                     else scenario.glide_slope_deg)
+            legs = fixed_wing_legs(scenario, path.points, home, glide, options.allow_infeasible)
         except LegsError as exc:
             stale = [out / mission_filename(f) for f in options.formats
                      if (out / mission_filename(f)).exists()]
