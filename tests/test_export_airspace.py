@@ -6,6 +6,7 @@ terrain, and the bad values of each flag."""
 from __future__ import annotations
 
 import json
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
@@ -246,6 +247,11 @@ def test_vehicle_shapes_takeoff_and_landing(planned: tuple[Path, Any], scn: Any,
     x, y = to_local([land["params"][4:6]], scn.origin)[0]
     assert land["frame"] == 0 and land["Altitude"] == pytest.approx(
         float(scn.ground.height(np.array(x), np.array(y))), abs=0.02)  # touchdown on the DEM
+    entry = items[-2]  # on the glide line: 5° down to touchdown (the issue's export: 13.2°)
+    ex, ey = to_local([entry["params"][4:6]], scn.origin)[0]
+    drop = entry["Altitude"] - land["Altitude"]
+    assert math.degrees(math.atan2(drop, math.hypot(ex - x, ey - y))) == pytest.approx(
+        scn.glide_slope_deg, abs=0.01)
     rows = (tmp_path / "fw" / "mission.waypoints").read_text().splitlines()
     assert [r.split("\t")[3] for r in rows[-3:]] == ["189", "16", "21"]
     multi = export(planned[0], tmp_path / "mc", "--vehicle", "multirotor")["mission"]

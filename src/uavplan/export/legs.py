@@ -17,9 +17,10 @@ scenario's constraints, checked with the scenario's own cost model.
   grows from 0 at the ground end with the height of the leg above a surface rising at half its
   angle (an obstacle clearance surface under the glide path, as instrument approaches have),
   up to min_clearance; the leg is checked in TAPER_STEPS pieces, each at the clearance asked
-  for at its ground-side end. Of the routes that pass, the one that keeps the most of the
-  planned path (then the shortest) is flown; none passing is a LegsError (the command line
-  exits 3).
+  for at its ground-side end. Of the routes that pass, the one whose added legs are the
+  shortest is flown (the flown route plus the part of the plan it leaves out is the plan's
+  length plus the legs', so this is also the one that strays least from the plan; ties: the one
+  that keeps more of it); none passing is a LegsError (the command line exits 3).
 """
 
 from __future__ import annotations
@@ -260,8 +261,7 @@ def fixed_wing_legs(scenario: Scenario, path: np.ndarray, home: float,
     along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(joins, axis=0), axis=1))])
     good_climbs = [c for c in climbs if c.violation <= FEASIBILITY_TOL]
     good_approaches = [a for a in approaches if a.violation <= FEASIBILITY_TOL]
-    pairs = sorted((along[c.vertex] + along[-1] - along[a.vertex],  # the plan not flown
-                    c.length + along[a.vertex] - along[c.vertex] + a.length, n, m)
+    pairs = sorted((c.length + a.length, along[c.vertex] + along[-1] - along[a.vertex], n, m)
                    for n, c in enumerate(good_climbs) for m, a in enumerate(good_approaches)
                    if c.vertex < a.vertex)
     for _, _, n, m in pairs[:MAX_ROUTES_CHECKED]:
