@@ -205,13 +205,45 @@ def test_glide_slope_flag_and_key(flown: Path, rally_scenario: Path, tmp_path: P
     assert_user_error(run_main("info", bad), "vehicle.glide_slope_deg", ">= 1")
 
 
-def test_an_approach_that_cannot_fit_is_exit_3_one_line_no_file(tmp_path: Path) -> None:
-    """A 2D fixed-wing (a turn radius) whose goal lies 200 m inside the flight area on every
-    side: a 5° glide from 50 m needs 571 m, so no approach stays in the area."""
-    scenario = tmp_path / "pocket.toml"
-    scenario.write_text('origin = [47.397, 8.545]\nstart = [0, 0]\ngoal = [300, 0]\n'
-                        'area = [[-200, 500], [-200, 200]]\nwaypoints = 5\n'
-                        '[constraints]\nmin_turn_radius = 20\n')
+#: A corridor 100 m wide east from the start, then 300 m north to the goal, walled by zones.
+CORRIDOR = """origin = [47.397, 8.545]
+start = [0, 0]
+goal = [1700, 300]
+area = [[-100, 2100], [-400, 700]]
+waypoints = 6
+[constraints]
+min_turn_radius = 20
+[[zone]]
+name = "south"
+polygon = [[-100, -400], [2100, -400], [2100, -50], [-100, -50]]
+[[zone]]
+name = "north"
+polygon = [[-100, 50], [1650, 50], [1650, 700], [-100, 700]]
+[[zone]]
+name = "east"
+polygon = [[1750, -50], [2100, -50], [2100, 700], [1750, 700]]
+[[zone]]
+name = "cap"
+polygon = [[1650, 350], [1750, 350], [1750, 700], [1650, 700]]
+"""
+#: The goal 200 m inside the flight area on every side.
+POCKET = """origin = [47.397, 8.545]
+start = [0, 0]
+goal = [300, 0]
+area = [[-200, 500], [-200, 200]]
+waypoints = 5
+[constraints]
+min_turn_radius = 20
+"""
+
+
+@pytest.mark.parametrize("text", [CORRIDOR, POCKET], ids=["zones", "area"])
+def test_an_approach_that_cannot_fit_is_exit_3_one_line_no_file(tmp_path: Path,
+                                                                text: str) -> None:
+    """2D fixed-wings (a turn radius) whose goal has no straight 571 m (a 5° glide from 50 m)
+    free of zones or inside the area: the path is feasible, the approach cannot fit."""
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
     out = tmp_path / "out"
     out.mkdir()
     (out / "mission.plan").write_text("{}")  # an earlier export's file: removed, not kept
@@ -222,5 +254,4 @@ def test_an_approach_that_cannot_fit_is_exit_3_one_line_no_file(tmp_path: Path) 
     assert "no landing approach fits" in lines[0] and "glide line down 5°" in lines[0]
     assert not any(p.suffix in (".plan", ".waypoints") for p in out.iterdir())
     assert json.loads((out / "plan.json").read_text())["feasible"] is True
-    run = math.dist((0, 0), (300, 0))
-    assert 50 / math.tan(math.radians(5)) > run + 200  # why it cannot fit
+    assert 50 / math.tan(math.radians(5)) > 570  # why it cannot fit

@@ -257,7 +257,8 @@ def fixed_wing_legs(scenario: Scenario, path: np.ndarray, home: float,
     if not approaches:
         raise LegsError(f"no landing approach fits: every glide line down {glide_slope_deg:g}°"
                         f" to the ground at the goal from {APPROACH_HEADINGS} headings and"
-                        f" {len(heights)} entry heights fails the scenario's constraints")
+                        f" {len(heights)} entry height{'s' * (len(heights) != 1)} fails the"
+                        f" scenario's constraints")
     along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(joins, axis=0), axis=1))])
     good_climbs = [c for c in climbs if c.violation <= FEASIBILITY_TOL]
     good_approaches = [a for a in approaches if a.violation <= FEASIBILITY_TOL]
