@@ -187,6 +187,21 @@ def test_a_rally_point_in_a_zone_or_outside_the_area_is_refused(rally_scenario: 
     old.write_text(f'start = [0, 0]\ngoal = [1000, 0]\norigin = {list(scn.origin)}\n'
                    f'zones = ["{plan}"]\n')
     assert_user_error(run_main("info", old), str(plan), "rallyPoints version 1")
+    # a plan of rally points alone (an empty geoFence) gives its rally points, no airspace;
+    # one of them inside a threat is refused naming the plan and the point
+    only = tmp_path / "only.plan"
+    only.write_text(json.dumps({"fileType": "Plan", "version": 1, "geoFence": {
+        "circles": [], "polygons": [], "version": 2}, "rallyPoints": {"points": [
+            [*latlon(scn, 500.0, 0.0), 60], [*latlon(scn, *centre[:2]), 60]], "version": 2}}))
+    rally_only = tmp_path / "only.toml"
+    rally_only.write_text(f'start = [0, 0]\ngoal = [1000, 0]\norigin = {list(scn.origin)}\n'
+                          f'area = [[-500, 1500], [-500, 500]]\nzones = ["{only}"]\n')
+    assert_user_error(run_main("info", rally_only), str(only), "rally point 2",
+                      "outside the flight area")
+    rally_only.write_text(rally_only.read_text() + "[[threat]]\ncenter = [500, 0]\n"
+                                                   "radius = 50\nfactor = 1\n")
+    assert_user_error(run_main("info", rally_only), str(only), "rally point 1",
+                      "inside threat[0]")
 
 
 def test_glide_slope_flag_and_key(flown: Path, rally_scenario: Path, tmp_path: Path) -> None:

@@ -3,12 +3,14 @@ RallyPointController loads it — ``{"points": [[lat, lon, alt], …], "version"
 required, every point a [latitude, longitude, altitude] triple (altitude metres above home,
 the frame QGC uploads rally points in). QGC skips version-1 rally data without a word; uavplan
 refuses it (and any other version) rather than drop points silently. A plan without a
-``rallyPoints`` object has none."""
+``rallyPoints`` object has none. Whether the plan's geoFence holds anything is said too: a plan
+of rally points alone is no airspace file, and is read for its rally points only."""
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +25,16 @@ RALLY_VERSION = 2
 GeoRally = tuple[float, float, float]
 
 
-def read_rally_points(path: str | Path) -> tuple[GeoRally, ...]:
+@dataclass(frozen=True)
+class PlanRally:
+    """A plan's rally points, and whether its geoFence holds any polygon or circle (or is not
+    one uavplan can judge here: the airspace reader then says what is wrong with it)."""
+
+    points: tuple[GeoRally, ...]
+    fenced: bool
+
+
+def read_rally_points(path: str | Path) -> PlanRally:
     """The rally points of a QGroundControl .plan (UserError naming the file and the point)."""
     where = shorten(str(path))
     text = read_text_file(path, "QGroundControl plan", MAX_AIRSPACE_BYTES, encoding="utf-8-sig")
@@ -31,9 +42,12 @@ def read_rally_points(path: str | Path) -> tuple[GeoRally, ...]:
         doc = json.loads(text)
     except (ValueError, RecursionError) as exc:
         raise UserError(f"{where}: malformed JSON: {shorten(exc, 200)}") from None
+    fence = doc.get("geoFence") if isinstance(doc, dict) else None
+    fenced = not isinstance(fence, dict) or any(fence.get(k) != [] for k in ("polygons",
+                                                                               "circles"))
     rally = doc.get("rallyPoints") if isinstance(doc, dict) else None
     if rally is None:
-        return ()
+        return PlanRally((), fenced)
     if not isinstance(rally, dict) or not isinstance(rally.get("points"), list):
         raise UserError(f"{where}: rallyPoints must be an object with a points array")
     version = rally.get("version")
@@ -44,7 +58,8 @@ def read_rally_points(path: str | Path) -> tuple[GeoRally, ...]:
     if len(points) > MAX_THREATS:
         raise UserError(f"{where}: {len(points)} rally points is over the limit of"
                         f" {MAX_THREATS}")
-    return tuple(_point(p, f"{where}: rally point {k}") for k, p in enumerate(points, start=1))
+    return PlanRally(tuple(_point(p, f"{where}: rally point {k}")
+                           for k, p in enumerate(points, start=1)), fenced)
 
 
 def _point(value: Any, where: str) -> GeoRally:

@@ -418,7 +418,7 @@ class _Parser:
         """zones = ["file", …]: GeoJSON / KML / QGroundControl airspace, appended to the zones
         (polygons) and threats (no-fly cylinders); returns the inclusion area, if one."""
         from ..airspace.rally import read_rally_points
-        from ..airspace.readers import read_airspace
+        from ..airspace.readers import Airspace, read_airspace
 
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             raise self.fail("zones", "must be an array of file names (GeoJSON, KML or"
@@ -431,15 +431,18 @@ class _Parser:
             path = Path(self.text(name, f"zones[{i}]", SOURCE_LENGTH))
             if not path.is_absolute():
                 path = Path(self.file).parent / path
-            airspace = read_airspace(path)
             where = shorten(str(path))
-            if path.suffix.lower() == ".plan":
-                for k, (lat, lon, alt) in enumerate(read_rally_points(path), start=1):
-                    if not 0.0 < alt <= MAX_FLIGHT_ALTITUDE:
-                        raise UserError(f"{where}: rally point {k}: altitude {alt:g} must be in"
-                                        f" (0, {MAX_FLIGHT_ALTITUDE:g}] m above home")
-                    point = RallyPoint(self.to_local([(lat, lon)])[0], alt)
-                    self.rally.append((f"zones[{i}] rally point {k}", point))
+            rally = read_rally_points(path) if path.suffix.lower() == ".plan" else None
+            if rally is not None and rally.points and not rally.fenced:
+                airspace = Airspace((), (), None, str(path))  # rally points only
+            else:
+                airspace = read_airspace(path)
+            for k, (lat, lon, alt) in enumerate(rally.points if rally else (), start=1):
+                if not 0.0 < alt <= MAX_FLIGHT_ALTITUDE:
+                    raise UserError(f"{where}: rally point {k}: altitude {alt:g} must be in"
+                                    f" (0, {MAX_FLIGHT_ALTITUDE:g}] m above home")
+                point = RallyPoint(self.to_local([(lat, lon)])[0], alt)
+                self.rally.append((f"{where}: rally point {k}", point))
             for k, geo in enumerate(airspace.zones):
                 label = geo.name or f"zone {k + 1}"
                 rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
