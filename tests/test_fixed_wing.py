@@ -270,3 +270,17 @@ def test_an_approach_that_cannot_fit_is_exit_3_one_line_no_file(tmp_path: Path,
     assert not any(p.suffix in (".plan", ".waypoints") for p in out.iterdir())
     assert json.loads((out / "plan.json").read_text())["feasible"] is True
     assert 50 / math.tan(math.radians(5)) > 570  # why it cannot fit
+
+
+def test_the_rally_reader_on_mavsdks_real_qgc_plans() -> None:
+    """MAVSDK's own QGroundControl test plans (tests/data/SOURCES.md): the sample's empty
+    version-2 rallyPoints and empty fence read as no rally points and no fence; the old file's
+    version-1 rallyPoints, which QGroundControl skips, are refused naming the file."""
+    from uavplan.airspace.rally import PlanRally, read_rally_points
+    from uavplan.errors import UserError
+
+    data = Path(__file__).parent / "data"
+    assert read_rally_points(data / "mavsdk_qgroundcontrol_sample.plan") == PlanRally((), False)
+    old = data / "mavsdk_qgroundcontrol_sample_wrong_mission_version.plan"
+    with pytest.raises(UserError, match=r"wrong_mission_version\.plan: rallyPoints version 1"):
+        read_rally_points(old)
