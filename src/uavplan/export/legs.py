@@ -2,10 +2,13 @@
 a landing approach down a glide slope to the ground at the goal — placed so that they meet the
 scenario's constraints, checked with the scenario's own cost model.
 
-* climb-out: from the ground at the start (home) straight toward a path waypoint P_j at the
+The legs join the path at P_j and leave it at P_k, each a waypoint of the path or a point
+JOIN_STEPS-th of the way along one of its legs.
+
+* climb-out: from the ground at the start (home) straight toward P_j at the
   take-off climb angle (the lesser of TAKEOFF_CLIMB_DEG and max_climb_deg) until P_j's altitude,
   then level to P_j; the take-off item sits where the climb ends.
-* approach: from a path waypoint P_k straight to the approach entry A (climbing or descending
+* approach: from P_k straight to the approach entry A (climbing or descending
   within the climb limit), then down the glide slope to touchdown on the ground at the goal. A
   lies on a glide line from one of APPROACH_HEADINGS headings about the goal (every
   HEADING_STEP_DEG) at one of ENTRY_LEVELS heights evenly up to the ceiling (in 2D at the
@@ -328,6 +331,6 @@ def _why(climbs: list[_Leg], approaches: list[_Leg], climb_deg: float,
                 f" start toward the path fails the scenario's constraints (the least bad:"
                 f" {text(best_climb)})")
     return (f"no landing approach fits: down a {glide_slope_deg:g}° glide slope to the ground at"
-            f" the goal from {APPROACH_HEADINGS} headings and {ENTRY_LEVELS} entry heights,"
+            f" the goal from {APPROACH_HEADINGS} headings and its entry heights,"
             f" joined from the path anywhere in {JOIN_STEPS} steps per leg, every one fails the"
             f" scenario's constraints (the least bad, heading {best.heading:.0f}°: {text(best)})")
