@@ -22,6 +22,8 @@ from shapely.geometry import LineString, Point, Polygon
 
 import uavplan
 from uavplan import load_scenario
+from uavplan.airspace import geojson as geojson_reader
+from uavplan.airspace import kml as kml_reader
 from uavplan.airspace import readers as airspace_files
 from uavplan.airspace.readers import (
     CIRCLE_VERTICES,
@@ -220,7 +222,7 @@ def test_counts_and_sizes_are_capped(tmp_path: Path, monkeypatch: pytest.MonkeyP
     monkeypatch.setattr(airspace_files, "MAX_ZONES", 3)
     path = write(tmp_path, "many.geojson", collection(*[OK] * 4))
     assert "feature 4: more than 3 zones and circles in one file" in error(path)
-    monkeypatch.setattr(airspace_files, "MAX_ZONE_VERTICES", 4)
+    monkeypatch.setattr(geojson_reader, "MAX_ZONE_VERTICES", 4)
     path = write(tmp_path, "big.geojson", polygon(SQUARE, HOLE))
     assert "geometry: Polygon has 9 vertices, over the limit of 4 a zone" in error(path)
     monkeypatch.setattr(airspace_files, "MAX_AIRSPACE_BYTES", 100)
@@ -243,13 +245,12 @@ def test_files_that_are_not_regular_or_readable(tmp_path: Path) -> None:
     assert "is not UTF-8 text" in error(binary)
 
 
-@pytest.mark.parametrize("name, hint", [("zones.shp", "'.shp'"), ("zones", "(no extension)"),
-                                        ("zones.kmz", "unzip a .kmz")])
+@pytest.mark.parametrize("name, hint", [("zones.shp", "'.shp'"), ("zones", "(no extension)")])
 def test_unknown_extension_names_file_and_accepted_ones(tmp_path: Path, name: str, hint: str
                                                         ) -> None:
     message = error(write(tmp_path, name, "{}"))
     assert message.startswith(str(tmp_path / name))
-    assert hint in message and ".geojson, .json, .kml, .plan" in message
+    assert hint in message and ".geojson, .json, .kml, .kmz, .plan, .txt, .air" in message
 
 
 # --- KML --------------------------------------------------------------------------------------
@@ -349,7 +350,7 @@ def test_kml_errors_name_file_and_placemark(tmp_path: Path, content: str, expect
 
 
 def test_kml_vertex_cap(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(airspace_files, "MAX_ZONE_VERTICES", 4)
+    monkeypatch.setattr(kml_reader, "MAX_ZONE_VERTICES", 4)
     path = write(tmp_path, "z.kml", kml(placemark("Big", f"<Polygon>{kml_ring(SQUARE)}</Polygon>")))
     assert "placemark 1 'Big': outer boundary has over 4 vertices" in error(path)
 
@@ -383,7 +384,7 @@ BIG_RING = [[36.5, -84.3], [36.5, -84.1], [36.7, -84.1], [36.7, -84.3]]
 
 def test_plan_exclusions_and_inclusion_polygon(tmp_path: Path) -> None:
     doc = plan([fence_polygon(False, PLAN_RING), fence_polygon(True, BIG_RING),
-                fence_polygon(False, [[36.62, -84.2], [36.62, -84.19], [36.63, -84.19, 0]], 2)],
+                fence_polygon(False, [[36.62, -84.2], [36.62, -84.19], [36.63, -84.19]], 2)],
                [fence_circle(False, [36.65, -84.25], 300)])
     air = read_airspace(write(tmp_path, "fence.plan", doc))
     assert air.zones == (GeoZone(tuple(map(tuple, PLAN_RING)), (), "geoFence polygon 1"),
@@ -415,14 +416,11 @@ def test_plan_inclusion_circle_is_a_64_gon_on_the_circle(tmp_path: Path, center:
 
 
 @pytest.mark.parametrize("content, expected", [
-    (plan([fence_polygon(True, BIG_RING)], [fence_circle(True, [36.6, -84.2], 100)]),
-     "geoFence circle 1: a second inclusion area (the first is geoFence polygon 1): uavplan reads"
-     " at most one inclusion polygon or circle"),
-    (plan([fence_polygon(True, BIG_RING), fence_polygon(False, PLAN_RING),
-           fence_polygon(True, BIG_RING)]),
-     "geoFence polygon 3: a second inclusion area (the first is geoFence polygon 1)"),
-    (plan([], [fence_circle(True, [36.6, -84.2], 100), fence_circle(True, [36.6, -84.2], 50)]),
-     "geoFence circle 2: a second inclusion area (the first is geoFence circle 1)"),
+    (plan([fence_polygon(False, [[36.62, -84.2], [36.62, -84.19], [36.63, -84.19, 0]])]),
+     "geoFence polygon 1: vertex 3: must be [latitude, longitude] (two numbers, as QGroundControl"
+     " reads a fence coordinate), got an array of 3 items"),
+    ({**plan(), "geoFence": {"polygons": [], "version": 2}},
+     "geoFence: has no 'circles' array (QGroundControl requires both polygons and circles"),
     (plan([], [fence_circle(True, [36.6, -84.2], 100, homeCentered=True, version=2)]),
      "geoFence circle 1: is centred on the vehicle's home at flight time (homeCentered)"),
     (plan([fence_polygon(False, PLAN_RING), fence_polygon(False, [[36.6, -84.2], [95, -84.2],
@@ -437,7 +435,7 @@ def test_plan_inclusion_circle_is_a_64_gon_on_the_circle(tmp_path: Path, center:
     (plan([], [fence_circle(False, [36.6, 200], 10)]),
      "geoFence circle 1: center: longitude 200 is outside [-180, 180]"),
     (plan([], [fence_circle(False, [36.6], 10)]),
-     "geoFence circle 1: center: must be [latitude, longitude], got an array of 1 items"),
+     "geoFence circle 1: center: must be [latitude, longitude] (two numbers"),
     (plan([], [fence_circle(True, [90, 0], 10)]),
      "geoFence circle 1: an inclusion circle cannot be centred on a pole"),
     (plan([], [{"circle": [36.6, -84.2], "inclusion": False, "version": 1}]),
@@ -450,13 +448,12 @@ def test_plan_inclusion_circle_is_a_64_gon_on_the_circle(tmp_path: Path, center:
      "circle version 4 is not one uavplan reads (expected 1 or 2 or 3)"),
     (plan([{"inclusion": False, "version": 1}]), "geoFence polygon 1: polygon must be an array"),
     (plan([3]), "geoFence polygon 1: must be an object, got 3"),
-    ({**plan(), "geoFence": {"polygon": PLAN_RING, "version": 1}},
-     "geoFence: geoFence version 1 is not one uavplan reads (expected 2)"),
+    ({**plan(), "geoFence": {"polygons": [], "circles": [], "version": 3}},
+     "geoFence: geoFence version 3 is not one uavplan reads (expected 2)"),
     ({**plan(), "version": 2}, "plan: plan version 2 is not one uavplan reads (expected 1)"),
-    ({key: v for key, v in plan().items() if key != "geoFence"},
-     "geoFence: must be an object with polygons and circles, got null"),
+    ({**plan(), "geoFence": []},
+     "geoFence: must be an object with polygons and circles, got an array of 0 items"),
     ({**plan(), "fileType": "GeoFence"}, 'not a QGroundControl plan (its fileType must be "Plan")'),
-    (plan(), "no airspace in the file (no no-fly zone, circle or inclusion area)"),
     ("{", "malformed JSON"),
 ])
 def test_plan_errors_name_file_and_fence_item(tmp_path: Path, content: Any, expected: str

@@ -83,6 +83,11 @@ class Scenario:
     coordinates: str = "local"
     #: Cruise speed of the vehicle (m/s), for flight times and mission files.
     speed: float = 15.0
+    #: Imported zones shown but not avoided (ED-269 NO_RESTRICTION, or lifted by the file's
+    #: ``authorisations``): for `info` and the figures, never in the cost.
+    advisory_zones: tuple[Zone, ...] = ()
+    #: One-line warnings of the airspace readers (a QGroundControl fence read as none).
+    warnings: tuple[str, ...] = ()
 
     @property
     def dim(self) -> int:

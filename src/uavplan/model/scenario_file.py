@@ -29,7 +29,7 @@ from ..limits import (
     MIN_CEILING,
     MIN_SPREAD_FRACTION,
 )
-from ..terrain.ground import PeaksTerrain, Terrain
+from ..terrain.ground import FlatTerrain, PeaksTerrain, Terrain
 from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
 from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
 
@@ -45,9 +45,11 @@ def builtin_path(name: str) -> Path:
     return Path(str(resources.files("uavplan") / "scenarios" / f"{name}.toml"))
 
 
-def load_scenario(spec: str | Path) -> Scenario:
-    """Load a built-in scenario by name or a TOML file by path, fully validated."""
-    return parse_scenario_text(*scenario_text(spec))
+def load_scenario(spec: str | Path, airspace_classes: tuple[str, ...] | None = None
+                  ) -> Scenario:
+    """Load a built-in scenario by name or a TOML file by path, fully validated;
+    ``airspace_classes`` (the CLI's --airspace-class) replaces the file's key of that name."""
+    return parse_scenario_text(*scenario_text(spec), airspace_classes=airspace_classes)
 
 
 def scenario_text(spec: str | Path) -> tuple[str, Path]:
@@ -72,18 +74,22 @@ def scenario_text(spec: str | Path) -> tuple[str, Path]:
     return read_text_file(path, "scenario file", MAX_SCENARIO_BYTES), path
 
 
-def parse_scenario_text(text: str, source: str | Path) -> Scenario:
+def parse_scenario_text(text: str, source: str | Path,
+                        airspace_classes: tuple[str, ...] | None = None) -> Scenario:
     """A scenario from the TOML text of the file ``source``, fully validated."""
     try:
         data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ScenarioError(str(source), "", f"malformed TOML: {exc}") from None
-    return parse_scenario(data, source=source)
+    return parse_scenario(data, source=source, airspace_classes=airspace_classes)
 
 
-
-def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>") -> Scenario:
-    """Validate a scenario mapping (as read from TOML) and build the Scenario."""
+def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>",
+                   airspace_classes: tuple[str, ...] | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML) and build the Scenario;
+    ``airspace_classes`` replaces the mapping's key of that name."""
+    if airspace_classes is not None:
+        data = {**data, "airspace_classes": list(airspace_classes)}
     return _Parser(str(source)).scenario(data)
 
 
@@ -94,7 +100,7 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
-            "terrain", "origin")
+            "terrain", "origin", "airspace_classes", "authorisations")
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
 ZONE_KEYS = ("polygon", "name", "floor", "top")
@@ -117,6 +123,10 @@ class _Parser:
         self.file = file
         self.geographic = False  # positions given as [lat, lon] (coordinates = "wgs84")
         self.origin: tuple[float, float] | None = None
+        self.inclusions: list[tuple[Ring, str]] = []  # imported inclusion areas, where from
+        self.advisories: list[Zone] = []  # imported zones shown, not avoided
+        self.agl: list[tuple[int, bool, bool, str]] = []  # zones whose floor/top are AGL
+        self.warnings: list[str] = []
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -284,11 +294,14 @@ class _Parser:
                                                                 lo=0.0, lo_open=True)
         threats = list(self.threats(data.get("threat", []), dim))
         zones = list(self.zone_tables(data.get("zone", []), dim))
-        inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
+        self.import_zones(data, dim, zones, threats)
         cost = self.cost(data.get("cost", {}))
         constraints = self.constraints(data.get("constraints", {}), dim)
-        area, area_polygon = self.area(data.get("area"), start, goal, threats, zones, inclusion)
+        area, area_polygon = self.area(data.get("area"), start, goal, threats, zones,
+                                       self.inclusion_area(start, goal))
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
+        if self.agl:
+            zones = self.resolve_agl(zones, terrain or FlatTerrain(0.0), area)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
                        waypoints=waypoints, threats=tuple(threats), cost=cost,
                        constraints=constraints, terrain=terrain, reference_cost=reference,
@@ -358,51 +371,129 @@ class _Parser:
         """Geometry tolerance of a ring: 1e-9 of its coordinates' size."""
         return 1e-9 * max(1.0, float(np.max(np.abs(np.asarray(ring, dtype=float)))))
 
-    def import_zones(self, files: Any, dim: int, zones: list[Zone], threats: list[Threat]
-                     ) -> Ring | None:
-        """zones = ["file", …]: GeoJSON / KML / QGroundControl airspace, appended to the zones
-        (polygons) and threats (no-fly cylinders); returns the inclusion area, if one."""
-        from ..airspace.readers import read_airspace
+    def import_zones(self, data: dict[str, Any], dim: int, zones: list[Zone],
+                     threats: list[Threat]) -> None:
+        """zones = ["file", …]: GeoJSON / ED-269 / KML / QGroundControl / OpenAir airspace,
+        appended to the zones (polygons) and threats (no-fly cylinders), the zones kept by
+        ``airspace_classes`` and those lifted by ``authorisations`` shown, not avoided; the
+        inclusion areas, AGL limits and warnings are kept on the parser for later."""
+        from ..airspace.readers import AGL, read_airspace
 
+        files = data.get("zones", [])
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-            raise self.fail("zones", "must be an array of file names (GeoJSON, KML or"
-                                     " QGroundControl .plan)")
+            raise self.fail("zones", "must be an array of file names (GeoJSON, ED-269, KML,"
+                                     " QGroundControl .plan or OpenAir)")
         if files and self.origin is None:
             raise self.fail("zones", f"the airspace files are in WGS84 and {NEEDS_ORIGIN}")
-        inclusion: Ring | None = None
-        first_inclusion = ""
+        classes = self.names(data.get("airspace_classes"), "airspace_classes", upper=True)
+        authorised = self.names(data.get("authorisations"), "authorisations", upper=False)
+        lifted: set[str] = set()
         for i, name in enumerate(files):
             path = Path(self.text(name, f"zones[{i}]", SOURCE_LENGTH))
             if not path.is_absolute():
                 path = Path(self.file).parent / path
             airspace = read_airspace(path)
+            self.warnings += airspace.warnings
             where = shorten(str(path))
             for k, geo in enumerate(airspace.zones):
+                if classes is not None and geo.kind and not classes & set(geo.kind.split()):
+                    continue
                 label = geo.name or f"zone {k + 1}"
                 rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
                 self.check_imported(rings, f"{where}: {label}")
-                if dim == 2:  # a 2D path has no altitude: the zone applies in full
-                    floor = top = None
-                else:
-                    floor, top = geo.floor, geo.top
-                zones.append(Zone(oriented(rings[0]), tuple(oriented(h, ccw=False)
-                                                            for h in rings[1:]),
-                                  label, floor, top))
+                # a 2D path has no altitude: the zone applies in full
+                floor, top = (None, None) if dim == 2 else (geo.floor, geo.top)
+                zone = Zone(oriented(rings[0]), tuple(oriented(h, ccw=False) for h in rings[1:]),
+                            label, floor, top, geo.kind, geo.applicability)
+                if geo.avoid and authorised and geo.identifier in authorised:
+                    lifted.add(geo.identifier)
+                if not geo.avoid or geo.identifier in lifted:
+                    self.advisories.append(zone)
+                    continue
+                if dim == 3 and AGL in (geo.floor_reference, geo.top_reference):
+                    self.agl.append((len(zones), geo.floor_reference == AGL and floor is not None,
+                                     geo.top_reference == AGL and top is not None,
+                                     f"{where}: {label}"))
+                zones.append(zone)
             for circle in airspace.circles:
                 center = self.to_local([circle.center])[0]
                 threats.append(Threat(center, circle.radius, circle.factor))
-            if airspace.inclusion is not None:
-                if inclusion is not None:
-                    raise UserError(f"{where}: a second inclusion area (the first is in"
-                                    f" {first_inclusion}); a scenario has one flight area")
-                ring = self.to_local(list(airspace.inclusion))
+            for k, area_ring in enumerate(airspace.inclusions, start=1):
+                ring = self.to_local(list(area_ring))
                 problem = ring_problem(np.array(ring), self.tolerance(ring))
                 if problem:
-                    raise UserError(f"{where}: inclusion area {problem}")
-                inclusion, first_inclusion = oriented(ring), where
+                    raise UserError(f"{where}: inclusion area {k}: {problem}")
+                self.inclusions.append((oriented(ring), f"{where} (inclusion area {k})"))
+        unknown = sorted((authorised or set()) - lifted)
+        if unknown:
+            raise self.fail("authorisations", f"{shorten(repr(unknown[0]), 60)} is the identifier"
+                                              f" of no avoided ED-269 zone of the airspace files")
         if len(zones) > MAX_THREATS or len(threats) > MAX_THREATS:
             raise self.fail("zones", f"more than {MAX_THREATS} zones or circles in all")
-        return inclusion
+
+    def names(self, value: Any, key: str, upper: bool) -> set[str] | None:
+        """An optional array of short names (classes or identifiers); None when absent."""
+        if value is None:
+            return None
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, "must be a non-empty array of strings")
+        if len(value) > MAX_THREATS:
+            raise self.fail(key, f"{len(value)} entries is over the limit of {MAX_THREATS}")
+        out = set()
+        for i, item in enumerate(value):
+            text = self.text(item, f"{key}[{i}]", NAME_LENGTH).strip()
+            if not text:
+                raise self.fail(f"{key}[{i}]", "must not be empty")
+            out.add(text.upper() if upper else text)
+        return out
+
+    def inclusion_area(self, start: tuple[float, ...], goal: tuple[float, ...]) -> Ring | None:
+        """The flight area of the imported inclusion areas: the one area holding start and
+        goal (the areas are a union: any other holds neither end or lies beside); an error
+        when start and goal lie in different ones."""
+        if len(self.inclusions) <= 1:
+            return self.inclusions[0][0] if self.inclusions else None
+        holding = [[k for k, (ring, _) in enumerate(self.inclusions) if _inside(ring, p)]
+                   for p in (start, goal)]
+        both = [k for k in holding[0] if k in holding[1]]
+        if both:
+            return self.inclusions[both[0]][0]
+        if not holding[0] or not holding[1]:  # check_endpoints names the end outside
+            return self.inclusions[(holding[0] or holding[1] or [0])[0]][0]
+        (a, where_a), (b, where_b) = self.inclusions[holding[0][0]], self.inclusions[holding[1][0]]
+        tol = max(self.tolerance(a), self.tolerance(b))
+        touching = rings_cross(np.array(a), np.array(b), tol) or _inside(a, b[0]) or \
+            _inside(b, a[0])
+        why = ("they overlap, and uavplan does not yet fly the union of overlapping inclusion"
+               " areas: merge them into one polygon") if touching else \
+            "they do not touch, so no path joins them"
+        raise self.fail("zones", f"start lies in {where_a} and goal in {where_b}: {why}")
+
+    def resolve_agl(self, zones: list[Zone], ground: Terrain, area: Area) -> list[Zone]:
+        """Zones with AGL limits made AMSL prisms that hold them: the floor above the lowest
+        ground under the zone's box, the top above the highest (sampled at the terrain's
+        resolution, clipped to the area); flat ground without a DEM is at 0."""
+        from dataclasses import replace
+
+        from ..terrain.ground import ground_range
+
+        for index, floor_agl, top_agl, where in self.agl:
+            zone = zones[index]
+            ring = np.array(zone.polygon)
+            (x0, y0), (x1, y1) = ring.min(axis=0), ring.max(axis=0)
+            box = ((max(x0, area[0][0]), min(x1, area[0][1])),
+                   (max(y0, area[1][0]), min(y1, area[1][1])))
+            if box[0][0] > box[0][1] or box[1][0] > box[1][1]:  # outside the area: in full
+                zones[index] = replace(zone, floor=None, top=None)
+                continue
+            low, high = ground_range(ground, box, samples=33)
+            floor = zone.floor + low if floor_agl and zone.floor is not None else zone.floor
+            top = zone.top + high if top_agl and zone.top is not None else zone.top
+            if floor is not None and top is not None and floor >= top:
+                raise UserError(f"{where}: its floor ({floor:g} m AMSL over the ground here) is"
+                                f" not below its top ({top:g} m)")
+            zones[index] = replace(zone, floor=floor, top=top)
+        return zones
 
     def check_imported(self, rings: list[list[tuple[float, float]]], where: str) -> None:
         """An imported zone's rings: simple, holes inside the exterior and apart (UserError
@@ -645,6 +736,14 @@ class _Parser:
                 if p[2] < floor - 1e-9:
                     raise self.fail(key, f"altitude {p[2]:g} is below ground + clearance"
                                          f" ({ground:.2f} + {scn.constraints.min_clearance:g})")
+
+
+def _inside(ring: Ring, point: tuple[float, ...]) -> bool:
+    """True when a point lies inside a ring or on its boundary."""
+    area = PolygonZones.of([Zone(ring)])
+    xy = np.array([point[:2]], dtype=float)
+    return bool(area.points_depth(xy)[0] > 0.0 or area.pair_distance(
+        xy, np.zeros((1, 2)), np.zeros(1, dtype=int))[0] <= 1e-9)
 
 
 def _fmt(p: tuple[float, ...]) -> str:
