@@ -34,7 +34,8 @@ from ..limits import (
     MAX_ZONE_RADIUS,
     MAX_ZONES,
 )
-from ..terrain.wgs84 import LocalToGeodetic, geodetic_to_local
+from ..terrain.wgs84 import E2, LocalToGeodetic, geodetic_to_local
+from ..terrain.wgs84 import A as EQUATOR
 from .types import Applicability
 
 LatLon = tuple[float, float]
@@ -346,31 +347,49 @@ def arc_step(radius_m: float) -> float:
     return 2.0 * math.acos(1.0 / (1.0 + ARC_ERROR / radius_m))
 
 
+def _earth_radius(center: LatLon) -> float:
+    """The Gaussian radius of curvature √(M·N) of the WGS84 ellipsoid at a latitude (m)."""
+    s2 = math.sin(math.radians(center[0])) ** 2
+    return EQUATOR * math.sqrt(1.0 - E2) / (1.0 - E2 * s2)
+
+
+def _planar(center: LatLon, distance: np.ndarray | float) -> np.ndarray:
+    """The radius in the centre's local map frame (an orthographic view of the ground) of the
+    circle at this geodesic distance: R·sin(d/R), shorter than d by d·(d/R)²/6 (3.7 m at
+    96 km), so that arcs and circles keep their geodesic radius."""
+    radius = _earth_radius(center)
+    return radius * np.sin(np.asarray(distance, dtype=float) / radius)
+
+
 def circle_polygon(center: LatLon, radius_m: float) -> Ring:
-    """The polygon circumscribed about a circle, its sides tangent to it, at most ARC_ERROR
-    outside it (MAX_ARC_VERTICES vertices at most: below 1 m up to 850 km), in the centre's
-    local map frame (uavplan.terrain.wgs84); it covers the circle, so a no-fly zone only grows."""
+    """The polygon circumscribed about a circle of geodesic radius ``radius_m``, its sides
+    tangent to it, at most ARC_ERROR outside it (MAX_ARC_VERTICES vertices at most: below 1 m up
+    to 850 km), built in the centre's local map frame (uavplan.terrain.wgs84); it covers the
+    circle, so a no-fly zone only grows."""
     if abs(center[0]) == 90.0:
         raise Bad("a circle cannot be centred on a pole")
     count = min(MAX_ARC_VERTICES, max(8, math.ceil(2.0 * math.pi / arc_step(radius_m))))
     step = 2.0 * math.pi / count
     bearings = (np.arange(count) + 0.5) * step
-    reach = radius_m / math.cos(step / 2.0)
+    reach = _planar(center, radius_m) / math.cos(step / 2.0)
     lat, lon = LocalToGeodetic(center).latlon(reach * np.sin(bearings), reach * np.cos(bearings))
     return tuple(zip(lat.tolist(), lon.tolist(), strict=True))
 
 
 def polar(center: LatLon, point: LatLon) -> tuple[float, float]:
-    """Distance (m) and bearing (rad, clockwise from north) of a point from a centre, in the
-    centre's local map frame."""
+    """Geodesic distance (m, through the local frame's orthographic relation) and bearing (rad,
+    clockwise from north) of a point from a centre."""
     x, y, _ = geodetic_to_local(np.array([point[0]]), np.array([point[1]]), np.zeros(1), center)
-    return float(math.hypot(x[0], y[0])), float(math.atan2(x[0], y[0]))
+    radius = _earth_radius(center)
+    planar = min(float(math.hypot(x[0], y[0])), radius)
+    return radius * math.asin(planar / radius), float(math.atan2(x[0], y[0]))
 
 
 def at_polar(center: LatLon, distance: float, bearing: float) -> LatLon:
-    """The point at this distance (m) and bearing (rad) from a centre, in its local map frame."""
-    lat, lon = LocalToGeodetic(center).latlon(np.array([distance * math.sin(bearing)]),
-                                              np.array([distance * math.cos(bearing)]))
+    """The point at this geodesic distance (m) and bearing (rad) from a centre."""
+    reach = float(_planar(center, distance))
+    lat, lon = LocalToGeodetic(center).latlon(np.array([reach * math.sin(bearing)]),
+                                              np.array([reach * math.cos(bearing)]))
     return float(lat[0]), float(lon[0])
 
 
@@ -386,10 +405,10 @@ def arc_vertices(center: LatLon, radii: tuple[float, float], bearing: float, swe
     step = sweep / count
     if convex:
         t = (np.arange(count) + 0.5) / count
-        reach = (radii[0] + (radii[1] - radii[0]) * t) / math.cos(step / 2.0)
+        reach = _planar(center, radii[0] + (radii[1] - radii[0]) * t) / math.cos(step / 2.0)
     else:
         t = np.arange(1, count) / count
-        reach = radii[0] + (radii[1] - radii[0]) * t
+        reach = _planar(center, radii[0] + (radii[1] - radii[0]) * t)
     bearings = bearing + sweep * t
     lat, lon = LocalToGeodetic(center).latlon(reach * np.sin(bearings), reach * np.cos(bearings))
     return list(zip(lat.tolist(), lon.tolist(), strict=True))

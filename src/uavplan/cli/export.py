@@ -10,7 +10,7 @@ import click
 
 from ..model.scenario import Scenario
 from .common import EXIT_INFEASIBLE
-from .options import export_options
+from .options import airspace_class_option, export_options, load_for_cli
 
 
 def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
@@ -98,12 +98,18 @@ def export_warnings(export: Any) -> list[str]:
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for the files (default: the plan's folder).")
 @export_options
+@airspace_class_option
 def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) -> None:
     """Export an earlier plan (plan.json) as QGroundControl / MAVLink / GeoJSON / KML files,
     after checking its path against the scenario again (exit 3, no file, if it fails)."""
+    from dataclasses import replace
+
     from ..planning.planfile import read_plan
 
     result = read_plan(plan_file)
+    if opt["airspace_classes"]:  # the scenario read again with the plan's class filter
+        scn = load_for_cli(result.scenario.source, opt["airspace_classes"])
+        result = replace(result, scenario=scn.with_waypoints(result.scenario.waypoints))
     options = export_settings(result.scenario, opt, formats)
     folder = Path(out_dir) if out_dir else Path(plan_file).parent
     export, refused = export_or_refuse(result, folder, options)

@@ -11,6 +11,10 @@ from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
 from .common import check_finite, echo_json, metrics_line, print_summary
+from .options import airspace_class_option, load_for_cli
+
+#: Zones `info` lists one per line (the JSON lists them all).
+LISTED_ZONES = 20
 
 
 @click.command("scenarios")
@@ -63,22 +67,61 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "geodesic_kind": kind,
         "reference_cost": scn.reference_cost,
         "origin": list(scn.origin) if scn.origin else None,
+        "zones": [zone_facts(z) for z in scn.zones],
+        "shown_zones": [zone_facts(z) for z in scn.advisory_zones],
     }
+
+
+def zone_facts(zone: Any) -> dict[str, Any]:
+    """A zone's name, class or restriction, floor, top and times of applicability."""
+    return {"name": zone.name, "kind": zone.kind, "floor": zone.floor, "top": zone.top,
+            "applicability": [applicability_text(a) for a in zone.applicability]}
+
+
+def applicability_text(item: Any) -> str:
+    """One ED-269 applicability item in a few words."""
+    if item.permanent:
+        return "permanent"
+    days = "; ".join(f"{','.join(p.days) or 'every day'} {p.start or '00:00'}-{p.end or '24:00'}"
+                     for p in item.periods)
+    return f"{item.start or '…'} to {item.end or '…'}" + (f" ({days})" if days else "")
+
+
+def zone_lines(label: str, zones: list[dict[str, Any]]) -> list[str]:
+    """`info`'s lines for a list of zones: a count, then up to LISTED_ZONES of them."""
+    if not zones:
+        return []
+    lines = [f"{label:16s} {len(zones)}"]
+    for z in zones[:LISTED_ZONES]:
+        band = " ".join(f"{k} {z[k]:g} m" for k in ("floor", "top") if z[k] is not None)
+        when = f"; applies {' | '.join(z['applicability'])}" if z["applicability"] else ""
+        lines.append(f"  {z['name']}" + (f" [{z['kind']}]" if z["kind"] else "")
+                     + (f" {band}" if band else "") + when)
+    if len(zones) > LISTED_ZONES:
+        lines.append(f"  … and {len(zones) - LISTED_ZONES} more (--json lists them all)")
+    if any(z["applicability"] for z in zones):
+        lines.append("  zones with times of applicability are treated as always active (plans"
+                     " have no departure time yet)")
+    return lines
 
 
 @click.command("info")
 @click.argument("scenario")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def info_cmd(scenario: str, as_json: bool) -> None:
-    """Describe a scenario: geometry, straight-line and exact shortest lengths."""
-    info = scenario_info(load_scenario(scenario))
+@airspace_class_option
+def info_cmd(scenario: str, as_json: bool, airspace_classes: tuple[str, ...]) -> None:
+    """Describe a scenario: geometry, straight-line and exact shortest lengths, its zones."""
+    info = scenario_info(load_for_cli(scenario, airspace_classes))
     if as_json:
         echo_json(info)
         return
+    zones, shown = info.pop("zones"), info.pop("shown_zones")
     for key, value in info.items():
         if isinstance(value, float):
             value = f"{value:.3f}"
         click.echo(f"{key:16s} {value if value is not None else '-'}")
+    for line in zone_lines("zones", zones) + zone_lines("shown, not avoided", shown):
+        click.echo(line)
 
 
 @click.command("evaluate")

@@ -131,6 +131,31 @@ def export_options(func: Any) -> Any:
                         help="WGS84 origin of the local frame (when the scenario has none).")(func)
 
 
+def airspace_class_option(func: Any) -> Any:
+    """--airspace-class, shared by `plan`, `info` and `export`: the scenario's
+    ``airspace_classes`` from the command line."""
+    return click.option("--airspace-class", "airspace_classes", multiple=True, metavar="CLASS",
+                        help="Keep only the imported zones of these classes (OpenAir AC/AY,"
+                             " ED-269 restriction; repeat or comma-separate); zones without a"
+                             " class are always kept. Replaces the scenario's"
+                             " airspace_classes.")(func)
+
+
+def load_for_cli(scenario: str, airspace_classes: tuple[str, ...] = ()) -> Any:
+    """The scenario with --airspace-class applied, its airspace readers' warnings printed on
+    stderr (one line each)."""
+    from ..model.scenario_file import load_scenario
+
+    classes = tuple(c.strip() for value in airspace_classes for c in value.split(",")
+                    if c.strip())
+    if airspace_classes and not classes:
+        raise UserError("--airspace-class: give a class name such as R, P, D or CTR")
+    scn = load_scenario(scenario, classes or None)
+    for warning in scn.warnings:
+        click.echo(f"uavplan: warning: {warning}", err=True)
+    return scn
+
+
 def given(ctx: click.Context, name: str) -> bool:
     """True when the option was typed on the command line (not its default)."""
     return ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE

@@ -10,7 +10,6 @@ from typing import Any
 import click
 
 from ..errors import UserError
-from ..model.scenario_file import load_scenario
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
 from .export import (
     export_cmd,
@@ -24,12 +23,14 @@ from .options import (
     EXPORT_FLAGS,
     SEED,
     AlgorithmLabel,
+    airspace_class_option,
     budget_options,
     check_batch,
     check_method,
     export_options,
     flag_name,
     given,
+    load_for_cli,
 )
 
 #: cli/__init__ registers both commands from here.
@@ -91,6 +92,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
               metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
 @export_options
+@airspace_class_option
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
     from ..files import check_writable
@@ -109,7 +111,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                 raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
-    scn = load_scenario(scenario)
+    scn = load_for_cli(scenario, opt["airspace_classes"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
     options = export_settings(scn, opt, opt["export_formats"]) if exporting else None
     check_reachable(scn)

@@ -307,7 +307,8 @@ class _Parser:
                        constraints=constraints, terrain=terrain, reference_cost=reference,
                        origin=self.origin, source=self.file, zones=tuple(zones),
                        area_polygon=area_polygon, coordinates=coordinates,
-                       speed=self.vehicle(data.get("vehicle", {})))
+                       speed=self.vehicle(data.get("vehicle", {})),
+                       advisory_zones=tuple(self.advisories), warnings=tuple(self.warnings))
         self.check_endpoints(scn)
         return scn
 
@@ -471,11 +472,9 @@ class _Parser:
 
     def resolve_agl(self, zones: list[Zone], ground: Terrain, area: Area) -> list[Zone]:
         """Zones with AGL limits made AMSL prisms that hold them: the floor above the lowest
-        ground under the zone's box, the top above the highest (sampled at the terrain's
-        resolution, clipped to the area); flat ground without a DEM is at 0."""
+        ground under the zone's box, the top above the highest (clipped to the area; over a
+        DEM from its cells, see _ground_bounds); flat ground without a DEM is at 0."""
         from dataclasses import replace
-
-        from ..terrain.ground import ground_range
 
         for index, floor_agl, top_agl, where in self.agl:
             zone = zones[index]
@@ -486,7 +485,7 @@ class _Parser:
             if box[0][0] > box[0][1] or box[1][0] > box[1][1]:  # outside the area: in full
                 zones[index] = replace(zone, floor=None, top=None)
                 continue
-            low, high = ground_range(ground, box, samples=33)
+            low, high = _ground_bounds(ground, box)
             floor = zone.floor + low if floor_agl and zone.floor is not None else zone.floor
             top = zone.top + high if top_agl and zone.top is not None else zone.top
             if floor is not None and top is not None and floor >= top:
@@ -736,6 +735,31 @@ class _Parser:
                 if p[2] < floor - 1e-9:
                     raise self.fail(key, f"altitude {p[2]:g} is below ground + clearance"
                                          f" ({ground:.2f} + {scn.constraints.min_clearance:g})")
+
+
+def _ground_bounds(ground: Terrain, box: Area) -> tuple[float, float]:
+    """Lowest and highest ground over a box: over a DEM (bilinear between cell centres) the
+    extremes of the cells around the box's pixel footprint (its outline mapped to pixels, one
+    cell of margin), which bound the surface exactly; other terrains sampled (ground_range)."""
+    from ..terrain.ground import ground_range
+
+    raster = getattr(ground, "raster", None)
+    if raster is None or not hasattr(ground, "pixel"):
+        return ground_range(ground, box, samples=101)
+    t = np.linspace(0.0, 1.0, 101)
+    (x0, x1), (y0, y1) = box
+    xs = np.concatenate([x0 + (x1 - x0) * t, np.full_like(t, x1), x1 - (x1 - x0) * t,
+                         np.full_like(t, x0)])
+    ys = np.concatenate([np.full_like(t, y0), y0 + (y1 - y0) * t, np.full_like(t, y1),
+                         y1 - (y1 - y0) * t])
+    col, row = ground.pixel(xs, ys)
+    z = np.asarray(raster.elevation, dtype=float)
+    c0, c1 = (int(np.clip(v, 0, z.shape[1] - 1)) for v in (np.floor(col.min()) - 1,
+                                                            np.ceil(col.max()) + 1))
+    r0, r1 = (int(np.clip(v, 0, z.shape[0] - 1)) for v in (np.floor(row.min()) - 1,
+                                                           np.ceil(row.max()) + 1))
+    window = z[r0:r1 + 1, c0:c1 + 1]
+    return float(np.nanmin(window)), float(np.nanmax(window))
 
 
 def _inside(ring: Ring, point: tuple[float, ...]) -> bool:

@@ -1,0 +1,463 @@
+"""The airspace formats real files use (issue 24, items 7–11): KML 3D volumes and .kmz, OpenAir,
+EUROCAE ED-269, QGroundControl's lenient fences, several inclusion areas, each read from the
+real public files under tests/data (tests/data/SOURCES.md) and through the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import assert_user_error, run_main
+from pyproj import Geod
+from shapely.geometry import Point, Polygon
+
+from uavplan import load_scenario
+from uavplan.airspace.openair import NAUTICAL_MILE, _altitude
+from uavplan.airspace.readers import AGL, AMSL, ARC_ERROR, read_airspace
+from uavplan.errors import UserError
+from uavplan.terrain.wgs84 import geodetic_to_local
+
+DATA = Path(__file__).parent / "data"
+GEOD = Geod(ellps="WGS84")
+
+
+def local_polygon(ring: tuple[tuple[float, float], ...], center: tuple[float, float]) -> Polygon:
+    """A (lat, lon) ring in metres about a centre."""
+    lat, lon = np.array(ring).T
+    x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), center)
+    return Polygon(np.column_stack([x, y]))
+
+
+def local_points(points: list[tuple[float, float]], center: tuple[float, float]) -> np.ndarray:
+    """(lat, lon) points in metres about a centre."""
+    lat, lon = np.array(points).T
+    x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), center)
+    return np.column_stack([x, y])
+
+
+def dms(text: str) -> float:
+    """Degrees of 'DD:MM:SS'."""
+    d, m, s = (float(v) for v in text.split(":"))
+    return d + m / 60 + s / 3600
+
+
+def arc_samples(center: tuple[float, float], radius: float, start: float, sweep: float,
+                end_radius: float | None = None) -> list[tuple[float, float]]:
+    """Points of the geodesic arc about a centre, from a bearing (degrees clockwise) through
+    a sweep, every 0.05°, the radius going linearly to ``end_radius``."""
+    t = np.linspace(0.0, 1.0, max(2, int(abs(sweep) / 0.05)))
+    bearings = start + sweep * t
+    radii = radius + ((end_radius if end_radius is not None else radius) - radius) * t
+    lon, lat, _ = GEOD.fwd(np.full_like(bearings, center[1]), np.full_like(bearings, center[0]),
+                           bearings, radii)
+    return list(zip(lat, lon, strict=True))
+
+
+def scenario(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
+    """A scenario file in tmp_path."""
+    path = tmp_path / name
+    path.write_text(body, encoding="utf-8")
+    return path
+
+
+# --- OpenAir ----------------------------------------------------------------------------------
+
+def test_openair_circle_covers_the_geodesic_circle_within_the_stated_error() -> None:
+    """openAIP's ED-R3 Geesthacht: DC 1.10 NM about V X=53:24:25 N 010:25:10 E."""
+    (zone,) = read_airspace(DATA / "openair-openaip-circular.txt").zones
+    center = (dms("53:24:25"), dms("010:25:10"))
+    radius = 1.10 * NAUTICAL_MILE
+    assert zone.name == "ED-R3 Geesthacht H24" and zone.kind == "R"
+    assert zone.floor is None and zone.floor_reference == AGL
+    assert zone.top == pytest.approx(2200 * 0.3048) and zone.top_reference == AMSL
+    lat, lon = np.array(zone.exterior).T
+    _, _, dist = GEOD.inv(np.full_like(lat, center[1]), np.full_like(lat, center[0]), lon, lat)
+    assert dist.min() > radius and dist.max() <= radius + ARC_ERROR + 0.01
+    polygon = local_polygon(zone.exterior, center)
+    samples = local_points(arc_samples(center, radius, 0.0, 360.0), center)
+    assert all(polygon.buffer(1e-3).contains(Point(p)) for p in samples)
+
+
+@pytest.mark.parametrize("name, arcs", [
+    # DA 0.25 NM 303° -> 123° and 123° -> 303°, both clockwise, about two centres
+    ("openair-openaip-arc-angle-cw.txt",
+     [(("45:06:41", "009:41:06"), 0.25, 303.0, 180.0), (("45:05:27", "009:39:59"), 0.25, 123.0,
+                                                         180.0)]),
+])
+def test_openair_arcs_are_covered_and_tight(name: str, arcs: list) -> None:
+    """Every point of the true arcs lies inside the polygon, and no vertex strays farther than
+    ARC_ERROR from them or the file's points."""
+    (zone,) = read_airspace(DATA / name).zones
+    ref = (dms(arcs[0][0][0]), dms(arcs[0][0][1]))
+    polygon = local_polygon(zone.exterior, ref)
+    true_points = []
+    for (lat, lon), radius_nm, start, sweep in arcs:
+        center = (dms(lat), dms(lon))
+        true_points += arc_samples(center, radius_nm * NAUTICAL_MILE, start, sweep)
+    samples = local_points(true_points, ref)
+    assert all(polygon.buffer(5e-3).contains(Point(p)) for p in samples)
+    boundary = Polygon(samples).exterior
+    dp = {(dms(a), dms(b)) for a, b in (("45:05:35", "009:39:41"), ("45:05:19", "009:40:17"))}
+    vertices = local_points([v for v in zone.exterior if v not in dp], ref)  # the file's DPs
+    assert max(boundary.distance(Point(v)) for v in vertices) <= ARC_ERROR + 0.05
+
+
+def test_openair_db_arcs_both_directions_cover_the_zone() -> None:
+    """openAIP's TMA NICE partie 3: a clockwise DB (convex) and a counter-clockwise one."""
+    (zone,) = read_airspace(DATA / "openair-openaip-arc-cw-ccw.txt").zones
+    assert zone.kind == "D" and zone.floor == pytest.approx(2500 * 0.3048)
+    assert zone.top == pytest.approx(195 * 100 * 0.3048)
+    c1, c2 = (dms("43:46:14"), dms("007:15:16")), (dms("43:39:35"), dms("007:13:28"))
+    p = [(dms(a), dms(b)) for a, b in (("43:38:59", "008:01:50"), ("43:32:48", "008:24:29"),
+                                       ("43:04:57", "007:58:39"), ("43:13:51", "007:46:03"))]
+    polygon = local_polygon(zone.exterior, c1)
+    for center, a, b, clockwise in ((c1, p[1], p[2], True), (c2, p[3], p[0], False)):
+        az_a, _, r_a = GEOD.inv(center[1], center[0], a[1], a[0])
+        az_b, _, r_b = GEOD.inv(center[1], center[0], b[1], b[0])
+        sweep = (az_b - az_a) % 360 if clockwise else -((az_a - az_b) % 360)
+        # the radius runs from one end's (96 322 m) to the other's (96 288 m), as documented
+        samples = local_points(arc_samples(center, r_a, az_a, sweep, r_b), c1)
+        assert all(polygon.buffer(0.05).contains(Point(s)) for s in samples)
+    assert polygon.is_valid
+
+
+def test_openair_latin1_national_file_reads_every_airspace() -> None:
+    """DAeC's Germany file (Peter Kemme; Latin-1, CRLF): 64 airspaces of the excerpt."""
+    raw = (DATA / "openair-germany-excerpt.txt").read_bytes()
+    with pytest.raises(UnicodeDecodeError):
+        raw.decode("utf-8")
+    air = read_airspace(DATA / "openair-germany-excerpt.txt")
+    assert len(air.zones) == raw.count(b"\r\nAC ") == 64
+    kinds = {z.kind for z in air.zones}
+    assert {"R", "CTR", "D", "C", "TMZ", "RMZ", "W", "Q"} <= kinds
+    garching = next(z for z in air.zones if z.name == "ED-R1 Garching H24")
+    assert garching.top == pytest.approx(3600 * 0.3048) and garching.top_reference == AMSL
+    assert any(z.top_reference == AGL and z.top for z in air.zones)
+
+
+def test_openair_utf8_with_bom_swiss_file() -> None:
+    air = read_airspace(DATA / "openair-switzerland-excerpt.txt")
+    assert len(air.zones) == 30 and all(z.kind for z in air.zones)
+    assert air.zones[0].name.startswith("ALPNACH")
+
+
+def test_openair_latin1_name_is_decoded(tmp_path: Path) -> None:
+    path = tmp_path / "club.air"
+    path.write_bytes("AC R\nAN Zürich Süd\nAL GND\nAH 2000ft MSL\nV X=47:27:00 N 008:33:00 E\n"
+                     "DC 1\n".encode("latin-1"))
+    assert read_airspace(path).zones[0].name == "Zürich Süd"
+
+
+@pytest.mark.parametrize("text, metres, reference", [
+    ("GND", None, AGL), ("SFC", None, AGL), ("0", None, AGL), ("UNL", None, AMSL),
+    ("UNLIMITED", None, AMSL), ("1000 ft", 304.8, AMSL), ("2500ft MSL", 762.0, AMSL),
+    ("2500FT AMSL", 762.0, AMSL), ("500FT AGL", 152.4, AGL), ("100 Agl", 30.48, AGL),
+    ("3000m AMSL", 3000.0, AMSL), ("100m GND", 100.0, AGL), ("FL65", 65 * 30.48, AMSL),
+    ("FL 65", 65 * 30.48, AMSL), ("5000 STD", 1524.0, AMSL), ("1000ft SFC", 304.8, AGL)])
+def test_openair_altitudes(text: str, metres: float | None, reference: str) -> None:
+    value, ref = _altitude(text, "AL")
+    assert ref == reference
+    assert value == (None if metres is None else pytest.approx(metres))
+
+
+@pytest.mark.parametrize("body, expected", [
+    ("AC R\nAN X\nDP 95:00:00 N 008:00:00 E\n", "airspace 1 'X': line 3: latitude 95"),
+    ("AC R\nAN X\nDP 47:00:00 N 008:00:00\n", "line 3: expected a coordinate"),
+    ("AC R\nAN X\nAL 2000 parsecs\n", "line 3: AL reference must be MSL"),
+    ("AC R\nAN X\nDC 2\n", "line 3: an arc or circle needs its centre first (V X=)"),
+    ("AC R\nAN X\nAL GND\nAH 2000ft\n", "airspace 1 'X': line 1: has no boundary"),
+    ("DP 47:00:00 N 008:00:00 E\n", "line 1: DP before the first AC line"),
+    ("AC R\nAN X\nDY 47:00:00 N 008:00:00 E\n", "DY (an airway segment) is not read"),
+    ("AC R\nAN X\nV D=x\n", "V D= must be + (clockwise) or - (counter-clockwise)"),
+    ("* only comments\n", "no airspace in the file"),
+    ("AC R\nAN X\nAL 3000ft MSL\nAH 2000ft MSL\nV X=47:00:00 N 008:00:00 E\nDC 1\n",
+     "floor 914.4 m must be below top 609.6 m"),
+])
+def test_openair_errors_name_airspace_and_line(tmp_path: Path, body: str, expected: str) -> None:
+    path = tmp_path / "bad.txt"
+    path.write_text(body, encoding="utf-8")
+    with pytest.raises(UserError) as caught:
+        read_airspace(path)
+    assert str(caught.value).startswith(str(path)) and expected in str(caught.value)
+    assert "\n" not in str(caught.value)
+
+
+GERMANY_2D = """name = "ed-r1-garching"
+coordinates = "wgs84"
+start = [48.268, 11.60]
+goal = [48.268, 11.76]
+zones = ["{data}/openair-germany-excerpt.txt"]
+{extra}
+"""
+
+
+def test_openair_class_filter_scenario_key_and_flag(tmp_path: Path) -> None:
+    """airspace_classes keeps the listed classes; --airspace-class replaces it (info --json)."""
+    body = GERMANY_2D.format(data=DATA, extra='airspace_classes = ["R"]')
+    path = scenario(tmp_path, body)
+    scn = load_scenario(path)
+    assert scn.zones and {z.kind for z in scn.zones} == {"R"}
+    proc = run_main("info", str(path), "--json", "--airspace-class", "CTR,TMZ")
+    assert proc.returncode == 0, proc.stderr
+    kinds = {z["kind"] for z in json.loads(proc.stdout)["zones"]}
+    assert kinds == {"CTR", "TMZ"}
+    proc = run_main("info", str(path))
+    assert proc.returncode == 0 and "ED-R1 Garching H24 [R]" in proc.stdout
+    bad = scenario(tmp_path, GERMANY_2D.format(data=DATA, extra="airspace_classes = []"), "b.toml")
+    assert_user_error(run_main("info", str(bad)), "airspace_classes",
+                      "must be a non-empty array of strings")
+
+
+def test_openair_plan_avoids_the_restricted_area(tmp_path: Path) -> None:
+    """A 2D plan past ED-R1 Garching (a 0.8 NM circle) through the command line: feasible, and
+    the flown path keeps out of the real circle."""
+    body = GERMANY_2D.format(data=DATA, extra='airspace_classes = ["R"]')
+    path = scenario(tmp_path, body)
+    proc = run_main("plan", str(path), "--out", str(tmp_path / "out"), "--json",
+                    "--iterations", "10", "--population", "20")
+    assert proc.returncode == 0, proc.stderr
+    plan = json.loads((tmp_path / "out" / "plan.json").read_text())
+    center = (dms("48:16:07"), dms("011:40:28"))
+    scn = load_scenario(path)
+    points = np.array(plan["flown"]["points"] if "flown" in plan else plan["path"])[:, :2]
+    from uavplan.terrain.wgs84 import local_to_geodetic
+    lat, lon, _ = local_to_geodetic(points[:, 0], points[:, 1], np.zeros(len(points)), scn.origin)
+    dense_lat = np.concatenate([np.linspace(a, b, 200) for a, b in zip(lat, lat[1:],
+                                                                         strict=False)])
+    dense_lon = np.concatenate([np.linspace(a, b, 200) for a, b in zip(lon, lon[1:],
+                                                                         strict=False)])
+    _, _, dist = GEOD.inv(np.full_like(dense_lat, center[1]), np.full_like(dense_lat, center[0]),
+                          dense_lon, dense_lat)
+    assert dist.min() >= 0.80 * NAUTICAL_MILE - 0.05
+
+
+# --- ED-269 -----------------------------------------------------------------------------------
+
+def test_ed269_interuss_features_file() -> None:
+    """InterUSS's geo-awareness CHE sample: 6 zones, 10 volumes, circles and polygons, AGL and
+    AMSL limits in M and FT, schedules."""
+    air = read_airspace(DATA / "ed269-interuss-che-1.json")
+    assert len(air.zones) == 10
+    montreux = air.zones[0]
+    assert montreux.identifier == "Montreux Concert Area" and montreux.kind == "PROHIBITED"
+    assert montreux.floor is None and montreux.top == 6259 and montreux.top_reference == AMSL
+    (period,) = montreux.applicability[0].periods
+    assert period.days == ("SAT", "SUN") and period.start == "17:00:00.00Z"
+    assert montreux.applicability[0].start == "2022-06-15T09:00:00.00Z"
+    lat, lon = np.array(montreux.exterior).T
+    _, _, dist = GEOD.inv(np.full_like(lat, 6.913146), np.full_like(lat, 46.430758), lon, lat)
+    assert 3000.0 < dist.min() and dist.max() <= 3000.0 + ARC_ERROR + 0.01
+    gantrisch = [z for z in air.zones if z.identifier == "Gantrisch Nature Park"]
+    assert [z.avoid for z in gantrisch] == [False, True]
+    assert gantrisch[0].top == pytest.approx(250 * 0.3048) and gantrisch[0].top_reference == AGL
+    assert air.zones[2].floor == 50.0 and air.zones[2].floor_reference == AGL
+
+
+def test_ed269_interuss_uaszonelist_with_string_limits() -> None:
+    (zone,) = read_airspace(DATA / "ed269-interuss-cis-sample.json").zones
+    assert zone.identifier == "LSXX" and zone.kind == "REQ_AUTHORISATION" and zone.avoid
+    assert zone.floor is None and zone.top is None and zone.applicability[0].permanent
+    assert len(zone.exterior) == 4
+
+
+ED269_2D = """name = "lausanne"
+coordinates = "wgs84"
+start = [46.52, 6.60]
+goal = [46.56, 6.66]
+zones = ["{data}/ed269-interuss-che-1.json"]
+{extra}
+"""
+
+
+def test_ed269_authorisations_and_shown_zones(tmp_path: Path) -> None:
+    path = scenario(tmp_path, ED269_2D.format(data=DATA, extra=""))
+    scn = load_scenario(path)
+    assert len(scn.zones) == 9 and [z.name for z in scn.advisory_zones] == [
+        "Gantrisch Nature Park"]
+    lifted = scenario(tmp_path, ED269_2D.format(
+        data=DATA, extra='authorisations = ["MONTREUX Wildlife Preserve"]'), "a.toml")
+    scn = load_scenario(lifted)
+    assert len(scn.zones) == 8 and len(scn.advisory_zones) == 2
+    proc = run_main("info", str(lifted))
+    assert proc.returncode == 0, proc.stderr
+    assert "shown, not avoided" in proc.stdout and "[PROHIBITED]" in proc.stdout
+    assert "applies 2022-06-15T09:00:00.00Z to 2023-06-15T09:00:00.00Z (SAT,SUN" in proc.stdout
+    assert "treated as always active" in proc.stdout
+    typo = scenario(tmp_path, ED269_2D.format(data=DATA, extra='authorisations = ["LSXX1"]'),
+                    "t.toml")
+    assert_user_error(run_main("info", str(typo)), "authorisations", "'LSXX1' is the identifier"
+                      " of no avoided ED-269 zone")
+
+
+def test_ed269_agl_limits_over_the_dem_hold_the_volume(tmp_path: Path) -> None:
+    """An AGL zone over the Jacksboro DEM becomes the AMSL prism from the lowest ground under
+    it + the lower limit to the highest + the upper limit."""
+    zone = {"features": [{"identifier": "T1", "restriction": "PROHIBITED", "geometry": [{
+        "uomDimensions": "FT", "lowerLimit": 100, "lowerVerticalReference": "AGL",
+        "upperLimit": 400, "upperVerticalReference": "AGL", "horizontalProjection": {
+            "type": "Polygon", "coordinates": [[[-84.26, 36.60], [-84.24, 36.60],
+                                                [-84.24, 36.62], [-84.26, 36.62],
+                                                [-84.26, 36.60]]]}}]}]}
+    (tmp_path / "z.json").write_text(json.dumps(zone))
+    body = (Path(__file__).parent.parent / "src/uavplan/scenarios/jacksboro.toml").read_text()
+    body = body.replace('origin = [36.58958, -84.24583]',
+                        'origin = [36.58958, -84.24583]\nzones = ["z.json"]')
+    path = scenario(tmp_path, body)
+    scn = load_scenario(path)
+    (z,) = [z for z in scn.zones if z.name == "T1"]
+    ring = np.array(z.polygon)
+    xs = np.linspace(ring[:, 0].min(), ring[:, 0].max(), 60)
+    ys = np.linspace(ring[:, 1].min(), ring[:, 1].max(), 60)
+    gx, gy = np.meshgrid(xs, ys)
+    ground = scn.ground.height(gx, gy)
+    assert z.floor <= ground.min() + 100 * 0.3048 + 1e-6
+    assert z.top >= ground.max() + 400 * 0.3048 - 1.0
+    assert z.top - z.floor > 300 * 0.3048
+
+
+@pytest.mark.parametrize("doc, expected", [
+    ({"features": [{"restriction": "BANNED", "geometry": []}]}, "zone 1: restriction must be"),
+    ({"features": [{"restriction": "PROHIBITED", "geometry": [{"uomDimensions": "KM"}]}]},
+     "zone 1: geometry: uomDimensions must be M or FT"),
+    ({"UASZoneList": [{"restriction": "PROHIBITED", "geometry": [{
+        "uomDimensions": "M", "horizontalProjection": {"type": "Circle", "center": [6, 46],
+                                                       "radius": -1}}]}]},
+     "horizontalProjection radius must be in (0"),
+    ({"features": [{"restriction": "PROHIBITED", "geometry": [{
+        "uomDimensions": "M", "lowerLimit": 200, "lowerVerticalReference": "AMSL",
+        "upperLimit": 100, "upperVerticalReference": "AMSL",
+        "horizontalProjection": {"type": "Circle", "center": [6, 46], "radius": 10}}]}]},
+     "lowerLimit 200 m must be below upperLimit 100 m"),
+])
+def test_ed269_errors_are_one_line(tmp_path: Path, doc: dict, expected: str) -> None:
+    path = tmp_path / "z.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(UserError) as caught:
+        read_airspace(path)
+    assert expected in str(caught.value) and str(caught.value).startswith(str(path))
+
+
+def test_geojson_feature_collection_is_not_taken_for_ed269(tmp_path: Path) -> None:
+    doc = {"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {},
+           "geometry": {"type": "Polygon", "coordinates": [[[6, 46], [6.1, 46], [6.1, 46.1],
+                                                             [6, 46]]]}}]}
+    (tmp_path / "z.json").write_text(json.dumps(doc))
+    (zone,) = read_airspace(tmp_path / "z.json").zones
+    assert zone.kind == "" and zone.identifier == ""
+
+
+# --- KML 3D -----------------------------------------------------------------------------------
+
+def test_kml_face_sets_become_prisms_walls_skipped() -> None:
+    """InterUSS's flight-intent volumes: 13 placemarks of a floor, a ceiling and 4 walls."""
+    air = read_airspace(DATA / "kml3d-interuss-conflicting-flights.kml")
+    assert len(air.zones) == 13
+    first = air.zones[0]
+    assert first.name == "flight1_planned: volume 0"
+    assert (first.floor, first.top) == (605.01, 635.0)
+    assert first.floor_reference == first.top_reference == AMSL and len(first.exterior) == 4
+
+
+def test_kmz_is_read_directly(tmp_path: Path) -> None:
+    kmz = tmp_path / "volumes.kmz"
+    with zipfile.ZipFile(kmz, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.write(DATA / "kml3d-interuss-conflicting-flights.kml", "doc.kml")
+    assert read_airspace(kmz).zones == read_airspace(
+        DATA / "kml3d-interuss-conflicting-flights.kml").zones
+    (tmp_path / "bad.kmz").write_bytes(b"PK not a zip")
+    with pytest.raises(UserError, match="not a readable KMZ"):
+        read_airspace(tmp_path / "bad.kmz")
+    empty = tmp_path / "empty.kmz"
+    with zipfile.ZipFile(empty, "w") as archive:
+        archive.writestr("readme.txt", "nothing")
+    with pytest.raises(UserError, match="a KMZ must hold a .kml file"):
+        read_airspace(empty)
+
+
+EXTRUDED = """<kml xmlns="http://www.opengis.net/kml/2.2"><Document>
+<Placemark><name>Tower</name><Polygon><extrude>1</extrude><altitudeMode>{mode}</altitudeMode>
+<outerBoundaryIs><LinearRing><coordinates>10,50,120 10.01,50,120 10.01,50.01,130 10,50.01,120
+</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark></Document></kml>"""
+
+
+@pytest.mark.parametrize("mode, reference", [("absolute", AMSL), ("relativeToGround", AGL)])
+def test_kml_extruded_polygon_is_a_prism_from_the_ground(tmp_path: Path, mode: str,
+                                                         reference: str) -> None:
+    (tmp_path / "t.kml").write_text(EXTRUDED.format(mode=mode))
+    (zone,) = read_airspace(tmp_path / "t.kml").zones
+    assert zone.floor is None and zone.top == 130.0 and zone.top_reference == reference
+
+
+def test_kml_3d_scenario_passes_under_the_volume_not_through_it(tmp_path: Path) -> None:
+    """Flat-ground 3D scenario across an InterUSS volume (605–635 m): the zone is a prism."""
+    body = f"""coordinates = "wgs84"
+start = [46.9752, 7.4740, 100]
+goal = [46.9752, 7.4820, 100]
+zones = ["{DATA}/kml3d-interuss-conflicting-flights.kml"]
+[constraints]
+ceiling = 700
+"""
+    scn = load_scenario(scenario(tmp_path, body))
+    assert len(scn.zones) == 13
+    assert all(575 <= z.floor < z.top and z.top in (635.0, 705.0) for z in scn.zones)
+
+
+# --- QGroundControl ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name, why", [
+    ("qgc-fence-v1-mavsdk-without-mission.plan", "geoFence version 1, which QGroundControl"
+                                                 " ignores"),
+    ("qgc-fence-v2-empty-mavsdk-sample.plan", "its geoFence is empty")])
+def test_qgc_plans_qgc_loads_without_a_fence_warn(tmp_path: Path, name: str, why: str) -> None:
+    """MAVSDK's QGroundControl samples: read as no fence, one warning line, exit 0."""
+    air = read_airspace(DATA / name)
+    assert air.zones == () and air.inclusions == () and air.warnings == (
+        f"no fence read from {DATA / name}: {why}",)
+    body = f"""coordinates = "wgs84"
+start = [47.39, 8.54]
+goal = [47.40, 8.55]
+zones = ["{DATA / name}"]
+"""
+    proc = run_main("info", str(scenario(tmp_path, body)))
+    assert proc.returncode == 0
+    assert proc.stderr.strip() == f"uavplan: warning: no fence read from {DATA / name}: {why}"
+
+
+def fence_plan(*polygons: list[list[float]]) -> dict:
+    """A QGroundControl plan whose fence has these inclusion polygons."""
+    return {"fileType": "Plan", "version": 1, "geoFence": {"version": 2, "circles": [],
+            "polygons": [{"inclusion": True, "version": 1, "polygon": p} for p in polygons]}}
+
+
+A = [[47.0, 8.0], [47.0, 8.1], [47.1, 8.1], [47.1, 8.0]]
+B = [[47.0, 8.2], [47.0, 8.3], [47.1, 8.3], [47.1, 8.2]]
+C = [[47.0, 8.05], [47.0, 8.25], [47.1, 8.25], [47.1, 8.05]]
+
+
+@pytest.mark.parametrize("polygons, start, goal, expected", [
+    ((A, B), [47.05, 8.02], [47.05, 8.08], None),
+    ((B, A), [47.05, 8.02], [47.05, 8.08], None),
+    ((A, B), [47.05, 8.02], [47.05, 8.28], "they do not touch, so no path joins them"),
+    ((A, C), [47.05, 8.02], [47.05, 8.2], "uavplan does not yet fly the union"),
+])
+def test_several_inclusion_areas(tmp_path: Path, polygons: tuple, start: list, goal: list,
+                                 expected: str | None) -> None:
+    (tmp_path / "fence.plan").write_text(json.dumps(fence_plan(*polygons)))
+    assert len(read_airspace(tmp_path / "fence.plan").inclusions) == len(polygons)
+    body = f"""coordinates = "wgs84"
+start = {start}
+goal = {goal}
+zones = ["fence.plan"]
+"""
+    path = scenario(tmp_path, body)
+    if expected is None:
+        scn = load_scenario(path)
+        ring = np.array(scn.area_polygon)
+        assert ring[:, 0].max() - ring[:, 0].min() == pytest.approx(0.1 * 111_320 * math.cos(
+            math.radians(47.05)), rel=0.01)
+    else:
+        assert_user_error(run_main("info", str(path)), "zones", expected)
