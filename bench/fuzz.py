@@ -404,10 +404,105 @@ class Case:
     files: dict[str, str]
     argv: list[str]
     steps: list[list[str]] = field(default_factory=list)  # commands run before argv
+    binary: dict[str, bytes] = field(default_factory=dict)  # files kept as bytes (Latin-1)
+
+
+#: Real airspace files of the formats issue 24 added (tests/data) with a start and goal beside
+#: their zones ([lat, lon]); each fuzz input of this kind plans on one, maybe mutated.
+FORMAT_FILES = {
+    "openair-openaip-circular.txt": ([53.4069, 10.35], [53.4069, 10.49]),
+    "openair-openaip-arc-cw-ccw.txt": ([43.70, 7.60], [43.30, 8.50]),
+    "openair-germany-excerpt.txt": ([48.268, 11.60], [48.268, 11.76]),
+    "ed269-interuss-che-1.json": ([46.52, 6.60], [46.56, 6.66]),
+    "ed269-interuss-cis-sample.json": ([46.21, 6.16], [46.22, 6.18]),
+    "kml3d-interuss-conflicting-flights.kml": ([46.9752, 7.4740], [46.9752, 7.4820]),
+    "qgc-fence-v1-mavsdk-without-mission.plan": ([47.39, 8.54], [47.40, 8.55]),
+}
+#: Values an OpenAir, ED-269 or KML field is replaced by.
+FORMAT_NASTY = ("", "0", "-1", "1e400", "nan", "inf", "FL-5", "FL1e309", "99:99:99 N",
+                "91:00:00 N 000:00:00 E", "00:00:00 N 181:00:00 E", "9" * 400, "UNL", "GND",
+                "SFC", "AGL", "WGS84", "FT", "M", "Circle", "Polygon", "NO_RESTRICTION",
+                "absolute", "relativeToGround", "1", "+", "-", "\u00e9", "ü∞")
+
+
+def mutate_openair(ch: Chooser, text: str) -> tuple[str, str]:
+    """An OpenAir text with one command's value replaced, a line dropped or repeated, or the
+    bytes garbled (mutate_text); and the operator."""
+    lines = text.splitlines(keepends=True)
+    commands = [i for i, line in enumerate(lines) if line[:2] in
+                ("AC", "AN", "AL", "AH", "DP", "DA", "DB", "DC", "V ")]
+    op = ch.choice(("value", "value", "command", "text"))
+    if op == "text" or not commands:
+        return mutate_text(ch, text), "openair text"
+    i = ch.choice(commands)
+    if op == "command":  # the value moved to another command
+        lines[i] = ch.choice(("DC ", "DA ", "DB ", "V X=", "V D=", "AL ", "AH ", "DY ", "AC ",
+                              "ZZ ")) + lines[i][3:]
+    else:
+        lines[i] = lines[i][:3] + str(ch.choice(FORMAT_NASTY)) + "\n"
+    return "".join(lines), f"openair {op}"
+
+
+def mutate_kml(ch: Chooser, text: str) -> tuple[str, str]:
+    """A KML text with an altitude mode, extrude flag or coordinate changed, or garbled."""
+    op = ch.choice(("mode", "extrude", "altitude", "text"))
+    if op == "mode":
+        return text.replace("absolute", str(ch.choice(FORMAT_NASTY)), ch.integer(1, 3)), "kml mode"
+    if op == "extrude":
+        return text.replace("<altitudeMode>", "<extrude>1</extrude><altitudeMode>",
+                            ch.integer(1, 20)), "kml extrude"
+    if op == "altitude":
+        return text.replace(",635.0", "," + str(ch.choice(FORMAT_NASTY)), 1), "kml altitude"
+    return mutate_text(ch, text), "kml text"
+
+
+def formats_case(ch: Chooser) -> Case:
+    """An input on one of the real files of the new formats: a wgs84 scenario (maybe with
+    airspace_classes / authorisations, nasty or not), the file maybe mutated, one command."""
+    name = ch.choice(sorted(FORMAT_FILES))
+    start, goal = FORMAT_FILES[name]
+    raw = (REPO / "tests" / "data" / name).read_bytes()
+    op = "none"
+    if ch.unit() < 0.7:
+        if name.endswith(".json") or name.endswith(".plan"):
+            data = mutate_json(ch, json.loads(raw))
+            raw, op = json.dumps(data, allow_nan=True).encode(), "json"
+        elif name.endswith(".kml"):
+            text, op = mutate_kml(ch, raw.decode("utf-8"))
+            raw = text.encode("utf-8", errors="surrogatepass")
+        else:
+            encoding = "latin-1" if b"\xb4" in raw else "utf-8-sig"
+            text, op = mutate_openair(ch, raw.decode(encoding))
+            raw = text.encode(encoding, errors="replace")
+    keys = ""
+    if ch.unit() < 0.4:
+        key = ch.choice(("airspace_classes", "authorisations"))
+        value = ch.choice((["R"], ["CTR", "D"], ["PROHIBITED"], ["Montreux Concert Area"],
+                           ["LSXX"], [], [""], "R", [1], ["x" * 300]))
+        keys = f"{key} = {toml_value(value)}\n"
+    dim3 = ch.unit() < 0.3
+    alt = ", 100" if dim3 else ""
+    text = (f'coordinates = "wgs84"\nstart = [{start[0]}, {start[1]}{alt}]\n'
+            f'goal = [{goal[0]}, {goal[1]}{alt}]\nzones = ["{name}"]\n{keys}'
+            + ("[constraints]\nceiling = 2000\n" if dim3 else ""))
+    command = ch.choice(("info", "plan", "plan-out", "flag"))
+    if command == "info":
+        argv = ["info", "s.toml"] + (["--json"] if ch.unit() < 0.5 else [])
+    elif command == "plan":
+        argv = ["plan", "s.toml", *BUDGET, "--json"]
+    elif command == "plan-out":
+        argv = ["plan", "s.toml", *BUDGET, "--out", "out", "--export", "plan,geojson"]
+    else:
+        argv = ["info", "s.toml", "--airspace-class", str(ch.choice(FORMAT_NASTY))]
+    return Case(f"{name} {op}{' ' + keys.strip() if keys else ''} | {command}",
+                {"s.toml": text}, argv, binary={name: raw})
 
 
 def make_case(ch: Chooser) -> Case:
-    """A random input: a mutated scenario (or a built-in), maybe a path CSV, one command."""
+    """A random input: a mutated scenario (or a built-in), maybe a path CSV, one command; or
+    one on a real file of the newer airspace formats (formats_case)."""
+    if ch.unit() < 0.3:
+        return formats_case(ch)
     base = ch.choice(SCENARIOS)
     mutate = ch.unit() < 0.8
     text, ops = scenario_text(ch, base) if mutate else ("", "builtin")
@@ -507,6 +602,8 @@ def run_case(case: Case, timeout: float, memory_mb: int) -> Outcome:
     with tempfile.TemporaryDirectory(prefix="uavplan-fuzz-") as folder:
         for name, text in case.files.items():
             Path(folder, name).write_text(text, encoding="utf-8", errors="surrogatepass")
+        for name, data in case.binary.items():
+            Path(folder, name).write_bytes(data)
         started = time.perf_counter()
         proc = None
         for argv in [*case.steps, case.argv]:

@@ -10,7 +10,7 @@ import click
 
 from ..model.scenario import Scenario
 from .common import EXIT_INFEASIBLE
-from .options import airspace_class_option, export_options, load_for_cli
+from .options import airspace_class_option, echo_warnings, export_options, load_for_cli
 
 
 def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
@@ -111,6 +111,7 @@ def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) ->
         scn = load_for_cli(result.scenario.source, opt["airspace_classes"])
         result = replace(result, scenario=scn.with_waypoints(result.scenario.waypoints))
     options = export_settings(result.scenario, opt, formats)
+    echo_warnings(result.scenario)
     folder = Path(out_dir) if out_dir else Path(plan_file).parent
     export, refused = export_or_refuse(result, folder, options)
     if export is None:

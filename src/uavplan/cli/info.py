@@ -11,7 +11,7 @@ from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
 from .common import check_finite, echo_json, metrics_line, print_summary
-from .options import airspace_class_option, load_for_cli
+from .options import airspace_class_option, echo_warnings, load_for_cli
 
 #: Zones `info` lists one per line (the JSON lists them all).
 LISTED_ZONES = 20
@@ -111,7 +111,9 @@ def zone_lines(label: str, zones: list[dict[str, Any]]) -> list[str]:
 @airspace_class_option
 def info_cmd(scenario: str, as_json: bool, airspace_classes: tuple[str, ...]) -> None:
     """Describe a scenario: geometry, straight-line and exact shortest lengths, its zones."""
-    info = scenario_info(load_for_cli(scenario, airspace_classes))
+    scn = load_for_cli(scenario, airspace_classes)
+    info = scenario_info(scn)
+    echo_warnings(scn)
     if as_json:
         echo_json(info)
         return

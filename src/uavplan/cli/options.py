@@ -142,18 +142,21 @@ def airspace_class_option(func: Any) -> Any:
 
 
 def load_for_cli(scenario: str, airspace_classes: tuple[str, ...] = ()) -> Any:
-    """The scenario with --airspace-class applied, its airspace readers' warnings printed on
-    stderr (one line each)."""
+    """The scenario with --airspace-class applied (its readers' warnings are printed by
+    echo_warnings once every input is checked, so that bad input stays one line)."""
     from ..model.scenario_file import load_scenario
 
     classes = tuple(c.strip() for value in airspace_classes for c in value.split(",")
                     if c.strip())
     if airspace_classes and not classes:
         raise UserError("--airspace-class: give a class name such as R, P, D or CTR")
-    scn = load_scenario(scenario, classes or None)
+    return load_scenario(scenario, classes or None)
+
+
+def echo_warnings(scn: Any) -> None:
+    """The airspace readers' warnings of a scenario on stderr, one line each."""
     for warning in scn.warnings:
         click.echo(f"uavplan: warning: {warning}", err=True)
-    return scn
 
 
 def given(ctx: click.Context, name: str) -> bool:

@@ -27,6 +27,7 @@ from .options import (
     budget_options,
     check_batch,
     check_method,
+    echo_warnings,
     export_options,
     flag_name,
     given,
@@ -117,6 +118,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     check_reachable(scn)
     if out_dir is not None:
         check_writable(out_dir)
+    echo_warnings(scn)
     from ..planning.stages import Stages, parse_method
 
     staged = "+" in algorithm
