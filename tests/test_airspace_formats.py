@@ -435,14 +435,18 @@ def fence_plan(*polygons: list[list[float]]) -> dict:
 
 A = [[47.0, 8.0], [47.0, 8.1], [47.1, 8.1], [47.1, 8.0]]
 B = [[47.0, 8.2], [47.0, 8.3], [47.1, 8.3], [47.1, 8.2]]
-C = [[47.0, 8.05], [47.0, 8.25], [47.1, 8.25], [47.1, 8.05]]
+C = [[47.02, 8.05], [47.02, 8.25], [47.08, 8.25], [47.08, 8.05]]
+D = [[47.0, 8.1], [47.0, 8.2], [47.1, 8.2], [47.1, 8.1]]  # shares an edge with A
 
 
 @pytest.mark.parametrize("polygons, start, goal, expected", [
     ((A, B), [47.05, 8.02], [47.05, 8.08], None),
     ((B, A), [47.05, 8.02], [47.05, 8.08], None),
     ((A, B), [47.05, 8.02], [47.05, 8.28], "they do not touch, so no path joins them"),
-    ((A, C), [47.05, 8.02], [47.05, 8.2], "uavplan does not yet fly the union"),
+    ((A, C), [47.05, 8.02], [47.05, 8.2], "union"),
+    ((A, B, C), [47.05, 8.02], [47.05, 8.28], "union"),
+    ((A, D), [47.05, 8.02], [47.05, 8.15], "they touch, and uavplan joins inclusion areas only"
+                                           " where their boundaries cross"),
 ])
 def test_several_inclusion_areas(tmp_path: Path, polygons: tuple, start: list, goal: list,
                                  expected: str | None) -> None:
@@ -454,10 +458,51 @@ goal = {goal}
 zones = ["fence.plan"]
 """
     path = scenario(tmp_path, body)
-    if expected is None:
+    if expected == "union":  # the area is the union of the overlapping ones (shapely's)
+        scn = load_scenario(path)
+        ring = Polygon(scn.area_polygon)
+        lat0, lon0 = start
+        union = None
+        for p in polygons:
+            lat, lon = np.array(p).T
+            x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), (lat0, lon0))
+            poly = Polygon(np.column_stack([x, y]))
+            union = poly if union is None else union.union(poly)
+        assert ring.is_valid and ring.symmetric_difference(union).area < 1e-6 * union.area
+    elif expected is None:
         scn = load_scenario(path)
         ring = np.array(scn.area_polygon)
         assert ring[:, 0].max() - ring[:, 0].min() == pytest.approx(0.1 * 111_320 * math.cos(
             math.radians(47.05)), rel=0.01)
     else:
         assert_user_error(run_main("info", str(path)), "zones", expected)
+
+
+def test_ring_union_matches_shapely_or_refuses() -> None:
+    """Random star-shaped rings of either orientation: the union equals shapely's wherever
+    ring_union gives one, and it refuses only unions with holes, touches or apart rings."""
+    from uavplan.airspace.ring_union import ring_union
+
+    rng = np.random.default_rng(24)
+    joined = 0
+    for _ in range(600):
+        rings = []
+        for _ in range(2):
+            n = int(rng.integers(3, 12))
+            angle = np.sort(rng.uniform(0, 2 * np.pi, n))
+            r, c = rng.uniform(0.3, 1.5, n), rng.uniform(-1, 1, 2)
+            ring = np.column_stack([c[0] + r * np.cos(angle), c[1] + r * np.sin(angle)])
+            rings.append(ring[::-1] if rng.uniform() < 0.5 else ring)
+        a, b = (Polygon(r) for r in rings)
+        if not (a.is_valid and b.is_valid):
+            continue
+        union = ring_union(*(tuple(map(tuple, r)) for r in rings), 1e-9)
+        truth = a.union(b)
+        if union is None:
+            assert truth.geom_type != "Polygon" or truth.interiors or not a.intersects(b) or \
+                a.touches(b) or a.boundary.intersection(b.boundary).geom_type != "MultiPoint"
+            continue
+        joined += 1
+        assert Polygon(union).is_valid and Polygon(union).exterior.is_ccw
+        assert Polygon(union).symmetric_difference(truth).area < 1e-9
+    assert joined > 300

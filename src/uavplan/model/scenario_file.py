@@ -449,9 +449,12 @@ class _Parser:
         return out
 
     def inclusion_area(self, start: tuple[float, ...], goal: tuple[float, ...]) -> Ring | None:
-        """The flight area of the imported inclusion areas: the one area holding start and
-        goal (the areas are a union: any other holds neither end or lies beside); an error
-        when start and goal lie in different ones."""
+        """The flight area of the imported inclusion areas, their union: the one holding start
+        and goal, or else the area holding start joined (uavplan.airspace.ring_union) with the
+        overlapping ones until it holds the goal; an error when start and goal lie in areas
+        that do not touch, or that touch in a way ring_union does not join."""
+        from ..airspace.ring_union import ring_union
+
         if len(self.inclusions) <= 1:
             return self.inclusions[0][0] if self.inclusions else None
         holding = [[k for k, (ring, _) in enumerate(self.inclusions) if _inside(ring, p)]
@@ -461,13 +464,28 @@ class _Parser:
             return self.inclusions[both[0]][0]
         if not holding[0] or not holding[1]:  # check_endpoints names the end outside
             return self.inclusions[(holding[0] or holding[1] or [0])[0]][0]
-        (a, where_a), (b, where_b) = self.inclusions[holding[0][0]], self.inclusions[holding[1][0]]
+        area, where_a = self.inclusions[holding[0][0]]
+        pending = [k for k in range(len(self.inclusions)) if k != holding[0][0]]
+        joined = True
+        while joined and not _inside(area, goal):
+            joined = False
+            for k in pending:
+                ring = self.inclusions[k][0]
+                union = ring_union(area, ring, max(self.tolerance(area), self.tolerance(ring)))
+                if union is not None:
+                    area, joined = union, True
+                    pending.remove(k)
+                    break
+        if _inside(area, goal) and not ring_problem(np.array(area), self.tolerance(area)):
+            return oriented(list(area))
+        b, where_b = self.inclusions[holding[1][0]]
+        a = self.inclusions[holding[0][0]][0]
         tol = max(self.tolerance(a), self.tolerance(b))
         touching = rings_cross(np.array(a), np.array(b), tol) or _inside(a, b[0]) or \
             _inside(b, a[0])
-        why = ("they overlap, and uavplan does not yet fly the union of overlapping inclusion"
-               " areas: merge them into one polygon") if touching else \
-            "they do not touch, so no path joins them"
+        why = ("they touch, and uavplan joins inclusion areas only where their boundaries cross"
+               " (not along an edge or at a vertex): merge them into one polygon") if touching \
+            else "they do not touch, so no path joins them"
         raise self.fail("zones", f"start lies in {where_a} and goal in {where_b}: {why}")
 
     def resolve_agl(self, zones: list[Zone], ground: Terrain, area: Area) -> list[Zone]:
