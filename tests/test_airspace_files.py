@@ -24,7 +24,7 @@ import uavplan
 from uavplan import load_scenario
 from uavplan.airspace import geojson as geojson_reader
 from uavplan.airspace import kml as kml_reader
-from uavplan.airspace import readers as airspace_files
+from uavplan.airspace import reader_base as airspace_files
 from uavplan.airspace.readers import (
     CIRCLE_VERTICES,
     Airspace,

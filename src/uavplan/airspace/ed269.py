@@ -14,7 +14,7 @@ from typing import Any
 from ..errors import shorten
 from ..limits import MAX_COORDINATE, MAX_ZONE_RADIUS, MAX_ZONE_VERTICES
 from .geojson import lonlat_position
-from .readers import (
+from .reader_base import (
     AGL,
     AMSL,
     Bad,

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..limits import MAX_ZONE_VERTICES
-from .readers import (
+from .reader_base import (
     Bad,
     GeoCircle,
     GeoZone,

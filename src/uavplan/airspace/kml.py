@@ -26,7 +26,7 @@ from typing import Any
 from ..errors import shorten
 from ..files import read_regular_file
 from ..limits import MAX_AIRSPACE_BYTES, MAX_ZONE_VERTICES
-from .readers import (
+from .reader_base import (
     AGL,
     AMSL,
     Bad,

@@ -16,7 +16,7 @@ from pathlib import Path
 from ..errors import shorten
 from ..files import read_regular_file
 from ..limits import MAX_AIRSPACE_BYTES, MAX_COORDINATE, MAX_ZONE_RADIUS, MAX_ZONE_VERTICES
-from .readers import (
+from .reader_base import (
     AGL,
     AMSL,
     Bad,
@@ -40,7 +40,7 @@ FOOT, NAUTICAL_MILE = 0.3048, 1852.0
 #: are skipped; any other command but the ones read is refused.
 SKIPPED_COMMANDS = frozenset({"AT", "AF", "AG", "AR", "AX", "AI", "AA", "AZ", "SP", "SB", "TO",
                               "TC", "V W", "V Z"})
-_COMMAND = re.compile(r"^(V\s*[A-Z]|[A-Z]{1,2})\b\s*=?\s*(.*)$")
+_COMMAND = re.compile(r"^(V\s*[A-Z]|[A-Z]{1,2})\b\s*=?\s*(.*)$", re.IGNORECASE)
 _ANGLE = r"(\d{1,3})\s*:\s*(\d{1,2}(?:\.\d+)?)(?:\s*:\s*(\d{1,2}(?:\.\d+)?))?"
 _COORDINATE = re.compile(rf"^\s*{_ANGLE}\s*([NS])\s*,?\s*{_ANGLE}\s*([EW])\s*", re.IGNORECASE)
 _ALTITUDE = re.compile(r"^(\d+(?:\.\d+)?)\s*(FT|F|FEET|M|MTR|METERS?)?\s*(.*)$", re.IGNORECASE)

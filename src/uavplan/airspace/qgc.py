@@ -16,7 +16,7 @@ from typing import Any
 
 from ..errors import shorten
 from ..limits import MAX_ZONE_VERTICES
-from .readers import (
+from .reader_base import (
     Bad,
     GeoCircle,
     GeoZone,
