@@ -140,9 +140,25 @@ def test_openair_latin1_national_file_reads_every_airspace() -> None:
 
 
 def test_openair_utf8_with_bom_swiss_file() -> None:
-    air = read_airspace(DATA / "openair-switzerland-excerpt.txt")
-    assert len(air.zones) == 30 and all(z.kind for z in air.zones)
+    """The Swiss file (UTF-8 with BOM): 30 airspaces and two cable obstacles, one of them a
+    line of two points at one height, skipped with a warning."""
+    path = DATA / "openair-switzerland-excerpt.txt"
+    air = read_airspace(path)
+    assert len(air.zones) == 31 and all(z.kind for z in air.zones)
     assert air.zones[0].name.startswith("ALPNACH")
+    assert air.warnings == (f"{path}: 1 airspace(s) bounding no volume skipped, the first"
+                            f" airspace 32 'KABEL Hinderniss' (floor and top both 2019.91 m):"
+                            f" uavplan reads areas with a height, not lines",)
+
+
+def test_openair_line_of_two_points_is_skipped_with_a_warning(tmp_path: Path) -> None:
+    path = tmp_path / "cable.txt"
+    path.write_text("AC Q\nAN Cable\nAL 100m\nAH 120m\nDP 47:00:00 N 008:00:00 E\n"
+                    "DP 47:00:01 N 008:00:00 E\n", encoding="utf-8")
+    air = read_airspace(path)
+    assert air.zones == () and air.warnings == (
+        f"{path}: 1 airspace(s) bounding no volume skipped, the first airspace 1 'Cable' (a"
+        f" boundary of 2 distinct points): uavplan reads areas with a height, not lines",)
 
 
 def test_openair_latin1_name_is_decoded(tmp_path: Path) -> None:

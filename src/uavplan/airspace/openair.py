@@ -50,6 +50,10 @@ _GROUND = frozenset({"GND", "SFC", "0", "AGL", "ASFC"})
 _UNLIMITED = frozenset({"UNL", "UNLIM", "UNLIMITED", "UNLTD"})
 
 
+class _Degenerate(Bad):
+    """An airspace that bounds no volume: a line (such as a cable obstacle) or zero height."""
+
+
 @dataclass
 class _Arc:
     """An arc of a boundary: about ``center``, from ``bearing`` through ``sweep`` (rad,
@@ -99,6 +103,7 @@ class _Reader:
         self.center: LatLon | None = None
         self.clockwise = True
         self.count = 0
+        self.skipped: list[str] = []  # airspaces bounding no volume, "name (why)"
 
     def read(self, text: str) -> None:
         """Read every line, then finish the last airspace; an error names the airspace and
@@ -114,6 +119,12 @@ class _Reader:
         if self.count == 0:
             raise self.sink.fail("no airspace in the file (an OpenAir airspace starts with an"
                                  " AC line)")
+        if self.skipped:
+            self.sink.warnings.append(
+                f"{shorten(self.sink.source)}: {len(self.skipped)} airspace(s) bounding no"
+                f" volume skipped, the first {self.skipped[0]}: uavplan reads areas with a"
+                f" height, not lines")
+            self.sink.empty_allowed = True
 
     def where(self, number: int) -> str:
         """'airspace 3 'NAME': line 57', or 'line 57' before the first airspace."""
@@ -224,18 +235,28 @@ class _Reader:
         spot = f"airspace {airspace.number}"
         where = f"{label(spot, airspace.name or spot)}: line {airspace.line}"
         with self.sink.at(where):
-            self.sink.add(_zone(airspace, airspace.name or spot))
+            try:
+                zone = _zone(airspace, airspace.name or spot)
+            except _Degenerate as why:
+                self.skipped.append(f"{label(spot, airspace.name or spot)} ({why})")
+                return
+            self.sink.add(zone)
 
 
 def _zone(airspace: _Airspace, name: str) -> GeoZone:
     """The zone of a whole airspace: its polygon (arcs and circles covered), floor and top."""
     (floor, floor_ref), (top, top_ref) = airspace.floor, airspace.top
     if floor is not None and top is not None and floor_ref == top_ref and floor >= top:
+        if floor == top:
+            raise _Degenerate(f"floor and top both {floor:g} m")
         raise Bad(f"floor {floor:g} m must be below top {top:g} m")
     if airspace.circle is not None:
         exterior = circle_polygon(*airspace.circle)
     elif airspace.pieces:
-        exterior = ring(_boundary(airspace.pieces), "boundary")
+        points = _boundary(airspace.pieces)
+        if len(set(points)) < 3:
+            raise _Degenerate(f"a boundary of {len(set(points))} distinct points")
+        exterior = ring(points, "boundary")
     else:
         raise Bad("has no boundary (DP points, DA/DB arcs or a DC circle)")
     kind = " ".join([airspace.kind, *airspace.kinds]).strip()
