@@ -522,3 +522,47 @@ def test_ring_union_matches_shapely_or_refuses() -> None:
         assert Polygon(union).is_valid and Polygon(union).exterior.is_ccw
         assert Polygon(union).symmetric_difference(truth).area < 1e-9
     assert joined > 300
+
+
+@pytest.mark.parametrize("zones, start, goal, classes", [
+    ("ed269-interuss-che-1.json", [46.52, 6.60], [46.56, 6.66], ()),
+    ("kml3d-interuss-conflicting-flights.kml", [46.9752, 7.4740], [46.9752, 7.4820], ()),
+    ("openair-germany-excerpt.txt", [48.268, 11.60], [48.268, 11.76], ("R",)),
+])
+def test_plan_and_export_on_each_format_keep_out_of_its_zones(
+        tmp_path: Path, zones: str, start: list, goal: list, classes: tuple) -> None:
+    """`uavplan plan --out --export plan` on a 2D scenario of each format, then `uavplan export
+    --airspace-class`: feasible, and the flown path (plan.json's WGS84 points) enters none of
+    the file's avoided zones by more than 5 cm, checked in pyproj's azimuthal equidistant frame."""
+    from pyproj import Transformer
+    from shapely.geometry import LineString
+
+    body = (f'coordinates = "wgs84"\nstart = {start}\ngoal = {goal}\nzones = ["{DATA / zones}"]\n'
+            + (f"airspace_classes = {json.dumps(list(classes))}\n" if classes else ""))
+    path = scenario(tmp_path, body)
+    proc = run_main("plan", str(path), "--out", str(tmp_path / "out"), "--export", "plan",
+                    "--iterations", "10", "--population", "20")
+    assert proc.returncode == 0, proc.stderr
+    plan = json.loads((tmp_path / "out" / "plan.json").read_text())
+    to_xy = Transformer.from_crs("EPSG:4326", f"+proj=aeqd +lat_0={start[0]} +lon_0={start[1]}"
+                                 " +ellps=WGS84", always_xy=True)
+    lat, lon = np.array(plan["flown_wgs84"]).T
+    line = LineString(np.column_stack(to_xy.transform(lon, lat)))
+    checked = 0
+    for zone in read_airspace(DATA / zones).zones:
+        if not zone.avoid or (classes and zone.kind not in classes):
+            continue
+        zlat, zlon = np.array(zone.exterior).T
+        poly = Polygon(np.column_stack(to_xy.transform(zlon, zlat)))
+        inside = line.intersection(poly)
+        assert inside.is_empty or max(poly.exterior.distance(Point(p)) for g in getattr(
+            inside, "geoms", [inside]) for p in np.array(g.coords)) <= 0.05
+        checked += 1
+    assert checked
+    if classes:
+        proc = run_main("export", str(tmp_path / "out" / "plan.json"), "--format", "plan",
+                        "--out", str(tmp_path / "again"), "--airspace-class", ",".join(classes))
+        assert proc.returncode == 0, proc.stderr
+        fence = json.loads((tmp_path / "again" / "mission.plan").read_text())["geoFence"]
+        assert len(fence["polygons"]) == sum(z.kind in classes for z in read_airspace(
+            DATA / zones).zones)
