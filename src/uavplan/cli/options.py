@@ -88,12 +88,6 @@ def zone_margin_option(func: Any) -> Any:
                              " 0).")(func)
 
 
-def load_with_margin(spec: str, margin: float | None) -> Scenario:
-    """The scenario of a file or built-in name, with --zone-margin when it was given."""
-    scn = load_scenario(spec)
-    return scn if margin is None else with_zone_margin(scn, margin)
-
-
 def budget_options(func: Any) -> Any:
     """--population, --iterations and --waypoints, shared by `plan` and `compare`."""
     func = click.option("--waypoints", type=click.IntRange(1, MAX_WAYPOINTS), default=None,
@@ -151,6 +145,34 @@ def export_options(func: Any) -> Any:
                              " default: amsl in 3D, relative in 2D).")(func)
     return click.option("--origin", default=None, metavar="LAT,LON",
                         help="WGS84 origin of the local frame (when the scenario has none).")(func)
+
+
+def airspace_class_option(func: Any) -> Any:
+    """--airspace-class, shared by `plan`, `info` and `export`: the scenario's
+    ``airspace_classes`` from the command line."""
+    return click.option("--airspace-class", "airspace_classes", multiple=True, metavar="CLASS",
+                        help="Keep only the imported zones of these classes (OpenAir AC/AY,"
+                             " ED-269 restriction; repeat or comma-separate); zones without a"
+                             " class are always kept. Replaces the scenario's"
+                             " airspace_classes.")(func)
+
+
+def load_for_cli(scenario: str, airspace_classes: tuple[str, ...] = (),
+                 margin: float | None = None) -> Scenario:
+    """The scenario with --airspace-class and --zone-margin applied (its readers' warnings are
+    printed by echo_warnings once every input is checked, so that bad input stays one line)."""
+    classes = tuple(c.strip() for value in airspace_classes for c in value.split(",")
+                    if c.strip())
+    if airspace_classes and not classes:
+        raise UserError("--airspace-class: give a class name such as R, P, D or CTR")
+    scn = load_scenario(scenario, classes or None)
+    return scn if margin is None else with_zone_margin(scn, margin)
+
+
+def echo_warnings(scn: Any) -> None:
+    """The airspace readers' warnings of a scenario on stderr, one line each."""
+    for warning in scn.warnings:
+        click.echo(f"uavplan: warning: {warning}", err=True)
 
 
 def given(ctx: click.Context, name: str) -> bool:

@@ -24,13 +24,15 @@ from .options import (
     EXPORT_FLAGS,
     SEED,
     AlgorithmLabel,
+    airspace_class_option,
     budget_options,
     check_batch,
     check_method,
+    echo_warnings,
     export_options,
     flag_name,
     given,
-    load_with_margin,
+    load_for_cli,
     zone_margin_option,
 )
 
@@ -94,6 +96,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
               metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
 @zone_margin_option
 @export_options
+@airspace_class_option
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
     from ..files import check_writable
@@ -112,7 +115,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                 raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
-    scn = load_with_margin(scenario, opt["zone_margin"])
+    scn = load_for_cli(scenario, opt["airspace_classes"], opt["zone_margin"])
     if opt["speed"] is not None:  # the metrics (flight time) at the speed the mission will fly
         scn = replace(scn, speed=opt["speed"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
@@ -120,6 +123,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     check_reachable(scn)
     if out_dir is not None:
         check_writable(out_dir)
+    echo_warnings(scn)
     from ..planning.stages import Stages, parse_method
 
     staged = "+" in algorithm

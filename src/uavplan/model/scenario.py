@@ -107,6 +107,11 @@ class Scenario:
     glide_slope_deg: float = 5.0
     #: Rally points ([[rally]] and those of a QGC .plan in `zones`), for mission files.
     rally: tuple[RallyPoint, ...] = ()
+    #: Imported zones shown but not avoided (ED-269 NO_RESTRICTION, or lifted by the file's
+    #: ``authorisations``): for `info` and the figures, never in the cost.
+    advisory_zones: tuple[Zone, ...] = ()
+    #: One-line warnings of the airspace readers (a QGroundControl fence read as none).
+    warnings: tuple[str, ...] = ()
 
     @property
     def dim(self) -> int:

@@ -32,7 +32,7 @@ from ..limits import (
     MIN_CEILING,
     MIN_SPREAD_FRACTION,
 )
-from ..terrain.ground import PeaksTerrain, Terrain
+from ..terrain.ground import FlatTerrain, PeaksTerrain, Terrain
 from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
 from .relevance import default_area, touching
 from .scenario import Area, Constraints, CostSettings, RallyPoint, Ring, Scenario, Threat, Zone
@@ -49,9 +49,11 @@ def builtin_path(name: str) -> Path:
     return Path(str(resources.files("uavplan") / "scenarios" / f"{name}.toml"))
 
 
-def load_scenario(spec: str | Path) -> Scenario:
-    """Load a built-in scenario by name or a TOML file by path, fully validated."""
-    return parse_scenario_text(*scenario_text(spec))
+def load_scenario(spec: str | Path, airspace_classes: tuple[str, ...] | None = None
+                  ) -> Scenario:
+    """Load a built-in scenario by name or a TOML file by path, fully validated;
+    ``airspace_classes`` (the CLI's --airspace-class) replaces the file's key of that name."""
+    return parse_scenario_text(*scenario_text(spec), airspace_classes=airspace_classes)
 
 
 def scenario_text(spec: str | Path) -> tuple[str, Path]:
@@ -76,18 +78,22 @@ def scenario_text(spec: str | Path) -> tuple[str, Path]:
     return read_text_file(path, "scenario file", MAX_SCENARIO_BYTES), path
 
 
-def parse_scenario_text(text: str, source: str | Path) -> Scenario:
+def parse_scenario_text(text: str, source: str | Path,
+                        airspace_classes: tuple[str, ...] | None = None) -> Scenario:
     """A scenario from the TOML text of the file ``source``, fully validated."""
     try:
         data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ScenarioError(str(source), "", f"malformed TOML: {exc}") from None
-    return parse_scenario(data, source=source)
+    return parse_scenario(data, source=source, airspace_classes=airspace_classes)
 
 
-
-def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>") -> Scenario:
-    """Validate a scenario mapping (as read from TOML) and build the Scenario."""
+def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>",
+                   airspace_classes: tuple[str, ...] | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML) and build the Scenario;
+    ``airspace_classes`` replaces the mapping's key of that name."""
+    if airspace_classes is not None:
+        data = {**data, "airspace_classes": list(airspace_classes)}
     return _Parser(str(source)).scenario(data)
 
 
@@ -98,7 +104,7 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
-            "terrain", "origin", "rally")
+            "terrain", "origin", "rally", "airspace_classes", "authorisations")
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
 ZONE_KEYS = ("polygon", "name", "floor", "top")
@@ -130,6 +136,10 @@ class _Parser:
         self.geographic = False  # positions given as [lat, lon] (coordinates = "wgs84")
         self.origin: tuple[float, float] | None = None
         self.rally: list[tuple[str, RallyPoint]] = []  # (where it was given, the point)
+        self.inclusions: list[tuple[Ring, str]] = []  # imported inclusion areas, where from
+        self.advisories: list[Zone] = []  # imported zones shown, not avoided
+        self.agl: list[tuple[int, bool, bool, str]] = []  # zones whose floor/top are AGL
+        self.warnings: list[str] = []
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -299,14 +309,16 @@ class _Parser:
         tables = len(threats)  # the imported no-fly circles follow
         self.rally_tables(data.get("rally", []))
         zones = list(self.zone_tables(data.get("zone", []), dim))
-        inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
+        self.import_zones(data, dim, zones, threats)
         cost = self.cost(data.get("cost", {}))
         constraints = self.constraints(data.get("constraints", {}), dim)
         area, area_polygon = self.area(data.get("area"), start, goal, threats[:tables], zones,
-                                       threats[tables:], inclusion)
+                                       threats[tables:], self.inclusion_area(start, goal))
         relevant = touching(area, zones, threats[tables:])  # the others cannot matter
         zones, threats = list(relevant.zones), threats[:tables] + list(relevant.circles)
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
+        if self.agl:
+            zones = self.resolve_agl(zones, terrain or FlatTerrain(0.0), area)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
                        waypoints=waypoints, threats=tuple(threats), cost=cost,
                        constraints=constraints, terrain=terrain, reference_cost=reference,
@@ -315,7 +327,8 @@ class _Parser:
                        speed=self.vehicle(data.get("vehicle", {})),
                        dropped_zones=relevant.dropped,
                        glide_slope_deg=self.glide_slope(data.get("vehicle", {})),
-                       rally=tuple(point for _, point in self.rally))
+                       rally=tuple(point for _, point in self.rally),
+                       advisory_zones=tuple(self.advisories), warnings=tuple(self.warnings))
         self.check_rally(scn)
         return with_zone_margin(scn, constraints.zone_margin, "constraints.zone_margin")
 
@@ -424,20 +437,24 @@ class _Parser:
         """Geometry tolerance of a ring: 1e-9 of its coordinates' size."""
         return 1e-9 * max(1.0, float(np.max(np.abs(np.asarray(ring, dtype=float)))))
 
-    def import_zones(self, files: Any, dim: int, zones: list[Zone], threats: list[Threat]
-                     ) -> Ring | None:
-        """zones = ["file", …]: GeoJSON / KML / QGroundControl airspace, appended to the zones
-        (polygons) and threats (no-fly cylinders); returns the inclusion area, if one."""
+    def import_zones(self, data: dict[str, Any], dim: int, zones: list[Zone],
+                     threats: list[Threat]) -> None:
+        """zones = ["file", …]: GeoJSON / ED-269 / KML / QGroundControl / OpenAir airspace,
+        appended to the zones (polygons) and threats (no-fly cylinders), the zones kept by
+        ``airspace_classes`` and those lifted by ``authorisations`` shown, not avoided; the
+        inclusion areas, AGL limits and warnings are kept on the parser for later."""
         from ..airspace.rally import read_rally_points
-        from ..airspace.readers import Airspace, read_airspace
+        from ..airspace.readers import AGL, Airspace, read_airspace
 
+        files = data.get("zones", [])
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-            raise self.fail("zones", "must be an array of file names (GeoJSON, KML or"
-                                     " QGroundControl .plan)")
+            raise self.fail("zones", "must be an array of file names (GeoJSON, ED-269, KML,"
+                                     " QGroundControl .plan or OpenAir)")
         if files and self.origin is None:
             raise self.fail("zones", f"the airspace files are in WGS84 and {NEEDS_ORIGIN}")
-        inclusion: Ring | None = None
-        first_inclusion = ""
+        classes = self.names(data.get("airspace_classes"), "airspace_classes", upper=True)
+        authorised = self.names(data.get("authorisations"), "authorisations", upper=False)
+        lifted: set[str] = set()
         for i, name in enumerate(files):
             path = Path(self.text(name, f"zones[{i}]", SOURCE_LENGTH))
             if not path.is_absolute():
@@ -445,9 +462,10 @@ class _Parser:
             where = shorten(str(path))
             rally = read_rally_points(path) if path.suffix.lower() == ".plan" else None
             if rally is not None and rally.points and not rally.fenced:
-                airspace = Airspace((), (), None, str(path))  # rally points only
+                airspace = Airspace((), (), (), str(path))  # rally points only
             else:
                 airspace = read_airspace(path)
+                self.warnings += airspace.warnings
             for k, (lat, lon, alt) in enumerate(rally.points if rally else (), start=1):
                 if not 0.0 < alt <= MAX_FLIGHT_ALTITUDE:
                     raise UserError(f"{where}: rally point {k}: altitude {alt:g} must be in"
@@ -455,31 +473,120 @@ class _Parser:
                 point = RallyPoint(self.to_local([(lat, lon)])[0], alt)
                 self.rally.append((f"{where}: rally point {k}", point))
             for k, geo in enumerate(airspace.zones):
+                if classes is not None and geo.kind and not classes & set(geo.kind.split()):
+                    continue
                 label = geo.name or f"zone {k + 1}"
                 rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
                 self.check_imported(rings, f"{where}: {label}")
-                if dim == 2:  # a 2D path has no altitude: the zone applies in full
-                    floor = top = None
-                else:
-                    floor, top = geo.floor, geo.top
-                zones.append(Zone(oriented(rings[0]), tuple(oriented(h, ccw=False)
-                                                            for h in rings[1:]),
-                                  label, floor, top))
+                # a 2D path has no altitude: the zone applies in full
+                floor, top = (None, None) if dim == 2 else (geo.floor, geo.top)
+                zone = Zone(oriented(rings[0]), tuple(oriented(h, ccw=False) for h in rings[1:]),
+                            label, floor, top, geo.kind, geo.applicability)
+                if geo.avoid and authorised and geo.identifier in authorised:
+                    lifted.add(geo.identifier)
+                if not geo.avoid or geo.identifier in lifted:
+                    self.advisories.append(zone)
+                    continue
+                if dim == 3 and AGL in (geo.floor_reference, geo.top_reference):
+                    self.agl.append((len(zones), geo.floor_reference == AGL and floor is not None,
+                                     geo.top_reference == AGL and top is not None,
+                                     f"{where}: {label}"))
+                zones.append(zone)
             for circle in airspace.circles:
                 center = self.to_local([circle.center])[0]
                 threats.append(Threat(center, circle.radius, circle.factor))
-            if airspace.inclusion is not None:
-                if inclusion is not None:
-                    raise UserError(f"{where}: a second inclusion area (the first is in"
-                                    f" {first_inclusion}); a scenario has one flight area")
-                ring = self.to_local(list(airspace.inclusion))
+            for k, area_ring in enumerate(airspace.inclusions, start=1):
+                ring = self.to_local(list(area_ring))
                 problem = ring_problem(np.array(ring), self.tolerance(ring))
                 if problem:
-                    raise UserError(f"{where}: inclusion area {problem}")
-                inclusion, first_inclusion = oriented(ring), where
+                    raise UserError(f"{where}: inclusion area {k}: {problem}")
+                self.inclusions.append((oriented(ring), f"{where} (inclusion area {k})"))
+        unknown = sorted((authorised or set()) - lifted)
+        if unknown:
+            raise self.fail("authorisations", f"{shorten(repr(unknown[0]), 60)} is the identifier"
+                                              f" of no avoided ED-269 zone of the airspace files")
         if len(zones) > MAX_THREATS or len(threats) > MAX_THREATS:
             raise self.fail("zones", f"more than {MAX_THREATS} zones or circles in all")
-        return inclusion
+
+    def names(self, value: Any, key: str, upper: bool) -> set[str] | None:
+        """An optional array of short names (classes or identifiers); None when absent."""
+        if value is None:
+            return None
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, "must be a non-empty array of strings")
+        if len(value) > MAX_THREATS:
+            raise self.fail(key, f"{len(value)} entries is over the limit of {MAX_THREATS}")
+        out = set()
+        for i, item in enumerate(value):
+            text = self.text(item, f"{key}[{i}]", NAME_LENGTH).strip()
+            if not text:
+                raise self.fail(f"{key}[{i}]", "must not be empty")
+            out.add(text.upper() if upper else text)
+        return out
+
+    def inclusion_area(self, start: tuple[float, ...], goal: tuple[float, ...]) -> Ring | None:
+        """The flight area of the imported inclusion areas, their union: the one holding start
+        and goal, or else the area holding start joined (uavplan.airspace.ring_union) with the
+        overlapping ones until it holds the goal; an error when start and goal lie in areas
+        that do not touch, or that touch in a way ring_union does not join."""
+        from ..airspace.ring_union import ring_union
+
+        if len(self.inclusions) <= 1:
+            return self.inclusions[0][0] if self.inclusions else None
+        holding = [[k for k, (ring, _) in enumerate(self.inclusions) if _inside(ring, p)]
+                   for p in (start, goal)]
+        both = [k for k in holding[0] if k in holding[1]]
+        if both:
+            return self.inclusions[both[0]][0]
+        if not holding[0] or not holding[1]:  # check_endpoints names the end outside
+            return self.inclusions[(holding[0] or holding[1] or [0])[0]][0]
+        area, where_a = self.inclusions[holding[0][0]]
+        pending = [k for k in range(len(self.inclusions)) if k != holding[0][0]]
+        joined = True
+        while joined and not _inside(area, goal):
+            joined = False
+            for k in pending:
+                ring = self.inclusions[k][0]
+                union = ring_union(area, ring, max(self.tolerance(area), self.tolerance(ring)))
+                if union is not None:
+                    area, joined = union, True
+                    pending.remove(k)
+                    break
+        if _inside(area, goal) and not ring_problem(np.array(area), self.tolerance(area)):
+            return oriented(list(area))
+        b, where_b = self.inclusions[holding[1][0]]
+        a = self.inclusions[holding[0][0]][0]
+        tol = max(self.tolerance(a), self.tolerance(b))
+        touching = rings_cross(np.array(a), np.array(b), tol) or _inside(a, b[0]) or \
+            _inside(b, a[0])
+        why = ("they touch, and uavplan joins inclusion areas only where their boundaries cross"
+               " (not along an edge or at a vertex): merge them into one polygon") if touching \
+            else "they do not touch, so no path joins them"
+        raise self.fail("zones", f"start lies in {where_a} and goal in {where_b}: {why}")
+
+    def resolve_agl(self, zones: list[Zone], ground: Terrain, area: Area) -> list[Zone]:
+        """Zones with AGL limits made AMSL prisms that hold them: the floor above the lowest
+        ground under the zone's box, the top above the highest (clipped to the area; over a
+        DEM from its cells, see _ground_bounds); flat ground without a DEM is at 0."""
+        from dataclasses import replace
+
+        for index, floor_agl, top_agl, where in self.agl:
+            zone = zones[index]
+            ring = np.array(zone.polygon)
+            (x0, y0), (x1, y1) = ring.min(axis=0), ring.max(axis=0)
+            box = ((max(x0, area[0][0]), min(x1, area[0][1])),
+                   (max(y0, area[1][0]), min(y1, area[1][1])))
+            if box[0][0] > box[0][1] or box[1][0] > box[1][1]:  # outside the area: in full
+                zones[index] = replace(zone, floor=None, top=None)
+                continue
+            low, high = _ground_bounds(ground, box)
+            floor = zone.floor + low if floor_agl and zone.floor is not None else zone.floor
+            top = zone.top + high if top_agl and zone.top is not None else zone.top
+            if floor is not None and top is not None and floor >= top:
+                raise UserError(f"{where}: its floor ({floor:g} m AMSL over the ground here) is"
+                                f" not below its top ({top:g} m)")
+            zones[index] = replace(zone, floor=floor, top=top)
+        return zones
 
     def check_imported(self, rings: list[list[tuple[float, float]]], where: str) -> None:
         """An imported zone's rings: simple, holes inside the exterior and apart (UserError
@@ -758,6 +865,39 @@ def with_zone_margin(scn: Scenario, margin: float, key: str = "--zone-margin") -
                                                f" the zone margin of {margin:g} m; lower it"
                                                f" with {key}") from None
     return out
+
+
+def _ground_bounds(ground: Terrain, box: Area) -> tuple[float, float]:
+    """Lowest and highest ground over a box: over a DEM (bilinear between cell centres) the
+    extremes of the cells around the box's pixel footprint (its outline mapped to pixels, one
+    cell of margin), which bound the surface exactly; other terrains sampled (ground_range)."""
+    from ..terrain.ground import ground_range
+
+    raster = getattr(ground, "raster", None)
+    if raster is None or not hasattr(ground, "pixel"):
+        return ground_range(ground, box, samples=101)
+    t = np.linspace(0.0, 1.0, 101)
+    (x0, x1), (y0, y1) = box
+    xs = np.concatenate([x0 + (x1 - x0) * t, np.full_like(t, x1), x1 - (x1 - x0) * t,
+                         np.full_like(t, x0)])
+    ys = np.concatenate([np.full_like(t, y0), y0 + (y1 - y0) * t, np.full_like(t, y1),
+                         y1 - (y1 - y0) * t])
+    col, row = ground.pixel(xs, ys)
+    z = np.asarray(raster.elevation, dtype=float)
+    c0, c1 = (int(np.clip(v, 0, z.shape[1] - 1)) for v in (np.floor(col.min()) - 1,
+                                                            np.ceil(col.max()) + 1))
+    r0, r1 = (int(np.clip(v, 0, z.shape[0] - 1)) for v in (np.floor(row.min()) - 1,
+                                                           np.ceil(row.max()) + 1))
+    window = z[r0:r1 + 1, c0:c1 + 1]
+    return float(np.nanmin(window)), float(np.nanmax(window))
+
+
+def _inside(ring: Ring, point: tuple[float, ...]) -> bool:
+    """True when a point lies inside a ring or on its boundary."""
+    area = PolygonZones.of([Zone(ring)])
+    xy = np.array([point[:2]], dtype=float)
+    return bool(area.points_depth(xy)[0] > 0.0 or area.pair_distance(
+        xy, np.zeros((1, 2)), np.zeros(1, dtype=int))[0] <= 1e-9)
 
 
 def _fmt(p: tuple[float, ...]) -> str:
