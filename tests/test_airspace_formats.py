@@ -219,8 +219,12 @@ def test_openair_class_filter_scenario_key_and_flag(tmp_path: Path) -> None:
     assert scn.zones and {z.kind for z in scn.zones} == {"R"}
     proc = run_main("info", str(path), "--json", "--airspace-class", "CTR,TMZ")
     assert proc.returncode == 0, proc.stderr
-    kinds = {z["kind"] for z in json.loads(proc.stdout)["zones"]}
-    assert kinds == {"CTR", "TMZ"}
+    info = json.loads(proc.stdout)
+    # the zones of those classes are read; those that can touch the flight area are kept
+    wanted = [z for z in read_airspace(DATA / "openair-germany-excerpt.txt").zones
+              if z.kind in ("CTR", "TMZ")]
+    assert wanted and info["zones_read"].startswith(f"{len(wanted)} read")
+    assert {z["kind"] for z in info["zones"]} <= {"CTR", "TMZ"}
     proc = run_main("info", str(path))
     assert proc.returncode == 0 and "ED-R1 Garching H24 [R]" in proc.stdout
     bad = scenario(tmp_path, GERMANY_2D.format(data=DATA, extra="airspace_classes = []"), "b.toml")
@@ -292,12 +296,13 @@ zones = ["{data}/ed269-interuss-che-1.json"]
 def test_ed269_authorisations_and_shown_zones(tmp_path: Path) -> None:
     path = scenario(tmp_path, ED269_2D.format(data=DATA, extra=""))
     scn = load_scenario(path)
-    assert len(scn.zones) == 9 and [z.name for z in scn.advisory_zones] == [
+    assert len(scn.zones) + scn.dropped_zones == 9 and [z.name for z in scn.advisory_zones] == [
         "Gantrisch Nature Park"]
-    lifted = scenario(tmp_path, ED269_2D.format(
-        data=DATA, extra='authorisations = ["MONTREUX Wildlife Preserve"]'), "a.toml")
+    lifted = scenario(tmp_path, ED269_2D.format(  # an area over all of them: none left out
+        data=DATA, extra='authorisations = ["MONTREUX Wildlife Preserve"]\n'
+                         'area = [[45.8, 47.9], [5.9, 10.6]]'), "a.toml")
     scn = load_scenario(lifted)
-    assert len(scn.zones) == 8 and len(scn.advisory_zones) == 2
+    assert len(scn.zones) + scn.dropped_zones == 8 and len(scn.advisory_zones) == 2
     proc = run_main("info", str(lifted))
     assert proc.returncode == 0, proc.stderr
     assert "shown, not avoided" in proc.stdout and "[PROHIBITED]" in proc.stdout
@@ -419,7 +424,8 @@ ceiling = 700
 """
     scn = load_scenario(scenario(tmp_path, body))
     assert len(scn.zones) == 13
-    assert all(575 <= z.floor < z.top and z.top in (635.0, 705.0) for z in scn.zones)
+    drawn = scn.as_drawn().zones  # (the planner's are grown by the zone margin)
+    assert all(575 <= z.floor < z.top and z.top in (635.0, 705.0) for z in drawn)
 
 
 # --- QGroundControl ---------------------------------------------------------------------------
@@ -475,7 +481,7 @@ zones = ["fence.plan"]
 """
     path = scenario(tmp_path, body)
     if expected == "union":  # the area is the union of the overlapping ones (shapely's)
-        scn = load_scenario(path)
+        scn = load_scenario(path).as_drawn()  # the area as drawn, not shrunk by the margin
         ring = Polygon(scn.area_polygon)
         lat0, lon0 = start
         union = None
@@ -486,7 +492,7 @@ zones = ["fence.plan"]
             union = poly if union is None else union.union(poly)
         assert ring.is_valid and ring.symmetric_difference(union).area < 1e-6 * union.area
     elif expected is None:
-        scn = load_scenario(path)
+        scn = load_scenario(path).as_drawn()
         ring = np.array(scn.area_polygon)
         assert ring[:, 0].max() - ring[:, 0].min() == pytest.approx(0.1 * 111_320 * math.cos(
             math.radians(47.05)), rel=0.01)
@@ -564,5 +570,7 @@ def test_plan_and_export_on_each_format_keep_out_of_its_zones(
                         "--out", str(tmp_path / "again"), "--airspace-class", ",".join(classes))
         assert proc.returncode == 0, proc.stderr
         fence = json.loads((tmp_path / "again" / "mission.plan").read_text())["geoFence"]
-        assert len(fence["polygons"]) == sum(z.kind in classes for z in read_airspace(
-            DATA / zones).zones)
+        # the fence holds the zones of those classes that can matter (touching the flight area)
+        kept = load_scenario(path).as_drawn().zones
+        assert len(fence["polygons"]) == len(kept) <= sum(
+            z.kind in classes for z in read_airspace(DATA / zones).zones)

@@ -100,7 +100,7 @@ def test_a_concave_competition_fence_is_an_obstacle_for_info_and_plan(tmp_path) 
     proc = run_cli("info", path, "--json")
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout)
-    assert info["geodesic_kind"] == "exact"
+    assert info["geodesic_kind"].startswith("exact")  # (and says the zone margin)
     assert abs(info["geodesic_length"] - best) <= 1e-6 * best
     assert info["geodesic_length"] > 2 * info["straight_length"]
     plan = plan_json(tmp_path, path)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -181,20 +182,21 @@ def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
     floor = None if zone.floor is None else zone.floor - d
     top = None if zone.top is None else zone.top + d
     if d <= 0.0:
-        return (Zone(zone.polygon, zone.holes, zone.name, floor, top),)
+        return (replace(zone, floor=floor, top=top),)
     rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
     grown = [offset_ring(r, d) for r in rings]
     grown[1:] = [None if g is not None and not len(g) and _deeper(h, d) else g
                  for g, h in zip(grown[1:], zone.holes, strict=True)]
     if all(g is not None for g in grown) and len(grown[0]):
         holes = tuple(_ring(h) for h in grown[1:] if len(h))
-        return (Zone(_ring(grown[0]), holes, zone.name, floor, top),)
+        return (replace(zone, polygon=_ring(grown[0]), holes=holes, floor=floor, top=top),)
     if zone.holes:
-        pieces = [Zone(zone.polygon, zone.holes, zone.name, floor, top)]
-        pieces += [Zone(_ring(c), (), zone.name, floor, top) for r in rings for c in _capsules(r, d)]
+        pieces = [replace(zone, floor=floor, top=top)]
+        pieces += [replace(zone, polygon=_ring(c), holes=(), floor=floor, top=top)
+                   for r in rings for c in _capsules(r, d)]
         return tuple(pieces)
     tol = MERGE_TOL * max(1.0, float(np.max(np.abs(rings[0]))))
-    return tuple(Zone(_ring(r), (), zone.name, floor, top)
+    return tuple(replace(zone, polygon=_ring(r), holes=(), floor=floor, top=top)
                  for r in _cut_and_grow(rings[0], d, tol, SPLIT_DEPTH))
 
 
