@@ -7,6 +7,7 @@ interchangeable.
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 from dataclasses import dataclass
@@ -60,6 +61,9 @@ class SegmentClearance(Protocol):
 
 #: At least this many steps per segment where the clearance is sampled.
 MIN_CLEARANCE_STEPS = 20
+#: The fractions of the common 20-step segments' samples (read-only; np.linspace's values).
+_PROFILE_FRACTIONS = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
+_PROFILE_FRACTIONS.flags.writeable = False
 #: Refinement factor of the samples of a segment whose conservative bound is undecided.
 REFINE = 8
 #: Samples per stretch that the peaks' clearance bounds as a whole and skips when it cannot
@@ -400,7 +404,7 @@ class PeaksTerrain:
 
         worst = np.empty(len(start))
         regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
-        t = np.linspace(0.0, 1.0, MIN_CLEARANCE_STEPS + 1)
+        t = _PROFILE_FRACTIONS
         step = max(1, 2 ** 16 // (len(t) * self.complexity))
         for s in range(0, len(regular), step):  # blocks keep (segments, peaks, t) in cache
             idx = regular[s:s + step]
@@ -424,12 +428,11 @@ class PeaksTerrain:
 
         worst = np.empty(len(start))
         start, delta = np.ascontiguousarray(start), np.ascontiguousarray(delta)
-        counts = steps + 1
-        block = np.cumsum(counts) // max(1, block_points)
-        cuts = np.flatnonzero(np.diff(block)) + 1
-        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(start)]]),
-                        strict=True):
-            total = int(counts[a:b].sum())
+        ends = np.cumsum(steps + 1)  # each segment's last sample + 1, counted from the first
+        block = ends // max(1, block_points)
+        cuts = [0, *(np.flatnonzero(block[1:] != block[:-1]) + 1).tolist(), len(start)]
+        for a, b in itertools.pairwise(cuts):
+            total = int(ends[b - 1] - (ends[a - 1] if a else 0))
             exps = np.empty((total, len(self.heights)))
             computed = np.empty(total, dtype=np.bool_)
             peaks_kernel.sample_exponentials(start[a:b], delta[a:b], steps[a:b], self.centers,
