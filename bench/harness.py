@@ -3,7 +3,7 @@ one way to write a result table with the machine, date, commit and command that 
 
 Run the benchmarks from the repository root as modules (``python -m bench.throughput``); they
 import the installed uavplan. The entry points call :func:`setup_process` first: one thread for
-the linear algebra, and uavplan's glibc heap tuning (the command line does the same).
+the linear algebra (the command line does the same); nothing else about the process is tuned.
 """
 
 from __future__ import annotations
@@ -41,13 +41,10 @@ PROBE_COUNT = 8
 
 
 def setup_process() -> None:
-    """One BLAS thread (the figures are per core) and the heap tuning the CLI also applies."""
+    """One BLAS thread (the figures are per core), as the CLI sets."""
     from threadpoolctl import threadpool_limits
 
-    from uavplan.heap import retain_freed_memory
-
     threadpool_limits(limits=1, user_api="blas")
-    retain_freed_memory()
 
 
 def cpu_time() -> float:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import platform
 
 import numpy as np
 import pytest
@@ -11,12 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavplan.airspace.geometry import segment_distance, segment_offsets
-from uavplan.heap import retain_freed_memory
 from uavplan.model.cost import MIN_THREAT_DISTANCE, VIOLATION_KINDS, CostModel
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario_file import load_scenario, parse_scenario
-
-GLIBC = platform.libc_ver()[0] == "glibc"
 
 TWO_D = {"start": [0, 0], "goal": [10, 0], "area": [[-5, 15], [-10, 10]],
          "threat": [{"center": [5, 5], "radius": 1, "factor": 2},
@@ -266,13 +262,13 @@ def test_threat_clamp_is_the_documented_minimum_distance():
     assert threat == pytest.approx(want, rel=1e-9)
 
 
-@pytest.mark.skipif(not GLIBC, reason="uavplan.heap tunes glibc's malloc; this libc is"
-                    f" {platform.libc_ver()[0] or 'unknown'}")
-def test_batch_evaluation_does_not_page_fault_after_warm_up():
-    """Freed batch temporaries stay mapped (uavplan.heap): evaluating again costs no page faults."""
+@pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])
+def test_batch_evaluation_does_not_page_fault_after_warm_up(name: str):
+    """The batch temporaries live in the cost model's workspace (uavplan.workspace), whatever
+    the malloc settings: evaluating again costs no page faults (with a temporary allocated
+    and freed per call, glibc's malloc gave back and faulted in ~200 pages per 90 paths)."""
     resource = pytest.importorskip("resource")
-    problem = PathProblem(load_scenario("paper-2d"))
-    assert retain_freed_memory()
+    problem = PathProblem(load_scenario(name))
     X = np.random.default_rng(0).uniform(problem.lower, problem.upper, (90, problem.dims))
     for _ in range(5):
         problem(X)
@@ -280,4 +276,4 @@ def test_batch_evaluation_does_not_page_fault_after_warm_up():
     for _ in range(50):
         problem(X)
     faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-    assert faults < 50  # without it: about 200 per evaluation of 90 paths
+    assert faults < 50

@@ -14,7 +14,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "uavplan"
 #: Each subpackage (or top-level module) and its layer: imports may only point to lower layers
 #: (or within the same subpackage). The package root composes the API and may import anything.
 LAYERS = {
-    "version": 0, "errors": 0, "limits": 0.1, "heap": 0.1, "workspace": 0.1, "files": 0.2, "scenarios": 0,
+    "version": 0, "errors": 0, "limits": 0.1, "workspace": 0.1, "files": 0.2, "scenarios": 0,
     "terrain": 1, "airspace": 2, "model": 3, "optimize": 3, "planning": 4, "experiment": 5,
     "export": 6, "viz": 6, "cli": 7,
 }

@@ -1,6 +1,6 @@
 """Importing uavplan and using its objects leaves the process alone: no matplotlib backend
-switch, no umask toggling, no malloc tuning (only the command line's main() opts in to that),
-no changed warnings filters, NumPy error state, signal handlers or logging.
+switch, no umask toggling, no malloc tuning (the batch evaluation reuses its own work arrays
+instead, uavplan.workspace), no changed warnings filters, NumPy error state, signal handlers or logging.
 
 Each check runs in a fresh interpreter, so that nothing this test process did before counts.
 """
@@ -9,16 +9,11 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import subprocess
 import sys
 import textwrap
 
 import pytest
-
-from uavplan import heap
-
-GLIBC = platform.libc_ver()[0] == "glibc"
 
 
 def run_python(code: str, *args: str) -> dict:
@@ -69,46 +64,20 @@ import uavplan.viz.mapplot, uavplan.viz.plots
 png = uavplan.viz.mapplot.plan_figure(p)
 after = state()
 now = os.umask(0o022); os.umask(now)
-heap_module = sys.modules.get("uavplan.heap")
 print(json.dumps({"same": before == after,
                   "changed": [k for k in before if before[k] != after[k]],
                   "umask": [umask, now],
-                  "malloc_tuned": bool(heap_module and heap_module._done),
                   "pyplot": "matplotlib.pyplot" in sys.modules,
                   "backend": [backend, matplotlib.rcParams._get_backend_or_none()],
                   "png": png[:4].hex()}))
 """)
     assert out["changed"] == [] and out["same"]
     assert out["umask"][0] == out["umask"][1]
-    assert out["malloc_tuned"] is False  # CostModel / PathProblem / plan() never call mallopt
     assert out["pyplot"] is False and out["png"] == "89504e47"
     assert out["backend"] == [None, None]  # not even resolved: no pyplot, no backend
 
 
 @pytest.mark.e2e
-@pytest.mark.skipif(not GLIBC, reason=f"needs glibc (this libc: {platform.libc_ver()[0] or '?'})")
-def test_only_the_command_lines_main_tunes_malloc() -> None:
-    out = run_python("""
-import json, sys
-from uavplan.cli import main
-from uavplan import heap
-before = heap._done
-try:
-    main(["info", "paper-2d"])
-except SystemExit as exc:
-    code = exc.code
-print(json.dumps({"before": before, "after": heap._done, "code": code}))
-""")
-    assert out == {"before": False, "after": True, "code": 0}
-
-
-def test_retain_freed_memory_is_false_without_glibc(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Elsewhere than Linux it reports False and changes nothing."""
-    monkeypatch.setattr(heap, "_done", False)
-    monkeypatch.setattr(heap.sys, "platform", "darwin")
-    assert heap.retain_freed_memory() is False and heap._done is False
-
-
 @pytest.mark.parametrize("chosen", ["svg"])
 def test_drawing_a_plan_figure_keeps_the_matplotlib_backend(chosen: str | None) -> None:
     """With a backend the user picked (or the default one, not yet resolved), importing

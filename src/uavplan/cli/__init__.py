@@ -39,9 +39,6 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI, mapping bad input to exit 2 with one line on stderr."""
     from threadpoolctl import threadpool_limits
 
-    from ..heap import retain_freed_memory
-
-    retain_freed_memory()  # opt-in process tuning, here at the entry point (see uavplan.heap)
     threadpool_limits(limits=1, user_api="blas")  # small products: one BLAS thread is fastest
     try:
         cli.main(args=argv, prog_name="uavplan", standalone_mode=False)
