@@ -200,7 +200,8 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
     stretches = (T + span - 1) // span
     bound = np.empty(stretches)
     near = np.empty(K, dtype=np.int64)
-    foot = np.empty(K)
+    foot, exps = np.empty(K), np.empty(K)
+    is_near = np.empty(K, dtype=np.bool_)
     for m in range(A.shape[0]):
         margin = PRUNE_MARGIN * (scale + max(abs(z[m]), abs(z[m] + dz[m])))
         far, count = base, 0
@@ -210,12 +211,13 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
             if a > 0.0:
                 tm = min(max(-b / (2.0 * a), 0.0), 1.0)
                 low = min(low, (a * tm + b) * tm + c)
-            if heights[k] >= 0.0 and low > NEAR:
-                far += heights[k] * _exp_bound(low)
-            else:
+            is_near[k] = not (heights[k] >= 0.0 and low > NEAR)
+            if is_near[k]:
                 foot[count] = min(max(-b / (2.0 * a), 0.0), 1.0) if a > 0.0 else 0.0
                 near[count] = k
                 count += 1
+            else:
+                far += heights[k] * _exp_bound(low)
         first = 0
         for r in range(stretches):
             ja, jb = r * span, min(r * span + span, T) - 1
@@ -242,14 +244,28 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
             if found and bound[r] + margin < best - margin:
                 continue
             for j in range(r * span, min(r * span + span, T)):
-                total = 0.0
-                for k in range(K):
+                height = z[m] + t[j] * dz[m]
+                partial = far  # the sample's bound: the near peaks exactly, the far ones bounded
+                for i in range(count):
+                    k = near[i]
                     e = A[m, k] * t[j]
                     e += B[m, k]
                     e *= t[j]
                     e += C[m, k]
-                    total += math.exp(-e) * heights[k]
-                value = base + total + offset - (z[m] + t[j] * dz[m])
+                    exps[k] = math.exp(-e)
+                    partial += exps[k] * heights[k]
+                if found and partial + offset - height + margin < best - margin:
+                    continue
+                total = 0.0
+                for k in range(K):  # peak after peak, as einsum adds them
+                    if not is_near[k]:
+                        e = A[m, k] * t[j]
+                        e += B[m, k]
+                        e *= t[j]
+                        e += C[m, k]
+                        exps[k] = math.exp(-e)
+                    total += exps[k] * heights[k]
+                value = base + total + offset - height
                 best = value if not found else _max(best, value)
                 found = True
         out[m] = best
