@@ -1,15 +1,23 @@
-"""The compiled (numba) kernels of :class:`.ground.PeaksTerrain`'s sampled clearance: the
-peaks' exponentials at a segment's evenly spaced samples, the largest shortfall over the
-samples, and the same over the quadratic profile of the common 20-step segments.
+"""The compiled (numba) kernels of :class:`.ground.PeaksTerrain`'s clearance: the peaks'
+exponentials at a segment's evenly spaced samples, the largest shortfall over them, the same
+over the quadratic profile of the common 20-step segments, and the elementwise parts of the
+segment bound and the curvature bound.
 
-The arithmetic is that of the NumPy version these replace (PeaksTerrain._height, _profile and
-sampled_shortfall): the same operations in the same order, without contraction into fused
-multiply-adds, and the sum over the peaks of the plain samples stays NumPy's matrix product
-(BLAS; the profile's einsum adds peak after peak, as the kernel does), so the values are the
-same bit for bit (tests/test_speed.py; np.exp and the kernel's exp are both libm's wherever
-NumPy has no AVX512F exp of its own). One pass over the samples instead of some fifteen NumPy
-passes over (samples, peaks) blocks: paper-3d's clearance at N = 90 took ~1/3 of the time.
-Imported lazily by ground.py; compiled on first use and cached next to this file.
+The values are those of the NumPy versions (PeaksTerrain._sampled_numpy, _bound,
+curvature_bound) bit for bit: the same operations in the same order, without contraction into
+fused multiply-adds; the sums over the peaks that NumPy takes as matrix products (BLAS, which
+round a row by its place in the matrix) stay those products, on the same blocks, rows in place;
+the profile's einsum adds peak after peak, as the kernel does (tests/test_workspace.py; np.exp
+and the kernels' exp are both libm's wherever NumPy has no AVX512F exp of its own).
+
+Most samples cannot be a segment's largest shortfall, and are skipped: a stretch of PRUNE_SPAN
+samples is bounded as a whole (each near peak at its least scaled distance over the stretch,
+the peaks far from the whole segment once per segment, exp(−q) bounded by its series), a
+sample by its near peaks alone; what lies below a shortfall already sampled on the segment by
+more than PRUNE_MARGIN of the magnitudes (far above either side's rounding) is left out, its
+row of the BLAS product 0. On paper-3d's random population (N = 90) 6 % of the samples are
+taken in full, and the clearance took 2264 against 6518 µs per call in NumPy. Imported
+lazily by ground.py; compiled on first use and cached next to this file.
 """
 
 from __future__ import annotations
