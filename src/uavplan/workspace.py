@@ -2,9 +2,11 @@
 
 A batch evaluation's temporaries run to a few hundred kilobytes. Allocated and freed on every
 call, glibc's malloc hands such blocks back to the kernel (munmap, heap trim) and the next call
-faults them back in page by page: on paper-2d at N = 90 that doubled the evaluation's time
-(14–15 against 6.4–7.1 µs/path). Kept in a Workspace, the memory stays mapped, whatever the
-process's malloc settings; nothing changes in the process on import.
+faults them back in page by page: on paper-2d at N = 90, 204 page faults per call and twice the
+time. Kept in a Workspace, the memory stays mapped whatever the process's malloc settings:
+0 faults, 7.9–8.4 against 16.1–16.7 µs/path before (fresh processes taking turns, one BLAS
+thread, a loaded machine), as fast as the old glibc tuning (8.2–8.5), which is gone. Nothing
+changes in the process on import.
 """
 
 from __future__ import annotations
