@@ -11,6 +11,7 @@ from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
 from .common import check_finite, echo_json, metrics_line, print_summary
+from .options import departure_option, load_departing
 
 
 @click.command("scenarios")
@@ -63,15 +64,20 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "geodesic_kind": kind,
         "reference_cost": scn.reference_cost,
         "origin": list(scn.origin) if scn.origin else None,
+        "departure": scn.departure,
+        "timed_zones": len(scn.dynamic.zones),
+        "moving_threats": len(scn.dynamic.threats),
+        "intent_volumes": len(scn.dynamic.intents),
     }
 
 
 @click.command("info")
 @click.argument("scenario")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def info_cmd(scenario: str, as_json: bool) -> None:
+@departure_option
+def info_cmd(scenario: str, as_json: bool, departure: str | None) -> None:
     """Describe a scenario: geometry, straight-line and exact shortest lengths."""
-    info = scenario_info(load_scenario(scenario))
+    info = scenario_info(load_departing(scenario, departure))
     if as_json:
         echo_json(info)
         return
@@ -87,17 +93,22 @@ def info_cmd(scenario: str, as_json: bool) -> None:
               help="CSV with header x,y (or x,y,z); first row start, last row goal.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--smooth", is_flag=True, help="Also smooth the path (Section 3.4) and report it.")
-def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool) -> None:
+@departure_option
+def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool,
+                 departure: str | None) -> None:
     """Score a path: cost breakdown, violations, feasibility and flight metrics."""
     from ..model.cost import CostModel
     from ..model.path_csv import read_path_csv
+    from ..model.timeline import point_times
     from ..planning.metrics import flight_metrics
 
-    scn = load_scenario(scenario)
+    scn = load_departing(scenario, departure)
     points = read_path_csv(path_file, scn)
     model = CostModel(scn)
     out = model.evaluate(points[None]).row(0)
     out["metrics"] = flight_metrics(scn, points).to_dict()
+    out["departure"] = scn.departure
+    out["times"] = point_times(scn, points).tolist()
     check_finite(out, str(path_file))
     if smooth:
         from ..limits import MAX_SMOOTH_POINTS

@@ -179,3 +179,31 @@ def check_batch(population: int, waypoints: int) -> None:
         raise UserError(f"--population: N = {population} paths of D + 2 = {waypoints + 2} points"
                         f" is over the limit of {MAX_BATCH_POINTS} points per population"
                         f" (lower --population or --waypoints)")
+
+
+def departure_option(func: Any) -> Any:
+    """--departure: the departure time, overriding the scenario's `departure` key."""
+    return click.option("--departure", default=None, metavar="TIME",
+                        help="Departure time: RFC 3339 UTC (e.g. 2026-12-24T09:00:00Z) in wgs84"
+                             " scenarios, seconds in local ones (overrides the scenario's"
+                             " departure).")(func)
+
+
+def load_departing(spec: str, departure: str | None) -> Any:
+    """The scenario with --departure applied (a bad value names the flag)."""
+    from ..errors import ScenarioError
+    from ..model.scenario_file import load_scenario
+
+    if departure is None:
+        return load_scenario(spec)
+    value: str | float = departure
+    try:
+        value = float(departure)
+    except ValueError:
+        pass
+    try:
+        return load_scenario(spec, departure=value)
+    except ScenarioError as exc:
+        if exc.key == "departure":
+            raise UserError(f"--departure: {exc.reason}") from None
+        raise

@@ -10,7 +10,6 @@ from typing import Any
 import click
 
 from ..errors import UserError
-from ..model.scenario_file import load_scenario
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
 from .export import (
     export_cmd,
@@ -27,9 +26,11 @@ from .options import (
     budget_options,
     check_batch,
     check_method,
+    departure_option,
     export_options,
     flag_name,
     given,
+    load_departing,
 )
 
 #: cli/__init__ registers both commands from here.
@@ -43,9 +44,13 @@ def write_plan_outputs(result: Any, out_dir: Path) -> None:
 
     ensure_dir(out_dir)
     write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")
-    origin = result.scenario.origin
-    write_atomic(out_dir / "path.csv", path_csv_text(result.path, origin))
-    write_atomic(out_dir / "smoothed.csv", path_csv_text(result.smoothed.points, origin))
+    from ..model.timeline import is_timed, point_times
+
+    scn = result.scenario
+    origin = scn.origin
+    for name, points in (("path.csv", result.path), ("smoothed.csv", result.smoothed.points)):
+        times = point_times(scn, points) if is_timed(scn) else None
+        write_atomic(out_dir / name, path_csv_text(points, origin, times))
     try:
         from ..viz.mapplot import plan_figure
     except ImportError as exc:
@@ -91,6 +96,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
               metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
 @export_options
+@departure_option
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
     from ..files import check_writable
@@ -109,7 +115,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                 raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
-    scn = load_scenario(scenario)
+    scn = load_departing(scenario, opt["departure"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
     options = export_settings(scn, opt, opt["export_formats"]) if exporting else None
     check_reachable(scn)

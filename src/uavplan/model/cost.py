@@ -20,8 +20,9 @@ from ..airspace.geometry import RoundZones, row_blocks, segment_distance
 from ..airspace.zones import PolygonZones
 from ..terrain.ground import Terrain, segment_shortfall
 from .scenario import Scenario, Zone
+from .timeline import TIME_KINDS, SpaceTime
 
-VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn")
+VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn", *TIME_KINDS)
 #: A constraint counts as met when its violation measure is at most this (metres).
 FEASIBILITY_TOL = 1e-9
 #: Distances below this are clamped in the threat term t/d⁴ so that it stays finite.
@@ -169,6 +170,8 @@ class CostModel:
         s = np.arange(1, self.samples + 1)
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
         self._samplers: dict[int, np.ndarray] = {}
+        #: Timed zones, moving threats and intents checked in space-time (None: static).
+        self.space_time = SpaceTime.of(scenario, self.origin)
         self._column_blocks: dict[tuple[bytes, int], np.ndarray] = {}
 
     def evaluate(self, paths: np.ndarray) -> Evaluation:
@@ -180,6 +183,9 @@ class CostModel:
         seg_len = np.sqrt(np.einsum("nsd,nsd->ns", seg, seg))
         length = seg_len.sum(axis=1)
         threat = self.threat_cost(paths, seg, seg_len)
+        if self.space_time is not None:
+            threat = threat + self.space_time.threat_cost(paths, seg_len, self.sample_fractions,
+                                                          MIN_THREAT_DISTANCE)
         fuel = self.fuel_per_length * length
         if self.dim == 3:
             fuel = fuel + self.hover_energy * self.altitude_sum(paths, seg_len) / (2 * self.ceiling)
@@ -301,6 +307,8 @@ class CostModel:
             out["clearance"] = self.clearance(paths, seg)
         if self.min_turn_radius > 0 and paths.shape[1] > 2:
             out["turn"] = self.turn(seg, seg_len, coordinate_scale(paths))
+        if self.space_time is not None:
+            out.update(self.space_time.violations(paths, seg_len))
         return out
 
     def no_fly(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray | None = None

@@ -35,15 +35,15 @@ def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
                 continue
             if header is None:
                 header = [c.strip().lower() for c in row]
-                if header == geographic:  # lat, lon beside x, y: the local ones are read
-                    width = len(geographic)
+                timed = header[-1:] == ["t"]  # a column of times: not read
+                names = header[:-1] if timed else header
+                if names in (expected, geographic):  # with lat, lon: the local x, y are read
+                    width = len(names) + timed
                     continue
-                if header != expected:
-                    shown = ",".join(header)
-                    raise UserError(f"{path}: header: expected '{','.join(expected)}' for the"
-                                    f" {scenario.dim}D scenario {scenario.name}, got"
-                                    f" '{shown[:80]}{'...' if len(shown) > 80 else ''}'")
-                continue
+                shown = ",".join(header)
+                raise UserError(f"{path}: header: expected '{','.join(expected)}' for the"
+                                f" {scenario.dim}D scenario {scenario.name}, got"
+                                f" '{shown[:80]}{'...' if len(shown) > 80 else ''}'")
             if len(row) != width:
                 raise UserError(f"{path}: row {line}: expected {width} values, got"
                                 f" {len(row)}")
@@ -78,9 +78,11 @@ def read_path_csv(path: str | Path, scenario: Scenario) -> np.ndarray:
     return points
 
 
-def path_csv_text(points: np.ndarray, origin: tuple[float, float] | None = None) -> str:
-    """CSV text of a path in the format read_path_csv reads: x, y[, z] in metres, and with a
-    WGS84 origin also lat, lon (degrees) of each point."""
+def path_csv_text(points: np.ndarray, origin: tuple[float, float] | None = None,
+                  times: np.ndarray | None = None) -> str:
+    """CSV text of a path in the format read_path_csv reads: x, y[, z] in metres, with a
+    WGS84 origin also lat, lon (degrees) of each point, and with ``times`` a column t (seconds
+    after departure)."""
     dim = points.shape[1]
     columns = [np.asarray(points, dtype=float)]
     header = ["x", "y", "z"][:dim]
@@ -89,6 +91,9 @@ def path_csv_text(points: np.ndarray, origin: tuple[float, float] | None = None)
                                         origin)
         columns.append(np.column_stack([lat, lon]))
         header += ["lat", "lon"]
+    if times is not None:
+        columns.append(np.asarray(times, dtype=float)[:, None])
+        header.append("t")
     rows = np.hstack(columns)
     lines = [",".join(header)] + [",".join(repr(float(v)) for v in p) for p in rows]
     return "\n".join(lines) + "\n"

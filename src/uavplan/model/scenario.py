@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from ..airspace.timed import Dynamic
 from ..airspace.types import Ring, Zone
 from ..terrain.ground import FlatTerrain, Terrain
 
@@ -83,6 +84,17 @@ class Scenario:
     coordinates: str = "local"
     #: Cruise speed of the vehicle (m/s), for flight times and mission files.
     speed: float = 15.0
+    #: The departure time as given (RFC 3339 text in wgs84 scenarios, seconds in local ones;
+    #: None: not given) and as seconds on the scenario's clock (POSIX seconds in wgs84).
+    departure: str | float | None = None
+    departure_s: float = 0.0
+    #: Timed zones, moving threats and other flights' intents (empty: a static scenario).
+    dynamic: Dynamic = field(default_factory=Dynamic)
+    #: Speed range (m/s) the vehicle may fly (None: the cruise speed only) and whether it may
+    #: hover at a waypoint (multirotors).
+    min_speed: float | None = None
+    max_speed: float | None = None
+    allow_wait: bool = False
 
     @property
     def dim(self) -> int:

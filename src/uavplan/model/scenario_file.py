@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
+from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
@@ -45,9 +47,10 @@ def builtin_path(name: str) -> Path:
     return Path(str(resources.files("uavplan") / "scenarios" / f"{name}.toml"))
 
 
-def load_scenario(spec: str | Path) -> Scenario:
-    """Load a built-in scenario by name or a TOML file by path, fully validated."""
-    return parse_scenario_text(*scenario_text(spec))
+def load_scenario(spec: str | Path, departure: str | float | None = None) -> Scenario:
+    """Load a built-in scenario by name or a TOML file by path, fully validated;
+    ``departure`` (RFC 3339 text or seconds, as the file's key) overrides the file's."""
+    return parse_scenario_text(*scenario_text(spec), departure=departure)
 
 
 def scenario_text(spec: str | Path) -> tuple[str, Path]:
@@ -72,18 +75,22 @@ def scenario_text(spec: str | Path) -> tuple[str, Path]:
     return read_text_file(path, "scenario file", MAX_SCENARIO_BYTES), path
 
 
-def parse_scenario_text(text: str, source: str | Path) -> Scenario:
+def parse_scenario_text(text: str, source: str | Path,
+                        departure: str | float | None = None) -> Scenario:
     """A scenario from the TOML text of the file ``source``, fully validated."""
     try:
         data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ScenarioError(str(source), "", f"malformed TOML: {exc}") from None
-    return parse_scenario(data, source=source)
+    return parse_scenario(data, source=source, departure=departure)
 
 
-
-def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>") -> Scenario:
-    """Validate a scenario mapping (as read from TOML) and build the Scenario."""
+def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>",
+                   departure: str | float | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML) and build the Scenario (``departure``
+    overrides the mapping's)."""
+    if departure is not None:
+        data = {**data, "departure": departure}
     return _Parser(str(source)).scenario(data)
 
 
@@ -94,11 +101,12 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
-            "terrain", "origin")
+            "terrain", "origin", "departure", "intents", "intent_margin")
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
-ZONE_KEYS = ("polygon", "name", "floor", "top")
-VEHICLE_KEYS = ("speed",)
+ZONE_KEYS = ("polygon", "name", "floor", "top", "active")
+THREAT_KEYS = ("center", "radius", "factor", "active", "track", "velocity", "name")
+VEHICLE_KEYS = ("speed", "min_speed", "max_speed", "allow_wait")
 #: Fastest cruise speed accepted (m/s).
 MAX_SPEED = 1000.0
 COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty",
@@ -106,6 +114,10 @@ COST_KEYS = ("k1", "k2", "fuel_per_length", "hover_energy", "samples", "penalty"
 ALTITUDE_TERMS = ("waypoints", "integral")
 CONSTRAINT_KEYS = ("ceiling", "min_clearance", "max_climb_deg", "min_turn_radius")
 CONSTRAINTS_3D = ("ceiling", "min_clearance", "max_climb_deg")
+#: Largest |time| of a local scenario (seconds) and most windows of one zone.
+MAX_TIME, MAX_WINDOWS = 1e12, 10_000
+#: Sides of the polygon circumscribing an intent's circle.
+CIRCLE_SIDES = 64
 #: Longest name, description and terrain source (characters).
 NAME_LENGTH, DESCRIPTION_LENGTH, SOURCE_LENGTH = 200, 10_000, 4_096
 
@@ -117,6 +129,7 @@ class _Parser:
         self.file = file
         self.geographic = False  # positions given as [lat, lon] (coordinates = "wgs84")
         self.origin: tuple[float, float] | None = None
+        self.departure: float | None = 0.0  # clock seconds; None: wgs84 without one
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -282,33 +295,105 @@ class _Parser:
         reference = data.get("reference_cost")
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
-        threats = list(self.threats(data.get("threat", []), dim))
-        zones = list(self.zone_tables(data.get("zone", []), dim))
+        self.departure = self.departure_of(data.get("departure"))
+        threats, moving = self.threats(data.get("threat", []), dim)
+        zones, timed = self.zone_tables(data.get("zone", []), dim)
         inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
+        intents = self.intents(data.get("intents", []), data.get("intent_margin", [0.0, 0.0]),
+                               dim)
         cost = self.cost(data.get("cost", {}))
         constraints = self.constraints(data.get("constraints", {}), dim)
-        area, area_polygon = self.area(data.get("area"), start, goal, threats, zones, inclusion)
+        area, area_polygon = self.area(data.get("area"), start, goal, threats,
+                                       zones + [t.zone for t in (*timed, *intents)], inclusion)
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
                        waypoints=waypoints, threats=tuple(threats), cost=cost,
                        constraints=constraints, terrain=terrain, reference_cost=reference,
                        origin=self.origin, source=self.file, zones=tuple(zones),
                        area_polygon=area_polygon, coordinates=coordinates,
-                       speed=self.vehicle(data.get("vehicle", {})))
+                       departure=data.get("departure"),
+                       departure_s=0.0 if self.departure is None else self.departure,
+                       dynamic=Dynamic(tuple(timed), tuple(moving), tuple(intents)),
+                       **self.vehicle(data.get("vehicle", {})))
         self.check_endpoints(scn)
         return scn
 
-    def vehicle(self, table: Any) -> float:
-        """[vehicle]: the cruise speed (m/s)."""
+    def vehicle(self, table: Any) -> dict[str, Any]:
+        """[vehicle]: the cruise speed, the speed range (m/s) and whether it may hover."""
         self.check_keys(table, VEHICLE_KEYS, "vehicle.")
-        return self.number(table.get("speed", 15.0), "vehicle.speed", lo=0.0, hi=MAX_SPEED,
-                           lo_open=True)
+        speed = self.number(table.get("speed", 15.0), "vehicle.speed", lo=0.0, hi=MAX_SPEED,
+                            lo_open=True)
+        low = table.get("min_speed")
+        low = None if low is None else self.number(low, "vehicle.min_speed", lo=0.0,
+                                                   hi=speed, lo_open=True)
+        high = table.get("max_speed")
+        high = None if high is None else self.number(high, "vehicle.max_speed", lo=speed,
+                                                     hi=MAX_SPEED)
+        wait = table.get("allow_wait", False)
+        if not isinstance(wait, bool):
+            raise self.fail("vehicle.allow_wait", f"must be true or false, got {wait!r}")
+        return {"speed": speed, "min_speed": low, "max_speed": high, "allow_wait": wait}
 
-    def zone_tables(self, items: Any, dim: int) -> list[Zone]:
-        """[[zone]] tables: a simple polygon, a name, and in 3D a floor and a top."""
+    def instant(self, value: Any, key: str) -> float:
+        """A time on the scenario's clock: RFC 3339 text (POSIX seconds) in wgs84 scenarios,
+        seconds in local ones."""
+        if self.geographic:
+            try:
+                return rfc3339_seconds(value, "must be")
+            except UserError as exc:
+                raise self.fail(key, str(exc).removeprefix("must be: ")) from None
+        return self.number(value, key, lo=-MAX_TIME, hi=MAX_TIME)
+
+    def departure_of(self, value: Any) -> float | None:
+        """The departure on the scenario's clock (None: a wgs84 scenario without one)."""
+        if value is None:
+            return None if self.geographic else 0.0
+        return self.instant(value, "departure")
+
+    def windows(self, value: Any, key: str) -> tuple[tuple[float, float], ...]:
+        """active = [[start, end], …]: the windows of a scheduled zone, start < end."""
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, "must be a non-empty array of [start, end] windows")
+        if len(value) > MAX_WINDOWS:
+            raise self.fail(key, f"{len(value)} windows is over the limit of {MAX_WINDOWS}")
+        out = []
+        for j, pair in enumerate(value):
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise self.fail(f"{key}[{j}]", "must be a window [start, end]")
+            a, b = (self.instant(v, f"{key}[{j}][{i}]") for i, v in enumerate(pair))
+            if not a < b:
+                raise self.fail(f"{key}[{j}]", "the window must end after it starts")
+            out.append((a, b))
+        return tuple(out)
+
+    def track(self, value: Any, key: str, dim: int) -> tuple[tuple[float, ...], ...]:
+        """track = [[t, x, y(, z)], …] (t, lat, lon(, alt) in wgs84), times increasing."""
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, "must be a non-empty array of [t, x, y] knots"
+                            + (" ([t, lat, lon])" if self.geographic else ""))
+        if len(value) > MAX_ZONE_VERTICES:
+            raise self.fail(key, f"{len(value)} knots is over the limit of {MAX_ZONE_VERTICES}")
+        lengths = (3, 4) if dim == 3 else (3,)
+        out = []
+        for j, knot in enumerate(value):
+            if not isinstance(knot, list) or len(knot) not in lengths:
+                raise self.fail(f"{key}[{j}]", f"must be [t, x, y{', z' * (dim == 3)}]"
+                                f"{' with z optional' if dim == 3 else ''}")
+            t = self.instant(knot[0], f"{key}[{j}][0]")
+            if out and not t > out[-1][0]:
+                raise self.fail(f"{key}[{j}][0]", "knot times must increase")
+            out.append((t, *self.position(list(knot[1:]), f"{key}[{j}]", (len(knot) - 1,))))
+        if len({len(k) for k in out}) > 1:
+            raise self.fail(key, "every knot must have the same number of coordinates")
+        return tuple(out)
+
+    def zone_tables(self, items: Any, dim: int) -> tuple[list[Zone], list[TimedZone]]:
+        """[[zone]] tables: a simple polygon, a name, in 3D a floor and a top, and windows
+        (``active``): the static zones and the timed ones."""
         if not isinstance(items, list):
             raise self.fail("zone", "must be an array of tables ([[zone]])")
-        out = []
+        out: list[Zone] = []
+        timed: list[TimedZone] = []
         for i, item in enumerate(items):
             key = f"zone[{i}]"
             self.check_keys(item, ZONE_KEYS, key + ".")
@@ -321,10 +406,17 @@ class _Parser:
             if problem:
                 raise self.fail(f"{key}.polygon", f"{problem}" + (f" (zone {name!r})"
                                                                   if name else ""))
-            out.append(Zone(oriented(ring), (), name or key, floor, top))
-        if len(out) > MAX_THREATS:
-            raise self.fail("zone", f"{len(out)} zones is over the limit of {MAX_THREATS}")
-        return out
+            zone = Zone(oriented(ring), (), name or key, floor, top)
+            if "active" in item:
+                windows = self.windows(item["active"], f"{key}.active")
+                if self.departure is not None:  # without one, scheduled zones are always on
+                    timed.append(TimedZone(zone, windows))
+                    continue
+            out.append(zone)
+        if len(out) + len(timed) > MAX_THREATS:
+            raise self.fail("zone", f"{len(out) + len(timed)} zones is over the limit of"
+                                    f" {MAX_THREATS}")
+        return out, timed
 
     def ring(self, value: Any, key: str) -> list[tuple[float, float]]:
         """A polygon's vertices [[x, y], …] (or [[lat, lon], …]), at least 3, local metres."""
@@ -440,15 +532,106 @@ class _Parser:
             out.append((key, item))
         return out
 
-    def threats(self, items: Any, dim: int) -> tuple[Threat, ...]:
-        out = []
-        for key, item in self.records(items, "threat", ("center", "radius", "factor"),
-                                      MAX_THREATS):
-            center = self.position(item["center"], f"{key}.center", (2, 3) if dim == 3 else (2,))
+    def threats(self, items: Any, dim: int) -> tuple[list[Threat], list[MovingThreat]]:
+        """[[threat]] tables: the static threats, and those that move (``track`` or
+        ``velocity``) or are scheduled (``active``)."""
+        if not isinstance(items, list):
+            raise self.fail("threat", "must be an array of tables ([[threat]])")
+        if len(items) > MAX_THREATS:
+            raise self.fail("threat", f"{len(items)} entries is over the limit of {MAX_THREATS}")
+        out, moving = [], []
+        for i, item in enumerate(items):
+            key = f"threat[{i}]"
+            self.check_keys(item, THREAT_KEYS, key + ".")
+            required = ("radius", "factor") + (() if "track" in item else ("center",))
+            for field_name in required:
+                if field_name not in item:
+                    raise self.fail(f"{key}.{field_name}", "missing (required)")
+            if "track" in item and ("center" in item or "velocity" in item):
+                raise self.fail(f"{key}.track", "give a track or a center (with a velocity),"
+                                                " not both")
             radius = self.coordinate(item["radius"], f"{key}.radius", lo=0.0, lo_open=True)
             factor = self.number(item["factor"], f"{key}.factor", lo=0.0, hi=MAX_WEIGHT)
-            out.append(Threat(center, radius, factor))
-        return tuple(out)
+            name = self.text(item.get("name", key), f"{key}.name", NAME_LENGTH)
+            if "track" in item:
+                if self.departure is None:
+                    raise self.fail(f"{key}.track", "a moving threat needs a departure time"
+                                                    " (the departure key or --departure)")
+                track = self.track(item["track"], f"{key}.track", dim)
+                windows = (self.windows(item["active"], f"{key}.active") if "active" in item
+                           else ALWAYS)
+                moving.append(MovingThreat(radius, factor, track=track, windows=windows,
+                                           name=name))
+                continue
+            center = self.position(item["center"], f"{key}.center", (2, 3) if dim == 3 else (2,))
+            velocity = ()
+            if "velocity" in item:
+                velocity = self.vector(item["velocity"], f"{key}.velocity", (len(center),))
+                if self.departure is None:
+                    raise self.fail(f"{key}.velocity", "a moving threat needs a departure time"
+                                                       " (the departure key or --departure)")
+            windows = ALWAYS
+            if "active" in item:
+                windows = self.windows(item["active"], f"{key}.active")
+            if velocity or (windows != ALWAYS and self.departure is not None):
+                moving.append(MovingThreat(radius, factor, center=center, velocity=velocity,
+                                           windows=windows, name=name))
+            else:
+                out.append(Threat(center, radius, factor))
+        return out, moving
+
+    def intents(self, files: Any, margin: Any, dim: int) -> list[TimedZone]:
+        """intents = ["file.json", …]: other flights' F3548 volumes as timed zones of kind
+        "intent", widened by intent_margin = [metres, seconds]."""
+        if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+            raise self.fail("intents", "must be an array of file names (ASTM F3548 Volume4D"
+                                       " JSON)")
+        if not isinstance(margin, list) or len(margin) != 2:
+            raise self.fail("intent_margin", "must be [metres, seconds]")
+        metres = self.coordinate(margin[0], "intent_margin[0]", lo=0.0)
+        seconds = self.number(margin[1], "intent_margin[1]", lo=0.0, hi=MAX_TIME)
+        if files and self.origin is None:
+            raise self.fail("intents", f"the intents are in WGS84 and {NEEDS_ORIGIN}")
+        if files and self.departure is None:
+            raise self.fail("intents", "other flights' intents need a departure time (the"
+                                       " departure key or --departure)")
+        out = []
+        for i, name in enumerate(files):
+            path = Path(self.text(name, f"intents[{i}]", SOURCE_LENGTH))
+            if not path.is_absolute():
+                path = Path(self.file).parent / path
+            for volume in read_intents(path):
+                out.append(self.intent_zone(volume, metres, seconds, dim))
+        return out
+
+    def intent_zone(self, volume: Volume4D, metres: float, seconds: float, dim: int
+                    ) -> TimedZone:
+        """One volume as a timed prism in the local frame, widened by the margins: a circle
+        as the circumscribed 64-gon of radius + margin, a polygon offset outward with mitred
+        corners (which contain the round buffer)."""
+        if volume.center is not None:
+            c = self.to_local([volume.center])[0]
+            r = (volume.radius + metres) / math.cos(math.pi / CIRCLE_SIDES)
+            theta = np.arange(CIRCLE_SIDES) * (2 * math.pi / CIRCLE_SIDES)
+            ring = oriented([(c[0] + r * math.cos(a), c[1] + r * math.sin(a)) for a in theta])
+        else:
+            ring = oriented(self.to_local(list(volume.polygon)))
+            problem = ring_problem(np.array(ring), self.tolerance(ring))
+            if problem:
+                raise UserError(f"{volume.name}: volume.outline_polygon: {problem}")
+            if metres > 0:
+                ring = mitre_offset(ring, metres)
+                if ring_problem(np.array(ring), self.tolerance(ring)):
+                    raise UserError(f"{volume.name}: intent_margin {metres:g} m folds the"
+                                    f" polygon over itself; use a smaller margin")
+        floor = top = None
+        if dim == 3:
+            floor = None if volume.lower is None else volume.lower - metres
+            top = None if volume.upper is None else volume.upper + metres
+        start = -np.inf if volume.start is None else volume.start - seconds
+        end = np.inf if volume.end is None else volume.end + seconds
+        return TimedZone(Zone(oriented(ring), (), volume.name, floor, top), ((start, end),),
+                         kind="intent")
 
     def cost(self, table: Any) -> CostSettings:
         self.check_keys(table, COST_KEYS, "cost.")
@@ -645,6 +828,19 @@ class _Parser:
                 if p[2] < floor - 1e-9:
                     raise self.fail(key, f"altitude {p[2]:g} is below ground + clearance"
                                          f" ({ground:.2f} + {scn.constraints.min_clearance:g})")
+
+
+def mitre_offset(ring: Ring, distance: float) -> Ring:
+    """A counter-clockwise ring with every edge moved ``distance`` outward, corners mitred:
+    it contains every point within ``distance`` of the ring's inside (while it stays simple)."""
+    v = np.asarray(ring, dtype=float)
+    d_next = np.roll(v, -1, axis=0) - v
+    d_next /= np.linalg.norm(d_next, axis=1, keepdims=True)
+    n_next = np.column_stack([d_next[:, 1], -d_next[:, 0]])  # outward of a ccw ring
+    n_prev = np.roll(n_next, 1, axis=0)
+    cos = np.einsum("ij,ij->i", n_prev, n_next)
+    shift = (n_prev + n_next) / np.maximum(1.0 + cos, 1e-6)[:, None]
+    return tuple(map(tuple, v + distance * shift))
 
 
 def _fmt(p: tuple[float, ...]) -> str:

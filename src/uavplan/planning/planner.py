@@ -27,6 +27,7 @@ from ..model.guidance import PotentialField
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
+from ..model.timeline import point_times
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
@@ -152,6 +153,7 @@ class Plan:
             "cpu_s": self.cpu_s,
             "time_to_target_s": self.time_to_target(),
             "reference_cost": self.scenario.reference_cost,
+            "departure": self.scenario.departure,
             "feasible": self.feasible,
             "metrics": self.metrics.to_dict(),
             "notes": {"cost": "J, the flight cost of Eq. (1): k1·length + k2·threat + k3·fuel",
@@ -178,6 +180,7 @@ class Plan:
         if self.flown is not None:
             f = self.flown.evaluation.row(0)
             out["flown"] = {"source": self.flown.source, "points": self.flown.points.tolist(),
+                            "times": point_times(self.scenario, self.flown.points).tolist(),
                             "feasible": f["feasible"], "cost": f["cost"],
                             "objective": f["objective"], "violations": f["violations"],
                             "path_length": f["path_length"]}

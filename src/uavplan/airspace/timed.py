@@ -1,0 +1,243 @@
+"""Time-dependent airspace: zones active over time windows, round threats that move (or are
+active over windows), other flights' 4D volumes; and their exact space-time checks of
+segments flown at constant speed.
+
+A space-time segment is p + u·v, u ∈ [0, 1], flown from time t0 to t1 (seconds after
+departure; a wait is v = 0 with t1 > t0). Times are linear in u, so a window [a, b] of a zone
+is the sub-segment u ∈ [(a − t0)/(t1 − t0), (b − t0)/(t1 − t0)] ∩ [0, 1], whose depth into
+the zone the exact static kernel measures; a moving disk's relative motion is linear between
+its track's knots, so the closest approach is the minimum of a quadratic per piece
+(:mod:`.timed_kernel`). Nothing here samples."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .types import Zone
+from .zones import PolygonZones
+
+Window = tuple[float, float]
+#: A threat given by a velocity moves for this long after departure (seconds, ~116 days),
+#: then holds its position.
+VELOCITY_HORIZON = 1e7
+#: Always active: the one window of a zone without a schedule.
+ALWAYS: tuple[Window, ...] = ((-np.inf, np.inf),)
+
+
+@dataclass(frozen=True)
+class TimedZone:
+    """A polygonal zone (prism) that is an obstacle only over its windows (seconds on the
+    scenario's clock); ``kind`` is the violation it counts as: "timed_zone" or "intent"."""
+
+    zone: Zone
+    windows: tuple[Window, ...]
+    kind: str = "timed_zone"
+
+
+@dataclass(frozen=True)
+class MovingThreat:
+    """A round threat (disk; in 3D a cylinder, or a sphere with a z) that moves along a
+    piecewise-linear ``track`` of (t, x, y[, z]) knots (clock seconds; it holds its first and
+    last positions before and after), or from ``center`` at departure with ``velocity``, and is
+    active over ``windows`` (ALWAYS unless scheduled). A stationary one with windows is a
+    timed threat."""
+
+    radius: float
+    factor: float
+    track: tuple[tuple[float, ...], ...] = ()
+    center: tuple[float, ...] = ()
+    velocity: tuple[float, ...] = ()
+    windows: tuple[Window, ...] = ALWAYS
+    name: str = ""
+
+    @property
+    def is_sphere(self) -> bool:
+        """True when the threat has an altitude (a sphere); otherwise a disk or cylinder."""
+        return len(self.track[0]) == 4 if self.track else len(self.center) == 3
+
+    @property
+    def moves(self) -> bool:
+        """True for a track of more than one knot or a non-zero velocity."""
+        if self.track:
+            return len({k[1:] for k in self.track}) > 1
+        return any(v != 0.0 for v in self.velocity)
+
+    def knots(self, departure: float) -> tuple[np.ndarray, np.ndarray]:
+        """Knot times (seconds after departure) (J,) and positions (J, 3) (z 0 without one)."""
+        if self.track:
+            rows = np.array(self.track, dtype=float)
+            times, pos = rows[:, 0] - departure, rows[:, 1:]
+        else:
+            c = np.array(self.center, dtype=float)
+            v = np.zeros_like(c) if not self.velocity else np.array(self.velocity, dtype=float)
+            times, pos = np.array([0.0, VELOCITY_HORIZON]), np.stack([c, c + VELOCITY_HORIZON * v])
+        out = np.zeros((len(times), 3))
+        out[:, :pos.shape[1]] = pos
+        return times, out
+
+
+@dataclass(frozen=True)
+class Dynamic:
+    """The time-dependent part of a scenario (local metres, clock seconds); empty for a static
+    one."""
+
+    zones: tuple[TimedZone, ...] = ()
+    threats: tuple[MovingThreat, ...] = ()
+    #: Other flights' volumes (kind "intent"), already widened by the intent margin.
+    intents: tuple[TimedZone, ...] = ()
+
+    def __bool__(self) -> bool:
+        """True when anything depends on time."""
+        return bool(self.zones or self.threats or self.intents)
+
+
+def relative_windows(windows: Sequence[Sequence[Window]], departure: float) -> np.ndarray:
+    """Windows of Z zones as (Z, W, 2) seconds after departure, padded with empty windows."""
+    W = max([len(w) for w in windows] + [1])
+    out = np.empty((len(windows), W, 2))
+    out[..., 0], out[..., 1] = np.inf, -np.inf
+    for k, ws in enumerate(windows):
+        if len(ws):
+            out[k, :len(ws)] = np.asarray(ws, dtype=float) - departure
+    return out
+
+
+def active_parts(t0: np.ndarray, t1: np.ndarray, windows: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sub-segments flown while windows are active: segment times t0, t1 (n,) against
+    windows (n, W, 2) → (i, u0, u1): pair index and segment parameters of each non-empty
+    overlap (closed intervals; a segment flown in no time is active where its instant is)."""
+    a = np.maximum(t0[:, None], windows[..., 0])
+    b = np.minimum(t1[:, None], windows[..., 1])
+    i, w = np.nonzero(a <= b)
+    dt = (t1 - t0)[i]
+    moving = dt > 0
+    safe = np.where(moving, dt, 1.0)
+    u0 = np.where(moving, (a[i, w] - t0[i]) / safe, 0.0)
+    u1 = np.where(moving, (b[i, w] - t0[i]) / safe, 0.0)
+    return i, np.clip(u0, 0.0, 1.0), np.clip(u1, 0.0, 1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class TimedPolygons:
+    """Timed polygonal zones compiled for the checks: the prisms and their windows (Z, W, 2)
+    in seconds after departure."""
+
+    zones: PolygonZones
+    windows: np.ndarray
+
+    @classmethod
+    def of(cls, timed: Sequence[TimedZone], departure: float, origin: Sequence[float]
+           ) -> TimedPolygons:
+        """Compile timed zones in the frame centred on ``origin``."""
+        return cls(PolygonZones.of([t.zone for t in timed], origin),
+                   relative_windows([t.windows for t in timed], departure))
+
+    def pair_depths(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(segment, zone, depth) of every pair that meets an active zone: the largest depth of
+        the segment's active parts (segments p (M, dim), v (M, dim), times t0, t1 (M,))."""
+        seg, zone = self.zones.pairs(p.T, v.T)
+        empty = np.zeros(0, dtype=np.intp)
+        if not len(seg):
+            return empty, empty, np.zeros(0)
+        i, u0, u1 = active_parts(t0[seg], t1[seg], self.windows[zone])
+        if not len(i):
+            return empty, empty, np.zeros(0)
+        step = v[seg[i]]
+        depth = self.zones.pair_depth(p[seg[i]] + u0[:, None] * step,
+                                      (u1 - u0)[:, None] * step, zone[i])[0]
+        pair_depth = np.zeros(len(seg))
+        np.maximum.at(pair_depth, i, depth)
+        hit = np.flatnonzero(pair_depth > 0.0)
+        return seg[hit], zone[hit], pair_depth[hit]
+
+    def depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """Σ over zones of each segment's depth into the zones while they are active (M,)."""
+        seg, _, depth = self.pair_depths(p, v, t0, t1)
+        return np.bincount(seg, weights=depth, minlength=len(t0))
+
+
+@dataclass(frozen=True, eq=False)
+class RoundMovers:
+    """Moving (or timed) round threats compiled for the kernels: knots of threat k are
+    first[k]:first[k + 1] of times (J,) and positions (J, 3), seconds after departure;
+    windows (K, W, 2); sphere (K,) whether z counts."""
+
+    times: np.ndarray
+    positions: np.ndarray
+    first: np.ndarray
+    radius: np.ndarray
+    factor: np.ndarray
+    sphere: np.ndarray
+    windows: np.ndarray
+    names: tuple[str, ...] = field(default=())
+
+    @classmethod
+    def of(cls, threats: Sequence[MovingThreat], departure: float, origin: Sequence[float]
+           ) -> RoundMovers:
+        """Compile threats in the frame centred on ``origin`` (x, y[, z])."""
+        shift = np.zeros(3)
+        shift[:len(origin)] = np.asarray(origin, dtype=float)
+        times, positions, counts = [], [], [0]
+        for t in threats:
+            tt, pos = t.knots(departure)
+            pos = pos - shift
+            if not t.is_sphere:
+                pos[:, 2] = 0.0
+            times.append(tt)
+            positions.append(pos)
+            counts.append(len(tt))
+        return cls(np.concatenate(times) if times else np.zeros(0),
+                   np.concatenate(positions) if positions else np.zeros((0, 3)),
+                   np.cumsum(counts).astype(np.int64),
+                   np.array([t.radius for t in threats], dtype=float),
+                   np.array([t.factor for t in threats], dtype=float),
+                   np.array([t.is_sphere for t in threats], dtype=bool),
+                   relative_windows([t.windows for t in threats], departure),
+                   tuple(t.name for t in threats))
+
+    def __len__(self) -> int:
+        """The number of threats."""
+        return len(self.radius)
+
+    def depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """Σ over threats of radius − closest approach while active, where positive (M,)."""
+        from . import timed_kernel  # numba is imported lazily
+
+        return timed_kernel.round_depth(*_rows(p, v), t0, t1, *self._tables())[0]
+
+    def closest(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray
+                ) -> np.ndarray:
+        """Per segment and threat, radius − closest approach while active (M, K) (−inf where
+        never active)."""
+        from . import timed_kernel
+
+        return timed_kernel.round_depth(*_rows(p, v), t0, t1, *self._tables())[1]
+
+    def threat_cost(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                    length: np.ndarray, fractions: np.ndarray, min_distance: float
+                    ) -> np.ndarray:
+        """Eq. 7's term per segment (M,): length/S · Σ_s Σ_k t_k / d_k⁴ at the midpoint samples
+        of the segment, each at its own time, the threat where it is then (active ones)."""
+        from . import timed_kernel
+
+        return timed_kernel.round_cost(*_rows(p, v), t0, t1, length, fractions, min_distance,
+                                       *self._tables(), self.factor)
+
+    def _tables(self) -> tuple[np.ndarray, ...]:
+        return (self.times, self.positions, self.first, self.radius, self.sphere,
+                self.windows)
+
+
+def _rows(p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segments as contiguous (M, 3) arrays (z 0 in 2D)."""
+    out = []
+    for a in (p, v):
+        full = np.zeros((len(a), 3))
+        full[:, :a.shape[1]] = a
+        out.append(full)
+    return out[0], out[1]
