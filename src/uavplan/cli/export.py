@@ -28,7 +28,9 @@ def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
                             altitude=opt["altitude"], home_altitude=opt["home_altitude"],
                             allow_infeasible=opt["allow_infeasible"], firmware=opt["firmware"],
                             vehicle=opt["vehicle"], cruise_speed=speed, hover_speed=speed,
-                            change_speed=speed is not None, fence=not opt["no_fence"])
+                            change_speed=speed is not None, fence=not opt["no_fence"],
+                            intent_volumes=opt["intent_volumes"],
+                            intent_buffer=opt["intent_buffer"])
     return check_export(scn, options)
 
 

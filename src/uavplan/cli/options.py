@@ -90,7 +90,8 @@ def budget_options(func: Any) -> Any:
 
 #: The parameters of the export options (refused on `plan` without --export).
 EXPORT_FLAGS = ("origin", "altitude_mode", "tolerance", "altitude", "home_altitude",
-                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence")
+                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence", "intent_volumes",
+                "intent_buffer")
 
 
 def export_options(func: Any) -> Any:
@@ -127,6 +128,13 @@ def export_options(func: Any) -> Any:
                         help="Mission altitudes relative to home, above mean sea level, or above"
                              " the DEM under each waypoint (3D scenarios with a terrain;"
                              " default: amsl in 3D, relative in 2D).")(func)
+    func = click.option("--intent-volumes", type=click.IntRange(1, 10_000), default=20,
+                        show_default=True,
+                        help="Most Volume4Ds of intent.json (--export intent).")(func)
+    func = click.option("--intent-buffer", type=(FiniteFloat(0.0, 1e6), FiniteFloat(0.0, 1e6)),
+                        default=(20.0, 30.0), show_default=True, metavar="METRES SECONDS",
+                        help="intent.json's buffers: metres around the path (horizontally and"
+                             " vertically) and seconds before and after.")(func)
     return click.option("--origin", default=None, metavar="LAT,LON",
                         help="WGS84 origin of the local frame (when the scenario has none).")(func)
 

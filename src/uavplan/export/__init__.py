@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..files import ensure_dir
 from .geojson import write_geojson
+from .intent import write_intent
 from .items import ground_heights
 from .kml import write_kml
 from .mavlink import write_mavlink_waypoints
@@ -27,7 +28,7 @@ from .qgc import write_qgc_plan
 from .thin import max_deviation, thin_path, thin_path_clear
 
 WRITERS = {"plan": write_qgc_plan, "waypoints": write_mavlink_waypoints,
-           "geojson": write_geojson, "kml": write_kml}
+           "geojson": write_geojson, "kml": write_kml, "intent": write_intent}
 
 
 def export_route(out_dir: str | Path, route: Route, options: ExportOptions) -> dict[str, Path]:

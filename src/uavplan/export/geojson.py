@@ -6,12 +6,14 @@ polygons are closed rings, exteriors counter-clockwise and holes clockwise.  Fea
 the path (``kind`` "path"; its properties say whether it is feasible, ``feasible`` and
 ``description``, and its altitude frame), the threats ("threat"), the zones ("no-fly zone",
 with ``name``, ``floor`` and ``top`` in metres or null), the area ("flight area", when it is a
-polygon).  No time stamps: deterministic.
+polygon).  No time stamps of when the file was made (deterministic); a plan with a departure
+time carries the time each path point is flown (``times``, RFC 3339 UTC).
 """
 
 from __future__ import annotations
 
 import json
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +41,10 @@ def geojson_document(route: Route) -> dict[str, Any]:
                        "waypoints": len(coords), "feasible": route.feasible,
                        "description": route.status()},
     }]
+    if route.times is not None and route.departure is not None:  # RFC 3339, one per point
+        features[0]["properties"]["times"] = [
+            datetime.fromtimestamp(route.departure + float(t), UTC).isoformat(
+                timespec="milliseconds").replace("+00:00", "Z") for t in route.times]
     for k, ((lat, lon), (centre, radius)) in enumerate(
             zip(threat_rings(threats, route.origin), threats, strict=True), start=1):
         features.append({

@@ -20,6 +20,7 @@ from ..errors import UserError
 from ..files import ensure_dir
 from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
+from ..model.timeline import point_times
 from ..terrain.wgs84 import NEEDS_ORIGIN
 from . import export_route
 from .fence import fence_crossings, route_fence
@@ -120,6 +121,9 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
                 raise UserError(f"{flag}: only for 2D scenarios ({scenario.name} is 3D: its path"
                                 f" carries its own altitudes, and home is the ground at the"
                                 f" start)")
+    if "intent" in options.formats and scenario.departure is None:
+        raise UserError(f"--export intent: needs a departure time (the scenario's departure"
+                        f" key or --departure); {scenario.name} has none")
     resolved = options.for_scenario(scenario)
     if scenario.dim == 2 and resolved.home_altitude is None:
         amsl = [fmt for fmt in resolved.formats if resolved.frame(fmt) == "AMSL"]
@@ -219,7 +223,10 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
     p = path.points
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
     threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    times = point_times(scenario, p[:, :scenario.dim])
+    departure = None if scenario.departure is None else scenario.departure_s
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
                  zones=scenario.zones, area=scenario.area_polygon, ground=ground,
-                 max_climb_deg=scenario.constraints.max_climb_deg)
+                 max_climb_deg=scenario.constraints.max_climb_deg, times=times,
+                 departure=departure)

@@ -15,7 +15,10 @@ from ..terrain.wgs84 import Origin, check_origin
 
 #: Export format → file name inside the output directory.
 FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",
-             "geojson": "path.geojson", "kml": "path.kml"}
+             "geojson": "path.geojson", "kml": "path.kml", "intent": "intent.json"}
+#: The operational intent's default volume count and buffers (metres, seconds).
+INTENT_VOLUMES = 20
+INTENT_BUFFER = (20.0, 30.0)
 #: What the name of a file for a path that fails its constraints carries before its suffix.
 INFEASIBLE_MARK = "-INFEASIBLE"
 #: Formats whose altitudes follow the altitude mode (the others are always AMSL).
@@ -85,6 +88,8 @@ class ExportOptions:
     hover_speed: float | None = None  # m/s: QGC's hoverSpeed
     change_speed: bool = False  # also command cruise_speed (DO_CHANGE_SPEED after take-off)
     fence: bool = False  # the .plan geofence: zones, threats, area (the CLI: on unless --no-fence)
+    intent_volumes: int = INTENT_VOLUMES  # most Volume4Ds of intent.json
+    intent_buffer: tuple[float, float] = INTENT_BUFFER  # metres (horizontal and vertical), s
 
     def __post_init__(self) -> None:
         """Normalise the formats and reject values no writer could use, naming the flag."""
@@ -111,6 +116,13 @@ class ExportOptions:
                             f" {self.firmware!r}")
         if self.vehicle is not None:
             object.__setattr__(self, "vehicle", vehicle_name(self.vehicle))
+        if not (isinstance(self.intent_volumes, int) and 1 <= self.intent_volumes <= 10_000):
+            raise UserError(f"--intent-volumes: must be an integer in [1, 10000], got"
+                            f" {self.intent_volumes!r}")
+        if not (len(self.intent_buffer) == 2 and all(
+                math.isfinite(v) and 0 <= v <= 1e6 for v in self.intent_buffer)):
+            raise UserError(f"--intent-buffer: must be METRES,SECONDS, each in [0, 1e6], got"
+                            f" {self.intent_buffer!r}")
         for name in ("cruise_speed", "hover_speed"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
@@ -162,6 +174,10 @@ class Route:
     area: Ring | None = None
     ground: np.ndarray | None = None
     max_climb_deg: float = 90.0
+    #: Seconds after departure of each point, and the departure in POSIX seconds (None: no
+    #: departure known).
+    times: np.ndarray | None = None
+    departure: float | None = None
 
     def altitudes(self, frame: str) -> str:
         """The altitude frame of a file in words (its metadata note)."""

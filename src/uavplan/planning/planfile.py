@@ -44,16 +44,19 @@ def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
     if recorded is not None and not isinstance(recorded, str):
         raise UserError(f"{plan_file}: scenario_file: must be a string, got"
                         f" {type(recorded).__name__}")
-    if recorded:
-        path = Path(recorded)
-        if not path.is_absolute():
-            path = Path(plan_file).parent / path
-        if path.is_file():
-            return load_scenario(path)
+    path = Path(recorded or "")
+    if recorded and not path.is_absolute():
+        path = Path(plan_file).parent / path
+    departure = data.get("departure")  # as planned (the file's or --departure)
+    if departure is not None and (isinstance(departure, bool)
+                                  or not isinstance(departure, str | int | float)):
+        raise UserError(f"{plan_file}: departure: must be RFC 3339 text or seconds")
+    if recorded and path.is_file():
+        return load_scenario(path, departure=departure)
     name = data.get("scenario")
     if not isinstance(name, str):
         raise UserError(f"{plan_file}: scenario: missing (not written by `uavplan plan --out`?)")
-    return load_scenario(name)
+    return load_scenario(name, departure=departure)
 
 
 def _points(data: dict[str, Any], key: str, value: Any, dim: int, file: Path,
