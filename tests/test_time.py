@@ -347,3 +347,38 @@ def test_intents_in_a_scenario_are_avoided_in_time(tmp_path: Path):
     assert CostModel(load_scenario(after)).evaluate(straight).violations["intent"][0] > 0
     later = load_scenario(after, departure="2020-06-10T17:01:30Z")  # at 17:03:12
     assert CostModel(later).evaluate(straight).violations["intent"][0] == 0
+
+
+def test_waiting_or_a_speed_change_clears_a_blocked_route(tmp_path: Path):
+    """A wall-to-wall zone active for the first 60 s: `info` says waiting or a slower speed
+    clears the straight route; with allow_wait the plan hovers before the zone and is
+    feasible; with a speed range it flies slower and is feasible; its times say so."""
+    base = TIMED.replace("active = [[0, 600]]", "active = [[0, 60]]")
+    scn = tmp_path / "blocked.toml"
+    scn.write_text(base)
+    r = run_cli("info", str(scn), "--json")
+    assert r.returncode == 0, r.stderr
+    time = json.loads(r.stdout)["time"]
+    assert not time["at_cruise_speed"]
+    assert time["by_waiting"]["feasible"] and not time["by_waiting"]["allowed"]
+    assert time["by_speed"]["feasible"] and time["by_speed"]["speed"] < 10
+    r = run_cli("info", str(scn))
+    assert "clear by waiting" in r.stdout and "needs [vehicle] allow_wait = true" in r.stdout
+    for vehicle, check in (("allow_wait = true", "waits"), ("min_speed = 4", "speed")):
+        scn.write_text(base.replace("speed = 10", f"speed = 10\n{vehicle}"))
+        r = run_cli("plan", str(scn), "--iterations", "20", "--json")
+        assert r.returncode == 0, r.stderr
+        flown = json.loads(r.stdout)["flown"]
+        assert flown["violations"]["timed_zone"] == 0
+        times = np.array(flown["times"])
+        pts = np.array(flown["points"])
+        if check == "waits":
+            assert max(flown["waits"]) > 0 and flown["speed"] == 10
+        else:
+            assert flown["speed"] < 10 and not any(flown["waits"])
+        # independent: no point of the flight is inside the zone while it is active
+        leave = times + np.array(flown["waits"])
+        ts = np.arange(0, 60, DT)
+        x = np.interp(ts, np.ravel(np.column_stack([times, leave])),
+                      np.repeat(pts[:, 0], 2))
+        assert not np.any((x > 400) & (x < 600))

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 import click
+import numpy as np
 
 from ..errors import UserError
 from ..model.scenario import Scenario
@@ -41,6 +42,7 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
     from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES
     from ..model.shortest import polygon_vertices, scenario_geodesic_result
+    from ..model.timeline import time_feasibility
 
     geo = scenario_geodesic_result(scn)
     vertices = polygon_vertices(scn)
@@ -68,6 +70,8 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "timed_zones": len(scn.dynamic.zones),
         "moving_threats": len(scn.dynamic.threats),
         "intent_volumes": len(scn.dynamic.intents),
+        "time": None if not scn.dynamic else time_feasibility(
+            scn, geo.points if geo is not None else np.array([scn.start, scn.goal])),
     }
 
 
@@ -81,10 +85,33 @@ def info_cmd(scenario: str, as_json: bool, departure: str | None) -> None:
     if as_json:
         echo_json(info)
         return
+    time = info.pop("time")
     for key, value in info.items():
         if isinstance(value, float):
             value = f"{value:.3f}"
         click.echo(f"{key:16s} {value if value is not None else '-'}")
+    if time is not None:
+        click.echo(f"{'time':16s} {time_line(time)}")
+
+
+def time_line(time: dict[str, Any]) -> str:
+    """One line on how the shortest route meets the time constraints."""
+    if time["at_cruise_speed"]:
+        return "the shortest route is clear in time at cruise speed"
+    wait, speed = time["by_waiting"], time["by_speed"]
+    ways = []
+    if wait["feasible"]:
+        ways.append(f"by waiting {wait['wait_s']:g} s in all"
+                    + ("" if wait["allowed"] else " (needs [vehicle] allow_wait = true)"))
+    if speed["feasible"]:
+        ways.append(f"at {speed['speed']:.3g} m/s"
+                    + ("" if speed["allowed"] else " (needs [vehicle] min_speed/max_speed)"))
+    if not ways:
+        return ("the shortest route is blocked in time: neither waiting nor a constant speed"
+                f" in [{speed['range'][0]:.3g}, {speed['range'][1]:.3g}] m/s clears it; a"
+                " detour is needed")
+    return "the shortest route is blocked in time at cruise speed; it is clear " + \
+        " or ".join(ways)
 
 
 @click.command("evaluate")

@@ -16,24 +16,45 @@ from .scenario import Scenario
 TIME_KINDS = ("timed_zone", "moving_threat", "intent")
 
 
+#: Waits tried at each waypoint when the vehicle may hover (seconds): 0, then 1 s doubling to
+#: 1024 s; the wait chosen is the first that clears the next leg (every choice is checked
+#: exactly afterwards, so the ladder decides only how good the schedule is, never whether a
+#: path counts as feasible).
+WAIT_LADDER = np.concatenate([[0.0], 2.0 ** np.arange(11)])
+#: Constant speeds tried between min_speed and max_speed (besides the cruise speed).
+SPEED_STEPS = 8
+#: A timeline meets the time constraints when their summed depth is at most this (metres).
+TIME_TOL = 1e-9
+
+
 @dataclass(frozen=True)
 class Timeline:
     """Flight times of paths flown at ``speed`` (m/s), start at time 0 (departure)."""
 
     speed: float
 
-    def times(self, seg_len: np.ndarray, waits: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+    def times(self, seg_len: np.ndarray, waits: np.ndarray | None = None,
+              speed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Arrival and leaving times (N, P) of every point, seconds after departure, from the
-        segment lengths (N, S) and the waits (N, P) at the points (hover, ≥ 0)."""
+        segment lengths (N, S), the waits (N, P) at the points (hover, ≥ 0) and each path's
+        constant speed (N,) (default: the timeline's)."""
         N, S = seg_len.shape
-        flight = np.concatenate([np.zeros((N, 1)), np.cumsum(seg_len / self.speed, axis=1)],
-                                axis=1)
+        rate = self.speed if speed is None else np.asarray(speed, dtype=float)[:, None]
+        flight = np.concatenate([np.zeros((N, 1)), np.cumsum(seg_len / rate, axis=1)], axis=1)
         if waits is None:
             return flight, flight
         waited = np.cumsum(waits, axis=1)
         arrive = flight + np.concatenate([np.zeros((N, 1)), waited[:, :-1]], axis=1)
         return arrive, flight + waited
+
+
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """How each of N paths is flown in time: its constant speed (N,) and its waits (N, P) at
+    the points (None: no waits)."""
+
+    speed: np.ndarray
+    waits: np.ndarray | None = None
 
 
 def space_time_segments(paths: np.ndarray, arrive: np.ndarray, leave: np.ndarray,
@@ -59,15 +80,23 @@ def space_time_segments(paths: np.ndarray, arrive: np.ndarray, leave: np.ndarray
 
 
 class SpaceTime:
-    """The scenario's time-dependent airspace compiled for batch checks (None parts absent)."""
+    """The scenario's time-dependent airspace compiled for batch checks (None parts absent),
+    and the choice of each path's speed and waits (a 1D schedule per candidate path)."""
 
     def __init__(self, dynamic: Dynamic, departure: float, origin: np.ndarray, dim: int,
-                 speed: float) -> None:
+                 speed: float, min_speed: float | None = None, max_speed: float | None = None,
+                 allow_wait: bool = False) -> None:
         """Compile ``dynamic`` for paths of ``dim`` coordinates in the frame on ``origin``;
-        ``departure``: the clock seconds of time 0."""
+        ``departure``: the clock seconds of time 0; the vehicle's speeds and waits."""
         self.origin = np.asarray(origin, dtype=float)
         self.dim = dim
         self.timeline = Timeline(speed)
+        self.allow_wait = allow_wait
+        low, high = min_speed or speed, max_speed or speed
+        ladder = np.geomspace(low, high, SPEED_STEPS) if high > low else np.zeros(0)
+        #: Other constant speeds to try, nearest the cruise speed first.
+        self.speeds = ladder[np.argsort(np.abs(np.log(ladder / speed)), kind="stable")]
+        self.speeds = self.speeds[self.speeds != speed]
         movers = [t for t in dynamic.threats if t.moves]
         fixed = [t for t in dynamic.threats if not t.moves]
         self.moving = RoundMovers.of(movers, departure, origin) if movers else None
@@ -76,29 +105,113 @@ class SpaceTime:
                                if dynamic.zones else None)
         self.intents = (TimedPolygons.of(dynamic.intents, departure, origin)
                         if dynamic.intents else None)
+        self._last: tuple[np.ndarray, np.ndarray, Profile] | None = None
 
     @classmethod
     def of(cls, scenario: Scenario, origin: np.ndarray) -> SpaceTime | None:
         """The scenario's checks, or None for a static scenario."""
         if not scenario.dynamic:
             return None
-        return cls(scenario.dynamic, scenario.departure_s, origin, scenario.dim, scenario.speed)
+        return cls(scenario.dynamic, scenario.departure_s, origin, scenario.dim, scenario.speed,
+                   scenario.min_speed, scenario.max_speed, scenario.allow_wait)
 
-    def segments(self, paths: np.ndarray, seg_len: np.ndarray,
-                 waits: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
-        """Space-time segments (p, v, t0, t1) of paths (N, P, dim) at the timeline's speed."""
-        arrive, leave = self.timeline.times(seg_len, waits)
-        return space_time_segments(paths, arrive, leave, self.origin, waits is not None)
+    @property
+    def schedules(self) -> bool:
+        """Whether paths may be flown otherwise than at cruise speed without stopping."""
+        return self.allow_wait or len(self.speeds) > 0
 
-    def violations(self, paths: np.ndarray, seg_len: np.ndarray,
-                   waits: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Per kind of TIME_KINDS the summed depth (N,) of the paths' pieces into what is
-        active when they are flown."""
+    def segments(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None = None,
+                 waits: bool = True) -> tuple[np.ndarray, ...]:
+        """Space-time segments (p, v, t0, t1) of paths (N, P, dim) flown by ``profile``
+        (default: cruise speed); the waits as rows of their own unless ``waits`` is False."""
+        if profile is None:
+            arrive, leave = self.timeline.times(seg_len)
+            return space_time_segments(paths, arrive, leave, self.origin)
+        arrive, leave = self.timeline.times(seg_len, profile.waits, profile.speed)
+        return space_time_segments(paths, arrive, leave, self.origin,
+                                   waits and profile.waits is not None)
+
+    def profile(self, paths: np.ndarray, seg_len: np.ndarray) -> Profile:
+        """Each path's schedule: cruise speed without waits when that meets the time
+        constraints; else, among the other speeds and (allow_wait) the waits, the one that
+        meets them and arrives first; else the one of least violation."""
         N = paths.shape[0]
-        p, v, t0, t1 = self.segments(paths, seg_len, waits)
+        if self._last is not None and self._last[0] is paths and self._last[1] is seg_len:
+            return self._last[2]
+        cruise = Profile(np.full(N, self.timeline.speed))
+        if not self.schedules:
+            return cruise
+        candidates = [cruise] + [Profile(np.full(N, s)) for s in self.speeds]
+        if self.allow_wait:
+            candidates.append(self.wait_schedule(paths, seg_len))
+        violation = np.stack([self.depth(paths, seg_len, c) for c in candidates])  # (C, N)
+        arrival = np.stack([self.timeline.times(seg_len, c.waits, c.speed)[0][:, -1]
+                            for c in candidates])
+        ok = violation <= TIME_TOL
+        rank = np.where(ok, arrival, np.inf)
+        rank[0] = np.where(ok[0], -np.inf, np.inf)  # cruise first when it is clear
+        best = np.where(ok.any(axis=0), np.argmin(rank, axis=0), np.argmin(violation, axis=0))
+        rows = np.arange(N)
+        speed = np.stack([c.speed for c in candidates])[best, rows]
+        waits = None
+        if self.allow_wait:
+            waits = np.where((best == len(candidates) - 1)[:, None], candidates[-1].waits, 0.0)
+        out = Profile(speed, waits)
+        self._last = (paths, seg_len, out)
+        return out
+
+    def wait_schedule(self, paths: np.ndarray, seg_len: np.ndarray) -> Profile:
+        """Waits at the points, leg by leg at cruise speed: at each point the first wait of
+        WAIT_LADDER after which hovering there and flying the next leg meet the time
+        constraints (the one of least violation when none does)."""
+        N, P, dim = paths.shape
+        C = len(WAIT_LADDER)
+        waits = np.zeros((N, P))
+        now = np.zeros(N)
+        q = np.repeat(paths - self.origin[:dim], C, axis=0)  # (N·C, P, dim)
+        steps = np.repeat(np.diff(paths, axis=1), C, axis=0)
+        hold = np.tile(WAIT_LADDER, N)
+        for i in range(P - 1):
+            start = np.repeat(now, C)
+            duration = np.repeat(seg_len[:, i], C) / self.timeline.speed
+            p = np.concatenate([q[:, i], q[:, i]])
+            v = np.concatenate([np.zeros_like(steps[:, i]), steps[:, i]])
+            t0 = np.concatenate([start, start + hold])
+            t1 = np.concatenate([start + hold, start + hold + duration])
+            bad = self._rows_depth(p, v, t0, t1)
+            bad = (bad[:N * C] + bad[N * C:]).reshape(N, C)
+            clear = bad <= TIME_TOL
+            pick = np.where(clear.any(axis=1), np.argmax(clear, axis=1), np.argmin(bad, axis=1))
+            waits[:, i] = WAIT_LADDER[pick]
+            now = now + waits[:, i] + seg_len[:, i] / self.timeline.speed
+        return Profile(np.full(N, self.timeline.speed), waits)
+
+    def _parts(self) -> tuple[tuple[str, tuple], ...]:
+        return (("timed_zone", (self.timed_polygons, self.timed_round)),
+                ("moving_threat", (self.moving,)), ("intent", (self.intents,)))
+
+    def _rows_depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray
+                    ) -> np.ndarray:
+        """Summed depth of space-time rows into everything timed (M,)."""
+        total = np.zeros(len(t0))
+        for _, parts in self._parts():
+            for part in parts:
+                if part is not None:
+                    total += part.depth(p, v, t0, t1)
+        return total
+
+    def depth(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile) -> np.ndarray:
+        """Summed time-constraint depth of each path (N,) flown by ``profile``."""
+        rows = self.segments(paths, seg_len, profile)
+        return self._rows_depth(*rows).reshape(paths.shape[0], -1).sum(axis=1)
+
+    def violations(self, paths: np.ndarray, seg_len: np.ndarray) -> dict[str, np.ndarray]:
+        """Per kind of TIME_KINDS the summed depth (N,) of the paths' pieces into what is
+        active when they are flown (each path by its profile)."""
+        N = paths.shape[0]
+        p, v, t0, t1 = self.segments(paths, seg_len, self.profile(paths, seg_len))
         out = {}
-        for kind, parts in (("timed_zone", (self.timed_polygons, self.timed_round)),
-                            ("moving_threat", (self.moving,)), ("intent", (self.intents,))):
+        for kind, parts in self._parts():
             total = np.zeros(len(t0))
             for part in parts:
                 if part is not None:
@@ -107,7 +220,7 @@ class SpaceTime:
         return out
 
     def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray, fractions: np.ndarray,
-                    min_distance: float, waits: np.ndarray | None = None) -> np.ndarray:
+                    min_distance: float) -> np.ndarray:
         """Eq. 7's term (N,) of the moving and timed round threats, each sample at its time
         (a wait adds none: Eq. 7 weighs by length)."""
         N = paths.shape[0]
@@ -115,19 +228,37 @@ class SpaceTime:
         parts = [m for m in (self.moving, self.timed_round) if m is not None]
         if not parts:
             return out
-        arrive, leave = self.timeline.times(seg_len, waits)
-        rows = space_time_segments(paths, arrive, leave, self.origin)
+        profile = self.profile(paths, seg_len) if self.schedules else None
+        rows = self.segments(paths, seg_len, profile, waits=False)
         for part in parts:
             out += part.threat_cost(*rows, seg_len.ravel(), fractions,
                                     min_distance).reshape(N, -1).sum(axis=1)
         return out
 
 
-def point_times(scenario: Scenario, points: np.ndarray) -> np.ndarray:
-    """Seconds after departure at which a path's points (M, dim) are flown (cruise speed)."""
+def path_profile(scenario: Scenario, points: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                  float]:
+    """How a path (M, dim) is flown: the arrival times at its points (seconds after
+    departure), the waits there (seconds) and its speed (m/s), as the cost model chooses."""
     points = np.asarray(points, dtype=float)
     seg_len = np.linalg.norm(np.diff(points, axis=0), axis=1)[None]
-    return Timeline(scenario.speed).times(seg_len)[0][0]
+    timeline = Timeline(scenario.speed)
+    if not (scenario.dynamic and (scenario.allow_wait or scenario.min_speed or
+                                  scenario.max_speed)):
+        return timeline.times(seg_len)[0][0], np.zeros(len(points)), scenario.speed
+    from .cost import CostModel  # the model's frame and compiled checks
+
+    checks = CostModel(scenario).space_time
+    assert checks is not None
+    profile = checks.profile(points[None], seg_len)
+    arrive = timeline.times(seg_len, profile.waits, profile.speed)[0][0]
+    waits = np.zeros(len(points)) if profile.waits is None else profile.waits[0]
+    return arrive, waits, float(profile.speed[0])
+
+
+def point_times(scenario: Scenario, points: np.ndarray) -> np.ndarray:
+    """Seconds after departure at which a path's points (M, dim) are reached."""
+    return path_profile(scenario, points)[0]
 
 
 def is_timed(scenario: Scenario) -> bool:
@@ -145,3 +276,35 @@ def clock_text(scenario: Scenario, seconds: np.ndarray) -> list[str] | None:
 
     return [datetime.fromtimestamp(scenario.departure_s + float(s), UTC)
             .isoformat(timespec="milliseconds").replace("+00:00", "Z") for s in seconds]
+
+
+#: The speed range `info` tries when the scenario gives none (fractions of the cruise speed).
+TRY_SPEEDS = (0.5, 1.5)
+
+
+def time_feasibility(scenario: Scenario, points: np.ndarray) -> dict[str, object]:
+    """Whether a route (M, dim) meets the time constraints at cruise speed, by waiting at its
+    points, or at another constant speed (within [min_speed, max_speed], or TRY_SPEEDS × the
+    cruise speed when the scenario gives no range)."""
+    from dataclasses import replace
+
+    from .cost import CostModel
+
+    points = np.asarray(points, dtype=float)[None]
+    seg_len = np.linalg.norm(np.diff(points, axis=1), axis=2)
+    speed = scenario.speed
+    low = scenario.min_speed or TRY_SPEEDS[0] * speed
+    high = scenario.max_speed or TRY_SPEEDS[1] * speed
+    checks = CostModel(replace(scenario, allow_wait=True, min_speed=low,
+                               max_speed=high)).space_time
+    assert checks is not None
+    cruise = checks.depth(points, seg_len, Profile(np.array([speed]))) <= TIME_TOL
+    waited = checks.wait_schedule(points, seg_len)
+    by_wait = bool(checks.depth(points, seg_len, waited)[0] <= TIME_TOL)
+    found = next((float(s) for s in checks.speeds
+                  if checks.depth(points, seg_len, Profile(np.array([s])))[0] <= TIME_TOL), None)
+    return {"at_cruise_speed": bool(cruise[0]),
+            "by_waiting": {"feasible": by_wait, "wait_s": float(waited.waits.sum()) if by_wait
+                           else None, "allowed": scenario.allow_wait},
+            "by_speed": {"feasible": found is not None, "speed": found, "range": [low, high],
+                         "allowed": bool(scenario.min_speed or scenario.max_speed)}}

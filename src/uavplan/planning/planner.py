@@ -27,7 +27,7 @@ from ..model.guidance import PotentialField
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
-from ..model.timeline import point_times
+from ..model.timeline import path_profile
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
@@ -179,11 +179,14 @@ class Plan:
         }
         if self.flown is not None:
             f = self.flown.evaluation.row(0)
+            times, waits, speed = path_profile(self.scenario, self.flown.points)
             out["flown"] = {"source": self.flown.source, "points": self.flown.points.tolist(),
-                            "times": point_times(self.scenario, self.flown.points).tolist(),
+                            "times": times.tolist(),
                             "feasible": f["feasible"], "cost": f["cost"],
                             "objective": f["objective"], "violations": f["violations"],
                             "path_length": f["path_length"]}
+            if self.scenario.allow_wait or self.scenario.min_speed or self.scenario.max_speed:
+                out["flown"].update(waits=waits.tolist(), speed=speed)
         if self.scenario.origin is not None:  # geographic: lat, lon beside the local x, y
             out["path_wgs84"] = _lat_lon(self.path, self.scenario.origin)
             if self.flown is not None:
