@@ -382,3 +382,33 @@ def test_waiting_or_a_speed_change_clears_a_blocked_route(tmp_path: Path):
         x = np.interp(ts, np.ravel(np.column_stack([times, leave])),
                       np.repeat(pts[:, 0], 2))
         assert not np.any((x > 400) & (x < 600))
+
+
+def test_constant_velocity_fast_path_matches_the_general_kernels():
+    """Always-active threats of constant velocity take closed forms (timed_kernel.linear_fused):
+    the same depths and Eq. 7 terms as the piecewise kernels, on 2 000 random pairs, 2D and
+    3D (spheres and cylinders)."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(7)
+    for dim in (2, 3):
+        threats = [MovingThreat(float(rng.uniform(1, 8)), float(rng.uniform(0, 5)),
+                                center=tuple(rng.uniform(-20, 20, dim if k % 2 else 2)),
+                                velocity=tuple(rng.uniform(-5, 5, dim if k % 2 else 2)))
+                   for k in range(40)]
+        if dim == 2:
+            threats = [replace(t, center=t.center[:2], velocity=t.velocity[:2]) for t in threats]
+        fast = RoundMovers.of(threats, 0.0, (0.0,) * dim)
+        slow = replace(fast, linear=np.zeros(len(threats), dtype=bool))
+        p = rng.uniform(-20, 20, (50, dim))
+        v = rng.uniform(-20, 20, (50, dim))
+        t0 = rng.uniform(0, 5, 50)
+        t1 = t0 + rng.uniform(0, 2, 50)
+        length = np.linalg.norm(v, axis=1)
+        fractions = (2 * np.arange(1, 6) - 1) / 10
+        d_fast, c_fast = fast.depth_and_cost(p, v, t0, t1, length, fractions, 1e-6)
+        d_slow, c_slow = slow.depth_and_cost(p, v, t0, t1, length, fractions, 1e-6)
+        assert np.allclose(d_fast, d_slow, rtol=1e-9, atol=1e-9)
+        assert np.allclose(c_fast, c_slow, rtol=1e-9, atol=0)
+        assert (d_fast > 0).sum() > 10
+        assert np.array_equal(fast.depth(p, v, t0, t1) > 0, d_slow > 0)

@@ -156,9 +156,16 @@ class TimedPolygons:
         return seg[hit], zone[hit], pair_depth[hit]
 
     def depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
-        """Σ over zones of each segment's depth into the zones while they are active (M,)."""
-        seg, _, depth = self.pair_depths(p, v, t0, t1)
-        return np.bincount(seg, weights=depth, minlength=len(t0))
+        """Σ over zones of each segment's depth into the zones while they are active (M,):
+        pair_depths' figures, summed by one compiled pass."""
+        from . import timed_kernel
+
+        z = self.zones
+        return timed_kernel.polygon_depth(
+            np.ascontiguousarray(p.T, dtype=float), np.ascontiguousarray(v.T, dtype=float),
+            np.ascontiguousarray(t0, dtype=float), np.ascontiguousarray(t1, dtype=float),
+            self.windows, z.convex, z.first, z.lines, z.edges, z.frames, z.circles.centers,
+            z.circles.radii, z.box, z.floor, z.top)
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,6 +181,8 @@ class RoundMovers:
     factor: np.ndarray
     sphere: np.ndarray
     windows: np.ndarray
+    #: (K,) always active and of one constant velocity (two knots): the closed-form kernels
+    linear: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     names: tuple[str, ...] = field(default=())
 
     @classmethod
@@ -198,6 +207,7 @@ class RoundMovers:
                    np.array([t.factor for t in threats], dtype=float),
                    np.array([t.is_sphere for t in threats], dtype=bool),
                    relative_windows([t.windows for t in threats], departure),
+                   np.array([not t.track and t.windows == ALWAYS for t in threats], dtype=bool),
                    tuple(t.name for t in threats))
 
     def __len__(self) -> int:
@@ -205,10 +215,59 @@ class RoundMovers:
         return len(self.radius)
 
     def depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
-        """Σ over threats of radius − closest approach while active, where positive (M,)."""
+        """Σ over threats of radius − closest approach while active, where positive (M,):
+        always-active threats of constant velocity by a closed form, the others piece by
+        piece."""
         from . import timed_kernel  # numba is imported lazily
 
-        return timed_kernel.round_depth(*_rows(p, v), t0, t1, *self._tables())[0]
+        p, v = _rows(p, v)
+        linear, other = self._split(t1)
+        out = np.zeros(len(t0))
+        if len(linear):
+            out += timed_kernel.linear_depth(np.ascontiguousarray(p.T), np.ascontiguousarray(v.T),
+                                             t0, t1, *self._linear(linear), self.radius[linear],
+                                             self.sphere[linear])
+        if len(other):
+            out += timed_kernel.round_depth(p, v, t0, t1, *self._tables(other))[0]
+        return out
+
+    def depth_and_cost(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                       length: np.ndarray, fractions: np.ndarray, min_distance: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`depth` and :meth:`threat_cost` of flight segments (no waits) in one pass
+        over the pairs."""
+        from . import timed_kernel
+
+        p3, v3 = _rows(p, v)
+        linear, other = self._split(t1)
+        depth, cost = np.zeros(len(t0)), np.zeros(len(t0))
+        if len(linear):
+            d, c = timed_kernel.linear_fused(
+                np.ascontiguousarray(p3.T), np.ascontiguousarray(v3.T), t0, t1,
+                *self._linear(linear), self.radius[linear], self.factor[linear],
+                self.sphere[linear], fractions, min_distance)
+            depth += d
+            cost += c * length / len(fractions)
+        if len(other):
+            tables = self._tables(other)
+            depth += timed_kernel.round_depth(p3, v3, t0, t1, *tables)[0]
+            cost += timed_kernel.round_cost(p3, v3, t0, t1, length, fractions, min_distance,
+                                            *tables, self.factor[other])
+        return depth, cost
+
+    def _split(self, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the threats the closed forms handle for flights ending by max(t1), and
+        of the others."""
+        fits = self.linear & (self.times[self.first[:-1]] <= 0.0) & (
+            self.times[self.first[1:] - 1] >= (float(t1.max()) if len(t1) else 0.0))
+        return np.flatnonzero(fits), np.flatnonzero(~fits)
+
+    def _linear(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position at time 0 and velocity (K, 3) of two-knot threats."""
+        a, b = self.first[which], self.first[which] + 1
+        span = (self.times[b] - self.times[a])[:, None]
+        velocity = (self.positions[b] - self.positions[a]) / span
+        return self.positions[a] - self.times[a][:, None] * velocity, velocity
 
     def closest(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray
                 ) -> np.ndarray:
@@ -225,12 +284,32 @@ class RoundMovers:
         of the segment, each at its own time, the threat where it is then (active ones)."""
         from . import timed_kernel
 
-        return timed_kernel.round_cost(*_rows(p, v), t0, t1, length, fractions, min_distance,
-                                       *self._tables(), self.factor)
+        p, v = _rows(p, v)
+        linear, other = self._split(t1)
+        out = np.zeros(len(t0))
+        if len(linear):
+            S = len(fractions)
+            q = (p[:, None, :] + fractions[None, :, None] * v[:, None, :]).reshape(-1, 3)
+            t = (t0[:, None] + fractions[None] * (t1 - t0)[:, None]).ravel()
+            inv4 = timed_kernel.linear_cost(np.ascontiguousarray(q.T), t,
+                                            *self._linear(linear), self.factor[linear],
+                                            self.sphere[linear], min_distance)
+            out += inv4.reshape(-1, S).sum(axis=1) * length / S
+        if len(other):
+            out += timed_kernel.round_cost(p, v, t0, t1, length, fractions, min_distance,
+                                           *self._tables(other), self.factor[other])
+        return out
 
-    def _tables(self) -> tuple[np.ndarray, ...]:
-        return (self.times, self.positions, self.first, self.radius, self.sphere,
-                self.windows)
+    def _tables(self, which: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """The kernels' tables of all threats, or of the threats ``which``."""
+        if which is None:
+            return (self.times, self.positions, self.first, self.radius, self.sphere,
+                    self.windows)
+        knots = [np.arange(self.first[k], self.first[k + 1]) for k in which]
+        index = np.concatenate(knots)
+        first = np.concatenate([[0], np.cumsum([len(k) for k in knots])]).astype(np.int64)
+        return (self.times[index], self.positions[index], first, self.radius[which],
+                self.sphere[which], self.windows[which])
 
 
 def _rows(p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

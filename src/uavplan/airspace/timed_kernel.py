@@ -11,6 +11,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .zone_kernel import _most_edges, _pair
+
 
 @njit(cache=True)
 def _position(times: np.ndarray, pos: np.ndarray, lo: int, hi: int, t: float,
@@ -143,3 +145,171 @@ def round_cost(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                 acc += factor[k] / (d2 * d2)
         out[m] = acc * length[m] / S
     return out
+
+
+@njit(cache=True, fastmath=False)
+def linear_depth(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                 start: np.ndarray, velocity: np.ndarray, radius: np.ndarray,
+                 sphere: np.ndarray) -> np.ndarray:
+    """Σ over always-active threats moving at constant velocity (position start + t·velocity)
+    of max(radius − closest approach, 0) per segment (M,): one closed-form quadratic per pair,
+    threats outer and segments inner so that the inner loop is branch-free (rows (3, M))."""
+    M, K = p.shape[1], len(radius)
+    out = np.zeros(M)
+    inv = np.empty(M)
+    for m in range(M):
+        dt = t1[m] - t0[m]
+        inv[m] = 1.0 / dt if dt > 0 else 0.0
+    for k in range(K):
+        cx, cy, cz = start[k, 0], start[k, 1], start[k, 2]
+        wx, wy, wz = velocity[k, 0], velocity[k, 1], velocity[k, 2]
+        zs = 1.0 if sphere[k] else 0.0
+        r = radius[k]
+        for m in range(M):
+            a = t0[m]
+            rx = p[0, m] - cx - wx * a
+            ry = p[1, m] - cy - wy * a
+            rz = (p[2, m] - cz - wz * a) * zs
+            qx = v[0, m] * inv[m] - wx
+            qy = v[1, m] * inv[m] - wy
+            qz = (v[2, m] * inv[m] - wz) * zs
+            q2 = qx * qx + qy * qy + qz * qz
+            dot = rx * qx + ry * qy + rz * qz
+            tau = min(max(-dot / max(q2, 1e-300), 0.0), t1[m] - a)
+            dx, dy, dz = rx + tau * qx, ry + tau * qy, rz + tau * qz
+            gap = r - math.sqrt(dx * dx + dy * dy + dz * dz)
+            out[m] += max(gap, 0.0)
+    return out
+
+
+@njit(cache=True, fastmath=True)
+def linear_cost(q: np.ndarray, t: np.ndarray, start: np.ndarray, velocity: np.ndarray,
+                factor: np.ndarray, sphere: np.ndarray, min_distance: float) -> np.ndarray:
+    """Σ_k factor_k / d_k⁴ at sample points q (3, n) taken at times t (n,), threats at
+    start + t·velocity (always active), d clamped at min_distance."""
+    n, K = len(t), len(factor)
+    out = np.zeros(n)
+    floor2 = min_distance * min_distance
+    for k in range(K):
+        cx, cy, cz = start[k, 0], start[k, 1], start[k, 2]
+        wx, wy, wz = velocity[k, 0], velocity[k, 1], velocity[k, 2]
+        zs = 1.0 if sphere[k] else 0.0
+        f = factor[k]
+        for j in range(n):
+            dx = q[0, j] - cx - wx * t[j]
+            dy = q[1, j] - cy - wy * t[j]
+            dz = (q[2, j] - cz - wz * t[j]) * zs
+            d2 = max(dx * dx + dy * dy + dz * dz, floor2)
+            out[j] += f / (d2 * d2)
+    return out
+
+
+@njit(cache=True)
+def polygon_depth(starts: np.ndarray, steps: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                  windows: np.ndarray, convex: np.ndarray, first: np.ndarray,
+                  lines: np.ndarray, edges: np.ndarray, frames: np.ndarray,
+                  center: np.ndarray, radius: np.ndarray, box: np.ndarray, floor: np.ndarray,
+                  top: np.ndarray) -> np.ndarray:
+    """Σ over timed polygonal zones of each segment's largest depth over its active parts
+    (M,), segments as rows (dim, M): the pairs whose times meet a window, whose boxes meet and
+    that pass within the zone's bounding circle (and band), each active part measured by the
+    static exact kernel."""
+    M = starts.shape[1]
+    three = starts.shape[0] == 3
+    out = np.zeros(M)
+    E = _most_edges(first)
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    Z, W = windows.shape[0], windows.shape[1]
+    for m in range(M):
+        a, b = t0[m], t1[m]
+        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+        pz = starts[2, m] if three else 0.0
+        vz = steps[2, m] if three else 0.0
+        x0, x1 = min(px, px + vx), max(px, px + vx)
+        y0, y1 = min(py, py + vy), max(py, py + vy)
+        z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
+        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
+        dt = b - a
+        for k in range(Z):
+            active = False
+            for w in range(W):
+                if max(a, windows[k, w, 0]) <= min(b, windows[k, w, 1]):
+                    active = True
+                    break
+            if not active:
+                continue
+            if not ((box[0, k] <= x1) & (box[1, k] >= x0) & (box[2, k] <= y1)
+                    & (box[3, k] >= y0) & (z1 > floor[k]) & (z0 < top[k])):
+                continue
+            cx, cy = center[k, 0] - px, center[k, 1] - py
+            f = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            dx, dy = cx - f * vx, cy - f * vy
+            if dx * dx + dy * dy > radius[k] * radius[k]:
+                continue
+            best = 0.0
+            for w in range(W):
+                s, e = max(a, windows[k, w, 0]), min(b, windows[k, w, 1])
+                if s > e:
+                    continue
+                u0 = min(max((s - a) / dt, 0.0), 1.0) if dt > 0 else 0.0
+                u1 = min(max((e - a) / dt, 0.0), 1.0) if dt > 0 else 0.0
+                d = _pair(px + u0 * vx, py + u0 * vy, pz + u0 * vz, (u1 - u0) * vx,
+                          (u1 - u0) * vy, (u1 - u0) * vz, k, three, convex, first, lines,
+                          edges, frames, center, floor, top, alpha, beta, events)[0]
+                best = max(best, d)
+            out[m] += best
+    return out
+
+
+@njit(cache=True, fastmath=True)
+def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                 start: np.ndarray, velocity: np.ndarray, radius: np.ndarray,
+                 factor: np.ndarray, sphere: np.ndarray, fractions: np.ndarray,
+                 min_distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """For always-active threats of constant velocity: per segment (M,) the Σ of max(radius −
+    closest approach, 0) and the Σ_s Σ_k factor_k / d_k⁴ at the samples u = fractions (times
+    t0 + u·(t1 − t0)). The relative position is r0 + u·d over u ∈ [0, 1] (d = v − w·(t1 − t0)),
+    so |r|² = A + 2uB + u²C: the segment enters the disk exactly when its least value on
+    [0, 1] is below r² (tested without dividing: (A − r²)·C < B² with −B in (0, C), or an end
+    inside), and each sample is a quadratic; two samples share one division (1/x + 1/y =
+    (x + y)/(x·y), x, y ∈ [min_distance⁴, 1e40]: no overflow). Rows (3, M); threats outer."""
+    M, K, S = p.shape[1], len(radius), len(fractions)
+    depth = np.zeros(M)
+    cost = np.zeros(M)
+    A, B, C = np.empty(M), np.empty(M), np.empty(M)
+    floor2 = min_distance * min_distance
+    for k in range(K):
+        cx, cy, cz = start[k, 0], start[k, 1], start[k, 2]
+        wx, wy, wz = velocity[k, 0], velocity[k, 1], velocity[k, 2]
+        zs = 1.0 if sphere[k] else 0.0
+        for m in range(M):
+            a, dt = t0[m], t1[m] - t0[m]
+            rx, ry = p[0, m] - cx - wx * a, p[1, m] - cy - wy * a
+            rz = (p[2, m] - cz - wz * a) * zs
+            dx, dy, dz = v[0, m] - wx * dt, v[1, m] - wy * dt, (v[2, m] - wz * dt) * zs
+            A[m] = rx * rx + ry * ry + rz * rz
+            B[m] = rx * dx + ry * dy + rz * dz
+            C[m] = dx * dx + dy * dy + dz * dz
+        f = factor[k]
+        if f != 0.0:
+            for s in range(0, S - 1, 2):  # two samples share a division: 1/x + 1/y
+                u, w = fractions[s], fractions[s + 1]
+                for m in range(M):
+                    x = max(A[m] + u * (2.0 * B[m] + u * C[m]), floor2)
+                    y = max(A[m] + w * (2.0 * B[m] + w * C[m]), floor2)
+                    x, y = x * x, y * y
+                    cost[m] += f * (x + y) / (x * y)
+            if S % 2:
+                u = fractions[S - 1]
+                for m in range(M):
+                    x = max(A[m] + u * (2.0 * B[m] + u * C[m]), floor2)
+                    cost[m] += f / (x * x)
+        r2 = radius[k] * radius[k]
+        for m in range(M):
+            end = min(A[m], A[m] + 2.0 * B[m] + C[m])
+            interior = (-B[m] > 0.0) & (-B[m] < C[m]) & ((A[m] - r2) * C[m] < B[m] * B[m])
+            if (end < r2) | interior:
+                u = min(max(-B[m] / max(C[m], 1e-300), 0.0), 1.0)
+                d2 = A[m] + u * (2.0 * B[m] + u * C[m])
+                depth[m] += max(radius[k] - math.sqrt(max(d2, 0.0)), 0.0)
+    return depth, cost

@@ -171,7 +171,8 @@ class CostModel:
         self.sample_fractions = (2 * s - 1) / (2 * self.samples)  # Eq. 7's midpoint rule
         self._samplers: dict[int, np.ndarray] = {}
         #: Timed zones, moving threats and intents checked in space-time (None: static).
-        self.space_time = SpaceTime.of(scenario, self.origin)
+        self.space_time = SpaceTime.of(scenario, self.origin, self.sample_fractions,
+                                       MIN_THREAT_DISTANCE)
         self._column_blocks: dict[tuple[bytes, int], np.ndarray] = {}
 
     def evaluate(self, paths: np.ndarray) -> Evaluation:
@@ -184,8 +185,7 @@ class CostModel:
         length = seg_len.sum(axis=1)
         threat = self.threat_cost(paths, seg, seg_len)
         if self.space_time is not None:
-            threat = threat + self.space_time.threat_cost(paths, seg_len, self.sample_fractions,
-                                                          MIN_THREAT_DISTANCE)
+            threat = threat + self.space_time.threat_cost(paths, seg_len)
         fuel = self.fuel_per_length * length
         if self.dim == 3:
             fuel = fuel + self.hover_energy * self.altitude_sum(paths, seg_len) / (2 * self.ceiling)

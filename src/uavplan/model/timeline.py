@@ -106,14 +106,21 @@ class SpaceTime:
         self.intents = (TimedPolygons.of(dynamic.intents, departure, origin)
                         if dynamic.intents else None)
         self._last: tuple[np.ndarray, np.ndarray, Profile] | None = None
+        self._evaluated: tuple[np.ndarray, np.ndarray, tuple] | None = None
+        #: Eq. 7's sample fractions and distance floor (the cost model's)
+        self.fractions, self.min_distance = np.array([0.5]), 1e-6
 
     @classmethod
-    def of(cls, scenario: Scenario, origin: np.ndarray) -> SpaceTime | None:
-        """The scenario's checks, or None for a static scenario."""
+    def of(cls, scenario: Scenario, origin: np.ndarray, fractions: np.ndarray,
+           min_distance: float) -> SpaceTime | None:
+        """The scenario's checks (Eq. 7 sampled at ``fractions`` of each segment, distances
+        clamped at ``min_distance``), or None for a static scenario."""
         if not scenario.dynamic:
             return None
-        return cls(scenario.dynamic, scenario.departure_s, origin, scenario.dim, scenario.speed,
-                   scenario.min_speed, scenario.max_speed, scenario.allow_wait)
+        out = cls(scenario.dynamic, scenario.departure_s, origin, scenario.dim, scenario.speed,
+                  scenario.min_speed, scenario.max_speed, scenario.allow_wait)
+        out.fractions, out.min_distance = np.asarray(fractions, dtype=float), min_distance
+        return out
 
     @property
     def schedules(self) -> bool:
@@ -208,31 +215,45 @@ class SpaceTime:
     def violations(self, paths: np.ndarray, seg_len: np.ndarray) -> dict[str, np.ndarray]:
         """Per kind of TIME_KINDS the summed depth (N,) of the paths' pieces into what is
         active when they are flown (each path by its profile)."""
-        N = paths.shape[0]
-        p, v, t0, t1 = self.segments(paths, seg_len, self.profile(paths, seg_len))
-        out = {}
-        for kind, parts in self._parts():
-            total = np.zeros(len(t0))
-            for part in parts:
-                if part is not None:
-                    total += part.depth(p, v, t0, t1)
-            out[kind] = total.reshape(N, -1).sum(axis=1)
-        return out
+        return self._evaluate(paths, seg_len)[0]
 
-    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray, fractions: np.ndarray,
-                    min_distance: float) -> np.ndarray:
+    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
         """Eq. 7's term (N,) of the moving and timed round threats, each sample at its time
         (a wait adds none: Eq. 7 weighs by length)."""
+        return self._evaluate(paths, seg_len)[1]
+
+    def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Violations by kind and the round threats' Eq. 7 term of a batch, computed in one
+        pass and kept for the arrays of one evaluation (the cost asks for both)."""
+        cached = self._evaluated
+        if cached is not None and cached[0] is paths and cached[1] is seg_len:
+            return cached[2]
+        fractions, min_distance = self.fractions, self.min_distance
         N = paths.shape[0]
-        out = np.zeros(N)
-        parts = [m for m in (self.moving, self.timed_round) if m is not None]
-        if not parts:
-            return out
         profile = self.profile(paths, seg_len) if self.schedules else None
-        rows = self.segments(paths, seg_len, profile, waits=False)
-        for part in parts:
-            out += part.threat_cost(*rows, seg_len.ravel(), fractions,
-                                    min_distance).reshape(N, -1).sum(axis=1)
+        rows = self.segments(paths, seg_len, profile)
+        flight = self.segments(paths, seg_len, profile, waits=False) \
+            if profile is not None and profile.waits is not None else rows
+        per_row = {kind: np.zeros(len(rows[3])) for kind in TIME_KINDS}
+        if self.timed_polygons is not None:
+            per_row["timed_zone"] += self.timed_polygons.depth(*rows)
+        if self.intents is not None:
+            per_row["intent"] += self.intents.depth(*rows)
+        cost = np.zeros(N)
+        length = seg_len.ravel()
+        for kind, movers in (("moving_threat", self.moving), ("timed_zone", self.timed_round)):
+            if movers is None:
+                continue
+            if flight is rows:
+                depth, term = movers.depth_and_cost(*rows, length, fractions, min_distance)
+            else:  # waits: their depth on all rows, the term on the flight segments
+                depth = movers.depth(*rows)
+                term = movers.threat_cost(*flight, length, fractions, min_distance)
+            per_row[kind] += depth
+            cost += term.reshape(N, -1).sum(axis=1)
+        out = ({kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost)
+        self._evaluated = (paths, seg_len, out)
         return out
 
 

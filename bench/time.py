@@ -1,0 +1,191 @@
+"""Time: cost-evaluation throughput with moving threats and timed zones, and a generated
+family of dynamic maps planned by the default pipeline.
+
+    python -m bench.time [--quick] [--maps 30] [--repeats 7]
+
+1. Throughput: paper-2d plus 50 moving threats (disks crossing the field at 0.5–2 m/s) and
+   50 timed zones (hexagons active over one or two random windows), N = 90, D = 20, through
+   the plain API ``PathProblem(scenario)(X)`` (paths per CPU second, one core).
+2. Family: maps of paper-2d's field with random moving threats crossing the start–goal line
+   and random timed zones across it, a third of them also with a wall-to-wall zone active at
+   the start (solvable only by waiting, allow_wait = true) and a third with one whose window
+   forces a detour or a later crossing. Each map is planned by the default pipeline (seed 0,
+   60 iterations); the best known flight time per map is the shortest feasible one among a
+   longer independent search (3 other seeds, 200 iterations). Reported: success rate
+   (feasible plans), median flight-time penalty against the best known, planning time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from uavplan.airspace.timed import Dynamic, MovingThreat, TimedZone
+from uavplan.airspace.zones import oriented
+from uavplan.model.problem import PathProblem
+from uavplan.model.scenario import Scenario, Zone
+from uavplan.model.scenario_file import load_scenario
+from uavplan.planning.planner import plan
+
+from .harness import POPULATION, median_rate, setup_process, write_result
+
+SPEED = 5.0  # m/s on paper-2d's 100 m field: a flight of ~30 s
+
+
+def hexagon(center: np.ndarray, radius: float) -> tuple[tuple[float, float], ...]:
+    """A regular hexagon, counter-clockwise."""
+    a = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    return oriented([(float(center[0] + radius * np.cos(t)), float(center[1] + radius * np.sin(t)))
+                     for t in a])
+
+
+def dynamic_field(rng: np.random.Generator, movers: int, zones: int,
+                  start: np.ndarray, goal: np.ndarray) -> Dynamic:
+    """Moving disks that cross the start–goal line during the flight and hexagons on it with
+    random windows, clear of start and goal."""
+    axis = (goal - start) / np.linalg.norm(goal - start)
+    normal = np.array([-axis[1], axis[0]])
+    length = float(np.linalg.norm(goal - start))
+    threats = []
+    for _ in range(movers):
+        s = rng.uniform(0.2, 0.8) * length
+        t_cross = s / SPEED + rng.uniform(-5, 5)
+        side = rng.choice([-1.0, 1.0])
+        speed = rng.uniform(0.5, 2.0)
+        center = start + s * axis + side * speed * t_cross * normal
+        threats.append(MovingThreat(float(rng.uniform(1.0, 3.0)), float(rng.uniform(1, 5)),
+                                    center=tuple(center), velocity=tuple(-side * speed * normal)))
+    timed = []
+    while len(timed) < zones:
+        c = start + rng.uniform(0.15, 0.85) * length * axis + rng.uniform(-20, 20) * normal
+        r = rng.uniform(1.0, 3.0)
+        if min(np.linalg.norm(c - start), np.linalg.norm(c - goal)) < r + 2:
+            continue
+        windows = []
+        for _ in range(int(rng.integers(1, 3))):
+            a = rng.uniform(0, 40)
+            windows.append((a, a + rng.uniform(3, 15)))
+        timed.append(TimedZone(Zone(hexagon(c, r)), tuple(sorted(windows))))
+    return Dynamic(tuple(timed), tuple(threats))
+
+
+def throughput(repeats: int) -> dict[str, float]:
+    """Paths per CPU second on paper-2d, static and with 50 moving threats + 50 timed zones."""
+    base = load_scenario("paper-2d")
+    rng = np.random.default_rng(0)
+    start, goal = np.array(base.start), np.array(base.goal)
+    busy = replace(base, speed=SPEED, dynamic=dynamic_field(rng, 50, 50, start, goal))
+    out = {}
+    for name, scn in (("paper-2d static", base), ("paper-2d + 50 moving + 50 timed", busy)):
+        problem = PathProblem(scn)
+        X = np.random.default_rng(0).uniform(problem.lower, problem.upper,
+                                             (POPULATION, problem.dims))
+        problem(X)  # compile
+        out[name] = median_rate(lambda p=problem, x=X: p(x), POPULATION, repeats)
+    return out
+
+
+def family_map(index: int) -> Scenario:
+    """Map ``index`` of the family: paper-2d's disks, moving threats and timed zones; every
+    third with a wall zone active at departure (a wait is the only way), every third + 1 with a
+    wide zone across the direct line active during the whole flight (a detour)."""
+    base = replace(load_scenario("paper-2d"), speed=SPEED, name=f"dynamic-{index}",
+                   waypoints=10)
+    rng = np.random.default_rng(1000 + index)
+    start, goal = np.array(base.start), np.array(base.goal)
+    dyn = dynamic_field(rng, 4, 4, start, goal)
+    (x0, x1), (y0, y1) = base.area
+    if index % 3 == 0:  # a wall across the area for the first seconds: wait at the start
+        mid = (start + goal) / 2
+        wall = ((x0 - 1, mid[1] - 3), (x1 + 1, mid[1] - 3), (x1 + 1, mid[1] + 3),
+                (x0 - 1, mid[1] + 3))
+        dyn = replace(dyn, zones=(*dyn.zones, TimedZone(Zone(oriented(wall)),
+                                                        ((0.0, float(rng.uniform(15, 25))),))))
+        return replace(base, dynamic=dyn, allow_wait=True)
+    if index % 3 == 1:  # a zone on the direct line for the whole flight: detour
+        c = start + rng.uniform(0.4, 0.6) * (goal - start)
+        dyn = replace(dyn, zones=(*dyn.zones, TimedZone(Zone(hexagon(c, 6.0)),
+                                                        ((0.0, 1e4),))))
+    return replace(base, dynamic=dyn)
+
+
+def flight_time(result) -> float | None:
+    """Arrival time of a feasible plan's flown path (None when infeasible)."""
+    if not result.feasible:
+        return None
+    return float(result.to_dict()["flown"]["times"][-1])
+
+
+def family(maps: int, quick: bool) -> dict[str, object]:
+    """Success rate, median flight-time penalty and planning time over the family."""
+    rows = []
+    for i in range(maps):
+        scn = family_map(i)
+        t0 = time.perf_counter()
+        result = plan(scn, seed=0, iterations=60)
+        seconds = time.perf_counter() - t0
+        mine = flight_time(result)
+        best = [mine] if mine is not None else []
+        for seed in ((1,) if quick else (1, 2, 3)):
+            other = flight_time(plan(scn, seed=seed, iterations=60 if quick else 200))
+            if other is not None:
+                best.append(other)
+        rows.append({"map": scn.name, "kind": ("wait", "detour", "cross")[i % 3],
+                     "feasible": mine is not None, "flight_s": mine,
+                     "best_s": min(best) if best else None, "plan_s": seconds})
+    ok = [r for r in rows if r["feasible"] and r["best_s"]]
+    penalty = [r["flight_s"] / r["best_s"] - 1 for r in ok]
+    return {"maps": maps, "success": sum(r["feasible"] for r in rows) / maps,
+            "median_penalty": float(np.median(penalty)) if penalty else None,
+            "max_penalty": float(np.max(penalty)) if penalty else None,
+            "median_plan_s": float(np.median([r["plan_s"] for r in rows])),
+            "rows": rows}
+
+
+def markdown(rates: dict[str, float], fam: dict[str, object] | None) -> str:
+    """The results as markdown tables."""
+    lines = ["## Throughput (N = 90, D = 20, PathProblem(scenario)(X), one core)", "",
+             "| scenario | paths/s |", "|---|---:|"]
+    lines += [f"| {name} | {rate:,.0f} |" for name, rate in rates.items()]
+    if fam is not None:
+        lines += ["", f"## Family of {fam['maps']} dynamic maps", "",
+                  f"success {fam['success']:.0%}; median flight-time penalty against the best"
+                  f" known {_pct(fam['median_penalty'])} (max {_pct(fam['max_penalty'])});"
+                  f" median planning time {fam['median_plan_s']:.2f} s", "",
+                  "| map | kind | feasible | flight s | best known s | planning s |",
+                  "|---|---|---|---:|---:|---:|"]
+        for r in fam["rows"]:
+            lines.append(f"| {r['map']} | {r['kind']} | {r['feasible']} | {_num(r['flight_s'])}"
+                         f" | {_num(r['best_s'])} | {r['plan_s']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:.2f} %"
+
+
+def _num(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
+def main() -> None:
+    """Measure and write bench/results/time.md."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and maps")
+    parser.add_argument("--maps", type=int, default=30)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--skip-family", action="store_true", help="throughput only")
+    args = parser.parse_args()
+    setup_process()
+    rates = throughput(3 if args.quick else args.repeats)
+    fam = None
+    if not args.skip_family:
+        fam = family(min(args.maps, 6) if args.quick else args.maps, args.quick)
+    write_result("time", markdown(rates, fam))
+
+
+if __name__ == "__main__":
+    main()
