@@ -124,12 +124,13 @@ class DrawnPath:
     points: np.ndarray
     style: dict[str, Any]
     unit: str = "waypoint"  # what the hover calls its points ("point" for a smoothed curve)
+    times: np.ndarray | None = None  # seconds after departure of each point, for the hover
 
 
 def _path_hover(scenario: Scenario, points: np.ndarray, label: str,
-                unit: str) -> tuple[np.ndarray, str]:
+                unit: str, times: np.ndarray | None = None) -> tuple[np.ndarray, str]:
     """customdata and hovertemplate: point index, position (and its latitude and longitude
-    when the scenario has an origin), and altitude/clearance in 3D."""
+    when the scenario has an origin), altitude/clearance in 3D, and the time it is flown."""
     columns = [np.arange(len(points), dtype=float), points[:, 0], points[:, 1]]
     lines = [f"{label}", f"{unit} %{{customdata[0]}}", "x %{customdata[1]:.2f} m",
              "y %{customdata[2]:.2f} m"]
@@ -139,6 +140,9 @@ def _path_hover(scenario: Scenario, points: np.ndarray, label: str,
         columns += [points[:, 2], clearance]
         lines += [f"altitude %{{customdata[3]:.2f}} {z_unit}",
                   "clearance %{customdata[4]:.2f} m"]
+    if times is not None:
+        lines.append(f"t %{{customdata[{len(columns)}]:.1f}} s after departure")
+        columns.append(np.asarray(times, dtype=float))
     geo = geodetic(scenario)
     if geo is not None:
         lat, lon = geo.latlon(points[:, 0], points[:, 1])
@@ -169,7 +173,7 @@ def map2d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
             text=_threat_label(i, t, scenario.dim), hoverinfo="text"))
     _add_zones_2d(fig, scenario)
     for p in paths:
-        custom, template = _path_hover(scenario, p.points, p.label, p.unit)
+        custom, template = _path_hover(scenario, p.points, p.label, p.unit, p.times)
         fig.add_trace(go.Scatter(x=p.points[:, 0], y=p.points[:, 1], name=p.label,
                                  customdata=custom, hovertemplate=template, **p.style))
     _add_endpoints_2d(fig, scenario)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -18,6 +19,8 @@ from plotly.offline import get_plotlyjs
 
 from ..experiment.records import median_run, padded_histories
 from ..experiment.tables import Table
+from ..model.timeline import is_timed, path_profile
+from .animation import time_figure
 from .figures import (
     MAP_HEIGHT,
     RAW_COLOR,
@@ -102,6 +105,10 @@ def plan_report(plan: Plan) -> str:
                        plan.flown.points if plan.flown is not None else plan.smoothed.points,
                        {"mode": "lines", "line": {"color": SMOOTH_COLOR, "width": 3}},
                        unit="point")]
+    timed = is_timed(scenario)
+    if timed:
+        arrive, waits, _ = path_profile(scenario, paths[1].points)
+        paths[1] = replace(paths[1], times=arrive)
     status = "feasible" if plan.feasible else "INFEASIBLE"
     title = f"length {plan.evaluation.length[0]:.4f}, {status}"
     curves = {plan.algorithm: {"median": np.asarray(plan.history, dtype=float)}}
@@ -117,6 +124,16 @@ def plan_report(plan: Plan) -> str:
         sections.append("<h2>Altitude profile</h2>" + figure_html(
             profile_figure(scenario, flown.points, flown.label, plan.metrics.min_clearance_m),
             "profile"))
+    if timed:
+        flown = paths[1]
+        leave = arrive + waits  # the UAV holds its position while it waits
+        stamps = np.ravel(np.column_stack([arrive, leave]))
+        sections.append("<h2>Time</h2>" + _paragraphs(
+            ["The slider moves the UAV along the flown path, the moving threats along their"
+             " tracks, and shows the timed zones and other flights' volumes while they are"
+             " active."]) + figure_html(time_figure(scenario, replace(
+                 flown, points=np.repeat(flown.points, 2, axis=0), times=stamps), stamps,
+                 f"in time: flight {arrive[-1]:.0f} s"), "time"))
     sections.append(_plan_summary(plan))
     sections.append(_metrics_table(plan))
     return page_html(f"uavplan plan report — {scenario.name}, {plan.algorithm.upper()}"

@@ -1,0 +1,98 @@
+"""The time view of a plan: the top-view map with a time slider that moves the UAV along its
+flown path and the moving threats along their tracks, and shows each timed zone and other
+flight's volume only while it is active."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import plotly.graph_objects as go
+
+from ..model.scenario import Scenario
+from ..model.timeline import clock_text
+from .figures import DrawnPath, map2d_figure
+
+#: Frames of the slider (the flight's duration cut evenly) and the circle outline's points.
+FRAMES = 60
+OUTLINE = 48
+ZONE_COLORS = {"timed_zone": "rgba(230, 120, 0, 0.35)", "intent": "rgba(120, 60, 200, 0.3)"}
+
+
+def _active(windows: np.ndarray, t: float) -> bool:
+    return bool(np.any((windows[:, 0] <= t) & (t <= windows[:, 1])))
+
+
+def _ring(points: Sequence[Sequence[float]]) -> tuple[list[float | None], list[float | None]]:
+    ring = np.asarray(points, dtype=float)
+    ring = np.vstack([ring, ring[:1]])
+    return ring[:, 0].tolist(), ring[:, 1].tolist()
+
+
+def time_figure(scenario: Scenario, path: DrawnPath, times: np.ndarray, title: str,
+                frames: int = FRAMES) -> go.Figure:
+    """The map with the flown path, and a slider over [0, arrival] (seconds after departure;
+    clock times in wgs84 scenarios) moving the UAV and the threats and showing the active
+    zones."""
+    fig = map2d_figure(scenario, [path], title)
+    times = np.asarray(times, dtype=float)
+    points = np.asarray(path.points, dtype=float)
+    departure = scenario.departure_s
+    dyn = scenario.dynamic
+    zones = [(z.kind, z.zone.polygon, np.asarray(z.windows, dtype=float) - departure)
+             for z in (*dyn.zones, *dyn.intents)]
+    movers = [(t, *t.knots(departure), np.asarray(t.windows, dtype=float) - departure)
+              for t in dyn.threats]
+    first = len(fig.data)
+    angle = np.linspace(0.0, 2.0 * math.pi, OUTLINE + 1)
+    fig.add_trace(go.Scatter(x=[points[0, 0]], y=[points[0, 1]], mode="markers",
+                             marker={"size": 14, "color": "black", "symbol": "triangle-up"},
+                             name="UAV"))
+    for k, (kind, _, _) in enumerate(zones):
+        fig.add_trace(go.Scatter(x=[None], y=[None], mode="lines", fill="toself",
+                                 fillcolor=ZONE_COLORS[kind], line={"color": "darkorange"
+                                                                    if kind == "timed_zone"
+                                                                    else "purple"},
+                                 name="active " + ("zones" if kind == "timed_zone"
+                                                   else "other flights' intents"),
+                                 legendgroup=kind, showlegend=k == 0 or zones[k - 1][0] != kind))
+    for k, _ in enumerate(movers):
+        fig.add_trace(go.Scatter(x=[None], y=[None], mode="lines", fill="toself",
+                                 fillcolor="rgba(200, 0, 0, 0.4)", line={"color": "darkred"},
+                                 name="moving threats", legendgroup="moving",
+                                 showlegend=k == 0))
+    stamps = np.linspace(0.0, float(times[-1]), max(2, frames))
+    labels = clock_text(scenario, stamps) or [f"{t:.0f} s" for t in stamps]
+    fig_frames = []
+    for t, label in zip(stamps, labels, strict=True):
+        data = [go.Scatter(x=[float(np.interp(t, times, points[:, 0]))],
+                           y=[float(np.interp(t, times, points[:, 1]))])]
+        for _, polygon, windows in zones:
+            x, y = _ring(polygon) if _active(windows, t) else ([None], [None])
+            data.append(go.Scatter(x=x, y=y))
+        for threat, knot_t, knot_x, windows in movers:
+            if not _active(windows, t):
+                data.append(go.Scatter(x=[None], y=[None]))
+                continue
+            cx = float(np.interp(t, knot_t, knot_x[:, 0]))
+            cy = float(np.interp(t, knot_t, knot_x[:, 1]))
+            data.append(go.Scatter(x=(cx + threat.radius * np.cos(angle)).tolist(),
+                                   y=(cy + threat.radius * np.sin(angle)).tolist()))
+        fig_frames.append(go.Frame(data=data, name=label,
+                                   traces=list(range(first, first + len(data)))))
+    fig.frames = fig_frames
+    steps = [{"args": [[f.name], {"frame": {"duration": 0, "redraw": True},
+                                  "mode": "immediate"}], "label": f.name, "method": "animate"}
+             for f in fig_frames]
+    fig.update_layout(
+        sliders=[{"active": 0, "steps": steps, "currentvalue": {"prefix": "time "},
+                  "pad": {"t": 40}}],
+        updatemenus=[{"type": "buttons", "showactive": False, "x": 0.0, "y": -0.25,
+                      "buttons": [{"label": "play", "method": "animate",
+                                   "args": [None, {"frame": {"duration": 150, "redraw": True},
+                                                   "fromcurrent": True}]}]}])
+    # the first frame's state drawn from the start
+    for index, trace in enumerate(fig_frames[0].data):
+        fig.data[first + index].update(x=trace.x, y=trace.y)
+    return fig
