@@ -412,3 +412,15 @@ def test_constant_velocity_fast_path_matches_the_general_kernels():
         assert np.allclose(c_fast, c_slow, rtol=1e-9, atol=0)
         assert (d_fast > 0).sum() > 10
         assert np.array_equal(fast.depth(p, v, t0, t1) > 0, d_slow > 0)
+
+
+def test_time_doc_code_blocks_run():
+    """Every python block of docs/time.md runs, in order, in one namespace."""
+    import re
+
+    text = (Path(__file__).parent.parent / "docs" / "time.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, "docs/time.md", "exec"), namespace)  # noqa: S102

@@ -19,11 +19,12 @@ if TYPE_CHECKING:
     from .planning.planner import Plan
 
 
-def load_scenario(spec: Any) -> Scenario:
-    """A built-in scenario by name, or a TOML file by path, validated."""
+def load_scenario(spec: Any, departure: Any = None) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path, validated; ``departure`` (RFC 3339
+    text or seconds) overrides the file's."""
     from .model.scenario_file import load_scenario as _load
 
-    return _load(spec)
+    return _load(spec, departure=departure)
 
 
 def plan(scenario: Any, **kwargs: Any) -> Plan:
