@@ -16,6 +16,7 @@ from shapely.geometry import Point, Polygon
 
 from uavplan.terrain.wgs84 import geodetic_to_local
 
+pytestmark = pytest.mark.e2e
 DATA = Path(__file__).parent / "data"
 ORIGIN = (33.20, -98.20)
 FIRST = """name = "first"

@@ -223,6 +223,7 @@ def test_reversal_keeps_the_closest_approach(seed: int):
     assert a[0, 0] == pytest.approx(b[0, 0], abs=1e-9)
 
 
+@pytest.mark.e2e
 def test_static_plan_is_unchanged_by_a_departure(tmp_path: Path):
     """A static scenario plans bit-identically with and without --departure: the flown points
     and J of plan.json are equal; the departure and one time per flown point are reported."""
@@ -257,6 +258,7 @@ active = [[0, 600]]
 """
 
 
+@pytest.mark.e2e
 def test_a_zone_active_while_crossing_is_avoided_or_reported(tmp_path: Path):
     """A wall-to-wall zone active for the first 600 s: no detour exists, so the plan is
     infeasible and says timed_zone; with departure 600 the zone is gone and the plan flies
@@ -273,6 +275,7 @@ def test_a_zone_active_while_crossing_is_avoided_or_reported(tmp_path: Path):
     assert out["flown"]["times"][-1] == pytest.approx(100.0, rel=1e-6)
 
 
+@pytest.mark.e2e
 def test_moving_threat_is_dodged(tmp_path: Path):
     """A disk crossing the direct route when the UAV gets there: the plan is feasible and
     its flown path keeps out of the moving disk at every 1 ms."""
@@ -308,6 +311,7 @@ def test_real_interuss_operational_intent_reads():
     assert v.end - v.start == pytest.approx(86400 + 240)
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("edit, message", [
     (lambda d: d["extents"][1]["volume"].pop("outline_polygon"),
      "volume 2 (extents): volume: exactly one of outline_polygon and outline_circle"),
@@ -349,6 +353,7 @@ def test_intents_in_a_scenario_are_avoided_in_time(tmp_path: Path):
     assert CostModel(later).evaluate(straight).violations["intent"][0] == 0
 
 
+@pytest.mark.e2e
 def test_waiting_or_a_speed_change_clears_a_blocked_route(tmp_path: Path):
     """A wall-to-wall zone active for the first 60 s: `info` says waiting or a slower speed
     clears the straight route; with allow_wait the plan hovers before the zone and is

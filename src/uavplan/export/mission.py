@@ -20,7 +20,7 @@ from ..errors import UserError
 from ..files import ensure_dir
 from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
-from ..model.timeline import point_times
+from ..model.timeline import path_profile, point_times
 from ..terrain.wgs84 import NEEDS_ORIGIN
 from . import export_route
 from .fence import fence_crossings, route_fence
@@ -201,6 +201,7 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     else:
         path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
                             options.tolerance, altitude)
+    check_schedule(scenario, path, options)
     out = ensure_dir(out_dir)
     stale = [] if path.feasible else [out / mission_filename(fmt) for fmt in options.formats
                                       if (out / mission_filename(fmt)).exists()]
@@ -213,6 +214,22 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     crossed = (fence_crossings(route, route_fence(route))
                if options.fence and "plan" in options.formats else ())
     return Export(files, path, options, home, known, stale, crossed)
+
+
+def check_schedule(scenario: Scenario, path: MissionPath, options: ExportOptions) -> None:
+    """Refuse autopilot mission files for a path whose feasibility rests on hovering or on a
+    speed other than the cruise speed: .plan and .waypoints do not carry them yet."""
+    autopilot = [f for f in options.formats if f in ("plan", "waypoints")]
+    if not autopilot or not (scenario.allow_wait or scenario.min_speed or scenario.max_speed):
+        return
+    _, waits, speed = path_profile(scenario, path.points[:, :scenario.dim])
+    if waits.sum() > 0 or speed != scenario.speed:
+        how = (f"hovers {waits.sum():g} s at its waypoints" if waits.sum() > 0
+               else f"flies at {speed:.3g} m/s instead of the cruise {scenario.speed:g} m/s")
+        raise UserError(f"--export {','.join(autopilot)}: the path {how} to keep clear of the"
+                        f" timed airspace, which {', '.join(mission_filename(f) for f in autopilot)}"
+                        f" cannot carry yet; export geojson, kml or intent, and fly the schedule"
+                        f" of plan.json (flown.times, flown.waits)")
 
 
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
