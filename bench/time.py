@@ -7,9 +7,9 @@ family of dynamic maps planned by the default pipeline.
    50 timed zones (hexagons active over one or two random windows), N = 90, D = 20, through
    the plain API ``PathProblem(scenario)(X)`` (paths per CPU second, one core).
 2. Family: maps of paper-2d's field with random moving threats crossing the start–goal line
-   and random timed zones across it, a third of them also with a wall-to-wall zone active at
-   the start (solvable only by waiting, allow_wait = true) and a third with one whose window
-   forces a detour or a later crossing. Each map is planned by the default pipeline (seed 0,
+   and random timed zones across it; a third of them also with a wall-to-wall zone active at
+   the start (solvable only by waiting, allow_wait = true), a third with a zone on the static
+   shortest route for the whole flight (a detour). Each map is planned by the default pipeline (seed 0,
    60 iterations); the best known flight time per map is the shortest feasible one among a
    longer independent search (3 other seeds, 200 iterations). Reported: success rate
    (feasible plans), median flight-time penalty against the best known, planning time.
@@ -28,6 +28,7 @@ from uavplan.airspace.zones import oriented
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario import Scenario, Zone
 from uavplan.model.scenario_file import load_scenario
+from uavplan.model.shortest import scenario_geodesic_result
 from uavplan.planning.planner import plan
 
 from .harness import POPULATION, median_rate, setup_process, write_result
@@ -105,8 +106,11 @@ def family_map(index: int) -> Scenario:
         dyn = replace(dyn, zones=(*dyn.zones, TimedZone(Zone(oriented(wall)),
                                                         ((0.0, float(rng.uniform(15, 25))),))))
         return replace(base, dynamic=dyn, allow_wait=True)
-    if index % 3 == 1:  # a zone on the direct line for the whole flight: detour
-        c = start + rng.uniform(0.4, 0.6) * (goal - start)
+    if index % 3 == 1:  # a zone on the static shortest route for the whole flight: detour
+        route = scenario_geodesic_result(base).points
+        arc = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+        at = rng.uniform(0.4, 0.6) * arc[-1]
+        c = np.array([np.interp(at, arc, route[:, d]) for d in (0, 1)])
         dyn = replace(dyn, zones=(*dyn.zones, TimedZone(Zone(hexagon(c, 6.0)),
                                                         ((0.0, 1e4),))))
     return replace(base, dynamic=dyn)

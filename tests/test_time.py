@@ -429,3 +429,32 @@ def test_time_doc_code_blocks_run():
     namespace: dict = {}
     for block in blocks:
         exec(compile(block, "docs/time.md", "exec"), namespace)  # noqa: S102
+
+
+def test_ed269_applicability_maps_to_windows():
+    """InterUSS's ED-269 geo-awareness sample: the weekend-evening concert area, a period
+    without a schedule and a permanent zone, mapped onto windows within a horizon."""
+    from datetime import datetime
+
+    from uavplan.airspace.timed import applicability_windows
+
+    features = json.loads((DATA / "interuss_geo_awareness_che_1.json").read_text())["features"]
+    by_name = {f["identifier"]: f["applicability"] for f in features}
+
+    def at(text: str) -> float:
+        return datetime.fromisoformat(text).timestamp()
+
+    week = (at("2022-06-20T00:00:00+00:00"), at("2022-06-27T00:00:00+00:00"))  # Mon–Mon
+    concert = applicability_windows(by_name["Montreux Concert Area"], *week)
+    assert concert == ((at("2022-06-25T17:00:00+00:00"), at("2022-06-25T23:59:59+00:00")),
+                       (at("2022-06-26T17:00:00+00:00"), at("2022-06-26T23:59:59+00:00")))
+    assert applicability_windows(by_name["Flugplatz Reichenbach"], *week) == (week,)
+    late = (at("2023-07-01T00:00:00+00:00"), at("2023-07-02T00:00:00+00:00"))
+    assert applicability_windows(by_name["Flugplatz Reichenbach"], *late) == ()
+    assert applicability_windows(by_name["Lausanne Airport"], *late) == (late,)
+    night = [{"permanent": "NO", "schedule": [{"day": ["ANY"], "startTime": "22:00:00Z",
+                                               "endTime": "02:00:00Z"}]}]
+    two = applicability_windows(night, week[0], week[0] + 2 * 86400)
+    assert two[0] == (week[0], week[0] + 2 * 3600) and len(two) == 3
+    with pytest.raises(ValueError, match="schedule\\[0\\].day"):
+        applicability_windows([{"schedule": [{"day": ["MONDAY"]}]}], *week)

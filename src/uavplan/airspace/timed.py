@@ -320,3 +320,77 @@ def _rows(p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         full[:, :a.shape[1]] = a
         out.append(full)
     return out[0], out[1]
+
+
+#: ED-269 day codes, Monday first (datetime.weekday()).
+ED269_DAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
+
+
+def applicability_windows(applicability: Sequence[dict], start: float, end: float
+                          ) -> tuple[Window, ...]:
+    """The windows (POSIX seconds, merged, within the horizon [start, end]) of an ED-269
+    zone's ``applicability``: each item's period startDateTime–endDateTime (open where absent),
+    all of it when ``permanent`` is "YES" or it has no ``schedule``, else the schedule's daily
+    periods ({day: [MON…SUN | ANY], startTime, endTime}, UTC; an end before the start runs past
+    midnight). ValueError naming the field when one does not read."""
+    from datetime import UTC, datetime, timedelta
+
+    from .intents import rfc3339_seconds
+
+    def moment(text: object, what: str) -> float:
+        try:
+            return rfc3339_seconds(text, what)
+        except Exception as exc:  # UserError: reported by the caller with the zone's name
+            raise ValueError(str(exc)) from None
+
+    def clock(text: object, what: str) -> timedelta:
+        if not isinstance(text, str):
+            raise ValueError(f"{what} must be a time of day 'HH:MM:SS[.ss]Z'")
+        try:
+            t = datetime.strptime(text.rstrip("Zz").split(".")[0], "%H:%M:%S")
+        except ValueError:
+            raise ValueError(f"{what}: {text!r} is not a time of day HH:MM:SS") from None
+        return timedelta(hours=t.hour, minutes=t.minute, seconds=t.second)
+
+    out: list[Window] = []
+    for i, item in enumerate(applicability):
+        where = f"applicability[{i}]"
+        if not isinstance(item, dict):
+            raise ValueError(f"{where} must be an object")
+        lo = moment(item["startDateTime"], f"{where}.startDateTime") \
+            if "startDateTime" in item else -np.inf
+        hi = moment(item["endDateTime"], f"{where}.endDateTime") \
+            if "endDateTime" in item else np.inf
+        lo, hi = max(lo, start), min(hi, end)
+        if lo > hi:
+            continue
+        schedule = item.get("schedule") or []
+        if item.get("permanent") == "YES" or not schedule:
+            out.append((lo, hi))
+            continue
+        first = datetime.fromtimestamp(lo, UTC).replace(hour=0, minute=0, second=0,
+                                                        microsecond=0) - timedelta(days=1)
+        days = int((hi - first.timestamp()) // 86400) + 1
+        for j, period in enumerate(schedule):
+            names = period.get("day", ["ANY"])
+            if not isinstance(names, list) or not all(d in (*ED269_DAYS, "ANY") for d in names):
+                raise ValueError(f"{where}.schedule[{j}].day must list days of {ED269_DAYS}"
+                                 f" or ANY")
+            a = clock(period.get("startTime", "00:00:00"), f"{where}.schedule[{j}].startTime")
+            b = clock(period.get("endTime", "23:59:59"), f"{where}.schedule[{j}].endTime")
+            span = b - a if b > a else b - a + timedelta(days=1)
+            for k in range(days + 1):
+                day = first + timedelta(days=k)
+                if "ANY" in names or ED269_DAYS[day.weekday()] in names:
+                    w0 = (day + a).timestamp()
+                    w1 = (day + a + span).timestamp()
+                    if w1 >= lo and w0 <= hi:
+                        out.append((max(w0, lo), min(w1, hi)))
+    out.sort()
+    merged: list[Window] = []
+    for a, b in out:
+        if merged and a <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+        else:
+            merged.append((a, b))
+    return tuple(merged)
