@@ -41,8 +41,8 @@ def algorithms_cmd(markdown: bool) -> None:
 def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
     from ..airspace.geodesic import MAX_EXACT_DISKS, MAX_POLYGON_VERTICES
+    from ..model.schedule import time_feasibility
     from ..model.shortest import polygon_vertices, scenario_geodesic_result
-    from ..model.timeline import time_feasibility
 
     geo = scenario_geodesic_result(scn)
     vertices = polygon_vertices(scn)
@@ -126,7 +126,7 @@ def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool,
     """Score a path: cost breakdown, violations, feasibility and flight metrics."""
     from ..model.cost import CostModel
     from ..model.path_csv import read_path_csv
-    from ..model.timeline import point_times
+    from ..model.schedule import point_times
     from ..planning.metrics import flight_metrics
 
     scn = load_departing(scenario, departure)

@@ -44,7 +44,8 @@ def write_plan_outputs(result: Any, out_dir: Path) -> None:
 
     ensure_dir(out_dir)
     write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")
-    from ..model.timeline import is_timed, point_times
+    from ..model.schedule import point_times
+    from ..model.timeline import is_timed
 
     scn = result.scenario
     origin = scn.origin

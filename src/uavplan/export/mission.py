@@ -20,7 +20,7 @@ from ..errors import UserError
 from ..files import ensure_dir
 from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
-from ..model.timeline import path_profile, point_times
+from ..model.schedule import path_profile, point_times
 from ..terrain.wgs84 import NEEDS_ORIGIN
 from . import export_route
 from .fence import fence_crossings, route_fence

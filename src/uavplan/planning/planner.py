@@ -27,7 +27,7 @@ from ..model.guidance import PotentialField
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
 from ..model.scenario_file import load_scenario
-from ..model.timeline import path_profile
+from ..model.schedule import path_profile
 from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termination
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics

@@ -19,7 +19,8 @@ from plotly.offline import get_plotlyjs
 
 from ..experiment.records import median_run, padded_histories
 from ..experiment.tables import Table
-from ..model.timeline import is_timed, path_profile
+from ..model.schedule import path_profile
+from ..model.timeline import is_timed
 from .animation import time_figure
 from .figures import (
     MAP_HEIGHT,
