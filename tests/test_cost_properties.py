@@ -154,7 +154,8 @@ def threat_tolerance(model: CostModel, paths: np.ndarray, size: float
 
 #: Terms computed without BLAS products: a path's value cannot depend on its batch.
 ELEMENTWISE = ("length", "fuel", "violations.area", "violations.ceiling", "violations.climb",
-               "violations.turn")
+               "violations.turn", "violations.timed_zone", "violations.moving_threat",
+               "violations.intent")
 #: Terms that go through matrix products (BLAS), whose rounding depends on where a path's rows
 #: fall in the batch (test_batch_dependence_is_a_few_ulps_at_most).
 THROUGH_BLAS = ("threat", "violations.no_fly", "violations.clearance", "total", "objective")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -252,15 +253,17 @@ def test_export_writes_only_the_chosen_formats(tmp_path: Path) -> None:
                        "kml": tmp_path / "out" / "path.kml"}
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["mission.plan", "path.kml"]
     assert set(FILENAMES.values()) == {"mission.plan", "mission.waypoints", "path.geojson",
-                                       "path.kml"}
+                                       "path.kml", "intent.json"}
     assert list(written) == ["plan", "kml"]  # canonical order, whatever order was asked
     assert parse_formats(" KML, plan,plan ") == ("plan", "kml")
 
 
 def test_export_is_deterministic(tmp_path: Path) -> None:
-    """Two exports of the same path are byte-identical in every format."""
-    a = export_route(tmp_path / "a", ROUTE, ExportOptions(formats=FILENAMES, fence=True))
-    b = export_route(tmp_path / "b", ROUTE, ExportOptions(formats=FILENAMES, fence=True))
+    """Two exports of the same path are byte-identical in every format (intent.json needs the
+    points' times and the departure)."""
+    timed = replace(ROUTE, times=np.arange(len(ROUTE.points)) * 60.0, departure=1.8e9)
+    a = export_route(tmp_path / "a", timed, ExportOptions(formats=FILENAMES, fence=True))
+    b = export_route(tmp_path / "b", timed, ExportOptions(formats=FILENAMES, fence=True))
     assert all(a[f].read_bytes() == b[f].read_bytes() for f in FILENAMES)
 
 

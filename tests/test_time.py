@@ -268,6 +268,10 @@ def test_a_zone_active_while_crossing_is_avoided_or_reported(tmp_path: Path):
     r = run_cli("plan", str(scn), "--iterations", "20", "--json")
     assert r.returncode == 3
     assert json.loads(r.stdout)["flown"]["violations"]["timed_zone"] > 0
+    r = run_cli("plan", str(scn), "--iterations", "20")
+    assert r.returncode == 3
+    line = next(x for x in r.stdout.splitlines() if x.startswith("violations"))
+    assert "timed_zone" in line  # the one-line summary names the new kind
     r = run_cli("plan", str(scn), "--iterations", "20", "--json", "--departure", "600")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
