@@ -13,6 +13,10 @@ from numba import njit
 
 from .zone_kernel import _most_edges, _pair
 
+#: Samples of Eq. 7 whose 1/d⁴ share one division in linear_fused: a product of 4 values of
+#: d⁴ ∈ [MIN_THREAT_DISTANCE⁴, (1e10 m)⁴] = [1e-24, 1e40] stays a normal float.
+SAMPLE_BLOCK = 4
+
 
 @njit(cache=True)
 def _position(times: np.ndarray, pos: np.ndarray, lo: int, hi: int, t: float,
@@ -271,12 +275,13 @@ def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
     t0 + u·(t1 − t0)). The relative position is r0 + u·d over u ∈ [0, 1] (d = v − w·(t1 − t0)),
     so |r|² = A + 2uB + u²C: the segment enters the disk exactly when its least value on
     [0, 1] is below r² (tested without dividing: (A − r²)·C < B² with −B in (0, C), or an end
-    inside), and each sample is a quadratic; two samples share one division (1/x + 1/y =
-    (x + y)/(x·y), x, y ∈ [min_distance⁴, 1e40]: no overflow). Rows (3, M); threats outer."""
+    inside), and each sample is a quadratic; the samples of a block share one division.
+    Rows (3, M); threats outer."""
     M, K, S = p.shape[1], len(radius), len(fractions)
     depth = np.zeros(M)
     cost = np.zeros(M)
     A, B, C = np.empty(M), np.empty(M), np.empty(M)
+    num, den = np.empty(M), np.empty(M)
     floor2 = min_distance * min_distance
     for k in range(K):
         cx, cy, cz = start[k, 0], start[k, 1], start[k, 2]
@@ -292,18 +297,20 @@ def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
             C[m] = dx * dx + dy * dy + dz * dz
         f = factor[k]
         if f != 0.0:
-            for s in range(0, S - 1, 2):  # two samples share a division: 1/x + 1/y
-                u, w = fractions[s], fractions[s + 1]
+            # Σ_s 1/x_s as num/den over blocks of SAMPLE_BLOCK samples: multiplications only
+            # in the sample loops (they vectorise), one division per block
+            for b in range(0, S, SAMPLE_BLOCK):
+                num[:] = 0.0
+                den[:] = 1.0
+                for s in range(b, min(b + SAMPLE_BLOCK, S)):
+                    u = fractions[s]
+                    for m in range(M):
+                        x = max(A[m] + u * (2.0 * B[m] + u * C[m]), floor2)
+                        x = x * x
+                        num[m] = num[m] * x + den[m]
+                        den[m] = den[m] * x
                 for m in range(M):
-                    x = max(A[m] + u * (2.0 * B[m] + u * C[m]), floor2)
-                    y = max(A[m] + w * (2.0 * B[m] + w * C[m]), floor2)
-                    x, y = x * x, y * y
-                    cost[m] += f * (x + y) / (x * y)
-            if S % 2:
-                u = fractions[S - 1]
-                for m in range(M):
-                    x = max(A[m] + u * (2.0 * B[m] + u * C[m]), floor2)
-                    cost[m] += f / (x * x)
+                    cost[m] += f * num[m] / den[m]
         r2 = radius[k] * radius[k]
         for m in range(M):
             end = min(A[m], A[m] + 2.0 * B[m] + C[m])
