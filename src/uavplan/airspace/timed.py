@@ -158,12 +158,17 @@ class TimedPolygons:
     def depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
         """Σ over zones of each segment's depth into the zones while they are active (M,):
         pair_depths' figures, summed by one compiled pass."""
+        return self.depth_rows(np.ascontiguousarray(p.T, dtype=float),
+                               np.ascontiguousarray(v.T, dtype=float), t0, t1)
+
+    def depth_rows(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray
+                   ) -> np.ndarray:
+        """:meth:`depth` of segments given as contiguous rows p, v (dim, M)."""
         from . import timed_kernel
 
         z = self.zones
         return timed_kernel.polygon_depth(
-            np.ascontiguousarray(p.T, dtype=float), np.ascontiguousarray(v.T, dtype=float),
-            np.ascontiguousarray(t0, dtype=float), np.ascontiguousarray(t1, dtype=float),
+            p, v, np.ascontiguousarray(t0, dtype=float), np.ascontiguousarray(t1, dtype=float),
             self.windows, z.convex, z.first, z.lines, z.edges, z.frames, z.circles.centers,
             z.circles.radii, z.box, z.floor, z.top)
 
@@ -236,20 +241,27 @@ class RoundMovers:
                        ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`depth` and :meth:`threat_cost` of flight segments (no waits) in one pass
         over the pairs."""
+        p3, v3 = _rows(p, v)
+        return self.depth_and_cost_rows(np.ascontiguousarray(p3.T), np.ascontiguousarray(v3.T),
+                                        t0, t1, length, fractions, min_distance)
+
+    def depth_and_cost_rows(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray,
+                            t1: np.ndarray, length: np.ndarray, fractions: np.ndarray,
+                            min_distance: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`depth_and_cost` of segments given as contiguous rows p, v (3, M)."""
         from . import timed_kernel
 
-        p3, v3 = _rows(p, v)
         linear, other = self._split(t1)
         depth, cost = np.zeros(len(t0)), np.zeros(len(t0))
         if len(linear):
             d, c = timed_kernel.linear_fused(
-                np.ascontiguousarray(p3.T), np.ascontiguousarray(v3.T), t0, t1,
-                *self._linear(linear), self.radius[linear], self.factor[linear],
+                p, v, t0, t1, *self._linear(linear), self.radius[linear], self.factor[linear],
                 self.sphere[linear], fractions, min_distance)
             depth += d
             cost += c * length / len(fractions)
         if len(other):
             tables = self._tables(other)
+            p3, v3 = np.ascontiguousarray(p.T), np.ascontiguousarray(v.T)
             depth += timed_kernel.round_depth(p3, v3, t0, t1, *tables)[0]
             cost += timed_kernel.round_cost(p3, v3, t0, t1, length, fractions, min_distance,
                                             *tables, self.factor[other])

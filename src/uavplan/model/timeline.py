@@ -222,6 +222,33 @@ class SpaceTime:
         (a wait adds none: Eq. 7 weighs by length)."""
         return self._evaluate(paths, seg_len)[1]
 
+    def _evaluate_rows(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None
+                       ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """:meth:`_evaluate` without waits, the segments built once as contiguous coordinate
+        rows (3, M) for every kernel (the usual case: cruise or a constant speed)."""
+        N, P, dim = paths.shape
+        arrive, _ = (self.timeline.times(seg_len) if profile is None else
+                     self.timeline.times(seg_len, None, profile.speed))
+        rows = paths.transpose(2, 0, 1)
+        p = np.zeros((3, N * (P - 1)))
+        v = np.zeros((3, N * (P - 1)))
+        p[:dim] = (rows[:, :, :-1] - self.origin[:dim, None, None]).reshape(dim, -1)
+        v[:dim] = np.diff(rows, axis=2).reshape(dim, -1)
+        t0, t1 = arrive[:, :-1].ravel(), arrive[:, 1:].ravel()
+        per_row = {kind: np.zeros(len(t0)) for kind in TIME_KINDS}
+        if self.timed_polygons is not None:
+            per_row["timed_zone"] += self.timed_polygons.depth_rows(p[:dim], v[:dim], t0, t1)
+        if self.intents is not None:
+            per_row["intent"] += self.intents.depth_rows(p[:dim], v[:dim], t0, t1)
+        cost = np.zeros(N)
+        for kind, movers in (("moving_threat", self.moving), ("timed_zone", self.timed_round)):
+            if movers is not None:
+                depth, term = movers.depth_and_cost_rows(p, v, t0, t1, seg_len.ravel(),
+                                                         self.fractions, self.min_distance)
+                per_row[kind] += depth
+                cost += term.reshape(N, -1).sum(axis=1)
+        return {kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost
+
     def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray
                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """Violations by kind and the round threats' Eq. 7 term of a batch, computed in one
@@ -232,9 +259,12 @@ class SpaceTime:
         fractions, min_distance = self.fractions, self.min_distance
         N = paths.shape[0]
         profile = self.profile(paths, seg_len) if self.schedules else None
-        rows = self.segments(paths, seg_len, profile)
-        flight = self.segments(paths, seg_len, profile, waits=False) \
-            if profile is not None and profile.waits is not None else rows
+        if profile is None or profile.waits is None:
+            out = self._evaluate_rows(paths, seg_len, profile)
+            self._evaluated = (paths, seg_len, out)
+            return out
+        rows = self.segments(paths, seg_len, profile)  # with the waits as rows of their own
+        flight = self.segments(paths, seg_len, profile, waits=False)
         per_row = {kind: np.zeros(len(rows[3])) for kind in TIME_KINDS}
         if self.timed_polygons is not None:
             per_row["timed_zone"] += self.timed_polygons.depth(*rows)
@@ -245,11 +275,8 @@ class SpaceTime:
         for kind, movers in (("moving_threat", self.moving), ("timed_zone", self.timed_round)):
             if movers is None:
                 continue
-            if flight is rows:
-                depth, term = movers.depth_and_cost(*rows, length, fractions, min_distance)
-            else:  # waits: their depth on all rows, the term on the flight segments
-                depth = movers.depth(*rows)
-                term = movers.threat_cost(*flight, length, fractions, min_distance)
+            depth = movers.depth(*rows)  # the waits count here, not in Eq. 7's term
+            term = movers.threat_cost(*flight, length, fractions, min_distance)
             per_row[kind] += depth
             cost += term.reshape(N, -1).sum(axis=1)
         out = ({kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost)
