@@ -35,7 +35,9 @@ def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
                             allow_infeasible=opt["allow_infeasible"], firmware=opt["firmware"],
                             vehicle=opt["vehicle"], cruise_speed=speed, hover_speed=speed,
                             change_speed=speed is not None, fence=not opt["no_fence"],
-                            glide_slope=opt["glide_slope"])
+                            glide_slope=opt["glide_slope"],
+                            intent_volumes=opt["intent_volumes"],
+                            intent_buffer=opt["intent_buffer"])
     return check_export(scn, options)
 
 

@@ -6,12 +6,19 @@ import math
 from typing import Any
 
 import click
+import numpy as np
 
 from ..errors import UserError
 from ..model.scenario import Scenario
 from ..model.scenario_file import builtin_names, load_scenario
 from .common import check_finite, echo_json, metrics_line, print_summary
-from .options import airspace_class_option, echo_warnings, load_for_cli, zone_margin_option
+from .options import (
+    airspace_class_option,
+    departure_option,
+    echo_warnings,
+    load_for_cli,
+    zone_margin_option,
+)
 
 #: Zones `info` lists one per line (the JSON lists them all).
 LISTED_ZONES = 20
@@ -43,6 +50,7 @@ def algorithms_cmd(markdown: bool) -> None:
 def scenario_info(scn: Scenario) -> dict[str, Any]:
     """The facts `uavplan info` reports."""
     from ..airspace.geodesic import MAX_EXACT_DISKS
+    from ..model.schedule import time_feasibility
     from ..model.shortest import scenario_geodesic_why
 
     geo, why = scenario_geodesic_why(scn)
@@ -75,6 +83,12 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         "origin": list(scn.origin) if scn.origin else None,
         "zones": [zone_facts(z) for z in scn.zones],
         "shown_zones": [zone_facts(z) for z in scn.advisory_zones],
+        "departure": scn.departure,
+        "timed_zones": len(scn.dynamic.zones),
+        "moving_threats": len(scn.dynamic.threats),
+        "intent_volumes": len(scn.dynamic.intents),
+        "time": None if not scn.dynamic else time_feasibility(
+            scn, geo.points if geo is not None else np.array([scn.start, scn.goal])),
     }
 
 
@@ -116,15 +130,18 @@ def zone_lines(label: str, zones: list[dict[str, Any]]) -> list[str]:
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @airspace_class_option
 @zone_margin_option
+@departure_option
 def info_cmd(scenario: str, as_json: bool, airspace_classes: tuple[str, ...],
-             zone_margin: float | None) -> None:
-    """Describe a scenario: geometry, straight-line and exact shortest lengths, its zones."""
-    scn = load_for_cli(scenario, airspace_classes, zone_margin)
+             zone_margin: float | None, departure: str | None) -> None:
+    """Describe a scenario: geometry, straight-line and exact shortest lengths, its zones,
+    and whether its route is clear in time."""
+    scn = load_for_cli(scenario, airspace_classes, zone_margin, departure)
     info = scenario_info(scn)
     echo_warnings(scn)
     if as_json:
         echo_json(info)
         return
+    time = info.pop("time")
     zones, shown = info.pop("zones"), info.pop("shown_zones")
     for key, value in info.items():
         if isinstance(value, float):
@@ -132,6 +149,28 @@ def info_cmd(scenario: str, as_json: bool, airspace_classes: tuple[str, ...],
         click.echo(f"{key:16s} {value if value is not None else '-'}")
     for line in zone_lines("zones", zones) + zone_lines("shown, not avoided", shown):
         click.echo(line)
+    if time is not None:
+        click.echo(f"{'time':16s} {time_line(time)}")
+
+
+def time_line(time: dict[str, Any]) -> str:
+    """One line on how the shortest route meets the time constraints."""
+    if time["at_cruise_speed"]:
+        return "the shortest route is clear in time at cruise speed"
+    wait, speed = time["by_waiting"], time["by_speed"]
+    ways = []
+    if wait["feasible"]:
+        ways.append(f"by waiting {wait['wait_s']:g} s in all"
+                    + ("" if wait["allowed"] else " (needs [vehicle] allow_wait = true)"))
+    if speed["feasible"]:
+        ways.append(f"at {speed['speed']:.3g} m/s"
+                    + ("" if speed["allowed"] else " (needs [vehicle] min_speed/max_speed)"))
+    if not ways:
+        return ("the shortest route is blocked in time: neither waiting nor a constant speed"
+                f" in [{speed['range'][0]:.3g}, {speed['range'][1]:.3g}] m/s clears it; a"
+                " detour is needed")
+    return "the shortest route is blocked in time at cruise speed; it is clear " + \
+        " or ".join(ways)
 
 
 @click.command("evaluate")
@@ -141,18 +180,22 @@ def info_cmd(scenario: str, as_json: bool, airspace_classes: tuple[str, ...],
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--smooth", is_flag=True, help="Also smooth the path (Section 3.4) and report it.")
 @zone_margin_option
+@departure_option
 def evaluate_cmd(scenario: str, path_file: str, as_json: bool, smooth: bool,
-                 zone_margin: float | None) -> None:
+                 zone_margin: float | None, departure: str | None) -> None:
     """Score a path: cost breakdown, violations, feasibility and flight metrics."""
     from ..model.cost import CostModel
     from ..model.path_csv import read_path_csv
+    from ..model.schedule import point_times
     from ..planning.metrics import flight_metrics
 
-    scn = load_for_cli(scenario, (), zone_margin)
+    scn = load_for_cli(scenario, (), zone_margin, departure)
     points = read_path_csv(path_file, scn)
     model = CostModel(scn)
     out = model.evaluate(points[None]).row(0)
     out["metrics"] = flight_metrics(scn, points).to_dict()
+    out["departure"] = scn.departure
+    out["times"] = point_times(scn, points).tolist()
     check_finite(out, str(path_file))
     if smooth:
         from ..limits import MAX_SMOOTH_POINTS

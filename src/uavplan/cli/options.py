@@ -10,7 +10,7 @@ from typing import Any
 import click
 
 from ..airspace.buffer import MAX_ZONE_MARGIN
-from ..errors import UserError
+from ..errors import ScenarioError, UserError
 from ..limits import (
     HOME_ALTITUDE_RANGE,
     MAX_BATCH_POINTS,
@@ -102,7 +102,8 @@ def budget_options(func: Any) -> Any:
 
 #: The parameters of the export options (refused on `plan` without --export).
 EXPORT_FLAGS = ("origin", "altitude_mode", "tolerance", "altitude", "home_altitude",
-                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence", "glide_slope")
+                "allow_infeasible", "vehicle", "firmware", "speed", "no_fence", "glide_slope",
+                "intent_volumes", "intent_buffer")
 
 
 def export_options(func: Any) -> Any:
@@ -143,6 +144,13 @@ def export_options(func: Any) -> Any:
                         help="Mission altitudes relative to home, above mean sea level, or above"
                              " the DEM under each waypoint (3D scenarios with a terrain;"
                              " default: amsl in 3D, relative in 2D).")(func)
+    func = click.option("--intent-volumes", type=click.IntRange(1, 10_000), default=20,
+                        show_default=True,
+                        help="Most Volume4Ds of intent.json (--export intent).")(func)
+    func = click.option("--intent-buffer", type=(FiniteFloat(0.0, 1e6), FiniteFloat(0.0, 1e6)),
+                        default=(20.0, 30.0), show_default=True, metavar="METRES SECONDS",
+                        help="intent.json's buffers: metres around the path (horizontally and"
+                             " vertically) and seconds before and after.")(func)
     return click.option("--origin", default=None, metavar="LAT,LON",
                         help="WGS84 origin of the local frame (when the scenario has none).")(func)
 
@@ -158,14 +166,26 @@ def airspace_class_option(func: Any) -> Any:
 
 
 def load_for_cli(scenario: str, airspace_classes: tuple[str, ...] = (),
-                 margin: float | None = None) -> Scenario:
-    """The scenario with --airspace-class and --zone-margin applied (its readers' warnings are
-    printed by echo_warnings once every input is checked, so that bad input stays one line)."""
+                 margin: float | None = None, departure: str | None = None) -> Scenario:
+    """The scenario with --airspace-class, --zone-margin and --departure applied (a bad value
+    names its flag; the readers' warnings are printed by echo_warnings once every input is
+    checked, so that bad input stays one line)."""
     classes = tuple(c.strip() for value in airspace_classes for c in value.split(",")
                     if c.strip())
     if airspace_classes and not classes:
         raise UserError("--airspace-class: give a class name such as R, P, D or CTR")
-    scn = load_scenario(scenario, classes or None)
+    when: str | float | None = departure
+    if departure is not None:
+        try:
+            when = float(departure)  # seconds, in local scenarios
+        except ValueError:
+            pass
+    try:
+        scn = load_scenario(scenario, classes or None, departure=when)
+    except ScenarioError as exc:
+        if departure is not None and exc.key == "departure":
+            raise UserError(f"--departure: {exc.reason}") from None
+        raise
     return scn if margin is None else with_zone_margin(scn, margin)
 
 
@@ -223,3 +243,12 @@ def check_batch(population: int, waypoints: int) -> None:
         raise UserError(f"--population: N = {population} paths of D + 2 = {waypoints + 2} points"
                         f" is over the limit of {MAX_BATCH_POINTS} points per population"
                         f" (lower --population or --waypoints)")
+
+
+def departure_option(func: Any) -> Any:
+    """--departure: the departure time, overriding the scenario's `departure` key."""
+    return click.option("--departure", default=None, metavar="TIME",
+                        help="Departure time: RFC 3339 UTC (e.g. 2026-12-24T09:00:00Z) in wgs84"
+                             " scenarios, seconds in local ones (overrides the scenario's"
+                             " departure).")(func)
+

@@ -28,6 +28,7 @@ from .options import (
     budget_options,
     check_batch,
     check_method,
+    departure_option,
     echo_warnings,
     export_options,
     flag_name,
@@ -47,9 +48,14 @@ def write_plan_outputs(result: Any, out_dir: Path) -> None:
 
     ensure_dir(out_dir)
     write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")
-    origin = result.scenario.origin
-    write_atomic(out_dir / "path.csv", path_csv_text(result.path, origin))
-    write_atomic(out_dir / "smoothed.csv", path_csv_text(result.smoothed.points, origin))
+    from ..model.schedule import point_times
+    from ..model.timeline import is_timed
+
+    scn = result.scenario
+    origin = scn.origin
+    for name, points in (("path.csv", result.path), ("smoothed.csv", result.smoothed.points)):
+        times = point_times(scn, points) if is_timed(scn) else None
+        write_atomic(out_dir / name, path_csv_text(points, origin, times))
     try:
         from ..viz.mapplot import plan_figure
     except ImportError as exc:
@@ -97,6 +103,7 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
 @zone_margin_option
 @export_options
 @airspace_class_option
+@departure_option
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
     from ..files import check_writable
@@ -115,7 +122,8 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                 raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
-    scn = load_for_cli(scenario, opt["airspace_classes"], opt["zone_margin"])
+    scn = load_for_cli(scenario, opt["airspace_classes"], opt["zone_margin"],
+                       opt["departure"])
     if opt["speed"] is not None:  # the metrics (flight time) at the speed the mission will fly
         scn = replace(scn, speed=opt["speed"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)

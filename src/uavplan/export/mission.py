@@ -22,6 +22,7 @@ from ..errors import UserError
 from ..files import ensure_dir
 from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
+from ..model.schedule import path_profile, point_times
 from ..terrain.wgs84 import NEEDS_ORIGIN
 from . import export_route
 from .fence import fence_crossings, route_fence
@@ -139,6 +140,9 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
                 raise UserError(f"{flag}: only for 2D scenarios ({scenario.name} is 3D: its path"
                                 f" carries its own altitudes, and home is the ground at the"
                                 f" start)")
+    if "intent" in options.formats and scenario.departure is None:
+        raise UserError(f"--export intent: needs a departure time (the scenario's departure"
+                        f" key or --departure); {scenario.name} has none")
     resolved = options.for_scenario(scenario)
     if scenario.dim == 2 and resolved.home_altitude is None:
         amsl = [fmt for fmt in resolved.formats if resolved.frame(fmt) == "AMSL"]
@@ -216,6 +220,7 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     else:
         path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
                             options.tolerance, altitude)
+    check_schedule(scenario, path, options)
     out = ensure_dir(out_dir)
     stale = [] if path.feasible else [out / mission_filename(fmt) for fmt in options.formats
                                       if (out / mission_filename(fmt)).exists()]
@@ -245,6 +250,22 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     return Export(files, path, options, home, known, stale, crossed)
 
 
+def check_schedule(scenario: Scenario, path: MissionPath, options: ExportOptions) -> None:
+    """Refuse autopilot mission files for a path whose feasibility rests on hovering or on a
+    speed other than the cruise speed: .plan and .waypoints do not carry them yet."""
+    autopilot = [f for f in options.formats if f in ("plan", "waypoints")]
+    if not autopilot or not (scenario.allow_wait or scenario.min_speed or scenario.max_speed):
+        return
+    _, waits, speed = path_profile(scenario, path.points[:, :scenario.dim])
+    if waits.sum() > 0 or speed != scenario.speed:
+        how = (f"hovers {waits.sum():g} s at its waypoints" if waits.sum() > 0
+               else f"flies at {speed:.3g} m/s instead of the cruise {scenario.speed:g} m/s")
+        raise UserError(f"--export {','.join(autopilot)}: the path {how} to keep clear of the"
+                        f" timed airspace, which {', '.join(mission_filename(f) for f in autopilot)}"
+                        f" cannot carry yet; export geojson, kml or intent, and fly the schedule"
+                        f" of plan.json (flown.times, flown.waits)")
+
+
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
                   home: float, home_known: bool,
                   legs: tuple[np.ndarray, FixedWingLegs, dict[str, float]] | None = None
@@ -258,7 +279,10 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
     threats = tuple((t.center, t.radius) for t in drawn.threats)  # spheres: 3D
     rally = tuple((r.position[0], r.position[1], r.altitude) for r in scenario.rally)
+    times = point_times(scenario, p[:, :scenario.dim])
+    departure = None if scenario.departure is None else scenario.departure_s
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
                  zones=drawn.zones, area=drawn.area_polygon, ground=ground,
-                 max_climb_deg=scenario.constraints.max_climb_deg, legs=where, rally=rally)
+                 max_climb_deg=scenario.constraints.max_climb_deg, legs=where, rally=rally,
+                 times=times, departure=departure)

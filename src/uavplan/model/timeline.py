@@ -1,0 +1,301 @@
+"""The timeline of a path and its space-time checks: when each point is flown (constant
+speed along the path, optional waits at the waypoints), and the violations and threat cost of
+the scenario's time-dependent airspace (timed zones, moving threats, other flights' intents)
+for a batch of paths. Pieces a fleet planner and a replanner call as they are."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..airspace.timed import Dynamic, RoundMovers, TimedPolygons
+from .scenario import Scenario
+
+#: The violation kinds of the time-dependent airspace.
+TIME_KINDS = ("timed_zone", "moving_threat", "intent")
+
+
+#: Waits tried at each waypoint when the vehicle may hover (seconds): 0, then 1 s doubling to
+#: 1024 s; the wait chosen is the first that clears the next leg (every choice is checked
+#: exactly afterwards, so the ladder decides only how good the schedule is, never whether a
+#: path counts as feasible).
+WAIT_LADDER = np.concatenate([[0.0], 2.0 ** np.arange(11)])
+#: Constant speeds tried between min_speed and max_speed (besides the cruise speed).
+SPEED_STEPS = 8
+#: A timeline meets the time constraints when their summed depth is at most this (metres).
+TIME_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """Flight times of paths flown at ``speed`` (m/s), start at time 0 (departure)."""
+
+    speed: float
+
+    def times(self, seg_len: np.ndarray, waits: np.ndarray | None = None,
+              speed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Arrival and leaving times (N, P) of every point, seconds after departure, from the
+        segment lengths (N, S), the waits (N, P) at the points (hover, ≥ 0) and each path's
+        constant speed (N,) (default: the timeline's)."""
+        N, S = seg_len.shape
+        rate = self.speed if speed is None else np.asarray(speed, dtype=float)[:, None]
+        flight = np.concatenate([np.zeros((N, 1)), np.cumsum(seg_len / rate, axis=1)], axis=1)
+        if waits is None:
+            return flight, flight
+        waited = np.cumsum(waits, axis=1)
+        arrive = flight + np.concatenate([np.zeros((N, 1)), waited[:, :-1]], axis=1)
+        return arrive, flight + waited
+
+
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """How each of N paths is flown in time: its constant speed (N,) and its waits (N, P) at
+    the points (None: no waits)."""
+
+    speed: np.ndarray
+    waits: np.ndarray | None = None
+
+
+def space_time_segments(paths: np.ndarray, arrive: np.ndarray, leave: np.ndarray,
+                        origin: np.ndarray, waits: bool = False) -> tuple[np.ndarray, ...]:
+    """The flight as space-time segments (p, v, t0, t1), rows in path order (p centred on
+    ``origin``): the S segments of each path; with ``waits``, 2P − 1 rows a path, the wait at
+    point i (v = 0, arrive → leave) at row 2i and segment i at row 2i + 1."""
+    N, P, dim = paths.shape
+    q = paths - origin[:dim]
+    step = np.diff(paths, axis=1)
+    if not waits:
+        return (q[:, :-1].reshape(-1, dim), step.reshape(-1, dim), leave[:, :-1].reshape(-1),
+                arrive[:, 1:].reshape(-1))
+    p = np.empty((N, 2 * P - 1, dim))
+    v = np.zeros((N, 2 * P - 1, dim))
+    t0 = np.empty((N, 2 * P - 1))
+    t1 = np.empty((N, 2 * P - 1))
+    p[:, 0::2], p[:, 1::2] = q, q[:, :-1]
+    v[:, 1::2] = step
+    t0[:, 0::2], t1[:, 0::2] = arrive, leave
+    t0[:, 1::2], t1[:, 1::2] = leave[:, :-1], arrive[:, 1:]
+    return (p.reshape(-1, dim), v.reshape(-1, dim), t0.reshape(-1), t1.reshape(-1))
+
+
+class SpaceTime:
+    """The scenario's time-dependent airspace compiled for batch checks (None parts absent),
+    and the choice of each path's speed and waits (a 1D schedule per candidate path)."""
+
+    def __init__(self, dynamic: Dynamic, departure: float, origin: np.ndarray, dim: int,
+                 speed: float, min_speed: float | None = None, max_speed: float | None = None,
+                 allow_wait: bool = False) -> None:
+        """Compile ``dynamic`` for paths of ``dim`` coordinates in the frame on ``origin``;
+        ``departure``: the clock seconds of time 0; the vehicle's speeds and waits."""
+        self.origin = np.asarray(origin, dtype=float)
+        self.dim = dim
+        self.timeline = Timeline(speed)
+        self.allow_wait = allow_wait
+        low, high = min_speed or speed, max_speed or speed
+        ladder = np.geomspace(low, high, SPEED_STEPS) if high > low else np.zeros(0)
+        #: Other constant speeds to try, nearest the cruise speed first.
+        self.speeds = ladder[np.argsort(np.abs(np.log(ladder / speed)), kind="stable")]
+        self.speeds = self.speeds[self.speeds != speed]
+        movers = [t for t in dynamic.threats if t.moves]
+        fixed = [t for t in dynamic.threats if not t.moves]
+        self.moving = RoundMovers.of(movers, departure, origin) if movers else None
+        self.timed_round = RoundMovers.of(fixed, departure, origin) if fixed else None
+        self.timed_polygons = (TimedPolygons.of(dynamic.zones, departure, origin)
+                               if dynamic.zones else None)
+        self.intents = (TimedPolygons.of(dynamic.intents, departure, origin)
+                        if dynamic.intents else None)
+        self._last: tuple[np.ndarray, np.ndarray, Profile] | None = None
+        self._evaluated: tuple[np.ndarray, np.ndarray, tuple] | None = None
+        #: Eq. 7's sample fractions and distance floor (the cost model's)
+        self.fractions, self.min_distance = np.array([0.5]), 1e-6
+
+    @classmethod
+    def of(cls, scenario: Scenario, origin: np.ndarray, fractions: np.ndarray,
+           min_distance: float) -> SpaceTime | None:
+        """The scenario's checks (Eq. 7 sampled at ``fractions`` of each segment, distances
+        clamped at ``min_distance``), or None for a static scenario."""
+        if not scenario.dynamic:
+            return None
+        out = cls(scenario.dynamic, scenario.departure_s, origin, scenario.dim, scenario.speed,
+                  scenario.min_speed, scenario.max_speed, scenario.allow_wait)
+        out.fractions, out.min_distance = np.asarray(fractions, dtype=float), min_distance
+        return out
+
+    @property
+    def schedules(self) -> bool:
+        """Whether paths may be flown otherwise than at cruise speed without stopping."""
+        return self.allow_wait or len(self.speeds) > 0
+
+    def segments(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None = None,
+                 waits: bool = True) -> tuple[np.ndarray, ...]:
+        """Space-time segments (p, v, t0, t1) of paths (N, P, dim) flown by ``profile``
+        (default: cruise speed); the waits as rows of their own unless ``waits`` is False."""
+        if profile is None:
+            arrive, leave = self.timeline.times(seg_len)
+            return space_time_segments(paths, arrive, leave, self.origin)
+        arrive, leave = self.timeline.times(seg_len, profile.waits, profile.speed)
+        return space_time_segments(paths, arrive, leave, self.origin,
+                                   waits and profile.waits is not None)
+
+    def profile(self, paths: np.ndarray, seg_len: np.ndarray) -> Profile:
+        """Each path's schedule: cruise speed without waits when that meets the time
+        constraints; else, among the other speeds and (allow_wait) the waits, the one that
+        meets them and arrives first; else the one of least violation."""
+        N = paths.shape[0]
+        if self._last is not None and self._last[0] is paths and self._last[1] is seg_len:
+            return self._last[2]
+        cruise = Profile(np.full(N, self.timeline.speed))
+        if not self.schedules:
+            return cruise
+        candidates = [cruise] + [Profile(np.full(N, s)) for s in self.speeds]
+        if self.allow_wait:
+            candidates.append(self.wait_schedule(paths, seg_len))
+        violation = np.stack([self.depth(paths, seg_len, c) for c in candidates])  # (C, N)
+        arrival = np.stack([self.timeline.times(seg_len, c.waits, c.speed)[0][:, -1]
+                            for c in candidates])
+        ok = violation <= TIME_TOL
+        rank = np.where(ok, arrival, np.inf)
+        rank[0] = np.where(ok[0], -np.inf, np.inf)  # cruise first when it is clear
+        best = np.where(ok.any(axis=0), np.argmin(rank, axis=0), np.argmin(violation, axis=0))
+        rows = np.arange(N)
+        speed = np.stack([c.speed for c in candidates])[best, rows]
+        waits = None
+        if self.allow_wait:
+            waits = np.where((best == len(candidates) - 1)[:, None], candidates[-1].waits, 0.0)
+        out = Profile(speed, waits)
+        self._last = (paths, seg_len, out)
+        return out
+
+    def wait_schedule(self, paths: np.ndarray, seg_len: np.ndarray) -> Profile:
+        """Waits at the points, leg by leg at cruise speed: at each point the first wait of
+        WAIT_LADDER after which hovering there and flying the next leg meet the time
+        constraints (the one of least violation when none does)."""
+        N, P, dim = paths.shape
+        C = len(WAIT_LADDER)
+        waits = np.zeros((N, P))
+        now = np.zeros(N)
+        q = np.repeat(paths - self.origin[:dim], C, axis=0)  # (N·C, P, dim)
+        steps = np.repeat(np.diff(paths, axis=1), C, axis=0)
+        hold = np.tile(WAIT_LADDER, N)
+        for i in range(P - 1):
+            start = np.repeat(now, C)
+            duration = np.repeat(seg_len[:, i], C) / self.timeline.speed
+            p = np.concatenate([q[:, i], q[:, i]])
+            v = np.concatenate([np.zeros_like(steps[:, i]), steps[:, i]])
+            t0 = np.concatenate([start, start + hold])
+            t1 = np.concatenate([start + hold, start + hold + duration])
+            bad = self._rows_depth(p, v, t0, t1)
+            bad = (bad[:N * C] + bad[N * C:]).reshape(N, C)
+            clear = bad <= TIME_TOL
+            pick = np.where(clear.any(axis=1), np.argmax(clear, axis=1), np.argmin(bad, axis=1))
+            waits[:, i] = WAIT_LADDER[pick]
+            now = now + waits[:, i] + seg_len[:, i] / self.timeline.speed
+        return Profile(np.full(N, self.timeline.speed), waits)
+
+    def _parts(self) -> tuple[tuple[str, tuple], ...]:
+        return (("timed_zone", (self.timed_polygons, self.timed_round)),
+                ("moving_threat", (self.moving,)), ("intent", (self.intents,)))
+
+    def _rows_depth(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray
+                    ) -> np.ndarray:
+        """Summed depth of space-time rows into everything timed (M,)."""
+        total = np.zeros(len(t0))
+        for _, parts in self._parts():
+            for part in parts:
+                if part is not None:
+                    total += part.depth(p, v, t0, t1)
+        return total
+
+    def depth(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile) -> np.ndarray:
+        """Summed time-constraint depth of each path (N,) flown by ``profile``."""
+        rows = self.segments(paths, seg_len, profile)
+        return self._rows_depth(*rows).reshape(paths.shape[0], -1).sum(axis=1)
+
+    def violations(self, paths: np.ndarray, seg_len: np.ndarray) -> dict[str, np.ndarray]:
+        """Per kind of TIME_KINDS the summed depth (N,) of the paths' pieces into what is
+        active when they are flown (each path by its profile)."""
+        return self._evaluate(paths, seg_len)[0]
+
+    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+        """Eq. 7's term (N,) of the moving and timed round threats, each sample at its time
+        (a wait adds none: Eq. 7 weighs by length)."""
+        return self._evaluate(paths, seg_len)[1]
+
+    def _evaluate_rows(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None
+                       ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """:meth:`_evaluate` without waits, the segments built once as contiguous coordinate
+        rows (3, M) for every kernel (the usual case: cruise or a constant speed)."""
+        N, P, dim = paths.shape
+        arrive, _ = (self.timeline.times(seg_len) if profile is None else
+                     self.timeline.times(seg_len, None, profile.speed))
+        rows = paths.transpose(2, 0, 1)
+        p = np.zeros((3, N * (P - 1)))
+        v = np.zeros((3, N * (P - 1)))
+        p[:dim] = (rows[:, :, :-1] - self.origin[:dim, None, None]).reshape(dim, -1)
+        v[:dim] = np.diff(rows, axis=2).reshape(dim, -1)
+        t0, t1 = arrive[:, :-1].ravel(), arrive[:, 1:].ravel()
+        per_row = {kind: np.zeros(len(t0)) for kind in TIME_KINDS}
+        if self.timed_polygons is not None:
+            per_row["timed_zone"] += self.timed_polygons.depth_rows(p[:dim], v[:dim], t0, t1)
+        if self.intents is not None:
+            per_row["intent"] += self.intents.depth_rows(p[:dim], v[:dim], t0, t1)
+        cost = np.zeros(N)
+        for kind, movers in (("moving_threat", self.moving), ("timed_zone", self.timed_round)):
+            if movers is not None:
+                depth, term = movers.depth_and_cost_rows(p, v, t0, t1, seg_len.ravel(),
+                                                         self.fractions, self.min_distance)
+                per_row[kind] += depth
+                cost += term.reshape(N, -1).sum(axis=1)
+        return {kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost
+
+    def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Violations by kind and the round threats' Eq. 7 term of a batch, computed in one
+        pass and kept for the arrays of one evaluation (the cost asks for both)."""
+        cached = self._evaluated
+        if cached is not None and cached[0] is paths and cached[1] is seg_len:
+            return cached[2]
+        fractions, min_distance = self.fractions, self.min_distance
+        N = paths.shape[0]
+        profile = self.profile(paths, seg_len) if self.schedules else None
+        if profile is None or profile.waits is None:
+            out = self._evaluate_rows(paths, seg_len, profile)
+            self._evaluated = (paths, seg_len, out)
+            return out
+        rows = self.segments(paths, seg_len, profile)  # with the waits as rows of their own
+        flight = self.segments(paths, seg_len, profile, waits=False)
+        per_row = {kind: np.zeros(len(rows[3])) for kind in TIME_KINDS}
+        if self.timed_polygons is not None:
+            per_row["timed_zone"] += self.timed_polygons.depth(*rows)
+        if self.intents is not None:
+            per_row["intent"] += self.intents.depth(*rows)
+        cost = np.zeros(N)
+        length = seg_len.ravel()
+        for kind, movers in (("moving_threat", self.moving), ("timed_zone", self.timed_round)):
+            if movers is None:
+                continue
+            depth = movers.depth(*rows)  # the waits count here, not in Eq. 7's term
+            term = movers.threat_cost(*flight, length, fractions, min_distance)
+            per_row[kind] += depth
+            cost += term.reshape(N, -1).sum(axis=1)
+        out = ({kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost)
+        self._evaluated = (paths, seg_len, out)
+        return out
+
+
+def is_timed(scenario: Scenario) -> bool:
+    """Whether the scenario has a clock worth reporting: a departure given or anything that
+    depends on time."""
+    return scenario.departure is not None or bool(scenario.dynamic)
+
+
+def clock_text(scenario: Scenario, seconds: np.ndarray) -> list[str] | None:
+    """Times after departure as RFC 3339 UTC text (a wgs84 scenario with a departure), else
+    None."""
+    if scenario.coordinates != "wgs84" or scenario.departure is None:
+        return None
+    from datetime import UTC, datetime
+
+    return [datetime.fromtimestamp(scenario.departure_s + float(s), UTC)
+            .isoformat(timespec="milliseconds").replace("+00:00", "Z") for s in seconds]
