@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pyproj import Transformer
+from pyproj import Geod, Transformer
 
 from uavplan.errors import UserError
 from uavplan.terrain import wgs84 as geo
@@ -66,13 +66,81 @@ def test_enu_axes_point_east_north_up() -> None:
     assert (lat[0] - o[0]) * 110_960 == pytest.approx(1000.0, rel=2e-3)
 
 
-def test_local_frame_differs_from_enu_only_by_curvature() -> None:
-    """5 km out, the local frame's ground (z = 0) is ENU up ≈ −d²/2R, as designed."""
+def test_local_frame_is_azimuthal_equidistant() -> None:
+    """5 km east, the local frame's x is the arc (ENU east R·sin(d/R), up ≈ −d²/2R) and a
+    point's distance from the origin is the geodesic's (radially exact to 1e-9)."""
     o = (36.59, -84.25)
     lat, lon, h = geo.local_to_geodetic(np.array([5000.0]), np.array([0.0]), np.array([0.0]), o)
     e, n, u = geo.geodetic_to_enu(lat, lon, h, o)
-    assert e[0] == pytest.approx(5000.0, abs=1e-6)
+    radius = geo.LocalFrame(o).radius
+    assert e[0] == pytest.approx(radius * np.sin(5000.0 / radius), abs=1e-3)
     assert u[0] == pytest.approx(-5000.0**2 / (2 * 6.38e6), rel=0.01)
+    _, _, d = Geod(ellps="WGS84").inv(o[1], o[0], lon[0], lat[0])
+    assert d == pytest.approx(5000.0, rel=1e-9)
+
+
+def _disk(origin: tuple[float, float], radius: float, n: int = 20000, seed: int = 3
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """Latitudes and longitudes of points spread over the disk of ``radius`` m about origin."""
+    rng = np.random.default_rng(seed)
+    r, a = radius * np.sqrt(rng.uniform(0, 1, n)), rng.uniform(0, 2 * np.pi, n)
+    return geo.local_to_geodetic(r * np.sin(a), r * np.cos(a), np.zeros(n), origin)[:2]
+
+
+#: (radius m, largest relative length error) of the accuracy the docs state (docs/scenarios.md).
+ACCURACY = [(5e3, 2e-7), (100e3, 5e-5), (geo.MAX_FRAME_RADIUS, geo.FRAME_ACCURACY)]
+
+
+@pytest.mark.parametrize("origin", ORIGINS)
+@pytest.mark.parametrize(("radius", "bound"), ACCURACY)
+def test_local_lengths_match_geodesics_to_the_stated_accuracy(
+        origin: tuple[float, float], radius: float, bound: float) -> None:
+    """Distances between points of the frame's disk agree with PROJ's WGS84 geodesics to the
+    documented accuracy (measured: 1.0e-7 within 5 km, 4.0e-5 within 100 km, 0.40 % within
+    1 000 km), and positions agree with PROJ's ellipsoidal azimuthal equidistant to 2 cm
+    within 100 km."""
+    lat, lon = _disk(origin, radius)
+    x, y, _ = geo.geodetic_to_local(lat, lon, 0.0, origin)
+    i = np.random.default_rng(4).permutation(len(x))
+    _, _, d = Geod(ellps="WGS84").inv(lon, lat, lon[i], lat[i])
+    ok = d > 1.0
+    rel = np.abs(np.hypot(x - x[i], y - y[i])[ok] - d[ok]) / d[ok]
+    assert rel.max() < bound
+    if radius <= 100e3:
+        tr = Transformer.from_crs("EPSG:4326", f"+proj=aeqd +lat_0={origin[0]} +lon_0={origin[1]}"
+                                  " +ellps=WGS84", always_xy=True)
+        px, py = tr.transform(lon, lat)
+        assert np.hypot(px - x, py - y).max() < 0.02
+
+
+@pytest.mark.parametrize("origin", ORIGINS)
+def test_local_frame_is_one_to_one_over_the_globe(origin: tuple[float, float]) -> None:
+    """Every point on Earth but the antipode's neighbourhood maps to one local point and back
+    (< 1e-6 m), at a distance from the origin within 0.6 % of the geodesic: a far point stays
+    far (an orthographic frame folded them onto the near side)."""
+    rng = np.random.default_rng(5)
+    lat = np.degrees(np.arcsin(rng.uniform(-1, 1, 50000)))
+    lon = rng.uniform(-180, 180, 50000)
+    x, y, _ = geo.geodetic_to_local(lat, lon, 0.0, origin)
+    _, _, d = Geod(ellps="WGS84").inv(np.full_like(lon, origin[1]),
+                                      np.full_like(lat, origin[0]), lon, lat)
+    assert np.all(np.isfinite(x) & np.isfinite(y))
+    keep = d < 19e6
+    assert (np.abs(np.hypot(x, y) - d) / np.maximum(d, 1.0))[keep].max() < 6e-3
+    lat2, lon2, _ = geo.local_to_geodetic(x, y, 0.0, origin)
+    x2, y2, _ = geo.geodetic_to_local(lat2, lon2, 0.0, origin)
+    assert np.hypot(x2 - x, y2 - y)[keep].max() < 1e-6
+
+
+def test_frame_problem_names_the_distance_and_the_accuracy() -> None:
+    """Beyond MAX_FRAME_RADIUS (or NaN) the frame refuses in one sentence; within, nothing."""
+    o = (0.0, 0.0)
+    assert geo.frame_problem(np.array([0.0, 9e5]), np.array([0.0, 0.0]), o) == ""
+    msg = geo.frame_problem(np.array([2e6]), np.array([0.0]), o)
+    assert msg.startswith("2,000 km from the origin (0, 0)") and "0.5%" in msg
+    assert geo.frame_problem(np.array([np.nan]), np.array([0.0]), o)
+    with pytest.raises(UserError, match=r"^the path: 2,000 km"):
+        geo.check_in_frame(np.array([2e6]), np.array([0.0]), o, "the path")
 
 
 def test_check_origin_accepts_wgs84_degrees_and_names_the_source() -> None:

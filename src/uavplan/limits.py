@@ -59,6 +59,11 @@ MAX_ZONE_VERTICES = 100_000
 #: Largest radius of an airspace circle (metres): far beyond any flight area, and small enough
 #: that the local frame about an inclusion circle's centre holds its whole 64-gon.
 MAX_ZONE_RADIUS = 1e6
+#: Radius about the WGS84 origin that a geographic flight area (start, goal, area, path) must
+#: lie in: the local azimuthal equidistant frame's scale error, (ρ/R)²/6, stays below
+#: FRAME_ACCURACY there (measured against PROJ's geodesics in tests/test_geo.py).
+MAX_FRAME_RADIUS = 1_000_000.0
+FRAME_ACCURACY = 0.005
 #: Export: flight altitude of a 2D path above home (metres), and the AMSL range of home.
 MAX_FLIGHT_ALTITUDE = 10_000.0
 HOME_ALTITUDE_RANGE = (-1_000.0, 10_000.0)

@@ -4,11 +4,13 @@ it shares with `uavplan export` in .export) its missions."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import click
 
+from ..airspace.distance_check import ALLOW_FLAG
 from ..errors import UserError
 from ..model.scenario_file import load_scenario
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
@@ -36,13 +38,35 @@ from .options import (
 __all__ = ["export_cmd", "plan_cmd"]
 
 
-def write_plan_outputs(result: Any, out_dir: Path) -> None:
-    """plan.json, path.csv, smoothed.csv and plan.png of one plan."""
+def plan_json(result: Any, allow_distant_zones: bool) -> dict[str, Any]:
+    """The plan.json of a plan: its dict, the scenario file as an absolute path (so that
+    `export` and `report` find it from any folder) and the --allow-distant-zones it needed."""
+    data = result.to_dict()
+    recorded = data.get("scenario_file")
+    if isinstance(recorded, str) and Path(recorded).is_file():
+        data["scenario_file"] = str(Path(recorded).resolve())
+    if allow_distant_zones:
+        data["allow_distant_zones"] = True
+    return data
+
+
+def write_plan_outputs(result: Any, out_dir: Path, allow_distant_zones: bool = False) -> str:
+    """plan.json, path.csv, smoothed.csv and plan.png of one plan, after removing the mission
+    and report files an earlier plan left in out_dir; returns the plan's hash."""
+    from ..export.provenance import plan_hash, present
     from ..files import ensure_dir, write_atomic
     from ..model.path_csv import path_csv_text
 
     ensure_dir(out_dir)
-    write_atomic(out_dir / "plan.json", json.dumps(result.to_dict(), indent=1) + "\n")
+    data = plan_json(result, allow_distant_zones)
+    try:
+        text = json.dumps(data, indent=1, allow_nan=False) + "\n"
+    except ValueError:
+        raise UserError("plan.json: the plan holds a number that is not finite (the input's"
+                        " values overflow the arithmetic); nothing written") from None
+    for old in present(out_dir):
+        remove_stale(old)
+    write_atomic(out_dir / "plan.json", text)
     origin = result.scenario.origin
     write_atomic(out_dir / "path.csv", path_csv_text(result.path, origin))
     write_atomic(out_dir / "smoothed.csv", path_csv_text(result.smoothed.points, origin))
@@ -53,15 +77,25 @@ def write_plan_outputs(result: Any, out_dir: Path) -> None:
                    f" {exc}", err=True)
         return
     write_atomic(out_dir / "plan.png", plan_figure(result))
+    return plan_hash(data)
 
 
-def write_plan_report(result: Any, out_dir: Path) -> Path:
-    """DIR/report.html of one plan."""
+def remove_stale(path: Path) -> None:
+    """Delete a mission or report file that does not belong to the folder's plan.json."""
+    try:
+        path.unlink(missing_ok=True)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot remove this stale file of an earlier plan:"
+                        f" {exc.strerror or exc}") from None
+
+
+def write_plan_report(result: Any, out_dir: Path, sha256: str | None = None) -> Path:
+    """DIR/report.html of one plan (recording the plan.json's hash when given)."""
     from ..files import write_atomic
-    from .report import report_module
+    from .report import report_module, stamped
 
     out = out_dir / "report.html"
-    write_atomic(out, report_module().plan_report(result))
+    write_atomic(out, stamped(report_module().plan_report(result), sha256))
     return out
 
 
@@ -90,6 +124,9 @@ def write_plan_report(result: Any, out_dir: Path) -> Path:
               help="Evaluation budget of all stages together.")
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
               metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
+@click.option(ALLOW_FLAG, "allow_distant_zones", is_flag=True,
+              help="Accept zone files whose zones all lie far from the flight (see"
+                   " docs/airspace.md: swapped [lat, lon]).")
 @export_options
 def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
@@ -109,7 +146,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                 raise UserError(f"{flag_name(ctx, name)}: only with --export (it sets how mission"
                                 f" files are written)")
     algorithm = check_method(opt["algorithm"], opt["variant"], opt["population"])
-    scn = load_scenario(scenario)
+    scn = load_scenario(scenario, allow_distant_zones=opt["allow_distant_zones"])
     check_batch(opt["population"], opt["waypoints"] or scn.waypoints)
     options = export_settings(scn, opt, opt["export_formats"]) if exporting else None
     check_reachable(scn)
@@ -127,13 +164,14 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
                   time_limit=opt["time_limit"])
     out = result.to_dict()
     check_finite(out, "the planned path")
-    lines, refused, warnings = [], None, []
+    lines, refused, warnings, sha256 = [], None, [], None
     if out_dir is not None:
-        write_plan_outputs(result, out_dir)
+        sha256 = write_plan_outputs(result, out_dir, opt["allow_distant_zones"])
         lines.append(f"written      {out_dir}/plan.json, path.csv, smoothed.csv, plan.png")
     if opt["with_report"]:
-        lines.append(f"report       {write_plan_report(result, out_dir)}")
+        lines.append(f"report       {write_plan_report(result, out_dir, sha256)}")
     if options is not None:
+        options = replace(options, plan_sha256=sha256)
         export, refused = export_or_refuse(result, out_dir, options)
         out["exported"] = {} if export is None else {f: str(p) for f, p in export.files.items()}
         out["export"] = {"refused": refused} if export is None else export_summary(export)

@@ -19,6 +19,24 @@ def report_module() -> ModuleType:
     return report
 
 
+def stamped(page: str, sha256: str | None) -> str:
+    """A report page recording the hash of the plan.json it shows (a meta tag in its head)."""
+    if sha256 is None or "<head>" not in page:
+        return page
+    return page.replace("<head>", f'<head>\n<meta name="plan_sha256" content="{sha256}">', 1)
+
+
+def stale_warning(folder: Path, sha256: str) -> str | None:
+    """The one-line warning naming a plan folder's mission files made from another plan."""
+    from ..export.provenance import foreign
+
+    others = [f for f in foreign(folder, sha256) if f.name != "report.html"]
+    if not others:
+        return None
+    return (f"uavplan: WARNING: {', '.join(map(str, others))} belong to another plan than"
+            f" {folder / 'plan.json'}: export again (`uavplan export`) or remove them")
+
+
 def write_folder_report(directory: str | Path) -> Path:
     """DIR/report.html for a plan folder (plan.json) or a compare folder (campaign.sqlite)."""
     from ..experiment.campaign import load_campaign
@@ -32,7 +50,13 @@ def write_folder_report(directory: str | Path) -> Path:
         raise UserError(f"{folder}: {'not a folder' if folder.exists() else 'no such folder'}")
     report = report_module()
     if (folder / "plan.json").is_file():
-        page = report.plan_report(read_plan(folder / "plan.json"))
+        from ..planning.planfile import plan_file_hash
+
+        sha256 = plan_file_hash(folder / "plan.json")
+        page = stamped(report.plan_report(read_plan(folder / "plan.json")), sha256)
+        warning = stale_warning(folder, sha256)
+        if warning:
+            click.echo(warning, err=True)
     elif (folder / STORE_NAME).is_file():
         page = report.campaign_report(CampaignResults.of(*load_campaign(folder)))
     else:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import UserError
 from ..model.scenario import Ring, Zone
 from ..terrain.wgs84 import Origin, local_to_geodetic
 from .options import Route, ThreatSpec
@@ -31,6 +32,7 @@ def geo_path(route: Route) -> GeoPath:
     """A route's local (x east, y north, z AMSL) points → rounded latitude, longitude, altitude."""
     p = route.points
     lat, lon, alt = local_to_geodetic(p[:, 0], p[:, 1], p[:, 2], route.origin)
+    finite_or_refuse("the path", lat, lon, alt)
     return GeoPath(np.round(lat, LATLON_DECIMALS), np.round(lon, LATLON_DECIMALS),
                    np.round(alt, ALT_DECIMALS))
 
@@ -48,6 +50,7 @@ def threat_rings(threats: Sequence[ThreatSpec], origin: Origin, vertices: int = 
         cx, cy = float(centre[0]), float(centre[1])
         x, y = cx + radius * np.cos(angles), cy + radius * np.sin(angles)
         lat, lon, _ = local_to_geodetic(x, y, 0.0, origin)
+        finite_or_refuse("a threat's circle", lat, lon)
         lat, lon = np.round(lat, LATLON_DECIMALS), np.round(lon, LATLON_DECIMALS)
         lat[-1], lon[-1] = lat[0], lon[0]  # closed exactly
         rings.append((lat, lon))
@@ -59,8 +62,17 @@ def latlon_ring(ring: Ring | np.ndarray, origin: Origin) -> tuple[np.ndarray, np
     its orientation kept (x east and y north turn as longitude and latitude do)."""
     r = np.asarray(ring, dtype=float).reshape(-1, 2)
     lat, lon, _ = local_to_geodetic(r[:, 0], r[:, 1], 0.0, origin)
+    finite_or_refuse("a polygon", lat, lon)
     lat, lon = np.round(lat, LATLON_DECIMALS), np.round(lon, LATLON_DECIMALS)
     return np.append(lat, lat[0]), np.append(lon, lon[0])
+
+
+def finite_or_refuse(what: str, *values: np.ndarray) -> None:
+    """UserError when a coordinate to be written is not finite: no file ever holds NaN,
+    infinity or a stand-in such as 0, 0."""
+    if not all(bool(np.all(np.isfinite(v))) for v in values):
+        raise UserError(f"mission export: {what} has a coordinate that is not finite; no file"
+                        f" written")
 
 
 def zone_name(zone: Zone, k: int) -> str:

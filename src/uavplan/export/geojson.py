@@ -27,8 +27,9 @@ def _polygon(rings: list[tuple[Any, Any]]) -> dict[str, Any]:
                                                for lat, lon in rings]}
 
 
-def geojson_document(route: Route) -> dict[str, Any]:
-    """The FeatureCollection of a route: its path, threats (centre, radius), zones and area."""
+def geojson_document(route: Route, plan_sha256: str | None = None) -> dict[str, Any]:
+    """The FeatureCollection of a route: its path, threats (centre, radius), zones and area
+    (and the plan.json it belongs to, a foreign member "uavplan")."""
     g = geo_path(route)
     name, threats = route.name, route.threats
     coords = [[float(a), float(b), float(c)] for a, b, c in zip(g.lon, g.lat, g.alt, strict=True)]
@@ -56,12 +57,14 @@ def geojson_document(route: Route) -> dict[str, Any]:
         features.append({"type": "Feature",
                          "geometry": _polygon([latlon_ring(route.area, route.origin)]),
                          "properties": {"name": "flight area", "kind": "flight area"}})
-    return {"type": "FeatureCollection", "features": features}
+    about = {} if plan_sha256 is None else {"uavplan": {"plan_sha256": plan_sha256}}
+    return {"type": "FeatureCollection", "features": features, **about}
 
 
 def write_geojson(path: str | Path, route: Route, options: object = None) -> Path:
     """Write a route's path, threats, zones and area as a GeoJSON FeatureCollection; returns
     the path."""
     p = Path(path)
-    write_atomic(p, json.dumps(geojson_document(route), indent=1, allow_nan=False) + "\n")
+    doc = geojson_document(route, getattr(options, "plan_sha256", None))
+    write_atomic(p, json.dumps(doc, indent=1, allow_nan=False) + "\n")
     return p

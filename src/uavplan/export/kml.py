@@ -66,9 +66,9 @@ def _metres(value: float | None) -> str:
     return "" if value is None else repr(float(value))
 
 
-def kml_document(route: Route) -> ET.ElementTree:
+def kml_document(route: Route, plan_sha256: str | None = None) -> ET.ElementTree:
     """KML tree: one LineString (altitudeMode absolute: metres AMSL), one polygon per threat,
-    per zone, and the area polygon."""
+    per zone, and the area polygon (and the plan.json it belongs to, as ExtendedData)."""
     g = geo_path(route)
     name = route.name if route.feasible else f"{route.name} (INFEASIBLE)"
     root = ET.Element(f"{{{KML_NS}}}kml")
@@ -79,6 +79,10 @@ def kml_document(route: Route) -> ET.ElementTree:
     _style(doc, "threat", "ff0000ff", "2", "550000ff")
     _style(doc, "zone", "ff0000c0", "2", "400000c0")
     _style(doc, "area", "ff00c000", "2", "0000c000")
+    if plan_sha256 is not None:  # after the styles: KML 2.2's element order
+        data = _sub(_sub(doc, "ExtendedData"), "Data")
+        data.set("name", "plan_sha256")
+        _sub(data, "value", plan_sha256)
     pm = _sub(doc, "Placemark")
     _sub(pm, "name", name)
     _sub(pm, "styleUrl", "#path")
@@ -107,6 +111,7 @@ def write_kml(path: str | Path, route: Route, options: object = None) -> Path:
     """Write a route's path, threats, zones and area as a KML 2.2 document; returns the
     path."""
     p = Path(path)
-    write_atomic(p, ET.tostring(kml_document(route).getroot(), encoding="UTF-8",
+    tree = kml_document(route, getattr(options, "plan_sha256", None))
+    write_atomic(p, ET.tostring(tree.getroot(), encoding="UTF-8",
                                 xml_declaration=True))
     return p

@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import UserError
 from ..limits import HOME_ALTITUDE_RANGE, MAX_FLIGHT_ALTITUDE
 from ..model.scenario import Ring, Scenario, Zone
-from ..terrain.wgs84 import Origin, check_origin
+from ..terrain.wgs84 import Origin, check_in_frame, check_origin
 
 #: Export format → file name inside the output directory.
 FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",
@@ -85,6 +85,7 @@ class ExportOptions:
     hover_speed: float | None = None  # m/s: QGC's hoverSpeed
     change_speed: bool = False  # also command cruise_speed (DO_CHANGE_SPEED after take-off)
     fence: bool = False  # the .plan geofence: zones, threats, area (the CLI: on unless --no-fence)
+    plan_sha256: str | None = None  # the plan.json the files belong to (provenance.plan_hash)
 
     def __post_init__(self) -> None:
         """Normalise the formats and reject values no writer could use, naming the flag."""
@@ -194,5 +195,6 @@ class Route:
                                 f" {len(p)} waypoints, got shape {g.shape}")
             object.__setattr__(self, "ground", g)
         object.__setattr__(self, "origin", check_origin(*self.origin))
+        check_in_frame(p[:, 0], p[:, 1], self.origin, "mission export: the path")
         if not math.isfinite(self.home_alt):
             raise UserError(f"home altitude must be a finite AMSL height, got {self.home_alt}")

@@ -103,7 +103,8 @@ def about_route(route: Route, options: ExportOptions) -> dict[str, Any]:
     return {"feasible": route.feasible, "status": route.status(),
             "altitudes": route.altitudes(options.frame("plan")),
             "home_amsl_m": round(float(route.home_alt), 3) if route.home_known else None,
-            "altitude_mode": mode}
+            "altitude_mode": mode,
+            **({} if options.plan_sha256 is None else {"plan_sha256": options.plan_sha256})}
 
 
 def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Path:

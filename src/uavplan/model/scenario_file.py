@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_position_hint
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
@@ -30,7 +31,13 @@ from ..limits import (
     MIN_SPREAD_FRACTION,
 )
 from ..terrain.ground import PeaksTerrain, Terrain
-from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
+from ..terrain.wgs84 import (
+    NEEDS_ORIGIN,
+    check_origin,
+    frame_problem,
+    geodetic_to_local,
+    local_to_geodetic,
+)
 from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
 
 
@@ -45,9 +52,10 @@ def builtin_path(name: str) -> Path:
     return Path(str(resources.files("uavplan") / "scenarios" / f"{name}.toml"))
 
 
-def load_scenario(spec: str | Path) -> Scenario:
-    """Load a built-in scenario by name or a TOML file by path, fully validated."""
-    return parse_scenario_text(*scenario_text(spec))
+def load_scenario(spec: str | Path, *, allow_distant_zones: bool = False) -> Scenario:
+    """Load a built-in scenario by name or a TOML file by path, fully validated
+    (allow_distant_zones: as the scenario key, --allow-distant-zones)."""
+    return parse_scenario_text(*scenario_text(spec), allow_distant_zones=allow_distant_zones)
 
 
 def scenario_text(spec: str | Path) -> tuple[str, Path]:
@@ -72,19 +80,23 @@ def scenario_text(spec: str | Path) -> tuple[str, Path]:
     return read_text_file(path, "scenario file", MAX_SCENARIO_BYTES), path
 
 
-def parse_scenario_text(text: str, source: str | Path) -> Scenario:
+def parse_scenario_text(text: str, source: str | Path, *, allow_distant_zones: bool = False
+                        ) -> Scenario:
     """A scenario from the TOML text of the file ``source``, fully validated."""
     try:
         data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ScenarioError(str(source), "", f"malformed TOML: {exc}") from None
-    return parse_scenario(data, source=source)
+    return parse_scenario(data, source=source, allow_distant_zones=allow_distant_zones)
 
 
 
-def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>") -> Scenario:
+def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>", *,
+                   allow_distant_zones: bool = False) -> Scenario:
     """Validate a scenario mapping (as read from TOML) and build the Scenario."""
-    return _Parser(str(source)).scenario(data)
+    parser = _Parser(str(source))
+    parser.allow_distant = allow_distant_zones
+    return parser.scenario(data)
 
 
 def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
@@ -94,7 +106,9 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
-            "terrain", "origin")
+            "terrain", "origin", ALLOW_KEY)
+#: Keys whose errors [lat, lon] given as metres can cause (the degrees hint's only keys).
+POSITION_KEYS = ("start", "goal", "area", "threat", "zone", "terrain", "origin")
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
 ZONE_KEYS = ("polygon", "name", "floor", "top")
@@ -117,6 +131,8 @@ class _Parser:
         self.file = file
         self.geographic = False  # positions given as [lat, lon] (coordinates = "wgs84")
         self.origin: tuple[float, float] | None = None
+        self.allow_distant = False  # zone files far from the flight accepted (ALLOW_KEY)
+        self.route: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # start, goal
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -221,10 +237,15 @@ class _Parser:
         coordinates = self.choice(data.get("coordinates", "local"), "coordinates", COORDINATES)
         self.geographic = coordinates == "wgs84"
         self.origin = self.origin_of(data)
+        if data.get(ALLOW_KEY, False) is not False:
+            if data[ALLOW_KEY] is not True:
+                raise self.fail(ALLOW_KEY, "must be true or false")
+            self.allow_distant = True
         try:
             return self.build(data, coordinates)
         except ScenarioError as exc:
-            hint = "" if self.geographic else self.degrees_hint(data)
+            hint = "" if self.geographic or not exc.key.startswith(POSITION_KEYS) else \
+                self.degrees_hint(data)
             if not hint:
                 raise
             raise ScenarioError(exc.file, exc.key, exc.reason + hint) from None
@@ -261,6 +282,8 @@ class _Parser:
             return ""
         if not all(abs(p[0]) <= 90 and abs(p[1]) <= 180 for p in points):
             return ""
+        if all(abs(v) < 1.0 for p in points for v in p[:2]):  # a tiny local scenario, not the
+            return ""  # Gulf of Guinea: metres were meant
         near = self.origin is None or all(abs(p[0] - self.origin[0]) < 5 and
                                           abs(p[1] - self.origin[1]) < 5 for p in points)
         if not near or math.dist(points[0][:2], points[1][:2]) > 5:
@@ -282,6 +305,7 @@ class _Parser:
         reference = data.get("reference_cost")
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
+        self.route = (start, goal)
         threats = list(self.threats(data.get("threat", []), dim))
         zones = list(self.zone_tables(data.get("zone", []), dim))
         inclusion = self.import_zones(data.get("zones", []), dim, zones, threats)
@@ -295,6 +319,7 @@ class _Parser:
                        origin=self.origin, source=self.file, zones=tuple(zones),
                        area_polygon=area_polygon, coordinates=coordinates,
                        speed=self.vehicle(data.get("vehicle", {})))
+        self.check_frame(data, scn)
         self.check_endpoints(scn)
         return scn
 
@@ -377,6 +402,7 @@ class _Parser:
                 path = Path(self.file).parent / path
             airspace = read_airspace(path)
             where = shorten(str(path))
+            self.check_distant(airspace, where)
             for k, geo in enumerate(airspace.zones):
                 label = geo.name or f"zone {k + 1}"
                 rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
@@ -608,6 +634,52 @@ class _Parser:
         except UserError as exc:
             raise self.fail("terrain.source", str(exc)) from None
         return terrain
+
+    def check_frame(self, data: dict[str, Any], scn: Scenario) -> None:
+        """Start, goal and area within the local frame's radius about the origin (one line
+        with the swap hint when a swapped [lon, lat] would bring them in)."""
+        if self.origin is None:
+            return
+        (xmin, xmax), (ymin, ymax) = scn.area
+        parts = (("start", [scn.start[0]], [scn.start[1]]), ("goal", [scn.goal[0]], [scn.goal[1]]),
+                 ("area", [xmin, xmax, xmax, xmin], [ymin, ymin, ymax, ymax]))
+        for key, xs, ys in parts:
+            problem = frame_problem(np.array(xs), np.array(ys), self.origin)
+            if problem:
+                raise self.fail(key, problem + self.swap_hint(data))
+
+    def swap_hint(self, data: dict[str, Any]) -> str:
+        """The [lat, lon]-swapped hint for the scenario's origin, start and goal, or ""."""
+        from ..limits import MAX_FRAME_RADIUS
+
+        given = {}
+        for key in ("start", "goal"):
+            value = data.get(key)
+            if not (self.geographic and isinstance(value, list) and len(value) >= 2):
+                return ""
+            given[key] = (float(value[0]), float(value[1]))
+        origin = tuple(data["origin"]) if "origin" in data else None
+        return swapped_position_hint(origin, given, MAX_FRAME_RADIUS)  # type: ignore[arg-type]
+
+    def check_distant(self, airspace: Any, where: str) -> None:
+        """A zone file whose zones all lie far from the flight, or one of whose features would
+        lie near it with its coordinates swapped: UserError with the swap hint."""
+        if self.allow_distant or self.route is None or self.origin is None:
+            return
+        ends = np.array([p[:2] for p in self.route], dtype=float)
+        lat, lon, _ = local_to_geodetic(ends[:, 0], ends[:, 1], 0.0, self.origin)
+        features = [(geo.name or f"zone {k + 1}", [np.array(r, dtype=float).reshape(-1, 2)
+                                                   for r in (geo.exterior,)], 0.0)
+                    for k, geo in enumerate(airspace.zones)]
+        features += [(c.name or f"circle {k + 1}", [np.array([c.center], dtype=float)],
+                      c.radius) for k, c in enumerate(airspace.circles)]
+        if airspace.inclusion is not None:
+            features.append(("the inclusion area",
+                             [np.array(airspace.inclusion, dtype=float).reshape(-1, 2)], 0.0))
+        problem = distant_zones_problem(features, (float(lat[0]), float(lon[0])),
+                                        (float(lat[1]), float(lon[1])))
+        if problem:
+            raise UserError(f"{where}: {problem}")
 
     def check_endpoints(self, scn: Scenario) -> None:
         """Start and goal inside the area, outside every zone and threat, within the altitude

@@ -38,22 +38,33 @@ def read_plan_json(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def plan_file_hash(path: str | Path) -> str:
+    """The hash of a plan.json's canonical content (export.provenance.plan_hash), which its
+    mission and report files record."""
+    from ..export.provenance import plan_hash  # the folder's bookkeeping lives with the export
+
+    return plan_hash(read_plan_json(path))
+
+
 def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
-    """The scenario a plan.json was made on: its recorded file, else its (built-in) name."""
+    """The scenario a plan.json was made on: its recorded file (absolute, as `plan --out`
+    writes it; a relative one, from older files, next to plan.json, then from the current
+    folder), else its (built-in) name."""
     recorded = data.get("scenario_file")
     if recorded is not None and not isinstance(recorded, str):
         raise UserError(f"{plan_file}: scenario_file: must be a string, got"
                         f" {type(recorded).__name__}")
+    allow = data.get("allow_distant_zones", False) is True
     if recorded:
         path = Path(recorded)
-        if not path.is_absolute():
-            path = Path(plan_file).parent / path
-        if path.is_file():
-            return load_scenario(path)
+        for candidate in (path,) if path.is_absolute() else (Path(plan_file).parent / path,
+                                                             path):
+            if candidate.is_file():
+                return load_scenario(candidate, allow_distant_zones=allow)
     name = data.get("scenario")
     if not isinstance(name, str):
         raise UserError(f"{plan_file}: scenario: missing (not written by `uavplan plan --out`?)")
-    return load_scenario(name)
+    return load_scenario(name, allow_distant_zones=allow)
 
 
 def _points(data: dict[str, Any], key: str, value: Any, dim: int, file: Path,
@@ -168,8 +179,12 @@ def _trace(value: Any, file: Path) -> Trace | None:
     try:
         arrays = [np.asarray(value[k], dtype=float).reshape(-1)
                   for k in ("cpu_s", "evaluations", "objective")]
-    except (KeyError, TypeError, ValueError):
-        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective") from None
+    except (KeyError, TypeError, ValueError, OverflowError):
+        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective of"
+                        f" finite numbers") from None
+    if not all(np.isfinite(a).all() for a in arrays):
+        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective of"
+                        f" finite numbers")
     if len({len(a) for a in arrays}) != 1:
         raise UserError(f"{file}: trace: its lists must have one length")
     return Trace(*arrays)

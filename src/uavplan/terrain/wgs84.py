@@ -10,13 +10,16 @@ Two frames about an origin (lat0, lon0) on the ellipsoid (h0 = 0):
 
 * **ENU** (:func:`geodetic_to_enu`, :func:`enu_to_geodetic`): the exact Cartesian east/north/up
   frame, tangent to the ellipsoid at the origin.
-* **Local map frame** (:func:`geodetic_to_local`, :func:`local_to_geodetic`), the frame a
-  geographic scenario plans in: x, y are the ENU east/north of the point's foot on the ellipsoid
-  (orthographic projection along the origin's up axis) and z is the height, passed through
-  unchanged in whatever vertical datum the DEM uses (SRTM: metres above mean sea level).  The
-  planner's "z above ground" check then means exactly the same thing in the exported mission;
-  in plain ENU the ground 5 km away would sit 2 m lower (Earth curvature) and be tilted.
-  Horizontal distances in this frame are true to < 1 ppm within 5 km of the origin.
+* **Local map frame** (:class:`LocalFrame`, :func:`geodetic_to_local`,
+  :func:`local_to_geodetic`), the frame a geographic scenario plans in: x, y are an azimuthal
+  equidistant projection about the origin (on Gauss's conformal sphere of the origin, closed
+  form both ways) and z is the height, passed through unchanged in whatever vertical datum the
+  DEM uses (SRTM: metres above mean sea level), so the planner's "z above ground" means the
+  same in the exported mission.  The frame is one to one over the whole globe but the origin's
+  antipode; its scale error grows as (ρ/R)²/6 with the distance ρ from the origin, so a flight
+  area must lie within MAX_FRAME_RADIUS of it (:func:`check_in_frame`), where lengths are true
+  to FRAME_ACCURACY (tests/test_geo.py measures it against PROJ's geodesics: 1.0e-7 within
+  5 km, 4.0e-5 within 100 km, 0.40 % within 1 000 km).
 """
 
 from __future__ import annotations
@@ -26,12 +29,14 @@ import math
 import numpy as np
 
 from ..errors import UserError
+from ..limits import FRAME_ACCURACY, MAX_FRAME_RADIUS
 
 #: WGS84 semi-major axis (m) and flattening.
 A = 6378137.0
 F = 1.0 / 298.257223563
 B = A * (1.0 - F)
 E2 = F * (2.0 - F)  # first eccentricity squared
+E = math.sqrt(E2)
 EP2 = E2 / (1.0 - E2)  # second eccentricity squared
 
 Origin = tuple[float, float]
@@ -65,6 +70,25 @@ def parse_origin(text: str, where: str = "--origin") -> Origin:
     except ValueError:
         raise UserError(f"{where}: expected LAT,LON in degrees, got {text!r}") from None
     return check_origin(lat, lon, where)
+
+
+def frame_problem(x: np.ndarray, y: np.ndarray, origin: Origin) -> str:
+    """Why local points do not fit the frame ("" when they do): beyond MAX_FRAME_RADIUS of the
+    origin the frame no longer holds lengths to FRAME_ACCURACY (NaN never fits)."""
+    rho = np.hypot(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    if not rho.size or bool(np.all(rho <= MAX_FRAME_RADIUS)):
+        return ""
+    far = float(np.nanmax(rho)) if np.any(np.isfinite(rho)) else math.inf
+    return (f"{far / 1e3:,.0f} km from the origin ({origin[0]:g}, {origin[1]:g}); the local"
+            f" frame holds lengths to {FRAME_ACCURACY:.1%} within {MAX_FRAME_RADIUS / 1e3:,.0f}"
+            f" km of it: set `origin` (or --origin) inside the flight area")
+
+
+def check_in_frame(x: np.ndarray, y: np.ndarray, origin: Origin, where: str) -> None:
+    """UserError naming ``where`` when local points do not fit the frame (frame_problem)."""
+    problem = frame_problem(x, y, origin)
+    if problem:
+        raise UserError(f"{where}: {problem}")
 
 
 def geodetic_to_ecef(lat: np.ndarray, lon: np.ndarray, h: np.ndarray
@@ -126,80 +150,139 @@ def enu_to_geodetic(e: np.ndarray, n: np.ndarray, u: np.ndarray, origin: Origin
 def geodetic_to_local(lat: np.ndarray, lon: np.ndarray, h: np.ndarray, origin: Origin
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local map frame (x east, y north, z = h) of geodetic points: see the module docstring."""
-    x, y, _ = geodetic_to_enu(lat, lon, np.zeros_like(np.asarray(lat, dtype=float)), origin)
+    x, y = LocalFrame(origin).local(lat, lon)
     return x, y, np.broadcast_to(np.asarray(h, dtype=float), np.shape(x)).copy()
 
 
-class LocalToGeodetic:
-    """Inverse of :func:`geodetic_to_local`, with the per-origin constants precomputed.
+def _isometric(sin_phi: np.ndarray) -> np.ndarray:
+    """Isometric latitude of the ellipsoid from sin(latitude) (±inf at the poles, quietly)."""
+    with np.errstate(divide="ignore"):
+        return np.arctanh(sin_phi) - E * np.arctanh(E * sin_phi)
 
-    In ECEF axes turned by lon0 about the pole (X' towards the origin's meridian, Y' = east),
-    the foot of (x, y) is P = p0 + x·E + y·N + t·U with E = (0, 1, 0): Y' = x, and t solves the
-    ellipsoid's quadratic A·t² + B(y)·t + C(x, y) = 0, whose linear terms in x and y vanish
-    because E and N are tangent at p0.  On the ellipsoid the geodetic latitude is closed form,
-    atan2(Z, (1 − e²)·√(X'² + Y'²)), and lon − lon0 = atan2(Y', X').  About 25 array operations.
+
+_N3 = F / (2.0 - F)  # third flattening
+#: Series from conformal to geodetic latitude in the third flattening n (Krüger's, to n⁶,
+#: truncation below 1e-15 rad): the coefficients of sin 2χ, 4χ, … 12χ.
+_CONFORMAL_TO_GEODETIC = (
+    _N3 * (2 + _N3 * (-2 / 3 + _N3 * (-2 + _N3 * (116 / 45 + _N3 * (26 / 45 + _N3 * -2854 / 675))))),
+    _N3**2 * (7 / 3 + _N3 * (-8 / 5 + _N3 * (-227 / 45 + _N3 * (2704 / 315 + _N3 * 2323 / 945)))),
+    _N3**3 * (56 / 15 + _N3 * (-136 / 35 + _N3 * (-1262 / 105 + _N3 * 73814 / 2835))),
+    _N3**4 * (4279 / 630 + _N3 * (-332 / 35 + _N3 * -399572 / 14175)),
+    _N3**5 * (4174 / 315 + _N3 * -144838 / 6237),
+    _N3**6 * 601676 / 22275,
+)
+
+
+def _sine_series(coefs: tuple[float, ...], angle: np.ndarray) -> np.ndarray:
+    """Σ coefs[j−1]·sin(2j·angle) by Clenshaw's recurrence (one sine and one cosine)."""
+    two = 2.0 * angle
+    k = 2.0 * np.cos(two)
+    b1 = np.zeros_like(angle)
+    b2 = np.zeros_like(angle)
+    for coef in reversed(coefs):
+        b1, b2 = k * b1 - b2 + coef, b1
+    b1 *= np.sin(two)
+    return b1
+
+
+class LocalFrame:
+    """The local map frame about one origin, forward and inverse, with its constants precomputed.
+
+    Two closed-form steps.  (1) Gauss's conformal sphere at the origin: radius √(M₀N₀),
+    isometric latitude ψ_s = n·ψ + k, and longitude Λ with Δλ = Λ − (1 − 1/n)·sin Λ (Gauss's
+    Λ = n·Δλ to third order, but periodic, so that the map has no seam on the far meridian;
+    explicit in the inverse, the terrain sampler's direction).  (2) The
+    azimuthal equidistant projection of that sphere about the origin's image.  Both are one to
+    one, so the frame is one to one everywhere but at the origin's antipode.
     """
 
     def __init__(self, origin: Origin) -> None:
-        """Precompute the quadratic's and the rotation's coefficients for this origin."""
+        """Precompute the sphere's radius, exponent and offset for this origin."""
         self.lat0, self.lon0 = float(origin[0]), float(origin[1])
-        phi = np.radians(self.lat0)
-        sp, cp = float(np.sin(phi)), float(np.cos(phi))
-        n0 = A / np.sqrt(1.0 - E2 * sp * sp)
-        px, pz = n0 * cp, n0 * (1.0 - E2) * sp  # origin in the turned axes (Y' = 0)
-        ia, ib = 1.0 / A**2, 1.0 / B**2
-        self.qa = cp * cp * ia + sp * sp * ib
-        self.b0 = 2.0 * (px * cp * ia + pz * sp * ib)
-        self.b2 = 2.0 * cp * sp * (ib - ia)
-        # C = c0 + c3·x² + c5·y², stored pre-multiplied by −2 (t = −2C / (B + √(B² − 4AC)))
-        self.m0 = -2.0 * (px * px * ia + pz * pz * ib - 1.0)
-        self.m3 = -2.0 * ia
-        self.m5 = -2.0 * (sp * sp * ia + cp * cp * ib)
-        self.px, self.sp, self.cp = px, sp, cp
-        k = 1.0 / (1.0 - E2)  # latitude on the ellipsoid: atan2(Z / (1 − e²), √(X'² + Y'²))
-        self.kz0, self.kzy, self.kzt = pz * k, cp * k, sp * k
+        sp = math.sin(math.radians(self.lat0))
+        cp2 = 1.0 - sp * sp
+        self.radius = A * math.sqrt(1.0 - E2) / (1.0 - E2 * sp * sp)  # √(M₀·N₀)
+        self.n = math.sqrt(1.0 + E2 * cp2 * cp2 / (1.0 - E2))
+        psi0 = self.n * float(_isometric(np.float64(sp)))
+        self.k = math.atanh(sp / self.n) - psi0  # Gauss: sin χ₀ = sin φ₀ / n
+        self.chi0 = math.atan(math.sinh(psi0 + self.k))  # as local() computes it: (0, 0) exact
+        self.sin_chi0, self.cos_chi0 = math.sin(self.chi0), math.cos(self.chi0)
+
+    def local(self, lat: np.ndarray, lon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Local (x, y) metres of geodetic latitude and longitude (degrees)."""
+        lat = np.asarray(lat, dtype=float)
+        lon = np.asarray(lon, dtype=float)
+        psi = _isometric(np.sin(np.radians(lat)))
+        psi *= self.n
+        psi += self.k
+        chi = np.arctan(np.sinh(psi))
+        dlon = np.radians((lon - self.lon0 + 180.0) % 360.0 - 180.0)
+        m = 1.0 - 1.0 / self.n
+        lam = dlon * self.n  # Λ − m·sin Λ = Δλ (Kepler's equation): three Newton steps
+        for _ in range(3):
+            lam -= (lam - m * np.sin(lam) - dlon) / (1.0 - m * np.cos(lam))
+        cos_chi = np.cos(chi)
+        half = np.sin(lam / 2.0)
+        half *= half
+        half *= 2.0 * cos_chi  # cos χ · (1 − cos Λ)
+        east = cos_chi * np.sin(lam)
+        north = np.sin(chi - self.chi0) + self.sin_chi0 * half
+        up = np.cos(chi - self.chi0) - self.cos_chi0 * half
+        s = np.hypot(east, north)
+        c = np.arctan2(s, up)
+        antipode = s == 0.0
+        scale = self.radius * np.divide(c, s, out=np.ones_like(s), where=~antipode)
+        if np.any(antipode & (up < 0.0)):  # the antipode: put it due north, πR away
+            north = np.where(antipode & (up < 0.0), 1.0, north)
+            scale = np.where(antipode & (up < 0.0), self.radius * math.pi, scale)
+        return scale * east, scale * north
 
     def radians(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Latitude and longitude − lon0 (radians) of local horizontal points (x, y)."""
         if np.ndim(x) == 0 and np.ndim(y) == 0:  # scalars: in-place ufuncs need arrays
             lat, dlon = self.radians(np.reshape(x, 1), np.reshape(y, 1))
             return lat.reshape(()), dlon.reshape(())
-        x, y = np.asarray(x), np.asarray(y)
-        if x.shape != y.shape:  # broadcast_arrays only when needed: ~6 us a call saved, the
-            x, y = np.broadcast_arrays(x, y)  # kernel of dem.segment_shortfall calls it often
-        qb = self.b2 * y
-        qb += self.b0
-        m = x * x
-        m *= self.m3
-        yy = y * y
-        yy *= self.m5
-        m += yy
-        m += self.m0  # m = −2·C
-        d = qb * qb
-        d += (2.0 * self.qa) * m
-        np.sqrt(d, out=d)
-        d += qb
-        t = np.divide(m, d, out=m)
-        xe = self.cp * t
-        xe -= self.sp * y
-        xe += self.px  # X'
-        z = self.kzt * t
-        z += self.kzy * y
-        z += self.kz0  # Z / (1 − e²)
-        lat = np.arctan2(z, np.hypot(xe, x, out=t), out=z)
-        return lat, np.arctan2(x, xe, out=xe)
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        rho = np.hypot(x, y)
+        c = rho / self.radius
+        q = np.sin(c)
+        np.divide(q, rho, out=q, where=rho > 0.0)  # sin(c) / ρ
+        q[rho == 0.0] = 1.0 / self.radius
+        cc = np.cos(c)
+        east = q * x
+        north = q * y
+        xp = cc * self.cos_chi0
+        xp -= north * self.sin_chi0
+        zp = cc * self.sin_chi0
+        zp += north * self.cos_chi0
+        horizontal = np.hypot(xp, east)
+        lam = np.arctan2(east, xp)
+        with np.errstate(divide="ignore"):
+            psi = np.arcsinh(zp / horizontal)  # isometric latitude on the sphere (tan χ = Z/H)
+        psi -= self.k
+        psi /= self.n
+        chi = np.arctan(np.sinh(psi))  # the ellipsoid's conformal latitude
+        lat = _sine_series(_CONFORMAL_TO_GEODETIC, chi)
+        lat += chi
+        dlon = np.sin(lam)
+        dlon *= self.n - 1.0
+        dlon /= -self.n
+        dlon += lam
+        return lat, dlon
 
     def latlon(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Latitude and longitude (degrees) of local horizontal points (x, y)."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
         lat, dlon = self.radians(x, y)
         lon = np.degrees(dlon) + self.lon0
         return np.degrees(lat), (lon + 180.0) % 360.0 - 180.0
 
 
+#: The inverse direction's historical name (terrain, readers and figures use it).
+LocalToGeodetic = LocalFrame
+
+
 def local_to_geodetic(x: np.ndarray, y: np.ndarray, z: np.ndarray, origin: Origin
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Latitude, longitude (degrees) and height (= z) of local map-frame points about origin."""
-    lat, lon = LocalToGeodetic(origin).latlon(x, y)
+    lat, lon = LocalFrame(origin).latlon(x, y)
     return lat, lon, np.broadcast_to(np.asarray(z, dtype=float), np.shape(lat)).copy()

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, PathPatch, Polygon
 from matplotlib.path import Path as MplPath
 from matplotlib.patheffects import withStroke
-from matplotlib.ticker import FormatStrFormatter, MaxNLocator
+from matplotlib.ticker import FormatStrFormatter, FuncFormatter, MaxNLocator
 
 from ..model.scenario import Scenario
 from ..terrain.wgs84 import LocalToGeodetic
@@ -98,23 +98,29 @@ def draw_zones(ax: Axes, scenario: Scenario) -> None:
 
 def draw_degrees(ax: Axes, scenario: Scenario, geo: LocalToGeodetic) -> None:
     """Longitude ticks on top (taken along the map's middle row) and latitude ticks on the
-    right (along its middle column). The local frame is a tangent plane, so off those lines a
-    point's degrees differ slightly: 0.0002° at the corners of jacksboro's 18 × 19 km area,
-    below the ticks' 0.001°."""
+    right (along its middle column). Off those lines a point's degrees differ slightly (the
+    meridians converge): 0.0002° at the corners of jacksboro's 18 × 19 km area, below the
+    ticks' 0.001°. No degree axes where the degrees along those lines are not monotone (a map
+    over a pole), where matplotlib's inverse scales would divide by zero."""
     (xmin, xmax), (ymin, ymax) = scenario.area
     mid_x, mid_y = (xmin + xmax) / 2, (ymin + ymax) / 2
     pad_x, pad_y = xmax - xmin, ymax - ymin
     xs = np.linspace(xmin - pad_x, xmax + pad_x, 513)
     ys = np.linspace(ymin - pad_y, ymax + pad_y, 513)
-    lons = geo.latlon(xs, np.full_like(xs, mid_y))[1]
+    lons = np.unwrap(geo.latlon(xs, np.full_like(xs, mid_y))[1], period=360.0)
     lats = geo.latlon(np.full_like(ys, mid_x), ys)[0]
+    if not (np.all(np.diff(lons) > 0) and np.all(np.diff(lats) > 0)):
+        return
     top = ax.secondary_xaxis("top", functions=(lambda x: np.interp(x, xs, lons),
                                                lambda lon: np.interp(lon, lons, xs)))
     right = ax.secondary_yaxis("right", functions=(lambda y: np.interp(y, ys, lats),
                                                    lambda lat: np.interp(lat, lats, ys)))
-    for axis, label in ((top.xaxis, "longitude (°)"), (right.yaxis, "latitude (°)")):
+    formats = (FuncFormatter(lambda v, _: f"{(v + 180.0) % 360.0 - 180.0:.3f}"),
+               FormatStrFormatter("%.3f"))
+    for axis, label, fmt in ((top.xaxis, "longitude (°)", formats[0]),
+                             (right.yaxis, "latitude (°)", formats[1])):
         axis.set_major_locator(MaxNLocator(4))
-        axis.set_major_formatter(FormatStrFormatter("%.3f"))
+        axis.set_major_formatter(fmt)
         axis.set_label_text(label)
 
 
