@@ -209,12 +209,13 @@ def test_2d_relative_mission_says_its_home_is_unknown(plan_2d: Path, tmp_path: P
     assert {(it["frame"], it["Altitude"]) for it in items if it["command"] == 16} == {(3, 50.0)}
 
 
-@pytest.mark.parametrize("args, flag", [
-    (["--altitude", "60"], "--altitude"),
-    (["--home-altitude", "300"], "--home-altitude"),
+@pytest.mark.parametrize("scenario, args, flag", [
+    ("paper-3d", ["--altitude", "60"], "--altitude"),
+    ("jacksboro", ["--home-altitude", "300"], "--home-altitude"),  # flat 3D takes it (item 6)
 ])
-def test_2d_only_options_are_refused_in_3d(tmp_path: Path, args: list[str], flag: str) -> None:
-    proc = run_main("plan", "paper-3d", "--out", tmp_path, "--export", "plan", "--origin",
+def test_2d_only_options_are_refused_in_3d(tmp_path: Path, scenario: str, args: list[str],
+                                           flag: str) -> None:
+    proc = run_main("plan", scenario, "--out", tmp_path, "--export", "plan", "--origin",
                     ORIGIN, *args, "--iterations", "1")
     assert_user_error(proc, flag, "only for 2D")
     assert not (tmp_path / "plan.json").exists()

@@ -13,7 +13,7 @@ MAX_COORDINATE = 1e9
 #: Smallest flight ceiling H (metres): Eq. 4 divides by it.
 MIN_CEILING = 1e-3
 #: Largest threat factor, fuel_per_length and hover_energy (Eqs. 4 and 7).
-MAX_WEIGHT = 1e6
+MAX_WEIGHT = 1e12
 #: Largest penalty ρ of J + ρ·V.
 MAX_PENALTY = 1e9
 #: Interior waypoints D of a scenario or of --waypoints.

@@ -270,11 +270,17 @@ def _json(sink: _Sink, path: Path, what: str) -> Any:
     """The JSON document of a file (UTF-8, a byte-order mark allowed)."""
     text = read_text_file(path, what, MAX_AIRSPACE_BYTES, encoding="utf-8-sig")
     try:
-        return json.loads(text)
+        return json.loads(text, parse_int=long_int_as_float)
     except RecursionError:
         raise sink.fail("malformed JSON: nested too deeply") from None
     except ValueError as exc:  # JSONDecodeError, and integers beyond Python's digit limit
         raise sink.fail(f"malformed JSON: {shorten(exc, 200)}") from None
+
+
+def long_int_as_float(digits: str) -> int | float:
+    """A JSON integer; one beyond Python's int-string limit (4 300 digits) read as the float it
+    rounds to (±inf), which the readers refuse naming the feature, instead of json's advice."""
+    return int(digits) if len(digits) <= 4000 else float(digits)
 
 
 def _circle_ring(center: LatLon, radius: float) -> Ring:

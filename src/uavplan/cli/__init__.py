@@ -18,11 +18,42 @@ from .plan import export_cmd, plan_cmd
 from .reference import reference_cmd
 from .report import report_cmd
 
+#: The commands that may run the compiled (numba) kernels.
+KERNEL_COMMANDS = ("info", "evaluate", "plan", "export", "compare", "reference", "report")
+#: The line a command prints on stderr when it compiles the kernels (numba caches them).
+COMPILING = "uavplan: compiling the zone kernels, once after install (30-60 s) ..."
+
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="uavplan")
-def cli() -> None:
+@click.pass_context
+def cli(ctx: click.Context) -> None:
     """UAV path planning with BA, DEBA and CPFIBA (Lin et al. 2019) and beyond."""
+    if ctx.invoked_subcommand in KERNEL_COMMANDS:
+        announce_compilation()
+
+
+def announce_compilation() -> None:
+    """Say once, on stderr, when numba starts compiling one of uavplan's kernels (a cache
+    miss: the first run after install or after a kernel changed); cached loads say nothing."""
+    from numba.core import event
+
+    class Notice(event.Listener):
+        """Prints COMPILING at the first compilation of a uavplan kernel."""
+
+        said = False
+
+        def on_start(self, ev: event.Event) -> None:
+            """The first uavplan kernel compiling: one line."""
+            func = getattr(ev.data.get("dispatcher"), "py_func", None)
+            if not self.said and getattr(func, "__module__", "").startswith("uavplan."):
+                Notice.said = True
+                click.echo(COMPILING, err=True)
+
+        def on_end(self, ev: event.Event) -> None:
+            """Nothing to do when it ends."""
+
+    event.register("numba:compile", Notice())
 
 
 for command in (scenarios_cmd, algorithms_cmd, info_cmd, evaluate_cmd, plan_cmd, export_cmd,

@@ -25,11 +25,15 @@ def reference_cmd(scenario: str, restarts: int, evals: int, time_limit: float | 
                   seed: int, write_file: str | None, as_json: bool) -> None:
     """Best-known cost of a scenario: the seed routes and long pipeline restarts, each polished
     to convergence."""
+    import math
     import sys
 
+    from ..errors import UserError
     from ..experiment.reference import compute_reference, write_reference_cost
     from ..model.scenario_file import load_scenario
 
+    if time_limit is not None and not math.isfinite(time_limit):
+        raise UserError(f"--time-limit: must be a finite number of seconds > 0, got {time_limit}")
     scn = load_scenario(scenario)
     tty = sys.stderr.isatty() and not as_json
 

@@ -10,7 +10,7 @@ asked for (allow_infeasible), and then files named and marked INFEASIBLE.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -85,13 +85,27 @@ def violation_text(violations: dict[str, float]) -> str:
 
 def home_altitude(scenario: Scenario, options: ExportOptions) -> tuple[float, bool]:
     """AMSL height of home (the take-off point) and whether it is known: in 3D the ground at the
-    start; in 2D the option's home_altitude, else 0 and unknown (relative altitudes only)."""
+    start (over a ground without a DEM raised by the option's home_altitude, the AMSL of its
+    z = 0); in 2D the option's home_altitude, else 0 and unknown (relative altitudes only)."""
     if scenario.dim == 2:
         if options.home_altitude is None:
             return 0.0, False
         return float(options.home_altitude), True
     ground = scenario.ground.height(np.array(scenario.start[0]), np.array(scenario.start[1]))
-    return float(ground), True
+    return float(ground) + ground_offset(scenario, options), True
+
+
+def ground_offset(scenario: Scenario, options: ExportOptions) -> float:
+    """AMSL height of a 3D scenario's z = 0: --home-altitude over a ground without a DEM (flat
+    or peaks), 0 otherwise (a DEM's heights are AMSL already)."""
+    if scenario.dim == 2 or has_dem(scenario):
+        return 0.0
+    return float(options.home_altitude or 0.0)
+
+
+def has_dem(scenario: Scenario) -> bool:
+    """Whether a scenario's ground is a DEM raster (AMSL heights) rather than flat or peaks."""
+    return hasattr(scenario.terrain, "raster")
 
 
 def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, float]:
@@ -114,12 +128,13 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
                         f" MAV_FRAME_GLOBAL_TERRAIN_ALT) needs a 3D scenario with a terrain;"
                         f" {scenario.name} is {kind}")
     if scenario.dim == 3:
-        for flag, value in (("--altitude", options.altitude),
-                            ("--home-altitude", options.home_altitude)):
-            if value is not None:
-                raise UserError(f"{flag}: only for 2D scenarios ({scenario.name} is 3D: its path"
-                                f" carries its own altitudes, and home is the ground at the"
-                                f" start)")
+        if options.altitude is not None:
+            raise UserError(f"--altitude: only for 2D scenarios ({scenario.name} is 3D: its path"
+                            f" carries its own altitudes)")
+        if options.home_altitude is not None and has_dem(scenario):
+            raise UserError(f"--home-altitude: only for 2D scenarios and 3D ones without a DEM"
+                            f" ({scenario.name}'s DEM gives the AMSL height of home, the ground"
+                            f" at the start)")
     resolved = options.for_scenario(scenario)
     if scenario.dim == 2 and resolved.home_altitude is None:
         amsl = [fmt for fmt in resolved.formats if resolved.frame(fmt) == "AMSL"]
@@ -203,7 +218,10 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     if not path.feasible and not options.allow_infeasible:
         _remove(stale)
         raise InfeasibleMissionError(path, options, stale)
-    route = mission_route(scenario, path, origin, home, known)
+    offset = ground_offset(scenario, options)
+    if offset:  # z = 0 of a 3D scenario without a DEM lies at --home-altitude AMSL
+        path = replace(path, points=path.points + np.array([0.0, 0.0, offset]))
+    route = mission_route(scenario, path, origin, home, known, offset)
     files = export_route(out, route, options)
     _remove(stale)
     crossed = (fence_crossings(route, route_fence(route))
@@ -212,12 +230,12 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
 
 
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
-                  home: float, home_known: bool) -> Route:
+                  home: float, home_known: bool, offset: float = 0.0) -> Route:
     """The Route of a checked mission path: its scenario's threats, zones, area polygon,
     climb limit and, in 3D, the ground height under each waypoint (a 2D path's ground is flat
     at home)."""
     p = path.points
-    ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
+    ground = scenario.ground.height(p[:, 0], p[:, 1]) + offset if scenario.dim == 3 else None
     threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,

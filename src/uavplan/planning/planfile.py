@@ -30,7 +30,7 @@ def read_plan_json(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     text = read_text_file(path, "plan", MAX_PLAN_BYTES)
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_int=lambda d: int(d) if len(d) <= 4000 else float(d))
     except (json.JSONDecodeError, RecursionError, ValueError) as exc:
         raise UserError(f"{path}: malformed JSON: {exc}") from None
     if not isinstance(data, dict):
