@@ -162,7 +162,7 @@ OK = feature(polygon(SQUARE))
     (collection(feature(BAD_POINT, radius="big")), "radius must be a number"),
     (collection(feature(BAD_POINT, name="Pin")),
      "feature 1 'Pin': a Point is a no-fly circle only with a numeric 'radius' property"),
-    (collection(feature(BAD_POINT, radius=5, factor=-1)), "factor must be in [0, 1e+06], got -1"),
+    (collection(feature(BAD_POINT, radius=5, factor=-1)), "factor must be in [0, 1e+12], got -1"),
     (collection(feature(BAD_POINT, radius=5, top=100)), "floor and top apply to polygons only"),
     (collection(feature(polygon(SQUARE), floor=650, top=400)),
      "feature 1: floor 650 m must be below top 400 m"),
@@ -197,7 +197,9 @@ OK = feature(polygon(SQUARE))
              " an array of 2 items"),
     ('{"type": "Polygon", "coordinates": [[', "malformed JSON: Expecting value: line 1"),
     ("[" * 100_000 + "]" * 100_000, "malformed JSON: nested too deeply"),
-    ('{"a": ' + "1" * 5000 + "}", "malformed JSON: Exceeds the limit"),
+    ('{"type": "Feature", "properties": {"radius": 5}, "geometry": {"type": "Point",'
+     ' "coordinates": [' + "1" * 5000 + ", 45]}}",
+     "longitude must be finite, got inf"),  # not Python's set_int_max_str_digits() advice
     ({**collection(OK), "crs": {"type": "name", "properties": {"name": "EPSG:3857"}}},
      "crs: the string 'EPSG:3857' is not WGS84 longitude, latitude"),
 ])
@@ -589,7 +591,10 @@ def test_draft_scenario_matches_jacksboro() -> None:
         lat, lon, alt = draft[key]
         x, y, _ = geodetic_to_local(lat, lon, 0.0, ORIGIN)
         assert math.dist((float(x), float(y)), jacksboro[key][:2]) < 0.02  # 7 decimals
-        assert [lat, lon] == list(local_to_geodetic_point(jacksboro[key][:2]))
+        # the draft's degrees were rounded in the orthographic frame of old; the azimuthal
+        # equidistant one moves them by < 1.6 cm, one unit of the 7th decimal at most
+        assert np.allclose([lat, lon], local_to_geodetic_point(jacksboro[key][:2]), rtol=0,
+                           atol=1.01e-7)
         assert alt == jacksboro[key][2]
     for threat, original in zip(draft["threat"], jacksboro["threat"], strict=True):
         x, y, _ = geodetic_to_local(*threat["center"], 0.0, ORIGIN)

@@ -104,23 +104,21 @@ def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) ->
     from dataclasses import replace
 
     from ..errors import UserError
-    from ..export.provenance import stale
+    from ..export.provenance import is_file, remove, stale
     from ..planning.planfile import plan_file_hash, read_plan
-    from .plan import remove_stale
 
     result = read_plan(plan_file)
     sha256 = plan_file_hash(plan_file)
     options = replace(export_settings(result.scenario, opt, formats), plan_sha256=sha256)
     folder = Path(out_dir) if out_dir else Path(plan_file).parent
     beside = folder / "plan.json"
-    if beside.is_file() and plan_file_hash(beside) != sha256:
+    if is_file(beside) and plan_file_hash(beside) != sha256:
         raise UserError(f"--out: {folder} holds another plan's plan.json; its mission files"
                         f" must belong to it: export into another folder")
     export, refused = export_or_refuse(result, folder, options)
     written = set() if export is None else {p.name for p in export.files.values()}
-    if folder.is_dir():  # what another plan's export left here
-        for old in stale(folder, sha256, written, beside.is_file()):
-            remove_stale(old)
+    for old in stale(folder, sha256, written, is_file(beside)):  # another plan's files
+        remove(old)
     if export is None:
         click.echo(f"uavplan: {refused}", err=True)
         raise SystemExit(EXIT_INFEASIBLE)

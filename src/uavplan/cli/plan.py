@@ -53,7 +53,7 @@ def plan_json(result: Any, allow_distant_zones: bool) -> dict[str, Any]:
 def write_plan_outputs(result: Any, out_dir: Path, allow_distant_zones: bool = False) -> str:
     """plan.json, path.csv, smoothed.csv and plan.png of one plan, after removing the mission
     and report files an earlier plan left in out_dir; returns the plan's hash."""
-    from ..export.provenance import plan_hash, present
+    from ..export.provenance import plan_hash, present, remove
     from ..files import ensure_dir, write_atomic
     from ..model.path_csv import path_csv_text
 
@@ -65,7 +65,7 @@ def write_plan_outputs(result: Any, out_dir: Path, allow_distant_zones: bool = F
         raise UserError("plan.json: the plan holds a number that is not finite (the input's"
                         " values overflow the arithmetic); nothing written") from None
     for old in present(out_dir):
-        remove_stale(old)
+        remove(old)
     write_atomic(out_dir / "plan.json", text)
     origin = result.scenario.origin
     write_atomic(out_dir / "path.csv", path_csv_text(result.path, origin))
@@ -78,15 +78,6 @@ def write_plan_outputs(result: Any, out_dir: Path, allow_distant_zones: bool = F
         return
     write_atomic(out_dir / "plan.png", plan_figure(result))
     return plan_hash(data)
-
-
-def remove_stale(path: Path) -> None:
-    """Delete a mission or report file that does not belong to the folder's plan.json."""
-    try:
-        path.unlink(missing_ok=True)
-    except OSError as exc:
-        raise UserError(f"{path}: cannot remove this stale file of an earlier plan:"
-                        f" {exc.strerror or exc}") from None
 
 
 def write_plan_report(result: Any, out_dir: Path, sha256: str | None = None) -> Path:

@@ -3,13 +3,15 @@ uavplan writes there, and the files that do not belong to it (stale: removed or 
 
 from __future__ import annotations
 
-import hashlib
-import json
 import re
 from pathlib import Path
-from typing import Any
 
+from ..errors import UserError
+from ..planning.planfile import plan_hash
 from .options import FILENAMES, mission_filename
+
+__all__ = ["EXPORT_NAMES", "foreign", "plan_hash", "present", "recorded_hash", "remove",
+           "stale"]
 
 #: Every file of an output folder that an export or a report writes (never a user's own).
 EXPORT_NAMES = tuple(mission_filename(fmt, ok) for fmt in FILENAMES for ok in (True, False)) + (
@@ -18,13 +20,6 @@ EXPORT_NAMES = tuple(mission_filename(fmt, ok) for fmt in FILENAMES for ok in (T
 _RECORDED = re.compile(rb'plan_sha256(?:\W|value|content){1,12}?([0-9a-f]{64})')
 #: Bytes of a file searched for its hash (it sits near the top of each format but GeoJSON).
 _SEARCHED = 64 << 20
-
-
-def plan_hash(data: dict[str, Any]) -> str:
-    """sha256 of a plan.json's canonical content (sorted keys, no spaces), so that the hash does
-    not depend on the file's layout."""
-    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def recorded_hash(path: Path) -> str | None:
@@ -40,8 +35,25 @@ def recorded_hash(path: Path) -> str | None:
 
 
 def present(folder: Path) -> list[Path]:
-    """The uavplan export and report files in a folder."""
-    return [folder / name for name in EXPORT_NAMES if (folder / name).is_file()]
+    """The uavplan export and report files in a folder (none when it cannot be listed)."""
+    return [folder / name for name in EXPORT_NAMES if is_file(folder / name)]
+
+
+def is_file(path: Path) -> bool:
+    """Whether path is a file, False when it cannot be looked at (a name too long, …)."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
+
+
+def remove(path: Path) -> None:
+    """Delete a mission or report file that does not belong to its folder's plan.json."""
+    try:
+        path.unlink(missing_ok=True)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot remove this stale file of an earlier plan:"
+                        f" {exc.strerror or exc}") from None
 
 
 def foreign(folder: Path, sha256: str) -> list[Path]:

@@ -7,6 +7,7 @@ The file's flight metrics are not read either: Plan.metrics computes them from t
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -38,11 +39,15 @@ def read_plan_json(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def plan_file_hash(path: str | Path) -> str:
-    """The hash of a plan.json's canonical content (export.provenance.plan_hash), which its
-    mission and report files record."""
-    from ..export.provenance import plan_hash  # the folder's bookkeeping lives with the export
+def plan_hash(data: dict[str, Any]) -> str:
+    """sha256 of a plan.json's canonical content (sorted keys, no spaces), so that the hash does
+    not depend on the file's layout; its mission and report files record it."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
 
+
+def plan_file_hash(path: str | Path) -> str:
+    """The plan_hash of a plan.json file."""
     return plan_hash(read_plan_json(path))
 
 
