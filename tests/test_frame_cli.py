@@ -313,3 +313,17 @@ def test_a_5000_digit_integer_names_the_feature(tmp_path: Path) -> None:
     line = assert_user_error(run_main("info", scn), "big.geojson: feature 1 'airfield'",
                              "must be finite")
     assert "set_int_max_str_digits" not in line
+
+
+def test_writers_refuse_non_finite_coordinates() -> None:
+    """The guard every writer shares: NaN or infinity is never written, nor a stand-in 0, 0."""
+    from uavplan.errors import UserError
+    from uavplan.export.common import finite_or_refuse
+    from uavplan.model.path_csv import path_csv_text
+
+    finite_or_refuse("the path", np.array([1.0]), np.array([2.0]))
+    for bad in (np.nan, np.inf):
+        with pytest.raises(UserError, match="not finite; no file written"):
+            finite_or_refuse("the path", np.array([1.0, bad]))
+        with pytest.raises(UserError, match="path CSV: a coordinate is not finite"):
+            path_csv_text(np.array([[0.0, 0.0], [bad, 1.0]]))

@@ -6,8 +6,9 @@ Rules (docs/airspace.md): a zone file none of whose features comes within NEAR_R
 start–goal segment, or one feature far from it as written but within SWAPPED_NEAR of it with
 each coordinate pair swapped, is an error naming the file and the feature with the swap hint,
 unless the scenario sets ``allow_distant_zones = true`` (or the command --allow-distant-zones).
-Distances are measured in the azimuthal equidistant frame about the segment's start, true to
-0.5 % within 1 000 km and monotone beyond, which is all a 100 km threshold needs.
+Distances are measured in the azimuthal equidistant frame about the segment's start (straight
+edges there), true to 0.5 % within 1 000 km, which is all a 100 km threshold needs; one
+vectorised pass over every edge, twice at most (as written, then the far features swapped).
 """
 
 from __future__ import annotations
@@ -35,33 +36,38 @@ def swapped(points: np.ndarray) -> np.ndarray | None:
     return out if out.size and bool(np.all(np.abs(out[..., 0]) <= 90.0)) else None
 
 
-def segment_distance(frame: LocalFrame, end: np.ndarray, rings: Sequence[np.ndarray]) -> float:
-    """Distance (m) from the segment (0, 0)–end of the frame to the nearest of the (lat, lon)
-    rings, 0 when the segment touches or enters one (rings are polygons, at least 3 vertices;
-    shorter ones are points or lines)."""
-    best = np.inf
-    for ring in rings:
-        x, y = frame.local(ring[:, 0], ring[:, 1])
-        pts = np.column_stack([x, y])
-        best = min(best, _polygon_segment_distance(pts, end))
-        if best == 0.0:
-            break
-    return float(best)
-
-
-def _polygon_segment_distance(ring: np.ndarray, end: np.ndarray) -> float:
-    """Distance from the segment (0, 0)–end to a polygon's boundary and interior."""
-    a = np.zeros(2)
-    if len(ring) >= 3 and (_inside(ring, a) or _inside(ring, end)):
-        return 0.0
-    b = np.roll(ring, -1, axis=0) if len(ring) >= 2 else ring
-    if len(ring) >= 2 and np.any(_crosses(a, end, ring, b)):
-        return 0.0
-    d = _point_segment(ring, a, end).min()
-    if len(ring) >= 2:
-        d = min(d, _point_segment(a[None], ring, b).min(), _point_segment(end[None], ring,
-                                                                            b).min())
-    return float(d)
+def feature_distances(frame: LocalFrame, end: np.ndarray, rings: Sequence[np.ndarray],
+                      owner: np.ndarray, count: int) -> np.ndarray:
+    """Distance (m) from the segment (0, 0)–end of the frame to each of ``count`` features, the
+    union of its (lat, lon) rings (``owner``: the feature of each ring); 0 where the segment
+    touches or enters one.  One vectorised pass over every edge: a ring of one vertex is a
+    point, of two a line, of three or more a polygon."""
+    sizes = np.array([len(r) for r in rings], dtype=np.int64)
+    pts = np.concatenate([np.asarray(r, dtype=float).reshape(-1, 2) for r in rings])
+    x, y = frame.local(pts[:, 0], pts[:, 1])
+    a = np.column_stack([x, y])
+    first = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    index = np.arange(len(a))
+    last = index == np.repeat(np.cumsum(sizes) - 1, sizes)
+    b = a[np.where(last, first, index + 1)]  # each vertex's edge to the next (closing the ring)
+    edge_owner = np.repeat(np.asarray(owner, dtype=np.int64), sizes)
+    zero = np.zeros(2)
+    d = np.minimum(_point_segment(a, zero, end), _point_segment(zero[None], a, b))
+    d = np.minimum(d, _point_segment(end[None], a, b))
+    d[_crosses(zero, end, a, b)] = 0.0
+    out = np.full(count, np.inf)
+    np.minimum.at(out, edge_owner, d)
+    polygon = np.repeat(sizes >= 3, sizes)
+    for p in (zero, end):  # the segment inside a polygon: even-odd count per feature
+        up = (a[:, 1] > p[1]) != (b[:, 1] > p[1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xs = a[:, 0] + (p[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+        hits = np.zeros(len(rings), dtype=np.int64)
+        np.add.at(hits, np.repeat(np.arange(len(rings)), sizes), up & (p[0] < xs) & polygon)
+        inside = np.zeros(count, dtype=bool)
+        inside[np.asarray(owner)[hits % 2 == 1]] = True
+        out[inside] = 0.0
+    return out
 
 
 def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -81,16 +87,6 @@ def _crosses(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.n
     return (orient(a, b, c) * orient(a, b, d) < 0) & (orient(c, d, a) * orient(c, d, b) < 0)
 
 
-def _inside(ring: np.ndarray, p: np.ndarray) -> bool:
-    """Even–odd point-in-polygon test."""
-    x, y = ring[:, 0], ring[:, 1]
-    x2, y2 = np.roll(x, -1), np.roll(y, -1)
-    cond = (y > p[1]) != (y2 > p[1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xs = x + (p[1] - y) * (x2 - x) / (y2 - y)
-    return bool(np.count_nonzero(cond & (p[0] < xs)) % 2)
-
-
 def distant_zones_problem(features: Sequence[tuple[str, Sequence[np.ndarray], float]],
                           start: LatLon, goal: LatLon) -> str:
     """Why a zone file's features look misplaced ("" when they do not).  ``features`` are
@@ -100,20 +96,28 @@ def distant_zones_problem(features: Sequence[tuple[str, Sequence[np.ndarray], fl
         return ""
     frame = LocalFrame(start)
     end = np.array(frame.local(goal[0], goal[1]), dtype=float)
-    written = [max(0.0, segment_distance(frame, end, rings) - radius)
-               for _, rings, radius in features]
-    for (label, rings, radius), d in zip(features, written, strict=True):
-        if d <= NEAR_ROUTE:
-            continue
-        turned = [swapped(r) for r in rings]
-        if any(t is None for t in turned):
-            continue
-        near = max(0.0, segment_distance(frame, end, turned) - radius)  # type: ignore[arg-type]
-        if near <= SWAPPED_NEAR:
-            return (f"{label}: lies {d / 1e3:,.0f} km from the flight as written but"
-                    f" {near / 1e3:,.1f} km with each coordinate pair swapped: the file gives"
-                    f" [lat, lon] where its format wants [lon, lat] (or the reverse)? Fix the"
-                    f" file, or set {ALLOW_KEY} = true ({ALLOW_FLAG}) if it is meant")
+    rings = [r for _, feature_rings, _ in features for r in feature_rings]
+    owner = np.repeat(np.arange(len(features)), [len(f[1]) for f in features])
+    radius = np.array([f[2] for f in features], dtype=float)
+    written = np.maximum(0.0, feature_distances(frame, end, rings, owner, len(features)) - radius)
+    far = np.flatnonzero(written > NEAR_ROUTE)
+    turned = [swapped(r) for r in rings]
+    valid = np.ones(len(features), dtype=bool)  # every ring of the feature can be swapped
+    np.logical_and.at(valid, owner, np.array([t is not None for t in turned]))
+    usable = far[valid[far]]
+    if usable.size:
+        picked = np.flatnonzero(np.isin(owner, usable))
+        near = np.full(len(features), np.inf)
+        near[usable] = np.maximum(0.0, feature_distances(
+            frame, end, [turned[j] for j in picked], owner[picked],  # type: ignore[misc]
+            len(features))[usable] - radius[usable])
+        k = int(np.argmin(near))
+        if near[k] <= SWAPPED_NEAR:
+            return (f"{features[k][0]}: lies {written[k] / 1e3:,.0f} km from the flight as"
+                    f" written but {near[k] / 1e3:,.1f} km with each coordinate pair swapped:"
+                    f" the file gives [lat, lon] where its format wants [lon, lat] (or the"
+                    f" reverse)? Fix the file, or set {ALLOW_KEY} = true ({ALLOW_FLAG}) if it"
+                    f" is meant")
     k = int(np.argmin(written))
     if written[k] > NEAR_ROUTE:
         return (f"none of its {len(features)} zones comes within {NEAR_ROUTE / 1e3:.0f} km of"

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..files import write_atomic
 from ..terrain.wgs84 import Origin, local_to_geodetic
-from .common import LATLON_DECIMALS, latlon_ring
+from .common import LATLON_DECIMALS, finite_or_refuse, latlon_ring
 from .fence import Fence, route_fence
 from .items import ALTITUDE_FRAMES, Mission, build_mission
 from .options import DEFAULT_SPEED, FIRMWARE, VEHICLE, ExportOptions, Route
@@ -53,6 +53,7 @@ def fence_document(fence: Fence, origin: Origin) -> dict[str, Any]:
     for c in fence.circles:
         lat, lon, _ = local_to_geodetic(np.array([c.center[0]]), np.array([c.center[1]]), 0.0,
                                         origin)
+        finite_or_refuse(f"fence circle {c.name}", lat, lon)
         circles.append({"circle": {"center": [round(float(lat[0]), LATLON_DECIMALS),
                                               round(float(lon[0]), LATLON_DECIMALS)],
                                    "radius": round(c.radius, 3)},

@@ -90,5 +90,7 @@ def path_csv_text(points: np.ndarray, origin: tuple[float, float] | None = None)
         columns.append(np.column_stack([lat, lon]))
         header += ["lat", "lon"]
     rows = np.hstack(columns)
+    if not np.isfinite(rows).all():
+        raise UserError("path CSV: a coordinate is not finite; nothing written")
     lines = [",".join(header)] + [",".join(repr(float(v)) for v in p) for p in rows]
     return "\n".join(lines) + "\n"
