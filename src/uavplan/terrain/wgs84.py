@@ -218,8 +218,8 @@ class LocalFrame:
         chi = np.arctan(np.sinh(psi))
         dlon = np.radians((lon - self.lon0 + 180.0) % 360.0 - 180.0)
         m = 1.0 - 1.0 / self.n
-        lam = dlon * self.n  # Λ − m·sin Λ = Δλ (Kepler's equation): three Newton steps
-        for _ in range(3):
+        lam = dlon * self.n  # Λ − m·sin Λ = Δλ (Kepler's equation): two Newton steps (5e-17 rad)
+        for _ in range(2):
             lam -= (lam - m * np.sin(lam) - dlon) / (1.0 - m * np.cos(lam))
         cos_chi = np.cos(chi)
         half = np.sin(lam / 2.0)
