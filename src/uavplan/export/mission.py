@@ -237,7 +237,10 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
     p = path.points
     ground = scenario.ground.height(p[:, 0], p[:, 1]) + offset if scenario.dim == 3 else None
     threats = tuple((t.center[:2], t.radius) for t in scenario.threats)
+    zones = scenario.zones if not offset else tuple(  # floors and tops AMSL, as the path
+        replace(z, floor=None if z.floor is None else z.floor + offset,
+                top=None if z.top is None else z.top + offset) for z in scenario.zones)
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
-                 zones=scenario.zones, area=scenario.area_polygon, ground=ground,
+                 zones=zones, area=scenario.area_polygon, ground=ground,
                  max_climb_deg=scenario.constraints.max_climb_deg)
