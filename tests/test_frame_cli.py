@@ -327,3 +327,12 @@ def test_writers_refuse_non_finite_coordinates() -> None:
             finite_or_refuse("the path", np.array([1.0, bad]))
         with pytest.raises(UserError, match="path CSV: a coordinate is not finite"):
             path_csv_text(np.array([[0.0, 0.0], [bad, 1.0]]))
+
+
+def test_export_refuses_the_scenarios_origin_swapped(tmp_path: Path) -> None:
+    """--origin LON,LAT of a geographic scenario would move the whole mission: refused."""
+    out = tmp_path / "out"
+    assert run_main("plan", "jacksboro-airspace", "--out", out, "--iterations", "2").returncode \
+        in (0, 3)
+    assert_user_error(run_main("export", out / "plan.json", "--format", "plan", "--origin",
+                               "-84.24583,36.58958"), "--origin", "swapped")

@@ -8,6 +8,7 @@ from typing import Any
 
 import click
 
+from ..errors import UserError
 from ..model.scenario import Scenario
 from .common import EXIT_INFEASIBLE
 from .options import export_options
@@ -22,8 +23,13 @@ def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
     from ..terrain.wgs84 import parse_origin
 
     speed = opt["speed"]
-    options = ExportOptions(formats=formats,
-                            origin=parse_origin(opt["origin"]) if opt["origin"] else None,
+    origin = parse_origin(opt["origin"]) if opt["origin"] else None
+    if origin is not None and scn.origin is not None and origin != scn.origin and \
+            abs(origin[0] - scn.origin[1]) < 1e-6 and abs(origin[1] - scn.origin[0]) < 1e-6:
+        raise UserError(f"--origin: {opt['origin']} is the scenario's origin"
+                        f" ({scn.origin[0]:g}, {scn.origin[1]:g}) with latitude and longitude"
+                        f" swapped: --origin is LAT,LON")
+    options = ExportOptions(formats=formats, origin=origin,
                             altitude_mode=opt["altitude_mode"], tolerance=opt["tolerance"],
                             altitude=opt["altitude"], home_altitude=opt["home_altitude"],
                             allow_infeasible=opt["allow_infeasible"], firmware=opt["firmware"],
@@ -103,7 +109,6 @@ def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) ->
     after checking its path against the scenario again (exit 3, no file, if it fails)."""
     from dataclasses import replace
 
-    from ..errors import UserError
     from ..export.provenance import is_file, remove, stale
     from ..planning.planfile import plan_file_hash, read_plan
 
