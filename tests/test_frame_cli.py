@@ -126,6 +126,7 @@ def test_a_file_whose_zones_are_all_far_needs_the_key_or_the_flag(tmp_path: Path
     assert run_main("export", out / "plan.json", "--format", "plan").returncode == 0
     keyed = _write(tmp_path, "k.toml", "allow_distant_zones = true\n" + scn.read_text())
     assert run_main("info", keyed).returncode == 0
+    assert run_main("info", scn, "--allow-distant-zones").returncode == 0
 
 
 def test_a_swapped_start_gets_the_hint(tmp_path: Path) -> None:

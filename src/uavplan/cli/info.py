@@ -69,9 +69,11 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
 @click.command("info")
 @click.argument("scenario")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def info_cmd(scenario: str, as_json: bool) -> None:
+@click.option("--allow-distant-zones", is_flag=True,
+              help="Accept zone files whose zones all lie far from the flight (docs/airspace.md).")
+def info_cmd(scenario: str, as_json: bool, allow_distant_zones: bool) -> None:
     """Describe a scenario: geometry, straight-line and exact shortest lengths."""
-    info = scenario_info(load_scenario(scenario))
+    info = scenario_info(load_scenario(scenario, allow_distant_zones=allow_distant_zones))
     if as_json:
         echo_json(info)
         return
