@@ -8,6 +8,7 @@ from typing import Any
 
 import click
 
+from ..errors import UserError
 from ..model.scenario import Scenario
 from .common import EXIT_INFEASIBLE
 from .options import (
@@ -28,8 +29,13 @@ def export_settings(scn: Scenario, opt: dict[str, Any], formats: str) -> Any:
     from ..terrain.wgs84 import parse_origin
 
     speed = opt["speed"]
-    options = ExportOptions(formats=formats,
-                            origin=parse_origin(opt["origin"]) if opt["origin"] else None,
+    origin = parse_origin(opt["origin"]) if opt["origin"] else None
+    if origin is not None and scn.origin is not None and origin != scn.origin and \
+            abs(origin[0] - scn.origin[1]) < 1e-6 and abs(origin[1] - scn.origin[0]) < 1e-6:
+        raise UserError(f"--origin: {opt['origin']} is the scenario's origin"
+                        f" ({scn.origin[0]:g}, {scn.origin[1]:g}) with latitude and longitude"
+                        f" swapped: --origin is LAT,LON")
+    options = ExportOptions(formats=formats, origin=origin,
                             altitude_mode=opt["altitude_mode"], tolerance=opt["tolerance"],
                             altitude=opt["altitude"], home_altitude=opt["home_altitude"],
                             allow_infeasible=opt["allow_infeasible"], firmware=opt["firmware"],
@@ -114,17 +120,26 @@ def export_cmd(plan_file: str, formats: str, out_dir: str | None, **opt: Any) ->
     after checking its path against the scenario again (exit 3, no file, if it fails)."""
     from dataclasses import replace
 
-    from ..planning.planfile import read_plan
+    from ..export.provenance import is_file, remove, stale
+    from ..planning.planfile import plan_file_hash, read_plan
 
     result = read_plan(plan_file, opt.pop("zone_margin"))
     if opt["airspace_classes"]:  # the scenario read again with the plan's class filter
         scn = load_for_cli(result.scenario.source, opt["airspace_classes"],
                            result.scenario.constraints.zone_margin)
         result = replace(result, scenario=scn.with_waypoints(result.scenario.waypoints))
-    options = export_settings(result.scenario, opt, formats)
+    sha256 = plan_file_hash(plan_file)
+    options = replace(export_settings(result.scenario, opt, formats), plan_sha256=sha256)
     echo_warnings(result.scenario)
     folder = Path(out_dir) if out_dir else Path(plan_file).parent
+    beside = folder / "plan.json"
+    if is_file(beside) and plan_file_hash(beside) != sha256:
+        raise UserError(f"--out: {folder} holds another plan's plan.json; its mission files"
+                        f" must belong to it: export into another folder")
     export, refused = export_or_refuse(result, folder, options)
+    written = set() if export is None else {p.name for p in export.files.values()}
+    for old in stale(folder, sha256, written, is_file(beside)):  # another plan's files
+        remove(old)
     if export is None:
         click.echo(f"uavplan: {refused}", err=True)
         raise SystemExit(EXIT_INFEASIBLE)

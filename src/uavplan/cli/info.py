@@ -131,11 +131,14 @@ def zone_lines(label: str, zones: list[dict[str, Any]]) -> list[str]:
 @airspace_class_option
 @zone_margin_option
 @departure_option
+@click.option("--allow-distant-zones", is_flag=True,
+              help="Accept zone files whose zones all lie far from the flight (docs/airspace.md).")
 def info_cmd(scenario: str, as_json: bool, airspace_classes: tuple[str, ...],
-             zone_margin: float | None, departure: str | None) -> None:
+             zone_margin: float | None, departure: str | None, allow_distant_zones: bool
+             ) -> None:
     """Describe a scenario: geometry, straight-line and exact shortest lengths, its zones,
     and whether its route is clear in time."""
-    scn = load_for_cli(scenario, airspace_classes, zone_margin, departure)
+    scn = load_for_cli(scenario, airspace_classes, zone_margin, departure, allow_distant_zones)
     info = scenario_info(scn)
     echo_warnings(scn)
     if as_json:

@@ -166,7 +166,8 @@ def airspace_class_option(func: Any) -> Any:
 
 
 def load_for_cli(scenario: str, airspace_classes: tuple[str, ...] = (),
-                 margin: float | None = None, departure: str | None = None) -> Scenario:
+                 margin: float | None = None, departure: str | None = None,
+                 allow_distant_zones: bool = False) -> Scenario:
     """The scenario with --airspace-class, --zone-margin and --departure applied (a bad value
     names its flag; the readers' warnings are printed by echo_warnings once every input is
     checked, so that bad input stays one line)."""
@@ -181,7 +182,8 @@ def load_for_cli(scenario: str, airspace_classes: tuple[str, ...] = (),
         except ValueError:
             pass
     try:
-        scn = load_scenario(scenario, classes or None, departure=when)
+        scn = load_scenario(scenario, classes or None, departure=when,
+                            allow_distant_zones=allow_distant_zones)
     except ScenarioError as exc:
         if departure is not None and exc.key == "departure":
             raise UserError(f"--departure: {exc.reason}") from None

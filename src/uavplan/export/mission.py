@@ -105,13 +105,27 @@ def violation_text(violations: dict[str, float]) -> str:
 
 def home_altitude(scenario: Scenario, options: ExportOptions) -> tuple[float, bool]:
     """AMSL height of home (the take-off point) and whether it is known: in 3D the ground at the
-    start; in 2D the option's home_altitude, else 0 and unknown (relative altitudes only)."""
+    start (over a ground without a DEM raised by the option's home_altitude, the AMSL of its
+    z = 0); in 2D the option's home_altitude, else 0 and unknown (relative altitudes only)."""
     if scenario.dim == 2:
         if options.home_altitude is None:
             return 0.0, False
         return float(options.home_altitude), True
     ground = scenario.ground.height(np.array(scenario.start[0]), np.array(scenario.start[1]))
-    return float(ground), True
+    return float(ground) + ground_offset(scenario, options), True
+
+
+def ground_offset(scenario: Scenario, options: ExportOptions) -> float:
+    """AMSL height of a 3D scenario's z = 0: --home-altitude over a ground without a DEM (flat
+    or peaks), 0 otherwise (a DEM's heights are AMSL already)."""
+    if scenario.dim == 2 or has_dem(scenario):
+        return 0.0
+    return float(options.home_altitude or 0.0)
+
+
+def has_dem(scenario: Scenario) -> bool:
+    """Whether a scenario's ground is a DEM raster (AMSL heights) rather than flat or peaks."""
+    return hasattr(scenario.terrain, "raster")
 
 
 def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, float]:
@@ -134,12 +148,13 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
                         f" MAV_FRAME_GLOBAL_TERRAIN_ALT) needs a 3D scenario with a terrain;"
                         f" {scenario.name} is {kind}")
     if scenario.dim == 3:
-        for flag, value in (("--altitude", options.altitude),
-                            ("--home-altitude", options.home_altitude)):
-            if value is not None:
-                raise UserError(f"{flag}: only for 2D scenarios ({scenario.name} is 3D: its path"
-                                f" carries its own altitudes, and home is the ground at the"
-                                f" start)")
+        if options.altitude is not None:
+            raise UserError(f"--altitude: only for 2D scenarios ({scenario.name} is 3D: its path"
+                            f" carries its own altitudes)")
+        if options.home_altitude is not None and has_dem(scenario):
+            raise UserError(f"--home-altitude: only for 2D scenarios and 3D ones without a DEM"
+                            f" ({scenario.name}'s DEM gives the AMSL height of home, the ground"
+                            f" at the start)")
     if "intent" in options.formats and scenario.departure is None:
         raise UserError(f"--export intent: needs a departure time (the scenario's departure"
                         f" key or --departure); {scenario.name} has none")
@@ -242,7 +257,8 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
         if any(v > FEASIBILITY_TOL for v in extra.values()):  # allowed through: marked
             path = replace(path, feasible=False, violations={
                 k: v + extra.get(k, 0.0) for k, v in path.violations.items()})
-    route = mission_route(scenario, path, origin, home, known, legs)
+    offset = ground_offset(scenario, options)  # z = 0 at --home-altitude AMSL
+    route = mission_route(scenario, path, origin, home, known, legs, offset)
     files = export_route(out, route, options)
     _remove(stale)
     crossed = (fence_crossings(route, route_fence(route))
@@ -268,12 +284,13 @@ def check_schedule(scenario: Scenario, path: MissionPath, options: ExportOptions
 
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
                   home: float, home_known: bool,
-                  legs: tuple[np.ndarray, FixedWingLegs, dict[str, float]] | None = None
-                  ) -> Route:
+                  legs: tuple[np.ndarray, FixedWingLegs, dict[str, float]] | None = None,
+                  offset: float = 0.0) -> Route:
     """The Route of a checked mission path (with a fixed-wing's legs: its whole route, launch
-    to touchdown): its scenario's threats, zones and area polygon as drawn, climb
-    limit, rally points and, in 3D, the ground height under each waypoint (a 2D path's ground
-    is flat at home)."""
+    to touchdown): its scenario's threats, zones and area polygon as drawn, climb limit, rally
+    points and, in 3D, the ground height under each waypoint (a 2D path's ground is flat at
+    home); ``offset``: the height above sea level of z = 0 in a 3D scenario without a DEM
+    (--home-altitude), by which the points, the ground and the zones' floors and tops rise."""
     p, where = (path.points, None) if legs is None else legs[:2]
     drawn = scenario.as_drawn()  # the zones as drawn, without the margin the path keeps
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
@@ -281,8 +298,14 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
     rally = tuple((r.position[0], r.position[1], r.altitude) for r in scenario.rally)
     times = point_times(scenario, p[:, :scenario.dim])
     departure = None if scenario.departure is None else scenario.departure_s
+    zones = drawn.zones
+    if offset:
+        p = p + np.array([0.0, 0.0, offset])
+        ground = ground + offset
+        zones = tuple(replace(z, floor=None if z.floor is None else z.floor + offset,
+                              top=None if z.top is None else z.top + offset) for z in zones)
     return Route(p, origin, home, threats, scenario.name, feasible=path.feasible,
                  violations=violation_text(path.violations), home_known=home_known,
-                 zones=drawn.zones, area=drawn.area_polygon, ground=ground,
+                 zones=zones, area=drawn.area_polygon, ground=ground,
                  max_climb_deg=scenario.constraints.max_climb_deg, legs=where, rally=rally,
                  times=times, departure=departure)

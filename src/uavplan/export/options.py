@@ -12,7 +12,7 @@ from ..errors import UserError
 from ..limits import HOME_ALTITUDE_RANGE, MAX_FLIGHT_ALTITUDE
 from ..model.scenario import Ring, Scenario, Zone
 from ..model.scenario_file import GLIDE_SLOPE_RANGE
-from ..terrain.wgs84 import Origin, check_origin
+from ..terrain.wgs84 import Origin, check_in_frame, check_origin
 
 #: Export format → file name inside the output directory.
 FILENAMES = {"plan": "mission.plan", "waypoints": "mission.waypoints",
@@ -92,6 +92,7 @@ class ExportOptions:
     glide_slope: float | None = None  # fixed-wing landing glide slope (degrees; the scenario's)
     intent_volumes: int = INTENT_VOLUMES  # most Volume4Ds of intent.json
     intent_buffer: tuple[float, float] = INTENT_BUFFER  # metres (horizontal and vertical), s
+    plan_sha256: str | None = None  # the plan.json the files belong to (provenance.plan_hash)
 
     def __post_init__(self) -> None:
         """Normalise the formats and reject values no writer could use, naming the flag."""
@@ -240,5 +241,6 @@ class Route:
             raise UserError(f"mission export: the fixed-wing legs (take-off {self.legs.takeoff},"
                             f" approach {self.legs.approach}) do not fit the {len(p)} points")
         object.__setattr__(self, "origin", check_origin(*self.origin))
+        check_in_frame(p[:, 0], p[:, 1], self.origin, "mission export: the path")
         if not math.isfinite(self.home_alt):
             raise UserError(f"home altitude must be a finite AMSL height, got {self.home_alt}")

@@ -95,5 +95,7 @@ def path_csv_text(points: np.ndarray, origin: tuple[float, float] | None = None,
         columns.append(np.asarray(times, dtype=float)[:, None])
         header.append("t")
     rows = np.hstack(columns)
+    if not np.isfinite(rows).all():
+        raise UserError("path CSV: a coordinate is not finite; nothing written")
     lines = [",".join(header)] + [",".join(repr(float(v)) for v in p) for p in rows]
     return "\n".join(lines) + "\n"

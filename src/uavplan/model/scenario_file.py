@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..airspace.buffer import MAX_ZONE_MARGIN, buffer_zone, shrink_area
+from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_position_hint
 from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
 from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
@@ -35,7 +36,13 @@ from ..limits import (
     MIN_SPREAD_FRACTION,
 )
 from ..terrain.ground import FlatTerrain, PeaksTerrain, Terrain
-from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
+from ..terrain.wgs84 import (
+    NEEDS_ORIGIN,
+    check_origin,
+    frame_problem,
+    geodetic_to_local,
+    local_to_geodetic,
+)
 from .relevance import default_area, touching
 from .scenario import Area, Constraints, CostSettings, RallyPoint, Ring, Scenario, Threat, Zone
 
@@ -52,12 +59,14 @@ def builtin_path(name: str) -> Path:
 
 
 def load_scenario(spec: str | Path, airspace_classes: tuple[str, ...] | None = None,
-                  departure: str | float | None = None) -> Scenario:
+                  departure: str | float | None = None, *,
+                  allow_distant_zones: bool = False) -> Scenario:
     """Load a built-in scenario by name or a TOML file by path, fully validated;
     ``airspace_classes`` (the CLI's --airspace-class) and ``departure`` (RFC 3339 text or
-    seconds, as the file's key) replace the file's keys of those names."""
+    seconds, as the file's key) replace the file's keys of those names; allow_distant_zones as
+    the scenario key (--allow-distant-zones)."""
     return parse_scenario_text(*scenario_text(spec), airspace_classes=airspace_classes,
-                               departure=departure)
+                               departure=departure, allow_distant_zones=allow_distant_zones)
 
 
 def scenario_text(spec: str | Path) -> tuple[str, Path]:
@@ -84,26 +93,30 @@ def scenario_text(spec: str | Path) -> tuple[str, Path]:
 
 def parse_scenario_text(text: str, source: str | Path,
                         airspace_classes: tuple[str, ...] | None = None,
-                        departure: str | float | None = None) -> Scenario:
+                        departure: str | float | None = None, *,
+                        allow_distant_zones: bool = False) -> Scenario:
     """A scenario from the TOML text of the file ``source``, fully validated."""
     try:
         data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
         raise ScenarioError(str(source), "", f"malformed TOML: {exc}") from None
     return parse_scenario(data, source=source, airspace_classes=airspace_classes,
-                          departure=departure)
+                          departure=departure, allow_distant_zones=allow_distant_zones)
 
 
 def parse_scenario(data: dict[str, Any], source: str | Path = "<scenario>",
                    airspace_classes: tuple[str, ...] | None = None,
-                   departure: str | float | None = None) -> Scenario:
+                   departure: str | float | None = None, *,
+                   allow_distant_zones: bool = False) -> Scenario:
     """Validate a scenario mapping (as read from TOML) and build the Scenario;
     ``airspace_classes`` and ``departure`` replace the mapping's keys of those names."""
     if airspace_classes is not None:
         data = {**data, "airspace_classes": list(airspace_classes)}
     if departure is not None:
         data = {**data, "departure": departure}
-    return _Parser(str(source)).scenario(data)
+    parser = _Parser(str(source))
+    parser.allow_distant = allow_distant_zones
+    return parser.scenario(data)
 
 
 def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
@@ -114,7 +127,9 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
             "terrain", "origin", "rally", "airspace_classes", "authorisations",
-            "departure", "intents", "intent_margin")
+            "departure", "intents", "intent_margin", ALLOW_KEY)
+#: Keys whose errors [lat, lon] given as metres can cause (the degrees hint's only keys).
+POSITION_KEYS = ("start", "goal", "area", "threat", "zone", "terrain", "origin")
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
 ZONE_KEYS = ("polygon", "name", "floor", "top", "active")
@@ -156,6 +171,8 @@ class _Parser:
         self.agl: list[tuple[int, bool, bool, str]] = []  # zones whose floor/top are AGL
         self.warnings: list[str] = []
         self.departure: float | None = 0.0  # clock seconds; None: wgs84 without one
+        self.allow_distant = False  # zone files far from the flight accepted (ALLOW_KEY)
+        self.route: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # start, goal
 
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.file, key, reason)
@@ -260,10 +277,15 @@ class _Parser:
         coordinates = self.choice(data.get("coordinates", "local"), "coordinates", COORDINATES)
         self.geographic = coordinates == "wgs84"
         self.origin = self.origin_of(data)
+        if data.get(ALLOW_KEY, False) is not False:
+            if data[ALLOW_KEY] is not True:
+                raise self.fail(ALLOW_KEY, "must be true or false")
+            self.allow_distant = True
         try:
             return self.build(data, coordinates)
         except ScenarioError as exc:
-            hint = "" if self.geographic else self.degrees_hint(data)
+            hint = "" if self.geographic or not exc.key.startswith(POSITION_KEYS) else \
+                self.degrees_hint(data)
             if not hint:
                 raise
             raise ScenarioError(exc.file, exc.key, exc.reason + hint) from None
@@ -300,6 +322,8 @@ class _Parser:
             return ""
         if not all(abs(p[0]) <= 90 and abs(p[1]) <= 180 for p in points):
             return ""
+        if all(abs(v) < 1.0 for p in points for v in p[:2]):  # a tiny local scenario, not the
+            return ""  # Gulf of Guinea: metres were meant
         near = self.origin is None or all(abs(p[0] - self.origin[0]) < 5 and
                                           abs(p[1] - self.origin[1]) < 5 for p in points)
         if not near or math.dist(points[0][:2], points[1][:2]) > 5:
@@ -321,6 +345,7 @@ class _Parser:
         reference = data.get("reference_cost")
         reference = None if reference is None else self.number(reference, "reference_cost",
                                                                 lo=0.0, lo_open=True)
+        self.route = (start, goal)
         self.departure = self.departure_of(data.get("departure"))
         threats, moving = self.threats(data.get("threat", []), dim)
         tables = len(threats)  # the imported no-fly circles follow
@@ -352,6 +377,7 @@ class _Parser:
                        departure_s=0.0 if self.departure is None else self.departure,
                        dynamic=Dynamic(tuple(timed), tuple(moving), tuple(intents)),
                        **self.vehicle(data.get("vehicle", {})))
+        self.check_frame(data, scn)
         self.check_rally(scn)
         return with_zone_margin(scn, constraints.zone_margin, "constraints.zone_margin")
 
@@ -561,6 +587,7 @@ class _Parser:
             else:
                 airspace = read_airspace(path)
                 self.warnings += airspace.warnings
+                self.check_distant(airspace, where)
             for k, (lat, lon, alt) in enumerate(rally.points if rally else (), start=1):
                 if not 0.0 < alt <= MAX_FLIGHT_ALTITUDE:
                     raise UserError(f"{where}: rally point {k}: altitude {alt:g} must be in"
@@ -977,6 +1004,51 @@ class _Parser:
         except UserError as exc:
             raise self.fail("terrain.source", str(exc)) from None
         return terrain
+
+    def check_frame(self, data: dict[str, Any], scn: Scenario) -> None:
+        """Start, goal and area within the local frame's radius about the origin (one line
+        with the swap hint when a swapped [lon, lat] would bring them in)."""
+        if self.origin is None:
+            return
+        (xmin, xmax), (ymin, ymax) = scn.area
+        parts = (("start", [scn.start[0]], [scn.start[1]]), ("goal", [scn.goal[0]], [scn.goal[1]]),
+                 ("area", [xmin, xmax, xmax, xmin], [ymin, ymin, ymax, ymax]))
+        for key, xs, ys in parts:
+            problem = frame_problem(np.array(xs), np.array(ys), self.origin)
+            if problem:
+                raise self.fail(key, problem + self.swap_hint(data))
+
+    def swap_hint(self, data: dict[str, Any]) -> str:
+        """The [lat, lon]-swapped hint for the scenario's origin, start and goal, or ""."""
+        from ..limits import MAX_FRAME_RADIUS
+
+        given = {}
+        for key in ("start", "goal"):
+            value = data.get(key)
+            if not (self.geographic and isinstance(value, list) and len(value) >= 2):
+                return ""
+            given[key] = (float(value[0]), float(value[1]))
+        origin = tuple(data["origin"]) if "origin" in data else None
+        return swapped_position_hint(origin, given, MAX_FRAME_RADIUS)  # type: ignore[arg-type]
+
+    def check_distant(self, airspace: Any, where: str) -> None:
+        """A zone file whose zones all lie far from the flight, or one of whose features would
+        lie near it with its coordinates swapped: UserError with the swap hint."""
+        if self.allow_distant or self.route is None or self.origin is None:
+            return
+        ends = np.array([p[:2] for p in self.route], dtype=float)
+        lat, lon, _ = local_to_geodetic(ends[:, 0], ends[:, 1], 0.0, self.origin)
+        features = [(geo.name or f"zone {k + 1}", [np.array(r, dtype=float).reshape(-1, 2)
+                                                   for r in (geo.exterior,)], 0.0)
+                    for k, geo in enumerate(airspace.zones)]
+        features += [(c.name or f"circle {k + 1}", [np.array([c.center], dtype=float)],
+                      c.radius) for k, c in enumerate(airspace.circles)]
+        features += [(f"inclusion area {k}", [np.array(ring, dtype=float).reshape(-1, 2)], 0.0)
+                     for k, ring in enumerate(airspace.inclusions, start=1)]
+        problem = distant_zones_problem(features, (float(lat[0]), float(lon[0])),
+                                        (float(lat[1]), float(lon[1])))
+        if problem:
+            raise UserError(f"{where}: {problem}")
 
     def check_endpoints(self, scn: Scenario) -> None:
         """Start and goal inside the area, outside every zone and threat, within the altitude

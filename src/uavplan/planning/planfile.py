@@ -7,6 +7,7 @@ The file's flight metrics are not read either: Plan.metrics computes them from t
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -32,12 +33,24 @@ def read_plan_json(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     text = read_text_file(path, "plan", MAX_PLAN_BYTES)
     try:
-        data = json.loads(text)
+        data = json.loads(text, parse_int=lambda d: int(d) if len(d) <= 4000 else float(d))
     except (json.JSONDecodeError, RecursionError, ValueError) as exc:
         raise UserError(f"{path}: malformed JSON: {exc}") from None
     if not isinstance(data, dict):
         raise UserError(f"{path}: expected a JSON object (the layout of `uavplan plan --json`)")
     return data
+
+
+def plan_hash(data: dict[str, Any]) -> str:
+    """sha256 of a plan.json's canonical content (sorted keys, no spaces), so that the hash does
+    not depend on the file's layout; its mission and report files record it."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def plan_file_hash(path: str | Path) -> str:
+    """The plan_hash of a plan.json file."""
+    return plan_hash(read_plan_json(path))
 
 
 def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
@@ -59,24 +72,28 @@ def scenario_of_plan(data: dict[str, Any], plan_file: str | Path) -> Scenario:
 
 
 def _recorded_scenario(data: dict[str, Any], plan_file: str | Path) -> Scenario:
-    """The scenario of a plan.json's recorded file, else of its (built-in) name."""
+    """The scenario of a plan.json's recorded file (absolute, as `plan --out` writes it; a
+    relative one, from older files, next to plan.json, then from the current folder), else of
+    its (built-in) name; with the departure and the distant-zones choice it was planned with."""
     recorded = data.get("scenario_file")
     if recorded is not None and not isinstance(recorded, str):
         raise UserError(f"{plan_file}: scenario_file: must be a string, got"
                         f" {type(recorded).__name__}")
-    path = Path(recorded or "")
-    if recorded and not path.is_absolute():
-        path = Path(plan_file).parent / path
     departure = data.get("departure")  # as planned (the file's or --departure)
     if departure is not None and (isinstance(departure, bool)
                                   or not isinstance(departure, str | int | float)):
         raise UserError(f"{plan_file}: departure: must be RFC 3339 text or seconds")
-    if recorded and path.is_file():
-        return load_scenario(path, departure=departure)
+    allow = data.get("allow_distant_zones", False) is True
+    if recorded:
+        path = Path(recorded)
+        for candidate in (path,) if path.is_absolute() else (Path(plan_file).parent / path,
+                                                             path):
+            if candidate.is_file():
+                return load_scenario(candidate, departure=departure, allow_distant_zones=allow)
     name = data.get("scenario")
     if not isinstance(name, str):
         raise UserError(f"{plan_file}: scenario: missing (not written by `uavplan plan --out`?)")
-    return load_scenario(name, departure=departure)
+    return load_scenario(name, departure=departure, allow_distant_zones=allow)
 
 
 def plan_margin(data: dict[str, Any], plan_file: str | Path) -> float | None:
@@ -208,8 +225,12 @@ def _trace(value: Any, file: Path) -> Trace | None:
     try:
         arrays = [np.asarray(value[k], dtype=float).reshape(-1)
                   for k in ("cpu_s", "evaluations", "objective")]
-    except (KeyError, TypeError, ValueError):
-        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective") from None
+    except (KeyError, TypeError, ValueError, OverflowError):
+        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective of"
+                        f" finite numbers") from None
+    if not all(np.isfinite(a).all() for a in arrays):
+        raise UserError(f"{file}: trace: must hold lists cpu_s, evaluations, objective of"
+                        f" finite numbers")
     if len({len(a) for a in arrays}) != 1:
         raise UserError(f"{file}: trace: its lists must have one length")
     return Trace(*arrays)
