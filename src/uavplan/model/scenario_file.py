@@ -8,6 +8,7 @@ import difflib
 import math
 import os
 import tomllib
+from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -196,6 +197,15 @@ class _Parser:
         x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), self.origin)
         return [(float(a), float(b)) for a, b in zip(x, y, strict=True)]
 
+    def rings_to_local(self, rings: list[Any]) -> Iterator[list[tuple[float, float]]]:
+        """Rings of (lat, lon) degrees → local (x, y) metres, converted in one call (a national
+        file's thousands of rings)."""
+        sizes = [len(r) for r in rings]
+        if not rings:
+            return iter(())
+        flat = iter(self.to_local([p for r in rings for p in r]))
+        return iter([[next(flat) for _ in range(n)] for n in sizes])
+
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
         if value not in options:
@@ -383,9 +393,11 @@ class _Parser:
                 path = Path(self.file).parent / path
             airspace = read_airspace(path)
             where = shorten(str(path))
+            local = self.rings_to_local([r for geo in airspace.zones
+                                         for r in (geo.exterior, *geo.holes)])
             for k, geo in enumerate(airspace.zones):
                 label = geo.name or f"zone {k + 1}"
-                rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
+                rings = [next(local) for _ in range(1 + len(geo.holes))]
                 self.check_imported(rings, f"{where}: {label}")
                 if dim == 2:  # a 2D path has no altitude: the zone applies in full
                     floor = top = None

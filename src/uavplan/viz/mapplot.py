@@ -45,7 +45,7 @@ def png_bytes(fig: Figure, **savefig: object) -> bytes:
 #: More zones than this are drawn as one unhatched patch, only the LABELLED_ZONES nearest
 #: the route named (3 000 hatched, named zones took 37 s to draw), and the legend placed
 #: without matplotlib's search for the emptiest corner (quadratic in the artists).
-DETAIL_ZONES = 60
+DETAIL_ZONES = 40
 LABELLED_ZONES = 20
 
 
