@@ -74,6 +74,10 @@ MAX_POLYGON_VERTICES = 3000
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
 EAGER_POLYGON_VERTICES = 1000
+#: Corners beyond this many times MAX_POLYGON_VERTICES are too many whatever the inside test
+#: (corners inside other polygons left out) would leave, which is then skipped: it costs
+#: corners × edges (30 s for one zone of 100 000 vertices).
+INSIDE_TEST_FACTOR = 4
 #: More polygon edges than this: the crossing test finds the edges near a segment through a
 #: grid of about one cell per edge (at most GRID_SIDE cells a side), not per polygon's box.
 GRID_EDGES = 512
@@ -1050,7 +1054,8 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
     if np.isfinite(bound):
         reach = np.linalg.norm(verts - s, axis=1) + np.linalg.norm(verts - g, axis=1)
         verts = verts[reach <= bound + tol]
-    verts = verts[~_inside_polygons(verts, polys, tol)]
+    if len(verts) <= INSIDE_TEST_FACTOR * MAX_POLYGON_VERTICES:  # else too many anyway
+        verts = verts[~_inside_polygons(verts, polys, tol)]
     if len(verts) > MAX_POLYGON_VERTICES:
         raise TooManyVertices(f"geodesic: {len(verts)} polygon vertices near the way, over"
                               f" the tangent graph's limit of {MAX_POLYGON_VERTICES}")

@@ -17,10 +17,9 @@ def polygon_vertices(scenario: Scenario) -> int:
 
 def area_rings(scenario: Scenario) -> tuple[np.ndarray, ...]:
     """The rings (exterior, then holes) of the scenario's flight area: its polygon, else its
-    box; the region every path stays in."""
+    box; the region every path stays in (the one place to give the holes of an area)."""
     if scenario.area_polygon is not None:
-        holes = getattr(scenario, "area_holes", ())
-        return tuple(np.asarray(r, dtype=float) for r in (scenario.area_polygon, *holes))
+        return (np.asarray(scenario.area_polygon, dtype=float),)
     (x0, x1), (y0, y1) = scenario.area
     return (np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float),)
 
