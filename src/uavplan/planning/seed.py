@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..airspace.geodesic import MAX_EXACT_DISKS, Geodesic, OutOfTime, shortest_path
-from ..airspace.zones import interior_point
+from ..airspace.zones import interior_points
 from ..errors import UserError
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
@@ -108,8 +108,7 @@ class PlanarObstacles:
         radii = np.array([t.radius for t in scenario.threats], dtype=float)
         polygons = tuple(tuple(np.asarray(r, dtype=float) for r in (z.polygon, *z.holes))
                          for z in scenario.zones)
-        inner = [interior_point(rings) for rings in polygons]
-        anchors = np.vstack([centers, np.array(inner, dtype=float).reshape(-1, 2)])
+        anchors = np.vstack([centers, interior_points(scenario.zones).reshape(-1, 2)])
         return cls(centers, radii, polygons, anchors, area_rings(scenario))
 
     def __len__(self) -> int:
