@@ -906,6 +906,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     (vertices outside the ellipse it draws about start and goal are left out), a longer
     answer raises NoShorterPath; ``deadline`` (time.perf_counter()): OutOfTime when it passes.
     """
+    _check(deadline)
     s, g, c, r = _validate(start, goal, centers, radii)
     obstacles = _Obstacles.of(polygons, area)
     wall_rings = [np.asarray(w, dtype=float).reshape(-1, 2) for w in walls]
@@ -933,6 +934,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
         chosen[np.asarray(include, dtype=int)] = True
     while True:
+        _check(deadline)
         picked = np.flatnonzero(chosen)
         polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
                             [obstacles.depths[k] for k in picked])
