@@ -74,6 +74,9 @@ MAX_POLYGON_VERTICES = 3000
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
 EAGER_POLYGON_VERTICES = 1000
+#: Zones whose boxes come within this share of a found path's length of one of its segments'
+#: boxes join the graph with the zones that path enters (fewer rounds; exact either way).
+NEAR_ZONES = 0.003
 #: Corners beyond this many times MAX_POLYGON_VERTICES are too many whatever the inside test
 #: (corners inside other polygons left out) would leave, which is then skipped: it costs
 #: corners × edges (30 s for one zone of 100 000 vertices).
@@ -942,6 +945,10 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         if found.length > bound + tol:
             raise NoShorterPath(f"geodesic: no path of at most {bound:g}")
         new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
+        if len(new):  # with them the zones beside the path: fewer rounds, the same answer
+            near = obstacles.near(found.seg_a, found.seg_b, NEAR_ZONES * found.length,
+                                  ~chosen)
+            new = np.union1d(new, near)
         if len(new) == 0:
             zones = tuple(int(k) for k in picked if k < obstacles.zones)
             return Geodesic(found.length, found.points, exact, lower, zones)
@@ -1008,6 +1015,21 @@ class _Obstacles:
                                 tol)[0]:
                 return int(k)
         return None
+
+    def near(self, a: np.ndarray, b: np.ndarray, margin: float, among: np.ndarray
+             ) -> np.ndarray:
+        """The polygons of ``among`` (a mask) whose boxes' circumscribed circles come within
+        margin of some segment a-b."""
+        candidates = np.flatnonzero(among)
+        box = self.boxes[candidates]
+        centre = np.column_stack([box[:, 0] + box[:, 1], box[:, 2] + box[:, 3]]) / 2
+        radius = np.hypot(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) / 2
+        ab = b - a
+        t = np.einsum("zsd,sd->zs", centre[:, None] - a[None], ab) / np.maximum(
+            np.einsum("sd,sd->s", ab, ab), 1e-300)
+        foot = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+        gap = np.min(np.linalg.norm(foot - centre[:, None], axis=2), axis=1) - radius
+        return candidates[gap <= margin]
 
     def hit(self, a: np.ndarray, b: np.ndarray, path: _Path | Sequence, index: _DiskIndex,
             tol: float, among: np.ndarray | None = None) -> np.ndarray:
