@@ -74,6 +74,13 @@ MAX_POLYGON_VERTICES = 3000
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
 EAGER_POLYGON_VERTICES = 1000
+#: Zones whose boxes come within this share of a found path's length of one of its segments'
+#: boxes join the graph with the zones that path enters (fewer rounds; exact either way).
+NEAR_ZONES = 0.003
+#: Corners beyond this many times MAX_POLYGON_VERTICES are too many whatever the inside test
+#: (corners inside other polygons left out) would leave, which is then skipped: it costs
+#: corners × edges (30 s for one zone of 100 000 vertices).
+INSIDE_TEST_FACTOR = 4
 #: More polygon edges than this: the crossing test finds the edges near a segment through a
 #: grid of about one cell per edge (at most GRID_SIDE cells a side), not per polygon's box.
 GRID_EDGES = 512
@@ -902,6 +909,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     (vertices outside the ellipse it draws about start and goal are left out), a longer
     answer raises NoShorterPath; ``deadline`` (time.perf_counter()): OutOfTime when it passes.
     """
+    _check(deadline)
     s, g, c, r = _validate(start, goal, centers, radii)
     obstacles = _Obstacles.of(polygons, area)
     wall_rings = [np.asarray(w, dtype=float).reshape(-1, 2) for w in walls]
@@ -929,6 +937,7 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
         chosen[np.asarray(include, dtype=int)] = True
     while True:
+        _check(deadline)
         picked = np.flatnonzero(chosen)
         polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
                             [obstacles.depths[k] for k in picked])
@@ -936,6 +945,10 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
         if found.length > bound + tol:
             raise NoShorterPath(f"geodesic: no path of at most {bound:g}")
         new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
+        if len(new):  # with them the zones beside the path: fewer rounds, the same answer
+            near = obstacles.near(found.seg_a, found.seg_b, NEAR_ZONES * found.length,
+                                  ~chosen)
+            new = np.union1d(new, near)
         if len(new) == 0:
             zones = tuple(int(k) for k in picked if k < obstacles.zones)
             return Geodesic(found.length, found.points, exact, lower, zones)
@@ -1003,6 +1016,21 @@ class _Obstacles:
                 return int(k)
         return None
 
+    def near(self, a: np.ndarray, b: np.ndarray, margin: float, among: np.ndarray
+             ) -> np.ndarray:
+        """The polygons of ``among`` (a mask) whose boxes' circumscribed circles come within
+        margin of some segment a-b."""
+        candidates = np.flatnonzero(among)
+        box = self.boxes[candidates]
+        centre = np.column_stack([box[:, 0] + box[:, 1], box[:, 2] + box[:, 3]]) / 2
+        radius = np.hypot(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) / 2
+        ab = b - a
+        t = np.einsum("zsd,sd->zs", centre[:, None] - a[None], ab) / np.maximum(
+            np.einsum("sd,sd->s", ab, ab), 1e-300)
+        foot = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+        gap = np.min(np.linalg.norm(foot - centre[:, None], axis=2), axis=1) - radius
+        return candidates[gap <= margin]
+
     def hit(self, a: np.ndarray, b: np.ndarray, path: _Path | Sequence, index: _DiskIndex,
             tol: float, among: np.ndarray | None = None) -> np.ndarray:
         """The polygons (indices; of ``among``, a mask, when given) that the segments a-b
@@ -1050,7 +1078,8 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
     if np.isfinite(bound):
         reach = np.linalg.norm(verts - s, axis=1) + np.linalg.norm(verts - g, axis=1)
         verts = verts[reach <= bound + tol]
-    verts = verts[~_inside_polygons(verts, polys, tol)]
+    if len(verts) <= INSIDE_TEST_FACTOR * MAX_POLYGON_VERTICES:  # else too many anyway
+        verts = verts[~_inside_polygons(verts, polys, tol)]
     if len(verts) > MAX_POLYGON_VERTICES:
         raise TooManyVertices(f"geodesic: {len(verts)} polygon vertices near the way, over"
                               f" the tangent graph's limit of {MAX_POLYGON_VERTICES}")

@@ -8,6 +8,7 @@ import difflib
 import math
 import os
 import tomllib
+from collections.abc import Iterator
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
@@ -250,6 +251,15 @@ class _Parser:
         lat, lon = np.array(points, dtype=float).reshape(-1, 2).T
         x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), self.origin)
         return [(float(a), float(b)) for a, b in zip(x, y, strict=True)]
+
+    def rings_to_local(self, rings: list[Any]) -> Iterator[list[tuple[float, float]]]:
+        """Rings of (lat, lon) degrees → local (x, y) metres, converted in one call (a national
+        file's thousands of rings)."""
+        sizes = [len(r) for r in rings]
+        if not rings:
+            return iter(())
+        flat = iter(self.to_local([p for r in rings for p in r]))
+        return iter([[next(flat) for _ in range(n)] for n in sizes])
 
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
@@ -594,11 +604,13 @@ class _Parser:
                                     f" (0, {MAX_FLIGHT_ALTITUDE:g}] m above home")
                 point = RallyPoint(self.to_local([(lat, lon)])[0], alt)
                 self.rally.append((f"{where}: rally point {k}", point))
+            local = self.rings_to_local([r for geo in airspace.zones
+                                         for r in (geo.exterior, *geo.holes)])
             for k, geo in enumerate(airspace.zones):
+                rings = [next(local) for _ in range(1 + len(geo.holes))]  # (skipped ones too)
                 if classes is not None and geo.kind and not classes & set(geo.kind.split()):
                     continue
                 label = geo.name or f"zone {k + 1}"
-                rings = [self.to_local(list(r)) for r in (geo.exterior, *geo.holes)]
                 self.check_imported(rings, f"{where}: {label}")
                 # a 2D path has no altitude: the zone applies in full
                 floor, top = (None, None) if dim == 2 else (geo.floor, geo.top)
