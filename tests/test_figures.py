@@ -227,7 +227,7 @@ def test_plan_png_draws_zones_area_and_degrees_of_a_geographic_scenario(monkeypa
 
     figures = captured(monkeypatch, mapplot, "png_bytes")
     mapplot.plan_figure(plan_airspace)
-    fig, scn = figures[0], plan_airspace.scenario
+    fig, scn = figures[0], plan_airspace.scenario.as_drawn()  # drawn without the zone margin
     ax_map = axes_labelled(fig, "x (m east of origin)")
     assert ax_map.get_ylabel() == "y (m north of origin)"
     zones = [p for p in ax_map.patches if isinstance(p, PathPatch)]

@@ -385,7 +385,7 @@ def test_report_map_draws_the_zones_and_area_with_units_and_lat_lon(airspace_pag
     from uavplan.terrain.wgs84 import geodetic_to_local
 
     p, page = airspace_page
-    scn = p.scenario
+    scn = p.scenario.as_drawn()  # the figures draw the zones as drawn (no zone margin)
     data = newplot_data(page, "map2d")
     zones = [t for t in data if t.get("name") == "no-fly zones"]
     assert len(zones) == 3 and [t["showlegend"] for t in zones] == [True, False, False]
@@ -422,7 +422,7 @@ def test_report_3d_view_has_each_zone_as_a_prism(airspace_page) -> None:
     p, page = airspace_page
     walls = [t for t in newplot_data(page, "map3d") if t["type"] == "mesh3d"]
     assert len(walls) == 3
-    for trace, zone in zip(walls, p.scenario.zones, strict=True):
+    for trace, zone in zip(walls, p.scenario.as_drawn().zones, strict=True):  # as drawn
         x, y, z = (plotly_array(trace[k]) for k in "xyz")
         ring = closed_ring(zone.polygon)
         np.testing.assert_array_equal(np.column_stack([x, y]), np.vstack([ring, ring]))

@@ -151,6 +151,7 @@ def _path_hover(scenario: Scenario, points: np.ndarray, label: str,
 def map2d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
                  title: str) -> go.Figure:
     """Top view: terrain contours (3D), threat disks shaded by factor, start, goal and paths."""
+    scenario = scenario.as_drawn()  # the airspace as drawn, not grown by the zone margin
     fig = go.Figure()
     (xmin, xmax), (ymin, ymax) = scenario.area
     if scenario.dim == 3 and math.isfinite(scenario.ground.resolution):
@@ -203,6 +204,7 @@ def _solid(color: str, opacity: float, label: str, x: np.ndarray, y: np.ndarray,
 def map3d_figure(scenario: Scenario, paths: Sequence[DrawnPath],
                  title: str) -> go.Figure:
     """3D view: terrain surface, translucent threat spheres and cylinders, start, goal, paths."""
+    scenario = scenario.as_drawn()  # the airspace as drawn, not grown by the zone margin
     xs, ys, gz = terrain_grid(scenario)
     ceiling = scenario.constraints.ceiling
     zbottom = float(gz.min())

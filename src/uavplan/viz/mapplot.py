@@ -46,6 +46,7 @@ def draw_map(ax: Axes, scenario: Scenario) -> None:
     """Scenario background: terrain contours (3D), threat disks shaded by factor, hatched
     polygon zones, the area's outline, start and goal; axes in metres (and degrees when the
     scenario has an origin)."""
+    scenario = scenario.as_drawn()  # the airspace as drawn, not grown by the zone margin
     (xmin, xmax), (ymin, ymax) = scenario.area
     geo = geodetic(scenario)
     if scenario.dim == 3:
