@@ -170,6 +170,7 @@ def capsule(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
 
 
 def _ring(points: np.ndarray) -> Ring:
+    """An (n, 2) array as a Ring of float pairs."""
     return tuple((float(x), float(y)) for x, y in points)
 
 

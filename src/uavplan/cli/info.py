@@ -49,8 +49,8 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
         f" the exact length is at least {geo.lower_bound:.3f}")
     margin = scn.constraints.zone_margin
     if kind is not None and margin > 0 and (scn.zones or scn.threats or scn.area_polygon):
-        kind += (f", around the zones and circles grown (the area polygon shrunk) by the zone"
-                 f" margin of {margin:g} m")
+        shrunk = ", the area polygon shrunk by it" if scn.area_polygon else ""
+        kind += f", around the zones and circles grown by the zone margin of {margin:g} m{shrunk}"
     if scn.dim == 2 and vertices > MAX_POLYGON_VERTICES:
         kind = (f"not computed: {vertices} zone vertices, over the tangent graph's limit of"
                 f" {MAX_POLYGON_VERTICES}")
