@@ -395,3 +395,26 @@ def test_margin_zero_gives_the_scenario_as_drawn_to_the_cost() -> None:
     a, b = CostModel(zero).evaluate(path), CostModel(scn.as_drawn()).evaluate(path)
     assert a.total[0] == b.total[0] and a.violations.keys() == b.violations.keys()
     assert flight_metrics(zero, path[0]) == flight_metrics(scn, path[0])
+
+
+@pytest.mark.parametrize("value", ['"5"', "-1", "1e9", "true"])
+def test_a_bad_recorded_margin_exits_2_naming_it(planned: Path, tmp_path: Path, value: str
+                                                 ) -> None:
+    data = json.loads((planned / "plan.json").read_text())
+    data["zone_margin"] = json.loads(value)
+    edited = tmp_path / "plan.json"
+    edited.write_text(json.dumps(data), encoding="utf-8")
+    assert_user_error(run_main("export", edited, "--format", "plan", "--out", tmp_path),
+                      "plan.json: zone_margin")
+
+
+def test_a_plan_json_without_a_margin_takes_the_scenarios(planned: Path, tmp_path: Path) -> None:
+    """Older plan.json files have no zone_margin: the scenario's own (5 m here) applies."""
+    data = json.loads((planned / "plan.json").read_text())
+    del data["zone_margin"]
+    edited = tmp_path / "plan.json"
+    edited.write_text(json.dumps(data), encoding="utf-8")
+    from uavplan.planning.planfile import read_plan
+
+    assert read_plan(edited).scenario.constraints.zone_margin == 5.0
+    assert read_plan(edited, 0.0).scenario.constraints.zone_margin == 0.0
