@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from .types import Ring, Zone
-from .zones import PolygonZones, interior_point, oriented, ring_area, ring_problem
+from .zones import PolygonZones, interior_point, oriented, ring_problem
 
 #: The largest turn between two tangent lines of a circumscribed arc (radians).
 ARC_STEP = math.radians(22.5)
@@ -45,9 +45,26 @@ SPLIT_TRIES = 64
 SPLIT_WORK = 4_000_000
 
 
+def _before(x: np.ndarray) -> np.ndarray:
+    """Each row's predecessor, cyclically (np.roll(x, 1, axis=0), at a tenth of its cost)."""
+    return x[np.arange(-1, len(x) - 1)]
+
+
+def _after(x: np.ndarray) -> np.ndarray:
+    """Each row's successor, cyclically (np.roll(x, -1, axis=0))."""
+    return x[np.arange(1, len(x) + 1) % max(len(x), 1)]
+
+
+def _area(ring: np.ndarray) -> float:
+    """Signed area of a ring (V, 2), positive counter-clockwise (zones.ring_area, rolled
+    cheaply)."""
+    nxt = _after(ring)
+    return 0.5 * float(np.dot(ring[:, 0], nxt[:, 1]) - np.dot(nxt[:, 0], ring[:, 1]))
+
+
 def _turns(u: np.ndarray) -> np.ndarray:
     """The signed turn at each vertex j, from edge j − 1 to edge j (left positive)."""
-    prev = np.roll(u, 1, axis=0)
+    prev = _before(u)
     cross = prev[:, 0] * u[:, 1] - prev[:, 1] * u[:, 0]
     return np.arctan2(cross, np.einsum("ij,ij->i", prev, u))
 
@@ -57,7 +74,7 @@ def _lines(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     its edges' normals, then the edge. Returns the unit outward normals (M, 2), an anchor
     point of each line (M, 2), and the ring vertices each line starts and ends at (M,)."""
     V = len(r)
-    e = np.roll(r, -1, axis=0) - r
+    e = _after(r) - r
     u = e / np.hypot(e[:, 0], e[:, 1])[:, None]
     normal_angle = np.arctan2(-u[:, 0], u[:, 1])  # of the right normal (u_y, −u_x)
     turn = _turns(u)
@@ -67,7 +84,7 @@ def _lines(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     vertex = np.repeat(np.arange(V), count)
     m = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count) + 1
     is_edge = m == np.repeat(count, count)
-    prev_angle = np.roll(normal_angle, 1)[vertex]
+    prev_angle = _before(normal_angle)[vertex]
     angle = np.where(is_edge, normal_angle[vertex],
                      prev_angle + turn[vertex] * m / np.repeat(steps, count))
     normals = np.column_stack([np.cos(angle), np.sin(angle)])
@@ -106,21 +123,21 @@ def offset_ring(ring: np.ndarray, d: float) -> np.ndarray | None:
     for _ in range(len(normals) + 1):
         if len(alive) < 3:
             return np.zeros((0, 2))
-        nxt = np.roll(alive, -1)
+        nxt = _after(alive)
         shared = head[alive] == tail[nxt]
         same = ~shared & (np.einsum("ij,ij->i", normals[alive], normals[nxt]) > 1.0 - 1e-15)
         if same.any():  # parallel neighbours (equal teeth filled in): one line, or a step
             step = np.einsum("ij,ij->i", normals[alive], anchors[nxt] - anchors[alive])
             if np.any(np.abs(step[same]) > tol):
                 return None
-            alive = alive[~np.roll(same, 1)]
+            alive = alive[~_before(same)]
             continue
         ends = [_meet(normals[alive], anchors[alive], normals[nxt], anchors[nxt], t,
                       shared) for t in (0.0, s)]
         if not all(np.isfinite(w).all() for w in ends):
             return None
         direction = np.column_stack([-normals[alive, 1], normals[alive, 0]])
-        lengths = [np.einsum("ij,ij->i", direction, w - np.roll(w, 1, axis=0)) for w in ends]
+        lengths = [np.einsum("ij,ij->i", direction, w - _before(w)) for w in ends]
         gone = lengths[1] <= 0.0
         if not gone.any():
             break
@@ -128,19 +145,20 @@ def offset_ring(ring: np.ndarray, d: float) -> np.ndarray | None:
         start = np.maximum(lengths[0], 0.0)
         vanish = s * start / np.maximum(start - lengths[1], 1e-300)
         big = np.where(gone, vanish, np.inf)
-        first = gone & (big < np.roll(big, 1)) & (big <= np.roll(big, -1))
+        first = gone & (big < _before(big)) & (big <= _after(big))
         if not first.any():  # every piece vanishing at once: the whole ring does
             return np.zeros((0, 2))
         alive = alive[~first]
     else:
         return None
     out = ends[1]
-    keep = np.hypot(*(out - np.roll(out, 1, axis=0)).T) > tol
+    keep = np.hypot(*(out - _before(out)).T) > tol
     out = out[keep] + shift
     if len(out) < 3:
         return np.zeros((0, 2))
-    if np.sign(ring_area(out)) != np.sign(ring_area(ring)):
-        return np.zeros((0, 2)) if ring_area(ring) < 0 else None
+    drawn_area = _area(ring)
+    if np.sign(_area(out)) != np.sign(drawn_area):
+        return np.zeros((0, 2)) if drawn_area < 0 else None
     if ring_problem(out, tol) is not None:
         return None
     return out
@@ -171,7 +189,7 @@ def capsule(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
 
 def _ring(points: np.ndarray) -> Ring:
     """An (n, 2) array as a Ring of float pairs."""
-    return tuple((float(x), float(y)) for x, y in points)
+    return tuple(map(tuple, np.asarray(points, dtype=float).tolist()))
 
 
 def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
