@@ -418,3 +418,16 @@ def test_a_plan_json_without_a_margin_takes_the_scenarios(planned: Path, tmp_pat
 
     assert read_plan(edited).scenario.constraints.zone_margin == 5.0
     assert read_plan(edited, 0.0).scenario.constraints.zone_margin == 0.0
+
+
+def test_as_drawn_follows_other_changes_of_the_scenario(tmp_path: Path) -> None:
+    """The drawn airspace is kept apart from the rest: a scenario changed by replace() (another
+    speed, a start in flight) gives the same change as drawn, with the drawn zones."""
+    from dataclasses import replace
+
+    scn = load_scenario(scenario_file(tmp_path, 5))
+    moved = replace(scn, speed=7.0, start=(1.0, -30.0)).with_waypoints(5)
+    drawn = moved.as_drawn()
+    assert (drawn.speed, drawn.start, drawn.waypoints) == (7.0, (1.0, -30.0), 5)
+    assert drawn.zones == load_scenario(scenario_file(tmp_path)).zones
+    assert drawn.constraints.zone_margin == 0.0 and moved.constraints.zone_margin == 5.0

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field, replace
 from ..airspace.types import Ring, Zone
 from ..terrain.ground import FlatTerrain, Terrain
 
-__all__ = ["Area", "Constraints", "CostSettings", "Ring", "Scenario", "Threat", "Zone"]
+__all__ = ["Area", "Constraints", "CostSettings", "DrawnAirspace", "Ring", "Scenario", "Threat",
+           "Zone"]
 
 Area = tuple[tuple[float, float], tuple[float, float]]
 
@@ -61,6 +62,17 @@ class Constraints:
     zone_margin: float = 0.0
 
 
+@dataclass(frozen=True)
+class DrawnAirspace:
+    """A scenario's airspace as drawn, before the zone margin grew its zones and circles and
+    shrank its area polygon: what the exported fence holds and the metrics measure from."""
+
+    zones: tuple[Zone, ...]
+    threats: tuple[Threat, ...]
+    area: Area
+    area_polygon: Ring | None
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """Everything a planning problem needs, already validated."""
@@ -87,9 +99,9 @@ class Scenario:
     coordinates: str = "local"
     #: Cruise speed of the vehicle (m/s), for flight times and mission files.
     speed: float = 15.0
-    #: With a zone margin: the scenario as drawn (zones, threats and area polygon without the
-    #: margin), which the exported fence holds and the closest-approach metric measures from.
-    drawn: Scenario | None = None
+    #: With a zone margin: the airspace as drawn (zones, threats and area without the margin),
+    #: which the exported fence holds and the closest-approach metric measures from.
+    drawn: DrawnAirspace | None = None
 
     @property
     def dim(self) -> int:
@@ -102,11 +114,15 @@ class Scenario:
         return self.terrain if self.terrain is not None else FlatTerrain(0.0)
 
     def as_drawn(self) -> Scenario:
-        """The scenario with its zones, threats and area polygon as drawn (itself without a
-        zone margin): every planning stage uses the buffered ones, the fence these."""
-        return self if self.drawn is None else self.drawn
+        """The scenario with its zones, threats and area as drawn and no zone margin (itself
+        without one): every planning stage uses the grown ones, the fence these."""
+        d = self.drawn
+        if d is None:
+            return self
+        return replace(self, zones=d.zones, threats=d.threats, area=d.area,
+                       area_polygon=d.area_polygon, drawn=None,
+                       constraints=replace(self.constraints, zone_margin=0.0))
 
     def with_waypoints(self, count: int) -> Scenario:
         """A copy with another number of interior waypoints."""
-        drawn = None if self.drawn is None else self.drawn.with_waypoints(count)
-        return replace(self, waypoints=int(count), drawn=drawn)
+        return replace(self, waypoints=int(count))

@@ -33,7 +33,16 @@ from ..limits import (
 )
 from ..terrain.ground import PeaksTerrain, Terrain
 from ..terrain.wgs84 import NEEDS_ORIGIN, check_origin, geodetic_to_local
-from .scenario import Area, Constraints, CostSettings, Ring, Scenario, Threat, Zone
+from .scenario import (
+    Area,
+    Constraints,
+    CostSettings,
+    DrawnAirspace,
+    Ring,
+    Scenario,
+    Threat,
+    Zone,
+)
 
 
 def builtin_names() -> list[str]:
@@ -661,7 +670,7 @@ def with_zone_margin(scn: Scenario, margin: float, key: str = "--zone-margin") -
     ``drawn``); start and goal checked against both. Margin 0 gives the scenario as drawn.
     ScenarioError naming ``key`` when the margin leaves no room for them."""
     base = scn.as_drawn()
-    base = replace(base, constraints=replace(base.constraints, zone_margin=0.0), drawn=None)
+    base = replace(base, constraints=replace(base.constraints, zone_margin=0.0))
     parser = _Parser(scn.source)
     parser.check_endpoints(base)
     if margin == 0.0:
@@ -681,8 +690,9 @@ def with_zone_margin(scn: Scenario, margin: float, key: str = "--zone-margin") -
         raise ScenarioError(scn.source, key, f"{margin:g} m makes {len(zones)} zone pieces,"
                                              f" over the limit of {MAX_THREATS}")
     threats = tuple(Threat(t.center, t.radius + margin, t.factor) for t in base.threats)
+    drawn = DrawnAirspace(base.zones, base.threats, base.area, base.area_polygon)
     out = replace(base, zones=zones, threats=threats, area=area, area_polygon=polygon,
-                  constraints=replace(base.constraints, zone_margin=margin), drawn=base)
+                  constraints=replace(base.constraints, zone_margin=margin), drawn=drawn)
     try:
         parser.check_endpoints(out)
     except ScenarioError as exc:
