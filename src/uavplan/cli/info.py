@@ -62,8 +62,8 @@ def scenario_info(scn: Scenario) -> dict[str, Any]:
     margin = scn.constraints.zone_margin
     if kind is not None and not why and margin > 0 and (scn.zones or scn.threats
                                                         or scn.area_polygon):
-        kind += (f", around the zones and circles grown (the area polygon shrunk) by the zone"
-                 f" margin of {margin:g} m")
+        shrunk = ", the area polygon shrunk by it" if scn.area_polygon else ""
+        kind += f", around the zones and circles grown by the zone margin of {margin:g} m{shrunk}"
     return {
         "name": scn.name,
         "description": scn.description,

@@ -54,6 +54,7 @@ def draw_map(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) -> N
     polygon zones, the area's outline, start and goal; axes in metres (and degrees when the
     scenario has an origin). ``route``: the points (M, ≥ 2) the zones nearest which are named
     when there are many (default: start and goal)."""
+    scenario = scenario.as_drawn()  # the airspace as drawn, not grown by the zone margin
     (xmin, xmax), (ymin, ymax) = scenario.area
     geo = geodetic(scenario)
     if scenario.dim == 3:
