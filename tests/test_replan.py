@@ -181,3 +181,25 @@ def test_bad_replan_input_exits_2_with_one_line(base, args, fragments) -> None:
 def test_flight_state_heading_is_reported_clockwise_from_north() -> None:
     assert FlightState((0.0, 0.0), math.pi / 2, 0.0).to_dict()["heading_deg"] == pytest.approx(0)
     assert FlightState((0.0, 0.0), 0.0, 0.0).to_dict()["heading_deg"] == pytest.approx(90)
+
+
+def test_a_timed_scenario_continues_on_its_clock(tmp_path) -> None:
+    """jacksboro-traffic (timed zones, a moving threat, intents): the continuation departs at
+    the state's time on the plan's clock, is feasible against the timed airspace from there,
+    and exports its own F3548 intent."""
+    base = tmp_path / "base"
+    assert run_main("plan", "jacksboro-traffic", "--out", base).returncode == 0
+    (tmp_path / "popup.geojson").write_text(json.dumps(POPUP))
+    out = tmp_path / "r"
+    proc = run_main("replan", base / "plan.json", "--at", "300", "--add",
+                    tmp_path / "popup.geojson", "--out", out, "--export", "intent")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((out / "plan.json").read_text())
+    first = json.loads((base / "plan.json").read_text())["departure"]
+    from datetime import datetime
+
+    shift = (datetime.fromisoformat(data["departure"].replace("Z", "+00:00"))
+             - datetime.fromisoformat(first.replace("Z", "+00:00"))).total_seconds()
+    assert shift == pytest.approx(300.0)
+    assert data["feasible"] and all(v == 0 for v in data["flown"]["violations"].values())
+    assert json.loads((out / "intent.json").read_text())["volumes"]

@@ -35,6 +35,7 @@ from ..files import ensure_dir, write_atomic
 from ..model.path_csv import path_csv_text
 from ..model.scenario import Scenario
 from ..model.scenario_file import parse_scenario, scenario_text
+from ..model.schedule import path_profile
 from ..model.separation import PairSeparation, Trajectory, fleet_separation, pair_separation
 from ..planning.planfile import read_plan
 from ..planning.planner import Plan, plan
@@ -46,6 +47,9 @@ WINDOW_STEPS = 8
 #: after planning; a longer flight is replanned in order, so serial and parallel agree).
 DURATION_FACTOR = 4.0
 KEY_FILE = "fleet-key.txt"
+#: A planned flight's intent: at most this many Volume4Ds, each widened by this many seconds.
+INTENT_VOLUMES = 40
+INTENT_TIME_BUFFER = 1.0
 
 
 @dataclass(frozen=True)
@@ -131,7 +135,7 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
         scratch = tempfile.TemporaryDirectory(prefix="uavplan-fleet-")
         root = Path(scratch.name)
     else:
-        root = ensure_dir(out_dir)
+        root = ensure_dir(out_dir).resolve()  # the intents are named from other folders
     try:
         order = flight_order(fleet)
         done: dict[str, FlightResult] = {}
@@ -163,14 +167,15 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
 
 
 def trajectory(plan_: Plan, name: str) -> Trajectory:
-    """A plan's flown path at its times on the scenario's clock (departure + flown times)."""
+    """A plan's flown path at its times on the scenario's clock: its departure plus the times
+    the cost model schedules (waits at a point become a second knot, later, at that point)."""
     points = plan_.flown.points if plan_.flown is not None else plan_.smoothed.points
-    times = getattr(plan_.flown, "times", None)
-    if times is None:
-        seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        times = np.concatenate([[0.0], np.cumsum(seg)]) / plan_.scenario.speed
-    return Trajectory(name, np.asarray(points, float),
-                      np.asarray(times, float) + _departure_s(plan_.scenario))
+    arrive, waits, _ = path_profile(plan_.scenario, points)
+    leave = arrive + waits
+    knots = np.repeat(np.asarray(points, float), 2, axis=0)
+    times = np.column_stack([arrive, leave]).ravel()
+    keep = np.concatenate([[True], np.diff(times) > 0])  # a zero wait adds no knot
+    return Trajectory(name, knots[keep], times[keep] + _departure_s(plan_.scenario))
 
 
 def _departure_s(scenario: Scenario) -> float:
@@ -232,6 +237,10 @@ def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
           boxes: dict[str, tuple[float, float]], keys: dict[str, str], root: Path, seed: int,
           solo: bool) -> FlightTask:
     """The flight's task: the intents of the earlier flights whose boxes meet its own."""
+    if flight.earliest is None and base.get("coordinates") == "wgs84" and \
+            "departure" not in base:
+        raise UserError(f"flight {flight.name}: departure: missing (the flights of a wgs84"
+                        f" scenario need RFC 3339 departure times to be deconflicted)")
     mine = _potential_box(flight, base)
     earlier = sorted(name for name in boxes if _meet(boxes[name], mine))
     data = json.loads(json.dumps(base))  # a deep copy of plain TOML data
@@ -246,7 +255,6 @@ def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
     if earlier:
         data["intents"] = [*data.get("intents", []),
                            *(str(root / name / "intent.json") for name in earlier)]
-        data["intent_margin"] = [fleet.separation[0], 0.0]
     departures = _departures(flight)
     digest = hashlib.sha256(json.dumps(
         {"data": data, "departures": [str(d) for d in departures], "seed": seed,
@@ -333,7 +341,7 @@ def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | Non
         origin = result.scenario.origin
         points = result.flown.points if result.flown is not None else result.smoothed.points
         write_atomic(folder / "path.csv", path_csv_text(points, origin))
-        write_intent(result, folder / "intent.json")
+        write_intent(result, folder / "intent.json", separation)
         meta = {"departure": outcome["departure"], "tried": outcome["tried"],
                 "solo": outcome["solo"]}
         write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
@@ -355,11 +363,21 @@ def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | Non
                         solo["length"] if solo else None, conflicts, reused=outcome is None)
 
 
-def write_intent(result: Plan, path: Path) -> None:
-    """The flight's F3548 operational intent, for the flights planned after it."""
-    from ..export.intent import intent_json
+def write_intent(result: Plan, path: Path, separation: tuple[float, float]) -> None:
+    """The flight's F3548 operational intent, for the flights planned after it: its flown
+    trajectory covered with the separation as the volumes' horizontal and vertical buffer (a
+    later flight outside every volume keeps the separation), in INTENT_VOLUMES volumes."""
+    from ..export.intent import operational_intent
 
-    write_atomic(path, intent_json(result))
+    track = trajectory(result, "")
+    scn = result.scenario
+    points = track.points if scn.dim == 3 else np.column_stack(
+        [track.points, np.zeros(len(track.points))])  # 2D: intents apply at every altitude
+    departure = _departure_s(scn)
+    intent = operational_intent(points, track.times - departure, departure, scn.origin,
+                                horizontal=separation[0], vertical=separation[1],
+                                time_buffer=INTENT_TIME_BUFFER, volumes=INTENT_VOLUMES)
+    write_atomic(path, json.dumps(intent, indent=1) + "\n")
 
 
 def _wave(pending: list[FleetFlight], base: dict[str, Any]) -> list[FleetFlight]:

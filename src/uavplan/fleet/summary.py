@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .planner import FleetResult
+from .planner import FleetResult, trajectory
 
 
 def fleet_summary(result: FleetResult) -> dict[str, Any]:
@@ -53,9 +53,10 @@ def fleet_markdown(result: FleetResult) -> str:
                      f" {', '.join(f['conflicts_with']) or '–'} |")
     closest = sorted(result.pairs, key=lambda p: p.horizontal_m)[:10]
     if closest:
-        lines += ["", "Closest pairs (at equal times):", "",
+        first = min(trajectory(f.plan, f.name).times[0] for f in result.flights if f.planned)
+        lines += ["", "Closest pairs (at equal times; s after the first departure):", "",
                   "| flights | min horizontal m | vertical m then | at s | conflict |",
                   "|---|---:|---:|---:|---|"]
         lines += [f"| {p.first}, {p.second} | {p.horizontal_m:.1f} | {p.vertical_m:.1f} |"
-                  f" {p.time_s:.1f} | {'YES' if p.conflict else 'no'} |" for p in closest]
+                  f" {p.time_s - first:.1f} | {'YES' if p.conflict else 'no'} |" for p in closest]
     return "\n".join(lines) + "\n"

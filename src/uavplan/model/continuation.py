@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Sequence
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +18,12 @@ from .scenario_file import parse_scenario, scenario_text
 
 
 def continuation_scenario(scenario: Scenario, start: Sequence[float],
-                          added: Sequence[str | Path] = ()) -> Scenario:
-    """``scenario`` re-read from its file with ``start`` (local metres, the scenario's dim) and
-    the airspace files ``added`` appended to its ``zones`` (each checked and converted like the
-    file's own; relative names against the current directory). The WGS84 origin is kept, so the
-    local frame does not move with the start; the default flight area counts the added zones."""
+                          added: Sequence[str | Path] = (), elapsed: float = 0.0) -> Scenario:
+    """``scenario`` re-read from its file with ``start`` (local metres, the scenario's dim),
+    departing ``elapsed`` seconds after the scenario's departure, and the airspace files
+    ``added`` appended to its ``zones`` (each checked and converted like the file's own; relative
+    names against the current directory). The WGS84 origin is kept, so the local frame does not
+    move with the start; the default flight area counts the added zones."""
     if not scenario.source:
         raise UserError(f"{scenario.name}: a continuation needs the scenario's file (this"
                         " scenario was not read from one)")
@@ -42,6 +44,10 @@ def continuation_scenario(scenario: Scenario, start: Sequence[float],
         data["start"] = [float(lat[0]), float(lon[0]), *position[2:]]
     else:
         data["start"] = position
+    if scenario.departure is not None or elapsed:
+        when = scenario.departure_s + float(elapsed)
+        data["departure"] = (datetime.fromtimestamp(when, UTC).isoformat().replace("+00:00", "Z")
+                             if scenario.coordinates == "wgs84" else when)
     files = [str(Path(f).resolve()) for f in added]
     if files:  # the file was valid, so its zones are a list of names
         data["zones"] = [*data.get("zones", []), *files]

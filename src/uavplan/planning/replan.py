@@ -26,6 +26,7 @@ from ..errors import UserError
 from ..model.continuation import continuation_scenario
 from ..model.cost import CostModel
 from ..model.scenario import Scenario
+from ..model.schedule import path_profile
 from .flown import Flown
 from .metrics import flight_metrics
 from .planner import Plan, plan
@@ -101,36 +102,45 @@ class Replan:
                 "feasible": self.feasible}
 
 
-def flown_times(plan_: Plan) -> np.ndarray:
-    """Seconds after departure at each point of the plan's flown path (constant cruise speed)."""
+def flown_track(plan_: Plan) -> tuple[np.ndarray, np.ndarray]:
+    """The plan's flown path as knots (K, dim) at seconds after departure (K,), as the cost
+    model schedules it: a wait at a point is a second knot there, later."""
     points = _flown_points(plan_)
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return np.concatenate([[0.0], np.cumsum(seg)]) / plan_.scenario.speed
+    arrive, waits, _ = path_profile(plan_.scenario, points)
+    knots = np.repeat(points, 2, axis=0)
+    times = np.column_stack([arrive, arrive + waits]).ravel()
+    keep = np.concatenate([[True], np.diff(times) > 0])
+    return knots[keep], times[keep]
+
+
+def flown_times(plan_: Plan) -> np.ndarray:
+    """Seconds after departure at each knot of the plan's flown track (flown_track)."""
+    return flown_track(plan_)[1]
 
 
 def state_at(plan_: Plan, at_s: float) -> FlightState:
-    """The state ``at_s`` seconds after departure along the plan's flown path, at cruise speed;
+    """The state ``at_s`` seconds after departure along the plan's flown track (its schedule:
+    cruise speed, waits); the heading is that of the leg being flown (or next, while waiting);
     UserError at or after arrival."""
     if not (math.isfinite(at_s) and at_s >= 0):
         raise UserError(f"--at: must be a finite number of seconds ≥ 0, got {at_s!r}")
-    points, times = _flown_points(plan_), flown_times(plan_)
+    points, times = flown_track(plan_)
     if at_s >= times[-1]:
         raise UserError(f"--at: {at_s:g} s is at or after the arrival ({times[-1]:.1f} s after"
                         " departure): nothing is left to replan")
-    k = int(np.searchsorted(times, at_s, side="right") - 1)
-    k = min(k, len(points) - 2)
-    while k + 1 < len(points) - 1 and times[k + 1] <= times[k]:  # skip repeated points
-        k += 1
+    k = min(int(np.searchsorted(times, at_s, side="right") - 1), len(points) - 2)
     u = (at_s - times[k]) / max(times[k + 1] - times[k], 1e-300)
     position = points[k] + u * (points[k + 1] - points[k])
-    step = points[k + 1] - points[k]
+    moving = np.flatnonzero(np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1)[k:] > 0)
+    step = points[k + 1 + moving[0]] - points[k + moving[0]] if len(moving) else points[-1] - \
+        points[0]
     return FlightState(tuple(float(v) for v in position), math.atan2(step[1], step[0]),
                        float(at_s))
 
 
 def prefix_until(plan_: Plan, state: FlightState) -> np.ndarray:
-    """The flown path's points before the state's time, then the state's position."""
-    points, times = _flown_points(plan_), flown_times(plan_)
+    """The flown track's knots before the state's time, then the state's position."""
+    points, times = flown_track(plan_)
     return np.vstack([points[times < state.time_s], np.asarray(state.position)[None]])
 
 
@@ -144,7 +154,7 @@ def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit!r}")
     files = tuple(str(Path(f).resolve()) for f in added)
-    scenario = continuation_scenario(original.scenario, state.position, files)
+    scenario = continuation_scenario(original.scenario, state.position, files, state.time_s)
     radius = scenario.constraints.min_turn_radius
     attempts, found = 0, None
     for lead in (LEAD_IN_RADII if radius > 0 else (0.0,)):

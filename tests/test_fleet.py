@@ -1,0 +1,162 @@
+"""`uavplan fleet`: flights planned in priority order against each other's intents, checked
+from the written files alone (separation by dense sampling in time, feasibility by reading each
+plan back), resumed without replanning, and the same in parallel as in serial."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import assert_user_error, run_main
+
+from uavplan.fleet.file import read_fleet
+from uavplan.fleet.planner import plan_fleet
+from uavplan.model.scenario_file import load_scenario
+from uavplan.planning.planfile import read_plan
+
+T0 = "2026-12-24T09:00:00Z"
+
+
+def _fleet_text(scn) -> str:
+    """Three flights over jacksboro-airspace: two head-on at the same time, one on the same
+    route as the first at the same time (it must wait or turn away)."""
+    a = [36.5535153, -84.1788129, 520]
+    b = [36.6706778, -84.2793893, 560]
+    return f"""scenario = "jacksboro-airspace"
+separation = [30, 15]
+
+[[flight]]
+name = "north"
+start = {a}
+goal = {b}
+departure = "{T0}"
+priority = 2
+
+[[flight]]
+name = "south"
+start = {b}
+goal = {a}
+departure = ["{T0}", "2026-12-24T09:05:00Z"]
+priority = 1
+
+[[flight]]
+name = "follower"
+start = {a}
+goal = {b}
+departure = ["{T0}", "2026-12-24T09:05:00Z"]
+priority = 1
+"""
+
+
+def _sampled_separation(folder: Path, names: list[str], horizontal: float, vertical: float
+                        ) -> float:
+    """The least horizontal distance between any two flights while vertically within the
+    minimum, sampled every 0.25 s from their plan.json files (flown points, times, departure)."""
+    tracks = []
+    for name in names:
+        data = json.loads((folder / name / "plan.json").read_text())
+        points = np.array(data["flown"]["points"])
+        times = np.array(data["flown"]["times"]) + read_plan(
+            folder / name / "plan.json").scenario.departure_s
+        tracks.append((points, times))
+    least = np.inf
+    for i, (pa, ta) in enumerate(tracks):
+        for pb, tb in tracks[i + 1:]:
+            lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
+            if lo > hi:
+                continue
+            t = np.arange(lo, hi, 0.25)
+            a = np.column_stack([np.interp(t, ta, pa[:, k]) for k in range(3)])
+            b = np.column_stack([np.interp(t, tb, pb[:, k]) for k in range(3)])
+            near = np.abs(a[:, 2] - b[:, 2]) < vertical
+            if near.any():
+                least = min(least, float(np.min(np.hypot(*(a - b)[near, :2].T))))
+    return least
+
+
+@pytest.fixture(scope="module")
+def fleet_run(tmp_path_factory) -> tuple[Path, Path]:
+    folder = tmp_path_factory.mktemp("fleet")
+    fleet = folder / "fleet.toml"
+    fleet.write_text(_fleet_text(load_scenario("jacksboro-airspace")))
+    proc = run_main("fleet", fleet, "--out", folder / "out")
+    assert proc.returncode == 0, proc.stderr
+    return fleet, folder / "out"
+
+
+def test_fleet_keeps_separation_checked_from_the_files(fleet_run) -> None:
+    _, out = fleet_run
+    summary = json.loads((out / "fleet.json").read_text())
+    names = [f["name"] for f in summary["flights"]]
+    assert names[0] == "north"  # the highest priority first
+    assert summary["conflicts"] == 0 and summary["planned"] == 3
+    assert _sampled_separation(out, names, 30.0, 15.0) >= 30.0 - 0.5
+    for name in names:
+        assert read_plan(out / name / "plan.json").feasible
+        assert (out / name / "intent.json").is_file() and (out / name / "path.csv").is_file()
+    follower = next(f for f in summary["flights"] if f["name"] == "follower")
+    assert follower["delay_s"] >= 0 and follower["length_ratio"] >= 1 - 1e-9
+    assert (out / "fleet.md").read_text().startswith("# Fleet: 3 flights")
+
+
+def test_a_rerun_replans_nothing_and_a_lost_key_replans_that_flight_only(fleet_run) -> None:
+    fleet_file, out = fleet_run
+    fleet = read_fleet(fleet_file)
+    again = plan_fleet(fleet, out)
+    assert all(f.reused for f in again.flights)
+    before = json.loads((out / "south" / "plan.json").read_text())["flown"]["points"]
+    (out / "south" / "fleet-key.txt").unlink()
+    third = plan_fleet(fleet, out)
+    assert {f.name: f.reused for f in third.flights} == {"north": True, "south": False,
+                                                         "follower": True}
+    assert json.loads((out / "south" / "plan.json").read_text())["flown"]["points"] == before
+
+
+def test_workers_give_the_serial_plans(fleet_run, tmp_path) -> None:
+    fleet_file, out = fleet_run
+    parallel = plan_fleet(read_fleet(fleet_file), tmp_path / "p", workers=2)
+    for f in parallel.flights:
+        serial = json.loads((out / f.name / "plan.json").read_text())
+        mine = json.loads((tmp_path / "p" / f.name / "plan.json").read_text())
+        assert mine["flown"]["points"] == serial["flown"]["points"]
+        assert mine["departure"] == serial["departure"]
+
+
+@pytest.mark.parametrize("text, fragments", [
+    ('scenario = "jacksboro-airspace"\n', ("flight", "missing")),
+    ('scenario = "nowhere.toml"\n[[flight]]\nstart=[0,0]\ngoal=[1,1]\n', ("scenario",)),
+    ('scenario = "paper-2d"\n[[flight]]\nname="a"\nstart=[0,0]\ngoal=[80,100]\nspeeed=3\n',
+     ("flight[0].speeed", "unknown key")),
+    ('scenario = "paper-2d"\n[[flight]]\nname="a"\nstart=[0,0]\ngoal=[80,100]\n'
+     '[[flight]]\nname="a"\nstart=[0,0]\ngoal=[80,100]\n', ("flight[1].name", "twice")),
+    ('scenario = "paper-2d"\nseparation = [30]\n[[flight]]\nstart=[0,0]\ngoal=[80,100]\n',
+     ("separation",)),
+])
+def test_bad_fleet_files_exit_2_with_one_line(tmp_path, text, fragments) -> None:
+    path = tmp_path / "fleet.toml"
+    path.write_text(text)
+    assert_user_error(run_main("fleet", path, "--out", tmp_path / "out"), *fragments)
+
+
+def test_a_relative_out_folder_works_from_any_folder(tmp_path) -> None:
+    """The intents of earlier flights are found however --out was given (a relative folder
+    once made later flights look for them inside their own folder)."""
+    (tmp_path / "fleet.toml").write_text(f"""scenario = "jacksboro-airspace"
+[[flight]]
+name = "early"
+start = [36.5535153, -84.1788129, 520]
+goal = [36.6706778, -84.2793893, 560]
+departure = "{T0}"
+[[flight]]
+name = "late"
+start = [36.6706778, -84.2793893, 560]
+goal = [36.5535153, -84.1788129, 520]
+departure = "{T0}"
+priority = -1
+""")
+    proc = run_main("fleet", "fleet.toml", "--out", "rel", "--no-solo", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "rel" / "fleet.json").read_text())
+    assert summary["conflicts"] == 0 and summary["planned"] == 2
