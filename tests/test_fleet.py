@@ -160,3 +160,16 @@ priority = -1
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "rel" / "fleet.json").read_text())
     assert summary["conflicts"] == 0 and summary["planned"] == 2
+
+
+def test_report_on_a_fleet_folder_animates_every_flight(fleet_run) -> None:
+    """`uavplan report DIR` on a fleet folder: one page, one slider, a UAV per flight."""
+    from helpers import decoded_page
+
+    _, out = fleet_run
+    proc = run_main("report", out)
+    assert proc.returncode == 0, proc.stderr
+    page = decoded_page((out / "report.html").read_text())
+    assert "uavplan fleet report" in page and '"sliders"' in page
+    for name in ("north", "south", "follower"):
+        assert f"{name} (UAV)" in page

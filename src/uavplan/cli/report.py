@@ -57,19 +57,47 @@ def write_folder_report(directory: str | Path) -> Path:
         warning = stale_warning(folder, sha256)
         if warning:
             click.echo(warning, err=True)
+    elif (folder / "fleet.json").is_file():
+        page = report.fleet_report(_fleet_plans(folder), _text(folder / "fleet.md"))
     elif (folder / STORE_NAME).is_file():
         page = report.campaign_report(CampaignResults.of(*load_campaign(folder)))
     else:
-        raise UserError(f"{folder}: not a plan folder (plan.json) nor a compare folder"
-                        f" ({STORE_NAME})")
+        raise UserError(f"{folder}: not a plan folder (plan.json), a fleet folder (fleet.json)"
+                        f" nor a compare folder ({STORE_NAME})")
     out = folder / "report.html"
     write_atomic(out, page)
     return out
 
 
+def _fleet_plans(folder: Path) -> list[tuple[str, object]]:
+    """The planned flights of a fleet folder, in fleet.json's order, read back and checked."""
+    import json
+
+    from ..planning.planfile import read_plan
+
+    try:
+        flights = json.loads(_text(folder / "fleet.json"))["flights"]
+        names = [f["name"] for f in flights if f["feasible"]]
+    except (ValueError, KeyError, TypeError):
+        raise UserError(f"{folder}/fleet.json: not a fleet summary (as `uavplan fleet` writes"
+                        f" it)") from None
+    if not names:
+        raise UserError(f"{folder}/fleet.json: no planned flight to show")
+    return [(name, read_plan(folder / name / "plan.json")) for name in names]
+
+
+def _text(path: Path) -> str:
+    """A small text file of a fleet folder."""
+    from ..files import read_text_file
+    from ..limits import MAX_PLAN_BYTES
+
+    return read_text_file(path, "fleet file", MAX_PLAN_BYTES)
+
+
 @click.command("report")
 @click.argument("directory", metavar="DIR", type=click.Path())
 def report_cmd(directory: str) -> None:
-    """Write DIR/report.html (self-contained, opens offline) for a plan or compare folder."""
+    """Write DIR/report.html (self-contained, opens offline) for a plan, fleet or compare
+    folder."""
     out = write_folder_report(directory)
     click.echo(f"written      {out} ({out.stat().st_size / 1e6:.1f} MB)")

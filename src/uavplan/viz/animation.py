@@ -96,3 +96,51 @@ def time_figure(scenario: Scenario, path: DrawnPath, times: np.ndarray, title: s
     for index, trace in enumerate(fig_frames[0].data):
         fig.data[first + index].update(x=trace.x, y=trace.y)
     return fig
+
+
+def fleet_figure(scenario: Scenario, flights: Sequence[tuple[str, np.ndarray, np.ndarray]],
+                 title: str, frames: int = FRAMES) -> go.Figure:
+    """The map with every flight's flown path and one time slider over the whole fleet: each
+    UAV moves along its path while it is in the air. ``flights``: (name, points (K, dim),
+    times (K,) on the scenario's clock, waits as repeated knots)."""
+    palette = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b",
+               "#e377c2", "#7f7f7f", "#bcbd22")
+    paths = [DrawnPath(name, points, {"mode": "lines", "line": {
+        "color": palette[k % len(palette)], "width": 2}}, unit="point")
+        for k, (name, points, _) in enumerate(flights)]
+    fig = map2d_figure(scenario, paths, title)
+    first = len(fig.data)
+    for k, (name, _, _) in enumerate(flights):
+        fig.add_trace(go.Scatter(x=[None], y=[None], mode="markers", name=f"{name} (UAV)",
+                                 marker={"size": 12, "symbol": "triangle-up",
+                                         "color": palette[k % len(palette)]},
+                                 showlegend=False))
+    start = min(float(times[0]) for _, _, times in flights)
+    end = max(float(times[-1]) for _, _, times in flights)
+    stamps = np.linspace(start, end, max(2, frames))
+    labels = clock_text(scenario, stamps - scenario.departure_s) or [
+        f"{t - start:.0f} s" for t in stamps]
+    fig_frames = []
+    for t, label in zip(stamps, labels, strict=True):
+        data = []
+        for _, points, times in flights:
+            airborne = times[0] <= t <= times[-1]
+            data.append(go.Scatter(
+                x=[float(np.interp(t, times, points[:, 0]))] if airborne else [None],
+                y=[float(np.interp(t, times, points[:, 1]))] if airborne else [None]))
+        fig_frames.append(go.Frame(data=data, name=label,
+                                   traces=list(range(first, first + len(data)))))
+    fig.frames = fig_frames
+    steps = [{"args": [[f.name], {"frame": {"duration": 0, "redraw": True},
+                                  "mode": "immediate"}], "label": f.name, "method": "animate"}
+             for f in fig_frames]
+    fig.update_layout(
+        sliders=[{"active": 0, "steps": steps, "currentvalue": {"prefix": "time "},
+                  "pad": {"t": 40}}],
+        updatemenus=[{"type": "buttons", "showactive": False, "x": 0.0, "y": -0.25,
+                      "buttons": [{"label": "play", "method": "animate",
+                                   "args": [None, {"frame": {"duration": 150, "redraw": True},
+                                                   "fromcurrent": True}]}]}])
+    for index, trace in enumerate(fig_frames[0].data):
+        fig.data[first + index].update(x=trace.x, y=trace.y)
+    return fig

@@ -21,7 +21,7 @@ from ..experiment.records import median_run, padded_histories
 from ..experiment.tables import Table
 from ..model.schedule import path_profile
 from ..model.timeline import is_timed
-from .animation import time_figure
+from .animation import fleet_figure, time_figure
 from .figures import (
     MAP_HEIGHT,
     RAW_COLOR,
@@ -236,3 +236,23 @@ def campaign_report(results: CampaignResults) -> str:
     sections.append("<h2>Runs</h2><details><summary>every run</summary>"
                     + table_html(header, rows) + "</details>")
     return page_html(f"uavplan compare report — {scenario.name}", sections)
+
+
+# ---- a fleet --------------------------------------------------------------------------------
+
+def fleet_report(flights: Sequence[tuple[str, Plan]], summary_markdown: str) -> str:
+    """The report page of a fleet: every flight on one map and one time slider, then the
+    fleet's summary (fleet.md) as text."""
+    scenario = flights[0][1].scenario
+    tracks = []
+    for name, plan in flights:
+        points = plan.flown.points if plan.flown is not None else plan.smoothed.points
+        arrive, waits, _ = path_profile(plan.scenario, points)
+        times = np.column_stack([arrive, arrive + waits]).ravel() + plan.scenario.departure_s
+        tracks.append((name, np.repeat(points, 2, axis=0), times))
+    fig = fleet_figure(scenario, tracks, f"fleet: {len(flights)} flights")
+    sections = ["<h2>Every flight in time</h2>" + _paragraphs(
+        ["The slider moves each UAV along its flown path while it is in the air (times on the"
+         " first flight's clock)."]) + figure_html(fig, "fleet"),
+        "<h2>Summary</h2><pre>" + html.escape(summary_markdown) + "</pre>"]
+    return page_html(f"uavplan fleet report — {scenario.name}", sections)
