@@ -574,3 +574,23 @@ def test_plan_and_export_on_each_format_keep_out_of_its_zones(
         kept = load_scenario(path).as_drawn().zones
         assert len(fence["polygons"]) == len(kept) <= sum(
             z.kind in classes for z in read_airspace(DATA / zones).zones)
+
+
+def test_ed269_applicability_becomes_time_windows_with_a_departure(tmp_path: Path) -> None:
+    """With a departure, a zone of the real InterUSS sample that applies on weekends from
+    2022-06-15 to 2023-06-15 is an obstacle only then: a timed zone for a Saturday flight in
+    that year, nothing at all for a flight in 2026; without a departure it is always on."""
+    path = scenario(tmp_path, ED269_2D.format(data=DATA, extra='area = [[45.8, 47.9], [5.9, 10.6]]'))
+    always = load_scenario(path)
+    scheduled = [z for z in always.zones if z.applicability and any(
+        a.periods for a in z.applicability)]
+    assert scheduled
+    saturday = load_scenario(path, departure="2022-06-18T10:00:00Z")
+    later = load_scenario(path, departure="2026-06-17T10:00:00Z")
+    names = {z.name for z in scheduled}
+    assert names <= {t.zone.name for t in saturday.dynamic.zones}
+    assert not names & {z.name for z in saturday.zones}
+    assert not names & ({t.zone.name for t in later.dynamic.zones} | {z.name for z in later.zones})
+    for timed in saturday.dynamic.zones:
+        if timed.zone.name in names:
+            assert all(b > a for a, b in timed.windows)

@@ -120,8 +120,8 @@ def zone_lines(label: str, zones: list[dict[str, Any]]) -> list[str]:
     if len(zones) > LISTED_ZONES:
         lines.append(f"  … and {len(zones) - LISTED_ZONES} more (--json lists them all)")
     if any(z["applicability"] for z in zones):
-        lines.append("  zones with times of applicability are treated as always active (plans"
-                     " have no departure time yet)")
+        lines.append("  zones with times of applicability are treated as always active (the"
+                     " scenario has no departure time; with one they apply only then)")
     return lines
 
 

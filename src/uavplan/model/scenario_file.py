@@ -19,7 +19,7 @@ import numpy as np
 from ..airspace.buffer import MAX_ZONE_MARGIN, buffer_zone, shrink_area
 from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_position_hint
 from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
-from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone
+from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone, applicability_windows
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
@@ -182,6 +182,7 @@ class _Parser:
         self.agl: list[tuple[int, bool, bool, str]] = []  # zones whose floor/top are AGL
         self.warnings: list[str] = []
         self.departure: float | None = 0.0  # clock seconds; None: wgs84 without one
+        self.scheduled: list[TimedZone] = []  # imported zones of limited applicability
         self.allow_distant = False  # zone files far from the flight accepted (ALLOW_KEY)
         self.route: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # start, goal
 
@@ -372,6 +373,7 @@ class _Parser:
         self.rally_tables(data.get("rally", []))
         zones, timed = self.zone_tables(data.get("zone", []), dim)
         self.import_zones(data, dim, zones, threats)
+        timed += self.scheduled
         intents = self.intents(data.get("intents", []), data.get("intent_margin", [0.0, 0.0]),
                                dim)
         cost = self.cost(data.get("cost", {}))
@@ -631,7 +633,15 @@ class _Parser:
                 if not geo.avoid or geo.identifier in lifted:
                     self.advisories.append(zone)
                     continue
-                if dim == 3 and AGL in (geo.floor_reference, geo.top_reference):
+                agl = dim == 3 and AGL in (geo.floor_reference, geo.top_reference)
+                if geo.applicability and self.departure is not None and not agl:
+                    # an obstacle only while it applies (an AGL one stays always on: safe)
+                    windows = schedule_windows(geo.applicability, self.departure,
+                                               f"{where}: {label}")
+                    if windows:
+                        self.scheduled.append(TimedZone(zone, windows))
+                    continue
+                if agl:
                     self.agl.append((len(zones), geo.floor_reference == AGL and floor is not None,
                                      geo.top_reference == AGL and top is not None,
                                      f"{where}: {label}"))
@@ -1194,3 +1204,30 @@ def mitre_offset(ring: Ring, distance: float) -> Ring:
 
 def _fmt(p: tuple[float, ...]) -> str:
     return "(" + ", ".join(f"{v:g}" for v in p) + ")"
+
+
+#: The horizon over which an imported zone's applicability becomes windows: from a day before
+#: the departure to two days after it (a flight of more than two days is not planned here).
+SCHEDULE_HORIZON = (-86_400.0, 172_800.0)
+
+
+def schedule_windows(applicability: Any, departure: float, where: str
+                     ) -> tuple[tuple[float, float], ...]:
+    """The windows (clock seconds) of an imported zone's applicability (airspace.types
+    Applicability items, as the ED-269 reader keeps them) within SCHEDULE_HORIZON of the
+    departure; UserError naming the zone when a time does not read."""
+    def day_time(text: str | None, default: str) -> str:
+        text = (text or default).rstrip("Zz")
+        return text if text.count(":") == 2 else text + ":00"
+
+    items = [{"permanent": "YES" if a.permanent else "NO",
+              **({"startDateTime": a.start} if a.start else {}),
+              **({"endDateTime": a.end} if a.end else {}),
+              "schedule": [{"day": list(p.days), "startTime": day_time(p.start, "00:00:00"),
+                            "endTime": day_time(p.end, "23:59:59")} for p in a.periods]}
+             for a in applicability]
+    try:
+        return applicability_windows(items, departure + SCHEDULE_HORIZON[0],
+                                     departure + SCHEDULE_HORIZON[1])
+    except ValueError as exc:
+        raise UserError(f"{where}: applicability: {exc}") from None
