@@ -64,8 +64,11 @@ def _check_plan_schema(doc: dict, rally_count: int = 0) -> None:
                         "version", "uavplan"}
     about = doc["uavplan"]
     fixed_wing = doc["mission"]["vehicleType"] == 1
-    assert set(about) == {"feasible", "status", "altitudes", "home_amsl_m", "altitude_mode"} | (
+    assert set(about) - {"plan_sha256"} == {"feasible", "status", "altitudes", "home_amsl_m",
+                                            "altitude_mode"} | (
         {"fixed_wing"} if fixed_wing else set())
+    if "plan_sha256" in about:  # the plan.json the file belongs to
+        assert len(about["plan_sha256"]) == 64 and int(about["plan_sha256"], 16) >= 0
     assert about["altitude_mode"] == {1: "relative", 2: "amsl"}[
         doc["mission"]["globalPlanAltitudeMode"]]
     assert about["altitudes"].startswith({"relative": "metres above home",

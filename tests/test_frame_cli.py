@@ -178,7 +178,7 @@ def test_home_altitude_sets_flat_grounds_amsl_in_3d(tmp_path: Path) -> None:
     a DEM scenario still refuses the flag."""
     out = tmp_path / "out"
     proc = run_main("plan", "paper-3d", "--out", out, "--export", "plan", "--origin", "45,7",
-                    "--home-altitude", "300", "--no-fence")
+                    "--home-altitude", "300", "--no-fence", "--vehicle", "multirotor")
     assert proc.returncode == 0, proc.stderr
     assert "home 300.00 m AMSL" in proc.stdout
     doc = json.loads((out / "mission.plan").read_text())
