@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from uavplan.fleet.file import read_fleet
-from uavplan.fleet.planner import plan_fleet
+from uavplan.fleet.file import Fleet, FleetFlight, read_fleet
+from uavplan.fleet.planner import flight_problem, plan_fleet
 from uavplan.model.scenario_file import load_scenario
 from uavplan.model.separation import Trajectory, pair_separation
 from uavplan.terrain.wgs84 import local_to_geodetic
@@ -51,7 +51,9 @@ def fleet_file(count: int, seed: int, folder: Path) -> Path:
     (x0, x1), (y0, y1) = scn.area
     inset = 0.05
     flights = []
-    for i in range(count):
+    probe = Fleet(SCENARIO, (30.0, 15.0), (), str(folder / "probe.toml"))
+    ceiling, clearance = scn.constraints.ceiling, scn.constraints.min_clearance
+    while len(flights) < count:
         side = int(rng.integers(0, 4))
         u, w = rng.uniform(inset, 1 - inset, 2)
         ends = {0: ((u, inset), (w, 1 - inset)), 1: ((u, 1 - inset), (w, inset)),
@@ -61,12 +63,20 @@ def fleet_file(count: int, seed: int, folder: Path) -> Path:
             x, y = x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)
             ground = float(scn.ground.height(np.array([x]), np.array([y]))[0])
             lat, lon, _ = local_to_geodetic(np.array([x]), np.array([y]), np.zeros(1), scn.origin)
-            points.append([float(lat[0]), float(lon[0]),
-                           ground + scn.constraints.min_clearance + float(rng.uniform(40, 100))])
+            low, high = ground + clearance + 10.0, ceiling - 10.0
+            points.append([float(lat[0]), float(lon[0]), float(rng.uniform(low, high))]
+                          if low < high else None)
+        if None in points:  # the ground there is too close to the ceiling: draw again
+            continue
+        i = len(flights)
         departure = DEPARTURE0 + float(rng.uniform(0, WINDOW_S))
-        flights.append({"name": f"f{i:03d}", "start": points[0], "goal": points[1],
-                        "departure": [_rfc3339(departure), _rfc3339(departure + 300)],
-                        "priority": int(rng.integers(0, 3))})
+        window = [_rfc3339(departure), _rfc3339(departure + 300)]
+        candidate = FleetFlight(f"f{i:03d}", tuple(points[0]), tuple(points[1]), *window,
+                                int(rng.integers(0, 3)))
+        if flight_problem(probe, candidate):  # its ends in a zone: draw again
+            continue
+        flights.append({"name": candidate.name, "start": points[0], "goal": points[1],
+                        "departure": window, "priority": candidate.priority})
     path = folder / f"fleet-{count}.toml"
     path.write_text(tomli_w.dumps({"scenario": SCENARIO, "separation": [30.0, 15.0],
                                    "flight": flights}))

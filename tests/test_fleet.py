@@ -173,3 +173,23 @@ def test_report_on_a_fleet_folder_animates_every_flight(fleet_run) -> None:
     assert "uavplan fleet report" in page and '"sliders"' in page
     for name in ("north", "south", "follower"):
         assert f"{name} (UAV)" in page
+
+
+def test_a_flight_starting_inside_a_zone_stops_the_fleet_before_planning(tmp_path) -> None:
+    """Bad input of one flight (its start inside Restricted area R-1) is exit 2 with one line
+    naming the flight, and no flight is planned."""
+    (tmp_path / "fleet.toml").write_text(f"""scenario = "jacksboro-airspace"
+[[flight]]
+name = "fine"
+start = [36.5535153, -84.1788129, 520]
+goal = [36.6706778, -84.2793893, 560]
+departure = "{T0}"
+[[flight]]
+name = "bad"
+start = [36.6184, -84.2347, 560]
+goal = [36.6706778, -84.2793893, 560]
+departure = "{T0}"
+""")
+    proc = run_main("fleet", tmp_path / "fleet.toml", "--out", tmp_path / "out")
+    assert_user_error(proc, "flight bad", "R-1")
+    assert not (tmp_path / "out" / "fine").exists()

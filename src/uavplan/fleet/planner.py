@@ -137,6 +137,10 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
     else:
         root = ensure_dir(out_dir).resolve()  # the intents are named from other folders
     try:
+        for flight in fleet.flights:  # every flight's own input first: bad input plans nothing
+            problem = flight_problem(fleet, flight, base)
+            if problem:
+                raise UserError(problem)
         order = flight_order(fleet)
         done: dict[str, FlightResult] = {}
         boxes: dict[str, tuple[float, float]] = {}
@@ -181,6 +185,22 @@ def trajectory(plan_: Plan, name: str) -> Trajectory:
 def _departure_s(scenario: Scenario) -> float:
     """The scenario's departure on its clock (0 without one)."""
     return float(getattr(scenario, "departure_s", 0.0) or 0.0)
+
+
+def flight_problem(fleet: Fleet, flight: FleetFlight, base: dict[str, Any] | None = None
+                   ) -> str | None:
+    """Why a flight cannot be planned at all (its endpoints inside a zone, over the ceiling,
+    outside the area, a bad departure: the scenario's one-line error naming the flight), or
+    None."""
+    if base is None:
+        text, path = scenario_text(fleet.scenario)
+        base = _absolute_files(tomllib.loads(text), Path(path).parent)
+    task = _task(flight, fleet, base, {}, {}, Path("."), 0, False)
+    try:
+        flight_scenario(task, task.departures[0], with_intents=False)
+    except UserError as exc:
+        return f"flight {flight.name}: {exc}"
+    return None
 
 
 def _seconds(value: Any) -> float:
