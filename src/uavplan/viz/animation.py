@@ -81,21 +81,7 @@ def time_figure(scenario: Scenario, path: DrawnPath, times: np.ndarray, title: s
                                    y=(cy + threat.radius * np.sin(angle)).tolist()))
         fig_frames.append(go.Frame(data=data, name=label,
                                    traces=list(range(first, first + len(data)))))
-    fig.frames = fig_frames
-    steps = [{"args": [[f.name], {"frame": {"duration": 0, "redraw": True},
-                                  "mode": "immediate"}], "label": f.name, "method": "animate"}
-             for f in fig_frames]
-    fig.update_layout(
-        sliders=[{"active": 0, "steps": steps, "currentvalue": {"prefix": "time "},
-                  "pad": {"t": 40}}],
-        updatemenus=[{"type": "buttons", "showactive": False, "x": 0.0, "y": -0.25,
-                      "buttons": [{"label": "play", "method": "animate",
-                                   "args": [None, {"frame": {"duration": 150, "redraw": True},
-                                                   "fromcurrent": True}]}]}])
-    # the first frame's state drawn from the start
-    for index, trace in enumerate(fig_frames[0].data):
-        fig.data[first + index].update(x=trace.x, y=trace.y)
-    return fig
+    return _animated(fig, fig_frames, first)
 
 
 def fleet_figure(scenario: Scenario, flights: Sequence[tuple[str, np.ndarray, np.ndarray]],
@@ -130,10 +116,16 @@ def fleet_figure(scenario: Scenario, flights: Sequence[tuple[str, np.ndarray, np
                 y=[float(np.interp(t, times, points[:, 1]))] if airborne else [None]))
         fig_frames.append(go.Frame(data=data, name=label,
                                    traces=list(range(first, first + len(data)))))
-    fig.frames = fig_frames
+    return _animated(fig, fig_frames, first)
+
+
+def _animated(fig: go.Figure, frames: list[go.Frame], first: int) -> go.Figure:
+    """The figure with its frames, a time slider and a play button; the traces from ``first``
+    on drawn as the first frame has them."""
+    fig.frames = frames
     steps = [{"args": [[f.name], {"frame": {"duration": 0, "redraw": True},
                                   "mode": "immediate"}], "label": f.name, "method": "animate"}
-             for f in fig_frames]
+             for f in frames]
     fig.update_layout(
         sliders=[{"active": 0, "steps": steps, "currentvalue": {"prefix": "time "},
                   "pad": {"t": 40}}],
@@ -141,6 +133,6 @@ def fleet_figure(scenario: Scenario, flights: Sequence[tuple[str, np.ndarray, np
                       "buttons": [{"label": "play", "method": "animate",
                                    "args": [None, {"frame": {"duration": 150, "redraw": True},
                                                    "fromcurrent": True}]}]}])
-    for index, trace in enumerate(fig_frames[0].data):
+    for index, trace in enumerate(frames[0].data):
         fig.data[first + index].update(x=trace.x, y=trace.y)
     return fig
