@@ -305,3 +305,21 @@ def test_raster_shortfall_beside_nodata_is_a_number_and_over_it_nan() -> None:
     assert out[3] == pytest.approx(15.0)  # three cells from the void's centre
     with pytest.raises(IndexError):
         terrain.segment_shortfall(np.array([[np.nan, 5.0, 40.0]]), delta[:1], 5.0)
+
+
+def test_a_climb_limit_near_zero_gives_no_seed_routes_not_a_crash(tmp_path) -> None:
+    """jacksboro with max_climb_deg = 1e-9 (found by bench.fuzz): every edge of a seed-graph
+    layer pair is refused; the seed stage used to take the maximum of an empty array. Now the
+    plan ends as any infeasible one: exit 3, no traceback."""
+    from pathlib import Path
+
+    from helpers import run_main
+
+    text = (Path(__file__).parent.parent / "src/uavplan/scenarios/jacksboro.toml").read_text()
+    text = text.replace("max_climb_deg = 20", "max_climb_deg = 1e-9")
+    assert "1e-9" in text
+    (tmp_path / "flat.toml").write_text(text)
+    proc = run_main("plan", tmp_path / "flat.toml", "--population", "6", "--iterations", "2",
+                    "-a", "ba", "--json")
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr

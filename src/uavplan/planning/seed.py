@@ -323,6 +323,8 @@ class _LayeredGraph:
         highest sample are scanned sample by sample (the others clear every sample: 0).
         jacksboro's seed stage 0.235 → 0.045 s a plan, paper-3d's 0.073 → 0.013 s."""
         terrain, offset = self.cost.terrain, self.cost.min_clearance
+        if len(a) == 0:  # every edge of the layer pair refused (a climb limit near 0°)
+            return np.zeros(0)
         steps = np.full(len(a), EDGE_SAMPLES, dtype=np.int64)
         if np.isfinite(terrain.resolution):
             steps = np.maximum(steps, np.ceil(horizontal / terrain.resolution).astype(np.int64))
