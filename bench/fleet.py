@@ -4,8 +4,10 @@ until it keeps separation from those before it).
 
     python -m bench.fleet --flights 20 50 100
 
-Flights: random start and goal on opposite edges of the flight area (40–150 m above their
-ground), departures uniform within 10 minutes, priorities 0–2. Reported per fleet size: flights
+Flights: random start and goal on opposite edges of the flight area, between their ground
+plus the clearance and the ceiling, where the straight crossing stays under the ceiling (the
+plateau is too high to cross), outside every zone; departures uniform within 10 minutes, each
+with a 5-minute window, priorities 0–2. Reported per fleet size: flights
 planned, conflicts (the independent separation check), planning wall time per flight, total
 and median delay, total length against the solo plans; for the alternative, the delays it needs
 and its conflicts (0 by construction when it succeeds within 30 minutes of delay).
@@ -68,6 +70,10 @@ def fleet_file(count: int, seed: int, folder: Path) -> Path:
                           if low < high else None)
         if None in points:  # the ground there is too close to the ceiling: draw again
             continue
+        xy = [np.array([x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)]) for fx, fy in ends]
+        line = xy[0] + np.linspace(0.0, 1.0, 200)[:, None] * (xy[1] - xy[0])
+        if scn.ground.height(line[:, 0], line[:, 1]).max() + clearance + 10.0 > ceiling:
+            continue  # over the plateau, above the ceiling: no crossing there is feasible
         i = len(flights)
         departure = DEPARTURE0 + float(rng.uniform(0, WINDOW_S))
         window = [_rfc3339(departure), _rfc3339(departure + 300)]
