@@ -342,9 +342,10 @@ def test_benchmarks_is_a_guide_with_its_full_tables_in_git() -> None:
     text = (ROOT / "BENCHMARKS.md").read_text()
     assert len(text.splitlines()) <= 250
     linked = re.findall(r"\]\((bench/tables/[\w-]+\.md)\)", text)
-    assert sorted(linked) == ["bench/tables/ablation.md", "bench/tables/peers.md"]
+    cut = ["bench/tables/ablation.md", "bench/tables/peers.md"]  # tables shown cut to rows
+    assert set(cut) <= set(linked) and all((ROOT / name).is_file() for name in linked)
     lines = text.splitlines()
-    for name in linked:
+    for name in cut:
         full = (ROOT / name).read_text()
         rows = re.findall(r"^\|.*\|$", full, re.M)
         start = lines.index(rows[0])  # the guide's cut of the table: the same header

@@ -183,7 +183,8 @@ def test_compare_files_without_their_store_are_refused_in_one_line(tmp_path: Pat
     code, out, err = run_cli("report", str(folder))
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("uavplan: error: ")
-    assert f"{folder}: not a plan folder (plan.json) nor a compare folder (campaign.sqlite)" in err
+    assert (f"{folder}: not a plan folder (plan.json), a fleet folder (fleet.json) nor a"
+            f" compare folder (campaign.sqlite)") in err
     assert not (folder / "report.html").exists()
 
 
@@ -268,10 +269,11 @@ def test_compare_report_from_the_store_draws_curves_costs_and_median_paths(
 
 @pytest.mark.parametrize("setup, message", [
     ("missing", "no such folder"),
-    ("empty", "not a plan folder (plan.json) nor a compare folder"),
+    ("empty", "not a plan folder (plan.json), a fleet folder (fleet.json) nor a compare folder"),
     ("bad-json", "plan.json: malformed JSON"),
     ("no-path", "plan.json: path: missing"),
-    ("files-only", "not a plan folder (plan.json) nor a compare folder (campaign.sqlite)"),
+    ("files-only", "not a plan folder (plan.json), a fleet folder (fleet.json) nor a compare"
+                   " folder (campaign.sqlite)"),
     ("bad-store", "campaign.sqlite: not a campaign store"),
     ("empty-store", "campaign.sqlite: empty file, not a campaign store"),
 ])

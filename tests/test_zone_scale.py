@@ -49,7 +49,7 @@ def test_a_large_ring_beside_small_zones_is_checked_and_described(tmp_path) -> N
     info = json.loads(proc.stdout)
     assert info["geodesic_length"] is None
     assert f"limit of {MAX_POLYGON_VERTICES}" in info["geodesic_kind"]
-    assert str(LARGE + 3 * 300) in info["geodesic_kind"]
+    assert f"{LARGE} polygon vertices near the way" in info["geodesic_kind"]  # the ring's
 
 
 def test_a_large_self_intersecting_ring_names_two_edges_that_meet(tmp_path) -> None:
@@ -92,4 +92,4 @@ def test_plan_around_a_large_ring_runs_without_the_tangent_graph(tmp_path) -> No
     out = json.loads(proc.stdout)
     assert out["feasible"] is True
     assert out["metrics"]["min_zone_distance_m"] >= 0.0
-    assert "no tangent graph" in out["stages"][0]["note"]
+    assert "over the tangent graph's limit" in out["stages"][0]["note"]
