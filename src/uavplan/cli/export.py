@@ -100,6 +100,16 @@ def export_or_refuse(result: Any, out_dir: Path, options: Any) -> tuple[Any, str
         return None, str(exc)
 
 
+def echo_outcome(warnings: list[str], refused: str | None) -> None:
+    """An export's warnings on stderr, then exit 3 when it refused to write a mission (the
+    path fails its constraints): what `plan --export` and `replan --export` end with."""
+    for warning in warnings:
+        click.echo(warning, err=True)
+    if refused:
+        click.echo(f"uavplan: {refused}", err=True)
+        raise SystemExit(EXIT_INFEASIBLE)
+
+
 def export_warnings(export: Any) -> list[str]:
     """The warnings of an export on stderr: an infeasible path, a fence the path crosses."""
     infeasible = None if export.path.feasible else export_warning(export)

@@ -14,6 +14,7 @@ from ..airspace.distance_check import ALLOW_FLAG
 from ..errors import UserError
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
 from .export import (
+    echo_outcome,
     export_cmd,
     export_message,
     export_or_refuse,
@@ -191,11 +192,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
         click.echo(metrics_line(out["metrics"], scn))
         for line in lines:
             click.echo(line)
-    for warning in warnings:
-        click.echo(warning, err=True)
-    if refused:
-        click.echo(f"uavplan: {refused}", err=True)
-        raise SystemExit(EXIT_INFEASIBLE)
+    echo_outcome(warnings, refused)
     if not result.feasible:
         if not opt["as_json"]:
             click.echo("no feasible path found: the best path is reported with its violations",

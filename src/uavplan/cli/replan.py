@@ -12,7 +12,7 @@ import click
 
 from ..errors import UserError
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
-from .export import export_message, export_or_refuse, export_settings, export_warnings
+from .export import echo_outcome, export_message, export_or_refuse, export_settings, export_warnings
 from .options import EXPORT_FLAGS, SEED, export_options, flag_name, given
 
 
@@ -100,11 +100,7 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
         click.echo(fallback)
         for line in lines:
             click.echo(line)
-    for warning in warnings:
-        click.echo(warning, err=True)
-    if refused:
-        click.echo(f"uavplan: {refused}", err=True)
-        raise SystemExit(EXIT_INFEASIBLE)
+    echo_outcome(warnings, refused)
     if not result.feasible:
         click.echo(f"no feasible continuation found within {limit:g} s; {fallback.split(maxsplit=1)[1]}",
                    err=True)
