@@ -12,8 +12,8 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import shorten
-from ..limits import MAX_COORDINATE, MAX_ZONE_RADIUS, MAX_ZONE_VERTICES
-from .geojson import lonlat_position
+from ..limits import MAX_COORDINATE, MAX_ZONE_RADIUS
+from .geojson import lonlat_position, polygon_rings
 from .reader_base import (
     AGL,
     AMSL,
@@ -24,7 +24,6 @@ from .reader_base import (
     circle_polygon,
     label,
     number,
-    ring,
     shown,
     within,
     zone_name,
@@ -200,18 +199,5 @@ def _projection(projection: Any, unit: float) -> tuple[Any, tuple[Any, ...]]:
     if kind != "Polygon":
         raise Bad(f"horizontalProjection type must be Polygon or Circle, got"
                   f" {shorten(shown(kind), 40)}")
-    rings = array(projection.get("coordinates"), "horizontalProjection coordinates")
-    if not rings:
-        raise Bad("horizontalProjection Polygon has no rings")
-    total = sum(len(r) for r in rings if isinstance(r, list))
-    if total > MAX_ZONE_VERTICES:
-        raise Bad(f"Polygon has {total} vertices, over the limit of {MAX_ZONE_VERTICES} a zone")
-    parsed = []
-    for k, positions in enumerate(rings):
-        ring_name = "exterior ring" if k == 0 else f"hole {k}"
-        points = []
-        for m, position in enumerate(array(positions, ring_name), start=1):
-            with within(f"{ring_name}: position {m}"):
-                points.append(lonlat_position(position))
-        parsed.append(ring(points, ring_name))
-    return parsed[0], tuple(parsed[1:])
+    return polygon_rings(projection.get("coordinates"), "horizontalProjection Polygon",
+                         "horizontalProjection coordinates")

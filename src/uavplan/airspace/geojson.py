@@ -14,6 +14,7 @@ from .reader_base import (
     GeoCircle,
     GeoZone,
     LatLon,
+    Ring,
     Sink,
     array,
     band,
@@ -141,11 +142,14 @@ def lonlat_position(position: Any) -> LatLon:
     return latlon(lat, lon, GEOJSON_ORDER)
 
 
-def _geojson_polygon(coordinates: Any, props: dict[str, Any], name: str) -> GeoZone:
-    """A zone from Polygon coordinates (exterior ring, then holes) and floor / top properties."""
-    rings = array(coordinates, "Polygon coordinates")
+def polygon_rings(coordinates: Any, what: str = "Polygon", field: str = "Polygon coordinates"
+                  ) -> tuple[Ring, tuple[Ring, ...]]:
+    """The exterior ring and holes of GeoJSON Polygon coordinates ([lon, lat] positions), as
+    GeoJSON and ED-269 (whose horizontal projections are GeoJSON geometries) both give them;
+    ``what`` and ``field`` name the polygon and its coordinates in messages."""
+    rings = array(coordinates, field)
     if not rings:
-        raise Bad("Polygon has no rings")
+        raise Bad(f"{what} has no rings")
     total = sum(len(r) for r in rings if isinstance(r, list))
     if total > MAX_ZONE_VERTICES:
         raise Bad(f"Polygon has {total} vertices, over the limit of {MAX_ZONE_VERTICES} a zone")
@@ -154,13 +158,17 @@ def _geojson_polygon(coordinates: Any, props: dict[str, Any], name: str) -> GeoZ
         ring_name = "exterior ring" if k == 0 else f"hole {k}"
         points = []
         for m, position in enumerate(array(positions, ring_name), start=1):
-            try:
+            with within(f"{ring_name}: position {m}"):
                 points.append(lonlat_position(position))
-            except Bad as bad:
-                raise Bad(f"{ring_name}: position {m}: {bad}") from None
         parsed.append(ring(points, ring_name))
+    return parsed[0], tuple(parsed[1:])
+
+
+def _geojson_polygon(coordinates: Any, props: dict[str, Any], name: str) -> GeoZone:
+    """A zone from Polygon coordinates (exterior ring, then holes) and floor / top properties."""
+    exterior, holes = polygon_rings(coordinates)
     floor, top = band(props.get("floor"), props.get("top"))
-    return GeoZone(parsed[0], tuple(parsed[1:]), name, floor, top)
+    return GeoZone(exterior, holes, name, floor, top)
 
 
 def _geojson_circle(coordinates: Any, props: dict[str, Any], name: str) -> GeoCircle:
