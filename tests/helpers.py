@@ -80,7 +80,8 @@ gcs.add_any_connection("udpin://" + url)
 ap.add_any_connection("udpout://" + url)
 system = gcs.first_autopilot(10.0)
 data = MissionRaw(system).import_qgroundcontrol_mission(sys.argv[1])
-keys = ("seq", "frame", "command", "current", "autocontinue", "x", "y", "z")
+keys = ("seq", "frame", "command", "current", "autocontinue", "param1", "param2", "param3",
+        "x", "y", "z")
 print(json.dumps({"mission": [{k: getattr(i, k) for k in keys} for i in data.mission_items],
                   "fence": [{k: getattr(i, k) for k in ("command", "param1", "x", "y")}
                             for i in data.geofence_items],

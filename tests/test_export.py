@@ -64,9 +64,19 @@ def _check_plan_schema(doc: dict, rally_count: int = 0) -> None:
                         "version", "uavplan"}
     about = doc["uavplan"]
     fixed_wing = doc["mission"]["vehicleType"] == 1
-    assert set(about) - {"plan_sha256"} == {"feasible", "status", "altitudes", "home_amsl_m",
-                                            "altitude_mode"} | (
+    assert set(about) - {"plan_sha256", "schedule"} == {"feasible", "status", "altitudes",
+                                                        "home_amsl_m", "altitude_mode"} | (
         {"fixed_wing"} if fixed_wing else set())
+    if "schedule" in about:  # the plan's times: one per route point, one per item
+        schedule = about["schedule"]
+        assert set(schedule) == {"departure_s", "speed_m_s", "times_s", "waits_s", "arrival_s",
+                                 "item_times_s"}
+        assert len(schedule["times_s"]) == len(schedule["waits_s"])
+        assert len(schedule["item_times_s"]) == len(doc["mission"]["items"])
+        assert schedule["arrival_s"] == schedule["times_s"][-1] == max(
+            t for t in schedule["item_times_s"] if t is not None)
+        assert all(w >= 0 for w in schedule["waits_s"])
+        assert sorted(schedule["times_s"]) == schedule["times_s"]
     if "plan_sha256" in about:  # the plan.json the file belongs to
         assert len(about["plan_sha256"]) == 64 and int(about["plan_sha256"], 16) >= 0
     assert about["altitude_mode"] == {1: "relative", 2: "amsl"}[

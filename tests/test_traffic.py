@@ -69,16 +69,3 @@ def test_animation_frames_move_the_threat_and_switch_the_zone():
     stamps = np.linspace(0, 900, 31)
     assert drawn == list(stamps <= 600)
     assert fig.frames[-1].data[uav].x[0] == pytest.approx(scn.goal[0])
-
-
-def test_mission_file_refused_when_the_plan_must_hover(tmp_path: Path):
-    scn = tmp_path / "hover.toml"
-    scn.write_text('start = [0, 0]\ngoal = [1000, 0]\narea = [[-100, 1100], [-600, 600]]\n'
-                   'waypoints = 6\n[vehicle]\nspeed = 10\nallow_wait = true\n[[zone]]\n'
-                   'polygon = [[400, -550], [600, -550], [600, 550], [400, 550]]\n'
-                   'active = [[0, 60]]\n')
-    r = run_cli("plan", str(scn), "--iterations", "20", "--out", str(tmp_path / "o"),
-                "--export", "plan", "--origin", "36.5,-84.2")
-    assert r.returncode == 2
-    assert "--export plan: the path hovers" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1

@@ -7,7 +7,10 @@ the path (``kind`` "path"; its properties say whether it is feasible, ``feasible
 ``description``, and its altitude frame), the threats ("threat"), the zones ("no-fly zone",
 with ``name``, ``floor`` and ``top`` in metres or null), the area ("flight area", when it is a
 polygon).  No time stamps of when the file was made (deterministic); a plan with a departure
-time carries the time each path point is flown (``times``, RFC 3339 UTC).
+time carries the time each path point is flown (``times``, RFC 3339 UTC), and with a
+departure or timed airspace its schedule: ``times_s`` (seconds after departure), ``waits_s``
+(the hover at each point) and ``speed_m_s`` (the ground speed flown; null when static airspace
+leaves it free).
 """
 
 from __future__ import annotations
@@ -46,6 +49,11 @@ def geojson_document(route: Route, plan_sha256: str | None = None) -> dict[str, 
         features[0]["properties"]["times"] = [
             datetime.fromtimestamp(route.departure + float(t), UTC).isoformat(
                 timespec="milliseconds").replace("+00:00", "Z") for t in route.times]
+    schedule = route.schedule()
+    if schedule is not None:  # seconds after departure, the hovers and the speed flown
+        features[0]["properties"].update({"times_s": schedule["times_s"],
+                                          "waits_s": schedule["waits_s"],
+                                          "speed_m_s": schedule["speed_m_s"]})
     for k, ((lat, lon), (centre, radius)) in enumerate(
             zip(threat_rings(threats, route.origin), threats, strict=True), start=1):
         features.append({

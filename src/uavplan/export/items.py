@@ -14,6 +14,12 @@ goal, shaped for the vehicle.
 * with ``change_speed``, MAV_CMD_DO_CHANGE_SPEED (178) after the take-off: the cruise speed
   (param 2), as airspeed for a fixed-wing and ground speed for a multirotor (param 1: 0 / 1),
   throttle unchanged (param 3: −1), as QGC's speed section writes it.
+* a route with a time profile (timed airspace: ``Route.speed`` and ``Route.waits``) flies it:
+  MAV_CMD_DO_CHANGE_SPEED to the planned speed after the take-off, before the first leg,
+  whatever ``change_speed`` says, and each hover as the hold time (param 1, seconds) of the
+  NAV_WAYPOINT at its point (a hover at the start: a NAV_WAYPOINT at the take-off point, after
+  the speed item). MAVLink, PX4 and ArduPilot read param 1 as the hold time of a rotary wing
+  and ignore it on a fixed-wing, so a route of a fixed-wing that must hover is refused.
 
 LAND rather than RTL (20): RTL flies a straight line home at the autopilot's own return
 altitude, outside the planned, terrain- and threat-checked corridor.
@@ -63,11 +69,13 @@ class MissionItem:
 
 @dataclass(frozen=True)
 class Mission:
-    """Home (lat, lon, AMSL alt) and the items after it, ready to serialise."""
+    """Home (lat, lon, AMSL alt) and the items after it, ready to serialise; ``points``: the
+    route point each item flies to (None for a DO_* item), by which its planned time is read."""
 
     home: tuple[float, float, float]
     items: tuple[MissionItem, ...]
     altitude_mode: str
+    points: tuple[int | None, ...] = ()
 
 
 def ground_heights(route: Route) -> np.ndarray:
@@ -114,22 +122,42 @@ def build_mission(route: Route, options: ExportOptions) -> Mission:
         raise UserError("--vehicle: a fixed-wing mission needs its checked take-off climb-out"
                         " and landing approach (export a plan: uavplan.export.mission"
                         ".export_plan places them)")
+    waits = np.zeros(len(alt)) if route.waits is None else route.waits
+    if fixed_wing and waits.any():
+        raise UserError("--vehicle: a fixed-wing cannot hover, and this route's schedule waits"
+                        f" {waits.sum():g} s at its waypoints (NAV_WAYPOINT's hold time is"
+                        " ignored by fixed-wing autopilots)")
     first = legs.takeoff if legs is not None else 0
     pitch = legs.climb_deg if legs is not None else 0.0
     items = [at(CMD_TAKEOFF, first, frame, alt[first], p1=pitch)]
-    if options.change_speed:
+    points: list[int | None] = [first]
+    speed = route.speed
+    if speed is None and options.change_speed:
         speed = options.cruise_speed or DEFAULT_SPEED
+    if speed is not None:
         items.append(do(CMD_CHANGE_SPEED, 0.0 if fixed_wing else 1.0, speed, -1.0))
+        points.append(None)
+    if waits[first] > 0:  # a hover at the start, before the first leg
+        items.append(at(CMD_WAYPOINT, first, frame, alt[first], p1=float(waits[first])))
+        points.append(first)
+
+    def waypoints(ks: range) -> None:
+        """NAV_WAYPOINTs at route points ks, each holding its wait."""
+        items.extend(at(CMD_WAYPOINT, k, frame, alt[k], p1=float(waits[k])) for k in ks)
+        points.extend(ks)
+
     if legs is not None:
-        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(first + 1, legs.approach)]
+        waypoints(range(first + 1, legs.approach))
         items.append(do(CMD_LAND_START))
-        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(legs.approach, last)]
+        points.append(None)
+        waypoints(range(legs.approach, last))
         items.append(at(CMD_LAND, last, frame, _touchdown(route, mode)))
     else:
-        items += [at(CMD_WAYPOINT, k, frame, alt[k]) for k in range(1, len(alt))]
+        waypoints(range(1, len(alt)))
         items.append(at(CMD_LAND, last, FRAME_GLOBAL_RELATIVE_ALT, 0.0))
+    points.append(last)
     home = (float(g.lat[0]), float(g.lon[0]), round(float(route.home_alt), ALT_DECIMALS))
-    return Mission(home, tuple(items), mode)
+    return Mission(home, tuple(items), mode, tuple(points))
 
 
 def _touchdown(route: Route, mode: str) -> float:

@@ -2,11 +2,14 @@
 zones (with their holes) and its flight-area polygon; the document's description says whether
 the path is feasible and its altitude frame. Each zone's and the area's ExtendedData carry
 ``kind`` ("no-fly zone" / "flight area") and a zone's ``floor`` and ``top`` (metres, empty when
-unlimited)."""
+unlimited). A plan with a departure gives the path a TimeSpan (departure to arrival) and its
+ExtendedData the schedule: ``times_s``, ``waits_s`` (space-separated seconds per point),
+``speed_m_s`` (empty when static airspace leaves it free) and ``times`` (RFC 3339 UTC)."""
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +69,14 @@ def _metres(value: float | None) -> str:
     return "" if value is None else repr(float(value))
 
 
+def _clock(route: Route) -> list[str] | None:
+    """The time each point is flown as RFC 3339 UTC text (None without a departure)."""
+    if route.times is None or route.departure is None:
+        return None
+    return [datetime.fromtimestamp(route.departure + float(t), UTC).isoformat(
+        timespec="milliseconds").replace("+00:00", "Z") for t in route.times]
+
+
 def kml_document(route: Route, plan_sha256: str | None = None) -> ET.ElementTree:
     """KML tree: one LineString (altitudeMode absolute: metres AMSL), one polygon per threat,
     per zone, and the area polygon (and the plan.json it belongs to, as ExtendedData)."""
@@ -85,7 +96,25 @@ def kml_document(route: Route, plan_sha256: str | None = None) -> ET.ElementTree
         _sub(data, "value", plan_sha256)
     pm = _sub(doc, "Placemark")
     _sub(pm, "name", name)
+    schedule = route.schedule()
+    clock = _clock(route)
+    if clock is not None:  # the flight's time span, for Google Earth's time slider
+        span = _sub(pm, "TimeSpan")
+        _sub(span, "begin", clock[0])
+        _sub(span, "end", clock[-1])
     _sub(pm, "styleUrl", "#path")
+    if schedule is not None:
+        ext = _sub(pm, "ExtendedData")
+        values = {"times_s": " ".join(map(repr, schedule["times_s"])),
+                  "waits_s": " ".join(map(repr, schedule["waits_s"])),
+                  "speed_m_s": "" if schedule["speed_m_s"] is None
+                  else repr(schedule["speed_m_s"])}
+        if clock is not None:
+            values["times"] = " ".join(clock)
+        for key, value in values.items():
+            d = _sub(ext, "Data")
+            d.set("name", key)
+            _sub(d, "value", value)
     ls = _sub(pm, "LineString")
     _sub(ls, "altitudeMode", "absolute")
     _sub(ls, "coordinates", " ".join(f"{a!r},{b!r},{c!r}" for a, b, c in

@@ -7,6 +7,9 @@ never trades away a constraint. A path that fails its constraints gets no missio
 asked for (allow_infeasible), and then files named and marked INFEASIBLE. A fixed-wing's
 route adds a climb-out and a landing approach (:mod:`uavplan.export.legs`), checked by the same
 cost model; when none fits, no file is written (LegsRefused, exit 3) unless allow_infeasible.
+Where timed airspace makes the schedule matter, the route carries it (its speed and its hovers,
+which the autopilot files command); a fixed-wing path that must hover is refused (HoverRefused,
+exit 3).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from ..errors import UserError
 from ..files import ensure_dir
 from ..model.cost import FEASIBILITY_TOL, CostModel
 from ..model.scenario import Scenario
-from ..model.schedule import path_profile, point_times
+from ..model.schedule import path_profile
 from ..terrain.wgs84 import NEEDS_ORIGIN
 from . import export_route
 from .fence import fence_crossings, route_fence
@@ -138,8 +141,9 @@ def mission_origin(scenario: Scenario, options: ExportOptions) -> tuple[float, f
 
 def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
     """The options resolved for a scenario, refusing before any work what cannot apply: no
-    WGS84 origin, the 2D-only options in 3D, terrain altitudes without a terrain, and AMSL
-    altitudes of a 2D plan without the AMSL height of its take-off point (UserError naming the
+    WGS84 origin, the 2D-only options in 3D, terrain altitudes without a terrain, AMSL
+    altitudes of a 2D plan without the AMSL height of its take-off point, and another speed
+    than the one a plan through timed airspace was scheduled at (UserError naming the
     flag)."""
     mission_origin(scenario, options)
     if options.altitude_mode == "terrain" and scenario.terrain is None:
@@ -158,6 +162,12 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
     if "intent" in options.formats and scenario.departure is None:
         raise UserError(f"--export intent: needs a departure time (the scenario's departure"
                         f" key or --departure); {scenario.name} has none")
+    if scenario.dynamic and options.change_speed and options.cruise_speed is not None \
+            and options.cruise_speed != scenario.speed:
+        raise UserError(f"--speed: {options.cruise_speed:g} m/s is not the {scenario.speed:g}"
+                        f" m/s {scenario.name} was planned at; its timed airspace is clear on"
+                        f" the plan's schedule only, which the mission flies (plan again with"
+                        f" --speed)")
     resolved = options.for_scenario(scenario)
     if scenario.dim == 2 and resolved.home_altitude is None:
         amsl = [fmt for fmt in resolved.formats if resolved.frame(fmt) == "AMSL"]
@@ -235,8 +245,13 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     else:
         path = mission_path(scenario, plan.path, plan.smoothed.points, plan.smoothed.feasible,
                             options.tolerance, altitude)
-    check_schedule(scenario, path, options)
     out = ensure_dir(out_dir)
+    refusal = hover_refusal(scenario, path, options)
+    if refusal is not None:
+        stale = [out / mission_filename(f) for f in options.formats
+                 if (out / mission_filename(f)).exists()]
+        _remove(stale)
+        raise HoverRefused(path, options, stale, refusal)
     stale = [] if path.feasible else [out / mission_filename(fmt) for fmt in options.formats
                                       if (out / mission_filename(fmt)).exists()]
     if not path.feasible and not options.allow_infeasible:
@@ -266,20 +281,32 @@ def export_plan(plan: Plan, out_dir: str | Path, options: ExportOptions) -> Expo
     return Export(files, path, options, home, known, stale, crossed)
 
 
-def check_schedule(scenario: Scenario, path: MissionPath, options: ExportOptions) -> None:
-    """Refuse autopilot mission files for a path whose feasibility rests on hovering or on a
-    speed other than the cruise speed: .plan and .waypoints do not carry them yet."""
+def hover_refusal(scenario: Scenario, path: MissionPath, options: ExportOptions) -> str | None:
+    """Why a fixed-wing's autopilot mission cannot fly the path's schedule (it hovers at a
+    waypoint, which a fixed-wing cannot: NAV_WAYPOINT's hold time is ignored on one), or None."""
     autopilot = [f for f in options.formats if f in ("plan", "waypoints")]
-    if not autopilot or not (scenario.allow_wait or scenario.min_speed or scenario.max_speed):
-        return
-    _, waits, speed = path_profile(scenario, path.points[:, :scenario.dim])
-    if waits.sum() > 0 or speed != scenario.speed:
-        how = (f"hovers {waits.sum():g} s at its waypoints" if waits.sum() > 0
-               else f"flies at {speed:.3g} m/s instead of the cruise {scenario.speed:g} m/s")
-        raise UserError(f"--export {','.join(autopilot)}: the path {how} to keep clear of the"
-                        f" timed airspace, which {', '.join(mission_filename(f) for f in autopilot)}"
-                        f" cannot carry yet; export geojson, kml or intent, and fly the schedule"
-                        f" of plan.json (flown.times, flown.waits)")
+    if not autopilot or options.vehicle != "fixed-wing" or not scenario.allow_wait:
+        return None
+    waits = path_profile(scenario, path.points[:, :scenario.dim])[1]
+    if not waits.any():
+        return None
+    return (f"the path keeps clear of the timed airspace by hovering {waits.sum():g} s at its"
+            f" waypoints, which a fixed-wing cannot ({', '.join(autopilot)} would fly on"
+            f" without the holds); plan it with [vehicle] min_speed/max_speed instead of"
+            f" allow_wait, or export geojson, kml or intent")
+
+
+class HoverRefused(InfeasibleMissionError):
+    """A fixed-wing's path whose schedule hovers: no autopilot mission file was written (exit 3,
+    one line)."""
+
+    def __init__(self, path: MissionPath, options: ExportOptions, removed: list[Path],
+                 reason: str) -> None:
+        """Remember the path, the options, the stale files removed, and why."""
+        self.path, self.options, self.removed = path, options, removed
+        gone = (f"; removed the earlier {', '.join(str(f) for f in removed)} (not this path)"
+                if removed else "")
+        Exception.__init__(self, f"no mission files written: {reason}{gone}")
 
 
 def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, float],
@@ -296,8 +323,9 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
     ground = scenario.ground.height(p[:, 0], p[:, 1]) if scenario.dim == 3 else None
     threats = tuple((t.center, t.radius) for t in drawn.threats)  # spheres: 3D
     rally = tuple((r.position[0], r.position[1], r.altitude) for r in scenario.rally)
-    times = point_times(scenario, p[:, :scenario.dim])
+    times, waits, speed = path_profile(scenario, p[:, :scenario.dim])
     departure = None if scenario.departure is None else scenario.departure_s
+    timed = bool(scenario.dynamic)  # the schedule keeps the path clear: the mission flies it
     zones = drawn.zones
     if offset:
         p = p + np.array([0.0, 0.0, offset])
@@ -308,4 +336,5 @@ def mission_route(scenario: Scenario, path: MissionPath, origin: tuple[float, fl
                  violations=violation_text(path.violations), home_known=home_known,
                  zones=zones, area=drawn.area_polygon, ground=ground,
                  max_climb_deg=scenario.constraints.max_climb_deg, legs=where, rally=rally,
-                 times=times, departure=departure)
+                 times=times, departure=departure, waits=waits if timed else None,
+                 speed=speed if timed else None)

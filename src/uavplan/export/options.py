@@ -186,7 +186,7 @@ class Route:
     terrain altitudes), the steepest climb the scenario allows, and whether the path meets its
     scenario's constraints (``violations`` says how it does not); a fixed-wing route also says
     where its checked climb-out and approach are (``legs``), and any route may carry rally
-    points."""
+    points and its time profile (``times``, ``waits``, ``speed``)."""
 
     points: np.ndarray
     origin: Origin
@@ -206,6 +206,10 @@ class Route:
     #: departure known).
     times: np.ndarray | None = None
     departure: float | None = None
+    #: The plan's time profile where timed airspace makes it matter (None: static airspace):
+    #: the seconds hovered at each point (M,) and the constant ground speed flown (m/s).
+    waits: np.ndarray | None = None
+    speed: float | None = None
 
     def altitudes(self, frame: str) -> str:
         """The altitude frame of a file in words (its metadata note)."""
@@ -224,6 +228,19 @@ class Route:
         return (f"INFEASIBLE: the path violates its scenario's constraints ({self.violations});"
                 f" exported on request (--allow-infeasible), not to be flown as planned")
 
+    def schedule(self) -> dict[str, object] | None:
+        """The plan's time profile as the files record it (None without a departure or timed
+        airspace): the departure on the scenario's clock (seconds; POSIX in a wgs84 scenario),
+        the arrival at each point and the hover there (seconds after departure), the ground
+        speed flown (m/s; null when the airspace is static and timing does not matter)."""
+        if self.times is None or (self.departure is None and self.speed is None):
+            return None
+        waits = np.zeros(len(self.points)) if self.waits is None else self.waits
+        return {"departure_s": self.departure, "speed_m_s": self.speed,
+                "times_s": [round(float(t), 3) for t in self.times],
+                "waits_s": [round(float(w), 3) for w in waits],
+                "arrival_s": round(float(self.times[-1]), 3)}
+
     def __post_init__(self) -> None:
         """Check the points, the ground heights and the origin once, for every writer."""
         p = np.asarray(self.points, dtype=float)
@@ -240,6 +257,15 @@ class Route:
         if self.legs is not None and not 0 < self.legs.takeoff < self.legs.approach < len(p) - 1:
             raise UserError(f"mission export: the fixed-wing legs (take-off {self.legs.takeoff},"
                             f" approach {self.legs.approach}) do not fit the {len(p)} points")
+        if self.waits is not None:
+            w = np.asarray(self.waits, dtype=float)
+            if w.shape != (len(p),) or not np.isfinite(w).all() or (w < 0).any():
+                raise UserError(f"mission export needs a finite wait >= 0 at each of the"
+                                f" {len(p)} waypoints, got shape {w.shape}")
+            object.__setattr__(self, "waits", w)
+        if self.speed is not None and not (math.isfinite(self.speed) and self.speed > 0):
+            raise UserError(f"mission export: the planned speed must be > 0 m/s, got"
+                            f" {self.speed}")
         object.__setattr__(self, "origin", check_origin(*self.origin))
         check_in_frame(p[:, 0], p[:, 1], self.origin, "mission export: the path")
         if not math.isfinite(self.home_alt):

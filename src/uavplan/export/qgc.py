@@ -10,8 +10,10 @@ and ``circles`` ``{"circle": {"center": [lat, lon], "radius"}, "inclusion", "ver
 (version 2, as QGC's RallyPointController reads it) holds the route's rally points as
 [lat, lon, altitude above home] (the frame QGC uploads them in), empty when it has none.
 A top-level "uavplan" object, which QGC ignores, says whether the path is feasible and which
-altitude frame the items use (as their AltitudeMode and frame do), and for a fixed-wing the
-climb-out angle, glide slope and approach heading.
+altitude frame the items use (as their AltitudeMode and frame do), for a fixed-wing the
+climb-out angle, glide slope and approach heading, and for a plan with a departure or timed
+airspace its ``schedule`` (departure, speed, arrival and hover per route point, the planned
+time of each item).
 Keys are sorted and no time stamp is written, so the same plan gives the same bytes.
 """
 
@@ -113,8 +115,10 @@ def plan_document(mission: Mission, options: ExportOptions,
     }
 
 
-def about_route(route: Route, options: ExportOptions) -> dict[str, Any]:
-    """What the .plan says about itself: feasibility and the altitude frame, in words."""
+def about_route(route: Route, options: ExportOptions,
+                schedule: dict[str, object] | None = None) -> dict[str, Any]:
+    """What the .plan says about itself: feasibility and the altitude frame, in words, and the
+    plan's schedule when it has one (:func:`item_schedule`)."""
     mode = options.altitude_mode or "relative"
     return {"feasible": route.feasible, "status": route.status(),
             "altitudes": route.altitudes(options.frame("plan")),
@@ -123,7 +127,20 @@ def about_route(route: Route, options: ExportOptions) -> dict[str, Any]:
                 "climb_out_deg": route.legs.climb_deg,
                 "glide_slope_deg": route.legs.glide_slope_deg,
                 "approach_heading_deg": route.legs.approach_heading_deg}}),
-            **({} if options.plan_sha256 is None else {"plan_sha256": options.plan_sha256})}
+            **({} if options.plan_sha256 is None else {"plan_sha256": options.plan_sha256}),
+            **({} if schedule is None else {"schedule": schedule})}
+
+
+def item_schedule(route: Route, mission: Mission) -> dict[str, object] | None:
+    """The route's schedule with the planned time each mission item is reached (``item_times_s``,
+    one per item, seconds after departure; null for a DO_* item), or None without one."""
+    schedule = route.schedule()
+    if schedule is None:
+        return None
+    times = schedule["times_s"]
+    assert isinstance(times, list)
+    return {**schedule, "item_times_s": [None if k is None else times[k]
+                                         for k in mission.points]}
 
 
 def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Path:
@@ -131,7 +148,8 @@ def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Pa
     path."""
     mission = build_mission(route, options)
     fence = fence_document(route_fence(route), route.origin) if options.fence else None
-    doc = plan_document(mission, options, fence, about_route(route, options), rally_points(route))
+    about = about_route(route, options, item_schedule(route, mission))
+    doc = plan_document(mission, options, fence, about, rally_points(route))
     p = Path(path)
     write_atomic(p, json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
     return p
