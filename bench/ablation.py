@@ -3,6 +3,8 @@ off or replaced, seed for seed, with rank-sum p-values against the default.
 
     python -m bench.ablation --runs 30                       # every row, the built-in maps
     python -m bench.ablation --family 10 --family3d 10       # the held-out generated families
+    python -m bench.ablation --dynamic 30 --gap 10 --rows "default,no timed seeds"   # timed maps
+    python -m bench.ablation --scenario bench/closure-edge.toml --rows "default,no timed seeds"
     python -m bench.ablation --quick                         # 2 seeds, for checks
 
 Each run is one JSON line in OUT/runs.jsonl (re-running with the same OUT resumes); OUT/
@@ -116,6 +118,9 @@ ROWS = [
     Row("no smooth", {"smooth": False},
         "default without smoothing and the taut flown path: the polyline is flown (p on the"
         " flown path's J)", measure="flown_J"),
+    Row("no timed seeds", {"timed_seeds": False},
+        "default without the seed stage's time-aware variants (planning.timed_seed: 2D, timed"
+        " airspace only)"),
     Row("no search", {"algorithm": "seed+polish"},
         "the seed routes polished, no search (label seed+polish)"),
     Row("with band", {"stages": replace(DEFAULT, band=True)},
@@ -187,7 +192,9 @@ def one_run(spec: Any, row: Row, seed: int) -> dict[str, Any]:
 
 def scenario_specs(args: argparse.Namespace) -> list[Any]:
     """The maps of this run: built-in names, then the generated families."""
-    return [*args.scenario, *family(args.family), *family3d(args.family3d)]
+    return [*args.scenario, *family(args.family), *family3d(args.family3d),
+            *(f"dynamic-{i}" for i in range(args.dynamic)),
+            *(f"gap-{i}" for i in range(args.gap))]
 
 
 def references(path: Path) -> dict[str, float]:
@@ -296,6 +303,10 @@ def main() -> None:
                    " (repeatable; default paper-2d, paper-3d, jacksboro)")
     p.add_argument("--family", type=int, default=0, help="maps of the generated 2D family")
     p.add_argument("--family3d", type=int, default=0, help="maps of the generated 3D family")
+    p.add_argument("--dynamic", type=int, default=0, help="maps of bench/time.py's dynamic"
+                   " family (timed zones, moving threats)")
+    p.add_argument("--gap", type=int, default=0, help="maps of bench/time.py's gap family (a"
+                   " closure with one gap: a detour only)")
     p.add_argument("--runs", type=int, default=30)
     p.add_argument("--rows", default=",".join(r.name for r in ROWS))
     p.add_argument("--quick", action="store_true", help="2 runs")
@@ -303,7 +314,7 @@ def main() -> None:
     p.add_argument("--render", metavar="SOURCE", help="only write ablation.md from the stored"
                    " runs of this source version (as recorded in runs.jsonl)")
     args = p.parse_args()
-    args.scenario = args.scenario or ([] if (args.family or args.family3d) else
+    args.scenario = args.scenario or ([] if (args.family or args.family3d or args.dynamic or args.gap) else
                                       ["paper-2d", "paper-3d", "jacksboro"])
     if args.quick:
         args.runs = min(args.runs, 2)

@@ -129,11 +129,17 @@ def median_rate(work: Callable[[], Any], items: int, repeats: int, min_time: flo
 
 
 def build_scenario(spec: str | dict[str, Any]) -> Any:
-    """A built-in name / TOML path, or a scenario mapping (the generated family), → Scenario."""
+    """A built-in name / TOML path, a scenario mapping (the generated family), or
+    ``dynamic-K`` / ``gap-K`` (map K of bench/time.py's dynamic or gap family) → Scenario."""
     from uavplan.model.scenario_file import load_scenario, parse_scenario
 
     if isinstance(spec, dict):
         return parse_scenario(spec, source=f"<generated {spec.get('name', '?')}>")
+    head, _, index = spec.partition("-")
+    if head in ("dynamic", "gap") and index.isdigit():
+        from .time import family_map, gap_map
+
+        return (family_map if head == "dynamic" else gap_map)(int(index))
     return load_scenario(spec)
 
 

@@ -12,7 +12,9 @@ family of dynamic maps planned by the default pipeline.
    shortest route for the whole flight (a detour). Each map is planned by the default pipeline (seed 0,
    60 iterations); the best known flight time per map is the shortest feasible one among a
    longer independent search (3 other seeds, 200 iterations). Reported: success rate
-   (feasible plans), median flight-time penalty against the best known, planning time.
+   (feasible plans), median flight-time penalty against the best known, planning time (wall
+   and CPU). ``--timed-seeds`` plans each map with the seed stage's time-aware variants on
+   and off (``--skip-throughput`` leaves out part 1).
 """
 
 from __future__ import annotations
@@ -116,6 +118,43 @@ def family_map(index: int) -> Scenario:
     return replace(base, dynamic=dyn)
 
 
+def gap_map(index: int) -> Scenario:
+    """Map ``index`` of the gap family (the timed-seed ablation's): a 1 km crossing with three
+    static disks, a closure across the whole area for the whole flight but for one gap 30–80 m
+    wide somewhere along it (only a detour through the gap is feasible: no waits), and two
+    threats moving across the route."""
+    rng = np.random.default_rng(2000 + index)
+    disks = []
+    while len(disks) < 3:
+        c = rng.uniform([150, -450], [850, 450])
+        r = float(rng.uniform(40, 80))
+        if abs(c[0] - 500) > r + 120 and np.linalg.norm(c) > r + 50 and \
+                np.linalg.norm(c - [1000, 0]) > r + 50:
+            disks.append((c, r))
+    x0 = float(rng.uniform(420, 480))
+    centre, width = float(rng.uniform(-480, 480)), float(rng.uniform(30, 80))
+    low, high = centre - width / 2, centre + width / 2
+    lines = [f'name = "gap-{index}"', "start = [0, 0]", "goal = [1000, 0]",
+             "area = [[-100, 1100], [-600, 600]]", "waypoints = 10", "departure = 0",
+             "[vehicle]", "speed = 10"]
+    for c, r in disks:
+        lines += ["[[threat]]", f"center = [{c[0]:.3f}, {c[1]:.3f}]", f"radius = {r:.3f}",
+                  "factor = 1"]
+    for y0, y1 in ((-650.0, low), (high, 650.0)):
+        lines += ["[[zone]]", f"polygon = [[{x0:.3f}, {y0:.3f}], [{x0 + 60:.3f}, {y0:.3f}],"
+                  f" [{x0 + 60:.3f}, {y1:.3f}], [{x0:.3f}, {y1:.3f}]]", "active = [[0, 10000]]"]
+    for _ in range(2):
+        x = float(rng.uniform(250, 750))
+        side = float(rng.choice([-1.0, 1.0]))
+        speed = float(rng.uniform(2, 6))
+        lines += ["[[threat]]", f"center = [{x:.3f}, {side * speed * x / 10:.3f}]",
+                  f"velocity = [0, {-side * speed:.3f}]",
+                  f"radius = {rng.uniform(20, 40):.3f}", "factor = 1"]
+    from uavplan.model.scenario_file import parse_scenario_text
+
+    return parse_scenario_text("\n".join(lines) + "\n", f"<generated gap-{index}>")
+
+
 def flight_time(result) -> float | None:
     """Arrival time of a feasible plan's flown path (None when infeasible)."""
     if not result.feasible:
@@ -123,30 +162,50 @@ def flight_time(result) -> float | None:
     return float(result.to_dict()["flown"]["times"][-1])
 
 
-def family(maps: int, quick: bool) -> dict[str, object]:
-    """Success rate, median flight-time penalty and planning time over the family."""
+#: The --timed-seeds comparison: the default pipeline with the seed stage's time-aware
+#: variants (planning.timed_seed) on and off, against the same best known flight times.
+TIMED_SEED_ROWS = (("timed seeds on", {"timed_seeds": True}),
+                   ("timed seeds off", {"timed_seeds": False}))
+
+
+def family(maps: int, quick: bool,
+           configs: tuple[tuple[str, dict], ...] = (("default", {}),)) -> dict[str, object]:
+    """Success rate, median flight-time penalty and planning time (wall and CPU) over the
+    family, per configuration of the default pipeline (plan() keyword arguments); the best
+    known flight time per map is the shortest feasible of every configuration's plan and the
+    longer independent search."""
     rows = []
     for i in range(maps):
         scn = family_map(i)
-        t0 = time.perf_counter()
-        result = plan(scn, seed=0, iterations=60)
-        seconds = time.perf_counter() - t0
-        mine = flight_time(result)
-        best = [mine] if mine is not None else []
+        mine = {}
+        for name, kwargs in configs:
+            t0, c0 = time.perf_counter(), time.process_time()
+            result = plan(scn, seed=0, iterations=60, **kwargs)
+            mine[name] = (flight_time(result), time.perf_counter() - t0,
+                          time.process_time() - c0)
+        best = [f for f, _, _ in mine.values() if f is not None]
         for seed in ((1,) if quick else (1, 2, 3)):
             other = flight_time(plan(scn, seed=seed, iterations=60 if quick else 200))
             if other is not None:
                 best.append(other)
-        rows.append({"map": scn.name, "kind": ("wait", "detour", "cross")[i % 3],
-                     "feasible": mine is not None, "flight_s": mine,
-                     "best_s": min(best) if best else None, "plan_s": seconds})
+        for name, (flight, seconds, cpu) in mine.items():
+            rows.append({"config": name, "map": scn.name, "kind": ("wait", "detour", "cross")[i % 3],
+                         "feasible": flight is not None, "flight_s": flight,
+                         "best_s": min(best) if best else None, "plan_s": seconds,
+                         "cpu_s": cpu})
+    return {"maps": maps, "configs": {name: summary([r for r in rows if r["config"] == name])
+                                      for name, _ in configs}, "rows": rows}
+
+
+def summary(rows: list[dict[str, object]]) -> dict[str, object]:
+    """One configuration's success rate, flight-time penalties and planning times."""
     ok = [r for r in rows if r["feasible"] and r["best_s"]]
     penalty = [r["flight_s"] / r["best_s"] - 1 for r in ok]
-    return {"maps": maps, "success": sum(r["feasible"] for r in rows) / maps,
+    return {"success": sum(r["feasible"] for r in rows) / len(rows),
             "median_penalty": float(np.median(penalty)) if penalty else None,
             "max_penalty": float(np.max(penalty)) if penalty else None,
             "median_plan_s": float(np.median([r["plan_s"] for r in rows])),
-            "rows": rows}
+            "median_cpu_s": float(np.median([r["cpu_s"] for r in rows]))}
 
 
 def markdown(rates: dict[str, float], fam: dict[str, object] | None) -> str:
@@ -155,15 +214,18 @@ def markdown(rates: dict[str, float], fam: dict[str, object] | None) -> str:
              "| scenario | paths/s |", "|---|---:|"]
     lines += [f"| {name} | {rate:,.0f} |" for name, rate in rates.items()]
     if fam is not None:
-        lines += ["", f"## Family of {fam['maps']} dynamic maps", "",
-                  f"success {fam['success']:.0%}; median flight-time penalty against the best"
-                  f" known {_pct(fam['median_penalty'])} (max {_pct(fam['max_penalty'])});"
-                  f" median planning time {fam['median_plan_s']:.2f} s", "",
-                  "| map | kind | feasible | flight s | best known s | planning s |",
-                  "|---|---|---|---:|---:|---:|"]
+        lines += ["", f"## Family of {fam['maps']} dynamic maps", ""]
+        for name, c in fam["configs"].items():
+            lines.append(f"{name}: success {c['success']:.0%}; median flight-time penalty"
+                         f" against the best known {_pct(c['median_penalty'])} (max"
+                         f" {_pct(c['max_penalty'])}); median planning time"
+                         f" {c['median_plan_s']:.2f} s wall, {c['median_cpu_s']:.2f} s CPU")
+        lines += ["", "| config | map | kind | feasible | flight s | best known s | planning s"
+                  " | CPU s |", "|---|---|---|---|---:|---:|---:|---:|"]
         for r in fam["rows"]:
-            lines.append(f"| {r['map']} | {r['kind']} | {r['feasible']} | {_num(r['flight_s'])}"
-                         f" | {_num(r['best_s'])} | {r['plan_s']:.2f} |")
+            lines.append(f"| {r['config']} | {r['map']} | {r['kind']} | {r['feasible']} |"
+                         f" {_num(r['flight_s'])} | {_num(r['best_s'])} | {r['plan_s']:.2f} |"
+                         f" {r['cpu_s']:.2f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -182,13 +244,17 @@ def main() -> None:
     parser.add_argument("--maps", type=int, default=30)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--skip-family", action="store_true", help="throughput only")
+    parser.add_argument("--skip-throughput", action="store_true", help="the family only")
+    parser.add_argument("--timed-seeds", action="store_true", help="the family with the seed"
+                        " stage's time-aware variants on and off (planning.timed_seed)")
     args = parser.parse_args()
     setup_process()
-    rates = throughput(3 if args.quick else args.repeats)
+    rates = {} if args.skip_throughput else throughput(3 if args.quick else args.repeats)
     fam = None
     if not args.skip_family:
-        fam = family(min(args.maps, 6) if args.quick else args.maps, args.quick)
-    write_result("time", markdown(rates, fam))
+        fam = family(min(args.maps, 6) if args.quick else args.maps, args.quick,
+                     TIMED_SEED_ROWS if args.timed_seeds else (("default", {}),))
+    write_result("time-timed-seeds" if args.timed_seeds else "time", markdown(rates, fam))
 
 
 if __name__ == "__main__":

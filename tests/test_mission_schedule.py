@@ -27,7 +27,7 @@ ORIGIN = (36.5, -84.2)
 #: A wall to wall closure across the route for the first 60 s (docs/time.md's example).
 CROSSING = ('start = [0, 0]\ngoal = [1000, 0]\narea = [[-100, 1100], [-600, 600]]\n'
             'waypoints = 6\ndeparture = 0\n[vehicle]\nspeed = 10\n{vehicle}\n[[zone]]\n'
-            'name = "closure"\npolygon = [[400, -550], [600, -550], [600, 550], [400, 550]]\n'
+            'name = "closure"\npolygon = [[400, -650], [600, -650], [600, 650], [400, 650]]\n'
             'active = [[0, 60]]\n')
 CMD_WAYPOINT, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 16, 21, 22, 178
 
@@ -145,7 +145,8 @@ def test_geojson_and_kml_carry_the_schedule(tmp_path: Path) -> None:
     assert tags == ["name", "TimeSpan", "styleUrl", "ExtendedData", "LineString"]
     # another speed than the schedule's would fly into the closure: refused, naming the flag
     r = run_cli("export", str(out / "plan.json"), "--format", "plan", "--speed", "7",
-                "--home-altitude", "300", "--out", str(tmp_path / "again"))
+                "--home-altitude", "300", "--origin", f"{ORIGIN[0]},{ORIGIN[1]}", "--out",
+                str(tmp_path / "again"))
     assert r.returncode == 2 and "--speed: 7 m/s is not the 10 m/s" in r.stderr, r.stderr
 
 

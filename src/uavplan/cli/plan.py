@@ -120,6 +120,10 @@ def write_plan_report(result: Any, out_dir: Path, sha256: str | None = None) -> 
 @click.option("--no-band", is_flag=True,
               help="Skip the band stage (the initial population drawn taut).")
 @click.option("--no-polish", is_flag=True, help="Skip the polish stage (local refinement).")
+@click.option("--timed-seeds/--no-timed-seeds", default=None,
+              help="Add (or leave out) the seed stage's time-aware variants: routes around the"
+                   " timed zones and moving threats the seeds meet (2D; default: the planner's,"
+                   " docs/time.md).")
 @click.option("--max-evals", type=click.IntRange(min=1), default=None,
               help="Evaluation budget of all stages together.")
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
@@ -168,7 +172,8 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     result = plan(scn, algorithm=algorithm, seed=opt["seed"], population=opt["population"],
                   iterations=opt["iterations"], waypoints=opt["waypoints"],
                   smooth=not opt["no_smooth"], stages=stages, max_evals=opt["max_evals"],
-                  time_limit=opt["time_limit"])
+                  time_limit=opt["time_limit"],
+                  **({} if opt["timed_seeds"] is None else {"timed_seeds": opt["timed_seeds"]}))
     out = result.to_dict()
     check_finite(out, "the planned path")
     lines, refused, warnings, sha256 = [], None, [], None

@@ -35,6 +35,7 @@ from .polish import MAX_ITER, polish_best
 from .seed import seed_routes
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
+from .timed_seed import with_timed_variants
 
 #: Time-to-target thresholds: J + ρ·V ≤ factor × the scenario's reference cost.
 TARGETS = {"1%": 1.01, "0.1%": 1.001}
@@ -42,6 +43,9 @@ TARGETS = {"1%": 1.01, "0.1%": 1.001}
 #: ("band": the exact solve; "jacobi" for the ablation's comparison).
 BAND_STEPS = 3
 BAND_MODE = "band"
+#: Whether the seed stage adds time-aware variants of its routes where the airspace is timed
+#: (planning.timed_seed; plan(..., timed_seeds=...) overrides; bench/time.py measures it).
+TIMED_SEEDS = True
 #: Above this many decision variables the polish is skipped: SLSQP solves a dense least-squares
 #: subproblem per iteration (D = 200 in 2D: 1.6 s per plan; D = 1000 would take minutes).
 POLISH_MAX_VARIABLES = 400
@@ -245,6 +249,7 @@ class _Pipeline:
         self.guidance_mode = params.pop("guidance_mode", method.search.variant.guidance)
         self.band_mode = params.pop("band_mode", BAND_MODE)
         self.polish_iterations = int(params.pop("polish_iterations", MAX_ITER))
+        self.timed_seeds = bool(params.pop("timed_seeds", TIMED_SEEDS))
         self.params = params
         self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
         self.rng = np.random.default_rng(seed)
@@ -337,8 +342,10 @@ class _Pipeline:
         are worth polishing."""
         started = self.cpu()
         left = self.left(reserve=True)
-        seeds = seed_routes(self.problem, deadline=None if left is None else
-                            time.perf_counter() + SEED_SHARE * left)
+        deadline = None if left is None else time.perf_counter() + SEED_SHARE * left
+        seeds = seed_routes(self.problem, deadline=deadline)
+        if self.timed_seeds:
+            seeds = with_timed_variants(self.problem, seeds, deadline)
         self.routes, self.obstacles = seeds.routes, seeds.obstacles
         X = seeds.X[:self.population]
         note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}" if len(X) else \
