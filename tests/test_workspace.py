@@ -171,3 +171,32 @@ def test_compiled_bounds_match_numpy_bit_for_bit(pits: bool, monkeypatch) -> Non
     monkeypatch.setattr(ground, "compiled_sampling", lambda samples: False)
     plain = terrain.upper_bound_along(a, d), terrain.curvature_bound(a, d)
     assert np.array_equal(compiled[0], plain[0]) and np.array_equal(compiled[1], plain[1])
+
+
+@pytest.mark.parametrize("pits", [False, True])
+def test_positive_shortfall_is_the_clamped_numpy_shortfall_bit_for_bit(pits: bool,
+                                                                     monkeypatch) -> None:
+    """The cost model's clearance (compiled, skipping what cannot change a positive value)
+    against max(segment_shortfall, 0) in NumPy, on random segments and on short ones
+    grazing the ground (most ends 0–4 m above ground + 5: many segments just above, many
+    just below), so that every shortcut (screen, floors, exact error only near 0, refinement) is taken."""
+    terrain = uavplan.load_scenario("paper-3d").ground
+    if pits:
+        heights = terrain.heights * np.where(np.arange(len(terrain.heights)) % 2, -0.5, 1.0)
+        terrain = PeaksTerrain(terrain.base, terrain.centers, heights, terrain.spreads)
+    rng = np.random.default_rng(8)
+    n = 12_000
+    a = rng.uniform(0, 100, (n, 2))
+    b = np.where(rng.random((n, 1)) < 0.5, a + rng.normal(0, rng.choice([1.0, 5.0, 20.0], (n, 1)),
+                                                         (n, 2)), rng.uniform(0, 100, (n, 2)))
+    ends = np.concatenate([a, b])
+    z = terrain.height(ends[:, 0], ends[:, 1]) + 5.0 + rng.uniform(0, 2, 2 * n) ** 2
+    high = rng.random(2 * n) < 0.2  # and a fifth of the ends anywhere up to 200 m
+    z[high] = rng.uniform(0, 200, int(high.sum()))
+    start, delta = np.column_stack([a, z[:n]]), np.column_stack([b - a, z[n:] - z[:n]])
+    monkeypatch.setattr(ground, "compiled_sampling", lambda samples: True)
+    got = terrain.positive_shortfall(start, delta, 5.0)
+    monkeypatch.setattr(ground, "compiled_sampling", lambda samples: False)
+    expected = np.maximum(terrain.segment_shortfall(start, delta, 5.0), 0.0)
+    assert np.array_equal(got, expected)
+    assert 0.1 < np.mean(got > 0) < 0.9

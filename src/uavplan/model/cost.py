@@ -18,7 +18,7 @@ import numpy as np
 
 from ..airspace.geometry import RoundZones, row_blocks, segment_distance
 from ..airspace.zones import PolygonZones
-from ..terrain.ground import Terrain, segment_shortfall
+from ..terrain.ground import Terrain, positive_shortfall
 from ..workspace import Workspace
 from .scenario import Scenario, Zone
 from .timeline import TIME_KINDS, SpaceTime
@@ -399,13 +399,14 @@ class CostModel:
     def clearance(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
         """Σ over segments of the worst shortfall below ground + h_min anywhere along the
         segment: exact over flat ground and bilinear rasters, provably conservative over
-        analytic peaks (terrain.segment_shortfall); the answer depends only on the segment
-        (to the last bits of the BLAS products, which round by a row's place in the batch)."""
+        analytic peaks (terrain.positive_shortfall: segment_shortfall's values, negatives 0);
+        the answer depends only on the segment (to the last bits of the BLAS products, which
+        round by a row's place in the batch)."""
         assert self.terrain is not None
         N, S = seg.shape[:2]
-        worst = segment_shortfall(self.terrain, paths[:, :-1].reshape(N * S, 3),
-                                  seg.reshape(N * S, 3), self.min_clearance)
-        return np.maximum(worst, 0.0).reshape(N, S).sum(axis=1)
+        below = positive_shortfall(self.terrain, paths[:, :-1].reshape(N * S, 3),
+                                   seg.reshape(N * S, 3), self.min_clearance)
+        return below.reshape(N, S).sum(axis=1)
 
     def turn(self, seg: np.ndarray, seg_len: np.ndarray, scale: np.ndarray) -> np.ndarray:
         """Eq. 6 at every corner of the horizontal track: r_min·tan(Δψ/2) ≤ min(L_before,

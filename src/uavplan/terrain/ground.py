@@ -99,6 +99,15 @@ def segment_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, of
     return sampled_shortfall(terrain, start, delta, offset, steps)
 
 
+def positive_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
+                       ) -> np.ndarray:
+    """max(segment_shortfall, 0): how far each segment (M, 3) comes below ground + offset
+    (0 where it clears), through the terrain's own faster way when it has one."""
+    if isinstance(terrain, PeaksTerrain):
+        return terrain.positive_shortfall(start, delta, offset)
+    return np.maximum(segment_shortfall(terrain, start, delta, offset), 0.0)
+
+
 def smooth_shortfall(terrain: Terrain, start: np.ndarray, delta: np.ndarray, offset: float
                      ) -> np.ndarray:
     """A stand-in for segment_shortfall that local refinement can follow: the exact answer
@@ -369,6 +378,73 @@ class PeaksTerrain:
         out[todo] = np.where(worst >= 0.0, worst, worst + error)
         return out
 
+    def positive_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                           ) -> np.ndarray:
+        """max(segment_shortfall, 0) bit for bit (what the cost model sums), in the same
+        blocks; compiled, it skips the work whose outcome cannot change a positive value."""
+        if len(self.heights) == 0 or not compiled_sampling(0):
+            return np.maximum(self.segment_shortfall(start, delta, offset), 0.0)
+        step = self._segment_block(1)
+        return np.concatenate([self._positive_shortfall(start[s:s + step], delta[s:s + step],
+                                                        offset)
+                               for s in range(0, len(start), step)])
+
+    def _positive_shortfall(self, start: np.ndarray, delta: np.ndarray, offset: float
+                            ) -> np.ndarray:
+        """positive_shortfall of one block, compiled. _segment_shortfall's steps on the same
+        rows (each BLAS product over the same matrix, so that every row that matters rounds
+        as it did), less what cannot matter once negative values are 0:
+
+        - the bound that picks the segments to sample comes from peaks_kernel.screen_segments
+          (no BLAS; the exact bound only for rows it cannot tell, ~never);
+        - a segment's samples are taken only down to the floor −(its interpolation error's
+          upper bound): a largest sample below it leaves a negative value (0);
+        - the exact curvature bound only for segments whose largest sample lies between that
+          floor and 0, and refined samples only down to their own floor.
+
+        Paper-3d's random population at N = 90: the evaluation 41.6 → 38.0 µs/path (one
+        process, both versions interleaved, CPU time)."""
+        from . import peaks_kernel
+
+        M = len(start)
+        start, delta = np.ascontiguousarray(start), np.ascontiguousarray(delta)
+        horizontal = np.hypot(delta[:, 0], delta[:, 1])
+        state = np.empty(M, dtype=np.int8)
+        curvature = np.empty(M)
+        peaks_kernel.screen_segments(start, delta, self.centers, self._inverse_spreads,
+                                     self.heights, float(self.base), float(offset), state,
+                                     curvature)
+        unsure = np.flatnonzero(state == 2)
+        if len(unsure):  # within rounding of the bound: _segment_shortfall's own verdict
+            lowest = np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
+            bound = self.upper_bound_along(start[:, :2], delta[:, :2]) + offset - lowest
+            state[unsure] = bound[unsure] > 0.0
+        out = np.zeros(M)
+        todo = np.flatnonzero(state == 1)
+        if len(todo) == 0:
+            return out
+        a, d = start[todo], delta[todo]
+        steps = clearance_steps(horizontal[todo], self.resolution)
+        spacing2 = (horizontal[todo] / steps) ** 2
+        floor = -(curvature[todo] * spacing2 / 8.0) * (1.0 + 1e-6)
+        worst = self._sampled_compiled(a, d, offset, steps, floor)
+        error = np.zeros(len(todo))
+        near = (worst < 0.0) & (worst >= floor)  # where the exact error decides
+        if near.any():
+            A, B, C = self._quadratic(a[:, :2], d[:, :2])
+            terms = np.empty(A.shape)
+            peaks_kernel.curvature_rows(A, B, C, d, near, terms)
+            m2 = terms @ np.abs(self.heights)
+            error[near] = m2[near] * spacing2[near] / 8.0
+            open_ = np.flatnonzero(near & (worst + error >= 0.0))
+            if len(open_):
+                steps[open_] *= REFINE
+                error[open_] /= REFINE ** 2
+                worst[open_] = self._sampled_compiled(a[open_], d[open_], offset, steps[open_],
+                                                      -error[open_])
+        out[todo] = np.maximum(np.where(worst >= 0.0, worst, worst + error), 0.0)
+        return out
+
     def _sampled(self, start: np.ndarray, delta: np.ndarray, offset: float, steps: np.ndarray
                  ) -> np.ndarray:
         """sampled_shortfall, with the common 20-step segments through the quadratic profile:
@@ -398,12 +474,16 @@ class PeaksTerrain:
         return worst
 
     def _sampled_compiled(self, start: np.ndarray, delta: np.ndarray, offset: float,
-                          steps: np.ndarray) -> np.ndarray:
+                          steps: np.ndarray, floor: np.ndarray | None = None) -> np.ndarray:
         """_sampled through terrain.peaks_kernel: one pass per segment, stretches that cannot
         hold its largest shortfall skipped. With the compiled bounds, paper-3d's clearance at
-        N = 90 took 2264 against 6518 µs per call in NumPy (interleaved, one process)."""
+        N = 90 took 2264 against 6518 µs per call in NumPy (interleaved, one process).
+        ``floor`` (per segment): stretches below it skipped too; where the largest shortfall
+        lies below it, the value returned is below it too, but not that largest."""
         from . import peaks_kernel  # here, not at the top: numba takes tenths of a second to import
 
+        if floor is None:
+            floor = np.full(len(start), -np.inf)
         worst = np.empty(len(start))
         regular = np.flatnonzero(steps == MIN_CLEARANCE_STEPS)
         t = _PROFILE_FRACTIONS
@@ -414,18 +494,20 @@ class PeaksTerrain:
             out = np.empty(len(idx))
             peaks_kernel.profile_shortfall(A, B, C, t, self.heights, float(self.base),
                                            float(offset), start[idx, 2], delta[idx, 2],
-                                           PRUNE_SPAN, out)
+                                           PRUNE_SPAN, floor[idx], out)
             worst[idx] = out
         longer = np.flatnonzero(steps != MIN_CLEARANCE_STEPS)
         if len(longer):
             worst[longer] = self._sampled_evenly(start[longer], delta[longer], offset,
-                                                 steps[longer], 2 ** 16 // self.complexity)
+                                                 steps[longer], 2 ** 16 // self.complexity,
+                                                 floor[longer])
         return worst
 
     def _sampled_evenly(self, start: np.ndarray, delta: np.ndarray, offset: float,
-                        steps: np.ndarray, block_points: int) -> np.ndarray:
+                        steps: np.ndarray, block_points: int, floor: np.ndarray) -> np.ndarray:
         """sampled_shortfall over the peaks, compiled: the same blocks of segments (so that
-        the peaks' sum, a matrix product, rounds as it did) and the same values."""
+        the peaks' sum, a matrix product, rounds as it did) and the same values (at or above
+        ``floor``, per segment)."""
         from . import peaks_kernel
 
         worst = np.empty(len(start))
@@ -439,8 +521,8 @@ class PeaksTerrain:
             computed = np.empty(total, dtype=np.bool_)
             peaks_kernel.sample_exponentials(start[a:b], delta[a:b], steps[a:b], self.centers,
                                              self._inverse_spreads, self.heights,
-                                             float(self.base), float(offset), PRUNE_SPAN, exps,
-                                             computed)
+                                             float(self.base), float(offset), PRUNE_SPAN,
+                                             floor[a:b], exps, computed)
             out = worst[a:b]
             peaks_kernel.largest_shortfall(start[a:b], delta[a:b], steps[a:b],
                                            exps @ self.heights, computed, float(self.base),

@@ -70,15 +70,17 @@ def _peak_bound(a: float, b: float, c: float, d: float, ta: float, tb: float) ->
 @njit(cache=True)
 def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                         centers: np.ndarray, inverse_spreads: np.ndarray, heights: np.ndarray,
-                        base: float, offset: float, span: int, out: np.ndarray,
-                        computed: np.ndarray) -> None:
+                        base: float, offset: float, span: int, floor: np.ndarray,
+                        out: np.ndarray, computed: np.ndarray) -> None:
     """out[q, k] = exp(−(((x − cx_k)·(1/sx_k))² + ((y − cy_k)·(1/sy_k))²)) at the samples
     start + (j / steps)·delta, j = 0 … steps, of each segment, segment after segment — except
     in stretches of ``span`` samples that cannot hold the segment's largest shortfall: their
     bound (the peaks' heights at their least scaled distance over the stretch, less the
     stretch's lowest altitude) lies below a shortfall already sampled on the segment, by more
     than the rounding (PRUNE_MARGIN of the magnitudes). Those rows are 0 and computed[q] False;
-    the largest of the others is the largest of all, bit for bit."""
+    the largest of the others is the largest of all, bit for bit. Stretches below ``floor``
+    (per segment; −∞ for none) are skipped too: where the largest lies below it, no sample
+    may be computed (and the largest of the computed ones is no longer the largest of all)."""
     K = len(heights)
     scale = abs(base) + abs(offset) + 1.0
     for k in range(K):
@@ -132,12 +134,13 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
             if bound[r] > bound[first]:
                 first = r
         best = -math.inf
+        level = floor[i]  # what a sample must reach to matter: max(best, floor)
         for pick in range(stretches + 1):  # the most promising stretch first, then in order
             r = first if pick == 0 else pick - 1
             if pick > 0 and r == first:
                 continue
             ja, jb = r * span, min(r * span + span - 1, n)
-            skip = bound[r] + margin < best - margin
+            skip = bound[r] + margin < level - margin
             for j in range(ja, jb + 1):
                 q = q0 + j
                 computed[q] = not skip
@@ -157,7 +160,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                     e = math.exp(-(u * u + v * v))
                     out[q, k] = e
                     partial += e * heights[k]
-                if partial + offset - z + margin < best - margin:
+                if partial + offset - z + margin < level - margin:
                     computed[q] = False
                     for k in range(K):
                         out[q, k] = 0.0
@@ -170,6 +173,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                         out[q, k] = math.exp(-(u * u + v * v))
                     total += out[q, k] * heights[k]
                 best = max(best, base + total + offset - z)
+                level = floor[i] if floor[i] > best else best
         q0 += n + 1
 
 
@@ -178,7 +182,8 @@ def largest_shortfall(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                       peak_sum: np.ndarray, computed: np.ndarray, base: float, offset: float,
                       out: np.ndarray) -> None:
     """out[i] = max over segment i's computed samples of (base + peak_sum) + offset − z,
-    peak_sum the peaks' heights summed at the samples of sample_exponentials (same order)."""
+    peak_sum the peaks' heights summed at the samples of sample_exponentials (same order);
+    −∞ where none was computed (all below the segment's floor)."""
     q = 0
     for i in range(len(steps)):
         n = steps[i]
@@ -191,16 +196,17 @@ def largest_shortfall(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 best = value if not found else _max(best, value)
                 found = True
             q += 1
-        out[i] = best
+        out[i] = best if found else -math.inf
 
 
 @njit(cache=True)
 def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray,
                       heights: np.ndarray, base: float, offset: float, z: np.ndarray,
-                      dz: np.ndarray, span: int, out: np.ndarray) -> None:
+                      dz: np.ndarray, span: int, floor: np.ndarray, out: np.ndarray) -> None:
     """out[m] = max over the fractions t of base + Σ_k h_k·exp(−((A t + B) t + C)) + offset −
     (z + t·dz) for segment m, the peaks' scaled squared distances A t² + B t + C (M, K);
-    stretches of ``span`` fractions are skipped as in sample_exponentials."""
+    stretches of ``span`` fractions are skipped as in sample_exponentials, and those below
+    ``floor[m]`` (−∞ where none is wanted; out[m] is −∞ where no sample reached it)."""
     K, T = len(heights), len(t)
     scale = abs(base) + abs(offset) + 1.0
     for k in range(K):
@@ -245,11 +251,12 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 first = r
         best = 0.0
         found = False
+        level = floor[m]  # what a sample must reach to matter: max(best, floor)
         for pick in range(stretches + 1):
             r = first if pick == 0 else pick - 1
             if pick > 0 and r == first:
                 continue
-            if found and bound[r] + margin < best - margin:
+            if bound[r] + margin < level - margin:
                 continue
             for j in range(r * span, min(r * span + span, T)):
                 height = z[m] + t[j] * dz[m]
@@ -262,7 +269,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                     e += C[m, k]
                     exps[k] = math.exp(-e)
                     partial += exps[k] * heights[k]
-                if found and partial + offset - height + margin < best - margin:
+                if partial + offset - height + margin < level - margin:
                     continue
                 total = 0.0
                 for k in range(K):  # peak after peak, as einsum adds them
@@ -276,7 +283,8 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 value = base + total + offset - height
                 best = value if not found else _max(best, value)
                 found = True
-        out[m] = best
+                level = floor[m] if floor[m] > best else best
+        out[m] = best if found else -math.inf
 
 
 @njit(cache=True, inline="always")
@@ -315,3 +323,74 @@ def curvature_terms(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarr
             q = _max(_least_on_segment(A[m, k], B[m, k], C[m, k])[0], 0.0)
             g = 2.0 if q <= 1.0 else 4.0 * q * math.exp(-q)
             out[m, k] = A[m, k] / length2 * g
+
+
+@njit(cache=True)
+def curvature_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarray,
+                   rows: np.ndarray, out: np.ndarray) -> None:
+    """curvature_terms where ``rows`` is True, 0 elsewhere (the product with |heights| then
+    rounds each wanted row as over the whole matrix: a row's sum depends on its place only)."""
+    for m in range(A.shape[0]):
+        if not rows[m]:
+            for k in range(A.shape[1]):
+                out[m, k] = 0.0
+            continue
+        length2 = _max(delta[m, 0] ** 2 + delta[m, 1] ** 2, 1e-300)
+        for k in range(A.shape[1]):
+            q = _max(_least_on_segment(A[m, k], B[m, k], C[m, k])[0], 0.0)
+            g = 2.0 if q <= 1.0 else 4.0 * q * math.exp(-q)
+            out[m, k] = A[m, k] / length2 * g
+
+
+#: Rounding of one double (the screen's tolerances are multiples of it).
+EPS = float(np.finfo(np.float64).eps)
+#: The screen's safety factor on its rounding estimates (its undecided band stays ~1e-9 m).
+SCREEN_SAFETY = 1e3
+
+
+@njit(cache=True)
+def screen_segments(start: np.ndarray, delta: np.ndarray, centers: np.ndarray,
+                    inverse_spreads: np.ndarray, heights: np.ndarray, base: float,
+                    offset: float, state: np.ndarray, curvature: np.ndarray) -> None:
+    """For segments start + t·delta (M, 3): state[m] = 0 where the peaks' upper bound along
+    the segment (PeaksTerrain._bound's, here from each peak's distance directly, without the
+    BLAS products) + offset lies below its lowest point by more than both computations'
+    rounding, 1 where above by more, 2 where rounding cannot tell; where not 0, curvature[m]
+    an upper bound of PeaksTerrain.curvature_bound's value (by 1e-6 of it, and of its rounding)."""
+    K = len(heights)
+    least, rooms, exps = np.empty(K), np.empty(K), np.empty(K)
+    for m in range(start.shape[0]):
+        sx, sy, sz = start[m, 0], start[m, 1], start[m, 2]
+        dx, dy, dz = delta[m, 0], delta[m, 1], delta[m, 2]
+        lowest = min(sz, sz + dz)
+        ground, slack, size = base, 0.0, abs(base)
+        for k in range(K):
+            ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
+            cx, cy = centers[k, 0], centers[k, 1]
+            low, high = _peak_bound((sx - cx) * ix, dx * ix, (sy - cy) * iy, dy * iy, 0.0, 1.0)
+            # the bound's own quadratic (expanded in the coordinates) is off by at most this
+            wx, wy = (abs(sx) + abs(cx) + abs(dx)) * ix, (abs(sy) + abs(cy) + abs(dy)) * iy
+            room = 32.0 * EPS * (wx * wx + wy * wy)
+            e = math.exp(-(low if heights[k] >= 0.0 else high))
+            term = heights[k] * e
+            ground += term
+            slack += abs(term) * (2.0 * room + 4.0 * EPS)
+            size += abs(term)
+            least[k], rooms[k], exps[k] = low, room, e
+        tol = SCREEN_SAFETY * (slack + (K + 4) * EPS * (size + abs(offset) + abs(lowest)))
+        gap = ground + offset - lowest
+        state[m] = 0 if gap < -tol else (1 if gap > tol else 2)
+        if state[m] == 0:
+            continue
+        length2 = max(dx * dx + dy * dy, 1e-300)
+        m2 = 0.0
+        for k in range(K):
+            q, room = max(least[k], 0.0), rooms[k]
+            if q <= 1.0 + room or room > 0.1:
+                g = 2.0  # g's largest value (4q·e^{−q} ≤ 4/e elsewhere)
+            else:  # 4q·e^{−q} decreases past q = 1: at q − room at most e^{room} times larger
+                e = exps[k] if heights[k] >= 0.0 else math.exp(-least[k])
+                g = min(2.0, 4.0 * q * e * (1.0 + 2.0 * room))
+            ex, ey = dx * inverse_spreads[k, 0], dy * inverse_spreads[k, 1]
+            m2 += abs(heights[k]) * ((ex * ex + ey * ey) / length2) * g
+        curvature[m] = m2 * (1.0 + 1e-6)
