@@ -402,8 +402,9 @@ class PeaksTerrain:
         - the exact curvature bound only for segments whose largest sample lies between that
           floor and 0, and refined samples only down to their own floor.
 
-        Paper-3d's random population at N = 90: the evaluation 41.6 → 38.0 µs/path (one
-        process, both versions interleaved, CPU time)."""
+        Paper-3d's random population at N = 90 (one process, the old cost model beside, CPU
+        time): the evaluation 41.6 → 38.0 µs/path with the screen's first version, 37.4 →
+        32.5 with its exponentials bracketed by a table."""
         from . import peaks_kernel
 
         M = len(start)
@@ -414,12 +415,13 @@ class PeaksTerrain:
         peaks_kernel.screen_segments(start, delta, self.centers, self._inverse_spreads,
                                      self.heights, float(self.base), float(offset), state,
                                      curvature)
+        out = np.zeros(M)
         unsure = np.flatnonzero(state == 2)
-        if len(unsure):  # within rounding of the bound: _segment_shortfall's own verdict
+        if len(unsure):  # within rounding of the bound (or NaN): _segment_shortfall's verdict
             lowest = np.minimum(start[:, 2], start[:, 2] + delta[:, 2])
             bound = self.upper_bound_along(start[:, :2], delta[:, :2]) + offset - lowest
             state[unsure] = bound[unsure] > 0.0
-        out = np.zeros(M)
+            out[unsure] = np.maximum(bound[unsure], 0.0)  # 0 (or NaN) unless sampled below
         todo = np.flatnonzero(state == 1)
         if len(todo) == 0:
             return out

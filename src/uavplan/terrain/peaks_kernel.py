@@ -346,6 +346,23 @@ def curvature_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarra
 EPS = float(np.finfo(np.float64).eps)
 #: The screen's safety factor on its rounding estimates (its undecided band stays ~1e-9 m).
 SCREEN_SAFETY = 1e3
+#: exp(−j / EXP_STEPS) for j = 0 … EXP_STEPS·EXP_SPAN + 1: exp(−q) for q in [j, j + 1]/EXP_STEPS
+#: lies between two neighbours (6 % apart), which decides most segments without one exp
+#: (the screen of paper-3d's random population at N = 90: 339 → 192 µs, with the peak loop
+#: reduced to one quadratic per peak; PeaksTerrain._bound took 356 µs beside it).
+EXP_STEPS = 16
+EXP_SPAN = 64
+EXP_TABLE = np.exp(-np.arange(EXP_STEPS * EXP_SPAN + 2) / EXP_STEPS)
+
+
+@njit(cache=True, inline="always")
+def _exp_bounds(q: float) -> tuple[float, float]:
+    """exp(−q) from below and above, q ≥ 0 (EXP_TABLE's neighbours; 0 past EXP_SPAN; the
+    loosest pair for a NaN, which the caller tells apart)."""
+    if not q < EXP_SPAN:
+        return 0.0, EXP_TABLE[-1]
+    j = int(q * EXP_STEPS)
+    return EXP_TABLE[j + 1], EXP_TABLE[j]
 
 
 @njit(cache=True)
@@ -355,41 +372,73 @@ def screen_segments(start: np.ndarray, delta: np.ndarray, centers: np.ndarray,
     """For segments start + t·delta (M, 3): state[m] = 0 where the peaks' upper bound along
     the segment (PeaksTerrain._bound's, here from each peak's distance directly, without the
     BLAS products) + offset lies below its lowest point by more than both computations'
-    rounding, 1 where above by more, 2 where rounding cannot tell; where not 0, curvature[m]
-    an upper bound of PeaksTerrain.curvature_bound's value (by 1e-6 of it, and of its rounding)."""
+    rounding, 1 where above by more, 2 where rounding cannot tell (or NaN); where not 0,
+    curvature[m] an upper bound of PeaksTerrain.curvature_bound's value (by 1e-6 of it, and
+    of its rounding). The bound's exponentials are bracketed by EXP_TABLE first, and taken
+    only where that leaves the verdict open."""
     K = len(heights)
-    least, rooms, exps = np.empty(K), np.empty(K), np.empty(K)
+    reach_x, reach_y, widest_x, widest_y = 0.0, 0.0, 0.0, 0.0
+    for k in range(K):
+        reach_x, reach_y = max(reach_x, abs(centers[k, 0])), max(reach_y, abs(centers[k, 1]))
+        widest_x = max(widest_x, inverse_spreads[k, 0])
+        widest_y = max(widest_y, inverse_spreads[k, 1])
+    least, qs, upper = np.empty(K), np.empty(K), np.empty(K)
     for m in range(start.shape[0]):
         sx, sy, sz = start[m, 0], start[m, 1], start[m, 2]
         dx, dy, dz = delta[m, 0], delta[m, 1], delta[m, 2]
         lowest = min(sz, sz + dz)
-        ground, slack, size = base, 0.0, abs(base)
+        # PeaksTerrain._quadratic expands each peak's scaled squared distance in the
+        # coordinates: its rounding is within this of the distance (for every peak)
+        wx = (abs(sx) + reach_x + abs(dx)) * widest_x
+        wy = (abs(sy) + reach_y + abs(dy)) * widest_y
+        room = 32.0 * EPS * (wx * wx + wy * wy)
+        high_sum, low_sum, size, nan = base, base, abs(base), False
         for k in range(K):
             ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
-            cx, cy = centers[k, 0], centers[k, 1]
-            low, high = _peak_bound((sx - cx) * ix, dx * ix, (sy - cy) * iy, dy * iy, 0.0, 1.0)
-            # the bound's own quadratic (expanded in the coordinates) is off by at most this
-            wx, wy = (abs(sx) + abs(cx) + abs(dx)) * ix, (abs(sy) + abs(cy) + abs(dy)) * iy
-            room = 32.0 * EPS * (wx * wx + wy * wy)
-            e = math.exp(-(low if heights[k] >= 0.0 else high))
-            term = heights[k] * e
-            ground += term
-            slack += abs(term) * (2.0 * room + 4.0 * EPS)
-            size += abs(term)
-            least[k], rooms[k], exps[k] = low, room, e
-        tol = SCREEN_SAFETY * (slack + (K + 4) * EPS * (size + abs(offset) + abs(lowest)))
-        gap = ground + offset - lowest
-        state[m] = 0 if gap < -tol else (1 if gap > tol else 2)
-        if state[m] == 0:
+            a, b = (sx - centers[k, 0]) * ix, dx * ix
+            c, d = (sy - centers[k, 1]) * iy, dy * iy
+            w = b * b + d * d
+            t = min(max(-(a * b + c * d) / w, 0.0), 1.0) if w > 0.0 else 0.0
+            u, v = a + t * b, c + t * d
+            low = u * u + v * v  # the least on the segment (a convex quadratic in t)
+            h = heights[k]
+            if h >= 0.0:
+                q = low
+            else:  # a pit is lowest at the segment's farther end
+                q = max(a * a + c * c, (a + b) * (a + b) + (c + d) * (c + d))
+            nan |= q != q
+            below, above = _exp_bounds(q)
+            high_sum += h * (above if h >= 0.0 else below)
+            low_sum += h * (below if h >= 0.0 else above)
+            size += abs(h) * above
+            least[k], qs[k], upper[k] = low, q, above
+        tol = SCREEN_SAFETY * (size * (2.0 * room + 4.0 * EPS)
+                               + (K + 4) * EPS * (size + abs(offset) + abs(lowest)))
+        if nan or lowest != lowest:  # NaN in, NaN out: the exact bound's own verdict
+            state[m] = 2
+            curvature[m] = 0.0
             continue
+        if high_sum + offset - lowest < -tol:
+            state[m] = 0
+            continue
+        if low_sum + offset - lowest > tol:
+            state[m] = 1
+        else:  # the brackets leave it open: the exponentials themselves
+            ground = base
+            for k in range(K):
+                ground += heights[k] * math.exp(-qs[k])
+            gap = ground + offset - lowest
+            state[m] = 0 if gap < -tol else (1 if gap > tol else 2)
+            if state[m] == 0:
+                continue
         length2 = max(dx * dx + dy * dy, 1e-300)
         m2 = 0.0
         for k in range(K):
-            q, room = max(least[k], 0.0), rooms[k]
+            q = max(least[k], 0.0)
             if q <= 1.0 + room or room > 0.1:
                 g = 2.0  # g's largest value (4q·e^{−q} ≤ 4/e elsewhere)
             else:  # 4q·e^{−q} decreases past q = 1: at q − room at most e^{room} times larger
-                e = exps[k] if heights[k] >= 0.0 else math.exp(-least[k])
+                e = upper[k] if heights[k] >= 0.0 else _exp_bounds(q)[1]
                 g = min(2.0, 4.0 * q * e * (1.0 + 2.0 * room))
             ex, ey = dx * inverse_spreads[k, 0], dy * inverse_spreads[k, 1]
             m2 += abs(heights[k]) * ((ex * ex + ey * ey) / length2) * g
