@@ -12,12 +12,13 @@ and the kernels' exp are both libm's wherever NumPy has no AVX512F exp of its ow
 
 Most samples cannot be a segment's largest shortfall, and are skipped: a stretch of PRUNE_SPAN
 samples is bounded as a whole (each near peak at its least scaled distance over the stretch,
-the peaks far from the whole segment once per segment, exp(−q) bounded by its series), a
-sample by its near peaks alone; what lies below a shortfall already sampled on the segment by
-more than PRUNE_MARGIN of the magnitudes (far above either side's rounding) is left out, its
-row of the BLAS product 0. On paper-3d's random population (N = 90) 6 % of the samples are
-taken in full, and the clearance took 2264 against 6518 µs per call in NumPy. Imported
-lazily by ground.py; compiled on first use and cached next to this file.
+the peaks far from the whole segment once per segment, exp(−q) bracketed by EXP_TABLE), a
+sample by its near peaks alone (bracketed, then exactly); what lies below a shortfall
+already sampled on the segment by more than PRUNE_MARGIN of the magnitudes (far above either
+side's rounding) is left out, its row of the BLAS product 0. On paper-3d's random
+population (N = 90) 6 % of the samples are taken in full, and the clearance took 2264 against
+6518 µs per call in NumPy. Imported lazily by ground.py; compiled on first use and cached next
+to this file.
 """
 
 from __future__ import annotations
@@ -43,13 +44,27 @@ def _max(a: float, b: float) -> float:
     return a if (a >= b or a != a) else b
 
 
+#: Rounding of one double (the screen's tolerances are multiples of it).
+EPS = float(np.finfo(np.float64).eps)
+#: The screen's safety factor on its rounding estimates (its undecided band stays ~1e-9 m).
+SCREEN_SAFETY = 1e3
+#: exp(−j / EXP_STEPS) for j = 0 … EXP_STEPS·EXP_SPAN + 1: exp(−q) for q in [j, j + 1]/EXP_STEPS
+#: lies between two neighbours (6 % apart), which decides most segments without one exp
+#: (the screen of paper-3d's random population at N = 90: 339 → 192 µs, with the peak loop
+#: reduced to one quadratic per peak; PeaksTerrain._bound took 356 µs beside it).
+EXP_STEPS = 16
+EXP_SPAN = 64
+EXP_TABLE = np.exp(-np.arange(EXP_STEPS * EXP_SPAN + 2) / EXP_STEPS)
+
+
 @njit(cache=True, inline="always")
-def _exp_bound(q: float) -> float:
-    """An upper bound of exp(−q) without exp: 1 / Σ_{i ≤ 6} qⁱ/i! (the series of e^q, whose
-    terms are all positive for q ≥ 0; within 2 % of exp(−q) up to q = 1, 30 % at q = 5)."""
-    q = max(q, 0.0)
-    return 1.0 / (1.0 + q * (1.0 + q * (0.5 + q * (1.0 / 6.0 + q * (1.0 / 24.0 + q * (
-        1.0 / 120.0 + q * (1.0 / 720.0)))))))
+def _exp_bounds(q: float) -> tuple[float, float]:
+    """exp(−q) from below and above, q ≥ 0 (EXP_TABLE's neighbours; 0 past EXP_SPAN; the
+    loosest pair for a NaN, which the caller tells apart)."""
+    if not q < EXP_SPAN:
+        return 0.0, EXP_TABLE[-1]
+    j = int(max(q, 0.0) * EXP_STEPS)  # (a rounding below 0 is far inside the margins)
+    return EXP_TABLE[j + 1], EXP_TABLE[j]
 
 
 @njit(cache=True, inline="always")
@@ -92,6 +107,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
     near = np.empty(K, dtype=np.int64)
     is_near = np.empty(K, dtype=np.bool_)
     alpha, beta, gamma, foot = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    scaled = np.empty(K)
     q0 = 0
     for i in range(len(steps)):
         n = steps[i]
@@ -114,7 +130,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 near[count] = k
                 count += 1
             else:
-                far += heights[k] * _exp_bound(low)
+                far += heights[k] * _exp_bounds(low)[1]
         stretches = n // span + 1
         first = 0
         for r in range(stretches):
@@ -125,11 +141,11 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 k = near[c]
                 if heights[k] >= 0.0:
                     tm = min(max(foot[c], ta), tb)
-                    ground += heights[k] * _exp_bound(gamma[c] + tm * (beta[c] + alpha[c] * tm))
+                    ground += heights[k] * _exp_bounds(gamma[c] + tm * (beta[c] + alpha[c] * tm))[1]
                 else:  # a pit: lowest at the farthest point
                     high = max(gamma[c] + ta * (beta[c] + alpha[c] * ta),
                                gamma[c] + tb * (beta[c] + alpha[c] * tb))
-                    ground += heights[k] * math.exp(-high)
+                    ground += heights[k] * _exp_bounds(high)[0]
             bound[r] = ground + offset - min(sz + ta * dz, sz + tb * dz)
             if bound[r] > bound[first]:
                 first = r
@@ -152,12 +168,23 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 x = sx + t * dx
                 y = sy + t * dy
                 z = sz + t * dz
-                partial = far  # the sample's bound: the near peaks exactly, the far ones bounded
+                partial = far  # the sample's bound: the near peaks bracketed, the far ones bounded
                 for c in range(count):
                     k = near[c]
                     u = (x - centers[k, 0]) * inverse_spreads[k, 0]
                     v = (y - centers[k, 1]) * inverse_spreads[k, 1]
-                    e = math.exp(-(u * u + v * v))
+                    scaled[c] = u * u + v * v
+                    below, above = _exp_bounds(scaled[c])
+                    partial += heights[k] * (above if heights[k] >= 0.0 else below)
+                if partial + offset - z + margin < level - margin:
+                    computed[q] = False
+                    for k in range(K):
+                        out[q, k] = 0.0
+                    continue
+                partial = far  # the near peaks exactly
+                for c in range(count):
+                    k = near[c]
+                    e = math.exp(-scaled[c])
                     out[q, k] = e
                     partial += e * heights[k]
                 if partial + offset - z + margin < level - margin:
@@ -214,7 +241,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
     stretches = (T + span - 1) // span
     bound = np.empty(stretches)
     near = np.empty(K, dtype=np.int64)
-    foot, exps = np.empty(K), np.empty(K)
+    foot, exps, scaled = np.empty(K), np.empty(K), np.empty(K)
     is_near = np.empty(K, dtype=np.bool_)
     for m in range(A.shape[0]):
         margin = PRUNE_MARGIN * (scale + max(abs(z[m]), abs(z[m] + dz[m])))
@@ -231,7 +258,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 near[count] = k
                 count += 1
             else:
-                far += heights[k] * _exp_bound(low)
+                far += heights[k] * _exp_bounds(low)[1]
         first = 0
         for r in range(stretches):
             ja, jb = r * span, min(r * span + span, T) - 1
@@ -242,10 +269,10 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 a, b, c = A[m, k], B[m, k], C[m, k]
                 if heights[k] >= 0.0:
                     tm = min(max(foot[i], ta), tb)
-                    ground += heights[k] * _exp_bound((a * tm + b) * tm + c)
+                    ground += heights[k] * _exp_bounds((a * tm + b) * tm + c)[1]
                 else:  # a pit: lowest at the farthest point
                     high = max((a * ta + b) * ta + c, (a * tb + b) * tb + c)
-                    ground += heights[k] * math.exp(-high)
+                    ground += heights[k] * _exp_bounds(high)[0]
             bound[r] = ground + offset - min(z[m] + ta * dz[m], z[m] + tb * dz[m])
             if bound[r] > bound[first]:
                 first = r
@@ -260,14 +287,22 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 continue
             for j in range(r * span, min(r * span + span, T)):
                 height = z[m] + t[j] * dz[m]
-                partial = far  # the sample's bound: the near peaks exactly, the far ones bounded
+                partial = far  # the sample's bound: the near peaks bracketed, the far ones bounded
                 for i in range(count):
                     k = near[i]
                     e = A[m, k] * t[j]
                     e += B[m, k]
                     e *= t[j]
                     e += C[m, k]
-                    exps[k] = math.exp(-e)
+                    scaled[i] = e
+                    below, above = _exp_bounds(e)
+                    partial += heights[k] * (above if heights[k] >= 0.0 else below)
+                if partial + offset - height + margin < level - margin:
+                    continue
+                partial = far  # the near peaks exactly
+                for i in range(count):
+                    k = near[i]
+                    exps[k] = math.exp(-scaled[i])
                     partial += exps[k] * heights[k]
                 if partial + offset - height + margin < level - margin:
                     continue
@@ -340,29 +375,6 @@ def curvature_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarra
             q = _max(_least_on_segment(A[m, k], B[m, k], C[m, k])[0], 0.0)
             g = 2.0 if q <= 1.0 else 4.0 * q * math.exp(-q)
             out[m, k] = A[m, k] / length2 * g
-
-
-#: Rounding of one double (the screen's tolerances are multiples of it).
-EPS = float(np.finfo(np.float64).eps)
-#: The screen's safety factor on its rounding estimates (its undecided band stays ~1e-9 m).
-SCREEN_SAFETY = 1e3
-#: exp(−j / EXP_STEPS) for j = 0 … EXP_STEPS·EXP_SPAN + 1: exp(−q) for q in [j, j + 1]/EXP_STEPS
-#: lies between two neighbours (6 % apart), which decides most segments without one exp
-#: (the screen of paper-3d's random population at N = 90: 339 → 192 µs, with the peak loop
-#: reduced to one quadratic per peak; PeaksTerrain._bound took 356 µs beside it).
-EXP_STEPS = 16
-EXP_SPAN = 64
-EXP_TABLE = np.exp(-np.arange(EXP_STEPS * EXP_SPAN + 2) / EXP_STEPS)
-
-
-@njit(cache=True, inline="always")
-def _exp_bounds(q: float) -> tuple[float, float]:
-    """exp(−q) from below and above, q ≥ 0 (EXP_TABLE's neighbours; 0 past EXP_SPAN; the
-    loosest pair for a NaN, which the caller tells apart)."""
-    if not q < EXP_SPAN:
-        return 0.0, EXP_TABLE[-1]
-    j = int(q * EXP_STEPS)
-    return EXP_TABLE[j + 1], EXP_TABLE[j]
 
 
 @njit(cache=True)
