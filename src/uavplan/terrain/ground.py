@@ -255,6 +255,18 @@ class PeaksTerrain:
         C = np.column_stack([sx * sx, sx, sy * sy, sy, np.ones_like(sx)]) @ wc
         return A, B, C
 
+    def _quadratic_compiled(self, start: np.ndarray, delta: np.ndarray
+                            ) -> tuple[np.ndarray, ...]:
+        """_quadratic's values (the same matrix products of the same monomials), its monomials
+        filled by one kernel (segments (M, ≥ 2)): 839 random segments 61 → 30 µs."""
+        from . import peaks_kernel
+
+        M = len(start)
+        ma, mb, mc = np.empty((M, 2)), np.empty((M, 4)), np.empty((M, 5))
+        peaks_kernel.monomials(start, delta, ma, mb, mc)
+        wa, wb, wc = self._weights
+        return ma @ wa, mb @ wb, mc @ wc
+
     def height_along(self, start: np.ndarray, delta: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Ground height at start + t·delta for M segments (M, 2) and T fractions → (M, T)."""
         return self._profile(self._quadratic(start, delta), t)
@@ -404,17 +416,17 @@ class PeaksTerrain:
 
         Paper-3d's random population at N = 90 (one process, the old cost model beside, CPU
         time): the evaluation 41.6 → 38.0 µs/path with the screen's first version, 37.4 →
-        32.5 with its exponentials bracketed by a table."""
+        32.5 with its exponentials bracketed by a table, new/old 0.842 → 0.827 with the
+        screen giving each segment's steps and floor (and _quadratic_compiled)."""
         from . import peaks_kernel
 
         M = len(start)
         start, delta = np.ascontiguousarray(start), np.ascontiguousarray(delta)
-        horizontal = np.hypot(delta[:, 0], delta[:, 1])
-        state = np.empty(M, dtype=np.int8)
-        curvature = np.empty(M)
+        state, steps = np.empty(M, dtype=np.int8), np.empty(M, dtype=np.int64)
+        spacing2, floor = np.empty(M), np.empty(M)
         peaks_kernel.screen_segments(start, delta, self.centers, self._inverse_spreads,
-                                     self.heights, float(self.base), float(offset), state,
-                                     curvature)
+                                     self.heights, float(self.base), float(offset),
+                                     self.resolution, state, steps, spacing2, floor)
         out = np.zeros(M)
         unsure = np.flatnonzero(state == 2)
         if len(unsure):  # within rounding of the bound (or NaN): _segment_shortfall's verdict
@@ -426,14 +438,12 @@ class PeaksTerrain:
         if len(todo) == 0:
             return out
         a, d = start[todo], delta[todo]
-        steps = clearance_steps(horizontal[todo], self.resolution)
-        spacing2 = (horizontal[todo] / steps) ** 2
-        floor = -(curvature[todo] * spacing2 / 8.0) * (1.0 + 1e-6)
+        steps, spacing2, floor = steps[todo], spacing2[todo], floor[todo]
         worst = self._sampled_compiled(a, d, offset, steps, floor)
         error = np.zeros(len(todo))
         near = (worst < 0.0) & (worst >= floor)  # where the exact error decides
         if near.any():
-            A, B, C = self._quadratic(a[:, :2], d[:, :2])
+            A, B, C = self._quadratic_compiled(a, d)
             terms = np.empty(A.shape)
             peaks_kernel.curvature_rows(A, B, C, d, near, terms)
             m2 = terms @ np.abs(self.heights)
@@ -492,7 +502,7 @@ class PeaksTerrain:
         step = max(1, 2 ** 16 // (len(t) * self.complexity))
         for s in range(0, len(regular), step):  # blocks keep (segments, peaks, t) in cache
             idx = regular[s:s + step]
-            A, B, C = self._quadratic(start[idx, :2], delta[idx, :2])
+            A, B, C = self._quadratic_compiled(start[idx], delta[idx])
             out = np.empty(len(idx))
             peaks_kernel.profile_shortfall(A, B, C, t, self.heights, float(self.base),
                                            float(offset), start[idx, 2], delta[idx, 2],

@@ -44,6 +44,8 @@ def _max(a: float, b: float) -> float:
     return a if (a >= b or a != a) else b
 
 
+#: ground.MIN_CLEARANCE_STEPS (the kernels stay below ground.py, which imports them).
+MIN_STEPS = 20
 #: Rounding of one double (the screen's tolerances are multiples of it).
 EPS = float(np.finfo(np.float64).eps)
 #: The screen's safety factor on its rounding estimates (its undecided band stays ~1e-9 m).
@@ -380,14 +382,17 @@ def curvature_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarra
 @njit(cache=True)
 def screen_segments(start: np.ndarray, delta: np.ndarray, centers: np.ndarray,
                     inverse_spreads: np.ndarray, heights: np.ndarray, base: float,
-                    offset: float, state: np.ndarray, curvature: np.ndarray) -> None:
+                    offset: float, resolution: float, state: np.ndarray, steps: np.ndarray,
+                    spacing2: np.ndarray, floor: np.ndarray) -> None:
     """For segments start + t·delta (M, 3): state[m] = 0 where the peaks' upper bound along
     the segment (PeaksTerrain._bound's, here from each peak's distance directly, without the
     BLAS products) + offset lies below its lowest point by more than both computations'
-    rounding, 1 where above by more, 2 where rounding cannot tell (or NaN); where not 0,
-    curvature[m] an upper bound of PeaksTerrain.curvature_bound's value (by 1e-6 of it, and
-    of its rounding). The bound's exponentials are bracketed by EXP_TABLE first, and taken
-    only where that leaves the verdict open."""
+    rounding, 1 where above by more, 2 where rounding cannot tell (or NaN). Where not 0 also
+    the segment's clearance_steps, its squared sample spacing (horizontal / steps)², and
+    floor[m] ≤ −(its interpolation error bound, from an upper bound of
+    PeaksTerrain.curvature_bound's value by 1e-6 of it and its rounding). The bound's
+    exponentials are bracketed by EXP_TABLE first, and taken only where that leaves the
+    verdict open."""
     K = len(heights)
     reach_x, reach_y, widest_x, widest_y = 0.0, 0.0, 0.0, 0.0
     for k in range(K):
@@ -428,7 +433,7 @@ def screen_segments(start: np.ndarray, delta: np.ndarray, centers: np.ndarray,
                                + (K + 4) * EPS * (size + abs(offset) + abs(lowest)))
         if nan or lowest != lowest:  # NaN in, NaN out: the exact bound's own verdict
             state[m] = 2
-            curvature[m] = 0.0
+            steps[m], spacing2[m], floor[m] = 0, math.nan, math.nan
             continue
         if high_sum + offset - lowest < -tol:
             state[m] = 0
@@ -454,4 +459,20 @@ def screen_segments(start: np.ndarray, delta: np.ndarray, centers: np.ndarray,
                 g = min(2.0, 4.0 * q * e * (1.0 + 2.0 * room))
             ex, ey = dx * inverse_spreads[k, 0], dy * inverse_spreads[k, 1]
             m2 += abs(heights[k]) * ((ex * ex + ey * ey) / length2) * g
-        curvature[m] = m2 * (1.0 + 1e-6)
+        horizontal = math.hypot(dx, dy)  # np.hypot's and clearance_steps' values
+        steps[m] = max(MIN_STEPS, int(math.ceil(horizontal / resolution)))
+        spacing = horizontal / steps[m]
+        spacing2[m] = spacing * spacing
+        floor[m] = -(m2 * (1.0 + 1e-6)) * spacing2[m] / 8.0
+
+
+@njit(cache=True)
+def monomials(start: np.ndarray, delta: np.ndarray, ma: np.ndarray, mb: np.ndarray,
+              mc: np.ndarray) -> None:
+    """The rows of PeaksTerrain._quadratic's three monomial matrices (M, 2), (M, 4), (M, 5)
+    in one pass: (dx², dy²), (sx·dx, dx, sy·dy, dy), (sx², sx, sy², sy, 1)."""
+    for m in range(start.shape[0]):
+        sx, sy, dx, dy = start[m, 0], start[m, 1], delta[m, 0], delta[m, 1]
+        ma[m, 0], ma[m, 1] = dx * dx, dy * dy
+        mb[m, 0], mb[m, 1], mb[m, 2], mb[m, 3] = sx * dx, dx, sy * dy, dy
+        mc[m, 0], mc[m, 1], mc[m, 2], mc[m, 3], mc[m, 4] = sx * sx, sx, sy * sy, sy, 1.0
