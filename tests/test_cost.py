@@ -277,3 +277,35 @@ def test_batch_evaluation_does_not_page_fault_after_warm_up(name: str):
         problem(X)
     faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
     assert faults < 50
+
+
+@pytest.mark.parametrize("name, waypoints", [("paper-3d", 20), ("jacksboro", 200)])
+def test_the_compiled_turn_check_gives_numpys_values_bit_for_bit(name: str, waypoints: int,
+                                                                 monkeypatch):
+    """CostModel.turn with numba loaded (model.turn_kernel) and without, on random and
+    near-straight populations (corners from sharp to collinear within rounding; jacksboro's
+    150 m turn radius needs legs shorter than its default 20 waypoints give)."""
+    import sys
+
+    import numba  # noqa: F401  (loaded: the compiled pass)
+
+    from uavplan.model.cost import coordinate_scale
+
+    problem = PathProblem(load_scenario(name), waypoints=waypoints)
+    rng = np.random.default_rng(3)
+    X = rng.uniform(problem.lower, problem.upper, (300, problem.dims))
+    X[::3] = np.clip(problem.encoding.straight() + rng.normal(0, 1e-3, X[::3].shape),
+                     problem.lower, problem.upper)
+    D = problem.waypoints
+    X[1::3, :D] = 0.0  # straight over the ground: collinear vertices
+    zigzag = np.where(np.arange(D) % 2, problem.lower[:D], problem.upper[:D])
+    X[2::6, :D] = 0.9 * zigzag  # hairpins on short legs
+    paths = problem.decode(X)
+    seg = np.diff(paths, axis=1)
+    seg_len = np.sqrt(np.einsum("nsd,nsd->ns", seg, seg))
+    scale = coordinate_scale(paths)
+    compiled = problem.cost.turn(seg, seg_len, scale)
+    monkeypatch.delitem(sys.modules, "numba")
+    plain = problem.cost.turn(seg, seg_len, scale)
+    assert np.array_equal(compiled, plain)
+    assert (plain > 0).any() and (plain == 0).any()

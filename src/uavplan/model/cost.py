@@ -12,6 +12,7 @@ would make them bit-identical at a quarter of the 2D throughput, measured with
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -443,6 +444,8 @@ class CostModel:
         cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
         dot = np.einsum("nsd,nsd->ns", u, v)
         np.minimum(np.abs(np.arctan2(cross, dot)), math.pi - 1e-9, out=turned)
+        if every and "numba" in sys.modules:  # the rest in one compiled pass, same values:
+            return self._turn_compiled(turned, horizontal, seg_len, scale)  # 265 → 169 µs
         np.greater(turned, collinear_tolerance(before, after, scale[:, None]), out=inner)
         if not every:
             inner &= valid & (prev >= 0)
@@ -455,6 +458,24 @@ class CostModel:
         room = np.minimum(leg_len[key - 1], leg_len[key]) / 2
         need = self.min_turn_radius * np.tan(dpsi[n, j] / 2)
         return np.bincount(n, weights=np.maximum(need - room, 0.0), minlength=N)
+
+    def _turn_compiled(self, turned: np.ndarray, horizontal: np.ndarray, seg_len: np.ndarray,
+                       scale: np.ndarray) -> np.ndarray:
+        """turn's corners, legs and rooms where every segment has a heading, through
+        model.turn_kernel (numba loaded already), from the heading changes ``turned``."""
+        from . import turn_kernel
+
+        N, S = seg_len.shape
+        paths = np.empty(N * S, dtype=np.int64)
+        angles, rooms = self.work("corner_angles", (N * S,)), self.work("corner_rooms", (N * S,))
+        count = turn_kernel.corner_rooms(turned, horizontal, seg_len, scale, COLLINEAR_ANGLE,
+                                         float(HEADING_ROUNDING), MIN_HEADING_LENGTH, paths,
+                                         angles, rooms, self.work("leg_lengths", (N, S + 1)))
+        if count == 0:
+            return np.zeros(N)
+        need = self.min_turn_radius * np.tan(angles[:count] / 2)
+        return np.bincount(paths[:count], weights=np.maximum(need - rooms[:count], 0.0),
+                           minlength=N)
 
 
 def coordinate_scale(paths: np.ndarray) -> np.ndarray:
