@@ -12,13 +12,14 @@ would make them bit-identical at a quarter of the 2D throughput, measured with
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..airspace.geometry import RoundZones, row_blocks, segment_distance
 from ..airspace.zones import PolygonZones
-from ..terrain.ground import Terrain, segment_shortfall
+from ..terrain.ground import Terrain, positive_shortfall
 from ..workspace import Workspace
 from .scenario import Scenario, Zone
 from .timeline import TIME_KINDS, SpaceTime
@@ -399,13 +400,14 @@ class CostModel:
     def clearance(self, paths: np.ndarray, seg: np.ndarray) -> np.ndarray:
         """Σ over segments of the worst shortfall below ground + h_min anywhere along the
         segment: exact over flat ground and bilinear rasters, provably conservative over
-        analytic peaks (terrain.segment_shortfall); the answer depends only on the segment
-        (to the last bits of the BLAS products, which round by a row's place in the batch)."""
+        analytic peaks (terrain.positive_shortfall: segment_shortfall's values, negatives 0);
+        the answer depends only on the segment (to the last bits of the BLAS products, which
+        round by a row's place in the batch)."""
         assert self.terrain is not None
         N, S = seg.shape[:2]
-        worst = segment_shortfall(self.terrain, paths[:, :-1].reshape(N * S, 3),
-                                  seg.reshape(N * S, 3), self.min_clearance)
-        return np.maximum(worst, 0.0).reshape(N, S).sum(axis=1)
+        below = positive_shortfall(self.terrain, paths[:, :-1].reshape(N * S, 3),
+                                   seg.reshape(N * S, 3), self.min_clearance)
+        return below.reshape(N, S).sum(axis=1)
 
     def turn(self, seg: np.ndarray, seg_len: np.ndarray, scale: np.ndarray) -> np.ndarray:
         """Eq. 6 at every corner of the horizontal track: r_min·tan(Δψ/2) ≤ min(L_before,
@@ -442,6 +444,8 @@ class CostModel:
         cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
         dot = np.einsum("nsd,nsd->ns", u, v)
         np.minimum(np.abs(np.arctan2(cross, dot)), math.pi - 1e-9, out=turned)
+        if every and "numba" in sys.modules:  # the rest in one compiled pass, same values:
+            return self._turn_compiled(turned, horizontal, seg_len, scale)  # 265 → 169 µs
         np.greater(turned, collinear_tolerance(before, after, scale[:, None]), out=inner)
         if not every:
             inner &= valid & (prev >= 0)
@@ -454,6 +458,24 @@ class CostModel:
         room = np.minimum(leg_len[key - 1], leg_len[key]) / 2
         need = self.min_turn_radius * np.tan(dpsi[n, j] / 2)
         return np.bincount(n, weights=np.maximum(need - room, 0.0), minlength=N)
+
+    def _turn_compiled(self, turned: np.ndarray, horizontal: np.ndarray, seg_len: np.ndarray,
+                       scale: np.ndarray) -> np.ndarray:
+        """turn's corners, legs and rooms where every segment has a heading, through
+        model.turn_kernel (numba loaded already), from the heading changes ``turned``."""
+        from . import turn_kernel
+
+        N, S = seg_len.shape
+        paths = np.empty(N * S, dtype=np.int64)
+        angles, rooms = self.work("corner_angles", (N * S,)), self.work("corner_rooms", (N * S,))
+        count = turn_kernel.corner_rooms(turned, horizontal, seg_len, scale, COLLINEAR_ANGLE,
+                                         float(HEADING_ROUNDING), MIN_HEADING_LENGTH, paths,
+                                         angles, rooms, self.work("leg_lengths", (N, S + 1)))
+        if count == 0:
+            return np.zeros(N)
+        need = self.min_turn_radius * np.tan(angles[:count] / 2)
+        return np.bincount(paths[:count], weights=np.maximum(need - rooms[:count], 0.0),
+                           minlength=N)
 
 
 def coordinate_scale(paths: np.ndarray) -> np.ndarray:

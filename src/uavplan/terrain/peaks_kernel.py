@@ -12,12 +12,13 @@ and the kernels' exp are both libm's wherever NumPy has no AVX512F exp of its ow
 
 Most samples cannot be a segment's largest shortfall, and are skipped: a stretch of PRUNE_SPAN
 samples is bounded as a whole (each near peak at its least scaled distance over the stretch,
-the peaks far from the whole segment once per segment, exp(−q) bounded by its series), a
-sample by its near peaks alone; what lies below a shortfall already sampled on the segment by
-more than PRUNE_MARGIN of the magnitudes (far above either side's rounding) is left out, its
-row of the BLAS product 0. On paper-3d's random population (N = 90) 6 % of the samples are
-taken in full, and the clearance took 2264 against 6518 µs per call in NumPy. Imported
-lazily by ground.py; compiled on first use and cached next to this file.
+the peaks far from the whole segment once per segment, exp(−q) bracketed by EXP_TABLE), a
+sample by its near peaks alone (bracketed, then exactly); what lies below a shortfall
+already sampled on the segment by more than PRUNE_MARGIN of the magnitudes (far above either
+side's rounding) is left out, its row of the BLAS product 0. On paper-3d's random
+population (N = 90) 6 % of the samples are taken in full, and the clearance took 2264 against
+6518 µs per call in NumPy. Imported lazily by ground.py; compiled on first use and cached next
+to this file.
 """
 
 from __future__ import annotations
@@ -43,13 +44,29 @@ def _max(a: float, b: float) -> float:
     return a if (a >= b or a != a) else b
 
 
+#: ground.MIN_CLEARANCE_STEPS (the kernels stay below ground.py, which imports them).
+MIN_STEPS = 20
+#: Rounding of one double (the screen's tolerances are multiples of it).
+EPS = float(np.finfo(np.float64).eps)
+#: The screen's safety factor on its rounding estimates (its undecided band stays ~1e-9 m).
+SCREEN_SAFETY = 1e3
+#: exp(−j / EXP_STEPS) for j = 0 … EXP_STEPS·EXP_SPAN + 1: exp(−q) for q in [j, j + 1]/EXP_STEPS
+#: lies between two neighbours (6 % apart), which decides most segments without one exp
+#: (the screen of paper-3d's random population at N = 90: 339 → 192 µs, with the peak loop
+#: reduced to one quadratic per peak; PeaksTerrain._bound took 356 µs beside it).
+EXP_STEPS = 16
+EXP_SPAN = 64
+EXP_TABLE = np.exp(-np.arange(EXP_STEPS * EXP_SPAN + 2) / EXP_STEPS)
+
+
 @njit(cache=True, inline="always")
-def _exp_bound(q: float) -> float:
-    """An upper bound of exp(−q) without exp: 1 / Σ_{i ≤ 6} qⁱ/i! (the series of e^q, whose
-    terms are all positive for q ≥ 0; within 2 % of exp(−q) up to q = 1, 30 % at q = 5)."""
-    q = max(q, 0.0)
-    return 1.0 / (1.0 + q * (1.0 + q * (0.5 + q * (1.0 / 6.0 + q * (1.0 / 24.0 + q * (
-        1.0 / 120.0 + q * (1.0 / 720.0)))))))
+def _exp_bounds(q: float) -> tuple[float, float]:
+    """exp(−q) from below and above, q ≥ 0 (EXP_TABLE's neighbours; 0 past EXP_SPAN; the
+    loosest pair for a NaN, which the caller tells apart)."""
+    if not q < EXP_SPAN:
+        return 0.0, EXP_TABLE[-1]
+    j = int(max(q, 0.0) * EXP_STEPS)  # (a rounding below 0 is far inside the margins)
+    return EXP_TABLE[j + 1], EXP_TABLE[j]
 
 
 @njit(cache=True, inline="always")
@@ -70,15 +87,17 @@ def _peak_bound(a: float, b: float, c: float, d: float, ta: float, tb: float) ->
 @njit(cache=True)
 def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                         centers: np.ndarray, inverse_spreads: np.ndarray, heights: np.ndarray,
-                        base: float, offset: float, span: int, out: np.ndarray,
-                        computed: np.ndarray) -> None:
+                        base: float, offset: float, span: int, floor: np.ndarray,
+                        out: np.ndarray, computed: np.ndarray) -> None:
     """out[q, k] = exp(−(((x − cx_k)·(1/sx_k))² + ((y − cy_k)·(1/sy_k))²)) at the samples
     start + (j / steps)·delta, j = 0 … steps, of each segment, segment after segment — except
     in stretches of ``span`` samples that cannot hold the segment's largest shortfall: their
     bound (the peaks' heights at their least scaled distance over the stretch, less the
     stretch's lowest altitude) lies below a shortfall already sampled on the segment, by more
     than the rounding (PRUNE_MARGIN of the magnitudes). Those rows are 0 and computed[q] False;
-    the largest of the others is the largest of all, bit for bit."""
+    the largest of the others is the largest of all, bit for bit. Stretches below ``floor``
+    (per segment; −∞ for none) are skipped too: where the largest lies below it, no sample
+    may be computed (and the largest of the computed ones is no longer the largest of all)."""
     K = len(heights)
     scale = abs(base) + abs(offset) + 1.0
     for k in range(K):
@@ -90,6 +109,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
     near = np.empty(K, dtype=np.int64)
     is_near = np.empty(K, dtype=np.bool_)
     alpha, beta, gamma, foot = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    scaled = np.empty(K)
     q0 = 0
     for i in range(len(steps)):
         n = steps[i]
@@ -112,7 +132,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 near[count] = k
                 count += 1
             else:
-                far += heights[k] * _exp_bound(low)
+                far += heights[k] * _exp_bounds(low)[1]
         stretches = n // span + 1
         first = 0
         for r in range(stretches):
@@ -123,21 +143,22 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 k = near[c]
                 if heights[k] >= 0.0:
                     tm = min(max(foot[c], ta), tb)
-                    ground += heights[k] * _exp_bound(gamma[c] + tm * (beta[c] + alpha[c] * tm))
+                    ground += heights[k] * _exp_bounds(gamma[c] + tm * (beta[c] + alpha[c] * tm))[1]
                 else:  # a pit: lowest at the farthest point
                     high = max(gamma[c] + ta * (beta[c] + alpha[c] * ta),
                                gamma[c] + tb * (beta[c] + alpha[c] * tb))
-                    ground += heights[k] * math.exp(-high)
+                    ground += heights[k] * _exp_bounds(high)[0]
             bound[r] = ground + offset - min(sz + ta * dz, sz + tb * dz)
             if bound[r] > bound[first]:
                 first = r
         best = -math.inf
+        level = floor[i]  # what a sample must reach to matter: max(best, floor)
         for pick in range(stretches + 1):  # the most promising stretch first, then in order
             r = first if pick == 0 else pick - 1
             if pick > 0 and r == first:
                 continue
             ja, jb = r * span, min(r * span + span - 1, n)
-            skip = bound[r] + margin < best - margin
+            skip = bound[r] + margin < level - margin
             for j in range(ja, jb + 1):
                 q = q0 + j
                 computed[q] = not skip
@@ -149,15 +170,26 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 x = sx + t * dx
                 y = sy + t * dy
                 z = sz + t * dz
-                partial = far  # the sample's bound: the near peaks exactly, the far ones bounded
+                partial = far  # the sample's bound: the near peaks bracketed, the far ones bounded
                 for c in range(count):
                     k = near[c]
                     u = (x - centers[k, 0]) * inverse_spreads[k, 0]
                     v = (y - centers[k, 1]) * inverse_spreads[k, 1]
-                    e = math.exp(-(u * u + v * v))
+                    scaled[c] = u * u + v * v
+                    below, above = _exp_bounds(scaled[c])
+                    partial += heights[k] * (above if heights[k] >= 0.0 else below)
+                if partial + offset - z + margin < level - margin:
+                    computed[q] = False
+                    for k in range(K):
+                        out[q, k] = 0.0
+                    continue
+                partial = far  # the near peaks exactly
+                for c in range(count):
+                    k = near[c]
+                    e = math.exp(-scaled[c])
                     out[q, k] = e
                     partial += e * heights[k]
-                if partial + offset - z + margin < best - margin:
+                if partial + offset - z + margin < level - margin:
                     computed[q] = False
                     for k in range(K):
                         out[q, k] = 0.0
@@ -170,6 +202,7 @@ def sample_exponentials(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                         out[q, k] = math.exp(-(u * u + v * v))
                     total += out[q, k] * heights[k]
                 best = max(best, base + total + offset - z)
+                level = floor[i] if floor[i] > best else best
         q0 += n + 1
 
 
@@ -178,7 +211,8 @@ def largest_shortfall(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                       peak_sum: np.ndarray, computed: np.ndarray, base: float, offset: float,
                       out: np.ndarray) -> None:
     """out[i] = max over segment i's computed samples of (base + peak_sum) + offset − z,
-    peak_sum the peaks' heights summed at the samples of sample_exponentials (same order)."""
+    peak_sum the peaks' heights summed at the samples of sample_exponentials (same order);
+    −∞ where none was computed (all below the segment's floor)."""
     q = 0
     for i in range(len(steps)):
         n = steps[i]
@@ -191,16 +225,17 @@ def largest_shortfall(start: np.ndarray, delta: np.ndarray, steps: np.ndarray,
                 best = value if not found else _max(best, value)
                 found = True
             q += 1
-        out[i] = best
+        out[i] = best if found else -math.inf
 
 
 @njit(cache=True)
 def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray,
                       heights: np.ndarray, base: float, offset: float, z: np.ndarray,
-                      dz: np.ndarray, span: int, out: np.ndarray) -> None:
+                      dz: np.ndarray, span: int, floor: np.ndarray, out: np.ndarray) -> None:
     """out[m] = max over the fractions t of base + Σ_k h_k·exp(−((A t + B) t + C)) + offset −
     (z + t·dz) for segment m, the peaks' scaled squared distances A t² + B t + C (M, K);
-    stretches of ``span`` fractions are skipped as in sample_exponentials."""
+    stretches of ``span`` fractions are skipped as in sample_exponentials, and those below
+    ``floor[m]`` (−∞ where none is wanted; out[m] is −∞ where no sample reached it)."""
     K, T = len(heights), len(t)
     scale = abs(base) + abs(offset) + 1.0
     for k in range(K):
@@ -208,7 +243,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
     stretches = (T + span - 1) // span
     bound = np.empty(stretches)
     near = np.empty(K, dtype=np.int64)
-    foot, exps = np.empty(K), np.empty(K)
+    foot, exps, scaled = np.empty(K), np.empty(K), np.empty(K)
     is_near = np.empty(K, dtype=np.bool_)
     for m in range(A.shape[0]):
         margin = PRUNE_MARGIN * (scale + max(abs(z[m]), abs(z[m] + dz[m])))
@@ -225,7 +260,7 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 near[count] = k
                 count += 1
             else:
-                far += heights[k] * _exp_bound(low)
+                far += heights[k] * _exp_bounds(low)[1]
         first = 0
         for r in range(stretches):
             ja, jb = r * span, min(r * span + span, T) - 1
@@ -236,33 +271,42 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 a, b, c = A[m, k], B[m, k], C[m, k]
                 if heights[k] >= 0.0:
                     tm = min(max(foot[i], ta), tb)
-                    ground += heights[k] * _exp_bound((a * tm + b) * tm + c)
+                    ground += heights[k] * _exp_bounds((a * tm + b) * tm + c)[1]
                 else:  # a pit: lowest at the farthest point
                     high = max((a * ta + b) * ta + c, (a * tb + b) * tb + c)
-                    ground += heights[k] * math.exp(-high)
+                    ground += heights[k] * _exp_bounds(high)[0]
             bound[r] = ground + offset - min(z[m] + ta * dz[m], z[m] + tb * dz[m])
             if bound[r] > bound[first]:
                 first = r
         best = 0.0
         found = False
+        level = floor[m]  # what a sample must reach to matter: max(best, floor)
         for pick in range(stretches + 1):
             r = first if pick == 0 else pick - 1
             if pick > 0 and r == first:
                 continue
-            if found and bound[r] + margin < best - margin:
+            if bound[r] + margin < level - margin:
                 continue
             for j in range(r * span, min(r * span + span, T)):
                 height = z[m] + t[j] * dz[m]
-                partial = far  # the sample's bound: the near peaks exactly, the far ones bounded
+                partial = far  # the sample's bound: the near peaks bracketed, the far ones bounded
                 for i in range(count):
                     k = near[i]
                     e = A[m, k] * t[j]
                     e += B[m, k]
                     e *= t[j]
                     e += C[m, k]
-                    exps[k] = math.exp(-e)
+                    scaled[i] = e
+                    below, above = _exp_bounds(e)
+                    partial += heights[k] * (above if heights[k] >= 0.0 else below)
+                if partial + offset - height + margin < level - margin:
+                    continue
+                partial = far  # the near peaks exactly
+                for i in range(count):
+                    k = near[i]
+                    exps[k] = math.exp(-scaled[i])
                     partial += exps[k] * heights[k]
-                if found and partial + offset - height + margin < best - margin:
+                if partial + offset - height + margin < level - margin:
                     continue
                 total = 0.0
                 for k in range(K):  # peak after peak, as einsum adds them
@@ -276,7 +320,8 @@ def profile_shortfall(A: np.ndarray, B: np.ndarray, C: np.ndarray, t: np.ndarray
                 value = base + total + offset - height
                 best = value if not found else _max(best, value)
                 found = True
-        out[m] = best
+                level = floor[m] if floor[m] > best else best
+        out[m] = best if found else -math.inf
 
 
 @njit(cache=True, inline="always")
@@ -315,3 +360,119 @@ def curvature_terms(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarr
             q = _max(_least_on_segment(A[m, k], B[m, k], C[m, k])[0], 0.0)
             g = 2.0 if q <= 1.0 else 4.0 * q * math.exp(-q)
             out[m, k] = A[m, k] / length2 * g
+
+
+@njit(cache=True)
+def curvature_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, delta: np.ndarray,
+                   rows: np.ndarray, out: np.ndarray) -> None:
+    """curvature_terms where ``rows`` is True, 0 elsewhere (the product with |heights| then
+    rounds each wanted row as over the whole matrix: a row's sum depends on its place only)."""
+    for m in range(A.shape[0]):
+        if not rows[m]:
+            for k in range(A.shape[1]):
+                out[m, k] = 0.0
+            continue
+        length2 = _max(delta[m, 0] ** 2 + delta[m, 1] ** 2, 1e-300)
+        for k in range(A.shape[1]):
+            q = _max(_least_on_segment(A[m, k], B[m, k], C[m, k])[0], 0.0)
+            g = 2.0 if q <= 1.0 else 4.0 * q * math.exp(-q)
+            out[m, k] = A[m, k] / length2 * g
+
+
+@njit(cache=True)
+def screen_segments(start: np.ndarray, delta: np.ndarray, centers: np.ndarray,
+                    inverse_spreads: np.ndarray, heights: np.ndarray, base: float,
+                    offset: float, resolution: float, state: np.ndarray, steps: np.ndarray,
+                    spacing2: np.ndarray, floor: np.ndarray) -> None:
+    """For segments start + t·delta (M, 3): state[m] = 0 where the peaks' upper bound along
+    the segment (PeaksTerrain._bound's, here from each peak's distance directly, without the
+    BLAS products) + offset lies below its lowest point by more than both computations'
+    rounding, 1 where above by more, 2 where rounding cannot tell (or NaN). Where not 0 also
+    the segment's clearance_steps, its squared sample spacing (horizontal / steps)², and
+    floor[m] ≤ −(its interpolation error bound, from an upper bound of
+    PeaksTerrain.curvature_bound's value by 1e-6 of it and its rounding). The bound's
+    exponentials are bracketed by EXP_TABLE first, and taken only where that leaves the
+    verdict open."""
+    K = len(heights)
+    reach_x, reach_y, widest_x, widest_y = 0.0, 0.0, 0.0, 0.0
+    for k in range(K):
+        reach_x, reach_y = max(reach_x, abs(centers[k, 0])), max(reach_y, abs(centers[k, 1]))
+        widest_x = max(widest_x, inverse_spreads[k, 0])
+        widest_y = max(widest_y, inverse_spreads[k, 1])
+    least, qs, upper = np.empty(K), np.empty(K), np.empty(K)
+    for m in range(start.shape[0]):
+        sx, sy, sz = start[m, 0], start[m, 1], start[m, 2]
+        dx, dy, dz = delta[m, 0], delta[m, 1], delta[m, 2]
+        lowest = min(sz, sz + dz)
+        # PeaksTerrain._quadratic expands each peak's scaled squared distance in the
+        # coordinates: its rounding is within this of the distance (for every peak)
+        wx = (abs(sx) + reach_x + abs(dx)) * widest_x
+        wy = (abs(sy) + reach_y + abs(dy)) * widest_y
+        room = 32.0 * EPS * (wx * wx + wy * wy)
+        high_sum, low_sum, size, nan = base, base, abs(base), False
+        for k in range(K):
+            ix, iy = inverse_spreads[k, 0], inverse_spreads[k, 1]
+            a, b = (sx - centers[k, 0]) * ix, dx * ix
+            c, d = (sy - centers[k, 1]) * iy, dy * iy
+            w = b * b + d * d
+            t = min(max(-(a * b + c * d) / w, 0.0), 1.0) if w > 0.0 else 0.0
+            u, v = a + t * b, c + t * d
+            low = u * u + v * v  # the least on the segment (a convex quadratic in t)
+            h = heights[k]
+            if h >= 0.0:
+                q = low
+            else:  # a pit is lowest at the segment's farther end
+                q = max(a * a + c * c, (a + b) * (a + b) + (c + d) * (c + d))
+            nan |= q != q
+            below, above = _exp_bounds(q)
+            high_sum += h * (above if h >= 0.0 else below)
+            low_sum += h * (below if h >= 0.0 else above)
+            size += abs(h) * above
+            least[k], qs[k], upper[k] = low, q, above
+        tol = SCREEN_SAFETY * (size * (2.0 * room + 4.0 * EPS)
+                               + (K + 4) * EPS * (size + abs(offset) + abs(lowest)))
+        if nan or lowest != lowest:  # NaN in, NaN out: the exact bound's own verdict
+            state[m] = 2
+            steps[m], spacing2[m], floor[m] = 0, math.nan, math.nan
+            continue
+        if high_sum + offset - lowest < -tol:
+            state[m] = 0
+            continue
+        if low_sum + offset - lowest > tol:
+            state[m] = 1
+        else:  # the brackets leave it open: the exponentials themselves
+            ground = base
+            for k in range(K):
+                ground += heights[k] * math.exp(-qs[k])
+            gap = ground + offset - lowest
+            state[m] = 0 if gap < -tol else (1 if gap > tol else 2)
+            if state[m] == 0:
+                continue
+        length2 = max(dx * dx + dy * dy, 1e-300)
+        m2 = 0.0
+        for k in range(K):
+            q = max(least[k], 0.0)
+            if q <= 1.0 + room or room > 0.1:
+                g = 2.0  # g's largest value (4q·e^{−q} ≤ 4/e elsewhere)
+            else:  # 4q·e^{−q} decreases past q = 1: at q − room at most e^{room} times larger
+                e = upper[k] if heights[k] >= 0.0 else _exp_bounds(q)[1]
+                g = min(2.0, 4.0 * q * e * (1.0 + 2.0 * room))
+            ex, ey = dx * inverse_spreads[k, 0], dy * inverse_spreads[k, 1]
+            m2 += abs(heights[k]) * ((ex * ex + ey * ey) / length2) * g
+        horizontal = math.hypot(dx, dy)  # np.hypot's and clearance_steps' values
+        steps[m] = max(MIN_STEPS, int(math.ceil(horizontal / resolution)))
+        spacing = horizontal / steps[m]
+        spacing2[m] = spacing * spacing
+        floor[m] = -(m2 * (1.0 + 1e-6)) * spacing2[m] / 8.0
+
+
+@njit(cache=True)
+def monomials(start: np.ndarray, delta: np.ndarray, ma: np.ndarray, mb: np.ndarray,
+              mc: np.ndarray) -> None:
+    """The rows of PeaksTerrain._quadratic's three monomial matrices (M, 2), (M, 4), (M, 5)
+    in one pass: (dx², dy²), (sx·dx, dx, sy·dy, dy), (sx², sx, sy², sy, 1)."""
+    for m in range(start.shape[0]):
+        sx, sy, dx, dy = start[m, 0], start[m, 1], delta[m, 0], delta[m, 1]
+        ma[m, 0], ma[m, 1] = dx * dx, dy * dy
+        mb[m, 0], mb[m, 1], mb[m, 2], mb[m, 3] = sx * dx, dx, sy * dy, dy
+        mc[m, 0], mc[m, 1], mc[m, 2], mc[m, 3], mc[m, 4] = sx * sx, sx, sy * sy, sy, 1.0
