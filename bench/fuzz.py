@@ -8,8 +8,11 @@ text), with a path CSV from start to goal (values, rows, header, BOM, long field
 command (info, evaluate, plan with or without --out/--export, export, compare) in a subprocess
 with a timeout and a memory cap (RLIMIT_AS). Expected of every input: exit 0, 2 or 3 (2: exactly
 one line on stderr), no traceback, no RuntimeWarning, JSON without NaN, within the time and
-memory. Writes bench/results/fuzz.md: inputs tried, outcomes, and every input that broke a rule
-(with its files, so it can be replayed).
+memory, and a 2D static plan called feasible (out/plan.json) that enters no zone or circle and
+stays in the area (checked with shapely). Inputs on the real files of the newer formats
+(OpenAir, ED-269, KML 3D, QGC fences v1 and empty) mutate them, swap lat/lon, and add
+zone_margin, departure and class / authorisation keys. Writes bench/results/fuzz.md: inputs
+tried, outcomes, and every input that broke a rule (with its files, so it can be replayed).
 
 The mutation operators take a Chooser, so the suite's hypothesis test (tests/test_fuzz_cli.py)
 drives the same operators from hypothesis' data.
@@ -119,6 +122,12 @@ EDGES: tuple[tuple[tuple, Any], ...] = (
     (("threat", 0, "factor"), 0), (("reference_cost",), 1e-300),
     (("terrain", "peak", 0, "height"), -1e4), (("terrain", "peak", 0, "height"), 1e6),
     (("terrain", "peak", 0, "spread"), 1e9), (("terrain", "base"), -1e6),
+    (("constraints", "zone_margin"), 0), (("constraints", "zone_margin"), 1e5),
+    (("constraints", "zone_margin"), 3.0), (("departure",), 0), (("departure",), 1e9),
+    (("departure",), "2026-12-24T09:00:00Z"), (("vehicle", "min_speed"), 1e-9),
+    (("vehicle", "max_speed"), 1000), (("vehicle", "allow_wait"), True),
+    (("threat", 0, "velocity"), [1.0, -2.0]), (("threat", 0, "active"), [[0, 30]]),
+    (("zone", 0, "active"), [[10, 1e9]]),
 )
 
 
@@ -332,13 +341,27 @@ def mutate_json(ch: Chooser, data: Any) -> Any:
         return ch.choice(NASTY)
     path = ch.choice(paths)
     parent = _parent(data, path)
-    op = ch.choice(("replace", "replace", "delete", "retype"))
+    op = ch.choice(("replace", "replace", "delete", "retype", "swap"))
+    if op == "swap":  # every [a, b] pair as [b, a]: lat/lon swapped all through the file
+        return _swapped(data)
     if op == "delete":
         del parent[path[-1]]
     elif op == "retype":
         parent[path[-1]] = ch.choice(("text", [parent[path[-1]]], {"v": 1}, None))
     else:
         parent[path[-1]] = nasty_value(ch, parent[path[-1]])
+    return data
+
+
+def _swapped(data: Any) -> Any:
+    """The data with every two-number array reversed (positions swapped lat/lon)."""
+    if isinstance(data, dict):
+        return {k: _swapped(v) for k, v in data.items()}
+    if isinstance(data, list):
+        if len(data) == 2 and all(isinstance(v, int | float) and not isinstance(v, bool)
+                                  for v in data):
+            return data[::-1]
+        return [_swapped(v) for v in data]
     return data
 
 
@@ -417,6 +440,7 @@ FORMAT_FILES = {
     "ed269-interuss-cis-sample.json": ([46.21, 6.16], [46.22, 6.18]),
     "kml3d-interuss-conflicting-flights.kml": ([46.9752, 7.4740], [46.9752, 7.4820]),
     "qgc-fence-v1-mavsdk-without-mission.plan": ([47.39, 8.54], [47.40, 8.55]),
+    "qgc-fence-v2-empty-mavsdk-sample.plan": ([47.39, 8.54], [47.40, 8.55]),
 }
 #: Values an OpenAir, ED-269 or KML field is replaced by.
 FORMAT_NASTY = ("", "0", "-1", "1e400", "nan", "inf", "FL-5", "FL1e309", "99:99:99 N",
@@ -475,16 +499,27 @@ def formats_case(ch: Chooser) -> Case:
             text, op = mutate_openair(ch, raw.decode(encoding))
             raw = text.encode(encoding, errors="replace")
     keys = ""
-    if ch.unit() < 0.4:
-        key = ch.choice(("airspace_classes", "authorisations"))
-        value = ch.choice((["R"], ["CTR", "D"], ["PROHIBITED"], ["Montreux Concert Area"],
-                           ["LSXX"], [], [""], "R", [1], ["x" * 300]))
-        keys = f"{key} = {toml_value(value)}\n"
+    if ch.unit() < 0.5:
+        key = ch.choice(("airspace_classes", "authorisations", "departure", "zone_margin",
+                         "swap"))
+        if key == "swap":  # start and goal given as [lon, lat]
+            (start, goal), key = (start[::-1], goal[::-1]), ""
+        elif key == "zone_margin":
+            keys = f"constraints.zone_margin = {ch.choice((0, 0.5, 50, 2000, -1, math.nan))}\n"
+        else:
+            value = ch.choice(("2026-12-24T09:00:00Z", "2026-02-30T00:00:00Z", 0, "") if
+                              key == "departure" else (["R"], ["CTR", "D"], ["PROHIBITED"],
+                              ["Montreux Concert Area"], ["LSXX"], [], [""], "R", [1],
+                              ["x" * 300]))
+            keys = f"{key} = {toml_value(value)}\n"
     dim3 = ch.unit() < 0.3
     alt = ", 100" if dim3 else ""
+    constraints = ("[constraints]\nceiling = 2000\n" if dim3 else "")
+    if keys.startswith("constraints."):
+        constraints = (constraints or "[constraints]\n") + keys.removeprefix("constraints.")
+        keys = ""
     text = (f'coordinates = "wgs84"\nstart = [{start[0]}, {start[1]}{alt}]\n'
-            f'goal = [{goal[0]}, {goal[1]}{alt}]\nzones = ["{name}"]\n{keys}'
-            + ("[constraints]\nceiling = 2000\n" if dim3 else ""))
+            f'goal = [{goal[0]}, {goal[1]}{alt}]\nzones = ["{name}"]\n{keys}' + constraints)
     command = ch.choice(("info", "plan", "plan-out", "flag"))
     if command == "info":
         argv = ["info", "s.toml"] + (["--json"] if ch.unit() < 0.5 else [])
@@ -561,6 +596,46 @@ class Outcome:
     stdout: str
     stderr: str
     seconds: float
+    crossing: str = ""  # how a plan called feasible enters a zone or leaves the area
+
+
+def crossing(folder: str, case: Case) -> str:
+    """How the feasible 2D static plan in ``folder``/out/plan.json (and its flown path) enters
+    a zone or no-fly circle as drawn or leaves the area, checked with shapely ("" when it does
+    not, or when there is no such plan)."""
+    from shapely.geometry import LineString, Point, Polygon, box
+
+    from uavplan.model.scenario_file import load_scenario
+
+    plan_file = Path(folder, "out", "plan.json")
+    if not plan_file.is_file() or case.argv[0] != "plan":
+        return ""
+    plan = json.loads(plan_file.read_text(encoding="utf-8"))
+    name = case.argv[1]
+    scn = load_scenario(str(Path(folder, name)) if Path(folder, name).is_file() else name)
+    if scn.dim != 2 or scn.dynamic:
+        return ""
+    scn = scn.as_drawn()
+    (x0, x1), (y0, y1) = scn.area
+    tol = 1e-6 + 1e-9 * max(x1 - x0, y1 - y0)
+    area = box(x0, y0, x1, y1)
+    if scn.area_polygon is not None:
+        area = area.intersection(Polygon(scn.area_polygon))
+    for label, feasible, points in (("path", plan.get("feasible"), plan.get("path")),
+                                    ("flown path", plan.get("flown", {}).get("feasible"),
+                                     plan.get("flown", {}).get("points"))):
+        if feasible is not True or not points:
+            continue
+        line = LineString([p[:2] for p in points])
+        if not area.buffer(tol).covers(line):
+            return f"{label} leaves the area"
+        for zone in scn.zones:
+            if line.intersects(Polygon(zone.polygon, zone.holes).buffer(-tol)):
+                return f"{label} enters zone {zone.name or zone.polygon[0]}"
+        for threat in scn.threats:
+            if line.distance(Point(threat.center[:2])) < threat.radius - tol:
+                return f"{label} enters the circle at {threat.center[:2]}"
+    return ""
 
 
 def violations(case: Case, outcome: Outcome) -> list[str]:
@@ -578,6 +653,8 @@ def violations(case: Case, outcome: Outcome) -> list[str]:
         problems.append("RuntimeWarning")
     if outcome.code == 2 and len(outcome.stderr.strip().splitlines()) != 1:
         problems.append("exit 2 without exactly one stderr line")
+    if outcome.crossing:
+        problems.append(f"feasible plan {outcome.crossing}")
     if "--json" in case.argv and outcome.code in (0, 3):
         try:
             json.loads(outcome.stdout, parse_constant=_no_constant)
@@ -617,7 +694,9 @@ def run_case(case: Case, timeout: float, memory_mb: int) -> Outcome:
             if argv is not case.argv and proc.returncode not in (0, 3):
                 break  # the preparing command already reported the bad input
         assert proc is not None
-        return Outcome(proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - started)
+        seconds = time.perf_counter() - started
+        crossed = crossing(folder, case) if proc.returncode == 0 else ""
+        return Outcome(proc.returncode, proc.stdout, proc.stderr, seconds, crossed)
 
 
 def fuzz(minutes: float, seed: int, timeout: float, memory_mb: int) -> dict[str, Any]:
@@ -660,7 +739,8 @@ def report(result: dict[str, Any], minutes: float, seed: int, timeout: float,
     if not failures:
         lines.append("No input broke a rule: every exit code was 0, 2 or 3, every exit 2 had"
                      " one line on stderr, no traceback, RuntimeWarning, hang or memory"
-                     " blow-up, and every --json output was valid JSON without NaN.")
+                     " blow-up, every --json output was valid JSON without NaN, and no 2D plan"
+                     " called feasible entered a zone or left its area.")
     else:
         lines.append(f"{len(failures)} inputs broke a rule:")
         for case, outcome, problems in failures[:30]:
