@@ -45,6 +45,9 @@ from .harness import REPO, write_result
 SCENARIOS = ("paper-2d", "paper-3d", "jacksboro", "jacksboro-airspace")
 #: Exit codes the command line may give: success, bad input, no feasible path.
 EXIT_CODES = (0, 2, 3)
+#: The line the first run after install prints while numba compiles the kernels (issue 13),
+#: before any error can be known: not counted in an exit 2's one line.
+COMPILING = "uavplan: compiling the zone kernels"
 #: A tiny planning budget, so that an input runs in well under a second.
 BUDGET = ["--population", "6", "--iterations", "2"]
 
@@ -651,7 +654,8 @@ def violations(case: Case, outcome: Outcome) -> list[str]:
         problems.append("memory")
     if "RuntimeWarning" in outcome.stderr:
         problems.append("RuntimeWarning")
-    if outcome.code == 2 and len(outcome.stderr.strip().splitlines()) != 1:
+    lines = [ln for ln in outcome.stderr.strip().splitlines() if not ln.startswith(COMPILING)]
+    if outcome.code == 2 and len(lines) != 1:
         problems.append("exit 2 without exactly one stderr line")
     if outcome.crossing:
         problems.append(f"feasible plan {outcome.crossing}")

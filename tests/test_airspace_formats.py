@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from helpers import assert_user_error, run_main
 from pyproj import Geod
-from shapely.geometry import Point, Polygon
+from shapely.geometry import LineString, Point, Polygon
 
 from uavplan import load_scenario
 from uavplan.airspace.openair import NAUTICAL_MILE, _altitude
@@ -459,6 +459,16 @@ A = [[47.0, 8.0], [47.0, 8.1], [47.1, 8.1], [47.1, 8.0]]
 B = [[47.0, 8.2], [47.0, 8.3], [47.1, 8.3], [47.1, 8.2]]
 C = [[47.02, 8.05], [47.02, 8.25], [47.08, 8.25], [47.08, 8.05]]
 D = [[47.0, 8.1], [47.0, 8.2], [47.1, 8.2], [47.1, 8.1]]  # shares an edge with A
+E = [[47.1, 8.1], [47.1, 8.2], [47.2, 8.2], [47.2, 8.1]]  # meets A at its corner only
+F = [[47.03, 8.1], [47.03, 8.15], [47.07, 8.15], [47.07, 8.1]]  # half of A's east edge
+
+
+def union_of(polygons: tuple, center: list) -> Polygon:
+    """The shapely union of (lat, lon) polygons in metres about a centre."""
+    union = local_polygon(tuple(map(tuple, polygons[0])), tuple(center))
+    for p in polygons[1:]:
+        union = union.union(local_polygon(tuple(map(tuple, p)), tuple(center)))
+    return union
 
 
 @pytest.mark.parametrize("polygons, start, goal, expected", [
@@ -467,11 +477,16 @@ D = [[47.0, 8.1], [47.0, 8.2], [47.1, 8.2], [47.1, 8.1]]  # shares an edge with 
     ((A, B), [47.05, 8.02], [47.05, 8.28], "they do not touch, so no path joins them"),
     ((A, C), [47.05, 8.02], [47.05, 8.2], "union"),
     ((A, B, C), [47.05, 8.02], [47.05, 8.28], "union"),
-    ((A, D), [47.05, 8.02], [47.05, 8.15], "they touch, and uavplan joins inclusion areas only"
-                                           " where their boundaries cross"),
+    ((A, D), [47.05, 8.02], [47.05, 8.15], "union"),
+    ((A, F), [47.05, 8.02], [47.05, 8.14], "union"),
+    ((A, D, E), [47.05, 8.02], [47.15, 8.15], "union"),  # E shares an edge with D
+    ((A, E), [47.05, 8.02], [47.15, 8.15], "they meet only at a point, and no path of any"
+                                           " width passes a point"),
 ])
 def test_several_inclusion_areas(tmp_path: Path, polygons: tuple, start: list, goal: list,
                                  expected: str | None) -> None:
+    """The flight area is the piece of the areas' union (overlapping, or sharing an edge or
+    part of one) holding start and goal; a corner in common joins nothing."""
     (tmp_path / "fence.plan").write_text(json.dumps(fence_plan(*polygons)))
     assert len(read_airspace(tmp_path / "fence.plan").inclusions) == len(polygons)
     body = f"""coordinates = "wgs84"
@@ -480,16 +495,10 @@ goal = {goal}
 zones = ["fence.plan"]
 """
     path = scenario(tmp_path, body)
-    if expected == "union":  # the area is the union of the overlapping ones (shapely's)
+    if expected == "union":  # the area is the union of the joined ones (shapely's)
         scn = load_scenario(path).as_drawn()  # the area as drawn, not shrunk by the margin
         ring = Polygon(scn.area_polygon)
-        lat0, lon0 = start
-        union = None
-        for p in polygons:
-            lat, lon = np.array(p).T
-            x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), (lat0, lon0))
-            poly = Polygon(np.column_stack([x, y]))
-            union = poly if union is None else union.union(poly)
+        union = union_of(polygons, start)
         assert ring.is_valid and ring.symmetric_difference(union).area < 1e-6 * union.area
     elif expected is None:
         scn = load_scenario(path).as_drawn()
@@ -500,34 +509,114 @@ zones = ["fence.plan"]
         assert_user_error(run_main("info", str(path)), "zones", expected)
 
 
-def test_ring_union_matches_shapely_or_refuses() -> None:
-    """Random star-shaped rings of either orientation: the union equals shapely's wherever
-    ring_union gives one, and it refuses only unions with holes, touches or apart rings."""
-    from uavplan.airspace.ring_union import ring_union
+def test_union_faces_match_shapely() -> None:
+    """Random star-shaped rings (2–4, either orientation, a third snapped to a grid so that
+    they share edges, parts of edges and vertices): the faces' union is shapely's, pieces that
+    meet at a point apart, every exterior and hole a valid ring."""
+    from shapely.ops import unary_union
+
+    from uavplan.airspace.ring_union import union_faces
 
     rng = np.random.default_rng(24)
-    joined = 0
-    for _ in range(600):
+    tested = holed = apart = 0
+    for _ in range(400):
         rings = []
-        for _ in range(2):
+        for _ in range(int(rng.integers(2, 5))):
             n = int(rng.integers(3, 12))
             angle = np.sort(rng.uniform(0, 2 * np.pi, n))
             r, c = rng.uniform(0.3, 1.5, n), rng.uniform(-1, 1, 2)
             ring = np.column_stack([c[0] + r * np.cos(angle), c[1] + r * np.sin(angle)])
+            if rng.uniform() < 0.3:
+                ring = np.round(ring * 4) / 4
+                ring = ring[np.any(ring != np.roll(ring, -1, axis=0), axis=1)]
             rings.append(ring[::-1] if rng.uniform() < 0.5 else ring)
-        a, b = (Polygon(r) for r in rings)
-        if not (a.is_valid and b.is_valid):
+        if not all(len(r) >= 3 and len(np.unique(r, axis=0)) == len(r) and Polygon(r).is_valid
+                   and Polygon(r).area > 1e-6 for r in rings):
             continue
-        union = ring_union(*(tuple(map(tuple, r)) for r in rings), 1e-9)
-        truth = a.union(b)
-        if union is None:
-            assert truth.geom_type != "Polygon" or truth.interiors or not a.intersects(b) or \
-                a.touches(b) or a.boundary.intersection(b.boundary).geom_type != "MultiPoint"
-            continue
-        joined += 1
-        assert Polygon(union).is_valid and Polygon(union).exterior.is_ccw
-        assert Polygon(union).symmetric_difference(truth).area < 1e-9
-    assert joined > 300
+        faces = union_faces([tuple(map(tuple, r)) for r in rings], 1e-9)
+        assert faces is not None
+        tested += 1
+        pieces = [Polygon(f.exterior, f.holes) for f in faces]
+        assert all(p.is_valid and p.exterior.is_ccw for p in pieces)
+        truth = unary_union([Polygon(r) for r in rings])
+        assert unary_union(pieces).symmetric_difference(truth).area < 1e-9
+        assert all(a.intersection(b).area == 0 for k, a in enumerate(pieces)
+                   for b in pieces[k + 1:])
+        holed += any(f.holes for f in faces)
+        apart += len(faces) > 1
+    assert tested > 250 and holed and apart
+
+
+def inclusion_scenario(tmp_path: Path, polygons: tuple, start: list, goal: list) -> Path:
+    """A wgs84 scenario whose flight area is these QGC inclusion fences."""
+    (tmp_path / "fence.plan").write_text(json.dumps(fence_plan(*polygons)))
+    return scenario(tmp_path, f"""coordinates = "wgs84"
+start = {start}
+goal = {goal}
+zones = ["fence.plan"]
+""")
+
+
+#: A U-shaped fence (its notch lat 47.03-47.1, lon 8.1-8.2) and a box over the notch's top,
+#: overlapping both arms: from arm to arm the shortest path is straight, through the box.
+U_FENCE = [[47.0, 8.0], [47.0, 8.3], [47.1, 8.3], [47.1, 8.2], [47.03, 8.2], [47.03, 8.1],
+           [47.1, 8.1], [47.1, 8.0]]
+NOTCH_BOX = [[47.06, 8.08], [47.06, 8.22], [47.095, 8.22], [47.095, 8.08]]
+#: Four bars framing a hole (lat 47.03-47.07, lon 8.03-8.07): the hole is no-fly.
+FRAME = ([[47.0, 8.0], [47.0, 8.1], [47.03, 8.1], [47.03, 8.0]],
+         [[47.07, 8.0], [47.07, 8.1], [47.1, 8.1], [47.1, 8.0]],
+         [[47.0, 8.0], [47.0, 8.03], [47.1, 8.03], [47.1, 8.0]],
+         [[47.0, 8.07], [47.0, 8.1], [47.1, 8.1], [47.1, 8.07]])
+
+
+@pytest.mark.parametrize("polygons, start, goal", [
+    ((U_FENCE, NOTCH_BOX), [47.08, 8.05], [47.08, 8.25]),  # the path uses both fences
+    ((NOTCH_BOX, U_FENCE), [47.08, 8.05], [47.08, 8.25]),
+    (FRAME, [47.05, 8.015], [47.05, 8.085]),  # around the hole of their union
+    ((A, D), [47.05, 8.02], [47.05, 8.18]),  # along a shared edge
+    ((A, B), [47.02, 8.02], [47.08, 8.08]),  # B is apart: planned inside A
+])
+def test_plan_in_several_inclusion_areas_stays_in_their_union(
+        tmp_path: Path, polygons: tuple, start: list, goal: list) -> None:
+    """`uavplan info` gives the exact geodesic inside the union of the fences (shapely: it stays
+    in the union, and no shorter than the straight line), `uavplan plan --export plan` flies
+    inside it within 1 % of that length, and the exported fence keeps the union."""
+    path = inclusion_scenario(tmp_path, polygons, start, goal)
+    union = union_of(polygons, start)
+    if union.geom_type == "MultiPolygon":  # the piece holding start (and goal)
+        union = next(g for g in union.geoms if g.covers(Point(0.0, 0.0)))
+    info = run_main("info", str(path), "--json")
+    assert info.returncode == 0, info.stderr
+    facts = json.loads(info.stdout)
+    straight = math.dist(*local_points([tuple(start), tuple(goal)], tuple(start)))
+    assert facts["geodesic_kind"].startswith("exact") and facts["geodesic_length"] >= straight
+    from uavplan.model.shortest import scenario_geodesic_result
+
+    geo = scenario_geodesic_result(load_scenario(path))
+    assert geo is not None and geo.exact
+    assert union.buffer(1e-6).covers(LineString(geo.points))
+    assert geo.length == pytest.approx(facts["geodesic_length"])
+    if polygons in ((U_FENCE, NOTCH_BOX), (NOTCH_BOX, U_FENCE), ((A, D))):
+        assert facts["geodesic_length"] == pytest.approx(straight, rel=1e-6)  # through both
+    if polygons is FRAME:
+        assert facts["geodesic_length"] > 1.1 * straight  # around the hole
+    out = tmp_path / "out"
+    proc = run_main("plan", str(path), "--out", str(out), "--export", "plan")
+    assert proc.returncode == 0, proc.stderr
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["feasible"] and plan["flown"]["feasible"]
+    for points in (plan["path"], plan["flown"]["points"]):
+        assert union.buffer(-4.0).covers(LineString([p[:2] for p in points]))  # the 5 m margin
+    assert plan["path_length"] <= 1.01 * facts["geodesic_length"] + 10.0  # (the margin's detour)
+    fence = json.loads((out / "mission.plan").read_text())["geoFence"]["polygons"]
+    inclusion = [p for p in fence if p["inclusion"]]
+    assert len(inclusion) == 1
+    exported = local_polygon(tuple(map(tuple, inclusion[0]["polygon"])), tuple(start))
+    holes = [local_polygon(tuple(map(tuple, p["polygon"])), tuple(start)) for p in fence
+             if not p["inclusion"]]
+    for hole in holes:
+        exported = exported.difference(hole)
+    assert exported.symmetric_difference(union).area < 1e-6 * union.area
 
 
 @pytest.mark.parametrize("zones, start, goal, classes", [

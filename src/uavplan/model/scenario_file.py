@@ -19,6 +19,7 @@ import numpy as np
 from ..airspace.buffer import MAX_ZONE_MARGIN, buffer_zone, shrink_area
 from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_position_hint
 from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
+from ..airspace.ring_union import Face
 from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone, applicability_windows
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
@@ -141,6 +142,12 @@ TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "wayp
             "departure", "intents", "intent_margin", ALLOW_KEY)
 #: Keys whose errors [lat, lon] given as metres can cause (the degrees hint's only keys).
 POSITION_KEYS = ("start", "goal", "area", "threat", "zone", "terrain", "origin")
+#: Metres within which the boundaries of two inclusion areas meet (a vertex is moved onto the
+#: other's edge): an edge two fences share in lat/lon is no straight line in metres (1.3 mm
+#: off over 11 km), and 1 cm is far inside GPS error and the default zone margin.
+JOIN_TOLERANCE = 0.01
+#: The name of a no-fly zone made of a hole in the union of several inclusion areas.
+UNION_HOLE = "outside the inclusion areas (a hole in their union)"
 #: How horizontal positions are given: metres east/north of `origin`, or [lat, lon] degrees.
 COORDINATES = ("local", "wgs84")
 ZONE_KEYS = ("polygon", "name", "floor", "top", "active")
@@ -378,9 +385,11 @@ class _Parser:
                                dim)
         cost = self.cost(data.get("cost", {}))
         constraints = self.constraints(data.get("constraints", {}), dim)
+        inclusion, outside = self.inclusion_area(start, goal)
+        zones += [Zone(hole, name=UNION_HOLE) for hole in outside]  # counter-clockwise
         area, area_polygon = self.area(data.get("area"), start, goal, threats[:tables],
                                        zones + [t.zone for t in (*timed, *intents)],
-                                       threats[tables:], self.inclusion_area(start, goal))
+                                       threats[tables:], inclusion)
         relevant = touching(area, zones, threats[tables:])  # the others cannot matter
         zones, threats = list(relevant.zones), threats[:tables] + list(relevant.circles)
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
@@ -678,43 +687,50 @@ class _Parser:
             out.add(text.upper() if upper else text)
         return out
 
-    def inclusion_area(self, start: tuple[float, ...], goal: tuple[float, ...]) -> Ring | None:
-        """The flight area of the imported inclusion areas, their union: the one holding start
-        and goal, or else the area holding start joined (uavplan.airspace.ring_union) with the
-        overlapping ones until it holds the goal; an error when start and goal lie in areas
-        that do not touch, or that touch in a way ring_union does not join."""
-        from ..airspace.ring_union import ring_union
+    def inclusion_area(self, start: tuple[float, ...], goal: tuple[float, ...]
+                       ) -> tuple[Ring | None, tuple[Ring, ...]]:
+        """The flight area of the imported inclusion areas: the connected piece of their union
+        (uavplan.airspace.ring_union: overlapping or sharing an edge; a point in common joins
+        nothing) that holds start and goal, as its exterior ring and its holes (no-fly: outside
+        every area); an error when start and goal lie in pieces apart."""
+        from ..airspace.ring_union import union_faces
 
         if len(self.inclusions) <= 1:
-            return self.inclusions[0][0] if self.inclusions else None
-        holding = [[k for k, (ring, _) in enumerate(self.inclusions) if _inside(ring, p)]
-                   for p in (start, goal)]
-        both = [k for k in holding[0] if k in holding[1]]
-        if both:
-            return self.inclusions[both[0]][0]
-        if not holding[0] or not holding[1]:  # check_endpoints names the end outside
-            return self.inclusions[(holding[0] or holding[1] or [0])[0]][0]
-        area, where_a = self.inclusions[holding[0][0]]
-        pending = [k for k in range(len(self.inclusions)) if k != holding[0][0]]
-        joined = True
-        while joined and not _inside(area, goal):
-            joined = False
-            for k in pending:
-                ring = self.inclusions[k][0]
-                union = ring_union(area, ring, max(self.tolerance(area), self.tolerance(ring)))
-                if union is not None:
-                    area, joined = union, True
-                    pending.remove(k)
-                    break
-        if _inside(area, goal) and not ring_problem(np.array(area), self.tolerance(area)):
-            return oriented(list(area))
-        b, where_b = self.inclusions[holding[1][0]]
-        a = self.inclusions[holding[0][0]][0]
-        tol = max(self.tolerance(a), self.tolerance(b))
-        touching = rings_cross(np.array(a), np.array(b), tol) or _inside(a, b[0]) or \
-            _inside(b, a[0])
-        why = ("they touch, and uavplan joins inclusion areas only where their boundaries cross"
-               " (not along an edge or at a vertex): merge them into one polygon") if touching \
+            return (self.inclusions[0][0] if self.inclusions else None), ()
+        rings = [ring for ring, _ in self.inclusions]
+        holding = [[k for k, ring in enumerate(rings) if _inside(ring, p)] for p in (start, goal)]
+        if not holding[0]:  # check_endpoints names the end outside
+            return rings[(holding[1] or [0])[0]], ()
+        tol = max(JOIN_TOLERANCE, *(self.tolerance(ring) for ring in rings))
+        cluster = _box_cluster(rings, holding[0][0], tol)
+        if len(cluster) == 1:
+            faces = [Face(rings[cluster[0]])]
+        else:
+            found = union_faces([rings[k] for k in cluster], tol)
+            if found is None:
+                raise self.fail("zones", f"the union of the inclusion areas of"
+                                         f" {self.inclusions[cluster[0]][1]} and"
+                                         f" {len(cluster) - 1} more could not be formed:"
+                                         f" merge them into one polygon")
+            faces = found
+        face_of = [next((f for f in faces if _in_face(f, p)), None) for p in (start, goal)]
+        here = face_of[0]
+        if here is None:
+            raise self.fail("zones", "start lies on the boundary of the union of the inclusion"
+                                     " areas, in none of its pieces")
+        if face_of[1] is here or not holding[1]:  # (check_endpoints names a goal outside)
+            if ring_problem(np.array(here.exterior), tol):
+                raise self.fail("zones", f"the union of the inclusion areas of"
+                                         f" {self.inclusions[holding[0][0]][1]} is no simple"
+                                         f" polygon: merge them into one")
+            return oriented(list(here.exterior)), tuple(oriented(list(h)) for h in here.holes)
+        where_a, where_b = self.inclusions[holding[0][0]][1], self.inclusions[holding[1][0]][1]
+        there = face_of[1]
+        corners = {v for ring in (here.exterior, *here.holes) for v in ring}
+        meet = there is not None and any(v in corners for ring in (there.exterior, *there.holes)
+                                         for v in ring)
+        why = ("they meet only at a point, and no path of any width passes a point: merge them"
+               " into one polygon, or let them overlap") if meet \
             else "they do not touch, so no path joins them"
         raise self.fail("zones", f"start lies in {where_a} and goal in {where_b}: {why}")
 
@@ -1181,6 +1197,29 @@ def _ground_bounds(ground: Terrain, box: Area) -> tuple[float, float]:
                                                            np.ceil(row.max()) + 1))
     window = z[r0:r1 + 1, c0:c1 + 1]
     return float(np.nanmin(window)), float(np.nanmax(window))
+
+
+def _box_cluster(rings: list[Ring], first: int, tol: float) -> list[int]:
+    """The rings linked to ring ``first`` by overlapping bounding boxes (a chain of them): the
+    only ones its union piece can hold."""
+    lo = np.array([np.min(r, axis=0) for r in rings]) - tol
+    hi = np.array([np.max(r, axis=0) for r in rings]) + tol
+    linked, frontier = {first}, [first]
+    while frontier:
+        k = frontier.pop()
+        meets = np.all((lo <= hi[k]) & (lo[k] <= hi), axis=1)
+        for m in np.flatnonzero(meets):
+            if int(m) not in linked:
+                linked.add(int(m))
+                frontier.append(int(m))
+    return sorted(linked)
+
+
+def _in_face(face: Face, point: tuple[float, ...]) -> bool:
+    """True when a point lies in a union piece: in its exterior (or on it), in none of its
+    holes."""
+    return _inside(face.exterior, point) and not any(
+        _inside(hole, point) for hole in face.holes)
 
 
 def _inside(ring: Ring, point: tuple[float, ...]) -> bool:
