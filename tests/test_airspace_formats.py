@@ -340,6 +340,75 @@ def test_ed269_agl_limits_over_the_dem_hold_the_volume(tmp_path: Path) -> None:
     assert z.top - z.floor > 300 * 0.3048
 
 
+FLAT_ED269 = {"features": [{"identifier": "T1", "restriction": "PROHIBITED", "geometry": [{
+    "uomDimensions": "M", "lowerLimit": 30, "lowerVerticalReference": "AGL", "upperLimit": 120,
+    "upperVerticalReference": "AGL", "horizontalProjection": {"type": "Polygon", "coordinates": [
+        [[8.52, 47.39], [8.53, 47.39], [8.53, 47.41], [8.52, 47.41], [8.52, 47.39]]]}}]}]}
+FLAT_3D = """coordinates = "wgs84"
+start = [47.40, 8.50, 450]
+goal = [47.40, 8.55, 450]
+zones = ["z.json"]
+{extra}
+[constraints]
+ceiling = 900
+min_clearance = 5
+"""
+
+
+def test_ground_altitude_sets_the_flat_ground_of_agl_zones_and_exports(tmp_path: Path) -> None:
+    """`ground_altitude = 400` in a 3D scenario over flat ground: an ED-269 zone 30-120 m AGL is
+    the prism 430-520 m AMSL, the plan keeps above 405 m, and `plan --export plan,waypoints`
+    writes home at 400 m AMSL and the waypoints at the path's own AMSL heights."""
+    (tmp_path / "z.json").write_text(json.dumps(FLAT_ED269))
+    path = scenario(tmp_path, FLAT_3D.format(extra="ground_altitude = 400"))
+    (zone,) = load_scenario(path).as_drawn().zones
+    assert (zone.floor, zone.top) == (430.0, 520.0)
+    out = tmp_path / "out"
+    proc = run_main("plan", str(path), "--out", str(out), "--export", "plan,waypoints")
+    assert proc.returncode == 0, proc.stderr
+    assert "home 400.00 m AMSL" in proc.stdout
+    plan = json.loads((out / "plan.json").read_text())
+    flown = np.array(plan["flown"]["points"])
+    assert plan["flown"]["feasible"] and flown[:, 2].min() >= 405.0 - 1e-6
+    mission = json.loads((out / "mission.plan").read_text())["mission"]
+    assert mission["plannedHomePosition"][2] == pytest.approx(400.0)
+    waypoints = [item for item in mission["items"] if item["command"] == 16]
+    assert waypoints and all(item["frame"] == 0 for item in waypoints)  # MAV_FRAME_GLOBAL
+    heights = np.array([item["params"][6] for item in waypoints])
+    assert heights.min() >= 405.0 - 1e-3 and heights.max() <= flown[:, 2].max() + 1e-3
+    lines = (out / "mission.waypoints").read_text().splitlines()
+    assert float(lines[1].split("\t")[10]) == 400.0  # WPL home: item 0, AMSL
+    without = scenario(tmp_path, FLAT_3D.format(extra=""), "w.toml")
+    (zone,) = load_scenario(without).as_drawn().zones
+    assert (zone.floor, zone.top) == (30.0, 120.0)  # the ground at 0 without the key
+
+
+@pytest.mark.parametrize("extra, command, expected", [
+    ("ground_altitude = 400", ("--home-altitude", "300"), "--home-altitude: s sets"
+                                                          " ground_altitude"),
+    ("ground_altitude = 1e5", (), "ground_altitude: must be"),
+    ("ground_altitude = 'x'", (), "ground_altitude"),
+    ("ground_altitude = 400\n[terrain]\nkind = 'peaks'", (), "ground_altitude: only over flat"),
+])
+def test_ground_altitude_refusals(tmp_path: Path, extra: str, command: tuple,
+                                  expected: str) -> None:
+    (tmp_path / "z.json").write_text(json.dumps(FLAT_ED269))
+    body = FLAT_3D.format(extra=extra)
+    if "[terrain]" in extra:
+        body = body.replace("[constraints]", "[terrain.x]\n[constraints]").replace(
+            "[terrain.x]\n", "")
+    path = scenario(tmp_path, body)
+    args = ("plan", str(path), "--out", str(tmp_path / "o"), "--export", "plan", *command) \
+        if command else ("info", str(path))
+    assert_user_error(run_main(*args), expected)
+
+
+def test_ground_altitude_only_in_3d(tmp_path: Path) -> None:
+    path = scenario(tmp_path, 'coordinates = "wgs84"\nstart = [47.4, 8.5]\ngoal = [47.4, 8.55]'
+                              '\nground_altitude = 400\n')
+    assert_user_error(run_main("info", str(path)), "ground_altitude: only for 3D scenarios")
+
+
 @pytest.mark.parametrize("doc, expected", [
     ({"features": [{"restriction": "BANNED", "geometry": []}]}, "zone 1: restriction must be"),
     ({"features": [{"restriction": "PROHIBITED", "geometry": [{"uomDimensions": "KM"}]}]},

@@ -105,8 +105,9 @@ def violation_text(violations: dict[str, float]) -> str:
 
 def home_altitude(scenario: Scenario, options: ExportOptions) -> tuple[float, bool]:
     """AMSL height of home (the take-off point) and whether it is known: in 3D the ground at the
-    start (over a ground without a DEM raised by the option's home_altitude, the AMSL of its
-    z = 0); in 2D the option's home_altitude, else 0 and unknown (relative altitudes only)."""
+    start (the scenario's ground_altitude over flat ground; over a ground without a DEM raised
+    by the option's home_altitude, the AMSL of its z = 0); in 2D the option's home_altitude,
+    else 0 and unknown (relative altitudes only)."""
     if scenario.dim == 2:
         if options.home_altitude is None:
             return 0.0, False
@@ -155,6 +156,9 @@ def check_export(scenario: Scenario, options: ExportOptions) -> ExportOptions:
             raise UserError(f"--home-altitude: only for 2D scenarios and 3D ones without a DEM"
                             f" ({scenario.name}'s DEM gives the AMSL height of home, the ground"
                             f" at the start)")
+        if options.home_altitude is not None and scenario.ground_altitude is not None:
+            raise UserError(f"--home-altitude: {scenario.name} sets ground_altitude, the AMSL"
+                            f" height of its flat ground and so of home")
     if "intent" in options.formats and scenario.departure is None:
         raise UserError(f"--export intent: needs a departure time (the scenario's departure"
                         f" key or --departure); {scenario.name} has none")

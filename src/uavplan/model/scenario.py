@@ -135,6 +135,9 @@ class Scenario:
     min_speed: float | None = None
     max_speed: float | None = None
     allow_wait: bool = False
+    #: 3D without [terrain]: metres AMSL of the flat ground (the scenario key ground_altitude;
+    #: None: the ground is at 0), which z, the zones' AMSL limits and the exports share.
+    ground_altitude: float | None = None
 
     @property
     def dim(self) -> int:
@@ -143,8 +146,11 @@ class Scenario:
 
     @property
     def ground(self) -> Terrain:
-        """The terrain, or flat ground at 0 for 3D scenarios without one."""
-        return self.terrain if self.terrain is not None else FlatTerrain(0.0)
+        """The terrain, or flat ground (at ground_altitude, else 0) for 3D scenarios without
+        one."""
+        if self.terrain is not None:
+            return self.terrain
+        return FlatTerrain(self.ground_altitude or 0.0)
 
     def as_drawn(self) -> Scenario:
         """The scenario with its zones, threats and area as drawn and no zone margin (itself

@@ -24,6 +24,7 @@ from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone, applicabi
 from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
+    HOME_ALTITUDE_RANGE,
     MAX_COORDINATE,
     MAX_FLIGHT_ALTITUDE,
     MAX_PEAKS,
@@ -139,7 +140,7 @@ def _did_you_mean(word: str, options: list[str] | tuple[str, ...]) -> str:
 TOP_KEYS = ("name", "description", "coordinates", "start", "goal", "area", "waypoints",
             "reference_cost", "threat", "zone", "zones", "vehicle", "cost", "constraints",
             "terrain", "origin", "rally", "airspace_classes", "authorisations",
-            "departure", "intents", "intent_margin", ALLOW_KEY)
+            "departure", "intents", "intent_margin", "ground_altitude", ALLOW_KEY)
 #: Keys whose errors [lat, lon] given as metres can cause (the degrees hint's only keys).
 POSITION_KEYS = ("start", "goal", "area", "threat", "zone", "terrain", "origin")
 #: Metres within which the boundaries of two inclusion areas meet (a vertex is moved onto the
@@ -393,8 +394,9 @@ class _Parser:
         relevant = touching(area, zones, threats[tables:])  # the others cannot matter
         zones, threats = list(relevant.zones), threats[:tables] + list(relevant.circles)
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
+        ground_altitude = self.ground_altitude(data, dim)
         if self.agl:
-            zones = self.resolve_agl(zones, terrain or FlatTerrain(0.0), area)
+            zones = self.resolve_agl(zones, terrain or FlatTerrain(ground_altitude or 0.0), area)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
                        waypoints=waypoints, threats=tuple(threats), cost=cost,
                        constraints=constraints, terrain=terrain, reference_cost=reference,
@@ -407,10 +409,25 @@ class _Parser:
                        departure=data.get("departure"),
                        departure_s=0.0 if self.departure is None else self.departure,
                        dynamic=Dynamic(tuple(timed), tuple(moving), tuple(intents)),
-                       **self.vehicle(data.get("vehicle", {})))
+                       ground_altitude=ground_altitude, **self.vehicle(data.get("vehicle", {})))
         self.check_frame(data, scn)
         self.check_rally(scn)
         return with_zone_margin(scn, constraints.zone_margin, "constraints.zone_margin")
+
+    def ground_altitude(self, data: dict[str, Any], dim: int) -> float | None:
+        """ground_altitude: the AMSL height of a 3D scenario's flat ground (no [terrain]),
+        in the range of an exported home's (HOME_ALTITUDE_RANGE); None when absent."""
+        value = data.get("ground_altitude")
+        if value is None:
+            return None
+        if dim == 2:
+            raise self.fail("ground_altitude", "only for 3D scenarios (a 2D plan's export takes"
+                                               " --home-altitude)")
+        if data.get("terrain") is not None:
+            raise self.fail("ground_altitude", "only over flat ground: a DEM's heights are AMSL"
+                                               " already, and peaks rise from terrain.base")
+        low, high = HOME_ALTITUDE_RANGE
+        return self.number(value, "ground_altitude", lo=low, hi=high)
 
     def vehicle(self, table: Any) -> dict[str, Any]:
         """[vehicle]: the cruise speed, the speed range (m/s) and whether it may hover."""
@@ -737,7 +754,8 @@ class _Parser:
     def resolve_agl(self, zones: list[Zone], ground: Terrain, area: Area) -> list[Zone]:
         """Zones with AGL limits made AMSL prisms that hold them: the floor above the lowest
         ground under the zone's box, the top above the highest (clipped to the area; over a
-        DEM from its cells, see _ground_bounds); flat ground without a DEM is at 0."""
+        DEM from its cells, see _ground_bounds); flat ground without a DEM is at ground_altitude
+        (else 0)."""
         from dataclasses import replace
 
         for index, floor_agl, top_agl, where in self.agl:
