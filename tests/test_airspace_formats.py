@@ -482,6 +482,89 @@ def test_kml_extruded_polygon_is_a_prism_from_the_ground(tmp_path: Path, mode: s
     assert zone.floor is None and zone.top == 130.0 and zone.top_reference == reference
 
 
+GOOGLE_KML = DATA / "kml-google-samples-libkml.kml"
+#: Google's KML samples (libkml's copy): extruded polygons relativeToGround (buildings, the
+#: Pentagon with its courtyard a hole), one absolute, and lone faces of either mode.
+GOOGLE_ZONES = [("Building 40", None, 17.0, AGL), ("Building 41", None, 17.0, AGL),
+                ("Building 42", None, 25.0, AGL), ("Building 43", None, 19.0, AGL),
+                ("The Pentagon", None, 100.0, AGL), ("Absolute", None, None, AMSL),
+                ("Absolute Extruded", None, 1784.0, AMSL), ("Relative", None, None, AMSL),
+                ("Relative Extruded", None, 100.0, AGL)]
+GRAND_CANYON = """coordinates = "wgs84"
+start = [36.1485, -112.3430, 1750]
+goal = [36.1485, -112.3300, 1750]
+zones = ["{zones}"]
+ground_altitude = 1684
+[constraints]
+ceiling = 2000
+"""
+
+
+def test_kml_google_samples_extruded_polygons_are_prisms(tmp_path: Path) -> None:
+    """Every polygon of Google's KML samples: extruded ones are prisms from the ground to their
+    altitude (AGL for relativeToGround), lone faces zones over the whole height; `uavplan
+    info` (as drawn) lists the Grand Canyon four with their tops over a ground at 1684 m, and
+    reads a .kmz of the file alike."""
+    air = read_airspace(GOOGLE_KML)
+    assert [(z.name, z.floor, z.top, z.top_reference) for z in air.zones] == GOOGLE_ZONES
+    pentagon = air.zones[4]
+    assert len(pentagon.exterior) == 5 and len(pentagon.holes) == 1
+    kmz = tmp_path / "samples.kmz"
+    with zipfile.ZipFile(kmz, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.write(GOOGLE_KML, "doc.kml")
+    listed = []
+    for source in (GOOGLE_KML, kmz):
+        path = scenario(tmp_path, GRAND_CANYON.format(zones=source))
+        proc = run_main("info", str(path), "--zone-margin", "0", "--json")
+        assert proc.returncode == 0, proc.stderr
+        facts = json.loads(proc.stdout)
+        listed.append([(z["name"], z["floor"], z["top"]) for z in facts["zones"]])
+        text = run_main("info", str(path), "--zone-margin", "0").stdout
+        assert "9 read, 4 relevant" in text and "Relative Extruded top 1784 m" in text
+    assert listed[0] == listed[1] == [("Absolute", None, None),
+                                      ("Absolute Extruded", None, 1784.0),
+                                      ("Relative", None, None),
+                                      ("Relative Extruded", None, 1684.0 + 100.0)]
+
+
+@pytest.mark.parametrize("dim3", [True, False])
+def test_plan_around_or_over_the_kml_pentagon(tmp_path: Path, dim3: bool) -> None:
+    """Across the Pentagon of Google's samples (100 m AGL, its courtyard a hole): in 3D the
+    flown path keeps 5 m (the zone margin) from the prism, over or around it; in 2D it goes
+    round at the exact geodesic's length (courtyard free, but too small to shorten the way)."""
+    alt = ", 50" if dim3 else ""
+    path = scenario(tmp_path, f"""coordinates = "wgs84"
+start = [38.8707, -77.0620{alt}]
+goal = [38.8712, -77.0490{alt}]
+zones = ["{GOOGLE_KML}"]
+""" + ("[constraints]\nceiling = 300\n" if dim3 else ""))
+    out = tmp_path / "out"
+    proc = run_main("plan", str(path), "--out", str(out), "--export", "plan")
+    assert proc.returncode == 0, proc.stderr
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["feasible"] and plan["flown"]["feasible"]
+    center = (38.8707, -77.0620)
+    ring = [(lat, lon) for lon, lat in [
+        (-77.0578845766097, 38.8725325989282), (-77.054659737567, 38.872910162817),
+        (-77.0531553685479, 38.8705326779439), (-77.0555262249352, 38.868757801256),
+        (-77.0584405629039, 38.8699620650694)]]
+    pentagon = local_polygon(tuple(ring), center)  # the courtyard left in: conservative
+    for points in (plan["path"], plan["flown"]["points"]):
+        pts = np.array(points)
+        t = np.linspace(0.0, 1.0, 101)[:, None]
+        dense = np.vstack([a + t * (b - a) for a, b in zip(pts[:-1], pts[1:], strict=True)])
+        for q in dense:
+            gap = pentagon.distance(Point(q[:2]))
+            if dim3:
+                assert math.hypot(gap, max(0.0, q[2] - 100.0)) >= 5.0 - 1e-6
+            else:
+                assert gap >= 5.0 - 1e-6
+    if not dim3:
+        facts = json.loads(run_main("info", str(path), "--json").stdout)
+        assert facts["geodesic_kind"].startswith("exact")
+        assert plan["flown"]["path_length"] <= 1.01 * facts["geodesic_length"]
+
+
 def test_kml_3d_scenario_passes_under_the_volume_not_through_it(tmp_path: Path) -> None:
     """Flat-ground 3D scenario across an InterUSS volume (605–635 m): the zone is a prism."""
     body = f"""coordinates = "wgs84"

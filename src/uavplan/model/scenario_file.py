@@ -391,12 +391,12 @@ class _Parser:
         area, area_polygon = self.area(data.get("area"), start, goal, threats[:tables],
                                        zones + [t.zone for t in (*timed, *intents)],
                                        threats[tables:], inclusion)
-        relevant = touching(area, zones, threats[tables:])  # the others cannot matter
-        zones, threats = list(relevant.zones), threats[:tables] + list(relevant.circles)
         terrain = self.terrain(data.get("terrain"), dim, self.origin, area)
         ground_altitude = self.ground_altitude(data, dim)
-        if self.agl:
+        if self.agl:  # (before the relevance filter: self.agl holds indices into all zones)
             zones = self.resolve_agl(zones, terrain or FlatTerrain(ground_altitude or 0.0), area)
+        relevant = touching(area, zones, threats[tables:])  # the others cannot matter
+        zones, threats = list(relevant.zones), threats[:tables] + list(relevant.circles)
         scn = Scenario(name=name, description=description, start=start, goal=goal, area=area,
                        waypoints=waypoints, threats=tuple(threats), cost=cost,
                        constraints=constraints, terrain=terrain, reference_cost=reference,
