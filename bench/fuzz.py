@@ -6,13 +6,14 @@ Each input starts from a built-in scenario (its TOML parsed, mutated as data —
 deletions, huge and tiny values, strings, many threats — and written back, or mutated as raw
 text), with a path CSV from start to goal (values, rows, header, BOM, long fields), and runs one
 command (info, evaluate, plan with or without --out/--export, export, compare) in a subprocess
-with a timeout and a memory cap (RLIMIT_AS). Expected of every input: exit 0, 2 or 3 (2: exactly
-one line on stderr), no traceback, no RuntimeWarning, JSON without NaN, within the time and
-memory, and a 2D static plan called feasible (out/plan.json) that enters no zone or circle and
-stays in the area (checked with shapely). Inputs on the real files of the newer formats
-(OpenAir, ED-269, KML 3D, QGC fences v1 and empty) mutate them, swap lat/lon, and add
-zone_margin, departure and class / authorisation keys. Writes bench/results/fuzz.md: inputs
-tried, outcomes, and every input that broke a rule (with its files, so it can be replayed).
+with a CPU-time limit (RLIMIT_CPU; five times as long in wall time) and a memory cap
+(RLIMIT_AS). Expected of every input: exit 0, 2 or 3 (2: exactly one line on stderr), no
+traceback, no RuntimeWarning, JSON without NaN, within the time and memory, and a 2D static
+plan called feasible (out/plan.json) that enters no zone or circle and stays in the area
+(checked with shapely). Inputs on the real files of the newer formats (OpenAir, ED-269, KML 3D,
+QGC fences v1 and empty) mutate them, swap lat/lon, and add zone_margin, departure and class /
+authorisation keys. Writes bench/results/fuzz.md: inputs tried, outcomes, and every input that
+broke a rule (with its files, so it can be replayed).
 
 The mutation operators take a Chooser, so the suite's hypothesis test (tests/test_fuzz_cli.py)
 drives the same operators from hypothesis' data.
@@ -25,6 +26,7 @@ import json
 import math
 import os
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
@@ -48,6 +50,9 @@ EXIT_CODES = (0, 2, 3)
 #: The line the first run after install prints while numba compiles the kernels (issue 13),
 #: before any error can be known: not counted in an exit 2's one line.
 COMPILING = "uavplan: compiling the zone kernels"
+#: A command's wall-clock limit, in multiples of its CPU-time limit (--timeout): on a loaded
+#: machine a command waits for the processor; only one that spins or blocks is a hang.
+WALL_FACTOR = 5
 #: A tiny planning budget, so that an input runs in well under a second.
 BUDGET = ["--population", "6", "--iterations", "2"]
 
@@ -676,6 +681,8 @@ def run_case(case: Case, timeout: float, memory_mb: int) -> Outcome:
     def limit() -> None:
         cap = memory_mb << 20
         resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        seconds = math.ceil(timeout)  # CPU seconds: a hang, whatever the machine's load
+        resource.setrlimit(resource.RLIMIT_CPU, (seconds, seconds + 1))
 
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(REPO / "src"), str(REPO), os.environ.get("PYTHONPATH", "")]),
@@ -690,11 +697,14 @@ def run_case(case: Case, timeout: float, memory_mb: int) -> Outcome:
         for argv in [*case.steps, case.argv]:
             try:
                 proc = subprocess.run([sys.executable, "-m", "uavplan", *argv], cwd=folder,
-                                      env=env, capture_output=True, text=True, timeout=timeout,
+                                      env=env, capture_output=True, text=True,
+                                      timeout=WALL_FACTOR * timeout,
                                       preexec_fn=limit)
             except subprocess.TimeoutExpired as exc:
                 return Outcome(None, str(exc.stdout or ""), str(exc.stderr or ""),
                                time.perf_counter() - started)
+            if proc.returncode == -signal.SIGXCPU:  # over the CPU-time limit
+                return Outcome(None, proc.stdout, proc.stderr, time.perf_counter() - started)
             if argv is not case.argv and proc.returncode not in (0, 3):
                 break  # the preparing command already reported the bad input
         assert proc is not None
@@ -731,7 +741,7 @@ def report(result: dict[str, Any], minutes: float, seed: int, timeout: float,
            memory_mb: int) -> str:
     """The Markdown of a fuzzing run."""
     lines = [f"{result['tried']} inputs in {minutes:g} minutes (seed {seed}; each in a"
-             f" subprocess with a {timeout:g} s timeout and a {memory_mb} MiB address-space"
+             f" subprocess with a {timeout:g} s CPU-time limit and a {memory_mb} MiB address-space"
              f" cap).", "",
              "| exit code | inputs |", "|---|---:|"]
     lines += [f"| {code} | {n} |" for code, n in sorted(result["codes"].items())]
@@ -760,7 +770,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--timeout", type=float, default=60.0, help="seconds per command")
+    parser.add_argument("--timeout", type=float, default=60.0,
+                        help="CPU seconds per command (wall: five times as many)")
     parser.add_argument("--memory-mb", type=int, default=2048, help="RLIMIT_AS per command")
     args = parser.parse_args()
     result = fuzz(args.minutes, args.seed, args.timeout, args.memory_mb)
