@@ -113,6 +113,9 @@ ROWS = [
     Row("no polish", {"stages": DEFAULT.without("polish")}, "default without the polish"),
     Row("polish to 200", {"polish_iterations": 200},
         "default, the polish's SLSQP allowed 200 iterations instead of 150"),
+    Row("grid classes", {"route_classes": "grid"},
+        "default, the 3D seed routes' earlier fixed left/right × low/high classes instead of"
+        " the terrain classes (no class routes for the polish, every distinct seed screened)"),
     Row("no smooth", {"smooth": False},
         "default without smoothing and the taut flown path: the polyline is flown (p on the"
         " flown path's J)", measure="flown_J"),

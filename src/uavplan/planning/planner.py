@@ -32,7 +32,7 @@ from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termina
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
 from .polish import MAX_ITER, polish_best
-from .seed import seed_routes
+from .seed import ROUTE_CLASSES, seed_routes
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
 
@@ -211,9 +211,10 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     label without stages runs ``Stages.default()`` unless ``stages`` says otherwise (compare
     passes its labels' stages exactly). ``max_evals`` bounds the evaluations of all stages
     together; ``time_limit`` (wall seconds) the whole pipeline; ``iterations=0`` has the search
-    evaluate its initial population only. ``params`` go to the search, but for three the
-    pipeline takes: ``guidance_mode`` and ``band_mode`` (the fields) and ``polish_iterations``
-    (the full polish's SLSQP iteration limit, default MAX_ITER).
+    evaluate its initial population only. ``params`` go to the search, but for four the
+    pipeline takes: ``guidance_mode`` and ``band_mode`` (the fields), ``polish_iterations``
+    (the full polish's SLSQP iteration limit, default MAX_ITER) and ``route_classes`` (the 3D
+    seed routes' classes: "terrain", the default, or "grid", planning/seed.py).
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
@@ -245,6 +246,7 @@ class _Pipeline:
         self.guidance_mode = params.pop("guidance_mode", method.search.variant.guidance)
         self.band_mode = params.pop("band_mode", BAND_MODE)
         self.polish_iterations = int(params.pop("polish_iterations", MAX_ITER))
+        self.route_classes = params.pop("route_classes", ROUTE_CLASSES)
         self.params = params
         self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
         self.rng = np.random.default_rng(seed)
@@ -256,6 +258,8 @@ class _Pipeline:
         self.evaluations = 0
         self.routes: tuple[np.ndarray, ...] = ()
         self.obstacles = None  # the seed stage's planar obstacles (2D), for the flown path
+        # the seed stage's terrain-class routes (3D), screened by the polish only
+        self.class_starts: np.ndarray | None = None
 
     def cpu(self) -> float:
         """CPU seconds since the pipeline began."""
@@ -338,11 +342,14 @@ class _Pipeline:
         started = self.cpu()
         left = self.left(reserve=True)
         seeds = seed_routes(self.problem, deadline=None if left is None else
-                            time.perf_counter() + SEED_SHARE * left)
+                            time.perf_counter() + SEED_SHARE * left, classes=self.route_classes)
         self.routes, self.obstacles = seeds.routes, seeds.obstacles
         X = seeds.X[:self.population]
         note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}" if len(X) else \
             f"0 routes{': ' + seeds.why_none if seeds.why_none else ''}"
+        if seeds.classes is not None:
+            self.class_starts = seeds.classes
+            note += f"; for the polish {', '.join(seeds.class_labels)}"
         if seeds.segments_scored:
             note += f"; {seeds.segments_scored} graph edges scored"
         self.reports.append(StageReport("seed", 0, 0, self.cpu() - started, note))
@@ -409,7 +416,8 @@ class _Pipeline:
                 f" {POLISH_MAX_VARIABLES} (SLSQP's dense subproblem grows as n³)"))
             return x, objective
         done = polish_best(problem, x, objective, seeds, time_limit=self.left(reserve=True),
-                           max_evals=self.evals_left(), max_iter=self.polish_iterations)
+                           max_evals=self.evals_left(), max_iter=self.polish_iterations,
+                           classes=self.route_classes, class_starts=self.class_starts)
         self.evaluations += done.evaluations
         self.note(done.objective)
         self.reports.append(StageReport("polish", done.evaluations, 0, self.cpu() - started,

@@ -19,7 +19,7 @@ from scipy.optimize import minimize
 
 from ..model.margins import MarginLayout
 from ..model.problem import PathProblem
-from .seed import PlanarObstacles, side_signature
+from .seed import ROUTE_CLASSES, PlanarObstacles, class_anchors, side_signature, track_classes
 
 #: Zone pairs within this fraction of the area's extent of a segment get a no-fly margin.
 PAIR_REACH = 0.1
@@ -42,6 +42,11 @@ TOLERANCE = 1e-8
 POLISH_STARTS = 6
 SCREEN_ITERATIONS = 15
 POLISH_MINIMUM = 10
+#: With the 3D terrain classes, a seed or class route is screened when its objective is within
+#: this share of the search's best: on the tuning half of bench/terrain3d.py, paper-3d and
+#: jacksboro (3 seeds, every start screened) the screen's winners started at most 3.3 % above
+#: it; paper-3d's and jacksboro's other starts, 6–90 % above, never won and cost CPU.
+CLASS_SLACK = 0.05
 
 
 class _OutOfBudget(Exception):
@@ -187,11 +192,14 @@ class Screened:
 
 def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np.ndarray,
                 time_limit: float | None = None, max_evals: int | None = None,
-                max_iter: int = MAX_ITER) -> Screened:
+                max_iter: int = MAX_ITER, classes: str = ROUTE_CLASSES,
+                class_starts: np.ndarray | None = None) -> Screened:
     """The polish stage: a short polish of the search's best x and of each seed route in
     another class (a seed's own objective says little of where its polish ends), then a full
     polish of the best (up to ``max_iter`` SLSQP iterations); within ``time_limit`` wall
-    seconds and ``max_evals`` evaluations."""
+    seconds and ``max_evals`` evaluations; ``classes``: the 3D classes told apart (seed.py).
+    With ``class_starts`` (3D: the seed stage's terrain-class routes) the seeds and they are
+    screened when their objective is within CLASS_SLACK of x's."""
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
     def left() -> float | None:
@@ -205,8 +213,13 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
     def evals(pending: int) -> int | None:
         return None if max_evals is None else max_evals - pending
 
-    starts = distinct_classes(problem, [x, *seeds])[:POLISH_STARTS]
-    evaluations = 0
+    candidates, evaluations = [x, *seeds], 0
+    if class_starts is not None:  # 3D terrain classes: the seeds within the slack of x
+        others = np.vstack([np.reshape(seeds, (-1, problem.dims)), class_starts])
+        value = problem(others) if len(others) else np.zeros(0)
+        evaluations += len(value)
+        candidates = [x, *others[value <= (1 + CLASS_SLACK) * objective]]
+    starts = distinct_classes(problem, candidates, classes)[:POLISH_STARTS]
     screened: list[tuple[float, np.ndarray]] = [(objective, x)]
     for x0 in starts if len(starts) > 1 else []:
         if spent(evaluations):
@@ -225,20 +238,26 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
     return Screened(best_x, best_f, evaluations, len(starts))
 
 
-def distinct_classes(problem: PathProblem, starts: list[np.ndarray]) -> list[np.ndarray]:
+def distinct_classes(problem: PathProblem, starts: list[np.ndarray],
+                     classes: str = ROUTE_CLASSES) -> list[np.ndarray]:
     """The starts in order, without those in the same class as an earlier one: in 2D the same
-    side of every disk and zone, in 3D the same side of the axis and altitude band."""
+    side of every disk and zone, in 3D the same terrain class (seed.track_classes: the same
+    side of, or over, every threat and terrain extremum) or with ``classes`` "grid" the same
+    side of the axis and altitude band."""
     enc, scn = problem.encoding, problem.scenario
+    if enc.dim == 2:
+        anchors = PlanarObstacles.of(scn).anchors
+        keys = [tuple(side_signature(enc.decode(x[None])[0], anchors, enc.normal))
+                for x in starts]
+    elif classes == "grid":
+        D, middle = enc.count, np.mean([enc.lower[enc.count], enc.upper[enc.count]])
+        keys = [(bool(np.mean(x[:D]) >= 0), bool(np.mean(x[D:]) >= middle)) for x in starts]
+    else:
+        anchors, footprint = class_anchors(problem)
+        tracks = enc.decode(np.asarray(starts).reshape(len(starts), -1))[..., :2]
+        keys = [tuple(k) for k in track_classes(tracks, anchors, footprint, enc.normal)]
     seen, out = set(), []
-    anchors = PlanarObstacles.of(scn).anchors if enc.dim == 2 else None
-    for x in starts:
-        path = enc.decode(x[None])[0]
-        if anchors is not None:
-            key = tuple(side_signature(path[:, :2], anchors, enc.normal))
-        else:
-            D = enc.count
-            key = (bool(np.mean(x[:D]) >= 0), bool(np.mean(x[D:]) >= np.mean(
-                [enc.lower[D], enc.upper[D]])))
+    for key, x in zip(keys, starts, strict=True):
         if key not in seen:
             seen.add(key)
             out.append(x)

@@ -8,8 +8,14 @@
 * 3D: a coarse layered graph over (station, offset, altitude) between start and goal, scored
   with the true cost of each edge (length, threat, the altitude term of Eq. 4, and the penalised
   climb, clearance and no-fly violations), searched by dynamic programming forwards and
-  backwards; the best route through each (left/right, low/high) class at the middle layer is a
-  seed, so low and high, left and right routes all start.
+  backwards. The search starts from the best route through each (left/right, low/high) class
+  at the middle layer. For the polish the stage adds routes of distinct terrain classes, a 3D
+  analogue of the 2D homotopy classes: for every anchor (each threat's centre, each peak or
+  ridge top and valley floor the terrain shows on a grid), the side the route passes it on, or
+  over it when the ground track comes within its footprint. The best route through each graph
+  state is read, and the cheapest route of each new class is kept; its altitudes are the
+  graph's or the lowest the climb limit allows above the ground profile of its track plus
+  clearance (dipping into valleys and passes), whichever costs less.
 
 Every route is read at the encoding's stations (offset along the normal, altitude) and becomes
 a decision vector. Nothing here is counted as an evaluation: the stage reports its CPU time and
@@ -19,7 +25,7 @@ how many segments it scored.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -47,6 +53,18 @@ LAYERS, OFFSETS, ALTITUDES, MAX_LATERAL = 8, 9, 12, 3
 #: Least terrain sample steps per graph edge, one per terrain cell beyond (the seeds' clearance
 #: is sampled, a heuristic; plans are checked exactly).
 EDGE_SAMPLES = 8
+#: The 3D classes: terrain extrema are looked for on an ANCHOR_GRID × ANCHOR_GRID grid over the
+#: area (at most ANCHOR_EXTREMA maxima and as many minima, the most marked first), a track
+#: within FOOTPRINT grid steps of an extremum passes over it, and CLASS_ROUTES_3D classes are
+#: seeded.
+ANCHOR_GRID, ANCHOR_EXTREMA, FOOTPRINT = 33, 8, 1.0
+CLASS_ROUTES_3D = 6
+#: Of the graph's routes (the best through each state), the cheapest this many are told apart.
+CLASS_CANDIDATES = 120
+#: The 3D route classes: "terrain" (the default) or "grid", the earlier fixed left/right ×
+#: low/high classes at the graph's middle layer (bench/ablation.py, row "grid classes").
+CLASS_KINDS = ("terrain", "grid")
+ROUTE_CLASSES = "terrain"
 
 
 @dataclass(frozen=True)
@@ -61,15 +79,22 @@ class Seeds:
     # CLASS_SLACK of the shortest's length; 3D: all, a coarse route's cost says little)
     why_none: str = ""  # why there are no routes, when that is known
     obstacles: PlanarObstacles | None = None  # 2D: the obstacles, for the flown path
+    #: 3D: the cheapest route of each terrain class, for the polish to screen beside the
+    #: promising routes (not given to the search, whose start stays the grid classes')
+    classes: np.ndarray | None = None
+    class_labels: tuple[str, ...] = ()
 
 
 def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES,
-                deadline: float | None = None) -> Seeds:
+                deadline: float | None = None, classes: str = ROUTE_CLASSES) -> Seeds:
     """Seeds for the problem: class geodesics in 2D (no new class after ``deadline``,
-    time.perf_counter()), graph routes in 3D."""
+    time.perf_counter()), graph routes in 3D, one per terrain class (``classes`` "terrain")
+    or per left/right × low/high class ("grid")."""
     if problem.encoding.dim == 2:
         return _planar_seeds(problem, count, deadline)
-    return _graph_seeds(problem)
+    if classes not in CLASS_KINDS:
+        raise UserError(f"route classes: {classes!r} is not one of {', '.join(CLASS_KINDS)}")
+    return _graph_seeds(problem, classes)
 
 
 def side_signature(points: np.ndarray, centers: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -224,19 +249,55 @@ def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> S
     return Seeds(X, labels, tuple(routes), 0, promising, why, obstacles)
 
 
-def _graph_seeds(problem: PathProblem) -> Seeds:
-    """Dynamic programming over the coarse (station, offset, altitude) graph."""
+def _graph_seeds(problem: PathProblem, classes: str) -> Seeds:
+    """Dynamic programming over the coarse (station, offset, altitude) graph: the best route of
+    each left/right × low/high class at the middle layer, and with ``classes`` "terrain" the
+    cheapest route of each terrain class at the better of its graph and terrain-profile
+    altitudes, for the polish."""
     graph = _LayeredGraph(problem)
     forward, back = graph.sweep(reverse=False)
     backward, ahead = graph.sweep(reverse=True)
+    middle = forward[LAYERS // 2] + backward[LAYERS // 2]
+    grid = _grid_seeds(problem, graph, middle, back, ahead)
+    if classes == "grid":
+        return grid
+    routes, through = graph.routes_through(forward, backward, back, ahead)
+    order = np.argsort(through, kind="stable")[:CLASS_CANDIDATES]
+    anchors, footprint = class_anchors(problem)
+    signature = track_classes(routes[order, :, :2], anchors, footprint,
+                              problem.encoding.normal)
+    _, first = np.unique(signature, axis=0, return_index=True)
+    picked = order[np.sort(first)][:2 * CLASS_ROUTES_3D]
+    if not len(picked):  # every edge of a layer pair refused (a climb limit near 0°)
+        return grid
+    graph_X = np.array([route_decision(problem, routes[i]) for i in picked])
+    profile_X = terrain_profile(problem, graph_X)
+    objective = problem.cost.evaluate(problem.decode(np.vstack([graph_X, profile_X]))).objective
+    graph_f, profile_f = objective[:len(picked)], objective[len(picked):]
+    use_profile = profile_f < graph_f
+    X = np.where(use_profile[:, None], profile_X, graph_X)
+    # read at the stations a route may change class (the polish tells them apart so): the
+    # cheapest of each class the decision vectors show, at most CLASS_ROUTES_3D
+    shown = track_classes(problem.decode(X)[..., :2], anchors, footprint,
+                          problem.encoding.normal)
+    order = np.argsort(np.minimum(graph_f, profile_f), kind="stable")
+    _, first = np.unique(shown[order], axis=0, return_index=True)
+    best = order[np.sort(first)][:CLASS_ROUTES_3D]
+    labels = tuple(f"class {k} ({'profile' if use_profile[i] else 'graph'})"
+                   for k, i in enumerate(best))
+    return replace(grid, classes=X[best], class_labels=labels)
+
+
+def _grid_seeds(problem: PathProblem, graph: _LayeredGraph, through: np.ndarray,
+                back: list[np.ndarray], ahead: list[np.ndarray]) -> Seeds:
+    """The best route through each (left/right, low/high) class at the middle layer."""
     middle = LAYERS // 2
-    through = forward[middle] + backward[middle]
     states = graph.states[middle]
     offsets, altitudes = states[:, 3], states[:, 2]
-    classes = {"left": offsets >= 0, "right": offsets < 0}
+    sides = {"left": offsets >= 0, "right": offsets < 0}
     low = altitudes <= np.median(altitudes)
     routes, labels = [], []
-    for side, on_side in classes.items():
+    for side, on_side in sides.items():
         for band, in_band in (("low", low), ("high", ~low)):
             mask = on_side & in_band & np.isfinite(through)
             if not mask.any():
@@ -248,6 +309,92 @@ def _graph_seeds(problem: PathProblem) -> Seeds:
     X = np.array([route_decision(problem, routes[i]) for i in order]).reshape(-1, problem.dims)
     return Seeds(X, tuple(labels[i] for i in order), tuple(routes[i] for i in order),
                  graph.scored, len(X))
+
+
+def class_anchors(problem: PathProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The points whose sides tell 3D route classes apart, (K, 2), and their footprints (K,):
+    each threat's centre (its radius), then the terrain's strict local maxima (peaks, ridge
+    tops) and minima (valley floors) on a grid over the area, the most marked first, each with
+    a footprint of FOOTPRINT grid steps."""
+    scn = problem.scenario
+    centers = np.array([t.center[:2] for t in scn.threats], float).reshape(-1, 2)
+    radii = np.array([t.radius for t in scn.threats], dtype=float)
+    (x0, x1), (y0, y1) = np.asarray(scn.area, dtype=float)
+    gx, gy = np.linspace(x0, x1, ANCHOR_GRID), np.linspace(y0, y1, ANCHOR_GRID)
+    X, Y = np.meshgrid(gx, gy, indexing="ij")
+    ground = scn.ground.height(X, Y)
+    points = [centers]
+    for sign in (1.0, -1.0):  # maxima, then minima
+        z = sign * ground
+        pad = np.pad(z, 1, constant_values=-np.inf)
+        rest = [pad[1 + i:ANCHOR_GRID + 1 + i, 1 + j:ANCHOR_GRID + 1 + j]
+                for i in (-1, 0, 1) for j in (-1, 0, 1) if i or j]
+        neighbours = np.max(rest, axis=0)
+        strict = z > neighbours
+        strict[[0, -1], :] = strict[:, [0, -1]] = False  # the border's extrema lie outside
+        i, j = np.nonzero(strict)
+        marked = z[i, j] - np.mean(z)  # how far each stands out of the mean ground
+        keep = np.argsort(-marked, kind="stable")[:ANCHOR_EXTREMA]
+        points.append(np.column_stack([gx[i[keep]], gy[j[keep]]]))
+    step = FOOTPRINT * max(x1 - x0, y1 - y0) / (ANCHOR_GRID - 1)
+    extrema = np.vstack(points[1:])
+    return np.vstack([centers, extrema]), np.concatenate([radii, np.full(len(extrema), step)])
+
+
+def track_classes(tracks: np.ndarray, anchors: np.ndarray, footprint: np.ndarray,
+                  normal: np.ndarray) -> np.ndarray:
+    """Per ground track (R, M, 2) and anchor: +1 or −1 for the side it passes on (the parity of
+    its crossings with the ray from the anchor along +normal), 0 when it comes within the
+    anchor's footprint (over or through it). (R, K) of int."""
+    if len(anchors) == 0:
+        return np.zeros((len(tracks), 0), dtype=int)
+    a, d = tracks[:, :-1], np.diff(tracks, axis=1)  # (R, S, 2)
+    rel = anchors[:, None, None, :] - a[None]  # (K, R, S, 2)
+    den = d[None, ..., 0] * normal[1] - d[None, ..., 1] * normal[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rel[..., 0] * normal[1] - rel[..., 1] * normal[0]) / den
+        s = (rel[..., 0] * d[None, ..., 1] - rel[..., 1] * d[None, ..., 0]) / den
+    hit = (t >= 0) & (t < 1) & (s > 0) & np.isfinite(t)
+    side = np.where(hit.sum(axis=2) % 2 == 1, 1, -1)  # (K, R)
+    length2 = np.einsum("rsd,rsd->rs", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.clip(np.einsum("krsd,rsd->krs", rel, d) / length2, 0.0, 1.0)
+    u = np.nan_to_num(u)
+    gap = rel - u[..., None] * d[None]
+    near = np.min(np.einsum("krsd,krsd->krs", gap, gap), axis=2) < footprint[:, None] ** 2
+    return np.where(near, 0, side).T
+
+
+def terrain_profile(problem: PathProblem, X: np.ndarray) -> np.ndarray:
+    """X (k, dims) with its altitudes the lowest above each ground track that the climb limit
+    allows: each waypoint at least the highest sampled ground + clearance of its two segments
+    (a straight segment between two such ends clears every sample), none climbing or
+    descending faster than the limit from any other (start and goal fixed), clipped into the
+    bounds."""
+    enc, cost = problem.encoding, problem.cost
+    D = enc.count
+    paths = enc.decode(X)
+    xy = paths[..., :2]
+    delta = np.diff(xy, axis=1)  # (k, D + 1, 2)
+    horizontal = np.hypot(delta[..., 0], delta[..., 1])
+    steps = EDGE_SAMPLES
+    if np.isfinite(cost.terrain.resolution) and len(X):
+        steps = max(steps, int(np.ceil(horizontal.max() / cost.terrain.resolution)))
+    t = np.linspace(0.0, 1.0, steps + 1)
+    samples = xy[:, :-1, None, :] + t[None, None, :, None] * delta[:, :, None, :]
+    top = np.max(cost.terrain.height(samples[..., 0], samples[..., 1]), axis=2) \
+        + cost.min_clearance * (1.0 + 1e-3)
+    need = np.full(paths.shape[:2], -np.inf)
+    need[:, :-1] = top
+    need[:, 1:] = np.maximum(need[:, 1:], top)
+    need[:, 0], need[:, -1] = paths[:, 0, 2], paths[:, -1, 2]
+    if cost.climb_slope is not None:
+        along = np.concatenate([np.zeros((len(X), 1)), np.cumsum(horizontal, axis=1)], axis=1)
+        gap = np.abs(along[:, :, None] - along[:, None, :])
+        need = np.max(need[:, None, :] - cost.climb_slope * gap, axis=2)
+    out = np.array(X, dtype=float)
+    out[:, D:] = need[:, 1:-1]
+    return np.clip(out, problem.lower, problem.upper)
 
 
 class _LayeredGraph:
@@ -363,6 +510,28 @@ class _LayeredGraph:
         if reverse:
             return cost[::-1], links[::-1]
         return cost, links
+
+    def routes_through(self, forward: list[np.ndarray], backward: list[np.ndarray],
+                       back: list[np.ndarray], ahead: list[np.ndarray]
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """The best route through every reachable state of every inner layer, points
+        (R, LAYERS + 1, 3), and each one's cost; a route through several states comes once."""
+        index, cost = [], []
+        for layer in range(1, LAYERS):
+            through = forward[layer] + backward[layer]
+            states = np.flatnonzero(np.isfinite(through))
+            chain = np.zeros((len(states), LAYERS + 1), dtype=np.intp)
+            chain[:, layer] = states
+            for k in range(layer, 0, -1):
+                chain[:, k - 1] = back[k - 1][chain[:, k]]
+            for k in range(layer, LAYERS):
+                chain[:, k + 1] = ahead[k][chain[:, k]]
+            index.append(chain)
+            cost.append(through[states])
+        chains, first = np.unique(np.vstack(index), axis=0, return_index=True)
+        costs = np.concatenate(cost)[first]
+        points = np.stack([self.states[k][chains[:, k], :3] for k in range(LAYERS + 1)], axis=1)
+        return points, costs
 
     def route(self, layer: int, state: int, back: list[np.ndarray], ahead: list[np.ndarray]
               ) -> np.ndarray:
