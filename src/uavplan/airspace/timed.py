@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -189,6 +190,8 @@ class RoundMovers:
     #: (K,) always active and of one constant velocity (two knots): the closed-form kernels
     linear: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     names: tuple[str, ...] = field(default=())
+    #: The kernels' tables by the split of the threats between them (see _split).
+    _splits: dict = field(default_factory=dict, init=False, repr=False)
 
     @classmethod
     def of(cls, threats: Sequence[MovingThreat], departure: float, origin: Sequence[float]
@@ -228,12 +231,12 @@ class RoundMovers:
         p, v = _rows(p, v)
         linear, other = self._split(t1)
         out = np.zeros(len(t0))
-        if len(linear):
+        if linear is not None:
+            start, velocity, radius, _, sphere = linear
             out += timed_kernel.linear_depth(np.ascontiguousarray(p.T), np.ascontiguousarray(v.T),
-                                             t0, t1, *self._linear(linear), self.radius[linear],
-                                             self.sphere[linear])
-        if len(other):
-            out += timed_kernel.round_depth(p, v, t0, t1, *self._tables(other))[0]
+                                             t0, t1, start, velocity, radius, sphere)
+        if other is not None:
+            out += timed_kernel.round_depth(p, v, t0, t1, *other[0])[0]
         return out
 
     def depth_and_cost(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
@@ -252,27 +255,42 @@ class RoundMovers:
         from . import timed_kernel
 
         linear, other = self._split(t1)
-        depth, cost = np.zeros(len(t0)), np.zeros(len(t0))
-        if len(linear):
-            d, c = timed_kernel.linear_fused(
-                p, v, t0, t1, *self._linear(linear), self.radius[linear], self.factor[linear],
-                self.sphere[linear], fractions, min_distance)
-            depth += d
-            cost += c * length / len(fractions)
-        if len(other):
-            tables = self._tables(other)
+        if linear is not None:  # the closed forms' sums as they are (0 + x: the same bits)
+            depth, cost = timed_kernel.linear_fused(p, v, t0, t1, *linear, fractions,
+                                                    min_distance)
+            cost = cost * length / len(fractions)
+        else:
+            depth, cost = np.zeros(len(t0)), np.zeros(len(t0))
+        if other is not None:
+            tables, factor = other
             p3, v3 = np.ascontiguousarray(p.T), np.ascontiguousarray(v.T)
             depth += timed_kernel.round_depth(p3, v3, t0, t1, *tables)[0]
             cost += timed_kernel.round_cost(p3, v3, t0, t1, length, fractions, min_distance,
-                                            *tables, self.factor[other])
+                                            *tables, factor)
         return depth, cost
 
-    def _split(self, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Indices of the threats the closed forms handle for flights ending by max(t1), and
-        of the others."""
-        fits = self.linear & (self.times[self.first[:-1]] <= 0.0) & (
-            self.times[self.first[1:] - 1] >= (float(t1.max()) if len(t1) else 0.0))
-        return np.flatnonzero(fits), np.flatnonzero(~fits)
+    @cached_property
+    def _linear_until(self) -> np.ndarray:
+        """(K,) until when each threat is one constant velocity from time 0 on, always active
+        (what the closed forms handle); −inf for the others."""
+        handled = self.linear & (self.times[self.first[:-1]] <= 0.0)
+        return np.where(handled, self.times[self.first[1:] - 1], -np.inf)
+
+    def _split(self, t1: np.ndarray) -> tuple[tuple | None, tuple | None]:
+        """The closed forms' tables (start, velocity, radius, factor, sphere) of the threats
+        they handle for flights ending by max(t1), and the piecewise kernels' tables and the
+        factors of the others (None where there are none); built once per split and kept
+        (gathering them on every call cost 0.2 ms of a 2.3 ms evaluation, bench/time.py)."""
+        fits = self._linear_until >= (float(t1.max()) if len(t1) else 0.0)
+        key = fits.tobytes()
+        found = self._splits.get(key)
+        if found is None:
+            linear, other = np.flatnonzero(fits), np.flatnonzero(~fits)
+            found = ((*self._linear(linear), self.radius[linear], self.factor[linear],
+                      self.sphere[linear]) if len(linear) else None,
+                     (self._tables(other), self.factor[other]) if len(other) else None)
+            self._splits[key] = found
+        return found
 
     def _linear(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Position at time 0 and velocity (K, 3) of two-knot threats."""
@@ -299,17 +317,17 @@ class RoundMovers:
         p, v = _rows(p, v)
         linear, other = self._split(t1)
         out = np.zeros(len(t0))
-        if len(linear):
+        if linear is not None:
+            start, velocity, _, factor, sphere = linear
             S = len(fractions)
             q = (p[:, None, :] + fractions[None, :, None] * v[:, None, :]).reshape(-1, 3)
             t = (t0[:, None] + fractions[None] * (t1 - t0)[:, None]).ravel()
-            inv4 = timed_kernel.linear_cost(np.ascontiguousarray(q.T), t,
-                                            *self._linear(linear), self.factor[linear],
-                                            self.sphere[linear], min_distance)
+            inv4 = timed_kernel.linear_cost(np.ascontiguousarray(q.T), t, start, velocity,
+                                            factor, sphere, min_distance)
             out += inv4.reshape(-1, S).sum(axis=1) * length / S
-        if len(other):
+        if other is not None:
             out += timed_kernel.round_cost(p, v, t0, t1, length, fractions, min_distance,
-                                           *self._tables(other), self.factor[other])
+                                           *other[0], other[1])
         return out
 
     def _tables(self, which: np.ndarray | None = None) -> tuple[np.ndarray, ...]:

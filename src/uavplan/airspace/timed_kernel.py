@@ -13,7 +13,8 @@ from numba import njit
 
 from .zone_kernel import _most_edges, _pair
 
-#: Samples of Eq. 7 whose 1/d⁴ share one division in linear_fused: a product of 4 values of
+#: Samples of Eq. 7 whose 1/d⁴ share one division in linear_fused (its block kernel is written
+#: out for 4): a product of 4 values of
 #: d⁴ ∈ [MIN_THREAT_DISTANCE⁴, (1e10 m)⁴] = [1e-24, 1e40] stays a normal float.
 SAMPLE_BLOCK = 4
 
@@ -208,7 +209,7 @@ def linear_cost(q: np.ndarray, t: np.ndarray, start: np.ndarray, velocity: np.nd
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polygon_depth(starts: np.ndarray, steps: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                   windows: np.ndarray, convex: np.ndarray, first: np.ndarray,
                   lines: np.ndarray, edges: np.ndarray, frames: np.ndarray,
@@ -217,24 +218,38 @@ def polygon_depth(starts: np.ndarray, steps: np.ndarray, t0: np.ndarray, t1: np.
     """Σ over timed polygonal zones of each segment's largest depth over its active parts
     (M,), segments as rows (dim, M): the pairs whose times meet a window, whose boxes meet and
     that pass within the zone's bounding circle (and band), each active part measured by the
-    static exact kernel."""
+    static exact kernel.
+
+    Zones outer: one branch-free (vectorised) pass over the segments marks those inside the
+    zone's space-time box (its box × the hull of its windows), then only those are tested
+    exactly: the same pairs and sums, in the same order, as testing every pair in turn
+    (bit-identical), 0.37 → 0.18 ms on bench/time.py's 50 zones × 1 890 segments, of whose
+    pairs 1.6 % pass the box (collecting the marked indices in the same pass: 0.40 ms)."""
     M = starts.shape[1]
     three = starts.shape[0] == 3
     out = np.zeros(M)
     E = _most_edges(first)
     alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
     Z, W = windows.shape[0], windows.shape[1]
+    x0, x1, y0, y1 = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
     for m in range(M):
-        a, b = t0[m], t1[m]
-        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
-        pz = starts[2, m] if three else 0.0
-        vz = steps[2, m] if three else 0.0
-        x0, x1 = min(px, px + vx), max(px, px + vx)
-        y0, y1 = min(py, py + vy), max(py, py + vy)
-        z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
-        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
-        dt = b - a
-        for k in range(Z):
+        x0[m] = min(starts[0, m], starts[0, m] + steps[0, m])
+        x1[m] = max(starts[0, m], starts[0, m] + steps[0, m])
+        y0[m] = min(starts[1, m], starts[1, m] + steps[1, m])
+        y1[m] = max(starts[1, m], starts[1, m] + steps[1, m])
+    near = np.empty(M, dtype=np.bool_)
+    for k in range(Z):
+        lo, hi = np.inf, -np.inf
+        for w in range(W):
+            lo, hi = min(lo, windows[k, w, 0]), max(hi, windows[k, w, 1])
+        bx0, bx1, by0, by1 = box[0, k], box[1, k], box[2, k], box[3, k]
+        for m in range(M):
+            near[m] = ((max(t0[m], lo) <= min(t1[m], hi)) & (bx0 <= x1[m]) & (bx1 >= x0[m])
+                       & (by0 <= y1[m]) & (by1 >= y0[m]))
+        for m in range(M):
+            if not near[m]:
+                continue
+            a, b = t0[m], t1[m]
             active = False
             for w in range(W):
                 if max(a, windows[k, w, 0]) <= min(b, windows[k, w, 1]):
@@ -242,14 +257,17 @@ def polygon_depth(starts: np.ndarray, steps: np.ndarray, t0: np.ndarray, t1: np.
                     break
             if not active:
                 continue
-            if not ((box[0, k] <= x1) & (box[1, k] >= x0) & (box[2, k] <= y1)
-                    & (box[3, k] >= y0) & (z1 > floor[k]) & (z0 < top[k])):
+            px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+            pz = starts[2, m] if three else 0.0
+            vz = steps[2, m] if three else 0.0
+            if not ((min(pz, pz + vz) < top[k]) & (max(pz, pz + vz) > floor[k])):
                 continue
             cx, cy = center[k, 0] - px, center[k, 1] - py
-            f = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            f = min(max((cx * vx + cy * vy) * (1.0 / max(vx * vx + vy * vy, 1e-300)), 0.0), 1.0)
             dx, dy = cx - f * vx, cy - f * vy
             if dx * dx + dy * dy > radius[k] * radius[k]:
                 continue
+            dt = b - a
             best = 0.0
             for w in range(W):
                 s, e = max(a, windows[k, w, 0]), min(b, windows[k, w, 1])
@@ -265,7 +283,6 @@ def polygon_depth(starts: np.ndarray, steps: np.ndarray, t0: np.ndarray, t1: np.
     return out
 
 
-@njit(cache=True, fastmath=True)
 def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                  start: np.ndarray, velocity: np.ndarray, radius: np.ndarray,
                  factor: np.ndarray, sphere: np.ndarray, fractions: np.ndarray,
@@ -275,48 +292,90 @@ def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
     t0 + u·(t1 − t0)). The relative position is r0 + u·d over u ∈ [0, 1] (d = v − w·(t1 − t0)),
     so |r|² = A + 2uB + u²C: the segment enters the disk exactly when its least value on
     [0, 1] is below r² (tested without dividing: (A − r²)·C < B² with −B in (0, C), or an end
-    inside), and each sample is a quadratic; the samples of a block share one division.
-    Rows (3, M); threats outer."""
-    M, K, S = p.shape[1], len(radius), len(fractions)
-    depth = np.zeros(M)
-    cost = np.zeros(M)
-    A, B, C = np.empty(M), np.empty(M), np.empty(M)
-    num, den = np.empty(M), np.empty(M)
+    inside), and each sample is a quadratic. Rows (3, M). The first SAMPLE_BLOCK samples go
+    in one pass with the depths, the others one by one: each pass a branch-free loop over the
+    segments that LLVM vectorises (0.90 → 0.45 ms for 50 threats × 1 890 segments × 5
+    samples, bench/time.py's throughput population; within 1e-11 of the old kernel, which
+    blocked every 4 samples, and nearer a long-double reference)."""
+    M, S = p.shape[1], len(fractions)
+    depth, cost = np.zeros(M), np.zeros(M)
     floor2 = min_distance * min_distance
+    if S < SAMPLE_BLOCK:
+        depth = linear_depth(p, v, t0, t1, start, velocity, radius, sphere)
+    else:
+        _fused_block(p, v, t0, t1, start, velocity, radius, factor, sphere,
+                     fractions[:SAMPLE_BLOCK], floor2, depth, cost)
+    for s in range(SAMPLE_BLOCK if S >= SAMPLE_BLOCK else 0, S):
+        _fused_one(p, v, t0, t1, start, velocity, factor, sphere, fractions[s], floor2, cost)
+    return depth, cost
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _coefficients(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray, m: int,
+                  cx: float, cy: float, cz: float, wx: float, wy: float, wz: float,
+                  zs: float) -> tuple[float, float, float]:
+    """A, B, C of |r0 + u·d|² = A + 2uB + u²C for segment m and a threat at c + t·w (z
+    counted when zs is 1)."""
+    a, dt = t0[m], t1[m] - t0[m]
+    rx, ry = p[0, m] - cx - wx * a, p[1, m] - cy - wy * a
+    rz = (p[2, m] - cz - wz * a) * zs
+    dx, dy, dz = v[0, m] - wx * dt, v[1, m] - wy * dt, (v[2, m] - wz * dt) * zs
+    return (rx * rx + ry * ry + rz * rz, rx * dx + ry * dy + rz * dz,
+            dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _gap(A: float, B: float, C: float, r: float) -> float:
+    """max(r − least |r0 + u·d| over u ∈ [0, 1], 0), 0 unless the segment enters the disk."""
+    r2 = r * r
+    inside = (min(A, A + 2.0 * B + C) < r2) | ((-B > 0.0) & (-B < C) & ((A - r2) * C < B * B))
+    u = min(max(-B / max(C, 1e-300), 0.0), 1.0)
+    gap = max(r - math.sqrt(max(A + u * (2.0 * B + u * C), 0.0)), 0.0)
+    return gap if inside else 0.0
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _fused_block(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+                 start: np.ndarray, velocity: np.ndarray, radius: np.ndarray,
+                 factor: np.ndarray, sphere: np.ndarray, u: np.ndarray, floor2: float,
+                 depth: np.ndarray, cost: np.ndarray) -> None:
+    """linear_fused's pass over the first SAMPLE_BLOCK samples u (their 1/x as one fraction:
+    one division) and the depths; threats outer. The error model "numpy" (no
+    ZeroDivisionError branch; every divisor here is positive) is what lets the loop
+    vectorise: 0.90 → 0.62 ms with the old loops alone; a flag choosing whether to add the
+    depths, in the loop, made it 0.45 → 0.68 ms."""
+    M, K = p.shape[1], len(radius)
+    u0, u1, u2, u3 = u[0], u[1], u[2], u[3]
     for k in range(K):
         cx, cy, cz = start[k, 0], start[k, 1], start[k, 2]
         wx, wy, wz = velocity[k, 0], velocity[k, 1], velocity[k, 2]
         zs = 1.0 if sphere[k] else 0.0
+        f, r = factor[k], radius[k]
         for m in range(M):
-            a, dt = t0[m], t1[m] - t0[m]
-            rx, ry = p[0, m] - cx - wx * a, p[1, m] - cy - wy * a
-            rz = (p[2, m] - cz - wz * a) * zs
-            dx, dy, dz = v[0, m] - wx * dt, v[1, m] - wy * dt, (v[2, m] - wz * dt) * zs
-            A[m] = rx * rx + ry * ry + rz * rz
-            B[m] = rx * dx + ry * dy + rz * dz
-            C[m] = dx * dx + dy * dy + dz * dz
+            A, B, C = _coefficients(p, v, t0, t1, m, cx, cy, cz, wx, wy, wz, zs)
+            B2 = 2.0 * B
+            x0 = max(A + u0 * (B2 + u0 * C), floor2)
+            x1 = max(A + u1 * (B2 + u1 * C), floor2)
+            x2 = max(A + u2 * (B2 + u2 * C), floor2)
+            x3 = max(A + u3 * (B2 + u3 * C), floor2)
+            x0, x1, x2, x3 = x0 * x0, x1 * x1, x2 * x2, x3 * x3
+            num = ((x1 + x0) * x2 + x0 * x1) * x3 + x0 * x1 * x2
+            cost[m] += f * num / (x0 * x1 * x2 * x3)
+            depth[m] += _gap(A, B, C, r)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _fused_one(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+               start: np.ndarray, velocity: np.ndarray, factor: np.ndarray,
+               sphere: np.ndarray, u: float, floor2: float, cost: np.ndarray) -> None:
+    """linear_fused's pass over one further sample u."""
+    M, K = p.shape[1], len(factor)
+    for k in range(K):
+        cx, cy, cz = start[k, 0], start[k, 1], start[k, 2]
+        wx, wy, wz = velocity[k, 0], velocity[k, 1], velocity[k, 2]
+        zs = 1.0 if sphere[k] else 0.0
         f = factor[k]
-        if f != 0.0:
-            # Σ_s 1/x_s as num/den over blocks of SAMPLE_BLOCK samples: multiplications only
-            # in the sample loops (they vectorise), one division per block
-            for b in range(0, S, SAMPLE_BLOCK):
-                num[:] = 0.0
-                den[:] = 1.0
-                for s in range(b, min(b + SAMPLE_BLOCK, S)):
-                    u = fractions[s]
-                    for m in range(M):
-                        x = max(A[m] + u * (2.0 * B[m] + u * C[m]), floor2)
-                        x = x * x
-                        num[m] = num[m] * x + den[m]
-                        den[m] = den[m] * x
-                for m in range(M):
-                    cost[m] += f * num[m] / den[m]
-        r2 = radius[k] * radius[k]
         for m in range(M):
-            end = min(A[m], A[m] + 2.0 * B[m] + C[m])
-            interior = (-B[m] > 0.0) & (-B[m] < C[m]) & ((A[m] - r2) * C[m] < B[m] * B[m])
-            if (end < r2) | interior:
-                u = min(max(-B[m] / max(C[m], 1e-300), 0.0), 1.0)
-                d2 = A[m] + u * (2.0 * B[m] + u * C[m])
-                depth[m] += max(radius[k] - math.sqrt(max(d2, 0.0)), 0.0)
-    return depth, cost
+            A, B, C = _coefficients(p, v, t0, t1, m, cx, cy, cz, wx, wy, wz, zs)
+            x = max(A + u * (2.0 * B + u * C), floor2)
+            cost[m] += f / (x * x)
