@@ -4,11 +4,19 @@ off or replaced, seed for seed, with rank-sum p-values against the default.
     python -m bench.ablation --runs 30                       # every row, the built-in maps
     python -m bench.ablation --family 10 --family3d 10       # the held-out generated families
     python -m bench.ablation --quick                         # 2 seeds, for checks
+    python -m bench.ablation --speed-plan 30 --runs 5        # who plans the timing (below)
 
 Each run is one JSON line in OUT/runs.jsonl (re-running with the same OUT resumes); OUT/
 ablation.md holds the tables over every record. J is the D-waypoint polyline's J + ρ·V (what
 the optimizers minimise; the references are in its terms); success is J ≤ 1.01 × reference
 with a feasible flown path; L/L* is the flown path's length over the exact 2D geodesic.
+
+--speed-plan MAPS: on bench/time.py's family of dynamic maps, every map with waits allowed and
+speeds in [0.5, 1.5] × cruise, CPFIBA (N = 90) on PathProblem with speed_plan "dp" (a 1D
+schedule per candidate) against "search" (the decision vector grows by a speed and a wait per
+leg), seed for seed: success (the searched polyline flown by its schedule meets every
+constraint, exactly), median flight-time penalty against the best known (the earliest feasible
+arrival of any run on the map), median CPU s per plan; OUT/speedplan.md.
 """
 
 from __future__ import annotations
@@ -289,6 +297,88 @@ def render(records: list[dict[str, Any]], refs: dict[str, float]) -> str:
     return "\n".join(out + pooled(records, refs))
 
 
+#: The speed-plan rows: label, PathProblem's speed_plan, CPFIBA's iterations ("search" also
+#: at about the CPU time "dp" takes for 60).
+SPEED_PLAN_ROWS = (("dp, 60 iterations", "dp", 60), ("search, 60 iterations", "search", 60),
+                   ("search, 300 iterations", "search", 300))
+
+
+def speed_plan_run(scenario: Any, speed_plan: str, iterations: int, seed: int
+                   ) -> dict[str, Any]:
+    """One search of one map: feasibility of the best polyline flown by its schedule, its
+    arrival (s), J and the CPU seconds."""
+    import time
+
+    from uavplan.model.problem import PathProblem
+    from uavplan.optimize import CPFIBA
+    from uavplan.optimize.base import Termination
+
+    cpu = time.process_time()
+    problem = PathProblem(scenario, speed_plan=speed_plan)
+    result = CPFIBA(90).run(problem, Termination(max_iter=iterations),
+                            np.random.default_rng(seed))
+    cpu = time.process_time() - cpu
+    x = result.x[None]
+    ev = problem.evaluate(x)
+    paths = problem.decode(x)
+    seg_len = np.linalg.norm(np.diff(paths, axis=1), axis=2)
+    checks = problem.cost.space_time
+    profile = problem.schedule(x) or checks.profile(paths, seg_len)
+    arrival = checks.timeline.times(seg_len, profile.waits, profile.speed)[0][0, -1]
+    return {"feasible": bool(ev.feasible[0]), "arrival": float(arrival),
+            "J": float(ev.total[0]), "cpu_s": cpu}
+
+
+def speed_plan_table(records: list[dict[str, Any]]) -> str:
+    """Per row and per kind of map: success, median flight-time penalty, median CPU s."""
+    best: dict[str, float] = {}
+    for r in records:
+        if r["feasible"]:
+            best[r["map"]] = min(best.get(r["map"], np.inf), r["arrival"])
+    kinds = ("all", "wait", "detour", "cross")
+    lines = ["| speed plan | kind | runs | success | median flight-time penalty | median J |"
+             " median CPU s per plan |", "|---|---|---:|---:|---:|---:|---:|"]
+    for label, _, _ in SPEED_PLAN_ROWS:
+        for kind in kinds:
+            rs = [r for r in records if r["row"] == label and kind in ("all", r["kind"])]
+            if not rs:
+                continue
+            pen = [r["arrival"] / best[r["map"]] - 1 for r in rs if r["feasible"]]
+            lines.append(f"| {label} | {kind} | {len(rs)} |"
+                         f" {sum(r['feasible'] for r in rs) / len(rs):.0%} |"
+                         f" {100 * np.median(pen) if pen else np.nan:.2f} % |"
+                         f" {np.median([r['J'] for r in rs]):.3f} |"
+                         f" {np.median([r['cpu_s'] for r in rs]):.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def speed_plan_ablation(maps: int, runs: int, out: Path) -> None:
+    """Every map × seed × SPEED_PLAN_ROWS (one JSON line each in OUT/speedplan.jsonl, resumed),
+    then OUT/speedplan.md."""
+    from bench.time import SPEED, family_map
+
+    path = out / "speedplan.jsonl"
+    source = source_version()
+    records = ([json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+               if path.exists() else [])
+    records = [r for r in records if r.get("source") == source]
+    done = {(r["map"], r["row"], r["seed"]) for r in records}
+    for i in range(maps):
+        scenario = replace(family_map(i), allow_wait=True, min_speed=0.5 * SPEED,
+                           max_speed=1.5 * SPEED)
+        for seed in range(runs):
+            for label, speed_plan, iterations in SPEED_PLAN_ROWS:
+                if (scenario.name, label, seed) in done:
+                    continue
+                rec = {"map": scenario.name, "kind": ("wait", "detour", "cross")[i % 3],
+                       "row": label, "seed": seed, "source": source,
+                       **speed_plan_run(scenario, speed_plan, iterations, seed)}
+                records.append(rec)
+                with path.open("a") as fh:
+                    fh.write(json.dumps(rec) + "\n")
+    write_result("speedplan", speed_plan_table(records), out)
+
+
 def main() -> None:
     """Run the missing runs, then write OUT/ablation.md."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -300,6 +390,9 @@ def main() -> None:
     p.add_argument("--rows", default=",".join(r.name for r in ROWS))
     p.add_argument("--quick", action="store_true", help="2 runs")
     p.add_argument("--out", type=Path, default=RESULTS / "ablation")
+    p.add_argument("--speed-plan", type=int, default=0, metavar="MAPS",
+                   help="only the speed-plan ablation, on this many maps of bench/time.py's"
+                        " dynamic family")
     p.add_argument("--render", metavar="SOURCE", help="only write ablation.md from the stored"
                    " runs of this source version (as recorded in runs.jsonl)")
     args = p.parse_args()
@@ -308,6 +401,10 @@ def main() -> None:
     if args.quick:
         args.runs = min(args.runs, 2)
     setup_process()
+    if args.speed_plan:
+        args.out.mkdir(parents=True, exist_ok=True)
+        speed_plan_ablation(args.speed_plan, args.runs, args.out)
+        return
     register_rows()
     wanted = [r for r in ROWS if r.name in args.rows.split(",")]
     args.out.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ from ..airspace.zones import PolygonZones
 from ..terrain.ground import Terrain, segment_shortfall
 from ..workspace import Workspace
 from .scenario import Scenario, Zone
-from .timeline import TIME_KINDS, SpaceTime
+from .timeline import TIME_KINDS, Profile, SpaceTime
 
 VIOLATION_KINDS = ("no_fly", "area", "ceiling", "climb", "clearance", "turn", *TIME_KINDS)
 #: A constraint counts as met when its violation measure is at most this (metres).
@@ -178,8 +178,9 @@ class CostModel:
         #: The evaluation's work arrays, sized by the batch (N, points) on first use and reused.
         self.work = Workspace()
 
-    def evaluate(self, paths: np.ndarray) -> Evaluation:
-        """Cost breakdown and violations of a batch of paths (N, P, dim)."""
+    def evaluate(self, paths: np.ndarray, profile: Profile | None = None) -> Evaluation:
+        """Cost breakdown and violations of a batch of paths (N, P, dim), flown in time by
+        ``profile`` (default: each path's 1D schedule, timeline.SpaceTime.profile)."""
         paths = np.asarray(paths, dtype=float)
         if paths.ndim == 2:
             paths = paths[None]
@@ -188,13 +189,14 @@ class CostModel:
         length = seg_len.sum(axis=1)
         threat = self.threat_cost(paths, seg, seg_len)
         if self.space_time is not None:
-            threat = threat + self.space_time.threat_cost(paths, seg_len)
+            threat = threat + self.space_time.threat_cost(paths, seg_len, profile)
         fuel = self.fuel_per_length * length
         if self.dim == 3:
             fuel = fuel + self.hover_energy * self.altitude_sum(paths, seg_len) / (2 * self.ceiling)
         total = self.k1 * length + self.k2 * threat + self.k3 * fuel
-        return Evaluation(total, length, threat, fuel, self.violations(paths, seg, seg_len),
-                          self.penalty, self.altitude_term)
+        return Evaluation(total, length, threat, fuel,
+                          self.violations(paths, seg, seg_len, profile), self.penalty,
+                          self.altitude_term)
 
     def altitude_sum(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
         """Σ z² of Eq. 4 (N,): over the path's points ("waypoints", as printed), or (D + 2) times
@@ -297,9 +299,10 @@ class CostModel:
         q = np.matmul(coords, sampler, out=self.work("samples", (dim * N, sampler.shape[1])))
         return q.reshape(dim, -1)
 
-    def violations(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray
-                   ) -> dict[str, np.ndarray]:
-        """Non-negative violation measure per constraint kind (metres; 0 when met)."""
+    def violations(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray,
+                   profile: Profile | None = None) -> dict[str, np.ndarray]:
+        """Non-negative violation measure per constraint kind (metres; 0 when met); the time
+        kinds of the paths flown by ``profile`` (default: their 1D schedules)."""
         N = paths.shape[0]
         zero = np.zeros(N)
         out = {k: zero for k in VIOLATION_KINDS}
@@ -315,7 +318,7 @@ class CostModel:
         if self.min_turn_radius > 0 and paths.shape[1] > 2:
             out["turn"] = self.turn(seg, seg_len, coordinate_scale(paths))
         if self.space_time is not None:
-            out.update(self.space_time.violations(paths, seg_len))
+            out.update(self.space_time.violations(paths, seg_len, profile))
         return out
 
     def no_fly(self, paths: np.ndarray, seg: np.ndarray, seg_len: np.ndarray | None = None

@@ -100,6 +100,9 @@ class SpaceTime:
         #: Other constant speeds to try, nearest the cruise speed first.
         self.speeds = ladder[np.argsort(np.abs(np.log(ladder / speed)), kind="stable")]
         self.speeds = self.speeds[self.speeds != speed]
+        #: The last time (s after departure) at which anything timed changes: after it, waiting
+        #: helps nothing (None when only constant velocities move).
+        self.horizon = _horizon(dynamic, departure)
         movers = [t for t in dynamic.threats if t.moves]
         fixed = [t for t in dynamic.threats if not t.moves]
         self.moving = RoundMovers.of(movers, departure, origin) if movers else None
@@ -109,7 +112,7 @@ class SpaceTime:
         self.intents = (TimedPolygons.of(dynamic.intents, departure, origin)
                         if dynamic.intents else None)
         self._last: tuple[np.ndarray, np.ndarray, Profile] | None = None
-        self._evaluated: tuple[np.ndarray, np.ndarray, tuple] | None = None
+        self._evaluated: tuple[np.ndarray, np.ndarray, tuple, Profile | None] | None = None
         #: The evaluation's work arrays (segment rows), reused from call to call.
         self.work = Workspace()
         #: Eq. 7's sample fractions and distance floor (the cost model's)
@@ -217,15 +220,17 @@ class SpaceTime:
         rows = self.segments(paths, seg_len, profile)
         return self._rows_depth(*rows).reshape(paths.shape[0], -1).sum(axis=1)
 
-    def violations(self, paths: np.ndarray, seg_len: np.ndarray) -> dict[str, np.ndarray]:
+    def violations(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None = None
+                   ) -> dict[str, np.ndarray]:
         """Per kind of TIME_KINDS the summed depth (N,) of the paths' pieces into what is
-        active when they are flown (each path by its profile)."""
-        return self._evaluate(paths, seg_len)[0]
+        active when they are flown (each path by ``profile``, default: its 1D schedule)."""
+        return self._evaluate(paths, seg_len, profile)[0]
 
-    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray,
+                    profile: Profile | None = None) -> np.ndarray:
         """Eq. 7's term (N,) of the moving and timed round threats, each sample at its time
-        (a wait adds none: Eq. 7 weighs by length)."""
-        return self._evaluate(paths, seg_len)[1]
+        (a wait adds none: Eq. 7 weighs by length); paths flown as in :meth:`violations`."""
+        return self._evaluate(paths, seg_len, profile)[1]
 
     def _evaluate_rows(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None
                        ) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -259,19 +264,22 @@ class SpaceTime:
         return {kind: per_row[kind].reshape(N, -1).sum(axis=1) if kind in per_row else zero
                 for kind in TIME_KINDS}, cost
 
-    def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray
+    def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray, given: Profile | None = None
                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
-        """Violations by kind and the round threats' Eq. 7 term of a batch, computed in one
-        pass and kept for the arrays of one evaluation (the cost asks for both)."""
+        """Violations by kind and the round threats' Eq. 7 term of a batch flown by ``given``
+        (default: each path's 1D schedule), computed in one pass and kept for the arrays of
+        one evaluation (the cost asks for both)."""
         cached = self._evaluated
-        if cached is not None and cached[0] is paths and cached[1] is seg_len:
+        if (cached is not None and cached[0] is paths and cached[1] is seg_len
+                and cached[3] is given):
             return cached[2]
         fractions, min_distance = self.fractions, self.min_distance
         N = paths.shape[0]
-        profile = self.profile(paths, seg_len) if self.schedules else None
+        profile = given if given is not None else (
+            self.profile(paths, seg_len) if self.schedules else None)
         if profile is None or profile.waits is None:
             out = self._evaluate_rows(paths, seg_len, profile)
-            self._evaluated = (paths, seg_len, out)
+            self._evaluated = (paths, seg_len, out, given)
             return out
         rows = self.segments(paths, seg_len, profile)  # with the waits as rows of their own
         flight = self.segments(paths, seg_len, profile, waits=False)
@@ -290,8 +298,91 @@ class SpaceTime:
             per_row[kind] += depth
             cost += term.reshape(N, -1).sum(axis=1)
         out = ({kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost)
-        self._evaluated = (paths, seg_len, out)
+        self._evaluated = (paths, seg_len, out, given)
         return out
+
+
+def _horizon(dynamic: Dynamic, departure: float) -> float | None:
+    """The last finite time (s after departure) at which a window opens or closes or a track
+    knot lies, or None."""
+    times = [t for z in (*dynamic.zones, *dynamic.intents) for w in z.windows for t in w]
+    for threat in dynamic.threats:
+        times += [t for w in threat.windows for t in w] + [k[0] for k in threat.track]
+    finite = [t - departure for t in times if np.isfinite(t)]
+    return max(finite) if finite else None
+
+
+#: Largest wait gene (s) of the searched schedule when nothing timed ends (constant velocities
+#: only): the wait ladder's last step.
+MAX_WAIT = float(WAIT_LADDER[-1])
+#: speed_plan "search" adds this × k1 × cruise speed × (arrival − cruise arrival) (s) to the
+#: objective the search minimises: a second late weighs as this fraction of the length flown
+#: in a second (J weighs no time; without it the searched waits drift: map 0 of bench/time.py's
+#: family arrived at 154 s against the 1D schedule's 43 s).
+DELAY_WEIGHT = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduleGenes:
+    """The time part of the decision vector where the search plans the speed (PathProblem's
+    speed_plan "search", the alternative to the 1D schedule per candidate): one speed gene in
+    [low, high] when the vehicle has a speed range, and where it may hover one wait gene per
+    leg in [−max_wait, max_wait], the wait at the leg's first point being max(gene, 0) (half the
+    box waits nothing, so that a search reaches exactly 0)."""
+
+    points: int
+    cruise: float
+    low: float
+    high: float
+    waits: bool
+    max_wait: float
+
+    @classmethod
+    def of(cls, checks: SpaceTime, points: int, cruise_duration: float) -> ScheduleGenes:
+        """The genes of paths of ``points`` points under ``checks``' vehicle; waits up to the
+        last change in time (or MAX_WAIT), at least the straight flight's duration."""
+        speed = checks.timeline.speed
+        low = min([speed, *checks.speeds])
+        high = max([speed, *checks.speeds])
+        horizon = MAX_WAIT if checks.horizon is None else min(checks.horizon, MAX_WAIT)
+        return cls(points, speed, float(low), float(high), checks.allow_wait,
+                   max(horizon, cruise_duration, 1.0))
+
+    @property
+    def dims(self) -> int:
+        """How many genes."""
+        return int(self.high > self.low) + (self.points - 1 if self.waits else 0)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds (dims,)."""
+        return np.array([self.low] * (self.high > self.low)
+                        + [-self.max_wait] * (self.points - 1) * self.waits, dtype=float)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds (dims,)."""
+        return np.array([self.high] * (self.high > self.low)
+                        + [self.max_wait] * (self.points - 1) * self.waits, dtype=float)
+
+    def decode(self, G: np.ndarray) -> Profile:
+        """Genes (N, dims) → each path's speed (clipped into [low, high]) and waits (N, P)
+        (≥ 0, none at the goal; None without allow_wait)."""
+        G = np.atleast_2d(np.asarray(G, dtype=float))
+        N, ranged = G.shape[0], int(self.high > self.low)
+        speed = (np.clip(G[:, 0], self.low, self.high) if ranged else
+                 np.full(N, self.cruise))
+        if not self.waits:
+            return Profile(speed)
+        waits = np.zeros((N, self.points))
+        waits[:, :-1] = np.clip(G[:, ranged:], 0.0, self.max_wait)
+        return Profile(speed, waits)
+
+    def neutral(self, n: int) -> np.ndarray:
+        """Genes (n, dims) of the cruise speed without waits (for warm starts)."""
+        row = np.concatenate([[self.cruise] * (self.high > self.low),
+                              [-self.max_wait / 2] * (self.points - 1) * self.waits])
+        return np.tile(row, (n, 1))
 
 
 def is_timed(scenario: Scenario) -> bool:
