@@ -393,10 +393,12 @@ def test_waiting_or_a_speed_change_clears_a_blocked_route(tmp_path: Path):
         assert not np.any((x > 400) & (x < 600))
 
 
-def test_constant_velocity_fast_path_matches_the_general_kernels():
+@pytest.mark.parametrize("samples", [1, 3, 4, 5, 9])
+def test_constant_velocity_fast_path_matches_the_general_kernels(samples: int):
     """Always-active threats of constant velocity take closed forms (timed_kernel.linear_fused):
     the same depths and Eq. 7 terms as the piecewise kernels, on 2 000 random pairs, 2D and
-    3D (spheres and cylinders)."""
+    3D (spheres and cylinders), whatever the number of samples (a first block of 4 with the
+    depths, the others one by one; fewer than 4: the depths by linear_depth)."""
     from dataclasses import replace
 
     rng = np.random.default_rng(7)
@@ -414,7 +416,7 @@ def test_constant_velocity_fast_path_matches_the_general_kernels():
         t0 = rng.uniform(0, 5, 50)
         t1 = t0 + rng.uniform(0, 2, 50)
         length = np.linalg.norm(v, axis=1)
-        fractions = (2 * np.arange(1, 6) - 1) / 10
+        fractions = (2 * np.arange(1, samples + 1) - 1) / (2 * samples)
         d_fast, c_fast = fast.depth_and_cost(p, v, t0, t1, length, fractions, 1e-6)
         d_slow, c_slow = slow.depth_and_cost(p, v, t0, t1, length, fractions, 1e-6)
         assert np.allclose(d_fast, d_slow, rtol=1e-9, atol=1e-9)

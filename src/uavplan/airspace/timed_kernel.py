@@ -292,20 +292,23 @@ def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
     t0 + u·(t1 − t0)). The relative position is r0 + u·d over u ∈ [0, 1] (d = v − w·(t1 − t0)),
     so |r|² = A + 2uB + u²C: the segment enters the disk exactly when its least value on
     [0, 1] is below r² (tested without dividing: (A − r²)·C < B² with −B in (0, C), or an end
-    inside), and each sample is a quadratic. Rows (3, M). The first SAMPLE_BLOCK samples go
+    inside), and each sample is a quadratic. Rows (3, M). The first SAMPLE_BLOCK + 1 samples go
     in one pass with the depths, the others one by one: each pass a branch-free loop over the
-    segments that LLVM vectorises (0.90 → 0.45 ms for 50 threats × 1 890 segments × 5
-    samples, bench/time.py's throughput population; within 1e-11 of the old kernel, which
-    blocked every 4 samples, and nearer a long-double reference)."""
+    segments that LLVM vectorises (0.89–0.98 → 0.37–0.40 ms for 50 threats × 1 890 segments
+    × 5 samples, bench/time.py's throughput population, the old kernel timed beside it; the
+    depths bit-identical, Eq. 7's term within 5e-11 of the old kernel, which blocked every 4
+    samples, and nearer a long-double reference: 5e-12 against 1.1e-11)."""
     M, S = p.shape[1], len(fractions)
     depth, cost = np.zeros(M), np.zeros(M)
     floor2 = min_distance * min_distance
     if S < SAMPLE_BLOCK:
         depth = linear_depth(p, v, t0, t1, start, velocity, radius, sphere)
-    else:
-        _fused_block(p, v, t0, t1, start, velocity, radius, factor, sphere,
-                     fractions[:SAMPLE_BLOCK], floor2, depth, cost)
-    for s in range(SAMPLE_BLOCK if S >= SAMPLE_BLOCK else 0, S):
+    else:  # a fifth sample in the same pass, weighed 0 when there is none
+        fifth = S > SAMPLE_BLOCK
+        _fused_block(p, v, t0, t1, start, velocity, radius, factor, sphere, fractions[:4],
+                     fractions[4] if fifth else 0.5, 1.0 if fifth else 0.0, floor2, depth,
+                     cost)
+    for s in range(SAMPLE_BLOCK + 1 if S > SAMPLE_BLOCK else 0, S):
         _fused_one(p, v, t0, t1, start, velocity, factor, sphere, fractions[s], floor2, cost)
     return depth, cost
 
@@ -337,13 +340,15 @@ def _gap(A: float, B: float, C: float, r: float) -> float:
 @njit(cache=True, fastmath=True, error_model="numpy")
 def _fused_block(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                  start: np.ndarray, velocity: np.ndarray, radius: np.ndarray,
-                 factor: np.ndarray, sphere: np.ndarray, u: np.ndarray, floor2: float,
-                 depth: np.ndarray, cost: np.ndarray) -> None:
+                 factor: np.ndarray, sphere: np.ndarray, u: np.ndarray, u4: float,
+                 w4: float, floor2: float, depth: np.ndarray, cost: np.ndarray) -> None:
     """linear_fused's pass over the first SAMPLE_BLOCK samples u (their 1/x as one fraction:
-    one division) and the depths; threats outer. The error model "numpy" (no
-    ZeroDivisionError branch; every divisor here is positive) is what lets the loop
-    vectorise: 0.90 → 0.62 ms with the old loops alone; a flag choosing whether to add the
-    depths, in the loop, made it 0.45 → 0.68 ms."""
+    one division), a fifth sample u4 weighed w4 (1, or 0 without one) and the depths; threats
+    outer. The error model "numpy" (no ZeroDivisionError branch; every divisor here is
+    positive) is what lets the loop vectorise: 0.90 → 0.62 ms with the old loops alone; a
+    flag choosing whether to add the depths, in the loop, made it 0.45 → 0.68 ms; Eq. 7's
+    default 5 samples in this one pass instead of 4 here and one in a pass of its own:
+    0.48–0.55 → 0.37–0.40 ms (the old kernel beside them: 0.89–0.98 ms)."""
     M, K = p.shape[1], len(radius)
     u0, u1, u2, u3 = u[0], u[1], u[2], u[3]
     for k in range(K):
@@ -361,6 +366,8 @@ def _fused_block(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
             x0, x1, x2, x3 = x0 * x0, x1 * x1, x2 * x2, x3 * x3
             num = ((x1 + x0) * x2 + x0 * x1) * x3 + x0 * x1 * x2
             cost[m] += f * num / (x0 * x1 * x2 * x3)
+            x4 = max(A + u4 * (B2 + u4 * C), floor2)
+            cost[m] += w4 * f / (x4 * x4)
             depth[m] += _gap(A, B, C, r)
 
 
