@@ -308,7 +308,7 @@ def linear_fused(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
         _fused_block(p, v, t0, t1, start, velocity, radius, factor, sphere, fractions[:4],
                      fractions[4] if fifth else 0.5, 1.0 if fifth else 0.0, floor2, depth,
                      cost)
-    for s in range(SAMPLE_BLOCK + 1 if S > SAMPLE_BLOCK else 0, S):
+    for s in range(min(S, SAMPLE_BLOCK + 1) if S >= SAMPLE_BLOCK else 0, S):
         _fused_one(p, v, t0, t1, start, velocity, factor, sphere, fractions[s], floor2, cost)
     return depth, cost
 
