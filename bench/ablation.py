@@ -13,10 +13,11 @@ with a feasible flown path; L/L* is the flown path's length over the exact 2D ge
 
 --speed-plan MAPS: on bench/time.py's family of dynamic maps, every map with waits allowed and
 speeds in [0.5, 1.5] × cruise, CPFIBA (N = 90) on PathProblem with speed_plan "dp" (a 1D
-schedule per candidate) against "search" (the decision vector grows by a speed and a wait per
-leg), seed for seed: success (the searched polyline flown by its schedule meets every
-constraint, exactly), median flight-time penalty against the best known (the earliest feasible
-arrival of any run on the map), median CPU s per plan; OUT/speedplan.md.
+schedule per candidate; also taking the earliest clear arrival where cruise speed is clear)
+against "search" (the decision vector grows by a speed and a wait per leg), seed for seed:
+success (the searched polyline flown by its schedule meets every constraint, exactly), median
+flight-time penalty against the best known (the earliest feasible arrival of any run on the
+map), runs flying above cruise speed, median CPU s per plan; OUT/speedplan.md.
 """
 
 from __future__ import annotations
@@ -298,15 +299,17 @@ def render(records: list[dict[str, Any]], refs: dict[str, float]) -> str:
 
 
 #: The speed-plan rows: label, PathProblem's speed_plan, CPFIBA's iterations ("search" also
-#: at about the CPU time "dp" takes for 60).
-SPEED_PLAN_ROWS = (("dp, 60 iterations", "dp", 60), ("search, 60 iterations", "search", 60),
+#: at about the CPU time "dp" takes for 60); "dp, earliest": the 1D schedule taking the
+#: earliest clear arrival even where cruise speed is clear (as the search's delay term does).
+SPEED_PLAN_ROWS = (("dp, 60 iterations", "dp", 60), ("dp, earliest, 60 iterations", "dp", 60),
+                   ("search, 60 iterations", "search", 60),
                    ("search, 300 iterations", "search", 300))
 
 
-def speed_plan_run(scenario: Any, speed_plan: str, iterations: int, seed: int
-                   ) -> dict[str, Any]:
+def speed_plan_run(scenario: Any, speed_plan: str, iterations: int, seed: int,
+                   cruise_first: bool = True) -> dict[str, Any]:
     """One search of one map: feasibility of the best polyline flown by its schedule, its
-    arrival (s), J and the CPU seconds."""
+    arrival (s), whether it flies above cruise speed, J and the CPU seconds."""
     import time
 
     from uavplan.model.problem import PathProblem
@@ -315,6 +318,7 @@ def speed_plan_run(scenario: Any, speed_plan: str, iterations: int, seed: int
 
     cpu = time.process_time()
     problem = PathProblem(scenario, speed_plan=speed_plan)
+    problem.cost.space_time.cruise_first = cruise_first
     result = CPFIBA(90).run(problem, Termination(max_iter=iterations),
                             np.random.default_rng(seed))
     cpu = time.process_time() - cpu
@@ -326,7 +330,8 @@ def speed_plan_run(scenario: Any, speed_plan: str, iterations: int, seed: int
     profile = problem.schedule(x) or checks.profile(paths, seg_len)
     arrival = checks.timeline.times(seg_len, profile.waits, profile.speed)[0][0, -1]
     return {"feasible": bool(ev.feasible[0]), "arrival": float(arrival),
-            "J": float(ev.total[0]), "cpu_s": cpu}
+            "fast": bool(profile.speed[0] > scenario.speed), "J": float(ev.total[0]),
+            "cpu_s": cpu}
 
 
 def speed_plan_table(records: list[dict[str, Any]]) -> str:
@@ -336,8 +341,8 @@ def speed_plan_table(records: list[dict[str, Any]]) -> str:
         if r["feasible"]:
             best[r["map"]] = min(best.get(r["map"], np.inf), r["arrival"])
     kinds = ("all", "wait", "detour", "cross")
-    lines = ["| speed plan | kind | runs | success | median flight-time penalty | median J |"
-             " median CPU s per plan |", "|---|---|---:|---:|---:|---:|---:|"]
+    lines = ["| speed plan | kind | runs | success | median flight-time penalty | above cruise |"
+             " median J | median CPU s per plan |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for label, _, _ in SPEED_PLAN_ROWS:
         for kind in kinds:
             rs = [r for r in records if r["row"] == label and kind in ("all", r["kind"])]
@@ -347,6 +352,7 @@ def speed_plan_table(records: list[dict[str, Any]]) -> str:
             lines.append(f"| {label} | {kind} | {len(rs)} |"
                          f" {sum(r['feasible'] for r in rs) / len(rs):.0%} |"
                          f" {100 * np.median(pen) if pen else np.nan:.2f} % |"
+                         f" {sum(r.get('fast', False) for r in rs)} |"
                          f" {np.median([r['J'] for r in rs]):.3f} |"
                          f" {np.median([r['cpu_s'] for r in rs]):.3f} |")
     return "\n".join(lines) + "\n"
@@ -372,7 +378,8 @@ def speed_plan_ablation(maps: int, runs: int, out: Path) -> None:
                     continue
                 rec = {"map": scenario.name, "kind": ("wait", "detour", "cross")[i % 3],
                        "row": label, "seed": seed, "source": source,
-                       **speed_plan_run(scenario, speed_plan, iterations, seed)}
+                       **speed_plan_run(scenario, speed_plan, iterations, seed,
+                                        "earliest" not in label)}
                 records.append(rec)
                 with path.open("a") as fh:
                     fh.write(json.dumps(rec) + "\n")

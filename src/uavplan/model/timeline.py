@@ -95,6 +95,9 @@ class SpaceTime:
         self.dim = dim
         self.timeline = Timeline(speed)
         self.allow_wait = allow_wait
+        #: Whether a path clear at cruise speed flies it (the default) rather than the earliest
+        #: clear arrival among the other speeds (bench/ablation.py --speed-plan compares both).
+        self.cruise_first = True
         low, high = min_speed or speed, max_speed or speed
         ladder = np.geomspace(low, high, SPEED_STEPS) if high > low else np.zeros(0)
         #: Other constant speeds to try, nearest the cruise speed first.
@@ -164,7 +167,8 @@ class SpaceTime:
                             for c in candidates])
         ok = violation <= TIME_TOL
         rank = np.where(ok, arrival, np.inf)
-        rank[0] = np.where(ok[0], -np.inf, np.inf)  # cruise first when it is clear
+        if self.cruise_first:
+            rank[0] = np.where(ok[0], -np.inf, np.inf)  # cruise when it is clear
         best = np.where(ok.any(axis=0), np.argmin(rank, axis=0), np.argmin(violation, axis=0))
         rows = np.arange(N)
         speed = np.stack([c.speed for c in candidates])[best, rows]
