@@ -236,7 +236,7 @@ class RoundMovers:
             out += timed_kernel.linear_depth(np.ascontiguousarray(p.T), np.ascontiguousarray(v.T),
                                              t0, t1, start, velocity, radius, sphere)
         if other is not None:
-            out += timed_kernel.round_depth(p, v, t0, t1, *other[0])[0]
+            out += timed_kernel.round_depth(p, v, t0, t1, *other[0], False)[0]
         return out
 
     def depth_and_cost(self, p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
@@ -264,7 +264,7 @@ class RoundMovers:
         if other is not None:
             tables, factor = other
             p3, v3 = np.ascontiguousarray(p.T), np.ascontiguousarray(v.T)
-            depth += timed_kernel.round_depth(p3, v3, t0, t1, *tables)[0]
+            depth += timed_kernel.round_depth(p3, v3, t0, t1, *tables, False)[0]
             cost += timed_kernel.round_cost(p3, v3, t0, t1, length, fractions, min_distance,
                                             *tables, factor)
         return depth, cost

@@ -19,7 +19,7 @@ from .zone_kernel import _most_edges, _pair
 SAMPLE_BLOCK = 4
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _position(times: np.ndarray, pos: np.ndarray, lo: int, hi: int, t: float,
               out: np.ndarray) -> int:
     """The threat's position at time t into ``out`` (3,) (knots lo:hi; held before the first
@@ -46,7 +46,7 @@ def _position(times: np.ndarray, pos: np.ndarray, lo: int, hi: int, t: float,
     return a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _closest(px: float, py: float, pz: float, vx: float, vy: float, vz: float, t0: float,
              t1: float, s: float, e: float, times: np.ndarray, pos: np.ndarray, lo: int,
              hi: int, sphere: bool, c: np.ndarray) -> float:
@@ -87,18 +87,39 @@ def _closest(px: float, py: float, pz: float, vx: float, vy: float, vz: float, t
         a = b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def round_depth(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                 times: np.ndarray, pos: np.ndarray, first: np.ndarray, radius: np.ndarray,
-                sphere: np.ndarray, windows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                sphere: np.ndarray, windows: np.ndarray, exact_pairs: bool = True
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Per segment (M,) the Σ over threats of max(radius − closest approach while active, 0),
-    and per (segment, threat) (M, K) radius − closest approach (−inf: never active)."""
+    and per (segment, threat) (M, K) radius − closest approach (−inf: never active; without
+    ``exact_pairs`` also where the segment's box and the box of the threat's whole track,
+    widened by its radius, are apart: the pair adds nothing to the sum, which stays
+    bit-identical). With the error model "numpy" and _position, _closest inlined: 50 threats
+    on 4-knot tracks within 8 m of a point each (half of them windowed), paper-2d, N = 90:
+    8.9–9.0k → 11.3–11.6k paths/s (old and new taking turns; tracks across the whole field:
+    8–9k → 10.5–10.7k)."""
     M, K, W = len(t0), len(radius), windows.shape[1]
     total = np.zeros(M)
     pair = np.full((M, K), -np.inf)
     c = np.empty(3)
+    reach = np.empty((K, 6))  # the tracks' boxes widened by the radii: x0, x1, y0, y1, z0, z1
+    for k in range(K):
+        for d in range(3):
+            lo, hi = np.inf, -np.inf
+            for j in range(first[k], first[k + 1]):
+                lo, hi = min(lo, pos[j, d]), max(hi, pos[j, d])
+            reach[k, 2 * d], reach[k, 2 * d + 1] = lo - radius[k], hi + radius[k]
     for m in range(M):
+        x0, x1 = min(p[m, 0], p[m, 0] + v[m, 0]), max(p[m, 0], p[m, 0] + v[m, 0])
+        y0, y1 = min(p[m, 1], p[m, 1] + v[m, 1]), max(p[m, 1], p[m, 1] + v[m, 1])
+        z0, z1 = min(p[m, 2], p[m, 2] + v[m, 2]), max(p[m, 2], p[m, 2] + v[m, 2])
         for k in range(K):
+            if not exact_pairs and ((x0 > reach[k, 1]) | (x1 < reach[k, 0]) | (y0 > reach[k, 3])
+                                    | (y1 < reach[k, 2]) | (sphere[k] & ((z0 > reach[k, 5])
+                                                                        | (z1 < reach[k, 4])))):
+                continue
             best = np.inf
             for w in range(W):
                 s = max(t0[m], windows[k, w, 0])
@@ -116,7 +137,7 @@ def round_depth(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
     return total, pair
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def round_cost(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                length: np.ndarray, fractions: np.ndarray, min_distance: float,
                times: np.ndarray, pos: np.ndarray, first: np.ndarray, radius: np.ndarray,
@@ -152,7 +173,7 @@ def round_cost(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
     return out
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, error_model="numpy")
 def linear_depth(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
                  start: np.ndarray, velocity: np.ndarray, radius: np.ndarray,
                  sphere: np.ndarray) -> np.ndarray:
@@ -187,7 +208,7 @@ def linear_depth(p: np.ndarray, v: np.ndarray, t0: np.ndarray, t1: np.ndarray,
     return out
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, error_model="numpy")
 def linear_cost(q: np.ndarray, t: np.ndarray, start: np.ndarray, velocity: np.ndarray,
                 factor: np.ndarray, sphere: np.ndarray, min_distance: float) -> np.ndarray:
     """Σ_k factor_k / d_k⁴ at sample points q (3, n) taken at times t (n,), threats at
