@@ -4,8 +4,9 @@ family of dynamic maps planned by the default pipeline.
     python -m bench.time [--quick] [--maps 30] [--repeats 7]
 
 1. Throughput: paper-2d plus 50 moving threats (disks crossing the field at 0.5–2 m/s) and
-   50 timed zones (hexagons active over one or two random windows), N = 90, D = 20, through
-   the plain API ``PathProblem(scenario)(X)`` (paths per CPU second, one core).
+   50 timed zones (hexagons active over one or two random windows), and paper-2d plus 50
+   threats on short tracks (half of them windowed), N = 90, D = 20, through the plain API
+   ``PathProblem(scenario)(X)`` (paths per CPU second, one core).
 2. Family: maps of paper-2d's field with random moving threats crossing the start–goal line
    and random timed zones across it; a third of them also with a wall-to-wall zone active at
    the start (solvable only by waiting, allow_wait = true), a third with a zone on the static
@@ -23,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from uavplan.airspace.timed import Dynamic, MovingThreat, TimedZone
+from uavplan.airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone
 from uavplan.airspace.zones import oriented
 from uavplan.model.problem import PathProblem
 from uavplan.model.scenario import Scenario, Zone
@@ -73,14 +74,32 @@ def dynamic_field(rng: np.random.Generator, movers: int, zones: int,
     return Dynamic(tuple(timed), tuple(threats))
 
 
+def tracked_threats(rng: np.random.Generator, count: int) -> Dynamic:
+    """Threats on 4-knot tracks within 8 m of a random point of paper-2d's field over the first
+    60 s, every other one active over a random 20 s window (the piecewise kernels)."""
+    threats = []
+    for k in range(count):
+        times = np.sort(rng.uniform(0, 60, 4))
+        knots = rng.uniform(0, 100, 2) + rng.uniform(-8, 8, (4, 2))
+        a = float(rng.uniform(0, 30))
+        threats.append(MovingThreat(float(rng.uniform(1, 3)), float(rng.uniform(1, 5)),
+                                    track=tuple((float(t), *map(float, q))
+                                                for t, q in zip(times, knots, strict=True)),
+                                    windows=((a, a + 20.0),) if k % 2 else ALWAYS))
+    return Dynamic((), tuple(threats))
+
+
 def throughput(repeats: int) -> dict[str, float]:
-    """Paths per CPU second on paper-2d, static and with 50 moving threats + 50 timed zones."""
+    """Paths per CPU second on paper-2d, static, with 50 moving threats + 50 timed zones, and
+    with 50 threats on tracks."""
     base = load_scenario("paper-2d")
     rng = np.random.default_rng(0)
     start, goal = np.array(base.start), np.array(base.goal)
     busy = replace(base, speed=SPEED, dynamic=dynamic_field(rng, 50, 50, start, goal))
+    tracked = replace(base, speed=SPEED, dynamic=tracked_threats(np.random.default_rng(0), 50))
     out = {}
-    for name, scn in (("paper-2d static", base), ("paper-2d + 50 moving + 50 timed", busy)):
+    for name, scn in (("paper-2d static", base), ("paper-2d + 50 moving + 50 timed", busy),
+                      ("paper-2d + 50 threats on 4-knot tracks", tracked)):
         problem = PathProblem(scn)
         X = np.random.default_rng(0).uniform(problem.lower, problem.upper,
                                              (POPULATION, problem.dims))
