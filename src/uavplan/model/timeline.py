@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..airspace.timed import Dynamic, RoundMovers, TimedPolygons
+from ..workspace import Workspace
 from .scenario import Scenario
 
 #: The violation kinds of the time-dependent airspace.
@@ -40,7 +41,9 @@ class Timeline:
         constant speed (N,) (default: the timeline's)."""
         N, S = seg_len.shape
         rate = self.speed if speed is None else np.asarray(speed, dtype=float)[:, None]
-        flight = np.concatenate([np.zeros((N, 1)), np.cumsum(seg_len / rate, axis=1)], axis=1)
+        flight = np.empty((N, S + 1))
+        flight[:, 0] = 0.0
+        np.cumsum(np.divide(seg_len, rate, out=flight[:, 1:]), axis=1, out=flight[:, 1:])
         if waits is None:
             return flight, flight
         waited = np.cumsum(waits, axis=1)
@@ -92,11 +95,17 @@ class SpaceTime:
         self.dim = dim
         self.timeline = Timeline(speed)
         self.allow_wait = allow_wait
+        #: Whether a path clear at cruise speed flies it (the default) rather than the earliest
+        #: clear arrival among the other speeds (bench/ablation.py --speed-plan compares both).
+        self.cruise_first = True
         low, high = min_speed or speed, max_speed or speed
         ladder = np.geomspace(low, high, SPEED_STEPS) if high > low else np.zeros(0)
         #: Other constant speeds to try, nearest the cruise speed first.
         self.speeds = ladder[np.argsort(np.abs(np.log(ladder / speed)), kind="stable")]
         self.speeds = self.speeds[self.speeds != speed]
+        #: The last time (s after departure) at which anything timed changes: after it, waiting
+        #: helps nothing (None when only constant velocities move).
+        self.horizon = _horizon(dynamic, departure)
         movers = [t for t in dynamic.threats if t.moves]
         fixed = [t for t in dynamic.threats if not t.moves]
         self.moving = RoundMovers.of(movers, departure, origin) if movers else None
@@ -106,7 +115,9 @@ class SpaceTime:
         self.intents = (TimedPolygons.of(dynamic.intents, departure, origin)
                         if dynamic.intents else None)
         self._last: tuple[np.ndarray, np.ndarray, Profile] | None = None
-        self._evaluated: tuple[np.ndarray, np.ndarray, tuple] | None = None
+        self._evaluated: tuple[np.ndarray, np.ndarray, tuple, Profile | None] | None = None
+        #: The evaluation's work arrays (segment rows), reused from call to call.
+        self.work = Workspace()
         #: Eq. 7's sample fractions and distance floor (the cost model's)
         self.fractions, self.min_distance = np.array([0.5]), 1e-6
 
@@ -156,7 +167,8 @@ class SpaceTime:
                             for c in candidates])
         ok = violation <= TIME_TOL
         rank = np.where(ok, arrival, np.inf)
-        rank[0] = np.where(ok[0], -np.inf, np.inf)  # cruise first when it is clear
+        if self.cruise_first:
+            rank[0] = np.where(ok[0], -np.inf, np.inf)  # cruise when it is clear
         best = np.where(ok.any(axis=0), np.argmin(rank, axis=0), np.argmin(violation, axis=0))
         rows = np.arange(N)
         speed = np.stack([c.speed for c in candidates])[best, rows]
@@ -212,15 +224,17 @@ class SpaceTime:
         rows = self.segments(paths, seg_len, profile)
         return self._rows_depth(*rows).reshape(paths.shape[0], -1).sum(axis=1)
 
-    def violations(self, paths: np.ndarray, seg_len: np.ndarray) -> dict[str, np.ndarray]:
+    def violations(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None = None
+                   ) -> dict[str, np.ndarray]:
         """Per kind of TIME_KINDS the summed depth (N,) of the paths' pieces into what is
-        active when they are flown (each path by its profile)."""
-        return self._evaluate(paths, seg_len)[0]
+        active when they are flown (each path by ``profile``, default: its 1D schedule)."""
+        return self._evaluate(paths, seg_len, profile)[0]
 
-    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
+    def threat_cost(self, paths: np.ndarray, seg_len: np.ndarray,
+                    profile: Profile | None = None) -> np.ndarray:
         """Eq. 7's term (N,) of the moving and timed round threats, each sample at its time
-        (a wait adds none: Eq. 7 weighs by length)."""
-        return self._evaluate(paths, seg_len)[1]
+        (a wait adds none: Eq. 7 weighs by length); paths flown as in :meth:`violations`."""
+        return self._evaluate(paths, seg_len, profile)[1]
 
     def _evaluate_rows(self, paths: np.ndarray, seg_len: np.ndarray, profile: Profile | None
                        ) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -230,38 +244,46 @@ class SpaceTime:
         arrive, _ = (self.timeline.times(seg_len) if profile is None else
                      self.timeline.times(seg_len, None, profile.speed))
         rows = paths.transpose(2, 0, 1)
-        p = np.zeros((3, N * (P - 1)))
-        v = np.zeros((3, N * (P - 1)))
-        p[:dim] = (rows[:, :, :-1] - self.origin[:dim, None, None]).reshape(dim, -1)
-        v[:dim] = np.diff(rows, axis=2).reshape(dim, -1)
+        # the rows in work arrays (z stays 0 in 2D), filled without temporaries: 0.19 → 0.12 ms
+        # of bench/time.py's evaluation with the times' and the sums' below
+        p, v = self.work("p", (3, N, P - 1)), self.work("v", (3, N, P - 1))
+        np.subtract(rows[:, :, :-1], self.origin[:dim, None, None], out=p[:dim])
+        np.subtract(rows[:, :, 1:], rows[:, :, :-1], out=v[:dim])
+        p[dim:], v[dim:] = 0.0, 0.0
+        p, v = p.reshape(3, -1), v.reshape(3, -1)
         t0, t1 = arrive[:, :-1].ravel(), arrive[:, 1:].ravel()
-        per_row = {kind: np.zeros(len(t0)) for kind in TIME_KINDS}
+        per_row: dict[str, np.ndarray] = {}
         if self.timed_polygons is not None:
-            per_row["timed_zone"] += self.timed_polygons.depth_rows(p[:dim], v[:dim], t0, t1)
+            per_row["timed_zone"] = self.timed_polygons.depth_rows(p[:dim], v[:dim], t0, t1)
         if self.intents is not None:
-            per_row["intent"] += self.intents.depth_rows(p[:dim], v[:dim], t0, t1)
+            per_row["intent"] = self.intents.depth_rows(p[:dim], v[:dim], t0, t1)
         cost = np.zeros(N)
         for kind, movers in (("moving_threat", self.moving), ("timed_zone", self.timed_round)):
             if movers is not None:
                 depth, term = movers.depth_and_cost_rows(p, v, t0, t1, seg_len.ravel(),
                                                          self.fractions, self.min_distance)
-                per_row[kind] += depth
+                per_row[kind] = per_row[kind] + depth if kind in per_row else depth
                 cost += term.reshape(N, -1).sum(axis=1)
-        return {kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost
+        zero = np.zeros(N)
+        return {kind: per_row[kind].reshape(N, -1).sum(axis=1) if kind in per_row else zero
+                for kind in TIME_KINDS}, cost
 
-    def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray
+    def _evaluate(self, paths: np.ndarray, seg_len: np.ndarray, given: Profile | None = None
                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
-        """Violations by kind and the round threats' Eq. 7 term of a batch, computed in one
-        pass and kept for the arrays of one evaluation (the cost asks for both)."""
+        """Violations by kind and the round threats' Eq. 7 term of a batch flown by ``given``
+        (default: each path's 1D schedule), computed in one pass and kept for the arrays of
+        one evaluation (the cost asks for both)."""
         cached = self._evaluated
-        if cached is not None and cached[0] is paths and cached[1] is seg_len:
+        if (cached is not None and cached[0] is paths and cached[1] is seg_len
+                and cached[3] is given):
             return cached[2]
         fractions, min_distance = self.fractions, self.min_distance
         N = paths.shape[0]
-        profile = self.profile(paths, seg_len) if self.schedules else None
+        profile = given if given is not None else (
+            self.profile(paths, seg_len) if self.schedules else None)
         if profile is None or profile.waits is None:
             out = self._evaluate_rows(paths, seg_len, profile)
-            self._evaluated = (paths, seg_len, out)
+            self._evaluated = (paths, seg_len, out, given)
             return out
         rows = self.segments(paths, seg_len, profile)  # with the waits as rows of their own
         flight = self.segments(paths, seg_len, profile, waits=False)
@@ -280,8 +302,91 @@ class SpaceTime:
             per_row[kind] += depth
             cost += term.reshape(N, -1).sum(axis=1)
         out = ({kind: d.reshape(N, -1).sum(axis=1) for kind, d in per_row.items()}, cost)
-        self._evaluated = (paths, seg_len, out)
+        self._evaluated = (paths, seg_len, out, given)
         return out
+
+
+def _horizon(dynamic: Dynamic, departure: float) -> float | None:
+    """The last finite time (s after departure) at which a window opens or closes or a track
+    knot lies, or None."""
+    times = [t for z in (*dynamic.zones, *dynamic.intents) for w in z.windows for t in w]
+    for threat in dynamic.threats:
+        times += [t for w in threat.windows for t in w] + [k[0] for k in threat.track]
+    finite = [t - departure for t in times if np.isfinite(t)]
+    return max(finite) if finite else None
+
+
+#: Largest wait gene (s) of the searched schedule when nothing timed ends (constant velocities
+#: only): the wait ladder's last step.
+MAX_WAIT = float(WAIT_LADDER[-1])
+#: speed_plan "search" adds this × k1 × cruise speed × (arrival − cruise arrival) (s) to the
+#: objective the search minimises: a second late weighs as this fraction of the length flown
+#: in a second (J weighs no time; without it the searched waits drift: map 0 of bench/time.py's
+#: family arrived at 154 s against the 1D schedule's 43 s).
+DELAY_WEIGHT = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduleGenes:
+    """The time part of the decision vector where the search plans the speed (PathProblem's
+    speed_plan "search", the alternative to the 1D schedule per candidate): one speed gene in
+    [low, high] when the vehicle has a speed range, and where it may hover one wait gene per
+    leg in [−max_wait, max_wait], the wait at the leg's first point being max(gene, 0) (half the
+    box waits nothing, so that a search reaches exactly 0)."""
+
+    points: int
+    cruise: float
+    low: float
+    high: float
+    waits: bool
+    max_wait: float
+
+    @classmethod
+    def of(cls, checks: SpaceTime, points: int, cruise_duration: float) -> ScheduleGenes:
+        """The genes of paths of ``points`` points under ``checks``' vehicle; waits up to the
+        last change in time (or MAX_WAIT), at least the straight flight's duration."""
+        speed = checks.timeline.speed
+        low = min([speed, *checks.speeds])
+        high = max([speed, *checks.speeds])
+        horizon = MAX_WAIT if checks.horizon is None else min(checks.horizon, MAX_WAIT)
+        return cls(points, speed, float(low), float(high), checks.allow_wait,
+                   max(horizon, cruise_duration, 1.0))
+
+    @property
+    def dims(self) -> int:
+        """How many genes."""
+        return int(self.high > self.low) + (self.points - 1 if self.waits else 0)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds (dims,)."""
+        return np.array([self.low] * (self.high > self.low)
+                        + [-self.max_wait] * (self.points - 1) * self.waits, dtype=float)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds (dims,)."""
+        return np.array([self.high] * (self.high > self.low)
+                        + [self.max_wait] * (self.points - 1) * self.waits, dtype=float)
+
+    def decode(self, G: np.ndarray) -> Profile:
+        """Genes (N, dims) → each path's speed (clipped into [low, high]) and waits (N, P)
+        (≥ 0, none at the goal; None without allow_wait)."""
+        G = np.atleast_2d(np.asarray(G, dtype=float))
+        N, ranged = G.shape[0], int(self.high > self.low)
+        speed = (np.clip(G[:, 0], self.low, self.high) if ranged else
+                 np.full(N, self.cruise))
+        if not self.waits:
+            return Profile(speed)
+        waits = np.zeros((N, self.points))
+        waits[:, :-1] = np.clip(G[:, ranged:], 0.0, self.max_wait)
+        return Profile(speed, waits)
+
+    def neutral(self, n: int) -> np.ndarray:
+        """Genes (n, dims) of the cruise speed without waits (for warm starts)."""
+        row = np.concatenate([[self.cruise] * (self.high > self.low),
+                              [-self.max_wait / 2] * (self.points - 1) * self.waits])
+        return np.tile(row, (n, 1))
 
 
 def is_timed(scenario: Scenario) -> bool:
