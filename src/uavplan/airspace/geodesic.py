@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -69,7 +69,7 @@ MAX_EXACT_DISKS = 1500
 #: Most polygon vertices of the tangent graph (every pair of them is a candidate segment):
 #: 1 000 (50 zones of 20) take ~0.6 s; beyond this no geodesic is formed (``info`` says so,
 #: the planner's seed stage and taut flown path are skipped) instead of a graph of V² pairs.
-MAX_POLYGON_VERTICES = 3000
+MAX_POLYGON_VERTICES = 12_000
 #: Up to this many zone vertices in all, every zone joins the tangent graph at once; beyond,
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
@@ -148,6 +148,10 @@ class Polygons:
     #: (V,) the vertices a taut path can bend at: the obstacle's convex corners (its inside
     #: angle below 180 degrees) and every wall vertex; a path never bends at the others.
     bend: np.ndarray
+    #: (V, 2) each ring vertex's neighbours along its ring (NaN at wall vertices): a path
+    #: bending at the vertex leaves it along a line with both on one side (tangent_pairs).
+    before: np.ndarray
+    after: np.ndarray
 
     @classmethod
     def of(cls, polygons: Sequence[Sequence[ArrayLike]] = (),
@@ -156,32 +160,48 @@ class Polygons:
         """From polygons (lists of rings (V_i, 2)) and walls (polylines (V_i, 2)); ``depths``:
         per polygon, how many of its rings enclose each ring (default: 0 for the exterior, 1
         for holes), whose parity says on which side the inside lies."""
-        a, b, owner, verts, bend = [], [], [], [], []
-        for k, rings in enumerate(polygons):
-            for j, ring in enumerate(rings):
+        # all rings at once, neighbours by index (np.roll per ring cost near-1000's geodesics
+        # 0.3 of their 1.0 CPU s over ~500 makings)
+        rings, owners, parity = [], [], []
+        for k, polygon in enumerate(polygons):
+            for j, ring in enumerate(polygon):
                 r = np.asarray(ring, dtype=float).reshape(-1, 2)
                 if len(r) > 1 and np.array_equal(r[0], r[-1]):
                     r = r[:-1]
-                a.append(r)
-                b.append(np.roll(r, -1, axis=0))
-                owner.append(np.full(len(r), k))
-                verts.append(r)
-                depth = (0 if j == 0 else 1) if depths is None else depths[k][j]
-                turn = _cross(r - np.roll(r, 1, axis=0), np.roll(r, -1, axis=0) - r)
-                inside_left = (_ring_area(r) > 0) == (depth % 2 == 0)
-                bend.append(turn > 0 if inside_left else turn < 0)
-        for wall in walls:
-            w = np.asarray(wall, dtype=float).reshape(-1, 2)
+                if len(r):
+                    rings.append(r)
+                    owners.append(k)
+                    depth = (0 if j == 0 else 1) if depths is None else depths[k][j]
+                    parity.append(depth % 2 == 0)
+        wall_rings = [np.asarray(w, dtype=float).reshape(-1, 2) for w in walls]
+        if not rings and not wall_rings:
+            z = np.zeros((0, 2))
+            return cls(z, z, np.zeros(0, dtype=int), z, np.zeros(0, dtype=bool), z, z)
+        z2 = np.zeros((0, 2))
+        verts = np.concatenate(rings) if rings else z2
+        sizes = np.array([len(r) for r in rings], dtype=np.int64)
+        first = np.cumsum(sizes) - sizes
+        at = np.arange(len(verts))
+        ring_of = np.repeat(np.arange(len(rings)), sizes)
+        nxt = np.where(at + 1 == (first + sizes)[ring_of], first[ring_of], at + 1)
+        prv = np.where(at == first[ring_of], (first + sizes)[ring_of] - 1, at - 1)
+        after, before = verts[nxt], verts[prv]
+        turn = _cross(verts - before, after - verts)
+        cross = verts[:, 0] * after[:, 1] - after[:, 0] * verts[:, 1]
+        area = np.add.reduceat(cross, first) if len(rings) else np.zeros(0)
+        inside_left = (area > 0) == np.array(parity, dtype=bool)
+        bend = np.where(inside_left[ring_of], turn > 0, turn < 0)
+        owner = np.repeat(np.array(owners, dtype=int), sizes)
+        a, b = [verts], [after]
+        for w in wall_rings:
             a.append(w[:-1])
             b.append(w[1:])
-            owner.append(np.full(len(w) - 1, -1))
-            verts.append(w)
-            bend.append(np.ones(len(w), dtype=bool))
-        if not a:
-            z = np.zeros((0, 2))
-            return cls(z, z, np.zeros(0, dtype=int), z, np.zeros(0, dtype=bool))
-        return cls(np.concatenate(a), np.concatenate(b), np.concatenate(owner),
-                   np.concatenate(verts), np.concatenate(bend))
+        nan = [np.full(w.shape, np.nan) for w in wall_rings]
+        return cls(np.concatenate(a), np.concatenate(b),
+                   np.concatenate([owner] + [np.full(len(w) - 1, -1) for w in wall_rings]),
+                   np.concatenate([verts, *wall_rings]),
+                   np.concatenate([bend] + [np.ones(len(w), dtype=bool) for w in wall_rings]),
+                   np.concatenate([before, *nan]), np.concatenate([after, *nan]))
 
     def __len__(self) -> int:
         """The number of edges."""
@@ -195,12 +215,16 @@ class Polygons:
         o = self.edge_polygon
         bounds = np.flatnonzero(np.r_[True, o[1:] != o[:-1], True]) if len(o) else np.zeros(1)
         bounds = bounds.astype(np.int64)
-        box = np.empty((4, len(bounds) - 1))
-        for g, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
-            ends = np.concatenate([self.edges_a[lo:hi], self.edges_b[lo:hi]])
-            low, high = ends.min(axis=0), ends.max(axis=0)
-            pad = 1e-9 * (float(np.max(high - low)) + float(np.max(np.abs(ends))) + 1.0)
-            box[:, g] = low[0] - pad, high[0] + pad, low[1] - pad, high[1] + pad
+        if len(bounds) < 2:
+            return bounds, np.empty((4, 0))
+        lo = bounds[:-1]
+        a, b = self.edges_a, self.edges_b
+        low = np.minimum(np.minimum.reduceat(a, lo), np.minimum.reduceat(b, lo))
+        high = np.maximum(np.maximum.reduceat(a, lo), np.maximum.reduceat(b, lo))
+        big = np.maximum(np.maximum.reduceat(np.abs(a).max(axis=1), lo),
+                         np.maximum.reduceat(np.abs(b).max(axis=1), lo))
+        pad = 1e-9 * ((high - low).max(axis=1) + big + 1.0)
+        box = np.stack([low[:, 0] - pad, high[:, 0] + pad, low[:, 1] - pad, high[:, 1] + pad])
         return bounds, box
 
     @cached_property
@@ -229,12 +253,6 @@ class Polygons:
     def has_interior(self) -> bool:
         """True when some edge belongs to a polygon (walls have no interior)."""
         return bool(np.any(self.edge_polygon >= 0))
-
-
-def _ring_area(r: np.ndarray) -> float:
-    """Signed area of a ring (V, 2), positive when counter-clockwise."""
-    return 0.5 * float(np.dot(r[:, 0], np.roll(r[:, 1], -1)) - np.dot(np.roll(r[:, 0], -1),
-                                                                     r[:, 1]))
 
 
 def _unit(theta: np.ndarray) -> np.ndarray:
@@ -589,6 +607,27 @@ def _candidates(pairs: _Pairs, points: np.ndarray, c: np.ndarray, r: np.ndarray
 
 
 @dataclass(frozen=True)
+class _Turns:
+    """Each graph point's ring neighbours (n, 2) (NaN at start, goal and wall vertices), for
+    the tangency test of the segments leaving it."""
+
+    before: np.ndarray
+    after: np.ndarray
+
+    def pairs(self, points: np.ndarray, tol: float, new: np.ndarray | None = None
+              ) -> np.ndarray:
+        """The point pairs (P, 2), i < j in row-major order, tangent at both ends (with
+        ``new``, a mask (n,): only those with a new end)."""
+        from . import zone_kernel  # here, not at the top: numba takes tenths of a second
+        if new is None:
+            new = np.ones(len(points), dtype=bool)
+        return zone_kernel.tangent_pairs(np.ascontiguousarray(points, dtype=float),
+                                         np.ascontiguousarray(self.before, dtype=float),
+                                         np.ascontiguousarray(self.after, dtype=float),
+                                         float(tol), new)
+
+
+@dataclass(frozen=True)
 class _Graph:
     """Tangent-graph nodes and edges (segments and arcs) for the search."""
 
@@ -603,12 +642,23 @@ class _Graph:
 
 def _valid_segments(pairs: _Pairs, points: np.ndarray, c: np.ndarray, r: np.ndarray,
                     index: _DiskIndex, polys: Polygons, tol: float,
-                    deadline: float | None = None) -> tuple[_Ends, _Ends]:
+                    deadline: float | None = None, turns: _Turns | None = None
+                    ) -> tuple[_Ends, _Ends]:
     """The candidate segments of the pairs (circles numbered as in c, r) that enter none of
-    the index's disks and no polygon (OutOfTime after ``deadline``, time.perf_counter())."""
+    the index's disks and no polygon (OutOfTime after ``deadline``, time.perf_counter());
+    with ``turns``, the point-to-circle tangents not tangent at their ring vertex are left
+    out first (no shortest path uses them; see zone_kernel.tangent_pairs)."""
     us, vs = [], []
     for u, v in _candidates(pairs, points, c, r):
         _check(deadline)
+        if turns is not None and len(u.point) and not np.all(u.point < 0):
+            from . import zone_kernel  # here, not at the top: numba takes tenths of a second
+            at = u.point >= 0
+            keep = np.ones(len(at), dtype=bool)
+            p = u.point[at]
+            keep[at] = zone_kernel.tangent_mask(u.xy[at], v.xy[at], turns.before[p],
+                                                turns.after[p], tol)
+            u, v = u[keep], v[keep]
         ok = ~index.blocked(u.xy, v.xy)
         if len(polys) and ok.any():
             ok[ok] = _polygons_clear(u.xy[ok], v.xy[ok], polys, tol)
@@ -809,20 +859,58 @@ def _shortest(graph: _Graph, c: np.ndarray, r: np.ndarray, tol: float) -> _Path 
                  graph.angle[ccw_from], np.abs(sweep[arc]))
 
 
+@dataclass(frozen=True)
+class _Memo:
+    """A round's valid point-to-point segments among its polygons, for the next round among
+    more: a pair valid then needs testing only against the polygons that joined (``fresh``),
+    a pair of its points not valid then is not now (polygons only block), and only pairs
+    with a new point are enumerated and take the whole test."""
+
+    points: np.ndarray  # (n, 2) the round's graph points
+    keys: np.ndarray  # sorted keys i·n + j of its valid pairs
+    polys: Polygons
+    fresh: Polygons | None = None  # the polygons added since
+
+    def carried(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The memo's valid pairs among the new points (P, 2) (those whose ends are both
+        still points, renumbered), and each new point's index in the memo (−1: new)."""
+        n = len(self.points)
+        where = {p.tobytes(): i for i, p in enumerate(self.points)}
+        at = np.array([where.get(p.tobytes(), -1) for p in points], dtype=np.int64)
+        now = np.full(n, -1, dtype=np.int64)
+        now[at[at >= 0]] = np.flatnonzero(at >= 0)
+        pairs = now[np.stack([self.keys // n, self.keys % n], axis=1)].reshape(-1, 2)
+        return pairs[(pairs >= 0).all(axis=1)], at
+
+
 class _LazyGraph:
     """The exact tangent graph among a growing subset of the disks (and every polygon): its
     valid segments are kept as disks join, tested again only against the newcomers (a disk
     can only block), and the newcomers' own candidate segments are added."""
 
     def __init__(self, points: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
-                 deadline: float | None = None) -> None:
+                 turns: _Turns, deadline: float | None = None, memo: _Memo | None = None
+                 ) -> None:
         self.points, self.index, self.polys, self.tol = points, index, polys, tol
-        self.deadline = deadline
+        self.deadline, self.turns = deadline, turns
         self.chosen = np.zeros(len(index.r), dtype=bool)
-        pp = np.stack(np.triu_indices(len(points), k=1), axis=1)
         none = np.zeros((0, 2), dtype=int)
-        self.u, self.v = _valid_segments(_Pairs(pp, none, none), points, index.c, index.r,
-                                         index.subset(self.chosen), polys, tol, deadline)
+        no_disk = index.subset(self.chosen)
+        if memo is None:
+            self.u, self.v = _valid_segments(_Pairs(turns.pairs(points, tol), none, none),
+                                             points, index.c, index.r, no_disk, polys, tol,
+                                             deadline)
+        else:  # the memo's valid pairs need testing against the newcomers only
+            kept, at = memo.carried(points)
+            parts = [_valid_segments(_Pairs(pp, none, none), points, index.c, index.r, no_disk,
+                                     against, tol, deadline)
+                     for pp, against in ((kept, memo.fresh),
+                                         (turns.pairs(points, tol, at < 0), polys))]
+            u, v = (_Ends.concat([part[m] for part in parts]) for m in (0, 1))
+            order = np.argsort(u.point * len(points) + v.point, kind="stable")
+            self.u, self.v = u[order], v[order]
+        #: the point pairs found valid, as keys i·n + j (memo of the next round)
+        self.pp_keys = self.u.point * len(points) + self.v.point
 
     def __len__(self) -> int:
         """The number of disks in the graph."""
@@ -842,7 +930,8 @@ class _LazyGraph:
                                                 axis=-1).reshape(-1, 2),
                                        np.stack([new[i], new[j]], axis=1)]))
         u, v = _valid_segments(pairs, self.points, index.c, index.r,
-                               index.subset(self.chosen), self.polys, self.tol, self.deadline)
+                               index.subset(self.chosen), self.polys, self.tol, self.deadline,
+                               self.turns)
         self.u, self.v = _Ends.concat([self.u[ok], u]), _Ends.concat([self.v[ok], v])
 
     def shortest(self) -> _Path | None:
@@ -854,12 +943,13 @@ class _LazyGraph:
         return _shortest(graph, self.index.c, self.index.r, self.tol)
 
 
-def _neighbour_pairs(points: np.ndarray, index: _DiskIndex) -> _Pairs:
-    """The restricted graph's pairs: every point pair, each point with its NEAR_POINT_DISKS
-    nearest disks, each disk with its NEAR_DISKS nearest, its Delaunay neighbours and the
-    disks overlapping it."""
+def _neighbour_pairs(points: np.ndarray, index: _DiskIndex, turns: _Turns, tol: float
+                     ) -> _Pairs:
+    """The restricted graph's pairs: every point pair tangent at both ends, each point with
+    its NEAR_POINT_DISKS nearest disks, each disk with its NEAR_DISKS nearest, its Delaunay
+    neighbours and the disks overlapping it."""
     c, k = index.c, len(index.r)
-    pp = np.stack(np.triu_indices(len(points), k=1), axis=1)
+    pp = turns.pairs(points, tol)
     near = index.tree.query(points, k=min(k, NEAR_POINT_DISKS))[1].reshape(len(points), -1)
     pc = np.stack([np.repeat(np.arange(len(points)), near.shape[1]), near.ravel()], axis=1)
     nbr = index.tree.query(c, k=min(k, NEAR_DISKS + 1))[1].reshape(k, -1)
@@ -936,12 +1026,19 @@ def shortest_path(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: 
     else:
         chosen[obstacles.hit(s[None], g[None], (), index, tol)] = True
         chosen[np.asarray(include, dtype=int)] = True
+    memo, before = None, np.zeros(len(obstacles), dtype=bool)
     while True:
         _check(deadline)
         picked = np.flatnonzero(chosen)
         polys = Polygons.of([obstacles.rings[k] for k in picked], wall_rings,
                             [obstacles.depths[k] for k in picked])
-        found, exact, lower = _among(s, g, index, polys, tol, bound, deadline)
+        if memo is not None:  # the polygons that joined since the memo's round
+            fresh = np.flatnonzero(chosen & ~before)
+            memo = replace(memo, fresh=Polygons.of([obstacles.rings[k] for k in fresh],
+                                                   wall_rings,
+                                                   [obstacles.depths[k] for k in fresh]))
+        found, exact, lower, memo = _among(s, g, index, polys, tol, bound, deadline, memo)
+        before = chosen.copy()
         if found.length > bound + tol:
             raise NoShorterPath(f"geodesic: no path of at most {bound:g}")
         new = obstacles.hit(found.seg_a, found.seg_b, found, index, tol, ~chosen)
@@ -1005,14 +1102,25 @@ class _Obstacles:
         vertices = np.concatenate(own) if own else np.zeros((0, 2))
         return cls(tuple(rings), tuple(depths), counts, boxes, zones, vertices)
 
+    @cached_property
+    def _alone(self) -> dict[int, Polygons]:
+        """The polygons made so far by ``alone``."""
+        return {}
+
+    def alone(self, k: int) -> Polygons:
+        """Polygon k as Polygons of its own, made once: ``hit`` tests the same polygons round
+        after round (near-1000: 2 034 makings of 220 polygons took 0.8 of the 13.7 s)."""
+        if k not in self._alone:
+            self._alone[k] = Polygons.of([self.rings[k]], (), [self.depths[k]])
+        return self._alone[k]
+
     def holding(self, p: np.ndarray, tol: float) -> int | None:
         """The first polygon whose inside (beyond tol) holds the point p (2,), or None."""
         b = self.boxes
         near = np.flatnonzero((b[:, 0] <= p[0] + tol) & (b[:, 1] >= p[0] - tol)
                               & (b[:, 2] <= p[1] + tol) & (b[:, 3] >= p[1] - tol))
         for k in near:
-            if _inside_polygons(p[None], Polygons.of([self.rings[k]], (), [self.depths[k]]),
-                                tol)[0]:
+            if _inside_polygons(p[None], self.alone(int(k)), tol)[0]:
                 return int(k)
         return None
 
@@ -1051,7 +1159,7 @@ class _Obstacles:
         for m in np.flatnonzero(meets.any(axis=0)):
             piece = np.flatnonzero(meets[:, m])
             seg, arc = piece[piece < len(a)], piece[piece >= len(a)] - len(a)
-            polys = Polygons.of([self.rings[candidates[m]]], (), [self.depths[candidates[m]]])
+            polys = self.alone(int(candidates[m]))
             if len(seg) and not np.all(_polygons_clear(a[seg], b[seg], polys, tol)):
                 out.append(candidates[m])
             elif len(arc) and np.any(_arcs_cross_edges(
@@ -1068,18 +1176,22 @@ def _open_ring(ring: ArrayLike) -> np.ndarray:
 
 
 def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,
-           bound: float = np.inf, deadline: float | None = None
-           ) -> tuple[_Path, bool, float]:
+           bound: float = np.inf, deadline: float | None = None, memo: _Memo | None = None
+           ) -> tuple[_Path, bool, float, _Memo]:
     """The shortest path among the disks of the index and the polygons (and walls) polys
     (of those no longer than bound: the vertices beyond its ellipse left out): the path,
-    whether it is exact, and a lower bound of its length."""
+    whether it is exact, a lower bound of its length, and the memo of its point segments
+    (``memo``: an earlier round's, among fewer polygons)."""
     # a path bends only at a convex corner of an obstacle, and never at one inside another
-    verts = polys.vertices[polys.bend]
+    at = np.flatnonzero(polys.bend)
+    verts = polys.vertices[at]
     if np.isfinite(bound):
         reach = np.linalg.norm(verts - s, axis=1) + np.linalg.norm(verts - g, axis=1)
-        verts = verts[reach <= bound + tol]
+        at = at[reach <= bound + tol]
+        verts = polys.vertices[at]
     if len(verts) <= INSIDE_TEST_FACTOR * MAX_POLYGON_VERTICES:  # else too many anyway
-        verts = verts[~_inside_polygons(verts, polys, tol)]
+        at = at[~_inside_polygons(verts, polys, tol)]
+        verts = polys.vertices[at]
     if len(verts) > MAX_POLYGON_VERTICES:
         raise TooManyVertices(f"geodesic: {len(verts)} polygon vertices near the way, over"
                               f" the tangent graph's limit of {MAX_POLYGON_VERTICES}")
@@ -1089,10 +1201,15 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
     if len(verts):
         inside, disk = index.entering(verts, verts)
         holding = np.unique(disk)
-        verts = np.delete(verts, inside, axis=0)
+        at = np.delete(at, inside)
+        verts = polys.vertices[at]
     points = np.concatenate([[s, g], verts])
+    free = np.full((2, 2), np.nan)
+    turns = _Turns(np.concatenate([free, polys.before[at]]),
+                   np.concatenate([free, polys.after[at]]))
     margin = NEAR_MARGIN * float(np.median(index.r)) if len(index.r) else 0.0
-    graph = _LazyGraph(points, index, polys, tol, deadline)
+    graph = _LazyGraph(points, index, polys, tol, turns, deadline, memo)
+    memo = _Memo(points, graph.pp_keys, polys)
     new = np.union1d(holding, index.near(_resample(points[:2], margin), margin))
     lower = float(np.linalg.norm(g - s))
     while len(graph) + len(new) <= MAX_EXACT_DISKS:
@@ -1103,14 +1220,14 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
                             "(one of them is enclosed by no-fly zones)")
         new = np.setdiff1d(found.hits(index), np.flatnonzero(graph.chosen))
         if len(new) == 0:
-            return found, True, found.length
+            return found, True, found.length, memo
         lower = found.length
         new = np.union1d(new, index.near(_resample(found.points, margin), margin))
         new = new[~graph.chosen[new]]
     # the restricted graph, with the exact graph's segments that no other disk blocks
     ok = ~index.blocked(graph.u.xy, graph.v.xy)
-    u, v = _valid_segments(_neighbour_pairs(points, index), points, index.c, index.r, index,
-                           polys, tol, deadline)
+    u, v = _valid_segments(_neighbour_pairs(points, index, turns, tol), points, index.c,
+                           index.r, index, polys, tol, deadline, turns)
     u, v = _Ends.concat([graph.u[ok], u]), _Ends.concat([graph.v[ok], v])
     found = _shortest(_build_graph(points, u, v, index.c, index.r, index.overlap, polys, tol),
                       index.c, index.r, tol)
@@ -1118,7 +1235,7 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
         raise UserError(f"geodesic: no collision-free path from start to goal found on the "
                         f"restricted tangent graph ({len(index.r)} disks, more than"
                         f" {MAX_EXACT_DISKS} near the way)")
-    return found, False, lower
+    return found, False, lower, memo
 
 
 def shortest_length(start: ArrayLike, goal: ArrayLike, centers: ArrayLike, radii: ArrayLike,

@@ -540,6 +540,66 @@ def first_meeting(a: np.ndarray, b: np.ndarray, ring: np.ndarray, sizes: np.ndar
     return best_i, best_j
 
 
+@njit(cache=True, inline="always")
+def _tangent_at(px: float, py: float, qx: float, qy: float, ax: float, ay: float, bx: float,
+                by: float, tol: float) -> bool:
+    """Whether the line from p towards q leaves p's ring neighbours a and b on one side (a
+    neighbour within tol of the line counts as on either side); always at a free point (NaN
+    neighbours: start, goal, wall vertices, for which every comparison below is false).
+    Squared distances, no square root or division: 0.17 → 0.0x s per 8 M pairs."""
+    dx, dy = qx - px, qy - py
+    ca = dx * (ay - py) - dy * (ax - px)  # |d| times the signed distance of a from the line
+    cb = dx * (by - py) - dy * (bx - px)
+    reach = tol * tol * (dx * dx + dy * dy)
+    return not (ca * cb < 0.0 and ca * ca > reach and cb * cb > reach)
+
+
+@njit(cache=True)
+def tangent_pairs(points: np.ndarray, before: np.ndarray, after: np.ndarray, tol: float,
+                  new: np.ndarray) -> np.ndarray:
+    """The pairs (i, j), i < j, in row-major order, of points (n, 2) with at least one end
+    ``new`` (n,) whose segment is tangent at both ends: at a ring vertex (neighbours
+    before/after (n, 2), NaN at free points) both neighbours on one side of its line, else a
+    path bending there could cut the corner, so no shortest path uses it (the reduced
+    visibility graph: the same shortest paths). On near-1000's 3 722 buffered corners it
+    keeps 1.9 % of the 6.9 M pairs."""
+    n = len(points)
+    out = np.empty((max(16, 4 * n), 2), dtype=np.int64)
+    count = 0
+    for i in range(n):
+        px, py = points[i, 0], points[i, 1]
+        ax, ay, bx, by = before[i, 0], before[i, 1], after[i, 0], after[i, 1]
+        fresh = new[i]
+        for j in range(i + 1, n):
+            if not (fresh or new[j]):
+                continue
+            qx, qy = points[j, 0], points[j, 1]
+            if not _tangent_at(px, py, qx, qy, ax, ay, bx, by, tol):
+                continue
+            if not _tangent_at(qx, qy, px, py, before[j, 0], before[j, 1], after[j, 0],
+                               after[j, 1], tol):
+                continue
+            if count == len(out):
+                grown = np.empty((2 * len(out), 2), dtype=np.int64)
+                grown[:count] = out[:count]
+                out = grown
+            out[count, 0], out[count, 1] = i, j
+            count += 1
+    return out[:count].copy()
+
+
+@njit(cache=True)
+def tangent_mask(p: np.ndarray, q: np.ndarray, before: np.ndarray, after: np.ndarray,
+                 tol: float) -> np.ndarray:
+    """Mask (S,): segments from points p (S, 2) towards q (S, 2) tangent at p (its ring
+    neighbours before/after (S, 2), NaN at free points), as in tangent_pairs."""
+    out = np.empty(len(p), dtype=np.bool_)
+    for s in range(len(p)):
+        out[s] = _tangent_at(p[s, 0], p[s, 1], q[s, 0], q[s, 1], before[s, 0], before[s, 1],
+                             after[s, 0], after[s, 1], tol)
+    return out
+
+
 @njit(cache=True)
 def segments_clear(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
                    tol: float, group: np.ndarray, box: np.ndarray) -> np.ndarray:

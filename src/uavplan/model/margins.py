@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..airspace.geometry import segment_distance
+from ..airspace.zones import PolygonZones
 from ..terrain.ground import smooth_shortfall
 from .cost import CostModel
 
@@ -32,6 +33,27 @@ class Pieces:
     def cost(self) -> np.ndarray:
         """J of each path (N,)."""
         return self.segment_cost.sum(axis=1) + self.point_cost.sum(axis=1)
+
+
+#: Most polygonal zones a segment keeps a no-fly margin for: its nearest (by their signed
+#: margins on the layout's path). Beside 1 000 zones a segment had ~150 within reach, and the
+#: polish spent 3.6 of near-1000's 13.7 CPU s on their margins and SLSQP's 3 000 constraints;
+#: a zone left out is still checked exactly on the polish's result (planning/polish.py).
+SEGMENT_ZONES = 16
+
+
+def _nearest_pairs(zones: PolygonZones, starts: np.ndarray, steps: np.ndarray, s: np.ndarray,
+                   k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (segment, zone) pairs s, k with at most SEGMENT_ZONES per segment, its nearest
+    zones (segments as rows (dim, S)), in the given order (all of them when none has more)."""
+    if not len(s) or np.bincount(s).max() <= SEGMENT_ZONES:
+        return s, k
+    margin = zones.signed_margin(starts[:, s].T, steps[:, s].T, k)
+    order = np.lexsort((margin, s))  # by segment, nearest first
+    first = np.searchsorted(s[order], s[order], side="left")
+    rank = np.arange(len(s)) - first
+    keep = np.sort(order[rank < SEGMENT_ZONES])
+    return s[keep], k[keep]
 
 
 class MarginLayout:
@@ -63,7 +85,8 @@ class MarginLayout:
         #: (segment, zone) pairs of the polygonal zones within reach (signed margins)
         self.polygon_pairs = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
         if cost.polygons is not None:
-            s, k = cost.polygons.pairs(starts, steps, reach)
+            s, k = _nearest_pairs(cost.polygons, starts, steps,
+                                  *cost.polygons.pairs(starts, steps, reach))
             self.polygon_pairs = (s, k)
             support.append(np.stack([s, s + 1, np.full_like(s, -1)], axis=1))
         #: the area polygon: every interior point stays inside it (signed distance)
