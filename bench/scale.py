@@ -32,6 +32,9 @@ CASES = {
     "national-900": {"zones": 900, "vertices": (15, 27), "near": 40, "length_km": 5.0},
     "near-1000": {"zones": 40, "vertices": (15, 25), "near": 1000, "length_km": 8.0,
                   "radius": (30.0, 120.0)},
+    # one meandering zone of 100 000 positions (the closing one repeated: the reader's limit)
+    # across the straight line (the route goes around)
+    "big-ring": {"ring": 99_999, "length_km": 6.0, "radius": 1200.0},
 }
 M_PER_DEG = 111_320.0
 
@@ -67,6 +70,24 @@ def national_zones(seed: int, zones: int, vertices: tuple[int, int], near: int,
     return rings, start, goal
 
 
+def big_ring(seed: int, vertices: int, length_km: float, radius: float
+             ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """One star-shaped ring of ``vertices`` vertices about a point beside the middle of the
+    flight, which crosses it: seven lobes (15 % of the radius), meanders of 97 and 1 013
+    waves (2 % and 0.5 %), every radius jittered by up to 0.01 %, like a traced border."""
+    rng = np.random.default_rng(seed)
+    start = np.array([-length_km * 500.0, -length_km * 150.0])
+    goal = -start
+    axis = (goal - start) / np.linalg.norm(goal - start)
+    centre = 0.4 * radius * np.array([-axis[1], axis[0]])
+    angle = (np.arange(vertices) + rng.uniform(0.1, 0.9, vertices)) * (2 * np.pi / vertices)
+    phase = rng.uniform(0, 2 * np.pi, 2)
+    r = radius * (1 + 0.15 * np.sin(7 * angle) + 0.02 * np.sin(97 * angle + phase[0])
+                  + 0.005 * np.sin(1013 * angle + phase[1])) * rng.uniform(0.9999, 1.0,
+                                                                            vertices)
+    return [centre + np.c_[r * np.cos(angle), r * np.sin(angle)]], start, goal
+
+
 def to_wgs84(points: np.ndarray) -> np.ndarray:
     """Local metres → (lon, lat) by uavplan's exact frame about ORIGIN."""
     from uavplan.terrain.wgs84 import local_to_geodetic
@@ -78,8 +99,12 @@ def to_wgs84(points: np.ndarray) -> np.ndarray:
 def write_case(folder: Path, name: str, seed: int = 0) -> Path:
     """The GeoJSON and the scenario of a case; the scenario's path."""
     spec = CASES[name]
-    rings, start, goal = national_zones(seed, spec["zones"], spec["vertices"], spec["near"],
-                                        spec["length_km"], spec.get("radius", (80.0, 400.0)))
+    if "ring" in spec:
+        rings, start, goal = big_ring(seed, spec["ring"], spec["length_km"], spec["radius"])
+    else:
+        rings, start, goal = national_zones(seed, spec["zones"], spec["vertices"],
+                                            spec["near"], spec["length_km"],
+                                            spec.get("radius", (80.0, 400.0)))
     features = []
     for k, ring in enumerate(rings):
         lonlat = to_wgs84(np.vstack([ring, ring[:1]]))
@@ -129,6 +154,13 @@ def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
         if p.distance(shapely.Point(s)) + p.distance(shapely.Point(g)) > bound:
             continue
         ring = np.array(z.polygon)
+        hull = p.convex_hull
+        if len(scn.zones) == 1 and not hull.intersects(shapely.MultiPoint([s, g])):
+            # one zone, start and goal outside its hull: the shortest path bends at hull
+            # vertices only
+            ring = np.array(hull.exterior.coords)[:-1]
+            if shapely.LinearRing(ring).is_ccw is False:
+                ring = ring[::-1]
         u, v = ring - np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0) - ring
         turn = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
         nodes += list(ring[turn > 0])  # a taut path bends at convex vertices only

@@ -69,7 +69,7 @@ MAX_EXACT_DISKS = 1500
 #: Most polygon vertices of the tangent graph (every pair of them is a candidate segment):
 #: 1 000 (50 zones of 20) take ~0.6 s; beyond this no geodesic is formed (``info`` says so,
 #: the planner's seed stage and taut flown path are skipped) instead of a graph of V² pairs.
-MAX_POLYGON_VERTICES = 12_000
+MAX_POLYGON_VERTICES = 20_000
 #: Up to this many zone vertices in all, every zone joins the tangent graph at once; beyond,
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
@@ -457,10 +457,13 @@ def _inside_polygons(p: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
     if not polys.has_interior or len(p) == 0:
         return np.zeros(len(p), dtype=bool)
     from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
+    p = np.ascontiguousarray(p, dtype=float)
+    if len(polys) > GRID_EDGES:
+        return zone_kernel.inside_polygons_grid(p, polys.edges_a, polys.edges_b,
+                                                polys.edge_polygon, float(tol), *polys.grid)
     group, box = polys.groups
-    return zone_kernel.inside_polygons(np.ascontiguousarray(p, dtype=float), polys.edges_a,
-                                       polys.edges_b, polys.edge_polygon, group, box,
-                                       float(tol))
+    return zone_kernel.inside_polygons(p, polys.edges_a, polys.edges_b, polys.edge_polygon,
+                                       group, box, float(tol))
 
 
 def _polygons_clear(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) -> np.ndarray:
@@ -510,11 +513,13 @@ def _enters_interior(a: np.ndarray, b: np.ndarray, polys: Polygons, tol: float) 
     they touch lies inside a polygon (each such piece is all inside, all outside or on the
     boundary, so its midpoint decides)."""
     from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
+    a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+    if len(polys) > GRID_EDGES:
+        return zone_kernel.enters_interior_grid(a, b, polys.edges_a, polys.edges_b,
+                                                polys.edge_polygon, float(tol), *polys.grid)
     group, box = polys.groups
-    return zone_kernel.enters_interior(np.ascontiguousarray(a, dtype=float),
-                                       np.ascontiguousarray(b, dtype=float), polys.edges_a,
-                                       polys.edges_b, polys.edge_polygon, group, box,
-                                       float(tol))
+    return zone_kernel.enters_interior(a, b, polys.edges_a, polys.edges_b, polys.edge_polygon,
+                                       group, box, float(tol))
 
 
 @dataclass(frozen=True)

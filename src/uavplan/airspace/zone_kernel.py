@@ -820,3 +820,138 @@ def segments_clear_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.nda
             if not ok[s]:
                 break
     return ok
+
+
+@njit(cache=True)
+def _inside_any_grid(x: float, y: float, pa: np.ndarray, pb: np.ndarray, owner: np.ndarray,
+                     tol: float, first: np.ndarray, members: np.ndarray, x0: float, y0: float,
+                     size: float, nx: int, ny: int, reach: float, long: np.ndarray,
+                     stamp: np.ndarray, tick: int, state: np.ndarray, touched: np.ndarray,
+                     buf: np.ndarray) -> bool:
+    """_inside_any with the edges found through their grid (edge_grid): the crossings of the
+    ray to +x from the cells of its row from the point's column on, the edges within tol from
+    the cells within ``reach`` (≥ tol) of the point, and the ``long`` ones; each edge once
+    (``stamp`` against ``tick`` and tick + 1). The same per-edge tests, and an edge the
+    full scan counts passes through one of those cells, so the answers are the same; an
+    outside polygon's even crossings need no box prefilter. ``state`` (G,) per polygon: bit
+    0 its parity, bit 1 an edge within tol, bit 2 listed in ``touched`` (G,); it comes and
+    is left all 0. ``buf`` (nx·ny) is scratch."""
+    count = 0
+    row = int(min(max(math.floor((y - y0) / size), 0), ny - 1))
+    col = int(min(max(math.floor((x - x0) / size), 0), nx - 1))
+    cells = nx - col
+    for k in range(cells + 1):
+        lo, hi = (0, len(long)) if k == cells else (first[row * nx + col + k],
+                                                     first[row * nx + col + k + 1])
+        for m in range(lo, hi):
+            e = long[m] if k == cells else members[m]
+            if stamp[e] == tick or owner[e] < 0:
+                continue
+            stamp[e] = tick
+            ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
+            if (ay > y) != (by > y) and ax + (y - ay) * (bx - ax) / (by - ay) > x:
+                g = owner[e]
+                if not state[g] & 4:
+                    touched[count] = g
+                    count += 1
+                state[g] = (state[g] ^ 1) | 4
+    n = _cells(x, y, x, y, x0, y0, size, nx, ny, reach, buf)
+    for k in range(n + 1):
+        lo, hi = (0, len(long)) if k == n else (first[buf[k]], first[buf[k] + 1])
+        for m in range(lo, hi):
+            e = long[m] if k == n else members[m]
+            if stamp[e] == tick + 1 or owner[e] < 0:
+                continue
+            stamp[e] = tick + 1
+            ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
+            ex, ey = bx - ax, by - ay
+            if math.sqrt(_point_segment2(x, y, ax, ay, ex, ey, ex * ex + ey * ey)) <= tol:
+                g = owner[e]
+                if not state[g] & 4:
+                    touched[count] = g
+                    count += 1
+                state[g] |= 6
+    inside = False
+    for i in range(count):
+        g = touched[i]
+        if state[g] & 3 == 1:  # odd crossings, no edge within tol
+            inside = True
+        state[g] = 0
+    return inside
+
+
+@njit(cache=True)
+def inside_polygons_grid(p: np.ndarray, pa: np.ndarray, pb: np.ndarray, owner: np.ndarray,
+                         tol: float, first: np.ndarray, members: np.ndarray, x0: float,
+                         y0: float, size: float, nx: int, ny: int, margin: float,
+                         long: np.ndarray) -> np.ndarray:
+    """inside_polygons' mask with the edges found through their grid (edge_grid): a ring's
+    vertices tested against one zone of 100 000 edges in cells of about one edge each,
+    not all of them (the brute force cost corners × edges)."""
+    out = np.zeros(len(p), dtype=np.bool_)
+    groups = max(int(owner.max()) + 1, 1) if len(owner) else 1
+    state = np.zeros(groups, dtype=np.int8)
+    touched = np.empty(groups, dtype=np.int64)
+    stamp = np.full(len(pa), -1, dtype=np.int64)
+    buf = np.empty(nx * ny, dtype=np.int64)
+    reach = 2.0 * max(margin, tol)
+    for i in range(len(p)):
+        out[i] = _inside_any_grid(p[i, 0], p[i, 1], pa, pb, owner, tol, first, members, x0,
+                                  y0, size, nx, ny, reach, long, stamp, 2 * i, state, touched,
+                                  buf)
+    return out
+
+
+@njit(cache=True)
+def enters_interior_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                         owner: np.ndarray, tol: float, first: np.ndarray, members: np.ndarray,
+                         x0: float, y0: float, size: float, nx: int, ny: int, margin: float,
+                         long: np.ndarray) -> np.ndarray:
+    """enters_interior's mask with the edges found through their grid (edge_grid): the
+    vertices a segment touches from the cells within reach of it, the pieces' midpoints by
+    _inside_any_grid; the same cuts (sorted), so the same answers. Beside one zone of
+    100 000 vertices the seed geodesic's interior tests took ~2 of its 2.8 CPU s."""
+    S = len(a)
+    out = np.zeros(S, dtype=np.bool_)
+    groups = max(int(owner.max()) + 1, 1) if len(owner) else 1
+    state = np.zeros(groups, dtype=np.int8)
+    touched = np.empty(groups, dtype=np.int64)
+    stamp = np.full(len(pa), -1, dtype=np.int64)
+    buf = np.empty(nx * ny, dtype=np.int64)
+    cell_buf = np.empty(nx * ny, dtype=np.int64)
+    cuts = np.empty(len(pa) + 2)
+    reach = 2.0 * max(margin, tol)
+    tick = 0
+    for s in range(S):
+        sax, say = a[s, 0], a[s, 1]
+        abx, aby = b[s, 0] - sax, b[s, 1] - say
+        length = max(math.sqrt(abx * abx + aby * aby), 1e-300)
+        cuts[0], cuts[1] = 0.0, 1.0
+        n = 2
+        cells = _cells(sax, say, b[s, 0], b[s, 1], x0, y0, size, nx, ny, reach, cell_buf)
+        for k in range(cells + 1):
+            lo, hi = (0, len(long)) if k == cells else (first[cell_buf[k]],
+                                                         first[cell_buf[k] + 1])
+            for m in range(lo, hi):
+                e = long[m] if k == cells else members[m]
+                if stamp[e] == tick or owner[e] < 0:
+                    continue
+                stamp[e] = tick
+                rx, ry = pa[e, 0] - sax, pa[e, 1] - say
+                along = (rx * abx + ry * aby) / length
+                across = (abx * ry - aby * rx) / length
+                if abs(across) <= tol and along > tol and along < length - tol:
+                    cuts[n] = along / length
+                    n += 1
+        tick += 1
+        ts = np.sort(cuts[:n])
+        for k in range(n - 1):
+            mid = 0.5 * (ts[k + 1] + ts[k])
+            inside = _inside_any_grid(sax + mid * abx, say + mid * aby, pa, pb, owner, tol,
+                                      first, members, x0, y0, size, nx, ny, reach, long,
+                                      stamp, tick, state, touched, buf)
+            tick += 2
+            if inside:
+                out[s] = True
+                break
+    return out

@@ -15,7 +15,7 @@ from matplotlib.path import Path as MplPath
 from matplotlib.patheffects import withStroke
 from matplotlib.ticker import FormatStrFormatter, FuncFormatter, MaxNLocator
 
-from ..model.scenario import Scenario
+from ..model.scenario import Scenario, Zone
 from ..terrain.wgs84 import LocalToGeodetic
 from .style import (
     AREA_COLOR,
@@ -47,6 +47,23 @@ def png_bytes(fig: Figure, **savefig: object) -> bytes:
 #: without matplotlib's search for the emptiest corner (quadratic in the artists).
 DETAIL_ZONES = 40
 LABELLED_ZONES = 20
+#: Rings are drawn without the vertices that fall in the grid cell (this fraction of the
+#: area's extent, far below a pixel) of the one before. Zone patches are added as artists:
+#: the axes' limits are the area's, and add_patch's update of the data limits walked every
+#: vertex in Python (one zone of 100 000 vertices: 2.9 CPU s of the figure's 3.2).
+DRAW_RESOLUTION = 1.0 / 4000
+
+
+def drawn_rings(zone: Zone, step: float) -> list[np.ndarray]:
+    """The zone's rings as closed rings (style.zone_rings) without the vertices that fall in
+    the same ``step``-sized cell as the one before (the first and last kept)."""
+    out = []
+    for ring in zone_rings(zone):
+        cell = np.floor(ring / step)
+        keep = np.r_[True, np.any(cell[1:] != cell[:-1], axis=1)]
+        keep[-1] = True
+        out.append(ring[keep] if keep.sum() >= 4 else ring)
+    return out
 
 
 def draw_map(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) -> None:
@@ -93,10 +110,11 @@ def draw_zones(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) ->
     named."""
     unit = altitude_unit(scenario)
     zones = scenario.zones
-    rings_of = [zone_rings(zone) for zone in zones]
+    step = DRAW_RESOLUTION * float(np.ptp(np.asarray(scenario.area, dtype=float)))
+    rings_of = [drawn_rings(zone, step) for zone in zones]
     named: range | np.ndarray = range(len(zones))
     if len(zones) > DETAIL_ZONES:
-        ax.add_patch(PathPatch(MplPath.make_compound_path(
+        ax.add_artist(PathPatch(MplPath.make_compound_path(
             *(MplPath(r, closed=True) for rings in rings_of for r in rings)),
             facecolor=(*to_rgb(ZONE_COLOR), 0.3), edgecolor=ZONE_COLOR, lw=0.6,
             label="no-fly zones", zorder=3))
@@ -115,7 +133,7 @@ def draw_zones(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) ->
                               lw=1.5, hatch=ZONE_HATCH,
                               label="no-fly zones" if i == 0 else "_nolegend_", zorder=3)
             patch.set_gid(label)
-            ax.add_patch(patch)
+            ax.add_artist(patch)
         top = rings[0][np.argmax(rings[0][:, 1])]
         ax.annotate(label, top, xytext=(0, 3), textcoords="offset points", ha="center",
                     va="bottom", fontsize=7, color=ZONE_COLOR, zorder=6,
