@@ -58,6 +58,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from ..errors import UserError
+from .zones import edge_grid
 
 TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
@@ -81,13 +82,10 @@ NEAR_ZONES = 0.003
 #: (corners inside other polygons left out) would leave, which is then skipped: it costs
 #: corners × edges (30 s for one zone of 100 000 vertices).
 INSIDE_TEST_FACTOR = 4
-#: More polygon edges than this: the crossing test finds the edges near a segment through a
-#: grid of about one cell per edge (at most GRID_SIDE cells a side), not per polygon's box.
+#: More polygon edges than this: the crossing, interior and inside tests find the edges near
+#: a segment or a point through a grid of about one cell per edge (zones.edge_grid), not per
+#: polygon's box.
 GRID_EDGES = 512
-GRID_SIDE = 1024
-#: Edges longer than this many median edge lengths (walls, the area's frame) are tested
-#: against every segment instead of being filed in the grid, which they would stretch.
-LONG_EDGE = 64.0
 #: Disks within this many median radii of a path the exact graph tried join it with the
 #: disks that path enters (fewer rounds; the answer does not depend on it).
 NEAR_MARGIN = 1.0
@@ -229,25 +227,9 @@ class Polygons:
 
     @cached_property
     def grid(self) -> tuple:
-        """The edges filed in square cells (about one cell per edge, at most GRID_SIDE a side)
-        for zone_kernel.segments_clear_grid: (first, members, x0, y0, size, nx, ny, margin,
-        long), the edges over LONG_EDGE median lengths (walls, the area's frame) kept apart."""
-        from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-        length = np.linalg.norm(self.edges_b - self.edges_a, axis=1)
-        long = length > LONG_EDGE * float(np.median(length))
-        short = np.flatnonzero(~long)
-        ends = np.concatenate([self.edges_a[short], self.edges_b[short]])
-        low, high = ends.min(axis=0), ends.max(axis=0)
-        margin = 1e-9 * max(1.0, float(np.max(np.abs(ends))))
-        span = np.maximum(high - low, margin) + 4 * margin
-        size = max(float(np.sqrt(span[0] * span[1] / len(short))),
-                   float(span.max()) / GRID_SIDE)
-        nx, ny = (int(v) for v in np.minimum(np.ceil(span / size), GRID_SIDE).astype(int))
-        x0, y0 = float(low[0] - 2 * margin), float(low[1] - 2 * margin)
-        first, members = zone_kernel.edge_grid(self.edges_a[short], self.edges_b[short], x0,
-                                               y0, size, nx, ny, margin)
-        return (first, short[members], x0, y0, size, nx, ny, margin,
-                np.flatnonzero(long).astype(np.int64))
+        """The edges filed in square cells for zone_kernel.segments_clear_grid and the other
+        grid tests (zones.edge_grid): (first, members, x0, y0, size, nx, ny, margin, long)."""
+        return edge_grid(self.edges_a, self.edges_b)
 
     @property
     def has_interior(self) -> bool:

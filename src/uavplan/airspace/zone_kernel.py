@@ -955,3 +955,151 @@ def enters_interior_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.nd
                 out[s] = True
                 break
     return out
+
+
+@njit(cache=True)
+def _stays_out(px: float, py: float, vx: float, vy: float, g: int, edges: np.ndarray,
+               grid_f: np.ndarray, grid_i: np.ndarray, cell_first: np.ndarray,
+               members: np.ndarray, long_first: np.ndarray, longs: np.ndarray,
+               stamp: np.ndarray, tick: int, buf: np.ndarray) -> bool:
+    """Whether the segment p → p + v keeps strictly apart from every edge of the zone of
+    edge grid g (its ends strictly on one side of the edge's line, or the edge's on one side
+    of its own) and starts outside it (even-odd along the ray to +x, _inside's test), so
+    that it stays out and its depth is 0: the edges found through the grid (the cells the
+    segment passes, its start's row from its column on, and the long edges), each once
+    (``stamp`` against tick and tick + 1). False also where it only might touch: the full
+    kernel decides."""
+    x0, y0, size, margin = grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g]
+    nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+    n = _cells(px, py, px + vx, py + vy, x0, y0, size, nx, ny, margin, buf)
+    for c in range(n + 1):
+        lo, hi = (long_first[g], long_first[g + 1]) if c == n else (
+            cell_first[base + buf[c]], cell_first[base + buf[c] + 1])
+        for m in range(lo, hi):
+            e = longs[m] if c == n else members[m]
+            if stamp[e] == tick:
+                continue
+            stamp[e] = tick
+            ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+            d1 = wx * (py - ay) - wy * (px - ax)
+            d2 = wx * (py + vy - ay) - wy * (px + vx - ax)
+            if d1 * d2 > 0.0:
+                continue
+            d3 = vx * (ay - py) - vy * (ax - px)
+            d4 = vx * (ay + wy - py) - vy * (ax + wx - px)
+            if d3 * d4 > 0.0:
+                continue
+            return False
+    row = int(min(max(math.floor((py - y0) / size), 0), ny - 1))
+    col = int(min(max(math.floor((px - x0) / size), 0), nx - 1))
+    cells = nx - col
+    odd = False
+    for c in range(cells + 1):
+        lo, hi = (long_first[g], long_first[g + 1]) if c == cells else (
+            cell_first[base + row * nx + col + c], cell_first[base + row * nx + col + c + 1])
+        for m in range(lo, hi):
+            e = longs[m] if c == cells else members[m]
+            if stamp[e] == tick + 1:
+                continue
+            stamp[e] = tick + 1
+            ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+            if (ay > py) != (ay + wy > py):
+                if ax + (py - ay) * wx / wy > px:
+                    odd = not odd
+    return not odd
+
+
+@njit(cache=True)
+def _index_scratch(edges: np.ndarray, grid_i: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stamps (E,) and the cell buffer (the largest grid's cells) of _stays_out."""
+    most = 1
+    for g in range(grid_i.shape[1]):
+        most = max(most, grid_i[0, g] * grid_i[1, g])
+    return np.full(edges.shape[1], -1, dtype=np.int64), np.empty(most, dtype=np.int64)
+
+
+@njit(cache=True)
+def pair_depth_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, convex: np.ndarray,
+                       first: np.ndarray, lines: np.ndarray, edges: np.ndarray,
+                       frames: np.ndarray, center: np.ndarray, floor: np.ndarray,
+                       top: np.ndarray, grid_of: np.ndarray, grid_f: np.ndarray,
+                       grid_i: np.ndarray, cell_first: np.ndarray, members: np.ndarray,
+                       long_first: np.ndarray, longs: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """pair_depth with the zones that have an edge grid (``grid_of`` (Z,), −1: none) first
+    asked whether the segment stays out (_stays_out: depth 0, t NaN, as the full kernel
+    gives) through their grids; the others, and the segments that may enter, as there."""
+    n = len(zone)
+    three = p.shape[1] == 3
+    depth, t_out = np.zeros(n), np.full(n, np.nan)
+    E = _most_edges(first)
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    stamp, buf = _index_scratch(edges, grid_i)
+    tick = 0
+    for i in range(n):
+        k = zone[i]
+        g = grid_of[k]
+        if g >= 0:
+            out = _stays_out(p[i, 0], p[i, 1], v[i, 0], v[i, 1], g, edges, grid_f, grid_i,
+                             cell_first, members, long_first, longs, stamp, tick, buf)
+            tick += 2
+            if out:
+                continue
+        pz = p[i, 2] if three else 0.0
+        vz = v[i, 2] if three else 0.0
+        depth[i], t_out[i] = _pair(p[i, 0], p[i, 1], pz, v[i, 0], v[i, 1], vz, k, three,
+                                   convex, first, lines, edges, frames, center, floor, top,
+                                   alpha, beta, events)
+    return depth, t_out
+
+
+@njit(cache=True)
+def depth_sum_indexed(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray,
+                      first: np.ndarray, lines: np.ndarray, edges: np.ndarray,
+                      frames: np.ndarray, center: np.ndarray, radius: np.ndarray,
+                      box: np.ndarray, floor: np.ndarray, top: np.ndarray,
+                      grid_of: np.ndarray, grid_f: np.ndarray, grid_i: np.ndarray,
+                      cell_first: np.ndarray, members: np.ndarray, long_first: np.ndarray,
+                      longs: np.ndarray) -> np.ndarray:
+    """depth_sum with the zones that have an edge grid first asked whether the segment stays
+    out (as pair_depth_indexed): one zone of 100 000 edges costs the cells a segment passes,
+    not every edge, for each segment beside it."""
+    M = starts.shape[1]
+    three = starts.shape[0] == 3
+    out = np.zeros(M)
+    E = _most_edges(first)
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    stamp, buf = _index_scratch(edges, grid_i)
+    tick = 0
+    Z = len(radius)
+    near = np.empty(Z, dtype=np.bool_)
+    center_x, center_y = center[:, 0].copy(), center[:, 1].copy()
+    radius2 = radius * radius
+    for m in range(M):
+        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+        pz = starts[2, m] if three else 0.0
+        vz = steps[2, m] if three else 0.0
+        x0, x1 = min(px, px + vx), max(px, px + vx)
+        y0, y1 = min(py, py + vy), max(py, py + vy)
+        z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
+        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
+        for k in range(Z):  # the prefilter of depth_sum
+            cx, cy = center_x[k] - px, center_y[k] - py
+            t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            dx, dy = cx - t * vx, cy - t * vy
+            near[k] = (box[0, k] <= x1) & (box[1, k] >= x0) & (box[2, k] <= y1) \
+                & (box[3, k] >= y0) & (dx * dx + dy * dy <= radius2[k]) \
+                & (z1 > floor[k]) & (z0 < top[k])
+        for k in range(Z):
+            if not near[k]:
+                continue
+            g = grid_of[k]
+            if g >= 0:
+                stays = _stays_out(px, py, vx, vy, g, edges, grid_f, grid_i, cell_first,
+                                   members, long_first, longs, stamp, tick, buf)
+                tick += 2
+                if stays:
+                    continue
+            out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, first, lines, edges,
+                            frames, center, floor, top, alpha, beta, events)[0]
+    return out

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -106,6 +107,59 @@ def rings_cross(outer: np.ndarray, inner: np.ndarray, tol: float) -> bool:
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """z of u × v for vectors on the last axis."""
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+#: Zones with more edges than this get an edge grid (ZoneIndex) through which the depth
+#: kernels first ask whether a segment stays out of them; the depth kernels of smaller
+#: zones scan their edges as before. Edges longer than LONG_EDGE median lengths are not
+#: filed but tested always; at most GRID_SIDE cells a side.
+INDEXED_EDGES = 512
+LONG_EDGE = 64.0
+GRID_SIDE = 1024
+
+
+def edge_grid(pa: np.ndarray, pb: np.ndarray) -> tuple:
+    """The edges pa → pb (E, 2) filed in square cells (about one edge per cell, at most
+    GRID_SIDE a side; zone_kernel.edge_grid): (first, members, x0, y0, size, nx, ny, margin,
+    long), the edges over LONG_EDGE median lengths (walls, an area's frame) in ``long``."""
+    from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
+    length = np.linalg.norm(pb - pa, axis=1)
+    long = length > LONG_EDGE * float(np.median(length))
+    short = np.flatnonzero(~long)
+    ends = np.concatenate([pa[short], pb[short]])
+    low, high = ends.min(axis=0), ends.max(axis=0)
+    margin = 1e-9 * max(1.0, float(np.max(np.abs(ends))))
+    span = np.maximum(high - low, margin) + 4 * margin
+    size = max(float(np.sqrt(span[0] * span[1] / len(short))), float(span.max()) / GRID_SIDE)
+    nx, ny = (int(v) for v in np.minimum(np.ceil(span / size), GRID_SIDE).astype(int))
+    x0, y0 = float(low[0] - 2 * margin), float(low[1] - 2 * margin)
+    first, members = zone_kernel.edge_grid(np.ascontiguousarray(pa[short]),
+                                           np.ascontiguousarray(pb[short]), x0, y0, size, nx,
+                                           ny, margin)
+    return (first, short[members], x0, y0, size, nx, ny, margin,
+            np.flatnonzero(long).astype(np.int64))
+
+
+@dataclass(frozen=True)
+class ZoneIndex:
+    """The edge grids of the zones with over INDEXED_EDGES edges, side by side for the
+    kernels: grid g's cells are cell_first[grid_i[2, g]:][:nx·ny + 1] into ``members``
+    (edge indices of the zone tables), its unfiled long edges longs[long_first[g]:
+    long_first[g + 1]]."""
+
+    grid_of: np.ndarray  # (Z,) each zone's grid, −1 for none
+    grid_f: np.ndarray  # (4, G) x0, y0, cell size, margin
+    grid_i: np.ndarray  # (3, G) nx, ny, where its cells start in cell_first
+    cell_first: np.ndarray
+    members: np.ndarray
+    long_first: np.ndarray  # (G + 1,)
+    longs: np.ndarray
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays in the kernels' order."""
+        return (self.grid_of, self.grid_f, self.grid_i, self.cell_first, self.members,
+                self.long_first, self.longs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,11 +269,46 @@ class PolygonZones:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
         return np.concatenate(seg_parts), np.concatenate(zone_parts)
 
+    @cached_property
+    def index(self) -> ZoneIndex | None:
+        """The edge grids of the zones with over INDEXED_EDGES edges (None: no such zone)."""
+        big = np.flatnonzero(np.diff(self.first) > INDEXED_EDGES)
+        if not len(big):
+            return None
+        grid_of = np.full(len(self), -1, dtype=np.int64)
+        grid_f, grid_i, cells, members, longs = [], [], [np.zeros(0, dtype=np.int64)], [], []
+        base = member_base = 0
+        for g, k in enumerate(big):
+            lo, hi = self.first[k], self.first[k + 1]
+            a = self.edges[:2, lo:hi].T
+            first, member, x0, y0, size, nx, ny, margin, long = edge_grid(
+                a, a + self.edges[2:4, lo:hi].T)
+            grid_of[k] = g
+            grid_f.append((x0, y0, size, margin))
+            grid_i.append((nx, ny, base))
+            cells.append(first + member_base)
+            members.append(member + lo)
+            longs.append(long + lo)
+            base += len(first)
+            member_base += len(member)
+        return ZoneIndex(grid_of, np.array(grid_f, dtype=float).T.copy(),
+                         np.array(grid_i, dtype=np.int64).T.copy(),
+                         np.concatenate(cells).astype(np.int64),
+                         np.concatenate(members).astype(np.int64),
+                         np.r_[0, np.cumsum([len(x) for x in longs])].astype(np.int64),
+                         np.concatenate(longs).astype(np.int64))
+
     def depth(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
         """Σ over zones of each segment's penetration depth (M,), segments as rows (dim, M)."""
         if not len(self) or not starts.shape[1]:
             return np.zeros(starts.shape[1])
         from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
+        if self.index is not None:  # a segment beside a zone of many edges: through its grid
+            return zone_kernel.depth_sum_indexed(
+                np.ascontiguousarray(starts, dtype=float),
+                np.ascontiguousarray(steps, dtype=float), self.convex, self.first, self.lines,
+                self.edges, self.frames, self.circles.centers, self.circles.radii, self.box,
+                self.floor, self.top, *self.index.arrays)
         return zone_kernel.depth_sum(
             np.ascontiguousarray(starts, dtype=float), np.ascontiguousarray(steps, dtype=float),
             self.convex, self.first, self.lines, self.edges, self.frames, self.circles.centers,
@@ -232,10 +321,12 @@ class PolygonZones:
         if not len(zone):
             return np.zeros(0), np.zeros(0)
         from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-        return zone_kernel.pair_depth(
-            np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
-            np.asarray(zone, dtype=np.int64), self.convex, self.first, self.lines, self.edges,
-            self.frames, self.circles.centers, self.floor, self.top)
+        args = (np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
+                np.asarray(zone, dtype=np.int64), self.convex, self.first, self.lines,
+                self.edges, self.frames, self.circles.centers, self.floor, self.top)
+        if self.index is not None:
+            return zone_kernel.pair_depth_indexed(*args, *self.index.arrays)
+        return zone_kernel.pair_depth(*args)
 
     def points_depth(self, q: np.ndarray) -> np.ndarray:
         """Depth of points q (n, dim) inside the zones, the largest over zones (0 outside)."""
