@@ -15,9 +15,10 @@ from shapely.geometry import LineString
 
 from uavplan.airspace.geodesic import MAX_POLYGON_VERTICES
 
-#: Vertices of the large ring: before the sweep its validation checked 2·10⁸ edge pairs, and
-#: 300 triangles beside it padded to its size took ~1.7 GB.
-LARGE = 20_000
+#: Vertices of the large ring, over the tangent graph's limit (MAX_POLYGON_VERTICES, 20 000):
+#: before the sweep its validation checked 3·10⁸ edge pairs, and 300 triangles beside it
+#: padded to its size took ~2 GB.
+LARGE = 24_000
 
 
 def circle(n: int, centre: tuple[float, float], radius: float) -> np.ndarray:
@@ -41,7 +42,7 @@ def scenario(tmp_path: Path, large: np.ndarray, small: int = 300) -> Path:
 
 
 def test_a_large_ring_beside_small_zones_is_checked_and_described(tmp_path) -> None:
-    """`info` on a 20 000-vertex zone and 300 triangles: exit 0 under a 1.5 GB cap, and the
+    """`info` on a 24 000-vertex zone and 300 triangles: exit 0 under a 1.5 GB cap, and the
     geodesic reported as not computed (over the tangent graph's vertex limit)."""
     path = scenario(tmp_path, circle(LARGE, (100.0, 100.0), 40.0))
     proc = run_bounded(["info", path, "--json"], tmp_path)
@@ -63,6 +64,7 @@ def test_a_large_self_intersecting_ring_names_two_edges_that_meet(tmp_path) -> N
     edge = [LineString([ring[k], ring[(k + 1) % LARGE]]) for k in (i, j)]
     assert edge[0].intersects(edge[1]) and abs(i - j) > 1
     assert 6998 <= i <= 7001 <= j <= 7002
+    assert LARGE > MAX_POLYGON_VERTICES
 
 
 def test_interior_point_of_a_large_ring_with_a_hole_is_inside() -> None:
@@ -84,7 +86,7 @@ def test_interior_point_of_a_large_ring_with_a_hole_is_inside() -> None:
 
 
 def test_plan_around_a_large_ring_runs_without_the_tangent_graph(tmp_path) -> None:
-    """`plan` beside the 20 000-vertex ring: the seed stage and the taut path are skipped (over
+    """`plan` beside the 24 000-vertex ring: the seed stage and the taut path are skipped (over
     the graph's limit), the rest runs, in bounded memory, and the plan flies clear of it."""
     path = scenario(tmp_path, circle(LARGE, (100.0, 100.0), 40.0), small=30)
     proc = run_bounded(["plan", path, "--json", "--iterations", "5"], tmp_path)
