@@ -5,10 +5,13 @@ Method (tangent visibility graph). A shortest path among disks and polygons is a
 straight segments that are tangent to the disks they leave and meet or end at polygon
 vertices, joined by arcs along the circles. So the graph has these nodes and edges:
 
-* nodes: the "points" -- start, goal and every polygon vertex -- and tangent points on the
+* nodes: the "points" -- start, goal and every convex polygon vertex -- and tangent points on the
   circles: the two tangent points from every point to every circle, and the endpoints of the
   (up to) four bitangents of every pair of circles (two outer; two inner when apart);
-* segment edges: point-point, point-to-circle tangents and the bitangents, weighted by length,
+* segment edges: point-point (only those tangent at their polygon vertices: both neighbours
+  of the vertex on one side of the segment's line, else a path bending there could cut the
+  corner -- the reduced visibility graph, the same shortest paths), point-to-circle tangents
+  and the bitangents, weighted by length,
   kept only if they enter no disk interior (centre-to-segment distance >= radius), cross no
   polygon edge and run through no polygon's interior (tested on every piece between the
   polygon vertices the segment touches);
@@ -67,9 +70,11 @@ TINY_WEIGHT = 1e-300  # stands in for zero-length edges, which sparse graphs wou
 #: Most disks the exact graph takes on (its candidate segments grow as their square);
 #: beyond, the restricted graph.
 MAX_EXACT_DISKS = 1500
-#: Most polygon vertices of the tangent graph (every pair of them is a candidate segment):
-#: 1 000 (50 zones of 20) take ~0.6 s; beyond this no geodesic is formed (``info`` says so,
-#: the planner's seed stage and taut flown path are skipped) instead of a graph of V² pairs.
+#: Most polygon vertices of the tangent graph: its candidate segments are the vertex pairs
+#: tangent at both ends (zone_kernel.tangent_pairs, a few per cent of the V² pairs, found in
+#: ~3 ns a pair: 0.6 s at 20 000); near-1000's 3 722 buffered corners took 0.55 s in all,
+#: big-ring's 14 100 corners 0.8 s. Beyond this no geodesic is formed (``info`` says so, the
+#: planner's seed stage and taut flown path are skipped).
 MAX_POLYGON_VERTICES = 20_000
 #: Up to this many zone vertices in all, every zone joins the tangent graph at once; beyond,
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
