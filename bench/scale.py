@@ -123,15 +123,37 @@ def write_case(folder: Path, name: str, seed: int = 0) -> Path:
     return path
 
 
-#: Most vertices the independent visibility graph takes on (every pair is a shapely test).
-MAX_CHECK_VERTICES = 2000
+#: Most vertices the independent visibility graph takes on.
+MAX_CHECK_VERTICES = 20_000
+
+
+def tangent_pairs(pts: np.ndarray, before: np.ndarray, after: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs i < j of the points whose segment leaves both ends' ring neighbours (NaN:
+    none) on one side of its line (a shortest path uses no other: it could cut the corner),
+    row by row in NumPy: the bench's own reduced visibility graph."""
+    rows_i, rows_j = [], []
+    for i in range(len(pts) - 1):
+        q = pts[i + 1:]
+        d = q - pts[i]
+        ok = np.ones(len(q), dtype=bool)
+        on_line = 1e-6 * np.hypot(d[:, 0], d[:, 1])  # |d| times 1 µm
+        for p, a, b in ((pts[i][None], before[i][None], after[i][None]),
+                        (q, before[i + 1:], after[i + 1:])):
+            ca = d[:, 0] * (a - p)[:, 1] - d[:, 1] * (a - p)[:, 0]
+            cb = d[:, 0] * (b - p)[:, 1] - d[:, 1] * (b - p)[:, 0]
+            with np.errstate(invalid="ignore"):  # NaN neighbours: free points
+                ok &= ~((ca * cb < 0) & (np.abs(ca) > on_line) & (np.abs(cb) > on_line))
+        rows_i.append(np.full(int(ok.sum()), i))
+        rows_j.append(i + 1 + np.flatnonzero(ok))
+    return np.concatenate(rows_i), np.concatenate(rows_j)
 
 
 def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
     """The shortest length inside the area (a shapely visibility graph over the convex
     vertices of the zones within the ellipse of the flown length, which holds every shorter
-    path; Dijkstra), None above MAX_CHECK_VERTICES; and whether the flown path stays clear of
-    every zone and inside the area (shapely)."""
+    path, the vertex pairs tangent at both ends; Dijkstra), None above MAX_CHECK_VERTICES;
+    and whether the flown path stays clear of every zone and inside the area (shapely)."""
     import shapely
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
@@ -149,7 +171,7 @@ def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
     clear = area.covers(flown) and len(tree.query(flown, predicate="intersects")) == 0
     s, g = np.array(scn.start[:2]), np.array(scn.goal[:2])
     bound = plan["flown"]["path_length"] * (1 + 1e-9)
-    nodes = [s, g]
+    nodes, before, after = [s, g], [np.full(2, np.nan)] * 2, [np.full(2, np.nan)] * 2
     for z, p in zip(scn.zones, polys, strict=True):
         if p.distance(shapely.Point(s)) + p.distance(shapely.Point(g)) > bound:
             continue
@@ -163,11 +185,14 @@ def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
                 ring = ring[::-1]
         u, v = ring - np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0) - ring
         turn = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-        nodes += list(ring[turn > 0])  # a taut path bends at convex vertices only
+        convex = turn > 0  # a taut path bends at convex vertices only
+        nodes += list(ring[convex])
+        before += list(np.roll(ring, 1, axis=0)[convex])
+        after += list(np.roll(ring, -1, axis=0)[convex])
     if len(nodes) > MAX_CHECK_VERTICES:
         return None, bool(clear)
     pts = np.array(nodes)
-    i, j = np.triu_indices(len(pts), k=1)
+    i, j = tangent_pairs(pts, np.array(before), np.array(after))
     lines = shapely.linestrings(np.stack([pts[i], pts[j]], axis=1))
     bad = np.zeros(len(lines), dtype=bool)
     bad[tree.query(lines, predicate="intersects")[0]] = True

@@ -8,7 +8,8 @@ the vehicle need not fly them. Candidates for the flown path:
   obstacle by walls), its arcs flown as circumscribed polygons a small margin outside the
   disks, so every chord clears them, and its polygon corners moved just outside the zones;
 * the B-spline smoothing of the polyline (planning/smoothing.py);
-* the polyline itself.
+* the polyline itself;
+* in 2D, the seed stage's class geodesics (corners cleared the same way).
 
 The feasible candidate of least cost wins, its cost computed with the integral form of Eq. 4's
 altitude term, so paths with different numbers of points compare fairly.
@@ -67,9 +68,11 @@ def flown_path(scenario: Scenario, polyline: np.ndarray, smoothed: Smoothed,
         if route is not None:
             candidates.append(("taut", route))
     evs = [model.evaluate(p[None]) for _, p in candidates]
-    if taut and scenario.dim == 2 and routes and not any(bool(ev.feasible[0]) for ev in evs):
-        # none feasible (a polyline of D waypoints may not thread dense zones): the seed
-        # stage's class geodesics, corners cleared as the taut path's
+    if taut and scenario.dim == 2 and routes:
+        # the seed stage's class geodesics, corners cleared as the taut path's: a polyline of
+        # D waypoints may not thread dense zones, and its class's taut path is then not the
+        # shortest (bench/scale.py's national case: 1.040 × the shortest length, the
+        # geodesic's route 1.000 ×)
         obstacles = obstacles or PlanarObstacles.of(scenario)
         margin = TAUT_ABSOLUTE_MARGIN * float(np.ptp(np.asarray(scenario.area, dtype=float)))
         for route in routes:
