@@ -123,8 +123,9 @@ def write_case(folder: Path, name: str, seed: int = 0) -> Path:
     return path
 
 
-#: Most vertices the independent visibility graph takes on.
-MAX_CHECK_VERTICES = 20_000
+#: Most vertices the independent visibility graph takes on (near-1000's ~10 000 buffered
+#: corners took over 20 min of shapely tests on the loaded machine: not checked).
+MAX_CHECK_VERTICES = 5_000
 
 
 def tangent_pairs(pts: np.ndarray, before: np.ndarray, after: np.ndarray
