@@ -540,6 +540,66 @@ def first_meeting(a: np.ndarray, b: np.ndarray, ring: np.ndarray, sizes: np.ndar
     return best_i, best_j
 
 
+@njit(cache=True, inline="always")
+def _tangent_at(px: float, py: float, qx: float, qy: float, ax: float, ay: float, bx: float,
+                by: float, tol: float) -> bool:
+    """Whether the line from p towards q leaves p's ring neighbours a and b on one side (a
+    neighbour within tol of the line counts as on either side); always at a free point (NaN
+    neighbours: start, goal, wall vertices, for which every comparison below is false).
+    Squared distances, no square root or division: 0.17 → 0.0x s per 8 M pairs."""
+    dx, dy = qx - px, qy - py
+    ca = dx * (ay - py) - dy * (ax - px)  # |d| times the signed distance of a from the line
+    cb = dx * (by - py) - dy * (bx - px)
+    reach = tol * tol * (dx * dx + dy * dy)
+    return not (ca * cb < 0.0 and ca * ca > reach and cb * cb > reach)
+
+
+@njit(cache=True)
+def tangent_pairs(points: np.ndarray, before: np.ndarray, after: np.ndarray, tol: float,
+                  new: np.ndarray) -> np.ndarray:
+    """The pairs (i, j), i < j, in row-major order, of points (n, 2) with at least one end
+    ``new`` (n,) whose segment is tangent at both ends: at a ring vertex (neighbours
+    before/after (n, 2), NaN at free points) both neighbours on one side of its line, else a
+    path bending there could cut the corner, so no shortest path uses it (the reduced
+    visibility graph: the same shortest paths). On near-1000's 3 722 buffered corners it
+    keeps 1.9 % of the 6.9 M pairs."""
+    n = len(points)
+    out = np.empty((max(16, 4 * n), 2), dtype=np.int64)
+    count = 0
+    for i in range(n):
+        px, py = points[i, 0], points[i, 1]
+        ax, ay, bx, by = before[i, 0], before[i, 1], after[i, 0], after[i, 1]
+        fresh = new[i]
+        for j in range(i + 1, n):
+            if not (fresh or new[j]):
+                continue
+            qx, qy = points[j, 0], points[j, 1]
+            if not _tangent_at(px, py, qx, qy, ax, ay, bx, by, tol):
+                continue
+            if not _tangent_at(qx, qy, px, py, before[j, 0], before[j, 1], after[j, 0],
+                               after[j, 1], tol):
+                continue
+            if count == len(out):
+                grown = np.empty((2 * len(out), 2), dtype=np.int64)
+                grown[:count] = out[:count]
+                out = grown
+            out[count, 0], out[count, 1] = i, j
+            count += 1
+    return out[:count].copy()
+
+
+@njit(cache=True)
+def tangent_mask(p: np.ndarray, q: np.ndarray, before: np.ndarray, after: np.ndarray,
+                 tol: float) -> np.ndarray:
+    """Mask (S,): segments from points p (S, 2) towards q (S, 2) tangent at p (its ring
+    neighbours before/after (S, 2), NaN at free points), as in tangent_pairs."""
+    out = np.empty(len(p), dtype=np.bool_)
+    for s in range(len(p)):
+        out[s] = _tangent_at(p[s, 0], p[s, 1], q[s, 0], q[s, 1], before[s, 0], before[s, 1],
+                             after[s, 0], after[s, 1], tol)
+    return out
+
+
 @njit(cache=True)
 def segments_clear(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
                    tol: float, group: np.ndarray, box: np.ndarray) -> np.ndarray:
@@ -760,3 +820,286 @@ def segments_clear_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.nda
             if not ok[s]:
                 break
     return ok
+
+
+@njit(cache=True)
+def _inside_any_grid(x: float, y: float, pa: np.ndarray, pb: np.ndarray, owner: np.ndarray,
+                     tol: float, first: np.ndarray, members: np.ndarray, x0: float, y0: float,
+                     size: float, nx: int, ny: int, reach: float, long: np.ndarray,
+                     stamp: np.ndarray, tick: int, state: np.ndarray, touched: np.ndarray,
+                     buf: np.ndarray) -> bool:
+    """_inside_any with the edges found through their grid (edge_grid): the crossings of the
+    ray to +x from the cells of its row from the point's column on, the edges within tol from
+    the cells within ``reach`` (≥ tol) of the point, and the ``long`` ones; each edge once
+    (``stamp`` against ``tick`` and tick + 1). The same per-edge tests, and an edge the
+    full scan counts passes through one of those cells, so the answers are the same; an
+    outside polygon's even crossings need no box prefilter. ``state`` (G,) per polygon: bit
+    0 its parity, bit 1 an edge within tol, bit 2 listed in ``touched`` (G,); it comes and
+    is left all 0. ``buf`` (nx·ny) is scratch."""
+    count = 0
+    row = int(min(max(math.floor((y - y0) / size), 0), ny - 1))
+    col = int(min(max(math.floor((x - x0) / size), 0), nx - 1))
+    cells = nx - col
+    for k in range(cells + 1):
+        lo, hi = (0, len(long)) if k == cells else (first[row * nx + col + k],
+                                                     first[row * nx + col + k + 1])
+        for m in range(lo, hi):
+            e = long[m] if k == cells else members[m]
+            if stamp[e] == tick or owner[e] < 0:
+                continue
+            stamp[e] = tick
+            ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
+            if (ay > y) != (by > y) and ax + (y - ay) * (bx - ax) / (by - ay) > x:
+                g = owner[e]
+                if not state[g] & 4:
+                    touched[count] = g
+                    count += 1
+                state[g] = (state[g] ^ 1) | 4
+    n = _cells(x, y, x, y, x0, y0, size, nx, ny, reach, buf)
+    for k in range(n + 1):
+        lo, hi = (0, len(long)) if k == n else (first[buf[k]], first[buf[k] + 1])
+        for m in range(lo, hi):
+            e = long[m] if k == n else members[m]
+            if stamp[e] == tick + 1 or owner[e] < 0:
+                continue
+            stamp[e] = tick + 1
+            ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
+            ex, ey = bx - ax, by - ay
+            if math.sqrt(_point_segment2(x, y, ax, ay, ex, ey, ex * ex + ey * ey)) <= tol:
+                g = owner[e]
+                if not state[g] & 4:
+                    touched[count] = g
+                    count += 1
+                state[g] |= 6
+    inside = False
+    for i in range(count):
+        g = touched[i]
+        if state[g] & 3 == 1:  # odd crossings, no edge within tol
+            inside = True
+        state[g] = 0
+    return inside
+
+
+@njit(cache=True)
+def inside_polygons_grid(p: np.ndarray, pa: np.ndarray, pb: np.ndarray, owner: np.ndarray,
+                         tol: float, first: np.ndarray, members: np.ndarray, x0: float,
+                         y0: float, size: float, nx: int, ny: int, margin: float,
+                         long: np.ndarray) -> np.ndarray:
+    """inside_polygons' mask with the edges found through their grid (edge_grid): a ring's
+    vertices tested against one zone of 100 000 edges in cells of about one edge each,
+    not all of them (the brute force cost corners × edges)."""
+    out = np.zeros(len(p), dtype=np.bool_)
+    groups = max(int(owner.max()) + 1, 1) if len(owner) else 1
+    state = np.zeros(groups, dtype=np.int8)
+    touched = np.empty(groups, dtype=np.int64)
+    stamp = np.full(len(pa), -1, dtype=np.int64)
+    buf = np.empty(nx * ny, dtype=np.int64)
+    reach = 2.0 * max(margin, tol)
+    for i in range(len(p)):
+        out[i] = _inside_any_grid(p[i, 0], p[i, 1], pa, pb, owner, tol, first, members, x0,
+                                  y0, size, nx, ny, reach, long, stamp, 2 * i, state, touched,
+                                  buf)
+    return out
+
+
+@njit(cache=True)
+def enters_interior_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                         owner: np.ndarray, tol: float, first: np.ndarray, members: np.ndarray,
+                         x0: float, y0: float, size: float, nx: int, ny: int, margin: float,
+                         long: np.ndarray) -> np.ndarray:
+    """enters_interior's mask with the edges found through their grid (edge_grid): the
+    vertices a segment touches from the cells within reach of it, the pieces' midpoints by
+    _inside_any_grid; the same cuts (sorted), so the same answers. Beside one zone of
+    100 000 vertices the seed geodesic's interior tests took ~2 of its 2.8 CPU s."""
+    S = len(a)
+    out = np.zeros(S, dtype=np.bool_)
+    groups = max(int(owner.max()) + 1, 1) if len(owner) else 1
+    state = np.zeros(groups, dtype=np.int8)
+    touched = np.empty(groups, dtype=np.int64)
+    stamp = np.full(len(pa), -1, dtype=np.int64)
+    buf = np.empty(nx * ny, dtype=np.int64)
+    cell_buf = np.empty(nx * ny, dtype=np.int64)
+    cuts = np.empty(len(pa) + 2)
+    reach = 2.0 * max(margin, tol)
+    tick = 0
+    for s in range(S):
+        sax, say = a[s, 0], a[s, 1]
+        abx, aby = b[s, 0] - sax, b[s, 1] - say
+        length = max(math.sqrt(abx * abx + aby * aby), 1e-300)
+        cuts[0], cuts[1] = 0.0, 1.0
+        n = 2
+        cells = _cells(sax, say, b[s, 0], b[s, 1], x0, y0, size, nx, ny, reach, cell_buf)
+        for k in range(cells + 1):
+            lo, hi = (0, len(long)) if k == cells else (first[cell_buf[k]],
+                                                         first[cell_buf[k] + 1])
+            for m in range(lo, hi):
+                e = long[m] if k == cells else members[m]
+                if stamp[e] == tick or owner[e] < 0:
+                    continue
+                stamp[e] = tick
+                rx, ry = pa[e, 0] - sax, pa[e, 1] - say
+                along = (rx * abx + ry * aby) / length
+                across = (abx * ry - aby * rx) / length
+                if abs(across) <= tol and along > tol and along < length - tol:
+                    cuts[n] = along / length
+                    n += 1
+        tick += 1
+        ts = np.sort(cuts[:n])
+        for k in range(n - 1):
+            mid = 0.5 * (ts[k + 1] + ts[k])
+            inside = _inside_any_grid(sax + mid * abx, say + mid * aby, pa, pb, owner, tol,
+                                      first, members, x0, y0, size, nx, ny, reach, long,
+                                      stamp, tick, state, touched, buf)
+            tick += 2
+            if inside:
+                out[s] = True
+                break
+    return out
+
+
+@njit(cache=True)
+def _stays_out(px: float, py: float, vx: float, vy: float, g: int, edges: np.ndarray,
+               grid_f: np.ndarray, grid_i: np.ndarray, cell_first: np.ndarray,
+               members: np.ndarray, long_first: np.ndarray, longs: np.ndarray,
+               stamp: np.ndarray, tick: int, buf: np.ndarray) -> bool:
+    """Whether the segment p → p + v keeps strictly apart from every edge of the zone of
+    edge grid g (its ends strictly on one side of the edge's line, or the edge's on one side
+    of its own) and starts outside it (even-odd along the ray to +x, _inside's test), so
+    that it stays out and its depth is 0: the edges found through the grid (the cells the
+    segment passes, its start's row from its column on, and the long edges), each once
+    (``stamp`` against tick and tick + 1). False also where it only might touch: the full
+    kernel decides."""
+    x0, y0, size, margin = grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g]
+    nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+    n = _cells(px, py, px + vx, py + vy, x0, y0, size, nx, ny, margin, buf)
+    for c in range(n + 1):
+        lo, hi = (long_first[g], long_first[g + 1]) if c == n else (
+            cell_first[base + buf[c]], cell_first[base + buf[c] + 1])
+        for m in range(lo, hi):
+            e = longs[m] if c == n else members[m]
+            if stamp[e] == tick:
+                continue
+            stamp[e] = tick
+            ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+            d1 = wx * (py - ay) - wy * (px - ax)
+            d2 = wx * (py + vy - ay) - wy * (px + vx - ax)
+            if d1 * d2 > 0.0:
+                continue
+            d3 = vx * (ay - py) - vy * (ax - px)
+            d4 = vx * (ay + wy - py) - vy * (ax + wx - px)
+            if d3 * d4 > 0.0:
+                continue
+            return False
+    row = int(min(max(math.floor((py - y0) / size), 0), ny - 1))
+    col = int(min(max(math.floor((px - x0) / size), 0), nx - 1))
+    cells = nx - col
+    odd = False
+    for c in range(cells + 1):
+        lo, hi = (long_first[g], long_first[g + 1]) if c == cells else (
+            cell_first[base + row * nx + col + c], cell_first[base + row * nx + col + c + 1])
+        for m in range(lo, hi):
+            e = longs[m] if c == cells else members[m]
+            if stamp[e] == tick + 1:
+                continue
+            stamp[e] = tick + 1
+            ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+            if (ay > py) != (ay + wy > py):
+                if ax + (py - ay) * wx / wy > px:
+                    odd = not odd
+    return not odd
+
+
+@njit(cache=True)
+def _index_scratch(edges: np.ndarray, grid_i: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stamps (E,) and the cell buffer (the largest grid's cells) of _stays_out."""
+    most = 1
+    for g in range(grid_i.shape[1]):
+        most = max(most, grid_i[0, g] * grid_i[1, g])
+    return np.full(edges.shape[1], -1, dtype=np.int64), np.empty(most, dtype=np.int64)
+
+
+@njit(cache=True)
+def pair_depth_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, convex: np.ndarray,
+                       first: np.ndarray, lines: np.ndarray, edges: np.ndarray,
+                       frames: np.ndarray, center: np.ndarray, floor: np.ndarray,
+                       top: np.ndarray, grid_of: np.ndarray, grid_f: np.ndarray,
+                       grid_i: np.ndarray, cell_first: np.ndarray, members: np.ndarray,
+                       long_first: np.ndarray, longs: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """pair_depth with the zones that have an edge grid (``grid_of`` (Z,), −1: none) first
+    asked whether the segment stays out (_stays_out: depth 0, t NaN, as the full kernel
+    gives) through their grids; the others, and the segments that may enter, as there."""
+    n = len(zone)
+    three = p.shape[1] == 3
+    depth, t_out = np.zeros(n), np.full(n, np.nan)
+    E = _most_edges(first)
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    stamp, buf = _index_scratch(edges, grid_i)
+    tick = 0
+    for i in range(n):
+        k = zone[i]
+        g = grid_of[k]
+        if g >= 0:
+            out = _stays_out(p[i, 0], p[i, 1], v[i, 0], v[i, 1], g, edges, grid_f, grid_i,
+                             cell_first, members, long_first, longs, stamp, tick, buf)
+            tick += 2
+            if out:
+                continue
+        pz = p[i, 2] if three else 0.0
+        vz = v[i, 2] if three else 0.0
+        depth[i], t_out[i] = _pair(p[i, 0], p[i, 1], pz, v[i, 0], v[i, 1], vz, k, three,
+                                   convex, first, lines, edges, frames, center, floor, top,
+                                   alpha, beta, events)
+    return depth, t_out
+
+
+@njit(cache=True)
+def depth_sum_indexed(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray,
+                      first: np.ndarray, lines: np.ndarray, edges: np.ndarray,
+                      frames: np.ndarray, center: np.ndarray, radius: np.ndarray,
+                      box: np.ndarray, floor: np.ndarray, top: np.ndarray,
+                      grid_of: np.ndarray, grid_f: np.ndarray, grid_i: np.ndarray,
+                      cell_first: np.ndarray, members: np.ndarray, long_first: np.ndarray,
+                      longs: np.ndarray) -> np.ndarray:
+    """depth_sum with the zones that have an edge grid first asked whether the segment stays
+    out (as pair_depth_indexed): one zone of 100 000 edges costs the cells a segment passes,
+    not every edge, for each segment beside it."""
+    M = starts.shape[1]
+    three = starts.shape[0] == 3
+    out = np.zeros(M)
+    E = _most_edges(first)
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    stamp, buf = _index_scratch(edges, grid_i)
+    tick = 0
+    Z = len(radius)
+    near = np.empty(Z, dtype=np.bool_)
+    center_x, center_y = center[:, 0].copy(), center[:, 1].copy()
+    radius2 = radius * radius
+    for m in range(M):
+        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+        pz = starts[2, m] if three else 0.0
+        vz = steps[2, m] if three else 0.0
+        x0, x1 = min(px, px + vx), max(px, px + vx)
+        y0, y1 = min(py, py + vy), max(py, py + vy)
+        z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
+        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
+        for k in range(Z):  # the prefilter of depth_sum
+            cx, cy = center_x[k] - px, center_y[k] - py
+            t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            dx, dy = cx - t * vx, cy - t * vy
+            near[k] = (box[0, k] <= x1) & (box[1, k] >= x0) & (box[2, k] <= y1) \
+                & (box[3, k] >= y0) & (dx * dx + dy * dy <= radius2[k]) \
+                & (z1 > floor[k]) & (z0 < top[k])
+        for k in range(Z):
+            if not near[k]:
+                continue
+            g = grid_of[k]
+            if g >= 0:
+                stays = _stays_out(px, py, vx, vy, g, edges, grid_f, grid_i, cell_first,
+                                   members, long_first, longs, stamp, tick, buf)
+                tick += 2
+                if stays:
+                    continue
+            out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, first, lines, edges,
+                            frames, center, floor, top, alpha, beta, events)[0]
+    return out
