@@ -8,7 +8,9 @@ Flights: random start and goal on opposite edges of the flight area, between the
 plus the clearance and the ceiling, where the straight crossing stays under the ceiling (the
 plateau is too high to cross), outside every zone; departures uniform within 10 minutes, each
 with a 5-minute window, priorities 0–2. Reported per fleet size: flights
-planned, conflicts (the independent separation check), planning wall time per flight, total
+planned, conflicts (the independent separation check), planning CPU time per flight (its fleet
+plans, every departure tried, without its solo plan) and wall time per flight (everything,
+solo plans included, on a shared machine), total
 and median delay, total length against the solo plans; for the alternative, the delays it needs
 and its conflicts (0 by construction when it succeeds within 30 minutes of delay).
 """
@@ -115,11 +117,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--flights", type=int, nargs="+", default=[20, 50, 100])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--result", default="fleet", help="bench/results/RESULT.md")
     args = parser.parse_args(argv)
     setup_process()
-    lines = ["| flights | planned | conflicts | wall s / flight | total delay s | median delay s"
-             " | length / solo | delays-only: total delay s | delays-only: conflicts left |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| flights | planned | conflicts | CPU s / flight | wall s / flight | total delay s"
+             " | median delay s | length / solo | delays-only: total delay s"
+             " | delays-only: conflicts left |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for count in args.flights:
         with tempfile.TemporaryDirectory() as tmp:
             folder = Path(tmp)
@@ -128,15 +132,17 @@ def main(argv: list[str] | None = None) -> int:
             result = plan_fleet(fleet, folder / "out", seed=args.seed, workers=args.workers)
             wall = time.perf_counter() - started
             planned = [f for f in result.flights if f.planned]
+            cpu = float(np.mean([f.cpu_s for f in result.flights]))
             delays = [f.delay_s for f in planned]
             ratio = sum(f.length for f in planned) / max(
                 sum(f.solo_length or 0.0 for f in planned), 1e-9)
             alt_delays, alt_left = delays_only([f.solo for f in result.flights
                                                 if f.solo is not None], *fleet.separation)
         lines.append(f"| {count} | {len(planned)}/{count} | {result.conflicts} |"
-                     f" {wall / count:.2f} | {sum(delays):.0f} | {np.median(delays):.0f} |"
-                     f" {ratio:.4f} | {sum(alt_delays):.0f} | {alt_left} |")
-    write_result("fleet", "\n".join(lines))
+                     f" {cpu:.2f} | {wall / count:.2f} | {sum(delays):.0f} |"
+                     f" {np.median(delays):.0f} | {ratio:.4f} | {sum(alt_delays):.0f} |"
+                     f" {alt_left} |")
+        write_result(args.result, "\n".join(lines))  # after each size: a long run keeps some
     return 0
 
 

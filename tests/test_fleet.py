@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_main
+from helpers import assert_user_error, run_cli, run_main
 
 from uavplan.fleet.file import read_fleet
-from uavplan.fleet.planner import plan_fleet
+from uavplan.fleet.planner import KEY_FILE, plan_fleet
 from uavplan.model.scenario_file import load_scenario
 from uavplan.planning.planfile import read_plan
 
@@ -193,3 +193,131 @@ departure = "{T0}"
     proc = run_main("fleet", tmp_path / "fleet.toml", "--out", tmp_path / "out")
     assert_user_error(proc, "flight bad", "R-1")
     assert not (tmp_path / "out" / "fine").exists()
+
+
+A = [36.5535153, -84.1788129, 520]
+B = [36.6706778, -84.2793893, 560]
+#: Four flights over three priority levels: "first" and "head-on" meet, "later" (two hours
+#: on) and "last" (four hours on) can meet no one, so they are planned beside "first".
+PARALLEL_FLEET = f"""scenario = "jacksboro-airspace"
+[[flight]]
+name = "first"
+start = {A}
+goal = {B}
+departure = "{T0}"
+priority = 2
+[[flight]]
+name = "head-on"
+start = {B}
+goal = {A}
+departure = ["{T0}", "2026-12-24T09:05:00Z"]
+priority = 1
+[[flight]]
+name = "later"
+start = {B}
+goal = {A}
+departure = "2026-12-24T11:00:00Z"
+priority = 1
+[[flight]]
+name = "last"
+start = {A}
+goal = {B}
+departure = "2026-12-24T13:00:00Z"
+"""
+
+
+def test_flights_that_cannot_meet_start_together_across_priority_levels(tmp_path) -> None:
+    """The schedule hands out "first", "later" and "last" at once; "head-on" waits for
+    "first" (None: nothing else can start until a running flight is committed)."""
+    import tomllib
+
+    from uavplan.fleet.planner import _Schedule
+    from uavplan.model.scenario_file import scenario_text
+
+    (tmp_path / "fleet.toml").write_text(PARALLEL_FLEET)
+    fleet = read_fleet(tmp_path / "fleet.toml")
+    schedule = _Schedule(fleet, tomllib.loads(scenario_text(fleet.scenario)[0]), tmp_path, 0,
+                         False, None)
+    tasks = schedule.tasks()
+    handed = [next(tasks) for _ in range(4)]
+    assert [t and t.name for t in handed] == ["first", "later", "last", None]
+
+
+def _untimed_plan(path: Path) -> dict:
+    """plan.json without the fields that measure time taken, and its own folder."""
+    data = json.loads(path.read_text())
+    untimed = ("scenario_file", "time_s", "cpu_s", "time_to_target_s", "stages", "history_time",
+               "trace")
+    return {k: v for k, v in data.items() if k not in untimed}
+
+
+@pytest.fixture(scope="module")
+def parallel_runs(tmp_path_factory) -> dict[str, Path]:
+    """The four-flight fleet through the command line: serial, --workers 2, --dask (embedded)."""
+    folder = tmp_path_factory.mktemp("parallel")
+    (folder / "fleet.toml").write_text(PARALLEL_FLEET)
+    outs = {}
+    for label, extra in (("serial", ()), ("workers", ("--workers", "2")),
+                         ("dask", ("--dask",))):
+        outs[label] = folder / label
+        proc = run_cli("fleet", folder / "fleet.toml", "--out", outs[label], "--no-solo", *extra)
+        assert proc.returncode == 0, proc.stderr
+    return outs
+
+
+@pytest.mark.e2e
+def test_serial_workers_and_dask_write_the_same_fleet(parallel_runs) -> None:
+    serial = json.loads((parallel_runs["serial"] / "fleet.json").read_text())
+    assert serial["planned"] == 4 and serial["conflicts"] == 0
+    for label in ("workers", "dask"):
+        other = json.loads((parallel_runs[label] / "fleet.json").read_text())
+        assert {**other, "fleet_file": None} == {**serial, "fleet_file": None}, label
+        for name in ("first", "head-on", "later", "last"):
+            assert _untimed_plan(parallel_runs[label] / name / "plan.json") == \
+                _untimed_plan(parallel_runs["serial"] / name / "plan.json"), (label, name)
+
+
+def _valid_keys(out: Path) -> set[str]:
+    """The flights whose folders hold a finished result (their key written last)."""
+    return {p.parent.name for p in out.glob(f"*/{KEY_FILE}")}
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("executor", [("--workers", "2"), ("--dask",)], ids=["workers", "dask"])
+def test_kill_9_in_parallel_then_rerun_loses_and_replans_nothing(parallel_runs, tmp_path,
+                                                                  executor) -> None:
+    """kill -9 of the whole process group once a flight is committed; the rerun reuses every
+    committed flight and ends with the serial fleet."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "uavplan", "fleet", str(parallel_runs["serial"].parent /
+               "fleet.toml"), "--out", str(out), "--no-solo", *executor]
+    proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240
+        while not _valid_keys(out):
+            assert proc.poll() is None, "the fleet ended before the kill"
+            assert time.monotonic() < deadline, "no flight committed"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    committed = _valid_keys(out)
+    assert 1 <= len(committed) < 4 and not (out / "fleet.json").exists()
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "fleet.json").read_text())
+    assert {f["name"] for f in summary["flights"] if f["reused"]} == committed
+    serial = json.loads((parallel_runs["serial"] / "fleet.json").read_text())
+    strip = [{**f, "reused": None} for f in summary["flights"]]
+    assert strip == [{**f, "reused": None} for f in serial["flights"]]
+    assert summary["pairs"] == serial["pairs"]

@@ -20,13 +20,17 @@ from .options import SEED
               help="A folder per flight (plan.json, path.csv, intent.json), fleet.json and"
                    " fleet.md; rerun to resume.")
 @click.option("--workers", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Plan flights that cannot meet at the same time in this many processes.")
+              help="Plan flights that cannot meet at the same time in this many processes"
+                   " (with --dask: LocalCluster workers, default 2).")
+@click.option("--dask", "dask_address", is_flag=False, flag_value="", default=None,
+              metavar="[ADDRESS]", help="Plan on Dask: at the scheduler ADDRESS (its workers"
+              " must see the same files), or an embedded LocalCluster.")
 @click.option("--seed", type=SEED, default=0, show_default=True)
 @click.option("--no-solo", is_flag=True, help="Skip each flight's solo plan (its delay and"
               " length against flying alone).")
 @click.option("--json", "as_json", is_flag=True, help="Print fleet.json.")
-def fleet_cmd(fleet_file: str, out_dir: str, workers: int, seed: int, no_solo: bool,
-              as_json: bool) -> None:
+def fleet_cmd(fleet_file: str, out_dir: str, workers: int, dask_address: str | None, seed: int,
+              no_solo: bool, as_json: bool) -> None:
     """Plan a fleet in priority order against each other's 4D intents (ASTM F3548-21)."""
     from ..files import check_writable, write_atomic
     from ..fleet.file import read_fleet
@@ -49,7 +53,7 @@ def fleet_cmd(fleet_file: str, out_dir: str, workers: int, seed: int, no_solo: b
                        f" length {result.length:.1f} m", err=True)
 
     result = plan_fleet(fleet, out, seed=seed, workers=workers, on_flight=progress,
-                        solo=not no_solo)
+                        solo=not no_solo, dask=dask_address)
     summary = fleet_summary(result)
     write_atomic(out / "fleet.json", json.dumps(summary, indent=1) + "\n")
     write_atomic(out / "fleet.md", fleet_markdown(result))

@@ -1,13 +1,14 @@
 """Where a campaign's runs execute: this process, local worker processes, or Dask.
 
 Every executor calls the same ``run`` on plain-data tasks and hands each finished record to
-``commit`` in this process, as it arrives; results never depend on the executor.
+``commit`` in this process, as it arrives; results never depend on the executor. The task
+iterator may yield None while tasks are running: nothing more can start until one is committed
+(the fleet's flights wait for the earlier flights they may meet).
 """
 
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import logging
 import multiprocessing
@@ -93,10 +94,16 @@ def _feed(pool: ProcessPoolExecutor, inflight: dict[Future, Any], retry: list[An
         inflight[pool.submit(run, task)] = task
 
 
+def campaign_run_name(task: Any) -> str:
+    """A campaign run's name in Dask keys: its algorithm and seed."""
+    return f"run-{task.algorithm}-{task.seed}"
+
+
 def run_dask(tasks: Iterable[Any], run: RunFunction, address: str, workers: int,
-             commit: Commit) -> None:
+             commit: Commit, name: Callable[[Any], str] = campaign_run_name) -> None:
     """Runs as Dask tasks: on the scheduler at address, or an embedded quiet LocalCluster;
-    submitted a few at a time (IN_FLIGHT per worker) from the task iterator."""
+    submitted a few at a time (IN_FLIGHT per worker) from the task iterator; ``name(task)``
+    begins each task's Dask key."""
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
@@ -118,17 +125,21 @@ def run_dask(tasks: Iterable[Any], run: RunFunction, address: str, workers: int,
         try:
             todo = iter(tasks)
 
-            def submit(task: Any) -> Any:
-                return client.submit(run, task, key=f"uavplan-run-{task.algorithm}-{task.seed}-"
-                                     f"{task_digest(task)}", pure=False)
-
             window = IN_FLIGHT * max(workers, 2)
-            running = as_completed([submit(t) for t in itertools.islice(todo, window)])
+            running = as_completed()
+
+            def refill() -> None:
+                while running.count() < window:
+                    task = next(todo, None)
+                    if task is None:
+                        return
+                    running.add(client.submit(run, task, pure=False,
+                                              key=f"uavplan-{name(task)}-{task_digest(task)}"))
+
+            refill()
             for fut in running:
                 commit(fut.result())
-                task = next(todo, None)
-                if task is not None:
-                    running.add(submit(task))
+                refill()
         finally:
             client.close()
     finally:

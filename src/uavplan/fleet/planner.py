@@ -22,7 +22,7 @@ import hashlib
 import json
 import math
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -82,6 +82,7 @@ class FlightResult:
     solo_length: float | None = None
     conflicts_with: tuple[str, ...] = ()
     reused: bool = False
+    cpu_s: float | None = None  # CPU seconds its fleet plans took (every departure tried)
 
     @property
     def planned(self) -> bool:
@@ -121,11 +122,15 @@ def flight_order(fleet: Fleet) -> list[FleetFlight]:
 
 def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
                workers: int = 1, on_flight: Callable[[FlightResult], Any] | None = None,
-               solo: bool = True) -> FleetResult:
+               solo: bool = True, dask: str | None = None) -> FleetResult:
     """Plan every flight of the fleet (see the module docstring). Each flight's folder is
     written under ``out_dir`` (a temporary folder without one) as it completes and reused on a
     rerun with the same inputs. ``solo``: also plan each flight alone, for its delay and length
-    against the fleet plan."""
+    against the fleet plan. ``workers`` local processes, or ``dask``: a scheduler's address
+    ("" an embedded LocalCluster of ``workers`` processes, at least 2) whose workers see the
+    same files; the plans are the same with every executor."""
+    from ..experiment.executors import run_dask, run_pool, run_serial
+
     text, path = scenario_text(fleet.scenario)
     base = _absolute_files(tomllib.loads(text), Path(path).parent)
     scratch = None
@@ -141,33 +146,95 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
             problem = flight_problem(fleet, flight, base)
             if problem:
                 raise UserError(problem)
-        order = flight_order(fleet)
-        done: dict[str, FlightResult] = {}
-        boxes: dict[str, tuple[float, float]] = {}
-        keys: dict[str, str] = {}
-        pending = list(order)
-        while pending:
-            wave = _wave(pending, base)
-            tasks = [_task(f, fleet, base, boxes, keys, root, seed, solo) for f in wave]
-            for flight, task, outcome in zip(wave, tasks, _run(tasks, workers), strict=True):
-                # A serial run would give this flight the wave's earlier flights too, when
-                # their boxes turned out to meet its own: then it is planned again, later.
-                if _task(flight, fleet, base, boxes, keys, root, seed, solo).key != task.key:
-                    break
-                result = _finish(flight, task, outcome, done, fleet.separation)
-                done[flight.name] = result
-                keys[flight.name] = task.key
-                boxes[flight.name] = _actual_box(result.plan)
-                pending.remove(flight)
-                if on_flight is not None:
-                    on_flight(result)
-        results = tuple(done[f.name] for f in order)
+        schedule = _Schedule(fleet, base, root, seed, solo, on_flight)
+        if dask is not None:
+            run_dask(schedule.tasks(), run_flight, dask, workers, schedule.commit,
+                     name=lambda task: f"flight-{task.name}")
+        elif workers > 1:
+            run_pool(schedule.tasks(), run_flight, workers, schedule.commit)
+        else:
+            run_serial(schedule.tasks(), run_flight, schedule.commit)
+        results = tuple(schedule.done[f.name] for f in schedule.order)
         trajectories = [trajectory(r.plan, r.name) for r in results if r.planned]
         return FleetResult(fleet, results, tuple(fleet_separation(trajectories,
                                                                   *fleet.separation)))
     finally:
         if scratch is not None:
             scratch.cleanup()
+
+
+class _Schedule:
+    """The flights' tasks in planning order, each handed out as soon as a serial run's inputs
+    for it are known: when every earlier unfinished flight's potential time box misses its
+    own. Outcomes are committed to their folders as they arrive and accepted in order; a
+    flight whose earlier flights turned out to reach its box is planned again with them."""
+
+    def __init__(self, fleet: Fleet, base: dict[str, Any], root: Path, seed: int, solo: bool,
+                 on_flight: Callable[[FlightResult], Any] | None) -> None:
+        self.fleet, self.base, self.root, self.seed, self.solo = fleet, base, root, seed, solo
+        self.on_flight = on_flight
+        self.order = flight_order(fleet)
+        self.potential = {f.name: _potential_box(f, base) for f in self.order}
+        self.done: dict[str, FlightResult] = {}
+        self.boxes: dict[str, tuple[float, float]] = {}
+        self.keys: dict[str, str] = {}
+        self.running: dict[str, FlightTask] = {}  # handed out, no outcome yet
+        self.finished: dict[str, FlightTask] = {}  # in its folder, not yet accepted
+        self.written: dict[str, Plan] = {}  # the plans this run wrote, until accepted
+
+    def tasks(self) -> Iterator[FlightTask | None]:
+        """The next task to plan, or None while none can start before a running one ends."""
+        while len(self.done) < len(self.order):
+            task = self._next_task()
+            if task is None and not self.running:
+                raise RuntimeError("fleet schedule: no flight can start and none is running")
+            yield task
+
+    def _next_task(self) -> FlightTask | None:
+        """The first flight that can start now (folders already holding its result are
+        accepted on the way), or None."""
+        unfinished = self.order[len(self.done):]
+        for i, flight in enumerate(unfinished):
+            if flight.name in self.running or flight.name in self.finished:
+                continue
+            mine = self.potential[flight.name]
+            if any(_meet(self.potential[e.name], mine) for e in unfinished[:i]):
+                continue
+            task = _task(flight, self.fleet, self.base, self.boxes, self.keys, self.root,
+                         self.seed, self.solo)
+            key_file = Path(task.folder) / KEY_FILE
+            if key_file.is_file() and key_file.read_text() == task.key:
+                self.finished[flight.name] = task
+                self._accept()
+                return self._next_task()
+            self.running[flight.name] = task
+            return task
+        return None
+
+    def commit(self, outcome: dict[str, Any]) -> None:
+        """Write a flight's outcome to its folder, then accept what can be accepted."""
+        task = self.running.pop(outcome["name"])
+        self.written[task.name] = _write_outcome(task, outcome, self.fleet.separation)
+        self.finished[task.name] = task
+        self._accept()
+
+    def _accept(self) -> None:
+        """Accept finished flights in order while their inputs are those of a serial run."""
+        while len(self.done) < len(self.order):
+            flight = self.order[len(self.done)]
+            task = self.finished.pop(flight.name, None)
+            if task is None:
+                return
+            written = self.written.pop(flight.name, None)
+            if _task(flight, self.fleet, self.base, self.boxes, self.keys, self.root,
+                     self.seed, self.solo).key != task.key:
+                return  # planned without an earlier flight that reaches it: plan it again
+            result = _read_result(flight, task, written, self.done, self.fleet.separation)
+            self.done[flight.name] = result
+            self.keys[flight.name] = task.key
+            self.boxes[flight.name] = _actual_box(result.plan)
+            if self.on_flight is not None:
+                self.on_flight(result)
 
 
 def trajectory(plan_: Plan, name: str) -> Trajectory:
@@ -299,6 +366,9 @@ def flight_scenario(task: FlightTask, departure: Any, with_intents: bool = True)
 def run_flight(task: FlightTask) -> dict[str, Any]:
     """Plan one flight: each departure in turn until a plan is feasible, and alone at its
     earliest departure; plain data back (it runs in worker processes)."""
+    import time
+
+    started = time.process_time()
     result = departure = None
     tried = 0
     for departure in task.departures:
@@ -307,6 +377,7 @@ def run_flight(task: FlightTask) -> dict[str, Any]:
         if result.feasible:
             break
     assert result is not None
+    cpu_s = time.process_time() - started
     solo = None
     if task.solo:
         alone = plan(flight_scenario(task, task.departures[0], with_intents=False),
@@ -316,56 +387,40 @@ def run_flight(task: FlightTask) -> dict[str, Any]:
             solo = {"length": float(alone.flown.evaluation.length[0]),
                     "feasible": alone.feasible, "points": path.points.tolist(),
                     "times": path.times.tolist()}
-    return {"plan": result.to_dict(), "departure": departure, "tried": tried, "solo": solo}
+    return {"name": task.name, "plan": result.to_dict(), "departure": departure, "tried": tried,
+            "solo": solo, "cpu_s": cpu_s}
 
 
-def _run(tasks: list[FlightTask], workers: int) -> list[dict[str, Any]]:
-    """Each task's outcome: None when its folder holds a finished result with the same key,
-    else planned (in worker processes when several are pending and workers > 1)."""
-    outcomes: dict[str, dict[str, Any] | None] = {}
-    todo = []
-    for task in tasks:
-        key_file = Path(task.folder) / KEY_FILE
-        if key_file.is_file() and key_file.read_text() == task.key:
-            outcomes[task.name] = None
-        else:
-            todo.append(task)
-    if workers > 1 and len(todo) > 1:
-        from concurrent.futures import ProcessPoolExecutor
+def _write_outcome(task: FlightTask, outcome: dict[str, Any],
+                   separation: tuple[float, float]) -> Plan:
+    """Commit a flight's outcome to its folder, its key written last (a folder without it is
+    planned again); its plan as read back."""
+    import tomli_w
 
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
-            for task, outcome in zip(todo, pool.map(run_flight, todo), strict=True):
-                outcomes[task.name] = outcome
-    else:
-        for task in todo:
-            outcomes[task.name] = run_flight(task)
-    return [outcomes[t.name] for t in tasks]
-
-
-def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | None,
-            done: dict[str, FlightResult], separation: tuple[float, float]) -> FlightResult:
-    """Commit a new outcome to the flight's folder (its key written last: a folder without it
-    is planned again), or read a finished folder back; the FlightResult either way."""
-    folder = Path(task.folder)
-    if outcome is not None:
-        ensure_dir(folder)
-        data = dict(task.data)
-        if outcome["departure"] is not None:
-            data["departure"] = outcome["departure"]
-        import tomli_w
-
-        write_atomic(folder / "scenario.toml", tomli_w.dumps(data))
-        write_atomic(folder / "plan.json", json.dumps(outcome["plan"], indent=1) + "\n")
+    folder = ensure_dir(Path(task.folder))
+    data = dict(task.data)
+    if outcome["departure"] is not None:
+        data["departure"] = outcome["departure"]
+    write_atomic(folder / "scenario.toml", tomli_w.dumps(data))
+    write_atomic(folder / "plan.json", json.dumps(outcome["plan"], indent=1) + "\n")
     result = read_plan(folder / "plan.json")
-    if outcome is not None:
-        origin = result.scenario.origin
-        points = result.flown.points if result.flown is not None else result.smoothed.points
-        write_atomic(folder / "path.csv", path_csv_text(points, origin))
-        write_intent(result, folder / "intent.json", separation)
-        meta = {"departure": outcome["departure"], "tried": outcome["tried"],
-                "solo": outcome["solo"]}
-        write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
-        write_atomic(folder / KEY_FILE, task.key)
+    points = result.flown.points if result.flown is not None else result.smoothed.points
+    write_atomic(folder / "path.csv", path_csv_text(points, result.scenario.origin))
+    write_intent(result, folder / "intent.json", separation)
+    meta = {"departure": outcome["departure"], "tried": outcome["tried"],
+            "solo": outcome["solo"], "cpu_s": outcome["cpu_s"]}
+    write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
+    write_atomic(folder / KEY_FILE, task.key)
+    return result
+
+
+def _read_result(flight: FleetFlight, task: FlightTask, written: Plan | None,
+                 done: dict[str, FlightResult], separation: tuple[float, float]) -> FlightResult:
+    """A finished flight's result from its folder (its plan read back unless ``written`` here
+    now), with, when it is unplannable, the earlier flights its best plan would lose
+    separation with."""
+    folder = Path(task.folder)
+    result = written if written is not None else read_plan(folder / "plan.json")
     meta = json.loads((folder / "fleet-flight.json").read_text())
     conflicts: tuple[str, ...] = ()
     if not result.feasible:  # which earlier flights its best plan would lose separation with
@@ -380,7 +435,8 @@ def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | Non
     alone = None if not solo or not solo["feasible"] else Trajectory(
         flight.name, np.array(solo["points"], float), np.array(solo["times"], float))
     return FlightResult(flight.name, result, meta["departure"], delay, meta["tried"], alone,
-                        solo["length"] if solo else None, conflicts, reused=outcome is None)
+                        solo["length"] if solo else None, conflicts,
+                        reused=written is None, cpu_s=meta.get("cpu_s"))
 
 
 def write_intent(result: Plan, path: Path, separation: tuple[float, float]) -> None:
@@ -398,18 +454,6 @@ def write_intent(result: Plan, path: Path, separation: tuple[float, float]) -> N
                                 horizontal=separation[0], vertical=separation[1],
                                 time_buffer=INTENT_TIME_BUFFER, volumes=INTENT_VOLUMES)
     write_atomic(path, json.dumps(intent, indent=1) + "\n")
-
-
-def _wave(pending: list[FleetFlight], base: dict[str, Any]) -> list[FleetFlight]:
-    """The next flights that can be planned now: the first pending one, and after it those
-    whose potential boxes meet no earlier pending flight's (a serial run would give them the
-    same earlier flights)."""
-    wave = [pending[0]]
-    for i, flight in enumerate(pending[1:], 1):
-        mine = _potential_box(flight, base)
-        if all(not _meet(_potential_box(e, base), mine) for e in pending[:i]):
-            wave.append(flight)
-    return wave
 
 
 def _potential_box(flight: FleetFlight, base: dict[str, Any]) -> tuple[float, float]:
