@@ -53,14 +53,17 @@ priority = 1
 def _sampled_separation(folder: Path, names: list[str], horizontal: float, vertical: float
                         ) -> float:
     """The least horizontal distance between any two flights while vertically within the
-    minimum, sampled every 0.25 s from their plan.json files (flown points, times, departure)."""
+    minimum, sampled every 0.25 s from their plan.json files (flown points, times, waits,
+    departure)."""
     tracks = []
     for name in names:
         data = json.loads((folder / name / "plan.json").read_text())
         points = np.array(data["flown"]["points"])
-        times = np.array(data["flown"]["times"]) + read_plan(
+        arrive = np.array(data["flown"]["times"]) + read_plan(
             folder / name / "plan.json").scenario.departure_s
-        tracks.append((points, times))
+        leave = arrive + np.array(data["flown"].get("waits", np.zeros(len(arrive))))
+        times = np.column_stack([arrive, leave]).ravel()  # a wait holds its point
+        tracks.append((np.repeat(points, 2, axis=0), times))
     least = np.inf
     for i, (pa, ta) in enumerate(tracks):
         for pb, tb in tracks[i + 1:]:
@@ -124,6 +127,11 @@ def test_workers_give_the_serial_plans(fleet_run, tmp_path) -> None:
         assert mine["departure"] == serial["departure"]
 
 
+#: One flight over jacksboro-airspace, without its departure.
+ONE = ('scenario = "jacksboro-airspace"\n[[flight]]\nname="x"\nstart=[36.5535, -84.1788, 520]\n'
+       'goal=[36.6707, -84.2794, 560]\n')
+
+
 @pytest.mark.parametrize("text, fragments", [
     ('scenario = "jacksboro-airspace"\n', ("flight", "missing")),
     ('scenario = "nowhere.toml"\n[[flight]]\nstart=[0,0]\ngoal=[1,1]\n', ("scenario",)),
@@ -133,6 +141,12 @@ def test_workers_give_the_serial_plans(fleet_run, tmp_path) -> None:
      '[[flight]]\nname="a"\nstart=[0,0]\ngoal=[80,100]\n', ("flight[1].name", "twice")),
     ('scenario = "paper-2d"\nseparation = [30]\n[[flight]]\nstart=[0,0]\ngoal=[80,100]\n',
      ("separation",)),
+    (ONE + 'departure="tomorrow"\n', ("fleet.toml: flight[0].departure", "RFC 3339")),
+    (ONE + 'departure=["2026-12-24T09:10:00Z", "2026-12-24T09:00:00Z"]\n',
+     ("fleet.toml: flight[0].departure", "ends before it begins")),
+    (ONE, ("fleet.toml: flight x: departure: missing",)),
+    (ONE.replace("36.5535", "30.5535") + f'departure="{T0}"\n',
+     ("fleet.toml: flight x: start", "outside the area")),
 ])
 def test_bad_fleet_files_exit_2_with_one_line(tmp_path, text, fragments) -> None:
     path = tmp_path / "fleet.toml"

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -143,12 +144,29 @@ def _departure(value: Any, key: str, fail: Any) -> tuple[Any, Any]:
     if value is None:
         return None, None
     if isinstance(value, list):
-        if len(value) != 2 or not all(isinstance(v, str) or _is_number(v) for v in value):
-            raise fail(key, "a window must be [earliest, latest]")
+        if len(value) != 2 or not (all(isinstance(v, str) for v in value) or
+                                   all(_is_number(v) for v in value)):
+            raise fail(key, "a window must be [earliest, latest], both texts or both numbers")
+        if _instant(value[1], key, fail) < _instant(value[0], key, fail):
+            raise fail(key, "the window ends before it begins")
         return value[0], value[1]
     if isinstance(value, str) or _is_number(value):
+        _instant(value, key, fail)
         return value, value
     raise fail(key, "must be a time (RFC 3339 text, or seconds in local scenarios) or a window")
+
+
+def _instant(value: str | float, key: str, fail: Any) -> float:
+    """A departure as seconds (RFC 3339 text with its time zone, or a number of seconds)."""
+    if not isinstance(value, str):
+        return float(value)
+    try:
+        stamp = datetime.fromisoformat(value.strip().replace("z", "Z"))
+    except ValueError:
+        raise fail(key, f"{value!r} is not an RFC 3339 date-time") from None
+    if stamp.tzinfo is None:
+        raise fail(key, f"{value!r} has no time zone (add Z for UTC)")
+    return stamp.timestamp()
 
 
 def _is_number(value: Any) -> bool:

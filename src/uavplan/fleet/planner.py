@@ -4,16 +4,16 @@ when it cannot fit, and checked afterwards by an independent separation test.
 
     flights in priority order (higher first, ties by earliest departure, then file order)
       → per flight: the airspace scenario re-read with its endpoints, vehicle and departure,
-        plus the intents of the earlier flights it may meet (space-time boxes)
+        plus the intents of the earlier flights it may meet (time boxes)
       → plan(); when infeasible, later departures within its window
       → its folder DIR/NAME/ (plan.json, path.csv, intent.json), committed as it completes
       → the fleet's pairwise separation (model/separation.py) and summary
 
 Resumable: a flight whose folder holds a plan.json made from the same inputs (its key: the
 flight, the airspace file, the seed, and the keys of the flights it was planned against) is
-read back, not replanned. Parallel: flights whose space-time boxes meet no earlier unfinished
-flight's are planned at the same time (--workers), with the same inputs as in a serial run,
-hence the same plans.
+read back, not replanned. Parallel: flights of any priority level whose time boxes meet no
+earlier unfinished flight's are planned at the same time (local processes or Dask, through the
+experiment layer's executors), with the same inputs as in a serial run, hence the same plans.
 """
 
 from __future__ import annotations
@@ -262,11 +262,12 @@ def flight_problem(fleet: Fleet, flight: FleetFlight, base: dict[str, Any] | Non
     if base is None:
         text, path = scenario_text(fleet.scenario)
         base = _absolute_files(tomllib.loads(text), Path(path).parent)
-    task = _task(flight, fleet, base, {}, {}, Path("."), 0, False)
+    where = f"{fleet.source}: flight {flight.name}"
     try:
-        flight_scenario(task, task.departures[0], with_intents=False)
+        task = _task(flight, fleet, base, {}, {}, Path("."), 0, False)
+        flight_scenario(task, task.departures[0], with_intents=False, source=where)
     except UserError as exc:
-        return f"flight {flight.name}: {exc}"
+        return str(exc) if str(exc).startswith(where) else f"{where}: {exc}"
     return None
 
 
@@ -326,8 +327,9 @@ def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
     """The flight's task: the intents of the earlier flights whose boxes meet its own."""
     if flight.earliest is None and base.get("coordinates") == "wgs84" and \
             "departure" not in base:
-        raise UserError(f"flight {flight.name}: departure: missing (the flights of a wgs84"
-                        f" scenario need RFC 3339 departure times to be deconflicted)")
+        raise UserError(f"{fleet.source}: flight {flight.name}: departure: missing (the flights"
+                        f" of a wgs84 scenario need RFC 3339 departure times to be"
+                        f" deconflicted)")
     mine = _potential_box(flight, base)
     earlier = sorted(name for name in boxes if _meet(boxes[name], mine))
     data = json.loads(json.dumps(base))  # a deep copy of plain TOML data
@@ -351,16 +353,17 @@ def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
                       digest.hexdigest())
 
 
-def flight_scenario(task: FlightTask, departure: Any, with_intents: bool = True) -> Scenario:
+def flight_scenario(task: FlightTask, departure: Any, with_intents: bool = True,
+                    source: str | None = None) -> Scenario:
     """The flight's scenario at one departure (without the earlier flights' intents for its
-    solo plan)."""
+    solo plan); ``source`` names it in errors (default: its folder's scenario.toml)."""
     data = dict(task.data)
     if departure is not None:
         data["departure"] = departure
     if not with_intents:
         data.pop("intents", None)
         data.pop("intent_margin", None)
-    return parse_scenario(data, source=str(Path(task.folder) / "scenario.toml"))
+    return parse_scenario(data, source=source or str(Path(task.folder) / "scenario.toml"))
 
 
 def run_flight(task: FlightTask) -> dict[str, Any]:
