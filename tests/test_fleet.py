@@ -335,3 +335,31 @@ def test_kill_9_in_parallel_then_rerun_loses_and_replans_nothing(parallel_runs, 
     strip = [{**f, "reused": None} for f in summary["flights"]]
     assert strip == [{**f, "reused": None} for f in serial["flights"]]
     assert summary["pairs"] == serial["pairs"]
+
+
+def test_short_flights_far_apart_start_together_and_a_near_one_waits(tmp_path) -> None:
+    """At the same departure, 1 km flights in opposite corners of jacksboro-airspace cannot
+    meet (their space-time boxes are apart), whatever their priorities; one beside the first
+    waits for it."""
+    import tomllib
+
+    from uavplan.fleet.planner import _Schedule
+    from uavplan.model.scenario_file import scenario_text
+    from uavplan.terrain.wgs84 import local_to_geodetic
+
+    def at(x: float, y: float) -> list[float]:
+        lat, lon, _ = local_to_geodetic(np.array([x]), np.array([y]), np.zeros(1),
+                                        (36.58958, -84.24583))
+        return [float(lat[0]), float(lon[0]), 700.0]
+
+    ends = {"west": ((-7000, -6000), (-6000, -6000)), "east": ((9000, 11000), (9000, 10000)),
+            "west-2": ((-7000, -5800), (-6000, -5800))}
+    text = 'scenario = "jacksboro-airspace"\n' + "".join(
+        f'[[flight]]\nname = "{name}"\nstart = {at(*a)}\ngoal = {at(*b)}\ndeparture = "{T0}"\n'
+        f"priority = {-i}\n" for i, (name, (a, b)) in enumerate(ends.items()))
+    (tmp_path / "fleet.toml").write_text(text)
+    fleet = read_fleet(tmp_path / "fleet.toml")
+    schedule = _Schedule(fleet, tomllib.loads(scenario_text(fleet.scenario)[0]), tmp_path, 0,
+                         False, None)
+    tasks = schedule.tasks()
+    assert [t and t.name for t in (next(tasks) for _ in range(3))] == ["west", "east", None]

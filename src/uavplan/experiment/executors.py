@@ -53,13 +53,15 @@ def watch_parent(parent: int) -> None:
     threading.Thread(target=watch, name="uavplan-parent-watch", daemon=True).start()
 
 
-def run_pool(tasks: Iterable[Any], run: RunFunction, workers: int, commit: Commit) -> None:
-    """Local processes (spawn start method), fed from the task iterator a few at a time (at
-    most IN_FLIGHT per worker), so memory does not grow with the number of runs; a pool broken
-    by a killed worker is rebuilt and the runs it held are run again."""
+def run_pool(tasks: Iterable[Any], run: RunFunction, workers: int, commit: Commit,
+             start_method: str = "spawn") -> None:
+    """Local processes (spawn start method by default: fresh interpreters), fed from the task
+    iterator a few at a time (at most IN_FLIGHT per worker), so memory does not grow with the
+    number of runs; a pool broken by a killed worker is rebuilt and the runs it held are run
+    again."""
     todo = iter(tasks)
     retry: list[Any] = []
-    context = multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context(start_method)
     for attempt in range(POOL_RESTARTS + 1):
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                    initializer=watch_parent, initargs=(os.getpid(),))

@@ -4,15 +4,15 @@ when it cannot fit, and checked afterwards by an independent separation test.
 
     flights in priority order (higher first, ties by earliest departure, then file order)
       → per flight: the airspace scenario re-read with its endpoints, vehicle and departure,
-        plus the intents of the earlier flights it may meet (time boxes)
+        plus the intents of the earlier flights it may meet (space-time boxes)
       → plan(); when infeasible, later departures within its window
       → its folder DIR/NAME/ (plan.json, path.csv, intent.json), committed as it completes
       → the fleet's pairwise separation (model/separation.py) and summary
 
 Resumable: a flight whose folder holds a plan.json made from the same inputs (its key: the
 flight, the airspace file, the seed, and the keys of the flights it was planned against) is
-read back, not replanned. Parallel: flights of any priority level whose time boxes meet no
-earlier unfinished flight's are planned at the same time (local processes or Dask, through the
+read back, not replanned. Parallel: flights of any priority level whose space-time boxes meet
+no earlier unfinished flight's are planned at the same time (local processes or Dask, through the
 experiment layer's executors), with the same inputs as in a serial run, hence the same plans.
 """
 
@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import multiprocessing
 import tomllib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -39,17 +40,26 @@ from ..model.schedule import path_profile
 from ..model.separation import PairSeparation, Trajectory, fleet_separation, pair_separation
 from ..planning.planfile import read_plan
 from ..planning.planner import Plan, plan
+from ..terrain.wgs84 import geodetic_to_local, local_to_geodetic
 from .file import Fleet, FleetFlight
 
 #: Later departures tried within a window: this many steps from earliest to latest.
 WINDOW_STEPS = 8
-#: A flight's time box lasts at most this many times its straight-line flight time (checked
-#: after planning; a longer flight is replanned in order, so serial and parallel agree).
+#: A flight's potential box: it lasts at most this many times its straight-line flight time
+#: and flies at most this many times the straight line (assumed before planning; an earlier
+#: flight that flew beyond its box sends a later one planned beside it back to be planned
+#: again, in order, so serial and parallel agree; a separation lost so is a conflict in the
+#: independent check).
 DURATION_FACTOR = 4.0
 KEY_FILE = "fleet-key.txt"
 #: A planned flight's intent: at most this many Volume4Ds, each widened by this many seconds.
 INTENT_VOLUMES = 40
 INTENT_TIME_BUFFER = 1.0
+#: Metres added to every side of a box: the flights' local frames may differ slightly.
+FRAME_PAD_M = 10.0
+#: A space-time box: (t0, t1, x0, x1, y0, y1), seconds on the scenario's clock and metres in
+#: the fleet's common frame.
+Box = tuple[float, float, float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -150,8 +160,10 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
         if dask is not None:
             run_dask(schedule.tasks(), run_flight, dask, workers, schedule.commit,
                      name=lambda task: f"flight-{task.name}")
-        elif workers > 1:
-            run_pool(schedule.tasks(), run_flight, workers, schedule.commit)
+        elif workers > 1:  # forked where possible: a script read from stdin, or without a
+            # main guard, can use workers (spawned workers import the caller's main module)
+            run_pool(schedule.tasks(), run_flight, workers, schedule.commit,
+                     "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         else:
             run_serial(schedule.tasks(), run_flight, schedule.commit)
         results = tuple(schedule.done[f.name] for f in schedule.order)
@@ -165,8 +177,8 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
 
 class _Schedule:
     """The flights' tasks in planning order, each handed out as soon as a serial run's inputs
-    for it are known: when every earlier unfinished flight's potential time box misses its
-    own. Outcomes are committed to their folders as they arrive and accepted in order; a
+    for it are known: when every earlier unfinished flight's potential space-time box misses
+    its own. Outcomes are committed to their folders as they arrive and accepted in order; a
     flight whose earlier flights turned out to reach its box is planned again with them."""
 
     def __init__(self, fleet: Fleet, base: dict[str, Any], root: Path, seed: int, solo: bool,
@@ -174,9 +186,10 @@ class _Schedule:
         self.fleet, self.base, self.root, self.seed, self.solo = fleet, base, root, seed, solo
         self.on_flight = on_flight
         self.order = flight_order(fleet)
-        self.potential = {f.name: _potential_box(f, base) for f in self.order}
+        self.potential = {f.name: _potential_box(f, fleet, base) for f in self.order}
+        self.origin = _common_origin(fleet, base)
         self.done: dict[str, FlightResult] = {}
-        self.boxes: dict[str, tuple[float, float]] = {}
+        self.boxes: dict[str, Box] = {}
         self.keys: dict[str, str] = {}
         self.running: dict[str, FlightTask] = {}  # handed out, no outcome yet
         self.finished: dict[str, FlightTask] = {}  # in its folder, not yet accepted
@@ -232,7 +245,8 @@ class _Schedule:
             result = _read_result(flight, task, written, self.done, self.fleet.separation)
             self.done[flight.name] = result
             self.keys[flight.name] = task.key
-            self.boxes[flight.name] = _actual_box(result.plan)
+            self.boxes[flight.name] = _actual_box(result.plan, self.origin,
+                                                  self.fleet.separation[0])
             if self.on_flight is not None:
                 self.on_flight(result)
 
@@ -322,7 +336,7 @@ def _absolute_files(data: dict[str, Any], folder: Path) -> dict[str, Any]:
 
 
 def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
-          boxes: dict[str, tuple[float, float]], keys: dict[str, str], root: Path, seed: int,
+          boxes: dict[str, Box], keys: dict[str, str], root: Path, seed: int,
           solo: bool) -> FlightTask:
     """The flight's task: the intents of the earlier flights whose boxes meet its own."""
     if flight.earliest is None and base.get("coordinates") == "wgs84" and \
@@ -330,7 +344,7 @@ def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
         raise UserError(f"{fleet.source}: flight {flight.name}: departure: missing (the flights"
                         f" of a wgs84 scenario need RFC 3339 departure times to be"
                         f" deconflicted)")
-    mine = _potential_box(flight, base)
+    mine = _potential_box(flight, fleet, base)
     earlier = sorted(name for name in boxes if _meet(boxes[name], mine))
     data = json.loads(json.dumps(base))  # a deep copy of plain TOML data
     data["start"], data["goal"] = list(flight.start), list(flight.goal)
@@ -459,32 +473,64 @@ def write_intent(result: Plan, path: Path, separation: tuple[float, float]) -> N
     write_atomic(path, json.dumps(intent, indent=1) + "\n")
 
 
-def _potential_box(flight: FleetFlight, base: dict[str, Any]) -> tuple[float, float]:
-    """The time box a flight may occupy before it is planned: from its earliest departure to
-    its latest plus DURATION_FACTOR × its straight-line flight time (the airspace is shared,
-    so only time keeps flights apart here)."""
+def _common_origin(fleet: Fleet, base: dict[str, Any]) -> tuple[float, float] | None:
+    """The origin of the frame that every flight's boxes are compared in (the scenario's, else
+    the first flight's start); None when positions are given in metres already."""
+    if base.get("coordinates") != "wgs84":
+        return None
+    origin = base.get("origin")
+    if isinstance(origin, list) and len(origin) == 2:
+        return float(origin[0]), float(origin[1])
+    return float(fleet.flights[0].start[0]), float(fleet.flights[0].start[1])
+
+
+def _xy(position: tuple[float, ...], origin: tuple[float, float] | None) -> np.ndarray:
+    """A flight's position (as the fleet file gives it) in the common frame (metres)."""
+    if origin is None:
+        return np.array(position[:2], float)
+    x, y, _ = geodetic_to_local(np.array([position[0]]), np.array([position[1]]), np.zeros(1),
+                                origin)
+    return np.array([x[0], y[0]])
+
+
+def _potential_box(flight: FleetFlight, fleet: Fleet, base: dict[str, Any]) -> Box:
+    """The space-time box a flight may occupy before it is planned: from its earliest
+    departure to its latest plus DURATION_FACTOR × its straight-line flight time, and around
+    the ellipse that holds every path no longer than DURATION_FACTOR × the straight line
+    (its endpoints the foci)."""
     lo = _seconds(flight.earliest) if flight.earliest is not None else 0.0
     hi = _seconds(flight.latest) if flight.latest is not None else 0.0
     speed = dict(flight.vehicle).get("speed") or float(base.get("vehicle", {}).get("speed", 15))
-    return lo, hi + DURATION_FACTOR * _straight_m(flight, base) / max(speed, 1e-9)
+    origin = _common_origin(fleet, base)
+    start, goal = _xy(flight.start, origin), _xy(flight.goal, origin)
+    straight = float(np.hypot(*(goal - start)))
+    reach = DURATION_FACTOR * straight
+    major, minor = reach / 2, math.sqrt(max(reach ** 2 - straight ** 2, 0.0)) / 2
+    ux, uy = (goal - start) / straight if straight > 0 else (1.0, 0.0)
+    half_x = math.hypot(major * ux, minor * uy) + FRAME_PAD_M
+    half_y = math.hypot(major * uy, minor * ux) + FRAME_PAD_M
+    mx, my = (start + goal) / 2
+    return (lo, hi + reach / max(speed, 1e-9), mx - half_x, mx + half_x, my - half_y,
+            my + half_y)
 
 
-def _straight_m(flight: FleetFlight, base: dict[str, Any]) -> float:
-    """The straight distance between the flight's endpoints (metres; lat/lon on a sphere)."""
-    a, b = flight.start, flight.goal
-    if base.get("coordinates") == "wgs84":
-        lat = math.radians((a[0] + b[0]) / 2)
-        return 6371e3 * math.hypot(math.radians(b[1] - a[1]) * math.cos(lat),
-                                   math.radians(b[0] - a[0]))
-    return math.hypot(b[0] - a[0], b[1] - a[1])
+def _actual_box(plan_: Plan, origin: tuple[float, float] | None, horizontal: float) -> Box:
+    """The space-time box a planned flight occupies, its sides moved out by the horizontal
+    separation (as its intent's volumes are)."""
+    track = trajectory(plan_, "")
+    xy = track.points[:, :2]
+    own = plan_.scenario.origin
+    if origin is not None and own is not None and tuple(own) != tuple(origin):
+        zeros = np.zeros(len(xy))
+        lat, lon, _ = local_to_geodetic(xy[:, 0], xy[:, 1], zeros, own)
+        x, y, _ = geodetic_to_local(lat, lon, zeros, origin)
+        xy = np.column_stack([x, y])
+    grow = horizontal + FRAME_PAD_M
+    return (float(track.times[0]), float(track.times[-1]), float(xy[:, 0].min() - grow),
+            float(xy[:, 0].max() + grow), float(xy[:, 1].min() - grow),
+            float(xy[:, 1].max() + grow))
 
 
-def _actual_box(plan_: Plan) -> tuple[float, float]:
-    """The time box a planned flight occupies."""
-    times = trajectory(plan_, "").times
-    return float(times[0]), float(times[-1])
-
-
-def _meet(a: tuple[float, float], b: tuple[float, float]) -> bool:
-    """Whether two time boxes overlap."""
-    return a[0] <= b[1] and b[0] <= a[1]
+def _meet(a: Box, b: Box) -> bool:
+    """Whether two space-time boxes overlap (in time, east and north)."""
+    return all(a[k] <= b[k + 1] and b[k] <= a[k + 1] for k in (0, 2, 4))
