@@ -302,7 +302,7 @@ def _valid_keys(out: Path) -> set[str]:
 def test_kill_9_in_parallel_then_rerun_loses_and_replans_nothing(parallel_runs, tmp_path,
                                                                   executor) -> None:
     """kill -9 of the whole process group once a flight is committed; the rerun reuses every
-    committed flight and ends with the serial fleet."""
+    committed flight and ends with the serial fleet; a third run reuses them all."""
     import os
     import signal
     import subprocess
@@ -335,6 +335,9 @@ def test_kill_9_in_parallel_then_rerun_loses_and_replans_nothing(parallel_runs, 
     strip = [{**f, "reused": None} for f in summary["flights"]]
     assert strip == [{**f, "reused": None} for f in serial["flights"]]
     assert summary["pairs"] == serial["pairs"]
+    third = subprocess.run(command, capture_output=True, text=True)  # all done: nothing to plan
+    assert third.returncode == 0, third.stderr
+    assert all(f["reused"] for f in json.loads((out / "fleet.json").read_text())["flights"])
 
 
 def test_short_flights_far_apart_start_together_and_a_near_one_waits(tmp_path) -> None:

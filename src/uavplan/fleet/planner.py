@@ -198,7 +198,9 @@ class _Schedule:
     def tasks(self) -> Iterator[FlightTask | None]:
         """The next task to plan, or None while none can start before a running one ends."""
         while len(self.done) < len(self.order):
-            task = self._next_task()
+            task = self._next_task()  # folders holding their results are accepted on the way
+            if task is None and len(self.done) == len(self.order):
+                return
             if task is None and not self.running:
                 raise RuntimeError("fleet schedule: no flight can start and none is running")
             yield task
