@@ -11,9 +11,9 @@ when it cannot fit, and checked afterwards by an independent separation test.
 
 Resumable: a flight whose folder holds a plan.json made from the same inputs (its key: the
 flight, the airspace file, the seed, and the keys of the flights it was planned against) is
-read back, not replanned. Parallel: flights whose space-time boxes meet no earlier unfinished
-flight's are planned at the same time (--workers), with the same inputs as in a serial run,
-hence the same plans.
+read back, not replanned. Parallel: flights of any priority level whose space-time boxes meet
+no earlier unfinished flight's are planned at the same time (local processes or Dask, through the
+experiment layer's executors), with the same inputs as in a serial run, hence the same plans.
 """
 
 from __future__ import annotations
@@ -21,8 +21,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import multiprocessing
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -39,17 +40,26 @@ from ..model.schedule import path_profile
 from ..model.separation import PairSeparation, Trajectory, fleet_separation, pair_separation
 from ..planning.planfile import read_plan
 from ..planning.planner import Plan, plan
+from ..terrain.wgs84 import geodetic_to_local, local_to_geodetic
 from .file import Fleet, FleetFlight
 
 #: Later departures tried within a window: this many steps from earliest to latest.
 WINDOW_STEPS = 8
-#: A flight's time box lasts at most this many times its straight-line flight time (checked
-#: after planning; a longer flight is replanned in order, so serial and parallel agree).
+#: A flight's potential box: it lasts at most this many times its straight-line flight time
+#: and flies at most this many times the straight line (assumed before planning; an earlier
+#: flight that flew beyond its box sends a later one planned beside it back to be planned
+#: again, in order, so serial and parallel agree; a separation lost so is a conflict in the
+#: independent check).
 DURATION_FACTOR = 4.0
 KEY_FILE = "fleet-key.txt"
 #: A planned flight's intent: at most this many Volume4Ds, each widened by this many seconds.
 INTENT_VOLUMES = 40
 INTENT_TIME_BUFFER = 1.0
+#: Metres added to every side of a box: the flights' local frames may differ slightly.
+FRAME_PAD_M = 10.0
+#: A space-time box: (t0, t1, x0, x1, y0, y1), seconds on the scenario's clock and metres in
+#: the fleet's common frame.
+Box = tuple[float, float, float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -82,6 +92,7 @@ class FlightResult:
     solo_length: float | None = None
     conflicts_with: tuple[str, ...] = ()
     reused: bool = False
+    cpu_s: float | None = None  # CPU seconds its fleet plans took (every departure tried)
 
     @property
     def planned(self) -> bool:
@@ -121,11 +132,15 @@ def flight_order(fleet: Fleet) -> list[FleetFlight]:
 
 def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
                workers: int = 1, on_flight: Callable[[FlightResult], Any] | None = None,
-               solo: bool = True) -> FleetResult:
+               solo: bool = True, dask: str | None = None) -> FleetResult:
     """Plan every flight of the fleet (see the module docstring). Each flight's folder is
     written under ``out_dir`` (a temporary folder without one) as it completes and reused on a
     rerun with the same inputs. ``solo``: also plan each flight alone, for its delay and length
-    against the fleet plan."""
+    against the fleet plan. ``workers`` local processes, or ``dask``: a scheduler's address
+    ("" an embedded LocalCluster of ``workers`` processes, at least 2) whose workers see the
+    same files; the plans are the same with every executor."""
+    from ..experiment.executors import run_dask, run_pool, run_serial
+
     text, path = scenario_text(fleet.scenario)
     base = _absolute_files(tomllib.loads(text), Path(path).parent)
     scratch = None
@@ -141,33 +156,101 @@ def plan_fleet(fleet: Fleet, out_dir: str | Path | None = None, seed: int = 0,
             problem = flight_problem(fleet, flight, base)
             if problem:
                 raise UserError(problem)
-        order = flight_order(fleet)
-        done: dict[str, FlightResult] = {}
-        boxes: dict[str, tuple[float, float]] = {}
-        keys: dict[str, str] = {}
-        pending = list(order)
-        while pending:
-            wave = _wave(pending, base)
-            tasks = [_task(f, fleet, base, boxes, keys, root, seed, solo) for f in wave]
-            for flight, task, outcome in zip(wave, tasks, _run(tasks, workers), strict=True):
-                # A serial run would give this flight the wave's earlier flights too, when
-                # their boxes turned out to meet its own: then it is planned again, later.
-                if _task(flight, fleet, base, boxes, keys, root, seed, solo).key != task.key:
-                    break
-                result = _finish(flight, task, outcome, done, fleet.separation)
-                done[flight.name] = result
-                keys[flight.name] = task.key
-                boxes[flight.name] = _actual_box(result.plan)
-                pending.remove(flight)
-                if on_flight is not None:
-                    on_flight(result)
-        results = tuple(done[f.name] for f in order)
+        schedule = _Schedule(fleet, base, root, seed, solo, on_flight)
+        if dask is not None:
+            run_dask(schedule.tasks(), run_flight, dask, workers, schedule.commit,
+                     name=lambda task: f"flight-{task.name}")
+        elif workers > 1:  # forked where possible: a script read from stdin, or without a
+            # main guard, can use workers (spawned workers import the caller's main module)
+            run_pool(schedule.tasks(), run_flight, workers, schedule.commit,
+                     "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        else:
+            run_serial(schedule.tasks(), run_flight, schedule.commit)
+        results = tuple(schedule.done[f.name] for f in schedule.order)
         trajectories = [trajectory(r.plan, r.name) for r in results if r.planned]
         return FleetResult(fleet, results, tuple(fleet_separation(trajectories,
                                                                   *fleet.separation)))
     finally:
         if scratch is not None:
             scratch.cleanup()
+
+
+class _Schedule:
+    """The flights' tasks in planning order, each handed out as soon as a serial run's inputs
+    for it are known: when every earlier unfinished flight's potential space-time box misses
+    its own. Outcomes are committed to their folders as they arrive and accepted in order; a
+    flight whose earlier flights turned out to reach its box is planned again with them."""
+
+    def __init__(self, fleet: Fleet, base: dict[str, Any], root: Path, seed: int, solo: bool,
+                 on_flight: Callable[[FlightResult], Any] | None) -> None:
+        self.fleet, self.base, self.root, self.seed, self.solo = fleet, base, root, seed, solo
+        self.on_flight = on_flight
+        self.order = flight_order(fleet)
+        self.potential = {f.name: _potential_box(f, fleet, base) for f in self.order}
+        self.origin = _common_origin(fleet, base)
+        self.done: dict[str, FlightResult] = {}
+        self.boxes: dict[str, Box] = {}
+        self.keys: dict[str, str] = {}
+        self.running: dict[str, FlightTask] = {}  # handed out, no outcome yet
+        self.finished: dict[str, FlightTask] = {}  # in its folder, not yet accepted
+        self.written: dict[str, Plan] = {}  # the plans this run wrote, until accepted
+
+    def tasks(self) -> Iterator[FlightTask | None]:
+        """The next task to plan, or None while none can start before a running one ends."""
+        while len(self.done) < len(self.order):
+            task = self._next_task()  # folders holding their results are accepted on the way
+            if task is None and len(self.done) == len(self.order):
+                return
+            if task is None and not self.running:
+                raise RuntimeError("fleet schedule: no flight can start and none is running")
+            yield task
+
+    def _next_task(self) -> FlightTask | None:
+        """The first flight that can start now (folders already holding its result are
+        accepted on the way), or None."""
+        unfinished = self.order[len(self.done):]
+        for i, flight in enumerate(unfinished):
+            if flight.name in self.running or flight.name in self.finished:
+                continue
+            mine = self.potential[flight.name]
+            if any(_meet(self.potential[e.name], mine) for e in unfinished[:i]):
+                continue
+            task = _task(flight, self.fleet, self.base, self.boxes, self.keys, self.root,
+                         self.seed, self.solo)
+            key_file = Path(task.folder) / KEY_FILE
+            if key_file.is_file() and key_file.read_text() == task.key:
+                self.finished[flight.name] = task
+                self._accept()
+                return self._next_task()
+            self.running[flight.name] = task
+            return task
+        return None
+
+    def commit(self, outcome: dict[str, Any]) -> None:
+        """Write a flight's outcome to its folder, then accept what can be accepted."""
+        task = self.running.pop(outcome["name"])
+        self.written[task.name] = _write_outcome(task, outcome, self.fleet.separation)
+        self.finished[task.name] = task
+        self._accept()
+
+    def _accept(self) -> None:
+        """Accept finished flights in order while their inputs are those of a serial run."""
+        while len(self.done) < len(self.order):
+            flight = self.order[len(self.done)]
+            task = self.finished.pop(flight.name, None)
+            if task is None:
+                return
+            written = self.written.pop(flight.name, None)
+            if _task(flight, self.fleet, self.base, self.boxes, self.keys, self.root,
+                     self.seed, self.solo).key != task.key:
+                return  # planned without an earlier flight that reaches it: plan it again
+            result = _read_result(flight, task, written, self.done, self.fleet.separation)
+            self.done[flight.name] = result
+            self.keys[flight.name] = task.key
+            self.boxes[flight.name] = _actual_box(result.plan, self.origin,
+                                                  self.fleet.separation[0])
+            if self.on_flight is not None:
+                self.on_flight(result)
 
 
 def trajectory(plan_: Plan, name: str) -> Trajectory:
@@ -195,11 +278,12 @@ def flight_problem(fleet: Fleet, flight: FleetFlight, base: dict[str, Any] | Non
     if base is None:
         text, path = scenario_text(fleet.scenario)
         base = _absolute_files(tomllib.loads(text), Path(path).parent)
-    task = _task(flight, fleet, base, {}, {}, Path("."), 0, False)
+    where = f"{fleet.source}: flight {flight.name}"
     try:
-        flight_scenario(task, task.departures[0], with_intents=False)
+        task = _task(flight, fleet, base, {}, {}, Path("."), 0, False)
+        flight_scenario(task, task.departures[0], with_intents=False, source=where)
     except UserError as exc:
-        return f"flight {flight.name}: {exc}"
+        return str(exc) if str(exc).startswith(where) else f"{where}: {exc}"
     return None
 
 
@@ -254,14 +338,15 @@ def _absolute_files(data: dict[str, Any], folder: Path) -> dict[str, Any]:
 
 
 def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
-          boxes: dict[str, tuple[float, float]], keys: dict[str, str], root: Path, seed: int,
+          boxes: dict[str, Box], keys: dict[str, str], root: Path, seed: int,
           solo: bool) -> FlightTask:
     """The flight's task: the intents of the earlier flights whose boxes meet its own."""
     if flight.earliest is None and base.get("coordinates") == "wgs84" and \
             "departure" not in base:
-        raise UserError(f"flight {flight.name}: departure: missing (the flights of a wgs84"
-                        f" scenario need RFC 3339 departure times to be deconflicted)")
-    mine = _potential_box(flight, base)
+        raise UserError(f"{fleet.source}: flight {flight.name}: departure: missing (the flights"
+                        f" of a wgs84 scenario need RFC 3339 departure times to be"
+                        f" deconflicted)")
+    mine = _potential_box(flight, fleet, base)
     earlier = sorted(name for name in boxes if _meet(boxes[name], mine))
     data = json.loads(json.dumps(base))  # a deep copy of plain TOML data
     data["start"], data["goal"] = list(flight.start), list(flight.goal)
@@ -284,21 +369,25 @@ def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
                       digest.hexdigest())
 
 
-def flight_scenario(task: FlightTask, departure: Any, with_intents: bool = True) -> Scenario:
+def flight_scenario(task: FlightTask, departure: Any, with_intents: bool = True,
+                    source: str | None = None) -> Scenario:
     """The flight's scenario at one departure (without the earlier flights' intents for its
-    solo plan)."""
+    solo plan); ``source`` names it in errors (default: its folder's scenario.toml)."""
     data = dict(task.data)
     if departure is not None:
         data["departure"] = departure
     if not with_intents:
         data.pop("intents", None)
         data.pop("intent_margin", None)
-    return parse_scenario(data, source=str(Path(task.folder) / "scenario.toml"))
+    return parse_scenario(data, source=source or str(Path(task.folder) / "scenario.toml"))
 
 
 def run_flight(task: FlightTask) -> dict[str, Any]:
     """Plan one flight: each departure in turn until a plan is feasible, and alone at its
     earliest departure; plain data back (it runs in worker processes)."""
+    import time
+
+    started = time.process_time()
     result = departure = None
     tried = 0
     for departure in task.departures:
@@ -307,6 +396,7 @@ def run_flight(task: FlightTask) -> dict[str, Any]:
         if result.feasible:
             break
     assert result is not None
+    cpu_s = time.process_time() - started
     solo = None
     if task.solo:
         alone = plan(flight_scenario(task, task.departures[0], with_intents=False),
@@ -316,56 +406,40 @@ def run_flight(task: FlightTask) -> dict[str, Any]:
             solo = {"length": float(alone.flown.evaluation.length[0]),
                     "feasible": alone.feasible, "points": path.points.tolist(),
                     "times": path.times.tolist()}
-    return {"plan": result.to_dict(), "departure": departure, "tried": tried, "solo": solo}
+    return {"name": task.name, "plan": result.to_dict(), "departure": departure, "tried": tried,
+            "solo": solo, "cpu_s": cpu_s}
 
 
-def _run(tasks: list[FlightTask], workers: int) -> list[dict[str, Any]]:
-    """Each task's outcome: None when its folder holds a finished result with the same key,
-    else planned (in worker processes when several are pending and workers > 1)."""
-    outcomes: dict[str, dict[str, Any] | None] = {}
-    todo = []
-    for task in tasks:
-        key_file = Path(task.folder) / KEY_FILE
-        if key_file.is_file() and key_file.read_text() == task.key:
-            outcomes[task.name] = None
-        else:
-            todo.append(task)
-    if workers > 1 and len(todo) > 1:
-        from concurrent.futures import ProcessPoolExecutor
+def _write_outcome(task: FlightTask, outcome: dict[str, Any],
+                   separation: tuple[float, float]) -> Plan:
+    """Commit a flight's outcome to its folder, its key written last (a folder without it is
+    planned again); its plan as read back."""
+    import tomli_w
 
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo))) as pool:
-            for task, outcome in zip(todo, pool.map(run_flight, todo), strict=True):
-                outcomes[task.name] = outcome
-    else:
-        for task in todo:
-            outcomes[task.name] = run_flight(task)
-    return [outcomes[t.name] for t in tasks]
-
-
-def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | None,
-            done: dict[str, FlightResult], separation: tuple[float, float]) -> FlightResult:
-    """Commit a new outcome to the flight's folder (its key written last: a folder without it
-    is planned again), or read a finished folder back; the FlightResult either way."""
-    folder = Path(task.folder)
-    if outcome is not None:
-        ensure_dir(folder)
-        data = dict(task.data)
-        if outcome["departure"] is not None:
-            data["departure"] = outcome["departure"]
-        import tomli_w
-
-        write_atomic(folder / "scenario.toml", tomli_w.dumps(data))
-        write_atomic(folder / "plan.json", json.dumps(outcome["plan"], indent=1) + "\n")
+    folder = ensure_dir(Path(task.folder))
+    data = dict(task.data)
+    if outcome["departure"] is not None:
+        data["departure"] = outcome["departure"]
+    write_atomic(folder / "scenario.toml", tomli_w.dumps(data))
+    write_atomic(folder / "plan.json", json.dumps(outcome["plan"], indent=1) + "\n")
     result = read_plan(folder / "plan.json")
-    if outcome is not None:
-        origin = result.scenario.origin
-        points = result.flown.points if result.flown is not None else result.smoothed.points
-        write_atomic(folder / "path.csv", path_csv_text(points, origin))
-        write_intent(result, folder / "intent.json", separation)
-        meta = {"departure": outcome["departure"], "tried": outcome["tried"],
-                "solo": outcome["solo"]}
-        write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
-        write_atomic(folder / KEY_FILE, task.key)
+    points = result.flown.points if result.flown is not None else result.smoothed.points
+    write_atomic(folder / "path.csv", path_csv_text(points, result.scenario.origin))
+    write_intent(result, folder / "intent.json", separation)
+    meta = {"departure": outcome["departure"], "tried": outcome["tried"],
+            "solo": outcome["solo"], "cpu_s": outcome["cpu_s"]}
+    write_atomic(folder / "fleet-flight.json", json.dumps(meta, indent=1) + "\n")
+    write_atomic(folder / KEY_FILE, task.key)
+    return result
+
+
+def _read_result(flight: FleetFlight, task: FlightTask, written: Plan | None,
+                 done: dict[str, FlightResult], separation: tuple[float, float]) -> FlightResult:
+    """A finished flight's result from its folder (its plan read back unless ``written`` here
+    now), with, when it is unplannable, the earlier flights its best plan would lose
+    separation with."""
+    folder = Path(task.folder)
+    result = written if written is not None else read_plan(folder / "plan.json")
     meta = json.loads((folder / "fleet-flight.json").read_text())
     conflicts: tuple[str, ...] = ()
     if not result.feasible:  # which earlier flights its best plan would lose separation with
@@ -380,7 +454,8 @@ def _finish(flight: FleetFlight, task: FlightTask, outcome: dict[str, Any] | Non
     alone = None if not solo or not solo["feasible"] else Trajectory(
         flight.name, np.array(solo["points"], float), np.array(solo["times"], float))
     return FlightResult(flight.name, result, meta["departure"], delay, meta["tried"], alone,
-                        solo["length"] if solo else None, conflicts, reused=outcome is None)
+                        solo["length"] if solo else None, conflicts,
+                        reused=written is None, cpu_s=meta.get("cpu_s"))
 
 
 def write_intent(result: Plan, path: Path, separation: tuple[float, float]) -> None:
@@ -400,44 +475,64 @@ def write_intent(result: Plan, path: Path, separation: tuple[float, float]) -> N
     write_atomic(path, json.dumps(intent, indent=1) + "\n")
 
 
-def _wave(pending: list[FleetFlight], base: dict[str, Any]) -> list[FleetFlight]:
-    """The next flights that can be planned now: the first pending one, and after it those
-    whose potential boxes meet no earlier pending flight's (a serial run would give them the
-    same earlier flights)."""
-    wave = [pending[0]]
-    for i, flight in enumerate(pending[1:], 1):
-        mine = _potential_box(flight, base)
-        if all(not _meet(_potential_box(e, base), mine) for e in pending[:i]):
-            wave.append(flight)
-    return wave
+def _common_origin(fleet: Fleet, base: dict[str, Any]) -> tuple[float, float] | None:
+    """The origin of the frame that every flight's boxes are compared in (the scenario's, else
+    the first flight's start); None when positions are given in metres already."""
+    if base.get("coordinates") != "wgs84":
+        return None
+    origin = base.get("origin")
+    if isinstance(origin, list) and len(origin) == 2:
+        return float(origin[0]), float(origin[1])
+    return float(fleet.flights[0].start[0]), float(fleet.flights[0].start[1])
 
 
-def _potential_box(flight: FleetFlight, base: dict[str, Any]) -> tuple[float, float]:
-    """The time box a flight may occupy before it is planned: from its earliest departure to
-    its latest plus DURATION_FACTOR × its straight-line flight time (the airspace is shared,
-    so only time keeps flights apart here)."""
+def _xy(position: tuple[float, ...], origin: tuple[float, float] | None) -> np.ndarray:
+    """A flight's position (as the fleet file gives it) in the common frame (metres)."""
+    if origin is None:
+        return np.array(position[:2], float)
+    x, y, _ = geodetic_to_local(np.array([position[0]]), np.array([position[1]]), np.zeros(1),
+                                origin)
+    return np.array([x[0], y[0]])
+
+
+def _potential_box(flight: FleetFlight, fleet: Fleet, base: dict[str, Any]) -> Box:
+    """The space-time box a flight may occupy before it is planned: from its earliest
+    departure to its latest plus DURATION_FACTOR × its straight-line flight time, and around
+    the ellipse that holds every path no longer than DURATION_FACTOR × the straight line
+    (its endpoints the foci)."""
     lo = _seconds(flight.earliest) if flight.earliest is not None else 0.0
     hi = _seconds(flight.latest) if flight.latest is not None else 0.0
     speed = dict(flight.vehicle).get("speed") or float(base.get("vehicle", {}).get("speed", 15))
-    return lo, hi + DURATION_FACTOR * _straight_m(flight, base) / max(speed, 1e-9)
+    origin = _common_origin(fleet, base)
+    start, goal = _xy(flight.start, origin), _xy(flight.goal, origin)
+    straight = float(np.hypot(*(goal - start)))
+    reach = DURATION_FACTOR * straight
+    major, minor = reach / 2, math.sqrt(max(reach ** 2 - straight ** 2, 0.0)) / 2
+    ux, uy = (goal - start) / straight if straight > 0 else (1.0, 0.0)
+    half_x = math.hypot(major * ux, minor * uy) + FRAME_PAD_M
+    half_y = math.hypot(major * uy, minor * ux) + FRAME_PAD_M
+    mx, my = (start + goal) / 2
+    return (lo, hi + reach / max(speed, 1e-9), mx - half_x, mx + half_x, my - half_y,
+            my + half_y)
 
 
-def _straight_m(flight: FleetFlight, base: dict[str, Any]) -> float:
-    """The straight distance between the flight's endpoints (metres; lat/lon on a sphere)."""
-    a, b = flight.start, flight.goal
-    if base.get("coordinates") == "wgs84":
-        lat = math.radians((a[0] + b[0]) / 2)
-        return 6371e3 * math.hypot(math.radians(b[1] - a[1]) * math.cos(lat),
-                                   math.radians(b[0] - a[0]))
-    return math.hypot(b[0] - a[0], b[1] - a[1])
+def _actual_box(plan_: Plan, origin: tuple[float, float] | None, horizontal: float) -> Box:
+    """The space-time box a planned flight occupies, its sides moved out by the horizontal
+    separation (as its intent's volumes are)."""
+    track = trajectory(plan_, "")
+    xy = track.points[:, :2]
+    own = plan_.scenario.origin
+    if origin is not None and own is not None and tuple(own) != tuple(origin):
+        zeros = np.zeros(len(xy))
+        lat, lon, _ = local_to_geodetic(xy[:, 0], xy[:, 1], zeros, own)
+        x, y, _ = geodetic_to_local(lat, lon, zeros, origin)
+        xy = np.column_stack([x, y])
+    grow = horizontal + FRAME_PAD_M
+    return (float(track.times[0]), float(track.times[-1]), float(xy[:, 0].min() - grow),
+            float(xy[:, 0].max() + grow), float(xy[:, 1].min() - grow),
+            float(xy[:, 1].max() + grow))
 
 
-def _actual_box(plan_: Plan) -> tuple[float, float]:
-    """The time box a planned flight occupies."""
-    times = trajectory(plan_, "").times
-    return float(times[0]), float(times[-1])
-
-
-def _meet(a: tuple[float, float], b: tuple[float, float]) -> bool:
-    """Whether two time boxes overlap."""
-    return a[0] <= b[1] and b[0] <= a[1]
+def _meet(a: Box, b: Box) -> bool:
+    """Whether two space-time boxes overlap (in time, east and north)."""
+    return all(a[k] <= b[k + 1] and b[k] <= a[k + 1] for k in (0, 2, 4))
