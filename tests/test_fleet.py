@@ -366,3 +366,23 @@ def test_short_flights_far_apart_start_together_and_a_near_one_waits(tmp_path) -
                          False, None)
     tasks = schedule.tasks()
     assert [t and t.name for t in (next(tasks) for _ in range(3))] == ["west", "east", None]
+
+
+def test_a_flight_beyond_its_potential_box_is_planned_again_with_the_flights_it_reaches(
+        tmp_path, monkeypatch) -> None:
+    """With potential boxes that meet nothing (as if every flight flew far beyond its box),
+    each flight is first planned without intents; its planned trajectory then reaches the
+    earlier flights, so it is planned again against them: no conflict, and each later flight's
+    scenario names the earlier flights' intents."""
+    import uavplan.fleet.planner as planner
+
+    monkeypatch.setattr(planner, "_potential_box",
+                        lambda flight, fleet, base: (-1e12, -1e12, 0.0, 0.0, 0.0, 0.0))
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text(_fleet_text(load_scenario("jacksboro-airspace")))
+    result = plan_fleet(read_fleet(fleet), tmp_path / "out", solo=False)
+    assert result.conflicts == 0
+    first, *later = [f.name for f in result.flights]
+    for name in later:
+        given = (tmp_path / "out" / name / "scenario.toml").read_text()
+        assert f"{first}/intent.json" in given

@@ -48,8 +48,8 @@ WINDOW_STEPS = 8
 #: A flight's potential box: it lasts at most this many times its straight-line flight time
 #: and flies at most this many times the straight line (assumed before planning; an earlier
 #: flight that flew beyond its box sends a later one planned beside it back to be planned
-#: again, in order, so serial and parallel agree; a separation lost so is a conflict in the
-#: independent check).
+#: again, in order, so serial and parallel agree; a flight that flew beyond its own box near
+#: an earlier flight it was not given is planned again with it).
 DURATION_FACTOR = 4.0
 KEY_FILE = "fleet-key.txt"
 #: A planned flight's intent: at most this many Volume4Ds, each widened by this many seconds.
@@ -179,7 +179,8 @@ class _Schedule:
     """The flights' tasks in planning order, each handed out as soon as a serial run's inputs
     for it are known: when every earlier unfinished flight's potential space-time box misses
     its own. Outcomes are committed to their folders as they arrive and accepted in order; a
-    flight whose earlier flights turned out to reach its box is planned again with them."""
+    flight whose earlier flights turned out to reach its box, or whose planned trajectory left
+    its potential box and meets an earlier flight it was not given, is planned again with them."""
 
     def __init__(self, fleet: Fleet, base: dict[str, Any], root: Path, seed: int, solo: bool,
                  on_flight: Callable[[FlightResult], Any] | None) -> None:
@@ -191,6 +192,9 @@ class _Schedule:
         self.done: dict[str, FlightResult] = {}
         self.boxes: dict[str, Box] = {}
         self.keys: dict[str, str] = {}
+        #: earlier flights a flight is given beyond those its potential box meets (its planned
+        #: trajectory reached them)
+        self.extra: dict[str, frozenset[str]] = {}
         self.running: dict[str, FlightTask] = {}  # handed out, no outcome yet
         self.finished: dict[str, FlightTask] = {}  # in its folder, not yet accepted
         self.written: dict[str, Plan] = {}  # the plans this run wrote, until accepted
@@ -216,7 +220,7 @@ class _Schedule:
             if any(_meet(self.potential[e.name], mine) for e in unfinished[:i]):
                 continue
             task = _task(flight, self.fleet, self.base, self.boxes, self.keys, self.root,
-                         self.seed, self.solo)
+                         self.seed, self.solo, self.extra.get(flight.name, frozenset()))
             key_file = Path(task.folder) / KEY_FILE
             if key_file.is_file() and key_file.read_text() == task.key:
                 self.finished[flight.name] = task
@@ -241,14 +245,21 @@ class _Schedule:
             if task is None:
                 return
             written = self.written.pop(flight.name, None)
+            extra = self.extra.get(flight.name, frozenset())
             if _task(flight, self.fleet, self.base, self.boxes, self.keys, self.root,
-                     self.seed, self.solo).key != task.key:
+                     self.seed, self.solo, extra).key != task.key:
                 return  # planned without an earlier flight that reaches it: plan it again
             result = _read_result(flight, task, written, self.done, self.fleet.separation)
+            actual = _actual_box(result.plan, self.origin, self.fleet.separation[0])
+            given = set(_given(flight, self.fleet, self.base, self.boxes, extra))
+            missed = {name for name, box in self.boxes.items()
+                      if name not in given and _meet(box, actual)}
+            if missed:  # it flew beyond its potential box, near flights it was not given
+                self.extra[flight.name] = extra | missed
+                return
             self.done[flight.name] = result
             self.keys[flight.name] = task.key
-            self.boxes[flight.name] = _actual_box(result.plan, self.origin,
-                                                  self.fleet.separation[0])
+            self.boxes[flight.name] = actual
             if self.on_flight is not None:
                 self.on_flight(result)
 
@@ -337,17 +348,25 @@ def _absolute_files(data: dict[str, Any], folder: Path) -> dict[str, Any]:
     return out
 
 
+def _given(flight: FleetFlight, fleet: Fleet, base: dict[str, Any], boxes: dict[str, Box],
+           extra: frozenset[str]) -> list[str]:
+    """The earlier flights whose intents a flight is planned against: those whose boxes meet
+    its potential box, and the extra ones its planned trajectory was found to reach."""
+    mine = _potential_box(flight, fleet, base)
+    return sorted(name for name in boxes if _meet(boxes[name], mine) or name in extra)
+
+
 def _task(flight: FleetFlight, fleet: Fleet, base: dict[str, Any],
           boxes: dict[str, Box], keys: dict[str, str], root: Path, seed: int,
-          solo: bool) -> FlightTask:
-    """The flight's task: the intents of the earlier flights whose boxes meet its own."""
+          solo: bool, extra: frozenset[str] = frozenset()) -> FlightTask:
+    """The flight's task: the intents of the earlier flights whose boxes meet its own (and
+    the extra ones its trajectory reached when it was planned without them)."""
     if flight.earliest is None and base.get("coordinates") == "wgs84" and \
             "departure" not in base:
         raise UserError(f"{fleet.source}: flight {flight.name}: departure: missing (the flights"
                         f" of a wgs84 scenario need RFC 3339 departure times to be"
                         f" deconflicted)")
-    mine = _potential_box(flight, fleet, base)
-    earlier = sorted(name for name in boxes if _meet(boxes[name], mine))
+    earlier = _given(flight, fleet, base, boxes, extra)
     data = json.loads(json.dumps(base))  # a deep copy of plain TOML data
     data["start"], data["goal"] = list(flight.start), list(flight.goal)
     data["name"] = flight.name
