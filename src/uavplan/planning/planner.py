@@ -32,7 +32,7 @@ from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termina
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
 from .polish import MAX_ITER, polish_best
-from .seed import seed_routes
+from .seed import route_decision, seed_routes
 from .smoothing import Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
 
@@ -204,7 +204,7 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
          waypoints: int | None = None, smooth: bool = True, max_evals: int | None = None,
          time_limit: float | None = None, variant: str | None = None,
          stages: Stages | None = None, callback: Callable[[Progress], Any] | None = None,
-         **params: Any) -> Plan:
+         seed_paths: tuple[np.ndarray, ...] = (), **params: Any) -> Plan:
     """Plan a path through the pipeline.
 
     ``algorithm`` is a label: ``ALGO[:VARIANT][+seed][+band][+polish]`` (case-insensitive); a
@@ -213,7 +213,9 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     together; ``time_limit`` (wall seconds) the whole pipeline; ``iterations=0`` has the search
     evaluate its initial population only. ``params`` go to the search, but for three the
     pipeline takes: ``guidance_mode`` and ``band_mode`` (the fields) and ``polish_iterations``
-    (the full polish's SLSQP iteration limit, default MAX_ITER).
+    (the full polish's SLSQP iteration limit, default MAX_ITER). ``seed_paths``: routes
+    (M, dim) from the start to the goal put first among the seed stage's routes (a replan's
+    remaining route).
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
@@ -230,7 +232,7 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     # polish of paper-2d, measured); the limit is lifted again on return.
     with threadpool_limits(limits=1, user_api="blas"):
         return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
-                         time_limit, callback, params).run()
+                         time_limit, callback, params, seed_paths).run()
 
 
 class _Pipeline:
@@ -238,14 +240,15 @@ class _Pipeline:
 
     def __init__(self, scenario: Scenario, method: PlanMethod, seed: int, population: int,
                  iterations: int, smooth: bool, max_evals: int | None, time_limit: float | None,
-                 callback: Callable[[Progress], Any] | None, params: dict[str, Any]) -> None:
+                 callback: Callable[[Progress], Any] | None, params: dict[str, Any],
+                 seed_paths: tuple[np.ndarray, ...] = ()) -> None:
         self.scenario, self.method, self.seed = scenario, method, seed
         self.population, self.iterations, self.smooth = population, iterations, smooth
         self.max_evals, self.callback = max_evals, callback
         self.guidance_mode = params.pop("guidance_mode", method.search.variant.guidance)
         self.band_mode = params.pop("band_mode", BAND_MODE)
         self.polish_iterations = int(params.pop("polish_iterations", MAX_ITER))
-        self.params = params
+        self.params, self.seed_paths = params, seed_paths
         self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
         self.rng = np.random.default_rng(seed)
         self.cpu0, self.wall0 = time.process_time(), time.perf_counter()
@@ -340,13 +343,17 @@ class _Pipeline:
         seeds = seed_routes(self.problem, deadline=None if left is None else
                             time.perf_counter() + SEED_SHARE * left)
         self.routes, self.obstacles = seeds.routes, seeds.obstacles
-        X = seeds.X[:self.population]
-        note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}" if len(X) else \
+        given = [route_decision(self.problem, np.asarray(r, dtype=float))
+                 for r in self.seed_paths]
+        X = np.vstack([*given, seeds.X])[:self.population] if given else \
+            seeds.X[:self.population]
+        labels = ["given"] * len(given) + list(seeds.labels)
+        note = f"{len(X)} routes: {', '.join(labels[:len(X)])}" if len(X) else \
             f"0 routes{': ' + seeds.why_none if seeds.why_none else ''}"
         if seeds.segments_scored:
             note += f"; {seeds.segments_scored} graph edges scored"
         self.reports.append(StageReport("seed", 0, 0, self.cpu() - started, note))
-        return X, min(seeds.promising, len(X))
+        return X, min(seeds.promising + len(given), len(X))
 
     def band_stage(self, seeds: np.ndarray) -> np.ndarray:
         """The initial population: the seeds as they are, then uniform draws after BAND_STEPS

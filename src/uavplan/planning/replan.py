@@ -35,10 +35,15 @@ from .smoothing import Smoothed
 #: Default deadline of a replan (wall seconds).
 DEFAULT_TIME_LIMIT = 1.0
 #: Lead-in lengths tried, in turn radii: 2 r lets the first turn reach 90° when the next leg is
-#: as long; the longer ones allow sharper turns back.
-LEAD_IN_RADII = (2.0, 4.0, 8.0)
+#: as long; the longer ones allow sharper turns back; 1 r (a first turn of up to 53°) when a
+#: zone close ahead blocks the longer ones.
+LEAD_IN_RADII = (2.0, 4.0, 8.0, 1.0)
 #: Share of the deadline's remainder one planning attempt may take (the rest: checks, retries).
 ATTEMPT_SHARE = 0.6
+#: The lead-in's climb in 3D at most this share of the climb limit (the rest: the first turn's).
+LEAD_IN_CLIMB = 0.9
+#: The state lies on the remaining route when its first leg leaves within this of the heading.
+HEADING_TOLERANCE = 1e-6
 #: Sides of the polygon circumscribing a loiter circle (its feasibility is checked on it).
 LOITER_SIDES = 36
 
@@ -144,60 +149,149 @@ def prefix_until(plan_: Plan, state: FlightState) -> np.ndarray:
     return np.vstack([points[times < state.time_s], np.asarray(state.position)[None]])
 
 
+def remaining_route(plan_: Plan, state: FlightState) -> np.ndarray:
+    """The rest of the plan's flown track from the state: the state's position, then the knots
+    after its time (zero-length legs, such as waits, dropped). (K, dim)."""
+    points, times = flown_track(plan_)
+    route = np.vstack([np.asarray(state.position, dtype=float)[None], points[times > state.time_s]])
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(route, axis=0), axis=1) > 1e-9])
+    return route[keep]
+
+
+def on_route(route: np.ndarray, state: FlightState) -> bool:
+    """Whether the route leaves the state along its heading (the state lies on the route, as
+    ``--at`` gives it): only then may the vehicle fly on along it without a turn."""
+    if len(route) < 2:
+        return False
+    first = route[1, :2] - route[0, :2]
+    gap = (math.atan2(first[1], first[0]) - state.heading + math.pi) % (2 * math.pi) - math.pi
+    return abs(gap) <= HEADING_TOLERANCE
+
+
 def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (),
            time_limit: float = DEFAULT_TIME_LIMIT, seed: int = 0,
            **plan_options: Any) -> Replan:
     """A feasible continuation from ``state`` to the goal with the airspace files ``added``,
     respecting the turn radius from the current heading and the climb limit, found within
-    ``time_limit`` wall seconds (building the scenario included); otherwise the fallback."""
+    ``time_limit`` wall seconds (building the scenario included); otherwise the fallback.
+
+    The remaining route is tried first: when nothing new blocks it, it is the continuation;
+    otherwise it seeds every planning attempt (the search can rejoin it)."""
     started = time.perf_counter()
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise UserError(f"--time-limit: must be a positive number of seconds, got {time_limit!r}")
+    deadline = started + time_limit
     files = tuple(str(Path(f).resolve()) for f in added)
     scenario = continuation_scenario(original.scenario, state.position, files, state.time_s)
+    models = _Models(scenario)
     radius = scenario.constraints.min_turn_radius
+    remaining = remaining_route(original, state)
+    along = on_route(remaining, state) or radius <= 0
     attempts, found = 0, None
+    if along and len(remaining) >= 2:
+        found = _route_plan(models, remaining, "remaining route", seed, started)
     for lead in (LEAD_IN_RADII if radius > 0 else (0.0,)):
-        left = time_limit - (time.perf_counter() - started)
-        if left <= 0.02 * time_limit:
-            break
-        attempts += 1
-        candidate = _attempt(scenario, state, lead * radius, ATTEMPT_SHARE * left, seed,
-                             plan_options)
-        if candidate is not None and (found is None or candidate.feasible):
-            found = candidate
         if found is not None and found.feasible:
             break
-    fallback = safe_fallback(scenario, state)
+        left = deadline - time.perf_counter()
+        if left <= 0.02 * time_limit:
+            break
+        entry = _lead_in(models, state, remaining if along else None, lead * radius)
+        if entry is None:
+            continue
+        attempts += 1
+        candidate = _attempt(models, entry, remaining if along else None, lead * radius,
+                             ATTEMPT_SHARE * left, seed, plan_options)
+        if found is None or candidate.feasible or (
+                not found.feasible and _objective(candidate) < _objective(found)):
+            found = candidate
+    fallback = safe_fallback(scenario, state, models.exact)
     return Replan(state, scenario, found, prefix_until(original, state), fallback, files,
                   time.perf_counter() - started, attempts)
 
 
-def _attempt(scenario: Scenario, state: FlightState, lead_in: float, time_limit: float,
-             seed: int, plan_options: dict[str, Any]) -> Plan | None:
-    """One continuation: plan from the end of a lead-in of ``lead_in`` metres along the heading
-    (none when 0), joined to the state and evaluated whole; None when the lead-in's end is
-    unusable (outside the area)."""
+def _objective(plan_: Plan) -> float:
+    """The penalised objective of a continuation's flown path (to keep the least infeasible)."""
+    assert plan_.flown is not None
+    return float(plan_.flown.evaluation.objective[0])
+
+
+class _Models:
+    """The continuation scenario and its two cost models, made once per replan."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.exact = CostModel(scenario)
+        self.integral = CostModel(scenario, altitude_term="integral")
+
+
+def _route_plan(models: _Models, points: np.ndarray, label: str, seed: int,
+                started: float) -> Plan:
+    """A given route (the remaining one) as a continuation Plan: flown as it is, evaluated by
+    the continuation scenario's exact cost model."""
+    evaluation = models.exact.evaluate(points[None])
+    smoothed = Smoothed(points, float(evaluation.length[0]), bool(evaluation.feasible[0]),
+                        "polyline")
+    flown = Flown(points, "remaining", models.integral.evaluate(points[None]))
+    return Plan(models.scenario.with_waypoints(len(points) - 2), label, seed, 0, 0, points,
+                evaluation, smoothed, np.array([float(evaluation.objective[0])]), np.zeros(1),
+                2, time.perf_counter() - started, flown=flown)
+
+
+def _lead_in(models: _Models, state: FlightState, route: np.ndarray | None,
+             length: float) -> np.ndarray | None:
+    """The lead-in's end: ``length`` metres along the heading (none when 0: the state), in 3D
+    at the altitude the route the vehicle is on has there (its climb carries on), else level,
+    else climbing, whichever leg is clear first; None when it leaves the area or none is."""
+    scenario = models.scenario
     start = np.asarray(scenario.start, dtype=float)
-    direction = np.zeros(scenario.dim)
-    direction[:2] = math.cos(state.heading), math.sin(state.heading)
-    entry = start + lead_in * direction
+    if length <= 0:
+        return start
+    entry = start.copy()
+    entry[:2] += length * np.array([math.cos(state.heading), math.sin(state.heading)])
     (lo_x, hi_x), (lo_y, hi_y) = scenario.area
-    if lead_in > 0 and not (lo_x <= entry[0] <= hi_x and lo_y <= entry[1] <= hi_y):
+    if not (lo_x <= entry[0] <= hi_x and lo_y <= entry[1] <= hi_y) or \
+            math.dist(entry[:2], scenario.goal[:2]) <= 1e-6:
         return None
-    if lead_in > 0 and math.dist(entry[:2], scenario.goal[:2]) <= 1e-6:
-        return None
+    if scenario.dim == 2:
+        clear = models.exact.evaluate(np.stack([start, entry])[None]).feasible[0]
+        return entry if clear else None
+    rise = LEAD_IN_CLIMB * length * min(math.tan(math.radians(
+        scenario.constraints.max_climb_deg)), 1.0)
+    levels = [start[2], start[2] + rise, start[2] + rise / 2]
+    if route is not None:
+        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route[:, :2], axis=0).T))])
+        ahead = float(np.interp(length, run, route[:, 2]))
+        levels.insert(0, min(max(ahead, start[2] - rise), start[2] + rise))
+    legs = np.repeat(np.stack([start, entry])[None], len(levels), axis=0)
+    legs[:, 1, 2] = levels
+    evaluation = models.exact.evaluate(legs)
+    clear = np.flatnonzero(evaluation.feasible)
+    return legs[clear[0], 1] if len(clear) else None
+
+
+def _attempt(models: _Models, entry: np.ndarray, route: np.ndarray | None, lead_in: float,
+             time_limit: float, seed: int, plan_options: dict[str, Any]) -> Plan:
+    """One continuation: plan from the lead-in's end (the state itself when ``lead_in`` is
+    0), the rest of the route the vehicle is on as a seed, joined to the state and evaluated
+    whole with the continuation scenario's models."""
+    scenario = models.scenario
+    tail = []
+    if route is not None:
+        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route[:, :2], axis=0).T))])
+        tail = [np.vstack([entry[None], route[run > lead_in + 1e-9]])]
     sub_scenario = replace(scenario, start=tuple(float(v) for v in entry)) if lead_in > 0 \
         else scenario
-    sub = plan(sub_scenario, seed=seed, time_limit=max(time_limit, 1e-3), **plan_options)
-    return _joined(scenario, sub) if lead_in > 0 else sub
+    sub = plan(sub_scenario, seed=seed, time_limit=max(time_limit, 1e-3),
+               seed_paths=tuple(tail), **plan_options)
+    return _joined(models, sub) if lead_in > 0 else sub
 
 
-def _joined(scenario: Scenario, sub: Plan) -> Plan:
+def _joined(models: _Models, sub: Plan) -> Plan:
     """The sub-plan with the state's position put before each of its paths, evaluated with the
-    continuation scenario's cost model (so the lead-in and its turn are checked)."""
+    continuation scenario's cost models (so the lead-in and its turn are checked)."""
+    scenario, model, integral = models.scenario, models.exact, models.integral
     start = np.asarray(scenario.start, dtype=float)[None]
-    model, integral = CostModel(scenario), CostModel(scenario, altitude_term="integral")
     path = np.vstack([start, sub.path])
     smooth_pts = np.vstack([start, sub.smoothed.points])
     smooth_ev = model.evaluate(smooth_pts[None])
@@ -212,7 +306,8 @@ def _joined(scenario: Scenario, sub: Plan) -> Plan:
                    x=None)
 
 
-def safe_fallback(scenario: Scenario, state: FlightState) -> Fallback:
+def safe_fallback(scenario: Scenario, state: FlightState,
+                  model: CostModel | None = None) -> Fallback:
     """Hover at the state (no turn radius) or loiter on a circle of the turn radius beside the
     heading, on the side whose circle is clear; feasibility checked with the exact cost."""
     position = np.asarray(scenario.start, dtype=float)
@@ -229,7 +324,7 @@ def safe_fallback(scenario: Scenario, state: FlightState) -> Fallback:
         normal = np.array([-math.sin(state.heading), math.cos(state.heading)]) * side
         center = position.copy()
         center[:2] += radius * normal
-        fallback = _loiter(scenario, center, radius)
+        fallback = _loiter(scenario, center, radius, model or CostModel(scenario))
         if fallback.feasible:
             return fallback
         best = best or fallback
@@ -237,7 +332,8 @@ def safe_fallback(scenario: Scenario, state: FlightState) -> Fallback:
     return best
 
 
-def _loiter(scenario: Scenario, center: np.ndarray, radius: float) -> Fallback:
+def _loiter(scenario: Scenario, center: np.ndarray, radius: float,
+            model: CostModel) -> Fallback:
     """A loiter circle checked on its circumscribing polygon (which contains it) and by its
     centre's distance to the zones (a zone inside the polygon would not touch its edges)."""
     angles = np.linspace(0.0, 2.0 * math.pi, LOITER_SIDES + 1)
@@ -245,7 +341,7 @@ def _loiter(scenario: Scenario, center: np.ndarray, radius: float) -> Fallback:
     ring = np.repeat(center[None], LOITER_SIDES + 1, axis=0)
     ring[:, 0] += outer * np.cos(angles)
     ring[:, 1] += outer * np.sin(angles)
-    evaluation = CostModel(scenario).evaluate(ring[None])
+    evaluation = model.evaluate(ring[None])
     broken = [k for k, v in evaluation.violations.items() if k != "turn" and v[0] > 0]
     ahead = center.copy()
     ahead[0] += 1e-6 * max(1.0, float(np.max(np.abs(center))))
