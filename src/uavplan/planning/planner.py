@@ -33,7 +33,7 @@ from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
 from .polish import MAX_ITER, polish_best
 from .seed import route_decision, seed_routes
-from .smoothing import Smoothed, smooth_path
+from .smoothing import SAMPLES_PER_SEGMENT, Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
 
 #: Time-to-target thresholds: J + ρ·V ≤ factor × the scenario's reference cost.
@@ -57,6 +57,12 @@ BAND_SHARE = 0.5
 #: in 3D; without a reserve it got none, and paper-3d at 2 790 evaluations fell from 28/30 runs
 #: within 1 % of the reference to 0/30, bench/peers/'s uavplan-reserve row).
 EVAL_SEARCH_SHARE = 0.5
+#: Under a time limit the polish starts only when this many of its batches (1 + 3·(dim − 1)
+#: paths each) fit in the time left at the probed cost per path.
+POLISH_BATCHES = 4
+#: The probe's straight routes beside the direct one: shares of the altitude range (3D) or of
+#: the offset range (2D, 0.5 the middle).
+PROBE_SHARES = (0.1, 0.3, 0.7, 0.9)
 
 
 @dataclass(frozen=True)
@@ -259,6 +265,9 @@ class _Pipeline:
         self.evaluations = 0
         self.routes: tuple[np.ndarray, ...] = ()
         self.obstacles = None  # the seed stage's planar obstacles (2D), for the flown path
+        #: wall seconds to evaluate a batch of n paths (under a time limit, from the probe)
+        self.batch_cost: Callable[[float], float] | None = None
+        self.probed: tuple[np.ndarray, float, float, int] = (np.zeros(0), math.inf, 0.0, 0)
 
     def cpu(self) -> float:
         """CPU seconds since the pipeline began."""
@@ -286,9 +295,18 @@ class _Pipeline:
         stages, problem = self.method.stages, self.problem
         seeds, promising = self.seed_stage() if stages.seed else (np.zeros((0, problem.dims)), 0)
         band = stages.band and not self.short_of_time(BAND_SHARE) and stages.search
-        if stages.search:
+        fits, guide = self.probe(seeds) if stages.search and self.deadline is not None else \
+            (True, True)
+        if stages.search and not fits:  # no time for one batch: the best probed candidate
+            band = False
+            x, objective, search_cpu, nfev = self.probed
+            history, history_time = np.array([objective]), np.zeros(1)
+            self.reports.append(StageReport("search", 0, 0, 0.0, "skipped: the time left"
+                                            " would not hold one batch; the best of the seeds"
+                                            " and the straight route"))
+        elif stages.search:
             initial = self.band_stage(seeds) if band else (seeds if len(seeds) else None)
-            result, search_cpu = self.search_stage(initial, guided=not band)
+            result, search_cpu = self.search_stage(initial, guided=not band and guide)
             x, objective, nfev = result.x, float(result.fun), result.nfev
             history, history_time = result.history, result.history_time
         else:  # the seeds are the candidates: the best of them, then the polish
@@ -305,8 +323,11 @@ class _Pipeline:
             self.reports[-1] = replace(seed_report, evaluations=len(f),
                                        cpu_s=seed_report.cpu_s + search_cpu)
             promising = max(0, promising - 1) if i < promising else promising
-        if stages.polish:
+        if stages.polish and self.fits(POLISH_BATCHES * (1 + 3 * (problem.encoding.dim - 1)),
+                                       reserve=True):  # (POLISH_BATCHES batches as one: loose)
             x, objective = self.polish_stage(x, objective, seeds[:promising])
+        elif stages.polish:
+            self.reports.append(StageReport("polish", 0, 0, 0.0, "skipped: out of time"))
         per_eval = search_cpu / max(nfev, 1)
         self.reports = [StageReport(r.name, r.evaluations, r.field_steps, r.cpu_s, r.note,
                                     r.cpu_s / per_eval if per_eval > 0 else None)
@@ -314,8 +335,9 @@ class _Pipeline:
         path = problem.decode(x[None])[0]
         evaluation = problem.cost.evaluate(path[None])
         started = self.cpu()
-        if self.smooth and not (problem.encoding.dim == 2 and self.short_of_time(0.0)):
-            smoothed = smooth_path(problem.cost, path)
+        if self.smooth and not (problem.encoding.dim == 2 and self.short_of_time(0.0)) and \
+                self.fits(2 * SAMPLES_PER_SEGMENT):
+            smoothed = smooth_path(problem.cost, path, deadline=self.deadline)
         else:  # out of time in 2D: the taut path is the one flown anyway
             smoothed = Smoothed(path, float(evaluation.length[0]),
                                 bool(evaluation.feasible[0]), "polyline")
@@ -334,6 +356,65 @@ class _Pipeline:
                     history_time, self.evaluations, time.perf_counter() - self.wall0,
                     params, x=x, flown=flown, stages=tuple(self.reports), trace=trace,
                     cpu_s=self.cpu())
+
+    def load(self) -> float:
+        """Wall seconds per CPU second of this pipeline so far (≥ 1: the machine's load)."""
+        cpu = self.cpu()
+        return max(1.0, (time.perf_counter() - self.wall0) / cpu) if cpu > 0 else 1.0
+
+    def fits(self, paths: float, reserve: bool = False) -> bool:
+        """Whether evaluating ``paths`` paths in one batch (at the probed cost) fits in the
+        time left (less the reserve when ``reserve``); always without a time limit."""
+        left = self.left(reserve)
+        return left is None or self.batch_cost is None or self.batch_cost(paths) <= left
+
+    def probe(self, seeds: np.ndarray) -> tuple[bool, bool]:
+        """Under a time limit, what a batch costs: the straight route evaluated alone, then
+        with the seeds and straight routes beside it (other altitudes in 3D, other sides in
+        2D) — the candidates when no search batch fits — and a field step on those; from the
+        two CPU times, an affine cost per batch (vectorised: jacksboro 1.3 ms for 1 path,
+        2.8 ms for 5, 22 ms for 50). Returns whether the search's first batch fits in the time
+        left, and with its guided start."""
+        problem, enc = self.problem, self.problem.encoding
+        D = enc.count
+        straight = np.clip(np.zeros(problem.dims), problem.lower, problem.upper)
+        lo, hi = problem.lower[D:] if enc.dim == 3 else problem.lower, \
+            problem.upper[D:] if enc.dim == 3 else problem.upper
+        others = np.repeat(straight[None], len(PROBE_SHARES), axis=0)
+        for row, share in zip(others, PROBE_SHARES, strict=True):
+            if enc.dim == 3:  # level routes across the altitude range
+                row[D:] = lo + share * (hi - lo)
+            else:  # the straight route shifted to either side
+                row[:] = np.clip((share - 0.5) * (hi - lo), lo, hi)
+        candidates = np.vstack([straight[None], seeds, others])
+        cpu = self.cpu()
+        first = problem(candidates[:1])
+        single = self.cpu() - cpu
+        rest = problem(candidates[1:])
+        many = self.cpu() - cpu - single
+        slope = max((many - single) / max(len(candidates) - 2, 1), 0.0)
+        base = max(single - slope, 0.0)
+        # measured in CPU time (a preempted wall-clock measurement can be off tenfold on a
+        # loaded machine), turned into wall time by the pipeline's own wall/CPU ratio so far
+        self.batch_cost = lambda n: (base + slope * n) * self.load()
+        f = np.concatenate([first, rest])
+        self.evaluations += len(candidates)
+        i = int(np.argmin(f))
+        self.probed = (candidates[i], float(f[i]), self.cpu() - cpu, len(candidates))
+        self.note(float(f[i]))
+        spec, guided = self.method.search, 0.0
+        name = spec.algorithm.cls.guided_start
+        steps = int(spec.algorithm.make(self.population, spec.variant.name, **self.params)
+                    .params.get(name, 0)) if name else 0
+        if steps:  # a field step costs about as its evaluation scales
+            started = self.cpu()
+            problem.guidance(candidates[1:], 1.0, 1.0)
+            guided = steps * (self.cpu() - started) * self.load() * self.batch_cost(
+                self.population) / max(self.batch_cost(len(candidates) - 1), 1e-12)
+        left = self.left(reserve=True)
+        assert left is not None
+        batch = self.batch_cost(self.population)
+        return batch <= left, batch + guided <= left
 
     def seed_stage(self) -> tuple[np.ndarray, int]:
         """Seed routes as decision vectors (at most the population), and how many of the first
@@ -374,7 +455,8 @@ class _Pipeline:
         return np.minimum(np.maximum(X, problem.lower), problem.upper)
 
     def search_stage(self, initial: np.ndarray | None, guided: bool):
-        """The registered algorithm on the problem, from the prepared initial population."""
+        """The registered algorithm on the problem, from the prepared initial population (its
+        guided start off when not ``guided``: the band drew it, or no time is left for it)."""
         started = self.cpu()
         spec = self.method.search
         params = dict(self.params)

@@ -66,10 +66,15 @@ class Seeds:
 def seed_routes(problem: PathProblem, count: int = CLASS_ROUTES,
                 deadline: float | None = None) -> Seeds:
     """Seeds for the problem: class geodesics in 2D (no new class after ``deadline``,
-    time.perf_counter()), graph routes in 3D."""
+    time.perf_counter()), graph routes in 3D (none when the graph cannot be finished by the
+    deadline, judged layer by layer from what the layers so far took)."""
     if problem.encoding.dim == 2:
         return _planar_seeds(problem, count, deadline)
-    return _graph_seeds(problem)
+    try:
+        return _graph_seeds(problem, deadline)
+    except OutOfTime:
+        return Seeds(np.zeros((0, problem.dims)), (), (), 0, 0,
+                     "out of time for the seed graph")
 
 
 def side_signature(points: np.ndarray, centers: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -224,9 +229,9 @@ def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> S
     return Seeds(X, labels, tuple(routes), 0, promising, why, obstacles)
 
 
-def _graph_seeds(problem: PathProblem) -> Seeds:
+def _graph_seeds(problem: PathProblem, deadline: float | None = None) -> Seeds:
     """Dynamic programming over the coarse (station, offset, altitude) graph."""
-    graph = _LayeredGraph(problem)
+    graph = _LayeredGraph(problem, deadline)
     forward, back = graph.sweep(reverse=False)
     backward, ahead = graph.sweep(reverse=True)
     middle = LAYERS // 2
@@ -254,7 +259,7 @@ class _LayeredGraph:
     """States (x, y, z, offset) on LAYERS − 1 coarse stations, start and goal at the ends, and
     the true cost of every edge between consecutive layers that the climb limit allows."""
 
-    def __init__(self, problem: PathProblem) -> None:
+    def __init__(self, problem: PathProblem, deadline: float | None = None) -> None:
         enc, cost = problem.encoding, problem.cost
         self.cost, D = cost, enc.count
         frac = np.arange(1, LAYERS) / LAYERS
@@ -272,7 +277,16 @@ class _LayeredGraph:
         # Eq. 4's altitude term, summed over the fine waypoints an edge stands for
         self.altitude_weight = (cost.k3 * cost.hover_energy / (2 * cost.ceiling)
                                 * (D + 2) / LAYERS)
-        self.edges = [self._edges(a, b) for a, b in zip(self.states[:-1], self.states[1:], strict=False)]
+        self.edges = []
+        started = time.perf_counter()
+        pairs = list(zip(self.states[:-1], self.states[1:], strict=True))
+        for k, (a, b) in enumerate(pairs):
+            now = time.perf_counter()
+            # the next layer pair costs about what the inner ones took on average
+            if deadline is not None and (now >= deadline or (
+                    k > 1 and now + (now - started) / k * (len(pairs) - k) > deadline)):
+                raise OutOfTime
+            self.edges.append(self._edges(a, b))
         self.scored = sum(int(np.isfinite(w).sum()) for w in self.edges)
 
     def _edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ polyline more tightly) until it is feasible again; if no reduction works, the po
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,14 +49,18 @@ def tightened_control(polyline: np.ndarray, cut: float) -> np.ndarray:
     return np.concatenate([polyline[:1], triples, polyline[-1:]])
 
 
-def smooth_path(cost: CostModel, polyline: np.ndarray) -> Smoothed:
-    """Smooth a polyline (P, dim); fall back step by step until the result is feasible."""
+def smooth_path(cost: CostModel, polyline: np.ndarray, deadline: float | None = None
+                ) -> Smoothed:
+    """Smooth a polyline (P, dim); fall back step by step until the result is feasible (no
+    further step after ``deadline``, time.perf_counter(): the polyline then)."""
     polyline = np.asarray(polyline, dtype=float)
     samples = SAMPLES_PER_SEGMENT * (len(polyline) - 1) + 1
     if len(polyline) < 3:
         ev = cost.evaluate(polyline[None])
         return Smoothed(polyline, float(ev.length[0]), bool(ev.feasible[0]), "polyline")
     for cut in CUT_FRACTIONS:  # one at a time, the first feasible wins: memory of one curve
+        if deadline is not None and time.perf_counter() > deadline:
+            break
         control = polyline if cut is None else tightened_control(polyline, cut)
         pts = bspline_curve(control, samples)
         evaluation = cost.evaluate(pts[None])

@@ -26,9 +26,11 @@ import math
 import os
 import stat
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -456,9 +458,31 @@ def read_raster(path: str | Path) -> GeoRaster:
     return GeoRaster(z, (t.a, t.b, t.c, t.d, t.e, t.f), crs, shown)
 
 
+#: Terrains already loaded, by (source, file stamp, origin), newest last: a replan re-reads its
+#: scenario file under a deadline (jacksboro's DEM took 10 ms of CPU each time); RasterTerrain
+#: is not changed after it is made (its pyramids are built once, lazily), so it can be shared.
+_LOADED: dict[tuple[Any, ...], RasterTerrain] = {}
+LOADED_KEEP = 4
+
+
+def _memo(key: tuple[Any, ...], load: Callable[[], RasterTerrain]) -> RasterTerrain:
+    """The terrain loaded under ``key`` before, or ``load()`` kept for next time."""
+    if key not in _LOADED:
+        _LOADED[key] = load()
+        while len(_LOADED) > LOADED_KEEP:
+            del _LOADED[next(iter(_LOADED))]
+    return _LOADED[key]
+
+
 def load_dem(path: str | Path, origin: Origin | None = None) -> RasterTerrain:
-    """Load a DEM file as terrain in the local frame about ``origin`` (lat, lon); see module doc."""
-    return raster_terrain(read_raster(path), origin)
+    """Load a DEM file as terrain in the local frame about ``origin`` (lat, lon); see module doc.
+    A file loaded before and not changed since (same size and modification time) is reused."""
+    try:
+        info = Path(path).stat()
+        stamp: tuple[Any, ...] = (str(Path(path).resolve()), info.st_mtime_ns, info.st_size)
+    except OSError:  # read_raster names the file
+        return raster_terrain(read_raster(path), origin)
+    return _memo(("file", *stamp, origin), lambda: raster_terrain(read_raster(path), origin))
 
 
 # ---- matplotlib's Jacksboro sample ------------------------------------------------------------
@@ -493,7 +517,8 @@ def load_matplotlib_dem(name: str, origin: Origin | None = None) -> RasterTerrai
     if key not in MATPLOTLIB_DEMS:
         raise UserError(f"matplotlib:{name}: unknown sample DEM; available: "
                         f"{', '.join(MATPLOTLIB_DEMS)}")
-    return raster_terrain(MATPLOTLIB_DEMS[key](), origin)
+    return _memo(("matplotlib", key, origin),
+                 lambda: raster_terrain(MATPLOTLIB_DEMS[key](), origin))
 
 
 def write_geotiff(path: str | Path, raster: GeoRaster, nodata: float | None = None) -> Path:

@@ -10,9 +10,10 @@ from __future__ import annotations
 import itertools
 import math
 import sys
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -468,10 +469,29 @@ def low_segments(terrain: Terrain, start: np.ndarray, delta: np.ndarray, lowest:
     return np.arange(len(start)), ground
 
 
+#: ground_range's results per terrain object (weakly held), by area and samples: every plan
+#: of a 3D scenario builds its encoding's altitude bounds from it (jacksboro: 10 ms of CPU).
+_RANGES: weakref.WeakKeyDictionary[Any, dict[tuple[Any, ...], tuple[float, float]]] = \
+    weakref.WeakKeyDictionary()
+
+
 def ground_range(terrain: Terrain, area: tuple[tuple[float, float], tuple[float, float]],
                  samples: int = 201) -> tuple[float, float]:
     """Minimum and maximum ground height over the area, on a grid fine enough for the terrain
-    (at most 2001 × 2001 points, taken a few rows at a time)."""
+    (at most 2001 × 2001 points, taken a few rows at a time); kept per terrain object."""
+    key = (tuple(map(tuple, area)), samples)
+    try:
+        known = _RANGES.setdefault(terrain, {})
+    except TypeError:  # a terrain that cannot be weakly referenced or hashed
+        return _ground_range(terrain, area, samples)
+    if key not in known:
+        known[key] = _ground_range(terrain, area, samples)
+    return known[key]
+
+
+def _ground_range(terrain: Terrain, area: tuple[tuple[float, float], tuple[float, float]],
+                  samples: int) -> tuple[float, float]:
+    """ground_range, computed."""
     (xmin, xmax), (ymin, ymax) = area
     res = terrain.resolution
 
