@@ -17,7 +17,7 @@ from uavplan.model.problem import PathProblem
 from uavplan.model.scenario_file import builtin_path, load_scenario
 from uavplan.model.shortest import scenario_geodesic
 from uavplan.optimize import Termination, make_optimizer, parse_label
-from uavplan.planning.planner import plan
+from uavplan.planning.planner import PROBE_SHARES, plan
 from uavplan.planning.stages import STAGE_NAMES, PlanMethod, Stages, parse_method
 
 e2e = pytest.mark.e2e
@@ -360,3 +360,49 @@ def test_polish_iterations_bound_the_full_polish() -> None:
          for n in (20, MAX_ITER, 200)}
     assert J[200] < J[MAX_ITER] < J[20]
     assert float(plan(scn, seed=1).evaluation.total[0]) == J[MAX_ITER]
+
+
+# ---- every stage holds an expired deadline: the best found so far ---------------------------
+
+def test_the_3d_seed_graph_gives_no_routes_after_its_deadline() -> None:
+    from uavplan.planning.seed import seed_routes
+
+    problem = PathProblem(load_scenario("paper-3d"))
+    assert len(seed_routes(problem).X) > 0
+    late = seed_routes(problem, deadline=time.perf_counter() - 1.0)
+    assert late.X.shape == (0, problem.dims) and "out of time" in late.why_none
+
+
+def test_smoothing_after_its_deadline_keeps_the_polyline() -> None:
+    from uavplan.planning.smoothing import smooth_path
+
+    p = plan("paper-3d", **SMALL)
+    cost = PathProblem(p.scenario).cost
+    assert smooth_path(cost, p.path).method.startswith("bspline")
+    late = smooth_path(cost, p.path, deadline=time.perf_counter() - 1.0)
+    assert late.method == "polyline" and np.array_equal(late.points, p.path)
+
+
+@pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])
+def test_a_deadline_too_short_for_one_batch_returns_the_best_probed_candidate(name: str) -> None:
+    """Past the deadline the search, the polish and the smoothing do not start: the plan is the
+    best of the seeds and the straight routes the probe evaluated (those evaluations only)."""
+    plan(name, **SMALL)
+    p = plan(name, time_limit=1e-6)
+    assert "skipped" in stage(p, "search").note and "skipped" in stage(p, "polish").note
+    assert p.smoothed.method == "polyline" and p.history.shape == (1,)
+    seeds = int(stage(p, "seed").note.split()[0])
+    assert p.evaluations == 1 + seeds + len(PROBE_SHARES)  # the probe's candidates only
+    problem = PathProblem(p.scenario)
+    straight = problem.evaluate(np.clip(np.zeros(problem.dims), problem.lower, problem.upper
+                                        )[None]) if name == "paper-2d" else None
+    assert p.history[0] == pytest.approx(float(p.evaluation.objective[0]))
+    if straight is not None:  # the best probed is no worse than the straight route
+        assert p.history[0] <= float(straight.objective[0]) + 1e-9
+
+
+def test_without_a_time_limit_nothing_is_probed() -> None:
+    """The probe runs only under a time limit: default plans stay as they were (the search's
+    evaluations are all the plan's, but for the polish)."""
+    p = plan("paper-2d", **SMALL)
+    assert stage(p, "search").evaluations + stage(p, "polish").evaluations == p.evaluations

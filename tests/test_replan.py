@@ -191,8 +191,11 @@ def test_a_timed_scenario_continues_on_its_clock(tmp_path) -> None:
     assert run_main("plan", "jacksboro-traffic", "--out", base).returncode == 0
     (tmp_path / "popup.geojson").write_text(json.dumps(POPUP))
     out = tmp_path / "r"
+    # a generous deadline: this checks the clock, not the deadline (on a loaded machine the
+    # default 1 s of wall time can be too little CPU for this timed scenario)
     proc = run_main("replan", base / "plan.json", "--at", "300", "--add",
-                    tmp_path / "popup.geojson", "--out", out, "--export", "intent")
+                    tmp_path / "popup.geojson", "--out", out, "--export", "intent",
+                    "--time-limit", "10")
     assert proc.returncode == 0, proc.stderr
     data = json.loads((out / "plan.json").read_text())
     first = json.loads((base / "plan.json").read_text())["departure"]
@@ -203,3 +206,36 @@ def test_a_timed_scenario_continues_on_its_clock(tmp_path) -> None:
     assert shift == pytest.approx(300.0)
     assert data["feasible"] and all(v == 0 for v in data["flown"]["violations"].values())
     assert json.loads((out / "intent.json").read_text())["volumes"]
+
+
+def test_nothing_new_in_the_way_the_continuation_is_the_remaining_route(base, tmp_path) -> None:
+    """Without a new zone across it, the replan keeps the rest of the route exactly (the state,
+    then the flown path's later knots), through the command line and read back."""
+    from uavplan.planning.replan import remaining_route
+
+    plan = read_plan(base / "base" / "plan.json")
+    state = state_at(plan, 200.0)
+    rest = remaining_route(plan, state)
+    points = np.asarray(plan.flown.points)
+    assert np.allclose(rest[0], state.position) and np.array_equal(rest[-1], points[-1])
+    assert len(rest) < len(points)  # the knots already flown are gone
+    result = replan(plan, state, (), time_limit=1.0)
+    assert result.feasible and result.attempts == 0
+    assert np.array_equal(result.continuation.flown.points, rest)
+    out = tmp_path / "r"
+    proc = run_main("replan", base / "base" / "plan.json", "--at", "200", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((out / "plan.json").read_text())
+    assert data["flown"]["source"] == "remaining"
+    assert np.allclose(np.array(data["flown"]["points"]), rest, atol=1e-9)
+
+
+def test_a_blocked_remaining_route_seeds_the_new_plan(base) -> None:
+    """With the pop-up zone across it, the remaining route is not kept; it is the first seed of
+    the attempt that replaced it."""
+    plan = read_plan(base / "base" / "plan.json")
+    result = replan(plan, state_at(plan, 200.0), (base / "popup.geojson",), time_limit=1.0)
+    assert result.feasible and result.attempts >= 1
+    assert result.continuation.flown.source != "remaining"
+    seed_note = [s.note for s in result.continuation.stages if s.name == "seed"][0]
+    assert seed_note.split(": ", 1)[1].startswith("given"), seed_note

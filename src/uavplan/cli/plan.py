@@ -135,7 +135,7 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     """Plan a path with a registered algorithm, smooth it, and report (exit 3 if infeasible)."""
     from ..files import check_writable
     from ..model.reachability import check_reachable
-    from ..planning.planner import plan
+    from ..planning.planner import plan, warm_up
 
     ctx = click.get_current_context()
     out_dir = Path(opt["out_dir"]) if opt["out_dir"] else None
@@ -165,6 +165,8 @@ def plan_cmd(scenario: str, **opt: Any) -> None:
     stages = parse_method(algorithm).stages if staged else Stages.default()
     stages = stages.without(*(name for name in ("seed", "band", "polish")
                               if opt[f"no_{name}"]))
+    if opt["time_limit"] is not None:  # start-up, before the deadline's clock
+        warm_up(scn)
     result = plan(scn, algorithm=algorithm, seed=opt["seed"], population=opt["population"],
                   iterations=opt["iterations"], waypoints=opt["waypoints"],
                   smooth=not opt["no_smooth"], stages=stages, max_evals=opt["max_evals"],

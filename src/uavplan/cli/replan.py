@@ -40,6 +40,7 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
     feasible continuation was found: the fallback is reported)."""
     from ..files import check_writable
     from ..planning.planfile import read_plan
+    from ..planning.planner import warm_up
     from ..planning.replan import replan
 
     ctx = click.get_current_context()
@@ -65,6 +66,7 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
         check_writable(out_dir)
     options = export_settings(original.scenario, opt, opt["export_formats"]) if exporting else None
     # The deadline is the replan's own (reading plan.json and start-up are reported apart).
+    warm_up(original.scenario)
     result = replan(original, state, tuple(opt["added"]), time_limit=limit, seed=opt["seed"])
     out = _output(result)
     if result.continuation is not None:

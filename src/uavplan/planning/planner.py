@@ -47,9 +47,11 @@ BAND_MODE = "band"
 POLISH_MAX_VARIABLES = 400
 #: Under a time limit: the share kept back for smoothing and the flown path, and the shares of
 #: what is left that the seed stage and (before a polish) the search may take; the band stage
-#: runs only while that much is left.
+#: runs only while that much is left. The seed stage's share is the larger: its exact geodesic
+#: (2D) is what a plan under a short deadline is made of (paper-2d at 0.05 s on a loaded
+#: machine: with 0.3 the geodesic ran out of time and the plan was infeasible).
 RESERVE = 0.3
-SEED_SHARE = 0.3
+SEED_SHARE = 0.6
 SEARCH_SHARE = 0.5
 BAND_SHARE = 0.5
 #: Under an evaluation budget (max_evals), the share the search may spend before a polish: the
@@ -239,6 +241,24 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     with threadpool_limits(limits=1, user_api="blas"):
         return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
                          time_limit, callback, params, seed_paths).run()
+
+
+def warm_up(scenario: Scenario) -> None:
+    """Load the compiled kernels a plan of ``scenario`` uses: numba loads each from its cache at
+    the first call in a process (paper-2d's geodesic: 0.4 s of CPU), work a deadline should not
+    pay for. The command line calls this before the clock of --time-limit starts (start-up)."""
+    from ..airspace.geodesic import OutOfTime
+    from ..errors import UserError
+    from .seed import PlanarObstacles
+
+    ends = np.array([scenario.start, scenario.goal], dtype=float)
+    CostModel(scenario).evaluate(ends[None])
+    obstacles = PlanarObstacles.of(scenario)
+    if obstacles.graphable:
+        try:  # the first kernel calls are what loads them; the route itself is not needed
+            obstacles.geodesic(ends[0, :2], ends[1, :2], deadline=time.perf_counter() + 0.01)
+        except (OutOfTime, UserError):
+            pass
 
 
 class _Pipeline:

@@ -44,6 +44,9 @@ MAX_SEED_OBSTACLES = MAX_EXACT_DISKS
 #: The 3D graph: layers between start and goal, offsets and altitudes per layer, and the largest
 #: lateral jump between layers in offset steps.
 LAYERS, OFFSETS, ALTITUDES, MAX_LATERAL = 8, 9, 12, 3
+#: The coarse graph tried when the full one cannot finish by the seed stage's deadline: offsets,
+#: altitudes and lateral jump (about a thirteenth of the full graph's edges).
+COARSE = (5, 6, 2)
 #: Least terrain sample steps per graph edge, one per terrain cell beyond (the seeds' clearance
 #: is sampled, a heuristic; plans are checked exactly).
 EDGE_SAMPLES = 8
@@ -230,8 +233,12 @@ def _planar_seeds(problem: PathProblem, count: int, deadline: float | None) -> S
 
 
 def _graph_seeds(problem: PathProblem, deadline: float | None = None) -> Seeds:
-    """Dynamic programming over the coarse (station, offset, altitude) graph."""
-    graph = _LayeredGraph(problem, deadline)
+    """Dynamic programming over the coarse (station, offset, altitude) graph; when it cannot
+    finish by the deadline, over the coarser graph COARSE (OutOfTime when neither can)."""
+    try:
+        graph = _LayeredGraph(problem, deadline)
+    except OutOfTime:
+        graph = _LayeredGraph(problem, deadline, COARSE)
     forward, back = graph.sweep(reverse=False)
     backward, ahead = graph.sweep(reverse=True)
     middle = LAYERS // 2
@@ -259,15 +266,17 @@ class _LayeredGraph:
     """States (x, y, z, offset) on LAYERS − 1 coarse stations, start and goal at the ends, and
     the true cost of every edge between consecutive layers that the climb limit allows."""
 
-    def __init__(self, problem: PathProblem, deadline: float | None = None) -> None:
+    def __init__(self, problem: PathProblem, deadline: float | None = None,
+                 grid: tuple[int, int, int] = (OFFSETS, ALTITUDES, MAX_LATERAL)) -> None:
         enc, cost = problem.encoding, problem.cost
         self.cost, D = cost, enc.count
         frac = np.arange(1, LAYERS) / LAYERS
         fine = np.arange(1, D + 1) / (D + 1)
         o_lo, o_hi = np.interp(frac, fine, enc.lower[:D]), np.interp(frac, fine, enc.upper[:D])
-        z_levels = np.linspace(enc.lower[D], enc.upper[D], ALTITUDES)
+        self.offsets, self.altitudes, self.lateral = grid
+        z_levels = np.linspace(enc.lower[D], enc.upper[D], self.altitudes)
         delta = enc.goal[:2] - enc.start[:2]
-        share = np.linspace(0.0, 1.0, OFFSETS)
+        share = np.linspace(0.0, 1.0, self.offsets)
         self.states = [np.array([[*enc.start, 0.0]])]
         for k, f in enumerate(frac):
             o, z = np.meshgrid(o_lo[k] + share * (o_hi[k] - o_lo[k]), z_levels, indexing="ij")
@@ -278,15 +287,18 @@ class _LayeredGraph:
         self.altitude_weight = (cost.k3 * cost.hover_energy / (2 * cost.ceiling)
                                 * (D + 2) / LAYERS)
         self.edges = []
-        started = time.perf_counter()
         pairs = list(zip(self.states[:-1], self.states[1:], strict=True))
+        # the rest is judged by the slowest layer pair so far in CPU time (one preempted pair's
+        # wall time can be several times its work on a loaded machine) times the graph's own
+        # wall/CPU ratio so far
+        slowest, wall0, cpu0 = 0.0, time.perf_counter(), time.process_time()
         for k, (a, b) in enumerate(pairs):
-            now = time.perf_counter()
-            # the next layer pair costs about what the inner ones took on average
-            if deadline is not None and (now >= deadline or (
-                    k > 1 and now + (now - started) / k * (len(pairs) - k) > deadline)):
+            now, cpu = time.perf_counter(), time.process_time()
+            load = max(1.0, (now - wall0) / (cpu - cpu0)) if cpu > cpu0 else 1.0
+            if deadline is not None and now + slowest * load * (len(pairs) - k) > deadline:
                 raise OutOfTime
             self.edges.append(self._edges(a, b))
+            slowest = max(slowest, time.process_time() - cpu)
         self.scored = sum(int(np.isfinite(w).sum()) for w in self.edges)
 
     def _edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -297,10 +309,10 @@ class _LayeredGraph:
         if self.cost.climb_slope is not None:  # half again the limit: the polish repairs
             allowed &= np.abs(b[ib, 2] - a[ia, 2]) <= 1.5 * self.cost.climb_slope * h
         if len(a) > 1 and len(b) > 1:
-            allowed &= np.abs(ia // ALTITUDES - ib // ALTITUDES) <= MAX_LATERAL
+            allowed &= np.abs(ia // self.altitudes - ib // self.altitudes) <= self.lateral
         sa, sb = ia[allowed], ib[allowed]
-        # the station pair of each edge (states are offset-major, ALTITUDES per offset)
-        station = (sa // ALTITUDES) * len(b) + sb // ALTITUDES
+        # the station pair of each edge (states are offset-major, altitudes per offset)
+        station = (sa // self.altitudes) * len(b) + sb // self.altitudes
         weight = self._edge_cost(a[sa, :3], b[sb, :3], station)
         out = np.full(ia.shape, np.inf)
         out[sa, sb] = weight
