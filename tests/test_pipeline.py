@@ -376,11 +376,11 @@ def test_the_3d_seed_graph_gives_no_routes_after_its_deadline() -> None:
 def test_smoothing_after_its_deadline_keeps_the_polyline() -> None:
     from uavplan.planning.smoothing import smooth_path
 
-    p = plan("paper-3d", **SMALL)
-    cost = PathProblem(p.scenario).cost
-    assert smooth_path(cost, p.path).method.startswith("bspline")
-    late = smooth_path(cost, p.path, deadline=time.perf_counter() - 1.0)
-    assert late.method == "polyline" and np.array_equal(late.points, p.path)
+    p = plan("paper-2d", **SMALL)  # a feasible polyline whose corners can be cut
+    cost, path = PathProblem(p.scenario).cost, p.path
+    assert smooth_path(cost, path).method.startswith("bspline")
+    late = smooth_path(cost, path, deadline=time.perf_counter() - 1.0)
+    assert late.method == "polyline" and np.array_equal(late.points, path)
 
 
 @pytest.mark.parametrize("name", ["paper-2d", "paper-3d"])

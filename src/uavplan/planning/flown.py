@@ -131,6 +131,14 @@ def taut_route(scenario: Scenario, polyline: np.ndarray, routes: tuple[np.ndarra
     return None
 
 
+def clear_of_obstacles(route: np.ndarray, obstacles: PlanarObstacles, margin: float
+                       ) -> np.ndarray:
+    """A geodesic route (M, 2) moved just clear of the obstacles it touches: its arcs as
+    circumscribed polygons ``margin`` outside the disks, its polygon corners ``margin`` out."""
+    return _clear_corners(_circumscribe(route, obstacles.centers, obstacles.radii, margin),
+                          obstacles, margin)
+
+
 def _clear_corners(points: np.ndarray, obstacles: PlanarObstacles, margin: float
                    ) -> np.ndarray:
     """Move the route's points that sit on a polygon vertex outward by ``margin`` along the

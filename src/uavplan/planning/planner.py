@@ -52,6 +52,9 @@ POLISH_MAX_VARIABLES = 400
 #: machine: with 0.3 the geodesic ran out of time and the plan was infeasible).
 RESERVE = 0.3
 SEED_SHARE = 0.6
+#: In 2D the seed stage's exact geodesic is what the flown path is made of even when nothing
+#: after it runs (the taut route of its class): it may take nearly all of the time left.
+SEED_SHARE_2D = 0.9
 SEARCH_SHARE = 0.5
 BAND_SHARE = 0.5
 #: Under an evaluation budget (max_evals), the share the search may spend before a polish: the
@@ -442,7 +445,8 @@ class _Pipeline:
         started = self.cpu()
         left = self.left(reserve=True)
         seeds = seed_routes(self.problem, deadline=None if left is None else
-                            time.perf_counter() + SEED_SHARE * left)
+                            time.perf_counter() + left * (
+                                SEED_SHARE_2D if self.problem.encoding.dim == 2 else SEED_SHARE))
         self.routes, self.obstacles = seeds.routes, seeds.obstacles
         given = [route_decision(self.problem, np.asarray(r, dtype=float))
                  for r in self.seed_paths]

@@ -27,9 +27,10 @@ from ..model.continuation import continuation_scenario
 from ..model.cost import CostModel
 from ..model.scenario import Scenario
 from ..model.schedule import path_profile
-from .flown import Flown
+from .flown import TAUT_ABSOLUTE_MARGIN, Flown, clear_of_obstacles
 from .metrics import flight_metrics
 from .planner import Plan, plan
+from .seed import PlanarObstacles, class_geodesics
 from .smoothing import Smoothed
 
 #: Default deadline of a replan (wall seconds).
@@ -44,6 +45,11 @@ ATTEMPT_SHARE = 0.6
 LEAD_IN_CLIMB = 0.9
 #: The state lies on the remaining route when its first leg leaves within this of the heading.
 HEADING_TOLERANCE = 1e-6
+#: Rejoins: the knots of the remaining route's rest they may rejoin at (shares of its knots),
+#: the homotopy classes of the detour to each, and the share of the deadline they may take.
+REJOIN_POINTS = (0.3, 0.6, 1.0)
+REJOIN_CLASSES = 2
+REJOIN_SHARE = 0.3
 #: Sides of the polygon circumscribing a loiter circle (its feasibility is checked on it).
 LOITER_SIDES = 36
 
@@ -189,7 +195,7 @@ def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (
     along = on_route(remaining, state) or radius <= 0
     attempts, found = 0, None
     if along and len(remaining) >= 2:
-        found = _route_plan(models, remaining, "remaining route", seed, started)
+        found = _route_plan(models, remaining, "remaining route", "remaining", seed, started)
     for lead in (LEAD_IN_RADII if radius > 0 else (0.0,)):
         if found is not None and found.feasible:
             break
@@ -200,14 +206,62 @@ def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (
         if entry is None:
             continue
         attempts += 1
-        candidate = _attempt(models, entry, remaining if along else None, lead * radius,
-                             ATTEMPT_SHARE * left, seed, plan_options)
-        if found is None or candidate.feasible or (
-                not found.feasible and _objective(candidate) < _objective(found)):
-            found = candidate
+        route = remaining if along else None
+        rejoins = _rejoins(models, entry, route, lead * radius,
+                           time.perf_counter() + REJOIN_SHARE * left)
+        for path in rejoins:
+            candidate = _route_plan(models, path if lead <= 0 else np.vstack(
+                [np.asarray(scenario.start, dtype=float)[None], path]), "rejoin", "rejoin",
+                seed, started)
+            found = _better(found, candidate)
+        left = deadline - time.perf_counter()
+        if left > 0.02 * time_limit:  # a plan may still find a better one than the rejoins
+            found = _better(found, _attempt(models, entry, route, lead * radius,
+                                            ATTEMPT_SHARE * left, seed, plan_options,
+                                            tuple(rejoins)))
     fallback = safe_fallback(scenario, state, models.exact)
     return Replan(state, scenario, found, prefix_until(original, state), fallback, files,
                   time.perf_counter() - started, attempts)
+
+
+def _better(found: Plan | None, candidate: Plan) -> Plan:
+    """The better continuation: feasible over infeasible, then the lower objective."""
+    if found is None or (candidate.feasible, -_objective(candidate)) > (
+            found.feasible, -_objective(found)):
+        return candidate
+    return found
+
+
+def _rejoins(models: _Models, entry: np.ndarray, route: np.ndarray | None, lead_in: float,
+             deadline: float) -> list[np.ndarray]:
+    """Routes from the lead-in's end around every obstacle (the shortest and one of another
+    homotopy class: exact geodesics, moved just clear) to a knot of the remaining route, then
+    on along it, for knots at REJOIN_POINTS of its rest. 2D only (in 3D a detour's altitude
+    would have to follow the terrain within the climb limit: linear altitudes broke the
+    clearance on every jacksboro case tried; there the remaining route seeds the search
+    instead). None after ``deadline``; none without a route the vehicle is on."""
+    scenario = models.scenario
+    if route is None or scenario.dim != 2 or time.perf_counter() > deadline:
+        return []
+    run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route[:, :2], axis=0).T))])
+    rest = np.flatnonzero(run > lead_in + 1e-9)
+    if not len(rest):
+        return []
+    obstacles = PlanarObstacles.of(scenario)
+    margin = TAUT_ABSOLUTE_MARGIN * float(np.ptp(np.asarray(scenario.area, dtype=float)))
+    picks = sorted({int(rest[round(f * (len(rest) - 1))]) for f in REJOIN_POINTS})
+    out = []
+    for j in picks:
+        try:
+            detours = class_geodesics(entry[:2], route[j, :2], obstacles, REJOIN_CLASSES,
+                                      deadline=deadline)
+        except UserError:  # out of time, or no way round to that knot
+            continue
+        for detour in detours:
+            path = np.vstack([clear_of_obstacles(detour, obstacles, margin)[:-1], route[j:]])
+            keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 0])
+            out.append(path[keep])
+    return out
 
 
 def _objective(plan_: Plan) -> float:
@@ -225,14 +279,14 @@ class _Models:
         self.integral = CostModel(scenario, altitude_term="integral")
 
 
-def _route_plan(models: _Models, points: np.ndarray, label: str, seed: int,
+def _route_plan(models: _Models, points: np.ndarray, label: str, source: str, seed: int,
                 started: float) -> Plan:
-    """A given route (the remaining one) as a continuation Plan: flown as it is, evaluated by
-    the continuation scenario's exact cost model."""
+    """A given route (the remaining one, a rejoin) as a continuation Plan: flown as it is,
+    evaluated by the continuation scenario's exact cost model."""
     evaluation = models.exact.evaluate(points[None])
     smoothed = Smoothed(points, float(evaluation.length[0]), bool(evaluation.feasible[0]),
                         "polyline")
-    flown = Flown(points, "remaining", models.integral.evaluate(points[None]))
+    flown = Flown(points, source, models.integral.evaluate(points[None]))
     return Plan(models.scenario.with_waypoints(len(points) - 2), label, seed, 0, 0, points,
                 evaluation, smoothed, np.array([float(evaluation.objective[0])]), np.zeros(1),
                 2, time.perf_counter() - started, flown=flown)
@@ -271,10 +325,11 @@ def _lead_in(models: _Models, state: FlightState, route: np.ndarray | None,
 
 
 def _attempt(models: _Models, entry: np.ndarray, route: np.ndarray | None, lead_in: float,
-             time_limit: float, seed: int, plan_options: dict[str, Any]) -> Plan:
+             time_limit: float, seed: int, plan_options: dict[str, Any],
+             rejoins: tuple[np.ndarray, ...] = ()) -> Plan:
     """One continuation: plan from the lead-in's end (the state itself when ``lead_in`` is
-    0), the rest of the route the vehicle is on as a seed, joined to the state and evaluated
-    whole with the continuation scenario's models."""
+    0), the rest of the route the vehicle is on and the rejoins as seeds, joined to the state
+    and evaluated whole with the continuation scenario's models."""
     scenario = models.scenario
     tail = []
     if route is not None:
@@ -283,7 +338,7 @@ def _attempt(models: _Models, entry: np.ndarray, route: np.ndarray | None, lead_
     sub_scenario = replace(scenario, start=tuple(float(v) for v in entry)) if lead_in > 0 \
         else scenario
     sub = plan(sub_scenario, seed=seed, time_limit=max(time_limit, 1e-3),
-               seed_paths=tuple(tail), **plan_options)
+               seed_paths=(*tail, *rejoins), **plan_options)
     return _joined(models, sub) if lead_in > 0 else sub
 
 
