@@ -318,8 +318,9 @@ class _Pipeline:
         stages, problem = self.method.stages, self.problem
         seeds, promising = self.seed_stage() if stages.seed else (np.zeros((0, problem.dims)), 0)
         band = stages.band and not self.short_of_time(BAND_SHARE) and stages.search
-        fits, guide = self.probe(seeds) if stages.search and self.deadline is not None else \
-            (True, True)
+        probing = stages.search and self.deadline is not None and (
+            self.max_evals is None or self.evals_left() >= 2 * self.population)
+        fits, guide = self.probe(seeds) if probing else (True, True)
         if stages.search and not fits:  # no time for one batch: the best probed candidate
             band = False
             x, objective, search_cpu, nfev = self.probed
