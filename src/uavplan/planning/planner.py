@@ -49,8 +49,9 @@ POLISH_MAX_VARIABLES = 400
 #: what is left that the seed stage and (before a polish) the search may take; the band stage
 #: runs only while that much is left. The seed stage's share is the larger: its exact geodesic
 #: (2D) is what a plan under a short deadline is made of (paper-2d at 0.05 s on a loaded
-#: machine: with 0.3 the geodesic ran out of time and the plan was infeasible).
-RESERVE = 0.3
+#: machine: with 0.3 the geodesic ran out of time and the plan was infeasible). The reserve
+#: was 0.3 before the smoothing was budgeted (plans under 1 s returned 0.1–0.25 s early).
+RESERVE = 0.15
 SEED_SHARE = 0.6
 #: In 2D the seed stage's exact geodesic is what the flown path is made of even when nothing
 #: after it runs (the taut route of its class): it may take nearly all of the time left.

@@ -41,7 +41,7 @@ DEFAULT_TIME_LIMIT = 1.0
 #: zone close ahead blocks the longer ones.
 LEAD_IN_RADII = (2.0, 4.0, 8.0, 1.0)
 #: Share of the deadline's remainder one planning attempt may take (the rest: checks, retries).
-ATTEMPT_SHARE = 0.6
+ATTEMPT_SHARE = 0.7
 #: The lead-in's climb in 3D at most this share of the climb limit (the rest: the first turn's).
 LEAD_IN_CLIMB = 0.9
 #: The state lies on the remaining route when its first leg leaves within this of the heading.
