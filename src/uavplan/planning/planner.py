@@ -321,7 +321,7 @@ class _Pipeline:
         band = stages.band and not self.short_of_time(BAND_SHARE) and stages.search
         probing = stages.search and self.deadline is not None and (
             self.max_evals is None or self.evals_left() >= 2 * self.population)
-        fits, guide = self.probe(seeds) if probing else (True, True)
+        fits = self.probe(seeds) if probing else True
         if stages.search and not fits:  # no time for one batch: the best probed candidate
             band = False
             x, objective, search_cpu, nfev = self.probed
@@ -331,7 +331,7 @@ class _Pipeline:
                                             " and the straight route"))
         elif stages.search:
             initial = self.band_stage(seeds) if band else (seeds if len(seeds) else None)
-            result, search_cpu = self.search_stage(initial, guided=not band and guide)
+            result, search_cpu = self.search_stage(initial, guided=not band)
             x, objective, nfev = result.x, float(result.fun), result.nfev
             history, history_time = result.history, result.history_time
         else:  # the seeds are the candidates: the best of them, then the polish
@@ -393,13 +393,13 @@ class _Pipeline:
         left = self.left(reserve)
         return left is None or self.batch_cost is None or self.batch_cost(paths) <= left
 
-    def probe(self, seeds: np.ndarray) -> tuple[bool, bool]:
+    def probe(self, seeds: np.ndarray) -> bool:
         """Under a time limit, what a batch costs: the straight route evaluated alone, then
         with the seeds and straight routes beside it (other altitudes in 3D, other sides in
-        2D) — the candidates when no search batch fits — and a field step on those; from the
-        two CPU times, an affine cost per batch (vectorised: jacksboro 1.3 ms for 1 path,
-        2.8 ms for 5, 22 ms for 50). Returns whether the search's first batch fits in the time
-        left, and with its guided start."""
+        2D) — the candidates when no search batch fits; from the two CPU times, an affine cost
+        per batch (vectorised: jacksboro 1.3 ms for 1 path, 2.8 ms for 5, 22 ms for 50).
+        Returns whether the search's first batch fits in the time left (its guided start is
+        kept: without it 30 pop-up replans under load succeeded 27 times, with it 29)."""
         problem, enc = self.problem, self.problem.encoding
         D = enc.count
         straight = np.clip(np.zeros(problem.dims), problem.lower, problem.upper)
@@ -427,19 +427,9 @@ class _Pipeline:
         i = int(np.argmin(f))
         self.probed = (candidates[i], float(f[i]), self.cpu() - cpu, len(candidates))
         self.note(float(f[i]))
-        spec, guided = self.method.search, 0.0
-        name = spec.algorithm.cls.guided_start
-        steps = int(spec.algorithm.make(self.population, spec.variant.name, **self.params)
-                    .params.get(name, 0)) if name else 0
-        if steps:  # a field step costs about as its evaluation scales
-            started = self.cpu()
-            problem.guidance(candidates[1:], 1.0, 1.0)
-            guided = steps * (self.cpu() - started) * self.load() * self.batch_cost(
-                self.population) / max(self.batch_cost(len(candidates) - 1), 1e-12)
         left = self.left(reserve=True)
         assert left is not None
-        batch = self.batch_cost(self.population)
-        return batch <= left, batch + guided <= left
+        return self.batch_cost(self.population) <= left
 
     def seed_stage(self) -> tuple[np.ndarray, int]:
         """Seed routes as decision vectors (at most the population), and how many of the first
@@ -482,7 +472,7 @@ class _Pipeline:
 
     def search_stage(self, initial: np.ndarray | None, guided: bool):
         """The registered algorithm on the problem, from the prepared initial population (its
-        guided start off when not ``guided``: the band drew it, or no time is left for it)."""
+        guided start off when not ``guided``: the band drew it)."""
         started = self.cpu()
         spec = self.method.search
         params = dict(self.params)

@@ -32,7 +32,6 @@ from .metrics import flight_metrics
 from .planner import Plan, plan
 from .seed import PlanarObstacles, class_geodesics
 from .smoothing import Smoothed
-from .stages import Stages
 
 #: Default deadline of a replan (wall seconds).
 DEFAULT_TIME_LIMIT = 1.0
@@ -51,8 +50,6 @@ HEADING_TOLERANCE = 1e-6
 REJOIN_POINTS = (0.3, 0.6, 1.0)
 REJOIN_CLASSES = 2
 REJOIN_SHARE = 0.3
-#: The quick attempt's stages: the seeds (the remaining route first) polished, no search.
-QUICK = Stages(seed=True, polish=True, search=False)
 #: Sides of the polygon circumscribing a loiter circle (its feasibility is checked on it).
 LOITER_SIDES = 36
 
@@ -203,28 +200,25 @@ def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (
     leads = [(lead, entry) for lead in (LEAD_IN_RADII if radius > 0 else (0.0,))
              if (entry := _lead_in(models, state, route, lead * radius)) is not None]
     rejoins: dict[float, tuple[np.ndarray, ...]] = {}
-    # first the quick attempts (the seeds polished, no search: what usually succeeds, at a
-    # fraction of the CPU), then, while nothing is feasible, the whole pipeline
-    for stages in ((QUICK,) if route is not None and "stages" not in plan_options else ()) \
-            + (None,):
-        for lead, entry in leads:
-            left = deadline - time.perf_counter()
-            if (found is not None and found.feasible) or left <= 0.02 * time_limit:
-                break
-            attempts += 1
-            if lead not in rejoins:
-                rejoins[lead] = tuple(_rejoins(models, entry, route, lead * radius,
-                                               time.perf_counter() + REJOIN_SHARE * left))
-                for path in rejoins[lead]:
-                    found = _better(found, _route_plan(models, path if lead <= 0 else np.vstack(
-                        [np.asarray(scenario.start, dtype=float)[None], path]), "rejoin",
-                        "rejoin", seed, started))
-            left = deadline - time.perf_counter()
-            if left > 0.02 * time_limit:
-                options = plan_options if stages is None else {**plan_options, "stages": stages}
-                found = _better(found, _attempt(models, entry, route, lead * radius,
-                                                ATTEMPT_SHARE * left, seed, options,
-                                                rejoins[lead]))
+    # (polishing the seeds without a search first was tried: on 30 pop-up cases under load it
+    # succeeded 27 times, the whole pipeline 29: the search's guided start repairs the seeds)
+    for lead, entry in leads:
+        left = deadline - time.perf_counter()
+        if (found is not None and found.feasible) or left <= 0.02 * time_limit:
+            break
+        attempts += 1
+        if lead not in rejoins:
+            rejoins[lead] = tuple(_rejoins(models, entry, route, lead * radius,
+                                           time.perf_counter() + REJOIN_SHARE * left))
+            for path in rejoins[lead]:
+                found = _better(found, _route_plan(models, path if lead <= 0 else np.vstack(
+                    [np.asarray(scenario.start, dtype=float)[None], path]), "rejoin",
+                    "rejoin", seed, started))
+        left = deadline - time.perf_counter()
+        if left > 0.02 * time_limit:
+            found = _better(found, _attempt(models, entry, route, lead * radius,
+                                            ATTEMPT_SHARE * left, seed, plan_options,
+                                            rejoins[lead]))
     fallback = safe_fallback(scenario, state, models.exact)
     return Replan(state, scenario, found, prefix_until(original, state), fallback, files,
                   time.perf_counter() - started, attempts)
