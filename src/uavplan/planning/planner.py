@@ -32,8 +32,8 @@ from ..optimize import DEFAULT_ITERATIONS, DEFAULT_POPULATION, Progress, Termina
 from .flown import Flown, flown_path
 from .metrics import FlightMetrics, flight_metrics
 from .polish import MAX_ITER, polish_best
-from .seed import ROUTE_CLASSES, seed_routes
-from .smoothing import Smoothed, smooth_path
+from .seed import ROUTE_CLASSES, route_decision, seed_routes
+from .smoothing import SAMPLES_PER_SEGMENT, Smoothed, smooth_path
 from .stages import PlanMethod, StageReport, Stages, parse_method
 from .timed_seed import with_timed_variants
 
@@ -51,9 +51,15 @@ TIMED_SEEDS = True
 POLISH_MAX_VARIABLES = 400
 #: Under a time limit: the share kept back for smoothing and the flown path, and the shares of
 #: what is left that the seed stage and (before a polish) the search may take; the band stage
-#: runs only while that much is left.
-RESERVE = 0.3
-SEED_SHARE = 0.3
+#: runs only while that much is left. The seed stage's share is the larger: its exact geodesic
+#: (2D) is what a plan under a short deadline is made of (paper-2d at 0.05 s on a loaded
+#: machine: with 0.3 the geodesic ran out of time and the plan was infeasible). The reserve
+#: was 0.3 before the smoothing was budgeted (plans under 1 s returned 0.1–0.25 s early).
+RESERVE = 0.15
+SEED_SHARE = 0.6
+#: In 2D the seed stage's exact geodesic is what the flown path is made of even when nothing
+#: after it runs (the taut route of its class): it may take nearly all of the time left.
+SEED_SHARE_2D = 0.9
 SEARCH_SHARE = 0.5
 BAND_SHARE = 0.5
 #: Under an evaluation budget (max_evals), the share the search may spend before a polish: the
@@ -61,6 +67,12 @@ BAND_SHARE = 0.5
 #: in 3D; without a reserve it got none, and paper-3d at 2 790 evaluations fell from 28/30 runs
 #: within 1 % of the reference to 0/30, bench/peers/'s uavplan-reserve row).
 EVAL_SEARCH_SHARE = 0.5
+#: Under a time limit the polish starts only when this many of its batches (1 + 3·(dim − 1)
+#: paths each) fit in the time left at the probed cost per path.
+POLISH_BATCHES = 4
+#: The probe's straight routes beside the direct one: shares of the altitude range (3D) or of
+#: the offset range (2D, 0.5 the middle).
+PROBE_SHARES = (0.1, 0.3, 0.7, 0.9)
 
 
 @dataclass(frozen=True)
@@ -208,7 +220,7 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
          waypoints: int | None = None, smooth: bool = True, max_evals: int | None = None,
          time_limit: float | None = None, variant: str | None = None,
          stages: Stages | None = None, callback: Callable[[Progress], Any] | None = None,
-         **params: Any) -> Plan:
+         seed_paths: tuple[np.ndarray, ...] = (), **params: Any) -> Plan:
     """Plan a path through the pipeline.
 
     ``algorithm`` is a label: ``ALGO[:VARIANT][+seed][+band][+polish]`` (case-insensitive); a
@@ -219,6 +231,8 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     pipeline takes: ``guidance_mode`` and ``band_mode`` (the fields), ``polish_iterations``
     (the full polish's SLSQP iteration limit, default MAX_ITER) and ``route_classes`` (the 3D
     seed routes' classes: "terrain", the default, or "grid", planning/seed.py).
+    ``seed_paths``: routes (M, dim) from the start to the goal put first among the seed
+    stage's routes (a replan's remaining route).
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
@@ -235,7 +249,25 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     # polish of paper-2d, measured); the limit is lifted again on return.
     with threadpool_limits(limits=1, user_api="blas"):
         return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
-                         time_limit, callback, params).run()
+                         time_limit, callback, params, seed_paths).run()
+
+
+def warm_up(scenario: Scenario) -> None:
+    """Load the compiled kernels a plan of ``scenario`` uses: numba loads each from its cache at
+    the first call in a process (paper-2d's geodesic: 0.4 s of CPU), work a deadline should not
+    pay for. The command line calls this before the clock of --time-limit starts (start-up)."""
+    from ..airspace.geodesic import OutOfTime
+    from ..errors import UserError
+    from .seed import PlanarObstacles
+
+    ends = np.array([scenario.start, scenario.goal], dtype=float)
+    CostModel(scenario).evaluate(ends[None])
+    obstacles = PlanarObstacles.of(scenario)
+    if obstacles.graphable:
+        try:  # the first kernel calls are what loads them; the route itself is not needed
+            obstacles.geodesic(ends[0, :2], ends[1, :2], deadline=time.perf_counter() + 0.01)
+        except (OutOfTime, UserError):
+            pass
 
 
 class _Pipeline:
@@ -243,7 +275,8 @@ class _Pipeline:
 
     def __init__(self, scenario: Scenario, method: PlanMethod, seed: int, population: int,
                  iterations: int, smooth: bool, max_evals: int | None, time_limit: float | None,
-                 callback: Callable[[Progress], Any] | None, params: dict[str, Any]) -> None:
+                 callback: Callable[[Progress], Any] | None, params: dict[str, Any],
+                 seed_paths: tuple[np.ndarray, ...] = ()) -> None:
         self.scenario, self.method, self.seed = scenario, method, seed
         self.population, self.iterations, self.smooth = population, iterations, smooth
         self.max_evals, self.callback = max_evals, callback
@@ -252,7 +285,7 @@ class _Pipeline:
         self.polish_iterations = int(params.pop("polish_iterations", MAX_ITER))
         self.timed_seeds = bool(params.pop("timed_seeds", TIMED_SEEDS))
         self.route_classes = params.pop("route_classes", ROUTE_CLASSES)
-        self.params = params
+        self.params, self.seed_paths = params, seed_paths
         self.problem = PathProblem(scenario, guidance_mode=self.guidance_mode)
         self.rng = np.random.default_rng(seed)
         self.cpu0, self.wall0 = time.process_time(), time.perf_counter()
@@ -265,6 +298,9 @@ class _Pipeline:
         self.obstacles = None  # the seed stage's planar obstacles (2D), for the flown path
         # the seed stage's terrain-class routes (3D), screened by the polish only
         self.class_starts: np.ndarray | None = None
+        #: wall seconds to evaluate a batch of n paths (under a time limit, from the probe)
+        self.batch_cost: Callable[[float], float] | None = None
+        self.probed: tuple[np.ndarray, float, float, int] = (np.zeros(0), math.inf, 0.0, 0)
 
     def cpu(self) -> float:
         """CPU seconds since the pipeline began."""
@@ -292,7 +328,17 @@ class _Pipeline:
         stages, problem = self.method.stages, self.problem
         seeds, promising = self.seed_stage() if stages.seed else (np.zeros((0, problem.dims)), 0)
         band = stages.band and not self.short_of_time(BAND_SHARE) and stages.search
-        if stages.search:
+        probing = stages.search and self.deadline is not None and (
+            self.max_evals is None or self.evals_left() >= 2 * self.population)
+        fits = self.probe(seeds) if probing else True
+        if stages.search and not fits:  # no time for one batch: the best probed candidate
+            band = False
+            x, objective, search_cpu, nfev = self.probed
+            history, history_time = np.array([objective]), np.zeros(1)
+            self.reports.append(StageReport("search", 0, 0, 0.0, "skipped: the time left"
+                                            " would not hold one batch; the best of the seeds"
+                                            " and the straight route"))
+        elif stages.search:
             initial = self.band_stage(seeds) if band else (seeds if len(seeds) else None)
             result, search_cpu = self.search_stage(initial, guided=not band)
             x, objective, nfev = result.x, float(result.fun), result.nfev
@@ -311,8 +357,11 @@ class _Pipeline:
             self.reports[-1] = replace(seed_report, evaluations=len(f),
                                        cpu_s=seed_report.cpu_s + search_cpu)
             promising = max(0, promising - 1) if i < promising else promising
-        if stages.polish:
+        if stages.polish and self.fits(POLISH_BATCHES * (1 + 3 * (problem.encoding.dim - 1)),
+                                       reserve=True):  # (POLISH_BATCHES batches as one: loose)
             x, objective = self.polish_stage(x, objective, seeds[:promising])
+        elif stages.polish:
+            self.reports.append(StageReport("polish", 0, 0, 0.0, "skipped: out of time"))
         per_eval = search_cpu / max(nfev, 1)
         self.reports = [StageReport(r.name, r.evaluations, r.field_steps, r.cpu_s, r.note,
                                     r.cpu_s / per_eval if per_eval > 0 else None)
@@ -320,8 +369,9 @@ class _Pipeline:
         path = problem.decode(x[None])[0]
         evaluation = problem.cost.evaluate(path[None])
         started = self.cpu()
-        if self.smooth and not (problem.encoding.dim == 2 and self.short_of_time(0.0)):
-            smoothed = smooth_path(problem.cost, path)
+        if self.smooth and not (problem.encoding.dim == 2 and self.short_of_time(0.0)) and \
+                self.fits(2 * SAMPLES_PER_SEGMENT):
+            smoothed = smooth_path(problem.cost, path, deadline=self.deadline)
         else:  # out of time in 2D: the taut path is the one flown anyway
             smoothed = Smoothed(path, float(evaluation.length[0]),
                                 bool(evaluation.feasible[0]), "polyline")
@@ -341,18 +391,72 @@ class _Pipeline:
                     params, x=x, flown=flown, stages=tuple(self.reports), trace=trace,
                     cpu_s=self.cpu())
 
+    def load(self) -> float:
+        """Wall seconds per CPU second of this pipeline so far (≥ 1: the machine's load)."""
+        cpu = self.cpu()
+        return max(1.0, (time.perf_counter() - self.wall0) / cpu) if cpu > 0 else 1.0
+
+    def fits(self, paths: float, reserve: bool = False) -> bool:
+        """Whether evaluating ``paths`` paths in one batch (at the probed cost) fits in the
+        time left (less the reserve when ``reserve``); always without a time limit."""
+        left = self.left(reserve)
+        return left is None or self.batch_cost is None or self.batch_cost(paths) <= left
+
+    def probe(self, seeds: np.ndarray) -> bool:
+        """Under a time limit, what a batch costs: the straight route evaluated alone, then
+        with the seeds and straight routes beside it (other altitudes in 3D, other sides in
+        2D) — the candidates when no search batch fits; from the two CPU times, an affine cost
+        per batch (vectorised: jacksboro 1.3 ms for 1 path, 2.8 ms for 5, 22 ms for 50).
+        Returns whether the search's first batch fits in the time left (its guided start is
+        kept: without it 30 pop-up replans under load succeeded 27 times, with it 29)."""
+        problem, enc = self.problem, self.problem.encoding
+        D = enc.count
+        straight = np.clip(np.zeros(problem.dims), problem.lower, problem.upper)
+        lo, hi = problem.lower[D:] if enc.dim == 3 else problem.lower, \
+            problem.upper[D:] if enc.dim == 3 else problem.upper
+        others = np.repeat(straight[None], len(PROBE_SHARES), axis=0)
+        for row, share in zip(others, PROBE_SHARES, strict=True):
+            if enc.dim == 3:  # level routes across the altitude range
+                row[D:] = lo + share * (hi - lo)
+            else:  # the straight route shifted to either side
+                row[:] = np.clip((share - 0.5) * (hi - lo), lo, hi)
+        candidates = np.vstack([straight[None], seeds, others])
+        cpu = self.cpu()
+        first = problem(candidates[:1])
+        single = self.cpu() - cpu
+        rest = problem(candidates[1:])
+        many = self.cpu() - cpu - single
+        slope = max((many - single) / max(len(candidates) - 2, 1), 0.0)
+        base = max(single - slope, 0.0)
+        # measured in CPU time (a preempted wall-clock measurement can be off tenfold on a
+        # loaded machine), turned into wall time by the pipeline's own wall/CPU ratio so far
+        self.batch_cost = lambda n: (base + slope * n) * self.load()
+        f = np.concatenate([first, rest])
+        self.evaluations += len(candidates)
+        i = int(np.argmin(f))
+        self.probed = (candidates[i], float(f[i]), self.cpu() - cpu, len(candidates))
+        self.note(float(f[i]))
+        left = self.left(reserve=True)
+        assert left is not None
+        return self.batch_cost(self.population) <= left
+
     def seed_stage(self) -> tuple[np.ndarray, int]:
         """Seed routes as decision vectors (at most the population), and how many of the first
         are worth polishing."""
         started = self.cpu()
         left = self.left(reserve=True)
-        deadline = None if left is None else time.perf_counter() + SEED_SHARE * left
+        share = SEED_SHARE_2D if self.problem.encoding.dim == 2 else SEED_SHARE
+        deadline = None if left is None else time.perf_counter() + share * left
         seeds = seed_routes(self.problem, deadline=deadline, classes=self.route_classes)
         if self.timed_seeds:
             seeds = with_timed_variants(self.problem, seeds, deadline)
         self.routes, self.obstacles = seeds.routes, seeds.obstacles
-        X = seeds.X[:self.population]
-        note = f"{len(X)} routes: {', '.join(seeds.labels[:len(X)])}" if len(X) else \
+        given = [route_decision(self.problem, np.asarray(r, dtype=float))
+                 for r in self.seed_paths]
+        X = np.vstack([*given, seeds.X])[:self.population] if given else \
+            seeds.X[:self.population]
+        labels = ["given"] * len(given) + list(seeds.labels)
+        note = f"{len(X)} routes: {', '.join(labels[:len(X)])}" if len(X) else \
             f"0 routes{': ' + seeds.why_none if seeds.why_none else ''}"
         if seeds.classes is not None:
             self.class_starts = seeds.classes
@@ -360,7 +464,7 @@ class _Pipeline:
         if seeds.segments_scored:
             note += f"; {seeds.segments_scored} graph edges scored"
         self.reports.append(StageReport("seed", 0, 0, self.cpu() - started, note))
-        return X, min(seeds.promising, len(X))
+        return X, min(seeds.promising + len(given), len(X))
 
     def band_stage(self, seeds: np.ndarray) -> np.ndarray:
         """The initial population: the seeds as they are, then uniform draws after BAND_STEPS
@@ -381,7 +485,8 @@ class _Pipeline:
         return np.minimum(np.maximum(X, problem.lower), problem.upper)
 
     def search_stage(self, initial: np.ndarray | None, guided: bool):
-        """The registered algorithm on the problem, from the prepared initial population."""
+        """The registered algorithm on the problem, from the prepared initial population (its
+        guided start off when not ``guided``: the band drew it)."""
         started = self.cpu()
         spec = self.method.search
         params = dict(self.params)
