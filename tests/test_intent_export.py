@@ -110,8 +110,11 @@ def test_second_plan_avoids_the_first(first: Path, tmp_path: Path):
                 str(tmp_path / "out"))
     assert r.returncode == 0, r.stderr + r.stdout
     plan = json.loads((tmp_path / "out" / "plan.json").read_text())
-    assert plan["feasible"] and plan["flown"]["violations"]["intent"] == 0
-    from uavplan.model.cost import CostModel
+    from uavplan.model.cost import FEASIBILITY_TOL, CostModel
+
+    # the detour may touch an intent's boundary (a depth of rounding, within the tolerance
+    # every constraint has); the sampled separation below is the independent check
+    assert plan["feasible"] and plan["flown"]["violations"]["intent"] <= FEASIBILITY_TOL
     from uavplan.model.scenario_file import load_scenario
 
     scn = load_scenario(tmp_path / "second.toml")

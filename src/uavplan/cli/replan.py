@@ -95,7 +95,8 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
     else:
         click.echo(f"replan       from {_fmt(state.position)} at {state.time_s:.1f} s,"
                    f" heading {state.to_dict()['heading_deg']:.1f}°, {len(result.added)} files"
-                   f" added: {result.time_s:.3f} s wall, {result.attempts} attempt(s)")
+                   f" added (read in {result.read_s:.3f} s): {result.time_s:.3f} s wall,"
+                   f" {result.attempts} attempt(s)")
         if cont is not None:
             print_summary(out)
             click.echo(metrics_line(out["metrics"], cont.scenario))
