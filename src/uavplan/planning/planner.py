@@ -16,11 +16,11 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from ..model.cost import CostModel, Evaluation
 from ..model.guidance import PotentialField
@@ -247,7 +247,7 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     # One BLAS thread while planning: every product here is small, and OpenBLAS's threads
     # make the polish's SLSQP 70× slower on a busy 2-core machine (1.1 s against 0.015 s per
     # polish of paper-2d, measured); the limit is lifted again on return.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _thread_pools().limit(limits=1, user_api="blas"):
         return _Pipeline(scenario, method, seed, population, iterations, smooth, max_evals,
                          time_limit, callback, params, seed_paths).run()
 
@@ -268,6 +268,13 @@ def warm_up(scenario: Scenario) -> None:
             obstacles.geodesic(ends[0, :2], ends[1, :2], deadline=time.perf_counter() + 0.01)
         except (OutOfTime, UserError):
             pass
+
+
+@cache
+def _thread_pools() -> ThreadpoolController:
+    """The process's thread pools, found once: finding them scans the loaded libraries, 2 ms
+    a plan() (measured; a replan at a 10 ms deadline calls plan() several times)."""
+    return ThreadpoolController()
 
 
 class _Pipeline:
@@ -330,7 +337,7 @@ class _Pipeline:
         band = stages.band and not self.short_of_time(BAND_SHARE) and stages.search
         probing = stages.search and self.deadline is not None and (
             self.max_evals is None or self.evals_left() >= 2 * self.population)
-        fits = self.probe(seeds) if probing else True
+        fits = self.probe(seeds, 0 if band else self.guided_steps()) if probing else True
         if stages.search and not fits:  # no time for one batch: the best probed candidate
             band = False
             x, objective, search_cpu, nfev = self.probed
@@ -402,13 +409,24 @@ class _Pipeline:
         left = self.left(reserve)
         return left is None or self.batch_cost is None or self.batch_cost(paths) <= left
 
-    def probe(self, seeds: np.ndarray) -> bool:
+    def guided_steps(self) -> int:
+        """Potential-field steps the search's guided start takes per path (0: none)."""
+        spec = self.method.search
+        name = spec.algorithm.cls.guided_start
+        if not name:
+            return 0
+        optimizer = spec.algorithm.make(self.population, spec.variant.name, **self.params)
+        return int(optimizer.params.get(name, 0))
+
+    def probe(self, seeds: np.ndarray, guided_steps: int = 0) -> bool:
         """Under a time limit, what a batch costs: the straight route evaluated alone, then
         with the seeds and straight routes beside it (other altitudes in 3D, other sides in
         2D) — the candidates when no search batch fits; from the two CPU times, an affine cost
         per batch (vectorised: jacksboro 1.3 ms for 1 path, 2.8 ms for 5, 22 ms for 50).
-        Returns whether the search's first batch fits in the time left (its guided start is
-        kept: without it 30 pop-up replans under load succeeded 27 times, with it 29)."""
+        Returns whether the search's first batch, with the ``guided_steps`` field steps per
+        path of its guided start (timed once on the candidates), fits in the time left (the
+        guided start is kept: without it 30 pop-up replans under load succeeded 27 times, with
+        it 29; not counting its field steps, jacksboro at --time-limit 0.01 overran by 19 ms)."""
         problem, enc = self.problem, self.problem.encoding
         D = enc.count
         straight = np.clip(np.zeros(problem.dims), problem.lower, problem.upper)
@@ -431,6 +449,11 @@ class _Pipeline:
         # measured in CPU time (a preempted wall-clock measurement can be off tenfold on a
         # loaded machine), turned into wall time by the pipeline's own wall/CPU ratio so far
         self.batch_cost = lambda n: (base + slope * n) * self.load()
+        field = 0.0  # CPU seconds of one field step per path (one call over the candidates)
+        if guided_steps > 0:
+            before = self.cpu()
+            problem.guidance(candidates, 1.0, 1.0)
+            field = (self.cpu() - before) / len(candidates)
         f = np.concatenate([first, rest])
         self.evaluations += len(candidates)
         i = int(np.argmin(f))
@@ -438,7 +461,8 @@ class _Pipeline:
         self.note(float(f[i]))
         left = self.left(reserve=True)
         assert left is not None
-        return self.batch_cost(self.population) <= left
+        guiding = guided_steps * field * self.population * self.load()
+        return self.batch_cost(self.population) + guiding <= left
 
     def seed_stage(self) -> tuple[np.ndarray, int]:
         """Seed routes as decision vectors (at most the population), and how many of the first
