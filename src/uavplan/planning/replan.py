@@ -41,6 +41,10 @@ DEFAULT_TIME_LIMIT = 1.0
 LEAD_IN_RADII = (2.0, 4.0, 8.0, 1.0)
 #: Share of the deadline's remainder one planning attempt may take (the rest: checks, retries).
 ATTEMPT_SHARE = 0.7
+#: Wall seconds a planning attempt takes before it can return anything (its problem, seed
+#: stage and probe: 8-10 ms on paper-2d's continuation, idle machine, measured): with less
+#: time left none is started, and the reply is the best found so far or the fallback.
+MIN_ATTEMPT_S = 0.012
 #: The lead-in's climb in 3D at most this share of the climb limit (the rest: the first turn's).
 LEAD_IN_CLIMB = 0.9
 #: The state lies on the remaining route when its first leg leaves within this of the heading.
@@ -220,7 +224,7 @@ def replan(original: Plan, state: FlightState, added: tuple[str | Path, ...] = (
                     [np.asarray(scenario.start, dtype=float)[None], path]), "rejoin",
                     "rejoin", seed, started))
         left = deadline - time.perf_counter()
-        if left > 0.02 * time_limit:
+        if ATTEMPT_SHARE * left > MIN_ATTEMPT_S and left > 0.02 * time_limit:
             found = _better(found, _attempt(models, entry, route, lead * radius,
                                             ATTEMPT_SHARE * left, seed, plan_options,
                                             rejoins[lead]))
