@@ -71,6 +71,9 @@ def test_replan_avoids_the_popup_zone_from_the_current_heading(base, tmp_path) -
     data = json.loads((out / "plan.json").read_text())
     record = data["replan"]
     assert record["feasible"] and data["feasible"]
+    # start-up and the reading of the added file are reported apart from the replan's own time
+    assert record["startup_s"] > 0 and record["read_s"] > 0
+    assert data["time_s"] == record["time_s"] < 10.0
     scn = load_scenario("jacksboro-airspace")
     points = np.array(data["flown"]["points"])
     assert np.allclose(points[0], record["state"]["position"], atol=1e-6)

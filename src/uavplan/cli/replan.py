@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +44,7 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
     from ..planning.planner import warm_up
     from ..planning.replan import replan
 
+    entered = time.perf_counter()
     ctx = click.get_current_context()
     out_dir = Path(opt["out_dir"]) if opt["out_dir"] else None
     exporting = opt["export_formats"] is not None
@@ -67,8 +69,10 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
     options = export_settings(original.scenario, opt, opt["export_formats"]) if exporting else None
     # The deadline is the replan's own (reading plan.json and start-up are reported apart).
     warm_up(original.scenario)
+    startup_s = time.perf_counter() - entered  # the command's start-up: reading, kernels
     result = replan(original, state, tuple(opt["added"]), time_limit=limit, seed=opt["seed"])
     out = _output(result)
+    out["replan"]["startup_s"] = startup_s
     if result.continuation is not None:
         check_finite(out, "the continuation")
     lines, refused, warnings = [], None, []
@@ -96,7 +100,7 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
         click.echo(f"replan       from {_fmt(state.position)} at {state.time_s:.1f} s,"
                    f" heading {state.to_dict()['heading_deg']:.1f}°, {len(result.added)} files"
                    f" added (read in {result.read_s:.3f} s): {result.time_s:.3f} s wall,"
-                   f" {result.attempts} attempt(s)")
+                   f" {result.attempts} attempt(s); start-up {startup_s:.3f} s apart")
         if cont is not None:
             print_summary(out)
             click.echo(metrics_line(out["metrics"], cont.scenario))
