@@ -601,6 +601,23 @@ def tangent_mask(p: np.ndarray, q: np.ndarray, before: np.ndarray, after: np.nda
 
 
 @njit(cache=True)
+def _cross_strictly(sax: float, say: float, sbx: float, sby: float, ab_len: float,
+                    pa: np.ndarray, pb: np.ndarray, e: int, e_len: float, tol: float) -> bool:
+    """Whether the segment (sax, say)–(sbx, sby) and edge e cross properly, each one's ends
+    strictly on either side of the other's line by more than tol × (their lengths)."""
+    ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
+    d1 = ex * (say - pa[e, 1]) - ey * (sax - pa[e, 0])
+    d2 = ex * (sby - pa[e, 1]) - ey * (sbx - pa[e, 0])
+    scale = tol * (e_len + ab_len)
+    if not ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)):
+        return False
+    abx, aby = sbx - sax, sby - say
+    d3 = abx * (pa[e, 1] - say) - aby * (pa[e, 0] - sax)
+    d4 = abx * (pb[e, 1] - say) - aby * (pb[e, 0] - sax)
+    return (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale)
+
+
+@njit(cache=True)
 def segments_clear(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
                    tol: float, group: np.ndarray, box: np.ndarray) -> np.ndarray:
     """Mask (S,): segments a → b (S, 2) that properly cross none of the edges pa → pb (E, 2):
@@ -625,15 +642,7 @@ def segments_clear(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
             if box[0, g] > x1 or box[1, g] < x0 or box[2, g] > y1 or box[3, g] < y0:
                 continue
             for e in range(group[g], group[g + 1]):
-                ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
-                d1 = ex * (say - pa[e, 1]) - ey * (sax - pa[e, 0])
-                d2 = ex * (sby - pa[e, 1]) - ey * (sbx - pa[e, 0])
-                scale = tol * (e_len[e] + ab_len)
-                if not ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)):
-                    continue
-                d3 = abx * (pa[e, 1] - say) - aby * (pa[e, 0] - sax)
-                d4 = abx * (pb[e, 1] - say) - aby * (pb[e, 0] - sax)
-                if (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale):
+                if _cross_strictly(sax, say, sbx, sby, ab_len, pa, pb, e, e_len[e], tol):
                     ok[s] = False
                     break
             if not ok[s]:
@@ -806,15 +815,7 @@ def segments_clear_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.nda
                 if stamp[e] == s:
                     continue
                 stamp[e] = s
-                ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
-                d1 = ex * (say - pa[e, 1]) - ey * (sax - pa[e, 0])
-                d2 = ex * (sby - pa[e, 1]) - ey * (sbx - pa[e, 0])
-                scale = tol * (e_len[e] + ab_len)
-                if not ((d1 > scale and d2 < -scale) or (d1 < -scale and d2 > scale)):
-                    continue
-                d3 = abx * (pa[e, 1] - say) - aby * (pa[e, 0] - sax)
-                d4 = abx * (pb[e, 1] - say) - aby * (pb[e, 0] - sax)
-                if (d3 > scale and d4 < -scale) or (d3 < -scale and d4 > scale):
+                if _cross_strictly(sax, say, sbx, sby, ab_len, pa, pb, e, e_len[e], tol):
                     ok[s] = False
                     break
             if not ok[s]:
