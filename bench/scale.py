@@ -105,6 +105,13 @@ def write_case(folder: Path, name: str, seed: int = 0) -> Path:
         rings, start, goal = national_zones(seed, spec["zones"], spec["vertices"],
                                             spec["near"], spec["length_km"],
                                             spec.get("radius", (80.0, 400.0)))
+    return write_rings(folder, name, rings, start, goal)
+
+
+def write_rings(folder: Path, name: str, rings: list[np.ndarray], start: np.ndarray,
+                goal: np.ndarray) -> Path:
+    """Rings (metres about ORIGIN) as NAME.geojson and a WGS84 scenario NAME.toml flying
+    start → goal around them; the scenario's path."""
     features = []
     for k, ring in enumerate(rings):
         lonlat = to_wgs84(np.vstack([ring, ring[:1]]))

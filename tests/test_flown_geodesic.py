@@ -8,10 +8,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 from helpers import run_cli
 
-from bench.scale import CASES, exact_length, national_zones, to_wgs84
+from bench.scale import CASES, exact_length, national_zones, write_rings
 
 
 def near_zones_case(folder: Path) -> Path:
@@ -20,19 +19,7 @@ def near_zones_case(folder: Path) -> Path:
     spec = CASES["national"]
     rings, start, goal = national_zones(0, 0, spec["vertices"], spec["near"],
                                         spec["length_km"])
-    features = [{"type": "Feature", "properties": {"name": f"zone {k}"},
-                 "geometry": {"type": "Polygon", "coordinates": [
-                     np.round(to_wgs84(np.vstack([r, r[:1]])), 8).tolist()]}}
-                for k, r in enumerate(rings)]
-    (folder / "near.geojson").write_text(json.dumps(
-        {"type": "FeatureCollection", "features": features}), encoding="utf-8")
-    (s_lon, s_lat), (g_lon, g_lat) = to_wgs84(np.vstack([start, goal]))
-    path = folder / "near.toml"
-    path.write_text(f'coordinates = "wgs84"\norigin = [51.0, 10.0]\n'
-                    f"start = [{float(s_lat)!r}, {float(s_lon)!r}]\n"
-                    f"goal = [{float(g_lat)!r}, {float(g_lon)!r}]\n"
-                    f'zones = ["near.geojson"]\n', encoding="utf-8")
-    return path
+    return write_rings(folder, "near", rings, start, goal)
 
 
 def test_the_flown_path_is_the_geodesic_when_the_polyline_class_is_longer(tmp_path) -> None:

@@ -18,7 +18,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Polygon
 
-from bench.scale import national_zones, to_wgs84
+from bench.scale import national_zones, write_rings
 from uavplan.airspace.geodesic import shortest_path
 from uavplan.model.scenario_file import load_scenario
 from uavplan.terrain.wgs84 import geodetic_to_local
@@ -164,19 +164,7 @@ def national_file(tmp_path: Path, zones: int, near: int, seed: int = 3) -> Path:
     """A generated national GeoJSON (zones across 500 km, ``near`` of them by a 6 km flight)
     and its scenario."""
     rings, start, goal = national_zones(seed, zones, (6, 30), near, 6.0)
-    features = [{"type": "Feature", "properties": {"name": f"zone {k}"},
-                 "geometry": {"type": "Polygon", "coordinates": [
-                     np.round(to_wgs84(np.vstack([r, r[:1]])), 8).tolist()]}}
-                for k, r in enumerate(rings)]
-    (tmp_path / "national.geojson").write_text(json.dumps(
-        {"type": "FeatureCollection", "features": features}), encoding="utf-8")
-    (s_lon, s_lat), (g_lon, g_lat) = to_wgs84(np.vstack([start, goal]))
-    path = tmp_path / "national.toml"
-    path.write_text(f'coordinates = "wgs84"\norigin = [51.0, 10.0]\n'
-                    f"start = [{float(s_lat)!r}, {float(s_lon)!r}]\n"
-                    f"goal = [{float(g_lat)!r}, {float(g_lon)!r}]\n"
-                    f'zones = ["national.geojson"]\n', encoding="utf-8")
-    return path
+    return write_rings(tmp_path, "national", rings, start, goal)
 
 
 def test_a_national_file_plans_on_the_zones_near_the_flight(tmp_path) -> None:
