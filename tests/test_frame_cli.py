@@ -302,6 +302,14 @@ def test_a_trace_integer_beyond_float_range_is_one_line(tmp_path: Path) -> None:
         assert_user_error(run_main(*args), "plan.json: trace", "finite numbers")
 
 
+def test_plan_refuses_a_nan_time_limit(tmp_path) -> None:
+    """NaN passes the option's range check (every comparison with it is false): plan()
+    refuses it, one line naming the flag, nothing planned."""
+    proc = run_main("plan", "paper-2d", "--time-limit", "nan", "--out", tmp_path / "o")
+    assert_user_error(proc, "--time-limit", "finite")
+    assert not (tmp_path / "o" / "plan.json").exists()
+
+
 def test_reference_refuses_a_nan_time_limit() -> None:
     assert_user_error(run_main("reference", "paper-2d", "--time-limit", "nan"), "--time-limit",
                       "finite")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from ..errors import UserError
 from ..model.cost import CostModel, Evaluation
 from ..model.guidance import PotentialField
 from ..model.problem import PathProblem
@@ -234,6 +235,10 @@ def plan(scenario: Scenario | str, algorithm: str = "cpfiba", seed: int = 0,
     ``seed_paths``: routes (M, dim) from the start to the goal put first among the seed
     stage's routes (a replan's remaining route).
     """
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
+        # NaN passes every comparison-based range check (the CLI's FloatRange too)
+        raise UserError(f"--time-limit: must be a positive finite number of seconds, got"
+                        f" {time_limit!r}")
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
     if waypoints is not None:
@@ -257,7 +262,6 @@ def warm_up(scenario: Scenario) -> None:
     the first call in a process (paper-2d's geodesic: 0.4 s of CPU), work a deadline should not
     pay for. The command line calls this before the clock of --time-limit starts (start-up)."""
     from ..airspace.geodesic import OutOfTime
-    from ..errors import UserError
     from .seed import PlanarObstacles
 
     ends = np.array([scenario.start, scenario.goal], dtype=float)
