@@ -81,7 +81,7 @@ def brute_zone_distance(scenario: Scenario, points: np.ndarray) -> float | None:
     """The closest approach by other means: round threats by dense sampling; polygon zones
     unbounded in altitude by shapely (the horizontal distance when clear, minus the sampled
     depth inside); prisms with a floor or top by the exact distance to the prism at samples
-    every metre (≥ the true distance, itself ≥ the metric, a lower bound there)."""
+    every metre (at most 0.5 m above the true distance)."""
     found = []
     q = dense(points, 0.05 if scenario.dim == 2 else 1.0)
     for t in scenario.threats:
@@ -136,9 +136,8 @@ def test_metrics_of_real_plans_against_brute_force(planned) -> None:
     if scenario.dim == 2:  # exact: the sampled distance to the disks is within 0.05 m above it
         assert m.min_zone_distance_m <= brute + 1e-9
         assert m.min_zone_distance_m == pytest.approx(brute, abs=2e-3)
-    else:  # a lower bound near bounded prisms, exact near threats and unbounded zones
-        assert m.min_zone_distance_m <= brute + 1e-9
-        assert m.min_zone_distance_m == pytest.approx(brute, abs=0.05)
+    else:  # exact: the distance at samples every metre is at most 0.5 m above it
+        assert brute - 0.5 <= m.min_zone_distance_m <= brute + 1e-6
     drawn = scenario.as_drawn()
     for k, zone in enumerate(drawn.zones):  # each polygon zone alone
         alone = replace(drawn, threats=(), zones=(zone,))
@@ -146,8 +145,8 @@ def test_metrics_of_real_plans_against_brute_force(planned) -> None:
         assert got <= want + 1e-6, k
         if zone.floor is None and zone.top is None:  # exact (horizontal distance)
             assert got == pytest.approx(want, abs=1e-6), k
-        else:  # max(horizontal, vertical gap) of the closest segment ≥ 3D distance / √2
-            assert got >= want / math.sqrt(2) - 1.0, k
+        else:  # exact distance to the prism; the samples every metre are ≤ 0.5 m above it
+            assert got >= want - 0.5, k
     if scenario.dim == 2:
         assert m.min_clearance_m is None
     else:
@@ -303,6 +302,50 @@ def test_polygon_distance_against_shapely_on_random_zones_and_paths() -> None:
     assert inside > 40
 
 
+def test_prism_distance_against_samples_on_random_prisms_and_paths() -> None:
+    """Random prisms (convex; concave; concave with a hole) with random floors and tops, and
+    random 3D paths that stay out of them: the metric is the distance to the prism, at most the
+    least over samples every 2 cm and within 1 cm of it (not the old lower bound, which could be
+    far below: over a corner, diagonally, it took the larger of the horizontal and vertical
+    gaps)."""
+    rng = np.random.default_rng(5)
+    measured = 0
+    for trial in range(150):
+        k = trial % 3
+        c = tuple(rng.uniform(30, 70, 2))
+        ext = random_star(rng, c, 15.0, 9, 0.5 if k else 0.0)
+        holes = (oriented(random_star(rng, c, 3.0, 5, 0.2), ccw=False),) if k == 2 else ()
+        floor, top = sorted(rng.uniform(0, 60, 2))
+        zone = Zone(oriented(ext), holes, "z", floor=None if trial % 5 == 0 else floor,
+                    top=None if trial % 7 == 0 else top)
+        scn = flat_scenario(3, zones=(zone,))
+        pts = np.column_stack([rng.uniform(0, 100, (3, 2)), rng.uniform(-20, 80, 3)])
+        q = dense(pts, 0.02)
+        polygon = Polygon(zone.polygon, zone.holes)
+        flat = np.where(shapely.contains_xy(polygon, q[:, 0], q[:, 1]), 0.0,
+                        shapely.distance(polygon.boundary, shapely.points(q[:, :2])))
+        lo = -np.inf if zone.floor is None else zone.floor
+        hi = np.inf if zone.top is None else zone.top
+        want = float(np.min(np.hypot(flat, np.maximum(np.maximum(lo - q[:, 2], q[:, 2] - hi),
+                                                      0.0))))
+        if want <= 0.05:  # through the prism, or grazing it: the depth rule, tested elsewhere
+            continue
+        got = flight_metrics(scn, pts).min_zone_distance_m
+        measured += 1
+        assert want - 0.01 <= got <= want + 1e-9, (trial, got, want)
+    assert measured > 60
+
+
+def test_diagonal_gap_to_a_prism_corner_is_the_3d_distance() -> None:
+    """A path passing 3 m out from a prism's edge and 4 m above its top is 5 m away (the old
+    metric said 4: the larger of the two gaps)."""
+    box = Zone(oriented(np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]])), (),
+               "box", floor=0.0, top=50.0)
+    pts = np.array([[23.0, -10.0, 54.0], [23.0, 30.0, 54.0]])
+    got = flight_metrics(flat_scenario(3, zones=(box,)), pts).min_zone_distance_m
+    assert got == pytest.approx(5.0, abs=1e-12)
+
+
 def test_clearance_over_flat_ground_and_through_a_valley() -> None:
     """Flat ground: the lowest end. The jacksboro DEM along a 12 km segment over ridges and
     through the ground: the exact clearance is at most the lowest of samples every 5 cm and
@@ -365,3 +408,35 @@ def test_evaluate_command_reports_the_paths_metrics(tmp_path) -> None:
     text = run_main("evaluate", "paper-2d", "--path", path)
     (row,) = [ln for ln in text.stdout.splitlines() if ln.startswith("metrics ")]
     assert f"flight {want['flight_time_s']:.1f} s at 15 m/s" in row
+
+
+def test_evaluate_measures_the_3d_distance_past_a_prism_corner(tmp_path) -> None:
+    """`uavplan evaluate` on a 3D path passing 3 m out from a prism's edge and 4 m over its
+    top: the closest no-fly boundary is 5.00 m, the 3D distance (the old metric said 4). The
+    stand-off grows the prism as a box (4.5 m out, its top 4.5 m up), so that path is
+    infeasible although 5 m away; 6 m over (6.71 m away) it is feasible."""
+    from helpers import run_main
+
+    scenario = tmp_path / "prism.toml"
+    scenario.write_text("""name = "prism"
+start = [0, -10, 54]
+goal = [0, 30, 54]
+area = [[-50, 50], [-50, 50]]
+waypoints = 1
+[constraints]
+ceiling = 300
+zone_margin = 4.5
+[[zone]]
+name = "block"
+polygon = [[-20, 0], [-3, 0], [-3, 20], [-20, 20]]
+top = 50
+""", encoding="utf-8")
+    for out, up, want, feasible in ((3, 54, "5.00", False), (3, 56, "6.71", True)):
+        path = tmp_path / "p.csv"
+        path.write_text(f"x,y,z\n0,-10,54\n{out - 3},-5,{up}\n{out - 3},25,{up}\n0,30,54\n",
+                        encoding="utf-8")
+        proc = run_main("evaluate", scenario, "--path", path, "--json")
+        assert proc.returncode == 0, proc.stderr
+        got = json.loads(proc.stdout)
+        assert got["feasible"] is feasible
+        assert f"{got['metrics']['min_zone_distance_m']:.2f}" == want

@@ -43,9 +43,8 @@ class FlightMetrics:
     #: legs as in Eq. 6 (CostModel.turn); None for a path without corners.
     min_turn_radius_m: float | None
     #: Closest approach to any no-fly boundary (threats and polygon zones) as drawn, minus the
-    #: depth inside one (a feasible path keeps the scenario's zone_margin from them); a lower
-    #: bound near a prism with a floor or top (min_zone_distance); None without zones and
-    #: threats.
+    #: depth inside one (a feasible path keeps the scenario's zone_margin from them): exact, in
+    #: 3D the distance to the prism (min_zone_distance); None without zones and threats.
     min_zone_distance_m: float | None
 
     def to_dict(self) -> dict[str, float | None]:
@@ -166,14 +165,13 @@ def polygon_distance(scenario: Scenario, points: np.ndarray) -> float | None:
 
     Per (segment, zone) pair: minus the penetration depth when the segment enters the zone
     (PolygonZones.pair_depth: exact for convex zones, otherwise a lower bound of the depth);
-    else the horizontal distance to the polygon (0 above or below it) and, in 3D, the larger of
-    that and the vertical gap to the zone's floor or top: exact in 2D and for zones unbounded
-    in altitude, a lower bound of the 3D distance to a bounded prism. (Not signed_margin: it
-    takes the distance to the edges of a polygon the segment passes right above.)
+    else the exact distance to the zone: in 2D the distance to its polygon, in 3D to its prism
+    (prism_distance). (Not signed_margin: it takes the distance to the edges of a polygon the
+    segment passes right above.)
 
-    Only the pairs that can beat an easy upper bound are measured: the least, over all pairs,
-    of the distance to the zone's first vertex (a boundary point), in 3D the larger of it and
-    the vertical gap, as the margin is.
+    Only the pairs that can beat an easy upper bound are measured: the least, over the path's
+    points and the zones, of the distance to the zone's first vertex (a boundary point; in 3D
+    the nearest point of the vertical edge at that vertex).
     """
     if not scenario.zones:
         return None
@@ -184,23 +182,135 @@ def polygon_distance(scenario: Scenario, points: np.ndarray) -> float | None:
     starts, steps = p[:-1], np.diff(p, axis=0)
     first = zones.edges[:2, zones.first[:-1]].T  # (Z, 2) a boundary point of each zone
     reach = math.inf
-    for rows in row_blocks(len(starts), 4 * len(first)):
-        bound = segment_point_distance(starts[rows, :2], steps[rows, :2], first)  # (s, Z)
+    for rows in row_blocks(len(p), 2 * len(first)):
+        bound = np.hypot(p[rows, None, 0] - first[None, :, 0], p[rows, None, 1] - first[None, :, 1])
         if p.shape[1] == 3:
-            bound = np.maximum(bound, _vertical_gap(starts[rows, 2, None], p[1:][rows, 2, None],
-                                                    zones.floor[None], zones.top[None]))
+            bound = np.hypot(bound, _vertical_gap(p[rows, 2, None], p[rows, 2, None],
+                                                  zones.floor[None], zones.top[None]))
         reach = min(reach, float(bound.min()))
     seg, zone = zones.pairs(starts.T, steps.T, reach + 1e-9 * max(1.0, reach))
     if not len(seg):  # rounding only: the pair of the bound is always a candidate
         return reach
     a, d = starts[seg], steps[seg]
     depth = zones.pair_depth(a, d, zone)[0]
-    flat = depth if p.shape[1] == 2 else zones.pair_depth(a[:, :2], d[:, :2], zone)[0]
-    gap = np.where(flat > 0.0, 0.0, zones.pair_distance(a, d, zone))
-    if p.shape[1] == 3:
-        gap = np.maximum(gap, _vertical_gap(a[:, 2], a[:, 2] + d[:, 2], zones.floor[zone],
-                                            zones.top[zone]))
-    return float(np.min(np.where(depth > 0.0, -depth, gap)))
+    outside = depth <= 0.0
+    if p.shape[1] == 2:
+        gap = zones.pair_distance(a[outside], d[outside], zone[outside])
+    else:
+        gap = prism_distance(zones, a[outside], d[outside], zone[outside])
+    inside = -depth[~outside]
+    return float(min(gap.min(initial=math.inf), inside.min(initial=math.inf)))
+
+
+#: Pair × edge rows prism_distance measures at once (memory: about 40 floats a row).
+PRISM_BLOCK = 1 << 17
+
+
+def prism_distance(zones: PolygonZones, a: np.ndarray, d: np.ndarray, zone: np.ndarray
+                   ) -> np.ndarray:
+    """Exact distance (n,) from 3D segments a + t·d (n, 3) that stay out of their zones' prisms
+    to those prisms.
+
+    The distance of a point to a prism is √(h² + v²), h its horizontal distance to the polygon
+    (0 over it), v its vertical gap to the band [floor, top]. Cut at the floor and the top, each
+    piece of segment lies above, within or below the band: above, it is the 3D distance to the
+    polygon's edges lifted to the top, or the height over the top where the piece is over the
+    polygon (at a piece's end: inside, the height is linear); within the band, the horizontal
+    distance to the edges; below, as above at the floor.
+    """
+    out = np.full(len(zone), math.inf)
+    if not len(zone):
+        return out
+    z0 = a[:, 2]
+    floor, top = zones.floor[zone], zones.top[zone]
+    dz = d[:, 2]
+    moving = dz != 0.0
+    safe = np.where(moving, dz, 1.0)
+    cuts = np.sort(np.column_stack([np.zeros(len(zone)), np.ones(len(zone)),
+                                    np.where(moving, np.clip((floor - z0) / safe, 0.0, 1.0), 0.0),
+                                    np.where(moving, np.clip((top - z0) / safe, 0.0, 1.0), 0.0)]),
+                   axis=1)
+    for k in range(3):  # the three pieces [cuts_k, cuts_k+1] of every segment (some empty)
+        lo, hi = cuts[:, k], cuts[:, k + 1]
+        p0 = a + lo[:, None] * d
+        p1 = a + hi[:, None] * d
+        mid = (p0[:, 2] + p1[:, 2]) / 2
+        level = np.where(mid > top, top, np.where(mid < floor, floor, np.nan))
+        np.minimum(out, _piece_distance(zones, p0, p1, zone, level), out=out)
+    return out
+
+
+def _piece_distance(zones: PolygonZones, p0: np.ndarray, p1: np.ndarray, zone: np.ndarray,
+                    level: np.ndarray) -> np.ndarray:
+    """Distance (n,) from pieces p0 → p1 (n, 3) to their zones' prisms, each piece wholly above
+    the top or below the floor (``level``: that altitude) or within the band (NaN)."""
+    counts = zones.first[zone + 1] - zones.first[zone]
+    out = np.full(len(zone), math.inf)
+    for rows in _edge_blocks(np.cumsum(counts)):
+        n, cnt = rows.stop - rows.start, counts[rows]
+        owner = np.repeat(np.arange(n), cnt)  # the pair of each (pair, edge) row
+        edge = zones.first[zone[rows]][owner] + np.arange(len(owner)) - np.repeat(
+            np.cumsum(cnt) - cnt, cnt)
+        e0, w = zones.edges[:2, edge].T, zones.edges[2:4, edge].T
+        lift = level[rows]
+        band = np.isnan(lift)
+        ez = np.where(band, 0.0, lift)  # within the band: horizontal (z = 0); else edges lifted
+        a0 = np.column_stack([p0[rows, :2], np.where(band, 0.0, p0[rows, 2])])
+        a1 = np.column_stack([p1[rows, :2], np.where(band, 0.0, p1[rows, 2])])
+        dist = segment_segment_distance(a0[owner], (a1 - a0)[owner],
+                                        np.column_stack([e0, ez[owner]]),
+                                        np.column_stack([w, np.zeros(len(edge))]))
+        best = np.full(n, math.inf)
+        np.minimum.at(best, owner, dist)
+        for end in (a0, a1):  # over the polygon at a piece's end: the vertical gap there
+            x, y = end[owner, 0], end[owner, 1]
+            crossing = (e0[:, 1] > y) != (e0[:, 1] + w[:, 1] > y)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                right = e0[:, 0] + (y - e0[:, 1]) / w[:, 1] * w[:, 0] > x
+            over = np.bincount(owner, weights=crossing & right, minlength=n) % 2 == 1
+            best = np.where(over, np.minimum(best, np.abs(end[:, 2] - ez)), best)
+        out[rows] = best
+    return out
+
+
+def _edge_blocks(ends: np.ndarray) -> list[slice]:
+    """Runs of pairs whose edges (cumulative counts ``ends``) fit in PRISM_BLOCK rows."""
+    blocks, start = [], 0
+    while start < len(ends):
+        base = ends[start - 1] if start else 0
+        stop = int(np.searchsorted(ends, base + PRISM_BLOCK, side="right"))
+        stop = max(stop, start + 1)
+        blocks.append(slice(start, stop))
+        start = stop
+    return blocks
+
+
+def segment_segment_distance(p: np.ndarray, u: np.ndarray, q: np.ndarray, v: np.ndarray
+                             ) -> np.ndarray:
+    """Exact distances (n,) between segments p + s·u and q + t·v (n, w), s, t ∈ [0, 1]: the
+    least of the four end-to-segment distances and, where it lies inside the square, the
+    stationary point of the (convex) squared distance."""
+    best = np.minimum(np.minimum(_point_segment(p, q, v), _point_segment(p + u, q, v)),
+                      np.minimum(_point_segment(q, p, u), _point_segment(q + v, p, u)))
+    r = p - q
+    uu, uv, vv = (np.einsum("nw,nw->n", x, y) for x, y in ((u, u), (u, v), (v, v)))
+    ur, vr = np.einsum("nw,nw->n", u, r), np.einsum("nw,nw->n", v, r)
+    det = uu * vv - uv * uv
+    proper = det > 1e-12 * uu * vv  # not parallel, neither degenerate
+    safe = np.where(proper, det, 1.0)
+    s = (uv * vr - vv * ur) / safe
+    t = (uu * vr - uv * ur) / safe
+    interior = proper & (s > 0.0) & (s < 1.0) & (t > 0.0) & (t < 1.0)
+    gap = r + s[:, None] * u - t[:, None] * v
+    return np.where(interior, np.minimum(best, np.sqrt(np.einsum("nw,nw->n", gap, gap))), best)
+
+
+def _point_segment(x: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Distances (n,) from points x to segments q + t·v (n, w)."""
+    vv = np.maximum(np.einsum("nw,nw->n", v, v), 1e-300)
+    t = np.clip(np.einsum("nw,nw->n", x - q, v) / vv, 0.0, 1.0)
+    gap = x - q - t[:, None] * v
+    return np.sqrt(np.einsum("nw,nw->n", gap, gap))
 
 
 def _vertical_gap(z0: np.ndarray, z1: np.ndarray, floor: np.ndarray, top: np.ndarray
