@@ -310,9 +310,13 @@ def test_plan_refuses_a_nan_time_limit(tmp_path) -> None:
     assert not (tmp_path / "o" / "plan.json").exists()
 
 
-def test_reference_refuses_a_nan_time_limit() -> None:
-    assert_user_error(run_main("reference", "paper-2d", "--time-limit", "nan"), "--time-limit",
-                      "finite")
+@pytest.mark.parametrize("command", ["plan", "reference"])
+@pytest.mark.parametrize("value", ["nan", "inf", "1e300", "0"])
+def test_a_time_limit_not_finite_and_positive_names_the_flag(command: str, value: str) -> None:
+    """One option type for every --time-limit: NaN, infinity, beyond the longest timed wait,
+    or zero."""
+    assert_user_error(run_main(command, "paper-2d", "--time-limit", value), "--time-limit",
+                      "finite number in (0,")
 
 
 def test_a_5000_digit_integer_names_the_feature(tmp_path: Path) -> None:

@@ -5,6 +5,7 @@ checks of option combinations (every limit from uavplan.limits)."""
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any
 
 import click
@@ -76,6 +77,19 @@ class FiniteFloat(click.ParamType):
             self.fail(f"{value!r} is not a finite number in {bracket}{self.lo:g}, {self.hi:g}]",
                       param, ctx)
         return number
+
+
+#: The largest --time-limit: Python's longest wait (threading.TIMEOUT_MAX, about 292 years on
+#: 64-bit Linux), beyond which a timed wait overflows.
+MAX_TIME_LIMIT = threading.TIMEOUT_MAX
+
+
+def time_limit_option(default: float | None, help: str) -> Any:
+    """--time-limit SECONDS: a finite number of seconds > 0 (NaN, which passes click's
+    FloatRange because every comparison with it is false, names the flag)."""
+    return click.option("--time-limit", type=FiniteFloat(0.0, MAX_TIME_LIMIT, lo_open=True),
+                        default=default, show_default=default is not None, metavar="SECONDS",
+                        help=help)
 
 
 def zone_margin_option(func: Any) -> Any:

@@ -36,6 +36,7 @@ from .options import (
     flag_name,
     given,
     load_for_cli,
+    time_limit_option,
     zone_margin_option,
 )
 
@@ -126,8 +127,7 @@ def write_plan_report(result: Any, out_dir: Path, sha256: str | None = None) -> 
                    " docs/time.md).")
 @click.option("--max-evals", type=click.IntRange(min=1), default=None,
               help="Evaluation budget of all stages together.")
-@click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
-              metavar="SECONDS", help="Wall-clock limit of the whole pipeline.")
+@time_limit_option(None, "Wall-clock limit of the whole pipeline.")
 @zone_margin_option
 @click.option(ALLOW_FLAG, "allow_distant_zones", is_flag=True,
               help="Accept zone files whose zones all lie far from the flight (see"

@@ -6,7 +6,7 @@ import json
 
 import click
 
-from .options import SEED
+from .options import SEED, time_limit_option
 
 
 @click.command("reference")
@@ -15,8 +15,7 @@ from .options import SEED
               help="Pipeline runs from seeds SEED, SEED + 1, … beside the seed routes.")
 @click.option("--evals", type=click.IntRange(min=180), default=30000, show_default=True,
               help="Evaluation budget of each restart.")
-@click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
-              metavar="SECONDS", help="Stop (between polished starts) after this much wall time.")
+@time_limit_option(None, "Stop (between polished starts) after this much wall time.")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of restart 0.")
 @click.option("--write", "write_file", type=click.Path(dir_okay=False), default=None,
               help="Store the result as reference_cost in this scenario TOML file.")
@@ -25,15 +24,11 @@ def reference_cmd(scenario: str, restarts: int, evals: int, time_limit: float | 
                   seed: int, write_file: str | None, as_json: bool) -> None:
     """Best-known cost of a scenario: the seed routes and long pipeline restarts, each polished
     to convergence."""
-    import math
     import sys
 
-    from ..errors import UserError
     from ..experiment.reference import compute_reference, write_reference_cost
     from ..model.scenario_file import load_scenario
 
-    if time_limit is not None and not math.isfinite(time_limit):
-        raise UserError(f"--time-limit: must be a finite number of seconds > 0, got {time_limit}")
     scn = load_scenario(scenario)
     tty = sys.stderr.isatty() and not as_json
 

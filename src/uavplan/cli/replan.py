@@ -14,7 +14,7 @@ import click
 from ..errors import UserError
 from .common import EXIT_INFEASIBLE, check_finite, echo_json, metrics_line, print_summary
 from .export import echo_outcome, export_message, export_or_refuse, export_settings, export_warnings
-from .options import EXPORT_FLAGS, SEED, export_options, flag_name, given
+from .options import EXPORT_FLAGS, SEED, export_options, flag_name, given, time_limit_option
 
 
 @click.command("replan")
@@ -27,8 +27,7 @@ from .options import EXPORT_FLAGS, SEED, export_options, flag_name, given
                    " in local ones (t: seconds after departure; the heading is the plan's at t).")
 @click.option("--add", "added", multiple=True, type=click.Path(), metavar="FILE",
               help="An airspace file to add (GeoJSON, KML, QGroundControl .plan); repeatable.")
-@click.option("--time-limit", type=float, default=1.0, show_default=True, metavar="SECONDS",
-              help="Wall-clock deadline of the replan, reading the added files included.")
+@time_limit_option(1.0, "Wall-clock deadline of the replan, reading the added files included.")
 @click.option("--seed", type=SEED, default=0, show_default=True)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Write plan.json (with the replan record), path.csv, smoothed.csv, plan.png.")
@@ -55,8 +54,6 @@ def replan_cmd(plan_file: str, **opt: Any) -> None:
             if given(ctx, name):
                 raise UserError(f"{flag_name(ctx, name)}: only with --export")
     limit = opt["time_limit"]
-    if not (math.isfinite(limit) and limit > 0):
-        raise UserError(f"--time-limit: must be a positive finite number of seconds, got {limit}")
     if (opt["at_s"] is None) == (opt["from_state"] is None):
         raise UserError("give the state with exactly one of --at SECONDS and --from LAT,LON,ALT,T")
     original = read_plan(plan_file)
