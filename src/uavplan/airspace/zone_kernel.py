@@ -194,35 +194,33 @@ def _edge2(u0: float, u1: float, n0: float, n1: float, frac: float, half: float)
     return u * u + n * n
 
 
-@njit(cache=True, inline="always")  # inlined: see _pair
-def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
-                 three: bool, a0: float, a1: float, s0: float, s1: float, first: np.ndarray,
-                 edges: np.ndarray, frames: np.ndarray, floor: np.ndarray, top: np.ndarray
-                 ) -> tuple[float, float]:
-    """The deepest of four points of an inside piece [a0, a1] (its midpoint, the point where
-    the distances to its entry and exit edges of sines s0, s1 are equal, its quarter points;
-    the first of equals): the depth (distance to the nearest edge, and to the floor and top)
-    and its t. Distances in each edge's frame: with u the coordinate along the edge from its
-    midpoint and ν across it, d² = ν² + max(|u| − |w|/2, 0)²."""
+@njit(cache=True, inline="always")
+def _piece_frame(e: int, qx: float, qy: float, svx: float, svy: float, edges: np.ndarray,
+                 frames: np.ndarray) -> tuple[float, float, float, float, float]:
+    """A piece q + f·sv in edge e's frame for _edge2: (u0, u1, n0, n1, |w|/2)."""
+    rx, ry = qx - edges[0, e], qy - edges[1, e]
+    ux, uy, h = frames[0, e], frames[1, e], frames[2, e]
+    return (rx * ux + ry * uy - h, ux * svx + uy * svy, rx * uy - ry * ux,
+            uy * svx - ux * svy, h)
+
+
+@njit(cache=True, inline="always")
+def _share(s0: float, s1: float) -> float:
+    """Where along a piece with entry and exit edges of sines s0, s1 the distances to them
+    are equal (the midpoint when it has neither)."""
     share = s1 / (s0 + s1)
     if not math.isfinite(share):  # no entry nor exit edge: the midpoint
         share = 0.5
-    span = a1 - a0
-    qx, qy = px + a0 * vx, py + a0 * vy
-    svx, svy = span * vx, span * vy
-    # the four candidates side by side: one pass over the edges, four independent minima
-    d0 = d1 = d2 = d3 = math.inf
-    for e in range(first[k], first[k + 1]):
-        rx, ry = qx - edges[0, e], qy - edges[1, e]
-        ux, uy, h = frames[0, e], frames[1, e], frames[2, e]
-        u0 = rx * ux + ry * uy - h
-        u1 = ux * svx + uy * svy
-        n0 = rx * uy - ry * ux
-        n1 = uy * svx - ux * svy
-        d0 = min(d0, _edge2(u0, u1, n0, n1, 0.5, h))
-        d1 = min(d1, _edge2(u0, u1, n0, n1, share, h))
-        d2 = min(d2, _edge2(u0, u1, n0, n1, 0.25, h))
-        d3 = min(d3, _edge2(u0, u1, n0, n1, 0.75, h))
+    return share
+
+
+@njit(cache=True, inline="always")
+def _deepest(pz: float, vz: float, k: int, three: bool, a0: float, span: float, share: float,
+             d0: float, d1: float, d2: float, d3: float, floor: np.ndarray, top: np.ndarray
+             ) -> tuple[float, float]:
+    """The deepest of a piece's midpoint, share point and quarter points (the first of
+    equals), from their squared distances to the nearest edge, the floor and top counted in
+    3D: its depth (≥ 0) and t."""
     best, best_t = -math.inf, math.nan
     for frac, dd in ((0.5, d0), (share, d1), (0.25, d2), (0.75, d3)):
         tc = a0 + frac * span
@@ -233,6 +231,85 @@ def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: floa
         if d > best:
             best, best_t = d, tc
     return max(best, 0.0), best_t
+
+
+@njit(cache=True, inline="always")  # inlined: see _pair
+def _piece_depth(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
+                 three: bool, a0: float, a1: float, s0: float, s1: float, first: np.ndarray,
+                 edges: np.ndarray, frames: np.ndarray, floor: np.ndarray, top: np.ndarray
+                 ) -> tuple[float, float]:
+    """The deepest of four points of an inside piece [a0, a1] (its midpoint, the point where
+    the distances to its entry and exit edges of sines s0, s1 are equal, its quarter points;
+    the first of equals): the depth (distance to the nearest edge, and to the floor and top)
+    and its t. Distances in each edge's frame: with u the coordinate along the edge from its
+    midpoint and ν across it, d² = ν² + max(|u| − |w|/2, 0)²."""
+    share = _share(s0, s1)
+    span = a1 - a0
+    qx, qy = px + a0 * vx, py + a0 * vy
+    svx, svy = span * vx, span * vy
+    # the four candidates side by side: one pass over the edges, four independent minima
+    d0 = d1 = d2 = d3 = math.inf
+    for e in range(first[k], first[k + 1]):
+        u0, u1, n0, n1, h = _piece_frame(e, qx, qy, svx, svy, edges, frames)
+        d0 = min(d0, _edge2(u0, u1, n0, n1, 0.5, h))
+        d1 = min(d1, _edge2(u0, u1, n0, n1, share, h))
+        d2 = min(d2, _edge2(u0, u1, n0, n1, 0.25, h))
+        d3 = min(d3, _edge2(u0, u1, n0, n1, 0.75, h))
+    return _deepest(pz, vz, k, three, a0, span, share, d0, d1, d2, d3, floor, top)
+
+
+@njit(cache=True, inline="always")
+def _meets_line(e: int, px: float, py: float, vx: float, vy: float, edges: np.ndarray
+                ) -> bool:
+    """Whether the line of the segment p + t·v meets edge e (s ∈ [0, 1] with EVENT_SLACK;
+    never a parallel or zero-length edge, denominator 0), branch-free."""
+    denom = vx * edges[3, e] - vy * edges[2, e]  # v × w
+    num = (edges[0, e] - px) * vy - (edges[1, e] - py) * vx  # s = num / denom
+    scale = abs(denom)
+    num = num if denom >= 0.0 else -num
+    return (denom != 0.0) & (num >= -EVENT_SLACK * scale) & (num <= (1 + EVENT_SLACK) * scale)
+
+
+@njit(cache=True, inline="always")
+def _event(e: int, px: float, py: float, vx: float, vy: float, speed: float, lo: float,
+           hi: float, edges: np.ndarray, events: np.ndarray, h: int, behind: int, sure: bool
+           ) -> tuple[int, int, bool]:
+    """Edge e met by the segment's line: an event (t, sine, s) sorted into events[:, :h]
+    when t lies in (lo, hi), else counted ``behind`` when t ≤ lo (and the parity no longer
+    ``sure`` where that crossing is not clean); the new (h, behind, sure)."""
+    wx, wy = edges[2, e], edges[3, e]
+    denom = vx * wy - vy * wx
+    rx, ry = edges[0, e] - px, edges[1, e] - py
+    num = rx * vy - ry * vx
+    s = num / denom
+    t = (rx * wy - ry * wx) / denom
+    sine = abs(denom) / max(speed * edges[4, e], 1e-300)
+    if t > lo and t < hi:
+        j = h  # insertion sort along the segment (≤ E events)
+        while j > 0 and events[0, j - 1] > t:
+            events[:, j] = events[:, j - 1]
+            j -= 1
+        events[0, j], events[1, j], events[2, j] = t, sine, s
+        h += 1
+    elif t <= lo:
+        behind += 1
+        if s < CLEAN_S or s > 1 - CLEAN_S or sine < CLEAN_SINE:
+            sure = False
+    return h, behind, sure
+
+
+@njit(cache=True, inline="always")
+def _all_clean(events: np.ndarray, h: int, lo: float, hi: float, speed: float) -> bool:
+    """Whether every event is clean: far from its edge's ends, not grazing, between pieces
+    of at least CLEAN_GAP and CLEAN_LENGTH."""
+    for j in range(h):
+        before = lo if j == 0 else events[0, j - 1]
+        after = hi if j == h - 1 else events[0, j + 1]
+        gap = min(events[0, j] - before, after - events[0, j])
+        if (events[2, j] < CLEAN_S or events[2, j] > 1 - CLEAN_S or events[1, j] < CLEAN_SINE
+                or gap < CLEAN_GAP or gap * speed < CLEAN_LENGTH):
+            return False
+    return True
 
 
 @njit(cache=True, inline="always")  # inlined: see _pair
@@ -253,46 +330,16 @@ def _general(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k
     behind = 0
     sure = speed > 0.0
     f0, f1 = first[k], first[k + 1]
-    # which edges the segment's line meets (s ∈ [0, 1] with slack; never a parallel or
-    # zero-length edge, denominator 0) in a branch-free pass the compiler vectorises, then the
-    # few met (on bench/throughput.py's concave row this pass took ~1/3 of the kernel's time
-    # as one branchy loop)
+    # which edges the segment's line meets in a branch-free pass the compiler vectorises,
+    # then the few met (on bench/throughput.py's concave row this pass took ~1/3 of the
+    # kernel's time as one branchy loop)
     for e in range(f0, f1):
-        denom = vx * edges[3, e] - vy * edges[2, e]  # v × w
-        num = (edges[0, e] - px) * vy - (edges[1, e] - py) * vx  # s = num / denom
-        scale = abs(denom)
-        num = num if denom >= 0.0 else -num
-        events[3, e - f0] = (denom != 0.0) & (num >= -EVENT_SLACK * scale) \
-            & (num <= (1 + EVENT_SLACK) * scale)
+        events[3, e - f0] = _meets_line(e, px, py, vx, vy, edges)
     for e in range(f0, f1):
-        if not events[3, e - f0]:
-            continue
-        wx, wy = edges[2, e], edges[3, e]
-        denom = vx * wy - vy * wx
-        rx, ry = edges[0, e] - px, edges[1, e] - py
-        num = rx * vy - ry * vx
-        s = num / denom
-        t = (rx * wy - ry * wx) / denom
-        sine = abs(denom) / max(speed * edges[4, e], 1e-300)
-        if t > lo and t < hi:
-            j = h  # insertion sort along the segment (≤ E events)
-            while j > 0 and events[0, j - 1] > t:
-                events[:, j] = events[:, j - 1]
-                j -= 1
-            events[0, j], events[1, j], events[2, j] = t, sine, s
-            h += 1
-        elif t <= lo:
-            behind += 1
-            if s < CLEAN_S or s > 1 - CLEAN_S or sine < CLEAN_SINE:
-                sure = False
-    clean = True
-    for j in range(h):
-        before = lo if j == 0 else events[0, j - 1]
-        after = hi if j == h - 1 else events[0, j + 1]
-        gap = min(events[0, j] - before, after - events[0, j])
-        if (events[2, j] < CLEAN_S or events[2, j] > 1 - CLEAN_S or events[1, j] < CLEAN_SINE
-                or gap < CLEAN_GAP or gap * speed < CLEAN_LENGTH):
-            clean = False
+        if events[3, e - f0]:
+            h, behind, sure = _event(e, px, py, vx, vy, speed, lo, hi, edges, events, h,
+                                     behind, sure)
+    clean = _all_clean(events, h, lo, hi, speed)
     if clean:
         odd = behind % 2 == 1
         if not sure:
@@ -458,6 +505,28 @@ def pair_distance(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndar
     return out
 
 
+@njit(cache=True, inline="always")
+def _extent_edge(e: int, px: float, py: float, ux: float, uy: float, length: float,
+                 edges: np.ndarray) -> tuple[bool, float, float]:
+    """Whether edge e has points in the slab of the segment from p along the unit û of
+    ``length``, and the least and largest of their coordinates along n̂ = (−u_y, u_x)."""
+    rx, ry = edges[0, e] - px, edges[1, e] - py
+    wx, wy = edges[2, e], edges[3, e]
+    u_a, n_a = rx * ux + ry * uy, ry * ux - rx * uy
+    du, dn = wx * ux + wy * uy, wy * ux - wx * uy
+    if du == 0.0:  # an edge perpendicular to the segment: all or nothing
+        if not (u_a >= 0.0 and u_a <= length):
+            return False, 0.0, 0.0
+        lo, hi = 0.0, 1.0
+    else:
+        s0, s1 = -u_a / du, (length - u_a) / du
+        lo, hi = max(min(s0, s1), 0.0), min(max(s0, s1), 1.0)
+        if not lo <= hi:
+            return False, 0.0, 0.0
+    n_lo, n_hi = n_a + lo * dn, n_a + hi * dn
+    return True, min(n_lo, n_hi), max(n_lo, n_hi)
+
+
 @njit(cache=True)
 def pair_extent(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarray,
                 edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -472,22 +541,9 @@ def pair_extent(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarra
         ux, uy = v[i, 0] / length, v[i, 1] / length
         k = zone[i]
         for e in range(first[k], first[k + 1]):
-            rx, ry = edges[0, e] - p[i, 0], edges[1, e] - p[i, 1]
-            wx, wy = edges[2, e], edges[3, e]
-            u_a, n_a = rx * ux + ry * uy, ry * ux - rx * uy  # n̂ = (−u_y, u_x)
-            du, dn = wx * ux + wy * uy, wy * ux - wx * uy
-            if du == 0.0:  # an edge perpendicular to the segment: all or nothing
-                if not (u_a >= 0.0 and u_a <= length):
-                    continue
-                lo, hi = 0.0, 1.0
-            else:
-                s0, s1 = -u_a / du, (length - u_a) / du
-                lo, hi = max(min(s0, s1), 0.0), min(max(s0, s1), 1.0)
-                if not lo <= hi:
-                    continue
-            n_lo, n_hi = n_a + lo * dn, n_a + hi * dn
-            n_max[i] = max(n_max[i], max(n_lo, n_hi))
-            n_min[i] = min(n_min[i], min(n_lo, n_hi))
+            ok, lo, hi = _extent_edge(e, p[i, 0], p[i, 1], ux, uy, length, edges)
+            if ok:
+                n_max[i], n_min[i] = max(n_max[i], hi), min(n_min[i], lo)
     return n_max, n_min
 
 
@@ -959,6 +1015,35 @@ def enters_interior_grid(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.nd
 
 
 @njit(cache=True)
+def _ray_odd(px: float, py: float, g: int, edges: np.ndarray, grid_f: np.ndarray,
+             grid_i: np.ndarray, cell_first: np.ndarray, members: np.ndarray,
+             long_first: np.ndarray, longs: np.ndarray, stamp: np.ndarray, tick: int) -> bool:
+    """_inside's even-odd answer for the zone of edge grid g, from the edges of the cells of
+    the point's row from its column on and the long edges, each once (``stamp`` against
+    ``tick``): an edge the ray to +x crosses passes through one of those cells, so the
+    parity is the same."""
+    x0, y0, size = grid_f[0, g], grid_f[1, g], grid_f[2, g]
+    nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+    row = int(min(max(math.floor((py - y0) / size), 0), ny - 1))
+    col = int(min(max(math.floor((px - x0) / size), 0), nx - 1))
+    cells = nx - col
+    odd = False
+    for c in range(cells + 1):
+        lo, hi = (long_first[g], long_first[g + 1]) if c == cells else (
+            cell_first[base + row * nx + col + c], cell_first[base + row * nx + col + c + 1])
+        for m in range(lo, hi):
+            e = longs[m] if c == cells else members[m]
+            if stamp[e] == tick:
+                continue
+            stamp[e] = tick
+            ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+            if (ay > py) != (ay + wy > py):
+                if ax + (py - ay) * wx / wy > px:
+                    odd = not odd
+    return odd
+
+
+@njit(cache=True)
 def _stays_out(px: float, py: float, vx: float, vy: float, g: int, edges: np.ndarray,
                grid_f: np.ndarray, grid_i: np.ndarray, cell_first: np.ndarray,
                members: np.ndarray, long_first: np.ndarray, longs: np.ndarray,
@@ -991,23 +1076,8 @@ def _stays_out(px: float, py: float, vx: float, vy: float, g: int, edges: np.nda
             if d3 * d4 > 0.0:
                 continue
             return False
-    row = int(min(max(math.floor((py - y0) / size), 0), ny - 1))
-    col = int(min(max(math.floor((px - x0) / size), 0), nx - 1))
-    cells = nx - col
-    odd = False
-    for c in range(cells + 1):
-        lo, hi = (long_first[g], long_first[g + 1]) if c == cells else (
-            cell_first[base + row * nx + col + c], cell_first[base + row * nx + col + c + 1])
-        for m in range(lo, hi):
-            e = longs[m] if c == cells else members[m]
-            if stamp[e] == tick + 1:
-                continue
-            stamp[e] = tick + 1
-            ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
-            if (ay > py) != (ay + wy > py):
-                if ax + (py - ay) * wx / wy > px:
-                    odd = not odd
-    return not odd
+    return not _ray_odd(px, py, g, edges, grid_f, grid_i, cell_first, members, long_first,
+                        longs, stamp, tick + 1)
 
 
 @njit(cache=True)
@@ -1017,6 +1087,253 @@ def _index_scratch(edges: np.ndarray, grid_i: np.ndarray) -> tuple[np.ndarray, n
     for g in range(grid_i.shape[1]):
         most = max(most, grid_i[0, g] * grid_i[1, g])
     return np.full(edges.shape[1], -1, dtype=np.int64), np.empty(most, dtype=np.int64)
+
+
+@njit(cache=True)
+def _nearest2(qx: float, qy: float, svx: float, svy: float, frac: float, k: int, g: int,
+              first: np.ndarray, edges: np.ndarray, frames: np.ndarray, grid_f: np.ndarray,
+              grid_i: np.ndarray, cell_first: np.ndarray, members: np.ndarray,
+              long_first: np.ndarray, longs: np.ndarray) -> float:
+    """_piece_depth's least squared distance (its _edge2 values) from the point at ``frac``
+    of the piece q + f·sv to zone k's edges, through the zone's edge grid g: the long edges,
+    then the cells ring by ring around the point's cell until the best found lies within
+    the rings scanned (an edge filed in none lies farther, by the filing margin, than their
+    inner radius, far more than the rounding); every edge when the point lies off the grid."""
+    x0, y0, size = grid_f[0, g], grid_f[1, g], grid_f[2, g]
+    nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+    best = math.inf
+    col = math.floor((qx + frac * svx - x0) / size)
+    row = math.floor((qy + frac * svy - y0) / size)
+    if not (col >= 0 and col < nx and row >= 0 and row < ny):
+        for e in range(first[k], first[k + 1]):
+            u0, u1, n0, n1, h = _piece_frame(e, qx, qy, svx, svy, edges, frames)
+            best = min(best, _edge2(u0, u1, n0, n1, frac, h))
+        return best
+    for m in range(long_first[g], long_first[g + 1]):
+        u0, u1, n0, n1, h = _piece_frame(longs[m], qx, qy, svx, svy, edges, frames)
+        best = min(best, _edge2(u0, u1, n0, n1, frac, h))
+    cx, cy = int(col), int(row)
+    r = 0
+    while True:  # ring r: the cells r away (Chebyshev) from the point's; an edge in two
+        # cells is measured twice (the same value: the least is unchanged)
+        for y in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
+            step = 1 if y == cy - r or y == cy + r else 2 * r
+            for x in range(cx - r, cx + r + 1, step):
+                if x < 0 or x >= nx:
+                    continue
+                c = base + y * nx + x
+                for m in range(cell_first[c], cell_first[c + 1]):
+                    u0, u1, n0, n1, h = _piece_frame(members[m], qx, qy, svx, svy, edges,
+                                                     frames)
+                    best = min(best, _edge2(u0, u1, n0, n1, frac, h))
+        reach = r * size
+        if best <= reach * reach or (cx - r <= 0 and cy - r <= 0 and cx + r >= nx - 1
+                                     and cy + r >= ny - 1):
+            return best
+        r += 1
+
+
+@njit(cache=True)
+def _general_grid(px: float, py: float, pz: float, vx: float, vy: float, vz: float, k: int,
+                  g: int, three: bool, first: np.ndarray, edges: np.ndarray,
+                  frames: np.ndarray, floor: np.ndarray, top: np.ndarray, events: np.ndarray,
+                  grid_f: np.ndarray, grid_i: np.ndarray, cell_first: np.ndarray,
+                  members: np.ndarray, long_first: np.ndarray, longs: np.ndarray,
+                  stamp: np.ndarray, tick: int, buf: np.ndarray, met: np.ndarray
+                  ) -> tuple[float, float, int]:
+    """_general's depth and t for the zone of edge grid g, bit for bit, and the next free
+    stamp tick: the edges its line meets from the cells of the line across the grid
+    (widened by the filing margin and the event slack on the longest filed edge: every edge
+    _meets_line takes passes through them) and the long edges, taken in edge order as the
+    full scan takes them; the even-odd tests by _ray_odd, the piece depths by _nearest2.
+    Beside and through one zone of 100 000 edges each entering segment cost the ~1 000 cells
+    along its line and the edges near its pieces, not four passes over every edge."""
+    x0, y0, size, margin, longest = (grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g],
+                                     grid_f[4, g])
+    nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+    lo, hi = 0.0, 1.0
+    if three:
+        lo, hi = _band(pz, vz, floor[k], top[k])
+    speed = math.hypot(vx, vy)
+    count = 0
+    # the line p + t·v clipped to the grid's box grown by a cell (Liang–Barsky)
+    t0, t1 = -math.inf, math.inf
+    for q, w, low, high in ((px, vx, x0, x0 + nx * size), (py, vy, y0, y0 + ny * size)):
+        if w == 0.0:
+            if q < low - size or q > high + size:
+                t0, t1 = 1.0, 0.0
+        else:
+            ta, tb = (low - size - q) / w, (high + size - q) / w
+            t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+    if speed > 0.0 and t0 <= t1:
+        n = _cells(px + t0 * vx, py + t0 * vy, px + t1 * vx, py + t1 * vy, x0, y0, size, nx,
+                   ny, margin + EVENT_SLACK * longest, buf)
+        for c in range(n + 1):
+            c_lo, c_hi = (long_first[g], long_first[g + 1]) if c == n else (
+                cell_first[base + buf[c]], cell_first[base + buf[c] + 1])
+            for m in range(c_lo, c_hi):
+                e = longs[m] if c == n else members[m]
+                if stamp[e] != tick:
+                    stamp[e] = tick
+                    if _meets_line(e, px, py, vx, vy, edges):
+                        met[count] = e
+                        count += 1
+    tick += 1
+    h = 0
+    behind = 0
+    sure = speed > 0.0
+    for e in np.sort(met[:count]):
+        h, behind, sure = _event(e, px, py, vx, vy, speed, lo, hi, edges, events, h, behind,
+                                 sure)
+    clean = _all_clean(events, h, lo, hi, speed)
+    if clean:
+        odd = behind % 2 == 1
+        if not sure:
+            end = events[0, 0] if h else hi
+            mid = 0.5 * (lo + end)
+            odd = _ray_odd(px + mid * vx, py + mid * vy, g, edges, grid_f, grid_i, cell_first,
+                           members, long_first, longs, stamp, tick)
+            tick += 1
+    depth, t_out = 0.0, math.nan
+    if not hi > lo:
+        return depth, t_out, tick
+    for j in range(h + 1):  # piece j: [knot j, knot j + 1]
+        a0 = lo if j == 0 else min(events[0, j - 1], hi)
+        a1 = hi if j == h else min(events[0, j], hi)
+        if clean:
+            inside = odd == (j % 2 == 0)
+        else:
+            inside = a1 > a0 and _ray_odd(px + 0.5 * (a0 + a1) * vx, py + 0.5 * (a0 + a1) * vy,
+                                          g, edges, grid_f, grid_i, cell_first, members,
+                                          long_first, longs, stamp, tick)
+            tick += 1
+        if not inside:
+            continue
+        share = _share(math.inf if j == 0 else events[1, j - 1],
+                       math.inf if j == h else events[1, j])
+        span = a1 - a0
+        qx, qy = px + a0 * vx, py + a0 * vy
+        svx, svy = span * vx, span * vy
+        d0 = _nearest2(qx, qy, svx, svy, 0.5, k, g, first, edges, frames, grid_f, grid_i,
+                       cell_first, members, long_first, longs)
+        d1 = _nearest2(qx, qy, svx, svy, share, k, g, first, edges, frames, grid_f, grid_i,
+                       cell_first, members, long_first, longs)
+        d2 = _nearest2(qx, qy, svx, svy, 0.25, k, g, first, edges, frames, grid_f, grid_i,
+                       cell_first, members, long_first, longs)
+        d3 = _nearest2(qx, qy, svx, svy, 0.75, k, g, first, edges, frames, grid_f, grid_i,
+                       cell_first, members, long_first, longs)
+        d, tc = _deepest(pz, vz, k, three, a0, span, share, d0, d1, d2, d3, floor, top)
+        if d > 0.0 and d >= depth:
+            depth, t_out = d, tc
+    return depth, t_out, tick
+
+
+@njit(cache=True)
+def pair_distance_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarray,
+                          edges: np.ndarray, grid_of: np.ndarray, grid_f: np.ndarray,
+                          grid_i: np.ndarray, cell_first: np.ndarray, members: np.ndarray,
+                          long_first: np.ndarray, longs: np.ndarray) -> np.ndarray:
+    """pair_distance with the zones that have an edge grid measured through it, bit for bit:
+    the edges of the cells the segment passes grown by ``reach``, each once, then, until the
+    least distance found is within the reach, grown to that distance (or doubled from a cell
+    while none is found): an edge filed in none of them lies farther than the reach plus the
+    filing margin. In the polish beside one zone of 100 000 edges: 1.2 → 0.0x CPU s."""
+    out = np.empty(len(zone))
+    stamp, buf = _index_scratch(edges, grid_i)
+    tick = 0
+    for i in range(len(zone)):
+        k, g = zone[i], grid_of[zone[i]]
+        px, py, vx, vy = p[i, 0], p[i, 1], v[i, 0], v[i, 1]
+        best = math.inf
+        if g < 0:
+            for e in range(first[k], first[k + 1]):
+                best = min(best, segment_gap(px, py, vx, vy, edges[0, e], edges[1, e],
+                                             edges[2, e], edges[3, e]))
+            out[i] = best
+            continue
+        x0, y0, size, margin = grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g]
+        nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+        reach = 0.0
+        while True:
+            n = _cells(px, py, px + vx, py + vy, x0, y0, size, nx, ny, margin + reach, buf)
+            for c in range(n + 1):
+                lo, hi = (long_first[g], long_first[g + 1]) if c == n else (
+                    cell_first[base + buf[c]], cell_first[base + buf[c] + 1])
+                for m in range(lo, hi):
+                    e = longs[m] if c == n else members[m]
+                    if stamp[e] == tick:
+                        continue
+                    stamp[e] = tick
+                    best = min(best, segment_gap(px, py, vx, vy, edges[0, e], edges[1, e],
+                                                 edges[2, e], edges[3, e]))
+            if best <= reach or n == nx * ny:
+                break
+            reach = best if best < math.inf else max(2.0 * reach, size)
+        tick += 1
+        out[i] = best
+    return out
+
+
+@njit(cache=True)
+def pair_extent_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarray,
+                        edges: np.ndarray, grid_of: np.ndarray, grid_f: np.ndarray,
+                        grid_i: np.ndarray, cell_first: np.ndarray, members: np.ndarray,
+                        long_first: np.ndarray, longs: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """pair_extent with the zones that have an edge grid searched through it, bit for bit:
+    the slab cut across the grid into bands (segment-wide, 2·|v| or 8 cells deep), the
+    bands' cells scanned from the far +n̂ end until one holds the largest coordinate, and
+    from the −n̂ end for the least (an edge filed in no band scanned has no slab point
+    beyond them); the long edges always. In the search beside one zone of 100 000 edges:
+    0.79 → 0.0x CPU s."""
+    n_max, n_min = np.full(len(zone), -np.inf), np.full(len(zone), np.inf)
+    buf = _index_scratch(edges, grid_i)[1]
+    for i in range(len(zone)):
+        k, g = zone[i], grid_of[zone[i]]
+        px, py = p[i, 0], p[i, 1]
+        length = math.hypot(v[i, 0], v[i, 1])
+        if not length > 0.0:
+            continue
+        ux, uy = v[i, 0] / length, v[i, 1] / length
+        top, bottom = -math.inf, math.inf
+        if g < 0:
+            for e in range(first[k], first[k + 1]):
+                ok, lo, hi = _extent_edge(e, px, py, ux, uy, length, edges)
+                if ok:
+                    top, bottom = max(top, hi), min(bottom, lo)
+            n_max[i], n_min[i] = top, bottom
+            continue
+        x0, y0, size, margin = grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g]
+        nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
+        for m in range(long_first[g], long_first[g + 1]):
+            ok, lo, hi = _extent_edge(longs[m], px, py, ux, uy, length, edges)
+            if ok:
+                top, bottom = max(top, hi), min(bottom, lo)
+        # the n̂-range of the grid's box (its corners), a cell beyond
+        n_hi, n_lo = -math.inf, math.inf
+        for cx in (x0, x0 + nx * size):
+            for cy in (y0, y0 + ny * size):
+                c = (cy - py) * ux - (cx - px) * uy
+                n_hi, n_lo = max(n_hi, c), min(n_lo, c)
+        n_hi, n_lo = n_hi + size, n_lo - size
+        depth = max(2.0 * length, 8.0 * size)
+        mx, my = px + 0.5 * length * ux, py + 0.5 * length * uy  # the segment's midpoint
+        for sign in (1.0, -1.0):  # down from the +n̂ end for n_max, up from −n̂ for n_min
+            far = n_hi if sign > 0 else n_lo
+            while (far > n_lo) if sign > 0 else (far < n_hi):
+                near = far - sign * depth
+                count = _cells(mx - far * uy, my + far * ux, mx - near * uy, my + near * ux,
+                               x0, y0, size, nx, ny, 0.5 * length + margin, buf)
+                for c in range(count):
+                    for m in range(cell_first[base + buf[c]], cell_first[base + buf[c] + 1]):
+                        ok, lo, hi = _extent_edge(members[m], px, py, ux, uy, length, edges)
+                        if ok:
+                            top, bottom = max(top, hi), min(bottom, lo)
+                if (top >= near) if sign > 0 else (bottom <= near):
+                    break
+                far = near
+        n_max[i], n_min[i] = top, bottom
+    return n_max, n_min
 
 
 @njit(cache=True)
@@ -1036,18 +1353,25 @@ def pair_depth_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, convex: n
     E = _most_edges(first)
     alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
     stamp, buf = _index_scratch(edges, grid_i)
+    met = np.empty(E, dtype=np.int64)
     tick = 0
     for i in range(n):
         k = zone[i]
         g = grid_of[k]
+        pz = p[i, 2] if three else 0.0
+        vz = v[i, 2] if three else 0.0
         if g >= 0:
             out = _stays_out(p[i, 0], p[i, 1], v[i, 0], v[i, 1], g, edges, grid_f, grid_i,
                              cell_first, members, long_first, longs, stamp, tick, buf)
             tick += 2
             if out:
                 continue
-        pz = p[i, 2] if three else 0.0
-        vz = v[i, 2] if three else 0.0
+            if not convex[k]:
+                depth[i], t_out[i], tick = _general_grid(
+                    p[i, 0], p[i, 1], pz, v[i, 0], v[i, 1], vz, k, g, three, first, edges,
+                    frames, floor, top, events, grid_f, grid_i, cell_first, members,
+                    long_first, longs, stamp, tick, buf, met)
+                continue
         depth[i], t_out[i] = _pair(p[i, 0], p[i, 1], pz, v[i, 0], v[i, 1], vz, k, three,
                                    convex, first, lines, edges, frames, center, floor, top,
                                    alpha, beta, events)
@@ -1071,6 +1395,7 @@ def depth_sum_indexed(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray,
     E = _most_edges(first)
     alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
     stamp, buf = _index_scratch(edges, grid_i)
+    met = np.empty(E, dtype=np.int64)
     tick = 0
     Z = len(radius)
     near = np.empty(Z, dtype=np.bool_)
@@ -1100,6 +1425,13 @@ def depth_sum_indexed(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray,
                                    members, long_first, longs, stamp, tick, buf)
                 tick += 2
                 if stays:
+                    continue
+                if not convex[k]:
+                    d, _, tick = _general_grid(px, py, pz, vx, vy, vz, k, g, three, first,
+                                               edges, frames, floor, top, events, grid_f,
+                                               grid_i, cell_first, members, long_first,
+                                               longs, stamp, tick, buf, met)
+                    out[m] += d
                     continue
             out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, first, lines, edges,
                             frames, center, floor, top, alpha, beta, events)[0]

@@ -148,7 +148,7 @@ class ZoneIndex:
     long_first[g + 1]]."""
 
     grid_of: np.ndarray  # (Z,) each zone's grid, −1 for none
-    grid_f: np.ndarray  # (4, G) x0, y0, cell size, margin
+    grid_f: np.ndarray  # (5, G) x0, y0, cell size, margin, the longest filed edge's length
     grid_i: np.ndarray  # (3, G) nx, ny, where its cells start in cell_first
     cell_first: np.ndarray
     members: np.ndarray
@@ -283,8 +283,9 @@ class PolygonZones:
             a = self.edges[:2, lo:hi].T
             first, member, x0, y0, size, nx, ny, margin, long = edge_grid(
                 a, a + self.edges[2:4, lo:hi].T)
+            filed = np.delete(self.edges[4, lo:hi], long)
             grid_of[k] = g
-            grid_f.append((x0, y0, size, margin))
+            grid_f.append((x0, y0, size, margin, float(filed.max(initial=0.0))))
             grid_i.append((nx, ny, base))
             cells.append(first + member_base)
             members.append(member + lo)
@@ -341,10 +342,11 @@ class PolygonZones:
         """Horizontal distance from segments p + t·v (n, ≥ 2) to their zones' boundaries (n,):
         zero when a segment meets an edge; altitude bands are not considered."""
         from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-        return zone_kernel.pair_distance(np.ascontiguousarray(p, dtype=float),
-                                         np.ascontiguousarray(v, dtype=float),
-                                         np.asarray(zone, dtype=np.int64), self.first,
-                                         self.edges)
+        args = (np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
+                np.asarray(zone, dtype=np.int64), self.first, self.edges)
+        if self.index is not None:  # zones of many edges: through their grids
+            return zone_kernel.pair_distance_indexed(*args, *self.index.arrays)
+        return zone_kernel.pair_distance(*args)
 
     def pair_extent(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
@@ -354,10 +356,11 @@ class PolygonZones:
         the slab relative to the segment's line (−inf, +inf: none). Translating the segment by
         n_max·n̂ or n_min·n̂ takes it clear of the zone; zero-length segments get (−inf, +inf)."""
         from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-        return zone_kernel.pair_extent(np.ascontiguousarray(p, dtype=float),
-                                       np.ascontiguousarray(v, dtype=float),
-                                       np.asarray(zone, dtype=np.int64), self.first,
-                                       self.edges)
+        args = (np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
+                np.asarray(zone, dtype=np.int64), self.first, self.edges)
+        if self.index is not None:  # zones of many edges: through their grids
+            return zone_kernel.pair_extent_indexed(*args, *self.index.arrays)
+        return zone_kernel.pair_extent(*args)
 
     def signed_margin(self, p: np.ndarray, v: np.ndarray, zone: np.ndarray) -> np.ndarray:
         """Per pair, the distance to the zone (≥ 0: clear) or minus the penetration depth:
