@@ -1,8 +1,9 @@
 """The indexes that make zones of many vertices cheap give the answers of the full scans: the
 tangent-pair filter of the geodesic's visibility graph, its rounds' memo, its edge-grid
-inside and interior tests, the zones' edge grids in the depth kernels; and a plan beside a
-meandering zone of 8 000 vertices (over the tangent graph's former limit of 3 000 corners) forms its
-geodesic and flies clear of the zone, no longer than 1.01 × the shortest path (shapely)."""
+inside and interior tests, the zones' edge grids in the depth, distance and extent kernels;
+and a plan beside a meandering zone of 8 000 vertices (over the tangent graph's former limit
+of 3 000 corners) forms its geodesic and flies clear of the zone, no longer than 1.01 × the
+shortest path (shapely)."""
 
 from __future__ import annotations
 
@@ -128,6 +129,46 @@ def test_indexed_depths_are_the_full_kernels_depths(seed: int, dim: int) -> None
                                       zones.floor, zones.top)
     depth_i, t_i = zones.pair_depth(p, v, k)
     assert np.array_equal(depth, depth_i) and np.array_equal(t, t_i, equal_nan=True)
+
+
+@settings(max_examples=8, deadline=None)
+@given(SEEDS, st.sampled_from([2, 3]))
+def test_indexed_distances_and_extents_are_the_full_kernels(seed: int, dim: int) -> None:
+    """Segments beside, through and far from zones with edge grids (a holed one among them)
+    and a small one without — some from a zone vertex, some to one, some along an edge, some
+    of length zero: distances, extents and depths are bit-identical to the full scans."""
+    rng = np.random.default_rng(seed)
+    big = meander(INDEXED_EDGES * 4, (0, 0), 50, rng.uniform(0, 6))
+    holed = meander(INDEXED_EDGES * 2, (0, 90), 30)
+    zones = PolygonZones.of([Zone(tuple(map(tuple, big))), Zone(((80, -5), (90, -5), (85, 5))),
+                             Zone(tuple(map(tuple, holed)),
+                                  holes=(tuple(map(tuple, star(rng, (0, 90), 6, 30)[::-1])),),
+                                  floor=5.0, top=50.0)])
+    n = 2000
+    p = rng.uniform(-300, 300, (n, dim))
+    v = rng.normal(0, 40, (n, dim))
+    corner = rng.integers(0, zones.edges.shape[1], (3, 400))
+    p[:400, :2] = zones.edges[:2, corner[0]].T  # from a vertex
+    v[400:800, :2] = zones.edges[:2, corner[1]].T - p[400:800, :2]  # to a vertex
+    p[800:1200, :2] = zones.edges[:2, corner[2]].T  # along an edge, beyond it, or a part
+    v[800:1200, :2] = zones.edges[2:4, corner[2]].T * rng.choice([0.5, 1.0, 3.0], (400, 1))
+    v[1200:1300] = 0.0
+    if dim == 3:
+        p[:, 2], v[:, 2] = rng.uniform(0, 60, n), rng.normal(0, 10, n)
+    k = rng.integers(0, 3, n)
+    distance = zone_kernel.pair_distance(p, v, k, zones.first, zones.edges)
+    assert np.array_equal(distance, zones.pair_distance(p, v, k))
+    assert 0 < np.count_nonzero(distance == 0.0) < n
+    n_max, n_min = zone_kernel.pair_extent(p, v, k, zones.first, zones.edges)
+    got_max, got_min = zones.pair_extent(p, v, k)
+    assert np.array_equal(n_max, got_max) and np.array_equal(n_min, got_min)
+    assert 0 < np.isfinite(n_max).sum() < n
+    depth, t = zone_kernel.pair_depth(p, v, k, zones.convex, zones.first, zones.lines,
+                                      zones.edges, zones.frames, zones.circles.centers,
+                                      zones.floor, zones.top)
+    depth_i, t_i = zones.pair_depth(p, v, k)
+    assert np.array_equal(depth, depth_i) and np.array_equal(t, t_i, equal_nan=True)
+    assert 0 < np.count_nonzero(depth) < n
 
 
 def test_geodesic_over_rounds_is_the_one_among_all_zones(monkeypatch) -> None:

@@ -1053,11 +1053,14 @@ def _stays_out(px: float, py: float, vx: float, vy: float, g: int, edges: np.nda
     of its own) and starts outside it (even-odd along the ray to +x, _inside's test), so
     that it stays out and its depth is 0: the edges found through the grid (the cells the
     segment passes, its start's row from its column on, and the long edges), each once
-    (``stamp`` against tick and tick + 1). False also where it only might touch: the full
-    kernel decides."""
+    (``stamp`` against tick and tick + 1). False also where it only might touch, and where
+    the full kernel's events (_meets_line, with its slack) would split it, as for a segment
+    ending within rounding of a vertex (it found depths of ~3e-15 there): the full kernel
+    decides."""
     x0, y0, size, margin = grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g]
     nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
-    n = _cells(px, py, px + vx, py + vy, x0, y0, size, nx, ny, margin, buf)
+    n = _cells(px, py, px + vx, py + vy, x0, y0, size, nx, ny,
+               margin + EVENT_SLACK * grid_f[4, g], buf)
     for c in range(n + 1):
         lo, hi = (long_first[g], long_first[g + 1]) if c == n else (
             cell_first[base + buf[c]], cell_first[base + buf[c] + 1])
@@ -1067,6 +1070,10 @@ def _stays_out(px: float, py: float, vx: float, vy: float, g: int, edges: np.nda
                 continue
             stamp[e] = tick
             ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+            if _meets_line(e, px, py, vx, vy, edges):  # an event of the full kernel
+                t = ((ax - px) * wy - (ay - py) * wx) / (vx * wy - vy * wx)
+                if t > 0.0 and t < 1.0:
+                    return False
             d1 = wx * (py - ay) - wy * (px - ax)
             d2 = wx * (py + vy - ay) - wy * (px + vx - ax)
             if d1 * d2 > 0.0:
