@@ -1153,8 +1153,10 @@ def _general_grid(px: float, py: float, pz: float, vx: float, vy: float, vz: flo
     (widened by the filing margin and the event slack on the longest filed edge: every edge
     _meets_line takes passes through them) and the long edges, taken in edge order as the
     full scan takes them; the even-odd tests by _ray_odd, the piece depths by _nearest2.
-    Beside and through one zone of 100 000 edges each entering segment cost the ~1 000 cells
-    along its line and the edges near its pieces, not four passes over every edge."""
+    Each entering segment costs the cells along its line and the edges near its pieces, not
+    four passes over every edge: in big-ring's search and polish the indexed depth kernels
+    took 1.35 → 0.15 (pair_depth_indexed, 73 calls) and 1.22 → 0.12 CPU s (depth_sum_indexed,
+    60 calls)."""
     x0, y0, size, margin, longest = (grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g],
                                      grid_f[4, g])
     nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
@@ -1244,7 +1246,7 @@ def pair_distance_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first:
     the edges of the cells the segment passes grown by ``reach``, each once, then, until the
     least distance found is within the reach, grown to that distance (or doubled from a cell
     while none is found): an edge filed in none of them lies farther than the reach plus the
-    filing margin. In the polish beside one zone of 100 000 edges: 1.2 → 0.0x CPU s."""
+    filing margin. In big-ring's polish (50 calls): 1.23 → 0.09 CPU s."""
     out = np.empty(len(zone))
     stamp, buf = _index_scratch(edges, grid_i)
     tick = 0
@@ -1288,11 +1290,11 @@ def pair_extent_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: n
                         long_first: np.ndarray, longs: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
     """pair_extent with the zones that have an edge grid searched through it, bit for bit:
-    the slab cut across the grid into bands (segment-wide, 2·|v| or 8 cells deep), the
-    bands' cells scanned from the far +n̂ end until one holds the largest coordinate, and
-    from the −n̂ end for the least (an edge filed in no band scanned has no slab point
-    beyond them); the long edges always. In the search beside one zone of 100 000 edges:
-    0.79 → 0.0x CPU s."""
+    the slab cut across the grid into bands (|v|/8 or 4 cells deep), the bands' cells
+    scanned from the far +n̂ end until one holds the largest coordinate, and from the −n̂
+    end for the least (an edge filed in no band scanned has no slab point beyond them); the
+    long edges always. In big-ring's search (17 calls): 0.79 → 0.14 CPU s (bands 2·|v| deep
+    and |v|/2 longer than the slab either end: 0.33 s; |v|/4 or 8 cells deep: 0.17 s)."""
     n_max, n_min = np.full(len(zone), -np.inf), np.full(len(zone), np.inf)
     buf = _index_scratch(edges, grid_i)[1]
     for i in range(len(zone)):
@@ -1323,14 +1325,16 @@ def pair_extent_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: n
                 c = (cy - py) * ux - (cx - px) * uy
                 n_hi, n_lo = max(n_hi, c), min(n_lo, c)
         n_hi, n_lo = n_hi + size, n_lo - size
-        depth = max(2.0 * length, 8.0 * size)
-        mx, my = px + 0.5 * length * ux, py + 0.5 * length * uy  # the segment's midpoint
+        depth = max(0.125 * length, 4.0 * size)
         for sign in (1.0, -1.0):  # down from the +n̂ end for n_max, up from −n̂ for n_min
             far = n_hi if sign > 0 else n_lo
             while (far > n_lo) if sign > 0 else (far < n_hi):
                 near = far - sign * depth
-                count = _cells(mx - far * uy, my + far * ux, mx - near * uy, my + near * ux,
-                               x0, y0, size, nx, ny, 0.5 * length + margin, buf)
+                # the band: the segment moved to the band's middle, grown by half its depth
+                mid = 0.5 * (far + near)
+                count = _cells(px - mid * uy, py + mid * ux, px + v[i, 0] - mid * uy,
+                               py + v[i, 1] + mid * ux, x0, y0, size, nx, ny,
+                               0.5 * depth + margin, buf)
                 for c in range(count):
                     for m in range(cell_first[base + buf[c]], cell_first[base + buf[c] + 1]):
                         ok, lo, hi = _extent_edge(members[m], px, py, ux, uy, length, edges)
