@@ -36,7 +36,9 @@ the zone's edges per pair):
 
 The edges are stored zone after zone (no padding), so memory grows with the total vertex count
 however uneven the zones; ring validity (simple rings, holes apart) is checked by a sweep over
-the edges' boxes, not over all pairs of edges.
+the edges' boxes, not over all pairs of edges. A zone of over INDEXED_EDGES edges gets an edge
+grid (:class:`ZoneIndex`) through which its depths, distances and extents visit only the cells
+a segment's question can reach (the same per-edge arithmetic: the same answers, bit for bit).
 """
 
 from __future__ import annotations
@@ -109,9 +111,9 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-#: Zones with more edges than this get an edge grid (ZoneIndex) through which the depth
-#: kernels first ask whether a segment stays out of them; the depth kernels of smaller
-#: zones scan their edges as before. Edges longer than LONG_EDGE median lengths are not
+#: Zones with more edges than this get an edge grid (ZoneIndex) through which the depth,
+#: distance and extent kernels find the edges a segment can meet or be nearest to; the
+#: kernels of smaller zones scan their edges. Edges longer than LONG_EDGE median lengths are not
 #: filed but tested always; at most GRID_SIDE cells a side.
 INDEXED_EDGES = 512
 LONG_EDGE = 64.0
