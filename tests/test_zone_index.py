@@ -171,6 +171,25 @@ def test_indexed_distances_and_extents_are_the_full_kernels(seed: int, dim: int)
     assert 0 < np.count_nonzero(depth) < n
 
 
+def test_segments_ending_at_a_vertex_get_the_full_kernels_depths() -> None:
+    """20 000 segments from random points to vertices of a zone with an edge grid (ending
+    within rounding of the vertex): the indexed depths are the full kernel's, bit for bit
+    (the grid's stay-out test once called 5 of them clear where the full kernel found
+    depths of ~3e-15)."""
+    ring = meander(INDEXED_EDGES * 4, (0, 0), 50, 1.0)
+    zones = PolygonZones.of([Zone(tuple(map(tuple, ring)))])
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-200, 200, (20_000, 2))
+    v = ring[rng.integers(0, len(ring), len(p))] - p
+    k = np.zeros(len(p), dtype=np.int64)
+    depth, t = zone_kernel.pair_depth(p, v, k, zones.convex, zones.first, zones.lines,
+                                      zones.edges, zones.frames, zones.circles.centers,
+                                      zones.floor, zones.top)
+    depth_i, t_i = zones.pair_depth(p, v, k)
+    assert np.array_equal(depth, depth_i) and np.array_equal(t, t_i, equal_nan=True)
+    assert 0 < np.count_nonzero(depth) < len(p)
+
+
 def test_geodesic_over_rounds_is_the_one_among_all_zones(monkeypatch) -> None:
     """150 star-shaped zones (2 000 vertices: over EAGER_POLYGON_VERTICES, so the zones join
     round after round and each round reuses the last one's valid segments) across a
