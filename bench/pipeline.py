@@ -110,12 +110,23 @@ def worker(src: Path | None) -> subprocess.Popen:
                             cwd=str(src.parent if src else REPO))
 
 
-def ask(proc: subprocess.Popen, request: dict[str, Any]) -> float:
-    """One timed plan in a worker."""
+def answer(proc: subprocess.Popen, request: dict[str, Any]) -> dict[str, Any]:
+    """One timed plan in a worker: its answer (cpu_s, J, feasible)."""
     assert proc.stdin is not None and proc.stdout is not None
     proc.stdin.write(json.dumps(request) + "\n")
     proc.stdin.flush()
-    return float(json.loads(proc.stdout.readline())["cpu_s"])
+    return json.loads(proc.stdout.readline())
+
+
+def ask(proc: subprocess.Popen, request: dict[str, Any]) -> float:
+    """One timed plan in a worker: its CPU seconds."""
+    return float(answer(proc, request)["cpu_s"])
+
+
+def ask_result(proc: subprocess.Popen, spec: dict[str, Any], seed: int) -> tuple[bool, float, float]:
+    """A generated map's default plan in a worker: feasible, J, CPU seconds."""
+    reply = answer(proc, {"spec": spec, "seed": seed})
+    return bool(reply["feasible"]), float(reply["J"]), float(reply["cpu_s"])
 
 
 def speed_rows(baseline: Path, runs: int) -> list[str]:

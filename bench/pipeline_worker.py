@@ -1,6 +1,7 @@
-"""A worker that times one version's default `plan()` for bench.pipeline: reads JSON requests
-{"scenario", "seed", "waypoints"} on stdin, answers {"cpu_s"} per line. Run with PYTHONPATH set
-to another checkout's src/ to time that version side by side with this one."""
+"""A worker that times one version's default `plan()` for bench.pipeline and bench.terrain3d:
+reads JSON requests {"scenario" (a built-in name) or "spec" (a scenario file's table), "seed",
+"waypoints"} on stdin, answers {"cpu_s", "J", "feasible"} per line. Run with PYTHONPATH set to
+another checkout's src/ to time that version side by side with this one."""
 
 from __future__ import annotations
 
@@ -27,9 +28,18 @@ def main() -> None:
     plan = _planner()
     for line in sys.stdin:
         req = json.loads(line)
+        scenario = req.get("scenario")
+        if "spec" in req:  # a generated map: parsed outside the timing, as bench.terrain3d does
+            from uavplan.model.scenario_file import parse_scenario
+
+            scenario = parse_scenario(req["spec"], source=f"<generated {req['spec']['name']}>")
         start = time.process_time()
-        plan(req["scenario"], seed=req["seed"], waypoints=req.get("waypoints"))
-        print(json.dumps({"cpu_s": time.process_time() - start}), flush=True)
+        result = plan(scenario, seed=req["seed"], waypoints=req.get("waypoints"))
+        cpu = time.process_time() - start
+        # older checkouts name the polyline's feasibility plainly
+        feasible = getattr(result, "polyline_feasible", getattr(result, "feasible", False))
+        print(json.dumps({"cpu_s": cpu, "J": float(result.evaluation.total[0]),
+                          "feasible": bool(feasible)}), flush=True)
 
 
 if __name__ == "__main__":

@@ -84,8 +84,9 @@ def test_the_terrain_profile_clears_the_ground_within_the_climb_limit() -> None:
 
 def test_the_polish_screens_the_class_routes_within_the_slack_of_the_best(monkeypatch) -> None:
     """paper-3d from its cheapest class route: the seeds and class routes within CLASS_SLACK of
-    it are screened, one per class; those further above are not (with an unbounded slack
-    more are); without class routes every seed of a distinct class is screened, as before."""
+    it are screened, one per class, at most CLASS_STARTS; those further above are not (with an
+    unbounded slack and no cap more are); without class routes every seed of a distinct class
+    is screened, as before."""
     import uavplan.planning.polish as polish_module
 
     problem = PathProblem(load_scenario("paper-3d"))
@@ -97,13 +98,43 @@ def test_the_polish_screens_the_class_routes_within_the_slack_of_the_best(monkey
     want = len(distinct_classes(problem, [x, *near]))
     got = polish_module.polish_best(problem, x, f, seeds.X, max_iter=5,
                                     class_starts=seeds.classes[1:])
-    assert got.starts == want
+    assert got.starts == min(want, polish_module.CLASS_STARTS)
     monkeypatch.setattr(polish_module, "CLASS_SLACK", np.inf)
+    monkeypatch.setattr(polish_module, "CLASS_STARTS", len(others) + 1)
     wider = polish_module.polish_best(problem, x, f, seeds.X, max_iter=5,
                                       class_starts=seeds.classes[1:])
     assert wider.starts > got.starts
     grid = polish_module.polish_best(problem, x, f, seeds.X, max_iter=5, classes="grid")
     assert grid.starts == len(distinct_classes(problem, [x, *seeds.X], "grid"))
+
+
+def test_the_class_screen_counts_against_the_polish_iteration_limit(monkeypatch) -> None:
+    """With class routes the search's best is screened even alone and the winner goes on for
+    the iterations its screen left of the limit: with a limit of the screen's length, the
+    stage is that one screening polish."""
+    import uavplan.planning.polish as polish_module
+
+    problem = PathProblem(load_scenario("paper-3d"))
+    seeds = seed_routes(problem)
+    x = seeds.classes[0]
+    f = float(problem(x[None])[0])
+    calls: list[int] = []
+    real = polish_module.polish
+
+    def counted(problem, x0, **kwargs):
+        calls.append(kwargs["max_iter"])
+        return real(problem, x0, **kwargs)
+
+    monkeypatch.setattr(polish_module, "polish", counted)
+    monkeypatch.setattr(polish_module, "CLASS_SLACK", 0.0)  # only x is a start
+    screen = polish_module.CLASS_SCREEN_ITERATIONS
+    polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen,
+                              class_starts=seeds.classes[:0])
+    assert calls == [screen]  # screened alone, nothing left for a second polish
+    calls.clear()
+    polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen + 7,
+                              class_starts=seeds.classes[:0])
+    assert calls == [screen, 7]
 
 
 def test_the_seed_note_names_the_class_routes_for_the_polish() -> None:

@@ -47,6 +47,16 @@ POLISH_MINIMUM = 10
 #: jacksboro (3 seeds, every start screened) the screen's winners started at most 3.3 % above
 #: it; paper-3d's and jacksboro's other starts, 6–90 % above, never won and cost CPU.
 CLASS_SLACK = 0.05
+#: With the 3D terrain classes, the distinct starts screened at most (the search's best, then
+#: the cheapest of each other class) and each screen's SLSQP iterations. On the tuning half
+#: (12 maps × 6 seeds, every start within the slack screened and fully polished: the screen's
+#: pick against the best full polish) the third-cheapest class or beyond never held the best
+#: basin that the first three missed (the same 2 picks of 72 off by more than 0.2 % with 3 or
+#: 6 starts), and 25 iterations picked better than 15 (mean excess over the best full polish
+#: 0.009 % against 0.023 %); on held-out t3d-valleys-05 (the diagnosis, bench/tables/
+#: terrain3d-valleys.md) the best basin's class routes reach it only after 15–25 iterations.
+CLASS_STARTS = 3
+CLASS_SCREEN_ITERATIONS = 25
 
 
 class _OutOfBudget(Exception):
@@ -199,7 +209,8 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
     polish of the best (up to ``max_iter`` SLSQP iterations); within ``time_limit`` wall
     seconds and ``max_evals`` evaluations; ``classes``: the 3D classes told apart (seed.py).
     With ``class_starts`` (3D: the seed stage's terrain-class routes) the seeds and they are
-    screened when their objective is within CLASS_SLACK of x's."""
+    screened when their objective is within CLASS_SLACK of x's, the cheapest of each class
+    first, CLASS_STARTS at most, each for CLASS_SCREEN_ITERATIONS iterations."""
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
     def left() -> float | None:
@@ -214,23 +225,29 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
         return None if max_evals is None else max_evals - pending
 
     candidates, evaluations = [x, *seeds], 0
+    count, screen, rest = POLISH_STARTS, SCREEN_ITERATIONS, max_iter
     if class_starts is not None:  # 3D terrain classes: the seeds within the slack of x
         others = np.vstack([np.reshape(seeds, (-1, problem.dims)), class_starts])
         value = problem(others) if len(others) else np.zeros(0)
         evaluations += len(value)
-        candidates = [x, *others[value <= (1 + CLASS_SLACK) * objective]]
-    starts = distinct_classes(problem, candidates, classes)[:POLISH_STARTS]
+        order = np.argsort(value, kind="stable")  # the cheapest of each class stands for it
+        candidates = [x, *others[order[value[order] <= (1 + CLASS_SLACK) * objective]]]
+        # the screen counts against the limit of the start it picks, which goes on from where
+        # its screen ended (a restart of SLSQP's curvature estimate: x is screened even alone)
+        count, screen = CLASS_STARTS, min(CLASS_SCREEN_ITERATIONS, max_iter)
+        rest = max_iter - screen
+    starts = distinct_classes(problem, candidates, classes)[:count]
     screened: list[tuple[float, np.ndarray]] = [(objective, x)]
-    for x0 in starts if len(starts) > 1 else []:
+    for x0 in starts if len(starts) > 1 or class_starts is not None else []:
         if spent(evaluations):
             break
-        result = polish(problem, x0, time_limit=left(), max_iter=SCREEN_ITERATIONS,
+        result = polish(problem, x0, time_limit=left(), max_iter=screen,
                         max_evals=evals(evaluations))
         evaluations += result.evaluations
         screened.append((result.objective, result.x))
     best_f, best_x = min(screened, key=lambda item: item[0])
-    if not spent(evaluations):
-        result = polish(problem, best_x, time_limit=left(), max_iter=max_iter,
+    if rest > 0 and not spent(evaluations):
+        result = polish(problem, best_x, time_limit=left(), max_iter=rest,
                         max_evals=evals(evaluations))
         evaluations += result.evaluations
         if result.objective < best_f:
