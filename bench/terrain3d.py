@@ -74,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         versions = {"this checkout": lambda spec, seed: ask_result(workers[0], spec, seed),
                     str(args.baseline): lambda spec, seed: ask_result(workers[1], spec, seed)}
     rows = {name: defaultdict(list) for name in versions}
+    lowest: dict[str, float] = {}  # per map, the least feasible J / best-known of any run
     missing = []
     try:
         for half in halves:
@@ -89,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
                         feasible, J, cpu = run(spec, seed)
                         rows[name][(half, kind)].append(
                             (feasible and J <= 1.01 * ref, J / ref, cpu))
+                        if feasible:
+                            lowest[spec["name"]] = min(lowest.get(spec["name"], np.inf), J / ref)
     finally:
         for proc in workers:
             assert proc.stdin is not None
@@ -108,6 +111,11 @@ def main(argv: list[str] | None = None) -> int:
             b = [v[2] for (h, _), values in theirs.items() if h == half for v in values]
             lines.append(f"| {half} | {len(a)} | {np.median(a):.3f} | {np.median(b):.3f} |"
                          f" {np.median(a) / np.median(b):.2f} |")
+    beaten = [f"{name} ({ratio:.5f})" for name, ratio in sorted(lowest.items())
+              if ratio < 1 - 1e-5]
+    if beaten:
+        lines += ["", "Best-known costs beaten by a run (least J / best-known; bench/references.json"
+                  f" is not changed here): {', '.join(beaten)}"]
     if missing:
         lines += ["", f"No best-known cost yet (run bench.references --terrain3d): {', '.join(missing)}"]
     write_result("terrain3d", "\n".join(lines))
