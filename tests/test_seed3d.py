@@ -108,10 +108,9 @@ def test_the_polish_screens_the_class_routes_within_the_slack_of_the_best(monkey
     assert grid.starts == len(distinct_classes(problem, [x, *seeds.X], "grid"))
 
 
-def test_the_class_screen_counts_against_the_polish_iteration_limit(monkeypatch) -> None:
-    """With class routes the search's best is screened even alone and the winner goes on for
-    the iterations its screen left of the limit: with a limit of the screen's length, the
-    stage is that one screening polish."""
+def test_the_class_screen_counts_against_the_limit_when_it_chose(monkeypatch) -> None:
+    """With class routes the search's best is screened even alone, then refined for the whole
+    limit; among several starts the pick goes on for what its screen left of the limit."""
     import uavplan.planning.polish as polish_module
 
     problem = PathProblem(load_scenario("paper-3d"))
@@ -126,15 +125,17 @@ def test_the_class_screen_counts_against_the_polish_iteration_limit(monkeypatch)
         return real(problem, x0, **kwargs)
 
     monkeypatch.setattr(polish_module, "polish", counted)
-    monkeypatch.setattr(polish_module, "CLASS_SLACK", 0.0)  # only x is a start
     screen = polish_module.CLASS_SCREEN_ITERATIONS
-    polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen,
-                              class_starts=seeds.classes[:0])
-    assert calls == [screen]  # screened alone, nothing left for a second polish
+    monkeypatch.setattr(polish_module, "CLASS_SLACK", 0.0)  # only x is a start
+    alone = polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen + 7,
+                                      class_starts=seeds.classes[:0])
+    assert alone.starts == 1 and calls == [screen, screen + 7]
     calls.clear()
-    polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen + 7,
-                              class_starts=seeds.classes[:0])
-    assert calls == [screen, 7]
+    monkeypatch.setattr(polish_module, "CLASS_SLACK", np.inf)  # every class route a start
+    several = polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen + 7,
+                                        class_starts=seeds.classes[1:])
+    assert several.starts == polish_module.CLASS_STARTS
+    assert calls == [screen] * several.starts + [7]
 
 
 def test_the_seed_note_names_the_class_routes_for_the_polish() -> None:

@@ -210,7 +210,8 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
     seconds and ``max_evals`` evaluations; ``classes``: the 3D classes told apart (seed.py).
     With ``class_starts`` (3D: the seed stage's terrain-class routes) the seeds and they are
     screened when their objective is within CLASS_SLACK of x's, the cheapest of each class
-    first, CLASS_STARTS at most, each for CLASS_SCREEN_ITERATIONS iterations."""
+    first, CLASS_STARTS at most (x even alone), each for CLASS_SCREEN_ITERATIONS iterations,
+    and the pick refined for what its screen left of ``max_iter`` (alone: all of it)."""
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
     def left() -> float | None:
@@ -232,11 +233,12 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
         evaluations += len(value)
         order = np.argsort(value, kind="stable")  # the cheapest of each class stands for it
         candidates = [x, *others[order[value[order] <= (1 + CLASS_SLACK) * objective]]]
-        # the screen counts against the limit of the start it picks, which goes on from where
-        # its screen ended (a restart of SLSQP's curvature estimate: x is screened even alone)
         count, screen = CLASS_STARTS, min(CLASS_SCREEN_ITERATIONS, max_iter)
-        rest = max_iter - screen
     starts = distinct_classes(problem, candidates, classes)[:count]
+    if class_starts is not None and len(starts) > 1:
+        # the pick goes on from where its screen ended for the rest of the limit (the other
+        # screens took that CPU); screened alone, x is refined for the whole limit after it
+        rest = max_iter - screen
     screened: list[tuple[float, np.ndarray]] = [(objective, x)]
     for x0 in starts if len(starts) > 1 or class_starts is not None else []:
         if spent(evaluations):
