@@ -108,9 +108,10 @@ def brute_zone_distance(scenario: Scenario, points: np.ndarray) -> float | None:
 
 
 def brute_clearance(scenario: Scenario, points: np.ndarray) -> float:
-    """The lowest z − ground at samples every 2 cm along the path (over a raster the sampled
-    minimum misses the true one by up to the slope change at a cell edge × 1 cm)."""
-    q = dense(points, 0.02)
+    """The lowest z − ground at samples every 5 mm along the path (over a raster the sampled
+    minimum misses the true one by up to the slope change at a cell edge × 2.5 mm; every 2 cm
+    missed jacksboro's seed-3 plan by 1.1 mm)."""
+    q = dense(points, 0.005)
     return float(np.min(q[:, 2] - scenario.ground.height(q[:, 0], q[:, 1])))
 
 
