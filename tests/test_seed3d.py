@@ -84,8 +84,9 @@ def test_the_terrain_profile_clears_the_ground_within_the_climb_limit() -> None:
 
 def test_the_polish_screens_the_class_routes_within_the_slack_of_the_best(monkeypatch) -> None:
     """paper-3d from its cheapest class route: the seeds and class routes within CLASS_SLACK of
-    it are screened, one per class; those further above are not (with an unbounded slack
-    more are); without class routes every seed of a distinct class is screened, as before."""
+    it are screened, one per class, at most CLASS_STARTS; those further above are not (with an
+    unbounded slack and no cap more are); without class routes every seed of a distinct class
+    is screened, as before."""
     import uavplan.planning.polish as polish_module
 
     problem = PathProblem(load_scenario("paper-3d"))
@@ -97,13 +98,44 @@ def test_the_polish_screens_the_class_routes_within_the_slack_of_the_best(monkey
     want = len(distinct_classes(problem, [x, *near]))
     got = polish_module.polish_best(problem, x, f, seeds.X, max_iter=5,
                                     class_starts=seeds.classes[1:])
-    assert got.starts == want
+    assert got.starts == min(want, polish_module.CLASS_STARTS)
     monkeypatch.setattr(polish_module, "CLASS_SLACK", np.inf)
+    monkeypatch.setattr(polish_module, "CLASS_STARTS", len(others) + 1)
     wider = polish_module.polish_best(problem, x, f, seeds.X, max_iter=5,
                                       class_starts=seeds.classes[1:])
     assert wider.starts > got.starts
     grid = polish_module.polish_best(problem, x, f, seeds.X, max_iter=5, classes="grid")
     assert grid.starts == len(distinct_classes(problem, [x, *seeds.X], "grid"))
+
+
+def test_the_class_screen_counts_against_the_limit_when_it_chose(monkeypatch) -> None:
+    """With class routes the search's best is screened even alone, then refined for the whole
+    limit; among several starts the pick goes on for what its screen left of the limit."""
+    import uavplan.planning.polish as polish_module
+
+    problem = PathProblem(load_scenario("paper-3d"))
+    seeds = seed_routes(problem)
+    x = seeds.classes[0]
+    f = float(problem(x[None])[0])
+    calls: list[int] = []
+    real = polish_module.polish
+
+    def counted(problem, x0, **kwargs):
+        calls.append(kwargs["max_iter"])
+        return real(problem, x0, **kwargs)
+
+    monkeypatch.setattr(polish_module, "polish", counted)
+    screen = polish_module.CLASS_SCREEN_ITERATIONS
+    monkeypatch.setattr(polish_module, "CLASS_SLACK", 0.0)  # only x is a start
+    alone = polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen + 7,
+                                      class_starts=seeds.classes[:0])
+    assert alone.starts == 1 and calls == [screen, screen + 7]
+    calls.clear()
+    monkeypatch.setattr(polish_module, "CLASS_SLACK", np.inf)  # every class route a start
+    several = polish_module.polish_best(problem, x, f, seeds.X[:0], max_iter=screen + 7,
+                                        class_starts=seeds.classes[1:])
+    assert several.starts == polish_module.CLASS_STARTS
+    assert calls == [screen] * several.starts + [7]
 
 
 def test_the_seed_note_names_the_class_routes_for_the_polish() -> None:
