@@ -14,7 +14,15 @@ import shapely
 from helpers import assert_user_error, run_main
 from shapely.geometry import LineString, Point, Polygon
 
-from uavplan.airspace.buffer import ARC_EXCESS, MERGE_TOL, buffer_zone, offset_ring, shrink_area
+from uavplan.airspace.buffer import (
+    ARC_EXCESS,
+    MERGE_TOL,
+    buffer_zone,
+    buffer_zones,
+    offset_ring,
+    offset_rings,
+    shrink_area,
+)
 from uavplan.airspace.types import Zone
 from uavplan.airspace.zones import oriented, ring_problem
 from uavplan.model.cost import CostModel
@@ -102,6 +110,69 @@ def test_buffer_contains_every_point_within_the_margin_and_little_more(name: str
     # (shapely's arcs are inscribed: 1e-5 · margin inside the true circle at 256 segments)
     wider = drawn.buffer(margin * (1 + ARC_EXCESS + 1e-5) + 2 * tol + 1e-6, quad_segs=256)
     assert wider.covers(got), name
+
+
+@pytest.mark.parametrize("margin", [0.5, 5.0, 20.0, 60.0])
+def test_rings_offset_together_give_each_ring_its_offset_alone(margin: float) -> None:
+    """offset_rings over many rings at once (the shapes, random stars near and far from the
+    origin and tiny ones, each also reversed: holes) gives each ring exactly (bit for bit) what it gives
+    alone, its results of every kind (rings, vanished, failed); and a counter-clockwise
+    ring's offset covers shapely's buffer by the margin and reaches at most ARC_EXCESS more."""
+    rng = np.random.default_rng(7)
+    rings = [np.array(oriented(e)) for e, _ in SHAPES.values()]
+    rings += [np.array(oriented(star(rng, int(rng.integers(3, 40)),
+                                     tuple(rng.uniform(-3e5, 3e5, 2) * (k % 2)))))
+              for k in range(120)]
+    rings += [0.01 * r for r in rings[-20:]]  # stars of 3–100 cm
+    rings += [r[::-1].copy() for r in rings]
+    together = offset_rings(rings, margin)
+    alone = [offset_ring(r, margin) for r in rings]
+    kinds = set()
+    for ring, got, want in zip(rings, together, alone, strict=True):
+        assert (got is None) == (want is None)
+        kinds.add("failed" if got is None else "ring" if len(got) else "vanished")
+        if got is None:
+            continue
+        assert got.shape == want.shape and np.array_equal(got, want)
+        # (zones narrower than the margin: see the xfail test below)
+        if len(got) and ring_area_sign(ring) > 0 and np.ptp(ring, axis=0).min() > margin:
+            tol = MERGE_TOL * max(1.0, float(np.max(np.abs(ring))))
+            grown, drawn = Polygon(got), Polygon(ring)
+            assert grown.covers(drawn.buffer(margin * (1 - 1e-9), quad_segs=64))
+            assert drawn.buffer(margin * (1 + ARC_EXCESS + 1e-5) + 2 * tol + 1e-6,
+                                quad_segs=256).covers(grown)
+    assert "ring" in kinds and "vanished" in kinds  # (holes narrower than 2 margins vanish)
+
+
+@pytest.mark.xfail(strict=True, reason="known: a star 2 m across grown by 20 m falls 0.26 m"
+                                       " short of its buffer on one side (main too)")
+def test_a_tiny_star_grown_by_a_large_margin_covers_its_buffer() -> None:
+    """A concave star of 39 vertices, 2 m across, grown by 20 m: the offset should cover
+    every point within 20 m of it (it misses 1.1 m², points 19.74 m from the star)."""
+    rng = np.random.default_rng(7)  # the 106th star of the test above, scaled down
+    stars = [star(rng, int(rng.integers(3, 40)), tuple(rng.uniform(-3e5, 3e5, 2) * (k % 2)))
+             for k in range(106)]
+    ring = 0.01 * np.array(oriented(stars[105]))
+    grown = offset_ring(ring, 20.0)
+    assert grown is not None and len(grown)
+    assert Polygon(grown).covers(Polygon(ring).buffer(20.0 * (1 - 1e-9), quad_segs=64))
+
+
+@pytest.mark.parametrize("margin", [0.0, 5.0])
+def test_zones_buffered_together_are_buffered_alone(margin: float) -> None:
+    """buffer_zones over all the shapes (with floors and tops) gives the pieces that
+    buffer_zone gives zone by zone, in order: the cut, capsule and hole cases included."""
+    zones = [Zone(oriented(e), tuple(oriented(h, ccw=False) for h in hs), name,
+                  10.0 if k % 2 else None, 50.0 if k % 3 else None)
+             for k, (name, (e, hs)) in enumerate(SHAPES.items())]
+    together = buffer_zones(zones, margin)
+    assert together == tuple(p for z in zones for p in buffer_zone(z, margin))
+    assert len(together) == len(zones) + (1 + 16 if margin else 0)  # a cut, 16 capsules
+
+
+def ring_area_sign(ring: np.ndarray) -> float:
+    """+1 for a counter-clockwise ring, −1 for a clockwise one."""
+    return float(np.sign(shapely.LinearRing(ring).is_ccw - 0.5))
 
 
 def test_offset_is_one_ring_unless_distant_parts_meet() -> None:

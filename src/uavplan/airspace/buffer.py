@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import replace
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -63,45 +64,65 @@ def _area(ring: np.ndarray) -> float:
     return 0.5 * float(np.dot(ring[:, 0], nxt[:, 1]) - np.dot(nxt[:, 0], ring[:, 1]))
 
 
-def _turns(u: np.ndarray) -> np.ndarray:
-    """The signed turn at each vertex j, from edge j − 1 to edge j (left positive)."""
-    prev = _before(u)
-    cross = prev[:, 0] * u[:, 1] - prev[:, 1] * u[:, 0]
-    return np.arctan2(cross, np.einsum("ij,ij->i", prev, u))
+@dataclass(frozen=True)
+class _Cycles:
+    """Rows of several rings side by side, ring after ring (``owner``: each row's ring): where
+    each row's predecessor and successor in its own ring are."""
+
+    owner: np.ndarray
+    prev: np.ndarray
+    next: np.ndarray
+
+    @classmethod
+    def of(cls, owner: np.ndarray) -> _Cycles:
+        """The cycles of rows grouped by ``owner`` (non-decreasing, not empty)."""
+        n = len(owner)
+        first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        last = np.r_[first[1:], n] - 1
+        prev, nxt = np.arange(-1, n - 1), np.arange(1, n + 1)
+        prev[first], nxt[last] = last, first
+        return cls(owner, prev, nxt)
 
 
-def _lines(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The offset lines of a ring (V, 2) in order: at each convex vertex the tangents between
-    its edges' normals, then the edge. Returns the unit outward normals (M, 2), an anchor
-    point of each line (M, 2), and the ring vertices each line starts and ends at (M,)."""
-    V = len(r)
-    e = _after(r) - r
+def _turns(u: np.ndarray, prev: np.ndarray) -> np.ndarray:
+    """The signed turn at each vertex j, from edge prev[j] to edge j (left positive)."""
+    before = u[prev]
+    cross = before[:, 0] * u[:, 1] - before[:, 1] * u[:, 0]
+    return np.arctan2(cross, np.einsum("ij,ij->i", before, u))
+
+
+def _lines(r: np.ndarray, cycles: _Cycles
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The offset lines of rings (V, 2) side by side (``cycles``) in order: at each convex
+    vertex the tangents between its edges' normals, then the edge. Returns the unit outward
+    normals (M, 2), an anchor point of each line (M, 2), and the vertices (rows of r) each line
+    starts and ends at (M,)."""
+    e = r[cycles.next] - r
     u = e / np.hypot(e[:, 0], e[:, 1])[:, None]
     normal_angle = np.arctan2(-u[:, 0], u[:, 1])  # of the right normal (u_y, −u_x)
-    turn = _turns(u)
+    turn = _turns(u, cycles.prev)
     steps = np.where(turn > 0.0, np.ceil(turn / ARC_STEP), 1.0).astype(np.int64)
     # at vertex j: tangents m = 1 .. steps − 1 between the normals of edges j − 1 and j
     count = steps  # steps − 1 tangents plus the edge itself
-    vertex = np.repeat(np.arange(V), count)
+    vertex = np.repeat(np.arange(len(r)), count)
     m = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count) + 1
     is_edge = m == np.repeat(count, count)
-    prev_angle = _before(normal_angle)[vertex]
+    prev_angle = normal_angle[cycles.prev][vertex]
     angle = np.where(is_edge, normal_angle[vertex],
                      prev_angle + turn[vertex] * m / np.repeat(steps, count))
     normals = np.column_stack([np.cos(angle), np.sin(angle)])
-    tail = vertex
-    head = np.where(is_edge, (vertex + 1) % V, vertex)
-    return normals, r[vertex], tail, head
+    head = np.where(is_edge, cycles.next[vertex], vertex)
+    return normals, r[vertex], vertex, head
 
 
-def _meet(n1: np.ndarray, a1: np.ndarray, n2: np.ndarray, a2: np.ndarray, s: float,
+def _meet(n1: np.ndarray, a1: np.ndarray, n2: np.ndarray, a2: np.ndarray, s: np.ndarray,
           shared: np.ndarray) -> np.ndarray:
-    """Where the lines n1·(x − a1) = s and n2·(x − a2) = s meet (K, 2). Lines through a
-    common vertex (``shared``, then a2 is it) by the mitre formula a2 + s(n1 + n2)/(1 + n1·n2),
+    """Where the lines n1·(x − a1) = s and n2·(x − a2) = s meet (K, 2), s (K,). Lines through
+    a common vertex (``shared``, then a2 is it) by the mitre formula a2 + s(n1 + n2)/(1 + n1·n2),
     stable for nearly collinear edges; others by Cramer's rule about a1."""
     dot = np.einsum("ij,ij->i", n1, n2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        mitre = a2 + s * (n1 + n2) / (1.0 + dot)[:, None]
+        mitre = a2 + s[:, None] * (n1 + n2) / (1.0 + dot)[:, None]
         b2 = np.einsum("ij,ij->i", n2, a2 - a1) + s
         det = n1[:, 0] * n2[:, 1] - n1[:, 1] * n2[:, 0]
         y = np.column_stack([(s * n2[:, 1] - b2 * n1[:, 1]) / det,
@@ -113,48 +134,87 @@ def offset_ring(ring: np.ndarray, d: float) -> np.ndarray | None:
     """The ring (V, 2) of the region on its left grown by d (a polygon containing the exact
     Minkowski sum with a disk, same orientation); an empty (0, 2) array when the region's
     boundary vanishes (a hole narrower than 2d); None when the offset meets itself."""
-    ring = np.asarray(ring, dtype=float)
-    shift = ring[0].copy()
-    r = ring - shift
-    extent = max(1.0, float(np.max(np.abs(ring))))
+    return offset_rings([ring], d)[0]
+
+
+def offset_rings(rings: Sequence[np.ndarray], d: float) -> list[np.ndarray | None]:
+    """offset_ring of each ring, all rings at once: each step of the offset (the lines, where
+    neighbours meet, the pieces that vanish) runs over the lines of every ring still going,
+    with each ring's own tolerance, so each ring's result is the one it has alone (bit for
+    bit: the same element-wise arithmetic). bench/scale.py near-1000's 979 rings: 353 → 124 ms."""
+    rings = [np.asarray(ring, dtype=float) for ring in rings]
+    if not rings:
+        return []
+    size = np.array([len(ring) for ring in rings])
+    first = np.r_[0, np.cumsum(size)[:-1]]
+    drawn = np.concatenate(rings)
+    vertex_ring = np.repeat(np.arange(len(rings)), size)
+    shift = drawn[first]
+    extent = np.maximum(1.0, np.maximum.reduceat(np.max(np.abs(drawn), axis=1), first))
     tol = MERGE_TOL * extent
     s = float(d) + tol  # vertices merged below tol move the boundary by less than that
-    normals, anchors, tail, head = _lines(r)
+    normals, anchors, tail, head = _lines(drawn - shift[vertex_ring], _Cycles.of(vertex_ring))
+    line_ring = vertex_ring[tail]
+    limit = np.bincount(line_ring, minlength=len(rings)) + 1  # passes each ring may take
+    out: list[np.ndarray | None] = [None] * len(rings)
+    going = np.ones(len(rings), dtype=bool)
     alive = np.arange(len(normals))
-    for _ in range(len(normals) + 1):
-        if len(alive) < 3:
-            return np.zeros((0, 2))
-        nxt = _after(alive)
+    passes = 0
+    while True:
+        count = np.bincount(line_ring[alive], minlength=len(rings))
+        for k in np.flatnonzero(going & ((passes >= limit) | (count < 3))):
+            out[k] = None if passes >= limit[k] else np.zeros((0, 2))
+            going[k] = False
+        alive = alive[going[line_ring[alive]]]
+        if not len(alive):
+            return out
+        c = _Cycles.of(line_ring[alive])
+        ring_s, ring_tol = s[c.owner], tol[c.owner]
+        nxt = alive[c.next]
         shared = head[alive] == tail[nxt]
         same = ~shared & (np.einsum("ij,ij->i", normals[alive], normals[nxt]) > 1.0 - 1e-15)
-        if same.any():  # parallel neighbours (equal teeth filled in): one line, or a step
-            step = np.einsum("ij,ij->i", normals[alive], anchors[nxt] - anchors[alive])
-            if np.any(np.abs(step[same]) > tol):
-                return None
-            alive = alive[~_before(same)]
-            continue
-        ends = [_meet(normals[alive], anchors[alive], normals[nxt], anchors[nxt], t,
-                      shared) for t in (0.0, s)]
-        if not all(np.isfinite(w).all() for w in ends):
-            return None
+        # parallel neighbours (equal teeth filled in): one line, or a step (the ring fails)
+        joined = _any(same, c.owner, len(rings))
+        step = np.einsum("ij,ij->i", normals[alive], anchors[nxt] - anchors[alive])
+        failed = _any(same & (np.abs(step) > ring_tol), c.owner, len(rings))
+        ends = [_meet(normals[alive], anchors[alive], normals[nxt], anchors[nxt], t, shared)
+                for t in (np.zeros(len(alive)), ring_s)]
+        finite = np.isfinite(ends[0]).all(axis=1) & np.isfinite(ends[1]).all(axis=1)
+        failed |= ~joined & _any(~finite, c.owner, len(rings))
         direction = np.column_stack([-normals[alive, 1], normals[alive, 0]])
-        lengths = [np.einsum("ij,ij->i", direction, w - _before(w)) for w in ends]
-        gone = lengths[1] <= 0.0
-        if not gone.any():
-            break
-        # when each piece vanishes (its length is linear in s): drop the first in each run
-        start = np.maximum(lengths[0], 0.0)
-        vanish = s * start / np.maximum(start - lengths[1], 1e-300)
+        with np.errstate(invalid="ignore", over="ignore"):  # (only in rings that failed)
+            lengths = [np.einsum("ij,ij->i", direction, w - w[c.prev]) for w in ends]
+            gone = lengths[1] <= 0.0
+            # when each piece vanishes (its length is linear in s): drop the first in each run
+            start = np.maximum(lengths[0], 0.0)
+            vanish = ring_s * start / np.maximum(start - lengths[1], 1e-300)
         big = np.where(gone, vanish, np.inf)
-        first = gone & (big < _before(big)) & (big <= _after(big))
-        if not first.any():  # every piece vanishing at once: the whole ring does
-            return np.zeros((0, 2))
-        alive = alive[~first]
-    else:
-        return None
-    out = ends[1]
-    keep = np.hypot(*(out - _before(out)).T) > tol
-    out = out[keep] + shift
+        first = gone & (big < big[c.prev]) & (big <= big[c.next])
+        moving = going & ~joined & ~failed
+        finished = moving & ~_any(gone, c.owner, len(rings))
+        # every piece vanishing at once: the whole ring does
+        vanished = moving & ~finished & ~_any(first, c.owner, len(rings))
+        bounds = np.r_[0, np.cumsum(np.bincount(c.owner, minlength=len(rings)))]
+        for k in np.flatnonzero(failed | finished | vanished):
+            out[k] = (_closed(rings[k], ends[1][bounds[k]:bounds[k + 1]], float(tol[k]))
+                      if finished[k] else np.zeros((0, 2)) if vanished[k] else None)
+        going &= ~(failed | finished | vanished)
+        alive = alive[~np.where(joined[c.owner], same[c.prev], first)]
+        passes += 1
+
+
+def _any(flags: np.ndarray, owner: np.ndarray, rings: int) -> np.ndarray:
+    """Per ring (rings,): whether any of its rows' flags is set."""
+    return np.bincount(owner[flags], minlength=rings) > 0
+
+
+def _closed(ring: np.ndarray, corners: np.ndarray, tol: float) -> np.ndarray | None:
+    """The offset of a ring from the corners where its offset lines meet (about its first
+    vertex): without the corners closer than tol to the one before, an empty (0, 2) array
+    when too few remain or a hole turned over, None when the outline turned over or is no
+    simple polygon."""
+    keep = np.hypot(*(corners - _before(corners)).T) > tol
+    out = corners[keep] + ring[0]
     if len(out) < 3:
         return np.zeros((0, 2))
     drawn_area = _area(ring)
@@ -198,24 +258,43 @@ def buffer_zone(zone: Zone, d: float) -> tuple[Zone, ...]:
     simple polygon; else a zone without holes cut along diagonals into pieces grown alone (the
     buffer of a union is the union of the buffers), a piece that still fails, or a zone with
     holes, kept as drawn with a capsule about each edge (all with the zone's name)."""
-    floor = None if zone.floor is None else zone.floor - d
-    top = None if zone.top is None else zone.top + d
+    return buffer_zones([zone], d)
+
+
+def buffer_zones(zones: Sequence[Zone], d: float) -> tuple[Zone, ...]:
+    """buffer_zone of each zone, their pieces in the zones' order, the rings of all zones
+    offset at once (offset_rings)."""
     if d <= 0.0:
-        return (replace(zone, floor=floor, top=top),)
-    rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
-    grown = [offset_ring(r, d) for r in rings]
+        return tuple(_grown_band(zone, d, zone.polygon, zone.holes) for zone in zones)
+    rings = [[np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
+             for zone in zones]
+    grown = iter(offset_rings([r for zone_rings in rings for r in zone_rings], d))
+    return tuple(piece for zone, zone_rings in zip(zones, rings, strict=True)
+                 for piece in _zone_pieces(zone, zone_rings, [next(grown) for _ in zone_rings],
+                                           d))
+
+
+def _grown_band(zone: Zone, d: float, polygon: Ring, holes: tuple[Ring, ...]) -> Zone:
+    """The zone with these rings, its floor lowered and its top raised by d."""
+    return replace(zone, polygon=polygon, holes=holes,
+                   floor=None if zone.floor is None else zone.floor - d,
+                   top=None if zone.top is None else zone.top + d)
+
+
+def _zone_pieces(zone: Zone, rings: list[np.ndarray], grown: list[np.ndarray | None],
+                 d: float) -> tuple[Zone, ...]:
+    """buffer_zone's pieces of one zone (d > 0) from the offsets of its rings."""
     grown[1:] = [None if g is not None and not len(g) and _deeper(h, d) else g
                  for g, h in zip(grown[1:], zone.holes, strict=True)]
-    if all(g is not None for g in grown) and len(grown[0]):
-        holes = tuple(_ring(h) for h in grown[1:] if len(h))
-        return (replace(zone, polygon=_ring(grown[0]), holes=holes, floor=floor, top=top),)
+    first = grown[0]
+    if first is not None and len(first) and all(g is not None for g in grown[1:]):
+        holes = tuple(_ring(h) for h in grown[1:] if h is not None and len(h))
+        return (_grown_band(zone, d, _ring(first), holes),)
     if zone.holes:
-        pieces = [replace(zone, floor=floor, top=top)]
-        pieces += [replace(zone, polygon=_ring(c), holes=(), floor=floor, top=top)
-                   for r in rings for c in _capsules(r, d)]
-        return tuple(pieces)
+        return (_grown_band(zone, d, zone.polygon, zone.holes),
+                *(_grown_band(zone, d, _ring(c), ()) for r in rings for c in _capsules(r, d)))
     tol = MERGE_TOL * max(1.0, float(np.max(np.abs(rings[0]))))
-    return tuple(replace(zone, polygon=_ring(r), holes=(), floor=floor, top=top)
+    return tuple(_grown_band(zone, d, _ring(r), ())
                  for r in _cut_and_grow(rings[0], d, tol, SPLIT_DEPTH))
 
 

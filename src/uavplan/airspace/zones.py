@@ -44,6 +44,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from itertools import chain
 
 import numpy as np
 
@@ -190,22 +191,33 @@ class PolygonZones:
         origin = np.asarray(origin, dtype=float)
         shift = origin[:2]
         lift = float(origin[2]) if len(origin) > 2 else 0.0
-        rings = [[np.asarray(r, dtype=float).reshape(-1, 2) - shift
-                  for r in (z.polygon, *z.holes)] for z in zones]
+        # every ring's vertices in one array and each vertex's successor in its ring by index
+        # (one np.fromiter, no np.asarray and np.roll per ring: near-1000's 979 grown zones,
+        # 30 → 13 ms a table, built some ten times a plan)
+        flat = [r for z in zones for r in (z.polygon, *z.holes)]
+        size = np.array([len(r) for r in flat], dtype=np.int64)
+        a = np.fromiter(chain.from_iterable(chain.from_iterable(flat)), dtype=float,
+                        count=2 * int(size.sum())).reshape(-1, 2) - shift
+        ring_first = np.r_[0, np.cumsum(size)[:-1]].astype(np.int64)
+        after = np.arange(1, len(a) + 1)
+        after[ring_first + size - 1] = ring_first
+        w = a[after] - a
         Z = len(zones)
-        counts = [sum(len(r) for r in rs) for rs in rings]
+        rings = np.array([1 + len(z.holes) for z in zones], dtype=np.int64)
+        exterior = np.r_[0, np.cumsum(rings)[:-1]].astype(np.int64)  # each zone's first ring
+        counts = np.add.reduceat(size, exterior) if Z else np.zeros(0, dtype=np.int64)
         first = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)]).astype(np.int64)
         centers, radii = np.zeros((Z, 2)), np.zeros(Z)
         convex = np.zeros(Z, dtype=bool)
         box = np.zeros((4, Z))
         if Z:  # the exteriors' boxes, bounding circles and convexity, all zones at once
-            outer = np.concatenate([rs[0] for rs in rings])
-            size = np.array([len(rs[0]) for rs in rings])
-            start = np.r_[0, np.cumsum(size)[:-1]]
-            owner = np.repeat(np.arange(Z), size)
-            at = np.arange(len(outer)) - start[owner]
-            nxt = start[owner] + (at + 1) % size[owner]
-            steps = outer[nxt] - outer
+            is_outer = np.zeros(len(flat), dtype=bool)
+            is_outer[exterior] = True
+            rows = np.repeat(is_outer, size)
+            outer = a[rows]
+            outer_size = size[exterior]
+            start = np.r_[0, np.cumsum(outer_size)[:-1]]
+            owner = np.repeat(np.arange(Z), outer_size)
             lo = np.column_stack([np.minimum.reduceat(outer[:, 0], start),
                                   np.minimum.reduceat(outer[:, 1], start)])
             hi = np.column_stack([np.maximum.reduceat(outer[:, 0], start),
@@ -214,12 +226,8 @@ class PolygonZones:
             centers[:] = (lo + hi) / 2
             radii[:] = np.sqrt(np.maximum.reduceat(np.sum((outer - centers[owner]) ** 2, axis=1),
                                                    start))
-            turns = _cross(steps, steps[nxt])
-            holes = np.array([len(rs) for rs in rings])
-            convex[:] = (holes == 1) & (np.minimum.reduceat(turns, start) >= 0.0)
-        flat = [r for rs in rings for r in rs]
-        a = np.concatenate(flat) if flat else np.zeros((0, 2))
-        w = np.concatenate([np.roll(r, -1, axis=0) - r for r in flat]) if flat else a.copy()
+            turns = _cross(w, w[after])[rows]
+            convex[:] = (rings == 1) & (np.minimum.reduceat(turns, start) >= 0.0)
         length = np.sqrt(np.einsum("ej,ej->e", w, w))
         real = length > 0.0
         safe = np.where(real, length, 1.0)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..airspace.buffer import MAX_ZONE_MARGIN, buffer_zone, shrink_area
+from ..airspace.buffer import MAX_ZONE_MARGIN, buffer_zones, shrink_area
 from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_position_hint
 from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
 from ..airspace.ring_union import Face
@@ -1175,7 +1175,7 @@ def with_zone_margin(scn: Scenario, margin: float, key: str = "--zone-margin") -
         ring = np.array(polygon)
         lo, hi = ring.min(axis=0), ring.max(axis=0)
         area = ((float(lo[0]), float(hi[0])), (float(lo[1]), float(hi[1])))
-    zones = tuple(piece for zone in base.zones for piece in buffer_zone(zone, margin))
+    zones = buffer_zones(base.zones, margin)
     if len(zones) > MAX_THREATS:
         raise ScenarioError(scn.source, key, f"{margin:g} m makes {len(zones)} zone pieces,"
                                              f" over the limit of {MAX_THREATS}")

@@ -557,7 +557,8 @@ class _Pipeline:
             return x, objective
         done = polish_best(problem, x, objective, seeds, time_limit=self.left(reserve=True),
                            max_evals=self.evals_left(), max_iter=self.polish_iterations,
-                           classes=self.route_classes, class_starts=self.class_starts)
+                           classes=self.route_classes, class_starts=self.class_starts,
+                           obstacles=self.obstacles)
         self.evaluations += done.evaluations
         self.note(done.objective)
         self.reports.append(StageReport("polish", done.evaluations, 0, self.cpu() - started,

@@ -193,13 +193,15 @@ class Screened:
 def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np.ndarray,
                 time_limit: float | None = None, max_evals: int | None = None,
                 max_iter: int = MAX_ITER, classes: str = ROUTE_CLASSES,
-                class_starts: np.ndarray | None = None) -> Screened:
+                class_starts: np.ndarray | None = None, obstacles: PlanarObstacles | None = None
+                ) -> Screened:
     """The polish stage: a short polish of the search's best x and of each seed route in
     another class (a seed's own objective says little of where its polish ends), then a full
     polish of the best (up to ``max_iter`` SLSQP iterations); within ``time_limit`` wall
     seconds and ``max_evals`` evaluations; ``classes``: the 3D classes told apart (seed.py).
     With ``class_starts`` (3D: the seed stage's terrain-class routes) the seeds and they are
-    screened when their objective is within CLASS_SLACK of x's."""
+    screened when their objective is within CLASS_SLACK of x's. ``obstacles``: the seed
+    stage's (2D; else made again, for the classes)."""
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
     def left() -> float | None:
@@ -219,7 +221,7 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
         value = problem(others) if len(others) else np.zeros(0)
         evaluations += len(value)
         candidates = [x, *others[value <= (1 + CLASS_SLACK) * objective]]
-    starts = distinct_classes(problem, candidates, classes)[:POLISH_STARTS]
+    starts = distinct_classes(problem, candidates, classes, obstacles)[:POLISH_STARTS]
     screened: list[tuple[float, np.ndarray]] = [(objective, x)]
     for x0 in starts if len(starts) > 1 else []:
         if spent(evaluations):
@@ -239,14 +241,16 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
 
 
 def distinct_classes(problem: PathProblem, starts: list[np.ndarray],
-                     classes: str = ROUTE_CLASSES) -> list[np.ndarray]:
+                     classes: str = ROUTE_CLASSES, obstacles: PlanarObstacles | None = None
+                     ) -> list[np.ndarray]:
     """The starts in order, without those in the same class as an earlier one: in 2D the same
     side of every disk and zone, in 3D the same terrain class (seed.track_classes: the same
     side of, or over, every threat and terrain extremum) or with ``classes`` "grid" the same
-    side of the axis and altitude band."""
+    side of the axis and altitude band. ``obstacles``: the scenario's planar obstacles, if
+    made already (2D: PlanarObstacles.of takes 0.1 s over near-1000's 979 zones)."""
     enc, scn = problem.encoding, problem.scenario
     if enc.dim == 2:
-        anchors = PlanarObstacles.of(scn).anchors
+        anchors = (obstacles or PlanarObstacles.of(scn)).anchors
         keys = [tuple(side_signature(enc.decode(x[None])[0], anchors, enc.normal))
                 for x in starts]
     elif classes == "grid":
