@@ -28,7 +28,7 @@ import numpy as np
 
 from ..files import write_atomic
 from ..terrain.wgs84 import Origin, local_to_geodetic
-from .common import LATLON_DECIMALS, finite_or_refuse, latlon_ring
+from .common import LATLON_DECIMALS, finite_or_refuse, latlon_rings
 from .fence import Fence, route_fence
 from .items import ALTITUDE_FRAMES, Mission, build_mission
 from .options import DEFAULT_SPEED, FIRMWARE, VEHICLE, ExportOptions, Route
@@ -49,8 +49,8 @@ def fence_document(fence: Fence, origin: Origin) -> dict[str, Any]:
     """The geoFence object of a fence: polygons as [lat, lon] vertices, circles by centre and
     radius, rounded as every position in the file (LATLON_DECIMALS, radius to the mm)."""
     polygons = []
-    for poly in fence.polygons:
-        lat, lon = latlon_ring(poly.ring, origin)
+    rings = latlon_rings([poly.ring for poly in fence.polygons], origin)
+    for poly, (lat, lon) in zip(fence.polygons, rings, strict=True):
         polygons.append({"inclusion": poly.inclusion, "version": FENCE_ITEM_VERSION,
                          "polygon": [[a, b] for a, b in zip(lat[:-1].tolist(), lon[:-1].tolist(),
                                                             strict=True)]})
