@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .types import Ring, Zone
-from .zones import PolygonZones, interior_point, oriented, ring_problem
+from .zones import PolygonZones, interior_point, oriented, ring_problems
 
 #: The largest turn between two tangent lines of a circumscribed arc (radians).
 ARC_STEP = math.radians(22.5)
@@ -141,7 +141,7 @@ def offset_rings(rings: Sequence[np.ndarray], d: float) -> list[np.ndarray | Non
     """offset_ring of each ring, all rings at once: each step of the offset (the lines, where
     neighbours meet, the pieces that vanish) runs over the lines of every ring still going,
     with each ring's own tolerance, so each ring's result is the one it has alone (bit for
-    bit: the same element-wise arithmetic). bench/scale.py near-1000's 979 rings: 353 → 124 ms."""
+    bit: the same element-wise arithmetic). bench/scale.py near-1000's 979 rings: 353 → 78 ms."""
     rings = [np.asarray(ring, dtype=float) for ring in rings]
     if not rings:
         return []
@@ -167,7 +167,7 @@ def offset_rings(rings: Sequence[np.ndarray], d: float) -> list[np.ndarray | Non
             going[k] = False
         alive = alive[going[line_ring[alive]]]
         if not len(alive):
-            return out
+            return _simple(out, tol)
         c = _Cycles.of(line_ring[alive])
         ring_s, ring_tol = s[c.owner], tol[c.owner]
         nxt = alive[c.next]
@@ -211,8 +211,8 @@ def _any(flags: np.ndarray, owner: np.ndarray, rings: int) -> np.ndarray:
 def _closed(ring: np.ndarray, corners: np.ndarray, tol: float) -> np.ndarray | None:
     """The offset of a ring from the corners where its offset lines meet (about its first
     vertex): without the corners closer than tol to the one before, an empty (0, 2) array
-    when too few remain or a hole turned over, None when the outline turned over or is no
-    simple polygon."""
+    when too few remain or a hole turned over, None when the outline turned over (whether it
+    is a simple polygon is _simple's to say)."""
     keep = np.hypot(*(corners - _before(corners)).T) > tol
     out = corners[keep] + ring[0]
     if len(out) < 3:
@@ -220,9 +220,18 @@ def _closed(ring: np.ndarray, corners: np.ndarray, tol: float) -> np.ndarray | N
     drawn_area = _area(ring)
     if np.sign(_area(out)) != np.sign(drawn_area):
         return np.zeros((0, 2)) if drawn_area < 0 else None
-    if ring_problem(out, tol) is not None:
-        return None
     return out
+
+
+def _simple(grown: list[np.ndarray | None], tol: np.ndarray) -> list[np.ndarray | None]:
+    """The offsets, None in place of those that are no simple polygon (ring_problems: one
+    kernel call for all, not a ring_problem each: near-1000's 979 grown rings 37 → 11 ms)."""
+    check = [k for k, ring in enumerate(grown) if ring is not None and len(ring)]
+    problems = ring_problems([grown[k] for k in check], tol[check])
+    for k, problem in zip(check, problems, strict=True):
+        if problem is not None:
+            grown[k] = None
+    return grown
 
 
 def capsule(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:

@@ -540,6 +540,21 @@ def first_meeting(a: np.ndarray, b: np.ndarray, ring: np.ndarray, sizes: np.ndar
     return best_i, best_j
 
 
+@njit(cache=True)
+def first_meetings(a: np.ndarray, b: np.ndarray, first: np.ndarray, sizes: np.ndarray,
+                   tols: np.ndarray) -> np.ndarray:
+    """first_meeting of each ring alone (R, 2): ring r's edges a[first[r]:][:sizes[r]] →
+    b[...] and its own tolerance tols[r], (−1, −1) where no two non-adjacent edges meet; one
+    call for many rings (near-1000: 2 000 calls from Python cost 0.07 s)."""
+    out = np.full((len(sizes), 2), -1, dtype=np.int64)
+    for r in range(len(sizes)):
+        lo, n = first[r], sizes[r]
+        i, j = first_meeting(a[lo:lo + n], b[lo:lo + n], np.zeros(n, dtype=np.int64),
+                             sizes[r:r + 1], tols[r], False)
+        out[r, 0], out[r, 1] = i, j
+    return out
+
+
 @njit(cache=True, inline="always")
 def _tangent_at(px: float, py: float, qx: float, qy: float, ax: float, ay: float, bx: float,
                 by: float, tol: float) -> bool:

@@ -76,22 +76,43 @@ def ring_problem(ring: np.ndarray, tol: float) -> str | None:
     """Why a ring (V, 2) is no simple polygon (too few vertices, no area, repeated vertices,
     crossing or touching edges), or None: the first pair of non-adjacent edges within ``tol``
     of each other, found by a sweep over the edges' boxes (zone_kernel.first_meeting)."""
-    if len(ring) < 3:
-        return f"has {len(ring)} vertices (needs at least 3)"
-    a, b = ring, np.roll(ring, -1, axis=0)
-    if np.any(np.hypot(*(b - a).T) <= tol):
-        return "repeats a vertex"
+    return ring_problems([ring], [tol])[0]
+
+
+def ring_problems(rings: Sequence[np.ndarray], tols: Sequence[float]) -> list[str | None]:
+    """ring_problem of each ring (V_i, 2) with its own tolerance: the same checks, the edge
+    sweeps of all rings in one kernel call."""
+    rings = [np.asarray(ring, dtype=float).reshape(-1, 2) for ring in rings]
+    tol = np.asarray(tols, dtype=float).reshape(-1)
+    out: list[str | None] = [f"has {len(ring)} vertices (needs at least 3)" if len(ring) < 3
+                             else None for ring in rings]
+    sweep = [k for k, problem in enumerate(out) if problem is None]
+    if not sweep:
+        return out
+    a = np.concatenate([rings[k] for k in sweep])
+    size = np.array([len(rings[k]) for k in sweep], dtype=np.int64)
+    first = np.r_[0, np.cumsum(size)[:-1]].astype(np.int64)
+    after = np.arange(1, len(a) + 1)
+    after[first + size - 1] = first
+    b = a[after]
+    repeats = np.logical_or.reduceat(np.hypot(*(b - a).T) <= np.repeat(tol[sweep], size), first)
     from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-    i, j = zone_kernel.first_meeting(np.ascontiguousarray(a, dtype=float),
-                                     np.ascontiguousarray(b, dtype=float),
-                                     np.zeros(len(a), dtype=np.int64),
-                                     np.array([len(a)], dtype=np.int64), float(tol), False)
-    if i >= 0:
-        return (f"is self-intersecting (edge {i} meets edge {j}); a zone must be a simple"
-                f" polygon")
-    if abs(ring_area(ring)) <= tol * tol:
-        return "has no area (its vertices are collinear)"
-    return None
+    meets = np.full((len(sweep), 2), -1, dtype=np.int64)
+    if not repeats.all():  # (the sweep of rings without a repeated vertex: no zero edges)
+        rows, sizes = np.repeat(~repeats, size), size[~repeats]
+        meets[~repeats] = zone_kernel.first_meetings(
+            a[rows], b[rows], np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64), sizes,
+            tol[sweep][~repeats])
+    for m, k in enumerate(sweep):
+        i, j = meets[m]
+        if repeats[m]:
+            out[k] = "repeats a vertex"
+        elif i >= 0:
+            out[k] = (f"is self-intersecting (edge {i} meets edge {j}); a zone must be a simple"
+                      f" polygon")
+        elif abs(ring_area(rings[k])) <= tol[k] * tol[k]:
+            out[k] = "has no area (its vertices are collinear)"
+    return out
 
 
 def rings_cross(outer: np.ndarray, inner: np.ndarray, tol: float) -> bool:

@@ -21,7 +21,7 @@ from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_
 from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
 from ..airspace.ring_union import Face
 from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone, applicability_windows
-from ..airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
+from ..airspace.zones import PolygonZones, oriented, ring_problem, ring_problems, rings_cross
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
     HOME_ALTITUDE_RANGE,
@@ -644,12 +644,15 @@ class _Parser:
                 self.rally.append((f"{where}: rally point {k}", point))
             local = self.rings_to_local([r for geo in airspace.zones
                                          for r in (geo.exterior, *geo.holes)])
-            for k, geo in enumerate(airspace.zones):
-                rings = [next(local) for _ in range(1 + len(geo.holes))]  # (skipped ones too)
+            per_zone = [[next(local) for _ in range(1 + len(geo.holes))]
+                        for geo in airspace.zones]
+            problems = iter(self.ring_problems(per_zone))
+            for k, (geo, rings) in enumerate(zip(airspace.zones, per_zone, strict=True)):
+                problem = next(problems)  # (skipped zones' too)
                 if classes is not None and geo.kind and not classes & set(geo.kind.split()):
                     continue
                 label = geo.name or f"zone {k + 1}"
-                self.check_imported(rings, f"{where}: {label}")
+                self.check_imported(rings, f"{where}: {label}", problem)
                 # a 2D path has no altitude: the zone applies in full
                 floor, top = (None, None) if dim == 2 else (geo.floor, geo.top)
                 zone = Zone(oriented(rings[0]), tuple(oriented(h, ccw=False) for h in rings[1:]),
@@ -776,16 +779,30 @@ class _Parser:
             zones[index] = replace(zone, floor=floor, top=top)
         return zones
 
-    def check_imported(self, rings: list[list[tuple[float, float]]], where: str) -> None:
-        """An imported zone's rings: simple, holes inside the exterior and apart (UserError
-        naming the file and the feature)."""
+    def ring_problems(self, zones: list[list[list[tuple[float, float]]]]
+                      ) -> list[tuple[int, str] | None]:
+        """Per imported zone (its rings), its first ring that is no simple polygon (index,
+        ring_problem's reason) or None, at the zone exterior's tolerance; all zones' rings
+        checked in one call (ring_problems: near-1000's 1 040 zones, 33 → 8 ms)."""
+        tols = [self.tolerance(rings[0]) for rings in zones for _ in rings]
+        found = iter(ring_problems([np.array(r) for rings in zones for r in rings], tols))
+        out: list[tuple[int, str] | None] = []
+        for rings in zones:
+            reasons = [next(found) for _ in rings]
+            out.append(next(((j, p) for j, p in enumerate(reasons) if p), None))
+        return out
+
+    def check_imported(self, rings: list[list[tuple[float, float]]], where: str,
+                       problem: tuple[int, str] | None) -> None:
+        """An imported zone's rings: simple (``problem``: its first ring that is not, from
+        ring_problems), holes inside the exterior and apart (UserError naming the file and
+        the feature)."""
+        if problem:
+            j, reason = problem
+            part = "polygon" if j == 0 else f"hole {j}"
+            raise UserError(f"{where}: {part} {reason}")
         tol = self.tolerance(rings[0])
         arrays = [np.array(r) for r in rings]
-        for j, ring in enumerate(arrays):
-            problem = ring_problem(ring, tol)
-            if problem:
-                part = "polygon" if j == 0 else f"hole {j}"
-                raise UserError(f"{where}: {part} {problem}")
         outer = PolygonZones.of([Zone(oriented(rings[0]))]) if len(rings) > 1 else None
         for j, hole in enumerate(arrays[1:], 1):
             assert outer is not None

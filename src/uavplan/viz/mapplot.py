@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -54,16 +55,37 @@ LABELLED_ZONES = 20
 DRAW_RESOLUTION = 1.0 / 4000
 
 
-def drawn_rings(zone: Zone, step: float) -> list[np.ndarray]:
-    """The zone's rings as closed rings (style.zone_rings) without the vertices that fall in
-    the same ``step``-sized cell as the one before (the first and last kept)."""
-    out = []
-    for ring in zone_rings(zone):
-        cell = np.floor(ring / step)
-        keep = np.r_[True, np.any(cell[1:] != cell[:-1], axis=1)]
-        keep[-1] = True
-        out.append(ring[keep] if keep.sum() >= 4 else ring)
-    return out
+def drawn_rings(zones: Sequence[Zone], step: float) -> list[list[np.ndarray]]:
+    """Each zone's rings as closed rings (style.zone_rings) without the vertices that fall in
+    the same ``step``-sized cell as the one before (the first and last kept; all of a ring
+    that would keep fewer than 4), the vertices of all zones in one pass (near-1000's 979
+    zones: a pass per ring took 30 ms)."""
+    closed = [ring for zone in zones for ring in zone_rings(zone)]
+    if not closed:
+        return [[] for _ in zones]
+    size = np.array([len(ring) for ring in closed])
+    first = np.cumsum(size) - size
+    points = np.concatenate(closed)
+    cell = np.floor(points / step)
+    keep = np.r_[True, np.any(cell[1:] != cell[:-1], axis=1)]
+    keep[first] = True
+    keep[first + size - 1] = True
+    keep |= np.repeat(np.add.reduceat(keep.astype(int), first) < 4, size)
+    ends = np.cumsum(size)[:-1]
+    kept = iter([ring[mask] for ring, mask in zip(np.split(points, ends), np.split(keep, ends),
+                                                  strict=True)])
+    return [[next(kept) for _ in range(1 + len(zone.holes))] for zone in zones]
+
+
+def route_gaps(points: np.ndarray, rings_of: list[list[np.ndarray]]) -> np.ndarray:
+    """How close the points (M, 2) come to each zone's exterior vertices (Z,), all zones in
+    one distance matrix (a matrix per zone took near-1000's 979 zones 40 ms)."""
+    exteriors = [rings[0] for rings in rings_of]
+    size = np.array([len(ring) for ring in exteriors])
+    vertices = np.concatenate(exteriors)
+    first = np.cumsum(size) - size
+    return np.minimum.reduceat(np.min(np.linalg.norm(points[:, None] - vertices[None], axis=2),
+                                      axis=0), first)
 
 
 def draw_map(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) -> None:
@@ -111,7 +133,7 @@ def draw_zones(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) ->
     unit = altitude_unit(scenario)
     zones = scenario.zones
     step = DRAW_RESOLUTION * float(np.ptp(np.asarray(scenario.area, dtype=float)))
-    rings_of = [drawn_rings(zone, step) for zone in zones]
+    rings_of = drawn_rings(zones, step)
     named: range | np.ndarray = range(len(zones))
     if len(zones) > DETAIL_ZONES:
         ax.add_artist(PathPatch(MplPath.make_compound_path(
@@ -120,9 +142,7 @@ def draw_zones(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) ->
             label="no-fly zones", zorder=3))
         points = np.asarray(route if route is not None else [scenario.start, scenario.goal],
                             dtype=float)[:, :2]
-        gap = [float(np.min(np.linalg.norm(points[:, None] - rings[0][None], axis=2)))
-               for rings in rings_of]
-        named = np.argsort(gap, kind="stable")[:LABELLED_ZONES]
+        named = np.argsort(route_gaps(points, rings_of), kind="stable")[:LABELLED_ZONES]
     for i in named:
         label = zone_label(int(i), zones[i], unit)
         rings = rings_of[i]
