@@ -442,12 +442,21 @@ def interior_points(zones: Sequence[Zone]) -> np.ndarray:
         return out
     table = PolygonZones.of([zones[k] for k in small])
     rings = [np.asarray(zones[k].polygon, dtype=float) for k in small]
-    candidates = np.concatenate([np.vstack([r.mean(axis=0), 0.5 * (np.roll(r, 1, axis=0)
-                                                                   + np.roll(r, -1, axis=0))])
-                                 for r in rings])
-    owner = np.repeat(np.arange(len(small)), [len(r) + 1 for r in rings])
+    # each ring's mean, then the midpoints of its vertices' neighbours, all rings' midpoints
+    # in one pass (np.roll per ring: near-1000's 979 grown zones, interior_points 98 → 56 ms)
+    size = np.array([len(r) for r in rings])
+    vertices = np.concatenate(rings)
+    at = np.cumsum(size) - size
+    before, after = np.arange(-1, len(vertices) - 1), np.arange(1, len(vertices) + 1)
+    before[at], after[at + size - 1] = at + size - 1, at
+    first = at + np.arange(len(rings))  # where each zone's candidates start
+    candidates = np.empty((len(vertices) + len(rings), 2))
+    candidates[first] = [r.mean(axis=0) for r in rings]
+    rest = np.ones(len(candidates), dtype=bool)
+    rest[first] = False
+    candidates[rest] = 0.5 * (vertices[before] + vertices[after])
+    owner = np.repeat(np.arange(len(small)), size + 1)
     depth = table.pair_depth(candidates, np.zeros_like(candidates), owner)[0]
-    first = np.r_[0, np.cumsum([len(r) + 1 for r in rings])[:-1]]
     best = np.maximum.reduceat(depth, first)
     # the first candidate of each zone reaching its zone's best depth (np.argmax's choice)
     hit = np.flatnonzero(depth == best[owner])
