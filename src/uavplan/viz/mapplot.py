@@ -78,14 +78,16 @@ def drawn_rings(zones: Sequence[Zone], step: float) -> list[list[np.ndarray]]:
 
 
 def route_gaps(points: np.ndarray, rings_of: list[list[np.ndarray]]) -> np.ndarray:
-    """How close the points (M, 2) come to each zone's exterior vertices (Z,), all zones in
-    one distance matrix (a matrix per zone took near-1000's 979 zones 40 ms)."""
+    """How close the points (M, 2) come to each zone's exterior vertices (Z,), all zones'
+    vertices at once, point after point (a distance matrix per zone took near-1000's 979
+    zones 40 ms; one for all, 20 MB)."""
     exteriors = [rings[0] for rings in rings_of]
     size = np.array([len(ring) for ring in exteriors])
     vertices = np.concatenate(exteriors)
-    first = np.cumsum(size) - size
-    return np.minimum.reduceat(np.min(np.linalg.norm(points[:, None] - vertices[None], axis=2),
-                                      axis=0), first)
+    nearest = np.full(len(vertices), np.inf)
+    for p in points:
+        np.minimum(nearest, np.linalg.norm(vertices - p, axis=1), out=nearest)
+    return np.minimum.reduceat(nearest, np.cumsum(size) - size)
 
 
 def draw_map(ax: Axes, scenario: Scenario, route: np.ndarray | None = None) -> None:
