@@ -11,6 +11,7 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import TightLayoutEngine
 from matplotlib.patches import Circle, PathPatch, Polygon
 from matplotlib.path import Path as MplPath
 from matplotlib.patheffects import withStroke
@@ -255,5 +256,8 @@ def plan_figure(plan: Plan) -> bytes:
         ax_conv.set_yscale("log")
     ax_conv.grid(alpha=0.3)
     ax_conv.set_title(f"convergence: {cost_caption(plan)}")
-    fig.tight_layout()
+    # laid out as fig.tight_layout() does, but without the placeholder layout engine it
+    # leaves, for which savefig draws the whole figure once more before rendering it (the
+    # same PNG; near-1000's figure in a fresh process 0.59 → 0.55 CPU s)
+    TightLayoutEngine().execute(fig)
     return png_bytes(fig)
