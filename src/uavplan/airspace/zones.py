@@ -46,6 +46,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from itertools import chain
 
 import numpy as np
 
@@ -77,22 +78,43 @@ def ring_problem(ring: np.ndarray, tol: float) -> str | None:
     """Why a ring (V, 2) is no simple polygon (too few vertices, no area, repeated vertices,
     crossing or touching edges), or None: the first pair of non-adjacent edges within ``tol``
     of each other, found by a sweep over the edges' boxes (zone_kernel.first_meeting)."""
-    if len(ring) < 3:
-        return f"has {len(ring)} vertices (needs at least 3)"
-    a, b = ring, np.roll(ring, -1, axis=0)
-    if np.any(np.hypot(*(b - a).T) <= tol):
-        return "repeats a vertex"
+    return ring_problems([ring], [tol])[0]
+
+
+def ring_problems(rings: Sequence[np.ndarray], tols: Sequence[float]) -> list[str | None]:
+    """ring_problem of each ring (V_i, 2) with its own tolerance: the same checks, the edge
+    sweeps of all rings in one kernel call."""
+    rings = [np.asarray(ring, dtype=float).reshape(-1, 2) for ring in rings]
+    tol = np.asarray(tols, dtype=float).reshape(-1)
+    out: list[str | None] = [f"has {len(ring)} vertices (needs at least 3)" if len(ring) < 3
+                             else None for ring in rings]
+    sweep = [k for k, problem in enumerate(out) if problem is None]
+    if not sweep:
+        return out
+    a = np.concatenate([rings[k] for k in sweep])
+    size = np.array([len(rings[k]) for k in sweep], dtype=np.int64)
+    first = np.r_[0, np.cumsum(size)[:-1]].astype(np.int64)
+    after = np.arange(1, len(a) + 1)
+    after[first + size - 1] = first
+    b = a[after]
+    repeats = np.logical_or.reduceat(np.hypot(*(b - a).T) <= np.repeat(tol[sweep], size), first)
     from . import zone_kernel  # here, not at the top: numba takes tenths of a second to import
-    i, j = zone_kernel.first_meeting(np.ascontiguousarray(a, dtype=float),
-                                     np.ascontiguousarray(b, dtype=float),
-                                     np.zeros(len(a), dtype=np.int64),
-                                     np.array([len(a)], dtype=np.int64), float(tol), False)
-    if i >= 0:
-        return (f"is self-intersecting (edge {i} meets edge {j}); a zone must be a simple"
-                f" polygon")
-    if abs(ring_area(ring)) <= tol * tol:
-        return "has no area (its vertices are collinear)"
-    return None
+    meets = np.full((len(sweep), 2), -1, dtype=np.int64)
+    if not repeats.all():  # (the sweep of rings without a repeated vertex: no zero edges)
+        rows, sizes = np.repeat(~repeats, size), size[~repeats]
+        meets[~repeats] = zone_kernel.first_meetings(
+            a[rows], b[rows], np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64), sizes,
+            tol[sweep][~repeats])
+    for m, k in enumerate(sweep):
+        i, j = meets[m]
+        if repeats[m]:
+            out[k] = "repeats a vertex"
+        elif i >= 0:
+            out[k] = (f"is self-intersecting (edge {i} meets edge {j}); a zone must be a simple"
+                      f" polygon")
+        elif abs(ring_area(rings[k])) <= tol[k] * tol[k]:
+            out[k] = "has no area (its vertices are collinear)"
+    return out
 
 
 def rings_cross(outer: np.ndarray, inner: np.ndarray, tol: float) -> bool:
@@ -192,22 +214,33 @@ class PolygonZones:
         origin = np.asarray(origin, dtype=float)
         shift = origin[:2]
         lift = float(origin[2]) if len(origin) > 2 else 0.0
-        rings = [[np.asarray(r, dtype=float).reshape(-1, 2) - shift
-                  for r in (z.polygon, *z.holes)] for z in zones]
+        # every ring's vertices in one array and each vertex's successor in its ring by index
+        # (one np.fromiter, no np.asarray and np.roll per ring: near-1000's 979 grown zones,
+        # 30 → 13 ms a table, built some ten times a plan)
+        flat = [r for z in zones for r in (z.polygon, *z.holes)]
+        size = np.array([len(r) for r in flat], dtype=np.int64)
+        a = np.fromiter(chain.from_iterable(chain.from_iterable(flat)), dtype=float,
+                        count=2 * int(size.sum())).reshape(-1, 2) - shift
+        ring_first = np.r_[0, np.cumsum(size)[:-1]].astype(np.int64)
+        after = np.arange(1, len(a) + 1)
+        after[ring_first + size - 1] = ring_first
+        w = a[after] - a
         Z = len(zones)
-        counts = [sum(len(r) for r in rs) for rs in rings]
+        rings = np.array([1 + len(z.holes) for z in zones], dtype=np.int64)
+        exterior = np.r_[0, np.cumsum(rings)[:-1]].astype(np.int64)  # each zone's first ring
+        counts = np.add.reduceat(size, exterior) if Z else np.zeros(0, dtype=np.int64)
         first = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)]).astype(np.int64)
         centers, radii = np.zeros((Z, 2)), np.zeros(Z)
         convex = np.zeros(Z, dtype=bool)
         box = np.zeros((4, Z))
         if Z:  # the exteriors' boxes, bounding circles and convexity, all zones at once
-            outer = np.concatenate([rs[0] for rs in rings])
-            size = np.array([len(rs[0]) for rs in rings])
-            start = np.r_[0, np.cumsum(size)[:-1]]
-            owner = np.repeat(np.arange(Z), size)
-            at = np.arange(len(outer)) - start[owner]
-            nxt = start[owner] + (at + 1) % size[owner]
-            steps = outer[nxt] - outer
+            is_outer = np.zeros(len(flat), dtype=bool)
+            is_outer[exterior] = True
+            rows = np.repeat(is_outer, size)
+            outer = a[rows]
+            outer_size = size[exterior]
+            start = np.r_[0, np.cumsum(outer_size)[:-1]]
+            owner = np.repeat(np.arange(Z), outer_size)
             lo = np.column_stack([np.minimum.reduceat(outer[:, 0], start),
                                   np.minimum.reduceat(outer[:, 1], start)])
             hi = np.column_stack([np.maximum.reduceat(outer[:, 0], start),
@@ -216,12 +249,8 @@ class PolygonZones:
             centers[:] = (lo + hi) / 2
             radii[:] = np.sqrt(np.maximum.reduceat(np.sum((outer - centers[owner]) ** 2, axis=1),
                                                    start))
-            turns = _cross(steps, steps[nxt])
-            holes = np.array([len(rs) for rs in rings])
-            convex[:] = (holes == 1) & (np.minimum.reduceat(turns, start) >= 0.0)
-        flat = [r for rs in rings for r in rs]
-        a = np.concatenate(flat) if flat else np.zeros((0, 2))
-        w = np.concatenate([np.roll(r, -1, axis=0) - r for r in flat]) if flat else a.copy()
+            turns = _cross(w, w[after])[rows]
+            convex[:] = (rings == 1) & (np.minimum.reduceat(turns, start) >= 0.0)
         length = np.sqrt(np.einsum("ej,ej->e", w, w))
         real = length > 0.0
         safe = np.where(real, length, 1.0)
@@ -418,12 +447,21 @@ def interior_points(zones: Sequence[Zone]) -> np.ndarray:
         return out
     table = PolygonZones.of([zones[k] for k in small])
     rings = [np.asarray(zones[k].polygon, dtype=float) for k in small]
-    candidates = np.concatenate([np.vstack([r.mean(axis=0), 0.5 * (np.roll(r, 1, axis=0)
-                                                                   + np.roll(r, -1, axis=0))])
-                                 for r in rings])
-    owner = np.repeat(np.arange(len(small)), [len(r) + 1 for r in rings])
+    # each ring's mean, then the midpoints of its vertices' neighbours, all rings' midpoints
+    # in one pass (np.roll per ring: near-1000's 979 grown zones, interior_points 98 → 56 ms)
+    size = np.array([len(r) for r in rings])
+    vertices = np.concatenate(rings)
+    at = np.cumsum(size) - size
+    before, after = np.arange(-1, len(vertices) - 1), np.arange(1, len(vertices) + 1)
+    before[at], after[at + size - 1] = at + size - 1, at
+    first = at + np.arange(len(rings))  # where each zone's candidates start
+    candidates = np.empty((len(vertices) + len(rings), 2))
+    candidates[first] = [r.mean(axis=0) for r in rings]
+    rest = np.ones(len(candidates), dtype=bool)
+    rest[first] = False
+    candidates[rest] = 0.5 * (vertices[before] + vertices[after])
+    owner = np.repeat(np.arange(len(small)), size + 1)
     depth = table.pair_depth(candidates, np.zeros_like(candidates), owner)[0]
-    first = np.r_[0, np.cumsum([len(r) + 1 for r in rings])[:-1]]
     best = np.maximum.reduceat(depth, first)
     # the first candidate of each zone reaching its zone's best depth (np.argmax's choice)
     hit = np.flatnonzero(depth == best[owner])

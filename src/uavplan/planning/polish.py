@@ -203,7 +203,8 @@ class Screened:
 def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np.ndarray,
                 time_limit: float | None = None, max_evals: int | None = None,
                 max_iter: int = MAX_ITER, classes: str = ROUTE_CLASSES,
-                class_starts: np.ndarray | None = None) -> Screened:
+                class_starts: np.ndarray | None = None, obstacles: PlanarObstacles | None = None
+                ) -> Screened:
     """The polish stage: a short polish of the search's best x and of each seed route in
     another class (a seed's own objective says little of where its polish ends), then a full
     polish of the best (up to ``max_iter`` SLSQP iterations); within ``time_limit`` wall
@@ -211,7 +212,8 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
     With ``class_starts`` (3D: the seed stage's terrain-class routes) the seeds and they are
     screened when their objective is within CLASS_SLACK of x's, the cheapest of each class
     first, CLASS_STARTS at most (x even alone), each for CLASS_SCREEN_ITERATIONS iterations,
-    and the pick refined for what its screen left of ``max_iter`` (alone: all of it)."""
+    and the pick refined for what its screen left of ``max_iter`` (alone: all of it).
+    ``obstacles``: the seed stage's (2D; else made again, for the classes)."""
     deadline = None if time_limit is None else time.perf_counter() + time_limit
 
     def left() -> float | None:
@@ -234,7 +236,7 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
         order = np.argsort(value, kind="stable")  # the cheapest of each class stands for it
         candidates = [x, *others[order[value[order] <= (1 + CLASS_SLACK) * objective]]]
         count, screen = CLASS_STARTS, min(CLASS_SCREEN_ITERATIONS, max_iter)
-    starts = distinct_classes(problem, candidates, classes)[:count]
+    starts = distinct_classes(problem, candidates, classes, obstacles)[:count]
     if class_starts is not None and len(starts) > 1:
         # the pick goes on from where its screen ended for the rest of the limit (the other
         # screens took that CPU); screened alone, x is refined for the whole limit after it
@@ -258,14 +260,16 @@ def polish_best(problem: PathProblem, x: np.ndarray, objective: float, seeds: np
 
 
 def distinct_classes(problem: PathProblem, starts: list[np.ndarray],
-                     classes: str = ROUTE_CLASSES) -> list[np.ndarray]:
+                     classes: str = ROUTE_CLASSES, obstacles: PlanarObstacles | None = None
+                     ) -> list[np.ndarray]:
     """The starts in order, without those in the same class as an earlier one: in 2D the same
     side of every disk and zone, in 3D the same terrain class (seed.track_classes: the same
     side of, or over, every threat and terrain extremum) or with ``classes`` "grid" the same
-    side of the axis and altitude band."""
+    side of the axis and altitude band. ``obstacles``: the scenario's planar obstacles, if
+    made already (2D: PlanarObstacles.of takes 0.1 s over near-1000's 979 zones)."""
     enc, scn = problem.encoding, problem.scenario
     if enc.dim == 2:
-        anchors = PlanarObstacles.of(scn).anchors
+        anchors = (obstacles or PlanarObstacles.of(scn)).anchors
         keys = [tuple(side_signature(enc.decode(x[None])[0], anchors, enc.normal))
                 for x in starts]
     elif classes == "grid":
