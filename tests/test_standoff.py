@@ -144,18 +144,18 @@ def test_rings_offset_together_give_each_ring_its_offset_alone(margin: float) ->
     assert "ring" in kinds and "vanished" in kinds  # (holes narrower than 2 margins vanish)
 
 
-@pytest.mark.xfail(strict=True, reason="known: a star 2 m across grown by 20 m falls 0.26 m"
-                                       " short of its buffer on one side (main too)")
 def test_a_tiny_star_grown_by_a_large_margin_covers_its_buffer() -> None:
-    """A concave star of 39 vertices, 2 m across, grown by 20 m: the offset should cover
-    every point within 20 m of it (it misses 1.1 m², points 19.74 m from the star)."""
+    """A concave star of 39 vertices, 2 m across, grown by 20 m: the offset by dropping
+    vanished pieces missed 1.1 m² of its buffer (points 19.74 m from the star); the exact
+    check of the offset refuses it, and the zone's pieces cover every point within 20 m."""
     rng = np.random.default_rng(7)  # the 106th star of the test above, scaled down
     stars = [star(rng, int(rng.integers(3, 40)), tuple(rng.uniform(-3e5, 3e5, 2) * (k % 2)))
              for k in range(106)]
     ring = 0.01 * np.array(oriented(stars[105]))
-    grown = offset_ring(ring, 20.0)
-    assert grown is not None and len(grown)
-    assert Polygon(grown).covers(Polygon(ring).buffer(20.0 * (1 - 1e-9), quad_segs=64))
+    assert offset_ring(ring, 20.0) is None  # not a cover: refused
+    pieces = buffer_zone(Zone(tuple(map(tuple, ring))), 20.0)
+    union = shapely.union_all([Polygon(p.polygon, p.holes) for p in pieces])
+    assert union.covers(Polygon(ring).buffer(20.0 * (1 - 1e-9), quad_segs=64))
 
 
 @pytest.mark.parametrize("margin", [0.0, 5.0])

@@ -167,7 +167,7 @@ def offset_rings(rings: Sequence[np.ndarray], d: float) -> list[np.ndarray | Non
             going[k] = False
         alive = alive[going[line_ring[alive]]]
         if not len(alive):
-            return _simple(out, tol)
+            return _covering(rings, _simple(out, tol), float(d), tol)
         c = _Cycles.of(line_ring[alive])
         ring_s, ring_tol = s[c.owner], tol[c.owner]
         nxt = alive[c.next]
@@ -232,6 +232,44 @@ def _simple(grown: list[np.ndarray | None], tol: np.ndarray) -> list[np.ndarray 
         if problem is not None:
             grown[k] = None
     return grown
+
+
+def _covering(drawn: list[np.ndarray], grown: list[np.ndarray | None], d: float,
+              tol: np.ndarray) -> list[np.ndarray | None]:
+    """The offsets, None in place of those that do not contain their ring's exact buffer.
+
+    A region R' contains the buffer of R (all points within d) when R ⊂ R' and their
+    boundaries lie at least d apart (a point within d of R but outside R' would put a point
+    of R''s boundary within d of R). Both are measured exactly (the zone kernels' distance of
+    each drawn edge to the offset ring, one ring in the other), with each ring's merge
+    tolerance: the dropping of vanished pieces can, in rare orders of events, lose a corner
+    (a 2 m star grown by 20 m came 0.26 m short), which this catches."""
+    check = [k for k, ring in enumerate(grown) if ring is not None and len(ring)]
+    if not check:
+        return grown
+    table = PolygonZones.of([Zone(grown[k]) for k in check])  # type: ignore[arg-type]
+    rings = [drawn[k] for k in check]
+    size = np.array([len(r) for r in rings])
+    owner = np.repeat(np.arange(len(check)), size)
+    starts = np.concatenate(rings)
+    steps = np.concatenate([_after(r) - r for r in rings])
+    gap = np.minimum.reduceat(table.pair_distance(starts, steps, owner),
+                              np.r_[0, np.cumsum(size)[:-1]])
+    for j, k in enumerate(check):
+        ring, out = drawn[k], grown[k]
+        inner, outer = (ring, out) if _area(ring) > 0 else (out, ring)  # a hole shrinks
+        if gap[j] < d - tol[k] or not _inside(inner[0], outer):
+            grown[k] = None
+    return grown
+
+
+def _inside(q: np.ndarray, ring: np.ndarray) -> bool:
+    """Whether the point q lies inside the ring (even-odd crossings of a ray towards +x)."""
+    a, b = ring, _after(ring)
+    crossing = (a[:, 1] > q[1]) != (b[:, 1] > q[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[:, 0] + (q[1] - a[:, 1]) / (b[:, 1] - a[:, 1]) * (b[:, 0] - a[:, 0])
+    return bool(np.count_nonzero(crossing & (x_at > q[0])) % 2)
 
 
 def capsule(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:

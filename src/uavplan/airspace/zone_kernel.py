@@ -617,7 +617,7 @@ def _tangent_at(px: float, py: float, qx: float, qy: float, ax: float, ay: float
     """Whether the line from p towards q leaves p's ring neighbours a and b on one side (a
     neighbour within tol of the line counts as on either side); always at a free point (NaN
     neighbours: start, goal, wall vertices, for which every comparison below is false).
-    Squared distances, no square root or division: 0.17 → 0.0x s per 8 M pairs."""
+    Squared distances, no square root or division."""
     dx, dy = qx - px, qy - py
     ca = dx * (ay - py) - dy * (ax - px)  # |d| times the signed distance of a from the line
     cb = dx * (by - py) - dy * (bx - px)
