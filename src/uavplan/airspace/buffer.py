@@ -13,8 +13,9 @@ distant parts of a ring meet (a notch narrower than 2d closing, a hole pinched i
 offset ring is no simple polygon (or a hole seems to vanish while a point of it lies deeper
 than d), or, in rare orders of events, the dropping loses a corner: every offset is checked
 exactly (it must hold the drawn ring, its boundary at least d from the drawn one) and one that
-fails counts as meeting itself. A zone without holes is then cut along a diagonal into two simple polygons, each grown
-the same way (the buffer of a union is the union of the buffers; the pieces overlap), and so on
+fails counts as meeting itself. A zone without holes is then cut along a diagonal into two
+simple polygons, each grown the same way (the buffer of a union is the union of the buffers;
+the pieces overlap), and so on
 where a piece still fails; a piece that finds no diagonal, and a zone with holes, are kept as
 drawn with one convex capsule (the circumscribed stadium of radius d) around each edge, whose
 union is the same buffer.
