@@ -55,7 +55,10 @@ CLASS_SLACK = 0.05
 #: 6 starts), and 25 iterations picked better than 15 (mean excess over the best full polish
 #: 0.009 % against 0.023 %); on held-out t3d-valleys-05 (the diagnosis, bench/tables/
 #: terrain3d-valleys.md) the best basin's class routes reach it only after 15–25 iterations.
-CLASS_STARTS = 3
+#: Two starts, not three: on the tuning half (12 maps × 30 seeds, side by side with 24083b5)
+#: 90/90 within 1 % on every kind with either, at 0.91 × the old CPU with two, 0.95–0.99 × with
+#: three (`python -m bench.terrain3d --maps 12 --runs 30 --half tune --baseline DIR`).
+CLASS_STARTS = 2
 CLASS_SCREEN_ITERATIONS = 25
 
 
