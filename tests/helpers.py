@@ -22,6 +22,16 @@ def run_cli(*args: str, cwd: str | Path | None = None, timeout: float = 300,
                           text=True, cwd=cwd, timeout=timeout, env=env)
 
 
+def warnings_of(stderr: str) -> str:
+    """stderr without uavplan's notice that it is compiling its kernels (printed by whichever
+    process first meets a kernel signature numba has not cached yet: which test that is
+    depends on the order the workers take the tests in), for tests that want stderr silent."""
+    from uavplan.cli import COMPILING
+
+    return "".join(line for line in stderr.splitlines(keepends=True)
+                   if line.rstrip("\n") != COMPILING)
+
+
 def run_bounded(args: list[str], cwd: str | Path, megabytes: int = 1500
                 ) -> subprocess.CompletedProcess:
     """run_cli under an address-space cap (and a 120 s timeout): a memory blow-up fails."""

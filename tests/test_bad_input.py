@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_bounded, run_cli, run_main
+from helpers import assert_user_error, run_bounded, run_cli, run_main, warnings_of
 
 from uavplan import limits
 from uavplan.experiment.store import STORE_NAME
@@ -87,7 +87,7 @@ def test_values_at_the_limits_run_without_runtime_warnings(tmp_path) -> None:
              f" {limits.MAX_WEIGHT:g}\nhover_energy = {limits.MAX_WEIGHT:g}\n")
     f = scenario(tmp_path, text)
     proc = run_cli("plan", f, *TINY, "-a", "ba", "--json")
-    assert proc.returncode in (0, 3) and proc.stderr == "", proc.stderr
+    assert proc.returncode in (0, 3) and warnings_of(proc.stderr) == "", proc.stderr
     out = json.loads(proc.stdout, parse_constant=lambda c: pytest.fail(f"JSON has {c}"))
     assert np.isfinite(out["cost"]["total"])
 
@@ -360,7 +360,7 @@ def test_json_never_carries_nan_or_infinity(tmp_path) -> None:
                  .replace("waypoints = 20", "area = [[-1, 1e9], [-1e9, 1e9]]\nwaypoints = 20"))
     path = straight_csv(tmp_path, ["0,0", f"{far / 2:g},-1e9", f"{far:g},100"])
     proc = run_cli("evaluate", f, "--path", path, "--json")
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert proc.returncode == 0 and warnings_of(proc.stderr) == "", proc.stderr
     json.loads(proc.stdout, parse_constant=lambda c: pytest.fail(f"JSON has {c}"))
 
 
@@ -514,7 +514,7 @@ def test_reasonable_sizes_work_in_bounded_memory(tmp_path) -> None:
     many = scenario(tmp_path, "start = [0, 0]\ngoal = [1000, 1000]\narea = [[0, 1000], [0, 1000]]"
                               "\n" + threats, "many.toml")
     proc = run_bounded(["plan", str(many), *TINY, "-a", "ba", "--json"], tmp_path)
-    assert proc.returncode in (0, 3) and proc.stderr == "", proc.stderr[-500:]
+    assert proc.returncode in (0, 3) and warnings_of(proc.stderr) == "", proc.stderr[-500:]
     t = np.linspace(0.0, 1.0, 100_000)
     rows = [f"{80 * v!r},{100 * v!r}" for v in t.tolist()]
     long_path = straight_csv(tmp_path, rows)
@@ -526,7 +526,7 @@ def test_reasonable_sizes_work_in_bounded_memory(tmp_path) -> None:
                      .replace("[100, 100, 100]", "[100, 100, 1500]")
                      .replace("[0, 0, 100]", "[0, 0, 1500]") + peaks, "hills.toml")
     proc = run_bounded(["plan", str(hills), *TINY, "--json"], tmp_path)
-    assert proc.returncode in (0, 3) and proc.stderr == "", proc.stderr[-500:]
+    assert proc.returncode in (0, 3) and warnings_of(proc.stderr) == "", proc.stderr[-500:]
     proc = run_bounded(["plan", "paper-2d", "--waypoints", "1000", *TINY, "--json"], tmp_path)
     assert proc.returncode in (0, 3) and len(json.loads(proc.stdout)["path"]) == 1002
 

@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import assert_user_error, run_cli, run_main
+from helpers import assert_user_error, run_cli, run_main, warnings_of
 
 from uavplan import __version__
 from uavplan.model.cost import VIOLATION_KINDS, CostModel
@@ -45,7 +45,7 @@ def test_a_real_process_exits_with_the_documented_codes():
     assert_user_error(run_cli("info", "paper-2e"), "paper-2e", "did you mean 'paper-2d'")
     proc = run_cli("plan", "paper-2d", "--algorithm", "ba", "--iterations", "1",
                    "--population", "5", *BARE, "--no-smooth", "--json")
-    assert proc.returncode == 3 and proc.stderr == ""
+    assert proc.returncode == 3 and warnings_of(proc.stderr) == ""
     out = json.loads(proc.stdout)
     assert out["feasible"] is out["flown"]["feasible"] is False
 

@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from helpers import assert_user_error, run_main
+from helpers import assert_user_error, run_main, warnings_of
 
 pytestmark = pytest.mark.e2e
 
@@ -142,7 +142,7 @@ def test_a_feasible_export_names_its_frames(tmp_path: Path) -> None:
     assert about["feasible"] is True and about["altitude_mode"] == "relative"
     assert about["altitudes"].startswith("metres above home") and about["home_amsl_m"] > 300
     assert mission_files(tmp_path) == ["mission.plan", "mission.waypoints", "path.kml"]
-    assert proc.stderr == ""
+    assert warnings_of(proc.stderr) == ""
 
 
 # ---- 2D missions and their home altitude -------------------------------------------------

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import shapely
-from helpers import run_bounded
+from helpers import run_bounded, warnings_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
@@ -221,7 +221,7 @@ def test_plan_beside_a_zone_of_8000_vertices_forms_its_geodesic(tmp_path: Path) 
     path = tmp_path / "meander.toml"
     path.write_text(text, encoding="utf-8")
     proc = run_bounded(["plan", str(path), "--json", "--iterations", "5"], tmp_path)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-800:]
+    assert proc.returncode == 0 and warnings_of(proc.stderr) == "", proc.stderr[-800:]
     out = json.loads(proc.stdout)
     assert out["stages"][0]["note"].startswith("1 routes: geodesic"), out["stages"][0]
     flown = LineString(out["flown"]["points"])

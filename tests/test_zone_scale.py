@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 
 import numpy as np
-from helpers import assert_user_error, run_bounded
+from helpers import assert_user_error, run_bounded, warnings_of
 from shapely.geometry import LineString
 
 from uavplan.airspace.geodesic import MAX_POLYGON_VERTICES
@@ -46,7 +46,7 @@ def test_a_large_ring_beside_small_zones_is_checked_and_described(tmp_path) -> N
     geodesic reported as not computed (over the tangent graph's vertex limit)."""
     path = scenario(tmp_path, circle(LARGE, (100.0, 100.0), 40.0))
     proc = run_bounded(["info", path, "--json"], tmp_path)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-800:]
+    assert proc.returncode == 0 and warnings_of(proc.stderr) == "", proc.stderr[-800:]
     info = json.loads(proc.stdout)
     assert info["geodesic_length"] is None
     assert f"limit of {MAX_POLYGON_VERTICES}" in info["geodesic_kind"]
@@ -90,7 +90,7 @@ def test_plan_around_a_large_ring_runs_without_the_tangent_graph(tmp_path) -> No
     the graph's limit), the rest runs, in bounded memory, and the plan flies clear of it."""
     path = scenario(tmp_path, circle(LARGE, (100.0, 100.0), 40.0), small=30)
     proc = run_bounded(["plan", path, "--json", "--iterations", "5"], tmp_path)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr[-800:]
+    assert proc.returncode == 0 and warnings_of(proc.stderr) == "", proc.stderr[-800:]
     out = json.loads(proc.stdout)
     assert out["feasible"] is True
     assert out["metrics"]["min_zone_distance_m"] >= 0.0
