@@ -97,6 +97,17 @@ def test_grid_inside_and_interior_tests_match_the_full_scans(seed: int) -> None:
     assert np.array_equal(full, grid) and 0 < full.sum() < len(full)
 
 
+def gridded_zones(rng: np.random.Generator) -> PolygonZones:
+    """Two zones with edge grids (a meander; a meander with a hole and an altitude band)
+    around a small triangle without one."""
+    big = meander(INDEXED_EDGES * 4, (0, 0), 50, rng.uniform(0, 6))
+    holed = meander(INDEXED_EDGES * 2, (0, 90), 30)
+    return PolygonZones.of([Zone(tuple(map(tuple, big))), Zone(((80, -5), (90, -5), (85, 5))),
+                            Zone(tuple(map(tuple, holed)),
+                                 holes=(tuple(map(tuple, star(rng, (0, 90), 6, 30)[::-1])),),
+                                 floor=5.0, top=50.0)])
+
+
 @settings(max_examples=8, deadline=None)
 @given(SEEDS, st.sampled_from([2, 3]))
 def test_indexed_depths_are_the_full_kernels_depths(seed: int, dim: int) -> None:
@@ -104,12 +115,7 @@ def test_indexed_depths_are_the_full_kernels_depths(seed: int, dim: int) -> None
     hole and an altitude band) and a small one without: depth sums, depths and their t are
     bit-identical to the kernels that scan every edge."""
     rng = np.random.default_rng(seed)
-    big = meander(INDEXED_EDGES * 4, (0, 0), 50, rng.uniform(0, 6))
-    holed = meander(INDEXED_EDGES * 2, (0, 90), 30)
-    zones = PolygonZones.of([Zone(tuple(map(tuple, big))), Zone(((80, -5), (90, -5), (85, 5))),
-                             Zone(tuple(map(tuple, holed)),
-                                  holes=(tuple(map(tuple, star(rng, (0, 90), 6, 30)[::-1])),),
-                                  floor=5.0, top=50.0)])
+    zones = gridded_zones(rng)
     assert zones.index is not None and list(zones.index.grid_of) == [0, -1, 1]
     n = 3000
     p = rng.uniform(-80, 110, (n, dim))
@@ -138,12 +144,7 @@ def test_indexed_distances_and_extents_are_the_full_kernels(seed: int, dim: int)
     and a small one without — some from a zone vertex, some to one, some along an edge, some
     of length zero: distances, extents and depths are bit-identical to the full scans."""
     rng = np.random.default_rng(seed)
-    big = meander(INDEXED_EDGES * 4, (0, 0), 50, rng.uniform(0, 6))
-    holed = meander(INDEXED_EDGES * 2, (0, 90), 30)
-    zones = PolygonZones.of([Zone(tuple(map(tuple, big))), Zone(((80, -5), (90, -5), (85, 5))),
-                             Zone(tuple(map(tuple, holed)),
-                                  holes=(tuple(map(tuple, star(rng, (0, 90), 6, 30)[::-1])),),
-                                  floor=5.0, top=50.0)])
+    zones = gridded_zones(rng)
     n = 2000
     p = rng.uniform(-300, 300, (n, dim))
     v = rng.normal(0, 40, (n, dim))
