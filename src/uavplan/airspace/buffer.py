@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .ring_union import strictly_inside
 from .types import Ring, Zone
 from .zones import PolygonZones, interior_point, oriented, ring_problems
 
@@ -261,18 +262,9 @@ def _covering(drawn: list[np.ndarray], grown: list[np.ndarray | None], d: float,
     for j, k in enumerate(check):
         ring, out = drawn[k], grown[k]
         inner, outer = (ring, out) if _area(ring) > 0 else (out, ring)  # a hole shrinks
-        if gap[j] < d - tol[k] or not _inside(inner[0], outer):
+        if gap[j] < d - tol[k] or not strictly_inside(outer, inner[:1])[0]:
             grown[k] = None
     return grown
-
-
-def _inside(q: np.ndarray, ring: np.ndarray) -> bool:
-    """Whether the point q lies inside the ring (even-odd crossings of a ray towards +x)."""
-    a, b = ring, _after(ring)
-    crossing = (a[:, 1] > q[1]) != (b[:, 1] > q[1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_at = a[:, 0] + (q[1] - a[:, 1]) / (b[:, 1] - a[:, 1]) * (b[:, 0] - a[:, 0])
-    return bool(np.count_nonzero(crossing & (x_at > q[0])) % 2)
 
 
 def capsule(a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
