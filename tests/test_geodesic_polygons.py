@@ -164,3 +164,40 @@ def test_the_two_crossing_tests_agree() -> None:
     arrays = _crosses_any(a, b, polys.edges_a, polys.edges_b, 1e-7)
     assert compiled.any() and not compiled.all()
     np.testing.assert_array_equal(compiled, arrays)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_polygons_entered_answers_as_each_polygon_alone(seed: int) -> None:
+    """zone_kernel.polygons_entered (the geodesic's one call for which zones a path enters)
+    marks exactly the polygons that _polygons_clear, asked polygon by polygon, finds some
+    segment crossing or entering: convex, concave and holed polygons and one of 700 vertices
+    (whose lone test takes the edge-grid kernels), with segments between vertices, along
+    edges and at random, so that touching cases are many."""
+    from uavplan.airspace import zone_kernel
+    from uavplan.airspace.geodesic import GRID_EDGES, Polygons, _polygons_clear
+
+    rng = np.random.default_rng(seed)
+    shapes = [random_polygon(rng) for _ in range(8)]
+    shapes.append(shapely.Point(50, 50).buffer(30).difference(shapely.Point(52, 48).buffer(12)))
+    theta = np.linspace(0, 2 * np.pi, 700, endpoint=False)
+    wiggle = 20 + 3 * np.sin(37 * theta)
+    shapes.append(shapely.Polygon(np.c_[40 + wiggle * np.cos(theta), 60 + wiggle * np.sin(theta)]))
+    polygons = [rings(p.buffer(0)) if not p.is_valid else rings(p) for p in shapes]
+    assert sum(len(r) for r in polygons[-1]) > GRID_EDGES
+    together = Polygons.of(polygons)
+    v, n = together.vertices, len(together.vertices)
+    i, j = rng.integers(0, n, 400), rng.integers(0, n, 400)
+    own = [np.concatenate(p) for p in polygons]  # chords of one polygon: inside, no crossing
+    chord = [(p[k], p[m]) for p in own[:-2] for k, m in rng.integers(0, len(p), (4, 2))]
+    a = np.vstack([rng.uniform(0, 100, (300, 2)), v[i], v[:-1], [c[0] for c in chord]])
+    b = np.vstack([rng.uniform(0, 100, (300, 2)), v[j], v[1:], [c[1] for c in chord]])
+    group, box = together.groups
+    counts = []
+    for pick in (slice(0, 300), slice(300, 700), slice(700, n + 699), slice(n + 699, None)):
+        sa, sb = np.ascontiguousarray(a[pick]), np.ascontiguousarray(b[pick])
+        entered = zone_kernel.polygons_entered(sa, sb, together.edges_a, together.edges_b,
+                                               group, box, 1e-7)
+        alone = [not np.all(_polygons_clear(sa, sb, Polygons.of([p]), 1e-7)) for p in polygons]
+        np.testing.assert_array_equal(entered, alone)
+        counts.append(int(entered.sum()))
+    assert counts[2] < len(polygons) and counts[3] > 0  # along edges: few; chords: some

@@ -1147,18 +1147,26 @@ class _Obstacles:
         box = self.boxes[candidates]
         meets = ((lo[:, None, 0] <= box[None, :, 1]) & (hi[:, None, 0] >= box[None, :, 0])
                  & (lo[:, None, 1] <= box[None, :, 3]) & (hi[:, None, 1] >= box[None, :, 2]))
-        out = []
-        for m in np.flatnonzero(meets.any(axis=0)):
-            piece = np.flatnonzero(meets[:, m])
-            seg, arc = piece[piece < len(a)], piece[piece >= len(a)] - len(a)
-            polys = self.alone(int(candidates[m]))
-            if len(seg) and not np.all(_polygons_clear(a[seg], b[seg], polys, tol)):
-                out.append(candidates[m])
-            elif len(arc) and np.any(_arcs_cross_edges(
-                    path.arc_circle[arc], path.arc_start[arc], path.arc_length[arc], index.c,
-                    index.r, polys, tol)):
-                out.append(candidates[m])
-        return np.array(out, dtype=int)
+        # the segments against all the polygons their boxes meet in one kernel call (a call
+        # per polygon cost near-1000's two geodesics 0.3 of their 1.1 CPU s)
+        near = candidates[np.flatnonzero(meets[:len(a)].any(axis=0))]
+        out = [np.zeros(0, dtype=int)]
+        if len(near):
+            from . import zone_kernel  # here, not at the top: numba takes tenths of a second
+            together = Polygons.of([self.rings[k] for k in near], (),
+                                   [self.depths[k] for k in near])
+            group, group_box = together.groups
+            entered = zone_kernel.polygons_entered(
+                np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float),
+                together.edges_a, together.edges_b, group, group_box, float(tol))
+            out.append(near[together.edge_polygon[group[:-1]][entered]])
+        for m in np.flatnonzero(meets[len(a):].any(axis=0)):  # the arcs, polygon by polygon
+            arc = np.flatnonzero(meets[len(a):, m])
+            if np.any(_arcs_cross_edges(path.arc_circle[arc], path.arc_start[arc],
+                                        path.arc_length[arc], index.c, index.r,
+                                        self.alone(int(candidates[m])), tol)):
+                out.append(candidates[m:m + 1])
+        return np.unique(np.concatenate(out))
 
 
 def _open_ring(ring: ArrayLike) -> np.ndarray:

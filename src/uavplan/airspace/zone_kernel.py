@@ -727,21 +727,29 @@ def _inside_any(x: float, y: float, pa: np.ndarray, pb: np.ndarray, owner: np.nd
     """Whether a point lies inside some polygon (the even-odd rule over its rings) farther
     than tol from that polygon's boundary; walls (owner −1) have no inside."""
     for g in range(len(group) - 1):
-        lo, hi = group[g], group[g + 1]
-        if (owner[lo] < 0 or box[0, g] > x + tol or box[1, g] < x - tol or box[2, g] > y + tol
-                or box[3, g] < y - tol):
-            continue
-        odd = False
-        gap = math.inf
-        for e in range(lo, hi):
-            ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
-            if (ay > y) != (by > y) and ax + (y - ay) * (bx - ax) / (by - ay) > x:
-                odd = not odd
-            ex, ey = bx - ax, by - ay
-            gap = min(gap, math.sqrt(_point_segment2(x, y, ax, ay, ex, ey, ex * ex + ey * ey)))
-        if odd and gap > tol:
+        if owner[group[g]] >= 0 and _inside_group(x, y, pa, pb, group, box, g, tol):
             return True
     return False
+
+
+@njit(cache=True, inline="always")
+def _inside_group(x: float, y: float, pa: np.ndarray, pb: np.ndarray, group: np.ndarray,
+                  box: np.ndarray, g: int, tol: float) -> bool:
+    """Whether a point lies inside the polygon of edges group[g]:group[g + 1] (the even-odd
+    rule) farther than tol from its boundary."""
+    lo, hi = group[g], group[g + 1]
+    if box[0, g] > x + tol or box[1, g] < x - tol or box[2, g] > y + tol or \
+            box[3, g] < y - tol:
+        return False
+    odd = False
+    gap = math.inf
+    for e in range(lo, hi):
+        ax, ay, bx, by = pa[e, 0], pa[e, 1], pb[e, 0], pb[e, 1]
+        if (ay > y) != (by > y) and ax + (y - ay) * (bx - ax) / (by - ay) > x:
+            odd = not odd
+        ex, ey = bx - ax, by - ay
+        gap = min(gap, math.sqrt(_point_segment2(x, y, ax, ay, ex, ey, ex * ex + ey * ey)))
+    return odd and gap > tol
 
 
 @njit(cache=True)
@@ -778,13 +786,7 @@ def enters_interior(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray
             if owner[lo] < 0 or box[0, g] > x1 or box[1, g] < x0 or box[2, g] > y1 \
                     or box[3, g] < y0:
                 continue
-            for e in range(lo, hi):  # every ring vertex starts one ring edge
-                rx, ry = pa[e, 0] - sax, pa[e, 1] - say
-                along = (rx * abx + ry * aby) / length
-                across = (abx * ry - aby * rx) / length
-                if abs(across) <= tol and along > tol and along < length - tol:
-                    cuts[n] = along / length
-                    n += 1
+            n = _vertex_cuts(sax, say, abx, aby, length, pa, lo, hi, tol, cuts, n)
         ts = np.sort(cuts[:n])
         for k in range(n - 1):
             mid = 0.5 * (ts[k + 1] + ts[k])
@@ -792,6 +794,66 @@ def enters_interior(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray
                 out[s] = True
                 break
     return out
+
+
+@njit(cache=True, inline="always")
+def _vertex_cuts(sax: float, say: float, abx: float, aby: float, length: float,
+                 pa: np.ndarray, lo: int, hi: int, tol: float, cuts: np.ndarray, n: int) -> int:
+    """Append to cuts[n:] the parameters along the segment (sax, say) + t·(abx, aby) of the
+    vertices pa[lo:hi] it touches within tol away from its ends (every ring vertex starts one
+    ring edge); the new count."""
+    for e in range(lo, hi):
+        rx, ry = pa[e, 0] - sax, pa[e, 1] - say
+        along = (rx * abx + ry * aby) / length
+        across = (abx * ry - aby * rx) / length
+        if abs(across) <= tol and along > tol and along < length - tol:
+            cuts[n] = along / length
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def polygons_entered(a: np.ndarray, b: np.ndarray, pa: np.ndarray, pb: np.ndarray,
+                     group: np.ndarray, box: np.ndarray, tol: float) -> np.ndarray:
+    """Mask (G,): the polygons (edge runs group[g]:group[g + 1] in ``box``, as for
+    segments_clear) that some segment a → b crosses (segments_clear's test) or runs into
+    (enters_interior's, with the cuts at that polygon's vertices): what segments_clear and
+    enters_interior answer for each polygon alone, in one call (the geodesic asks which
+    zones its path enters: a call per zone cost near-1000's two geodesics 0.3 of 1.1 CPU s)."""
+    G = len(group) - 1
+    hit = np.zeros(G, dtype=np.bool_)
+    e_len = np.empty(len(pa))
+    for e in range(len(pa)):
+        ex, ey = pb[e, 0] - pa[e, 0], pb[e, 1] - pa[e, 1]
+        e_len[e] = math.sqrt(ex * ex + ey * ey)
+    cuts = np.empty(_most_edges(group) + 2)
+    for s in range(len(a)):
+        sax, say, sbx, sby = a[s, 0], a[s, 1], b[s, 0], b[s, 1]
+        abx, aby = sbx - sax, sby - say
+        ab_len = math.sqrt(abx * abx + aby * aby)
+        length = max(ab_len, 1e-300)
+        x0, x1, y0, y1 = min(sax, sbx), max(sax, sbx), min(say, sby), max(say, sby)
+        for g in range(G):
+            lo, hi = group[g], group[g + 1]
+            if hit[g] or box[0, g] > x1 + tol or box[1, g] < x0 - tol or \
+                    box[2, g] > y1 + tol or box[3, g] < y0 - tol:
+                continue
+            if not (box[0, g] > x1 or box[1, g] < x0 or box[2, g] > y1 or box[3, g] < y0):
+                for e in range(lo, hi):
+                    if _cross_strictly(sax, say, sbx, sby, ab_len, pa, pb, e, e_len[e], tol):
+                        hit[g] = True
+                        break
+                if hit[g]:
+                    continue
+            cuts[0], cuts[1] = 0.0, 1.0
+            n = _vertex_cuts(sax, say, abx, aby, length, pa, lo, hi, tol, cuts, 2)
+            ts = np.sort(cuts[:n])
+            for k in range(n - 1):
+                mid = 0.5 * (ts[k + 1] + ts[k])
+                if _inside_group(sax + mid * abx, say + mid * aby, pa, pb, group, box, g, tol):
+                    hit[g] = True
+                    break
+    return hit
 
 
 @njit(cache=True)
