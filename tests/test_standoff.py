@@ -158,6 +158,23 @@ def test_a_tiny_star_grown_by_a_large_margin_covers_its_buffer() -> None:
     assert union.covers(Polygon(ring).buffer(20.0 * (1 - 1e-9), quad_segs=64))
 
 
+def test_points_tested_in_their_own_rings_at_once_as_one_by_one() -> None:
+    """ring_union.strictly_inside_each (the buffer's cover check, all rings in one pass)
+    answers as strictly_inside ring by ring: points inside, outside, beyond the box, at a
+    vertex's height (where the crossing number's ties are)."""
+    from uavplan.airspace.ring_union import strictly_inside, strictly_inside_each
+
+    rng = np.random.default_rng(5)
+    rings = [np.array(oriented(star(rng, int(rng.integers(3, 40)),
+                                    tuple(rng.uniform(-50, 50, 2))))) for _ in range(300)]
+    points = np.array([r[rng.integers(len(r))] * rng.uniform(0.0, 1.6, 2) if k % 3 else
+                       [rng.uniform(-200, 200), r[0, 1]] for k, r in enumerate(rings)])
+    each = strictly_inside_each(rings, points)
+    alone = [strictly_inside(r, p[None])[0] for r, p in zip(rings, points, strict=True)]
+    np.testing.assert_array_equal(each, alone)
+    assert 0 < each.sum() < len(rings)
+
+
 @pytest.mark.parametrize("margin", [0.0, 5.0])
 def test_zones_buffered_together_are_buffered_alone(margin: float) -> None:
     """buffer_zones over all the shapes (with floors and tops) gives the pieces that

@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .ring_union import strictly_inside
+from .ring_union import strictly_inside_each
 from .types import Ring, Zone
 from .zones import PolygonZones, interior_point, oriented, ring_problems
 
@@ -259,10 +259,12 @@ def _covering(drawn: list[np.ndarray], grown: list[np.ndarray | None], d: float,
     steps = np.concatenate([_after(r) - r for r in rings])
     gap = np.minimum.reduceat(table.pair_distance(starts, steps, owner),
                               np.r_[0, np.cumsum(size)[:-1]])
+    pairs = [(drawn[k], grown[k]) if _area(drawn[k]) > 0 else (grown[k], drawn[k])
+             for k in check]  # (inner, outer): a hole shrinks
+    inside = strictly_inside_each([outer for _, outer in pairs],
+                                  np.array([inner[0] for inner, _ in pairs]))
     for j, k in enumerate(check):
-        ring, out = drawn[k], grown[k]
-        inner, outer = (ring, out) if _area(ring) > 0 else (out, ring)  # a hole shrinks
-        if gap[j] < d - tol[k] or not strictly_inside(outer, inner[:1])[0]:
+        if gap[j] < d - tol[k] or not inside[j]:
             grown[k] = None
     return grown
 

@@ -7,6 +7,7 @@ of any width passes a point)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +54,29 @@ def strictly_inside(ring: np.ndarray, points: np.ndarray) -> np.ndarray:
             at = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
         out[chunk] = np.count_nonzero(crosses & (at > px), axis=1) % 2 == 1
     return out
+
+
+def strictly_inside_each(rings: Sequence[np.ndarray], points: np.ndarray) -> np.ndarray:
+    """Mask (R,): whether point k (points (R, 2)) lies inside ring k, strictly_inside's test
+    (the same arithmetic) for all rings at once (a call per ring cost near-1000's zone
+    buffering 0.15 of its 0.33 CPU s)."""
+    if not len(rings):
+        return np.zeros(0, dtype=bool)
+    size = np.array([len(r) for r in rings])
+    first = np.cumsum(size) - size
+    vertices = np.concatenate(rings)
+    owner = np.repeat(np.arange(len(rings)), size)
+    at = np.arange(len(vertices)) + 1
+    at[first + size - 1] = first
+    x0, y0 = vertices[:, 0], vertices[:, 1]
+    x1, y1 = x0[at], y0[at]
+    px, py = points[owner, 0], points[owner, 1]
+    crosses = (y0 > py) != (y1 > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cut = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
+    odd = np.add.reduceat((crosses & (cut > px)).astype(np.int64), first) % 2 == 1
+    low, high = np.minimum.reduceat(vertices, first), np.maximum.reduceat(vertices, first)
+    return odd & np.all((points >= low) & (points <= high), axis=1)
 
 
 def _splits(a: np.ndarray, b: np.ndarray, tol: float) -> tuple[list, list]:
