@@ -373,6 +373,27 @@ def test_the_3d_seed_graph_gives_no_routes_after_its_deadline() -> None:
     assert late.X.shape == (0, problem.dims) and "out of time" in late.why_none
 
 
+def test_the_smoothing_curve_is_scipys_clamped_b_spline() -> None:
+    """bspline_curve (de Boor over all samples at once) gives scipy's BSpline of the same
+    clamped knots to a few ulps, and starts and ends exactly at the end control points
+    (the path's start and goal), for 2 to 39 control points in 2D and 3D."""
+    from scipy.interpolate import BSpline
+
+    from uavplan.planning.smoothing import bspline_curve
+
+    rng = np.random.default_rng(1)
+    for n in range(2, 40):
+        for dim in (2, 3):
+            control = rng.uniform(-1e4, 1e4, (n, dim))
+            k = min(3, n - 1)
+            knots = np.r_[np.zeros(k + 1), np.linspace(0.0, 1.0, n - k + 1)[1:-1], np.ones(k + 1)]
+            samples = 12 * (n - 1) + 1
+            curve = bspline_curve(control, samples)
+            reference = BSpline(knots, control, k)(np.linspace(0.0, 1.0, samples))
+            np.testing.assert_allclose(curve, reference, rtol=0, atol=1e-10)
+            assert np.array_equal(curve[[0, -1]], control[[0, -1]])
+
+
 def test_smoothing_after_its_deadline_keeps_the_polyline() -> None:
     from uavplan.planning.smoothing import smooth_path
 

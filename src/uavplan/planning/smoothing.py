@@ -12,7 +12,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from ..model.cost import CostModel
 
@@ -33,12 +32,23 @@ class Smoothed:
 
 
 def bspline_curve(control: np.ndarray, samples: int) -> np.ndarray:
-    """Dense points (samples, dim) of the clamped cubic B-spline with these control points."""
+    """Dense points (samples, dim) of the clamped cubic B-spline with these control points
+    (uniform inner knots on [0, 1]), by de Boor's algorithm at every sample at once (scipy's
+    BSpline did the same; importing scipy.interpolate for it cost every plan 0.1 CPU s)."""
+    control = np.asarray(control, dtype=float)
     n = len(control)
     k = min(3, n - 1)
     inner = np.linspace(0.0, 1.0, n - k + 1)[1:-1]
     knots = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
-    return BSpline(knots, control, k)(np.linspace(0.0, 1.0, samples))
+    t = np.linspace(0.0, 1.0, samples)
+    span = np.clip(np.searchsorted(knots, t, side="right") - 1, k, n - 1)  # knots[span] ≤ t
+    d = control[span[:, None] - k + np.arange(k + 1)]  # (samples, k + 1, dim)
+    for r in range(1, k + 1):
+        for j in range(k, r - 1, -1):
+            left = knots[span - k + j]
+            alpha = ((t - left) / (knots[span + 1 + j - r] - left))[:, None]
+            d[:, j] = (1.0 - alpha) * d[:, j - 1] + alpha * d[:, j]
+    return d[:, k]
 
 
 def tightened_control(polyline: np.ndarray, cut: float) -> np.ndarray:
