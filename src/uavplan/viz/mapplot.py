@@ -49,6 +49,10 @@ def png_bytes(fig: Figure, **savefig: object) -> bytes:
 #: without matplotlib's search for the emptiest corner (quadratic in the artists).
 DETAIL_ZONES = 40
 LABELLED_ZONES = 20
+#: The 2D plan figure's margins (figure fractions of its 12 × 5.2 inches): room for the map's
+#: two-line title, the axis labels and, with an origin, the degree axes on top and right.
+PLAN_MARGINS = {"left": 0.075, "right": 0.985, "bottom": 0.11, "top": 0.86, "wspace": 0.25}
+PLAN_MARGINS_GEO = {**PLAN_MARGINS, "top": 0.8, "wspace": 0.4}
 #: Rings are drawn without the vertices that fall in the grid cell (this fraction of the
 #: area's extent, far below a pixel) of the one before. Zone patches are added as artists:
 #: the axes' limits are the area's, and add_patch's update of the data limits walked every
@@ -255,9 +259,12 @@ def plan_figure(plan: Plan) -> bytes:
     if wants_log(history):
         ax_conv.set_yscale("log")
     ax_conv.grid(alpha=0.3)
-    ax_conv.set_title(f"convergence: {cost_caption(plan)}")
-    # laid out as fig.tight_layout() does, but without the placeholder layout engine it
-    # leaves, for which savefig draws the whole figure once more before rendering it (the
-    # same PNG; near-1000's figure in a fresh process 0.59 → 0.55 CPU s)
-    TightLayoutEngine().execute(fig)
+    ax_conv.set_title(f"convergence:\n{cost_caption(plan)}")
+    if three_d:
+        # laid out as fig.tight_layout() does, but without the placeholder layout engine it
+        # leaves, for which savefig draws the whole figure once more before rendering it
+        TightLayoutEngine().execute(fig)
+    else:  # fixed margins: the tight layout measures every text by drawing it, 0.19 of the
+        # 0.55 CPU s of near-1000's figure; room for the degree axes when there are some
+        fig.subplots_adjust(**(PLAN_MARGINS_GEO if geodetic(plan.scenario) else PLAN_MARGINS))
     return png_bytes(fig)
