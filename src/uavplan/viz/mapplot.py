@@ -53,6 +53,8 @@ LABELLED_ZONES = 20
 #: two-line title, the axis labels and, with an origin, the degree axes on top and right.
 PLAN_MARGINS = {"left": 0.075, "right": 0.985, "bottom": 0.11, "top": 0.86, "wspace": 0.25}
 PLAN_MARGINS_GEO = {**PLAN_MARGINS, "top": 0.8, "wspace": 0.4}
+#: Title pads (points) over an axes, and over a map's axes with the degree axis on top.
+TITLE_PAD, DEGREE_TITLE_PAD = 6.0, 40.0
 #: Rings are drawn without the vertices that fall in the grid cell (this fraction of the
 #: area's extent, far below a pixel) of the one before. Zone patches are added as artists:
 #: the axes' limits are the area's, and add_patch's update of the data limits walked every
@@ -243,8 +245,12 @@ def plan_figure(plan: Plan) -> bytes:
     ax_map.plot(flown[:, 0], flown[:, 1], "-", color="tab:blue", lw=2.2,
                 label=f"flown ({source})")
     status = "feasible" if plan.feasible else "INFEASIBLE"
+    # titles at a fixed height (above the degree axis when there is one): matplotlib's own
+    # placement measures the axes' extents by drawing them (0.17 of near-1000's 0.98 CPU s
+    # of figure in a fresh process)
     ax_map.set_title(f"{plan.scenario.name}: {plan.algorithm.upper()} seed {plan.seed}\n"
-                     f"length {plan.evaluation.length[0]:.2f}, {status}")
+                     f"length {plan.evaluation.length[0]:.2f}, {status}", y=1.0,
+                     pad=DEGREE_TITLE_PAD if ax_map.child_axes else TITLE_PAD)
     many = len(plan.scenario.zones) > DETAIL_ZONES
     ax_map.legend(loc="upper right" if many else "best", fontsize=8, framealpha=0.85)
     if plan.trace is not None and len(plan.trace.objective):  # every stage, seed to polish
@@ -259,7 +265,7 @@ def plan_figure(plan: Plan) -> bytes:
     if wants_log(history):
         ax_conv.set_yscale("log")
     ax_conv.grid(alpha=0.3)
-    ax_conv.set_title(f"convergence:\n{cost_caption(plan)}")
+    ax_conv.set_title(f"convergence:\n{cost_caption(plan)}", y=1.0, pad=TITLE_PAD)
     if three_d:
         # laid out as fig.tight_layout() does, but without the placeholder layout engine it
         # leaves, for which savefig draws the whole figure once more before rendering it
