@@ -137,6 +137,36 @@ def test_indexed_depths_are_the_full_kernels_depths(seed: int, dim: int) -> None
     assert np.array_equal(depth, depth_i) and np.array_equal(t, t_i, equal_nan=True)
 
 
+@settings(max_examples=10, deadline=None)
+@given(SEEDS)
+def test_distances_skip_only_edges_that_cannot_be_nearest(seed: int) -> None:
+    """pair_distance skips the edges whose boxes lie beyond the least distance found so far:
+    the same stars with their rings started at other vertices (other scan orders, so other
+    edges skipped) give bit-identical distances, and shapely's to 1e-9 m; segments from and
+    to vertices, along edges and of length zero among them."""
+    rng = np.random.default_rng(seed)
+    rings = [star(rng, rng.uniform(-80, 80, 2), rng.uniform(5, 60), int(rng.integers(3, 60)))
+             for _ in range(6)]
+    tables = [PolygonZones.of([Zone(tuple(map(tuple, np.roll(r, shift, axis=0))))
+                               for r in rings]) for shift in (0, 1, 7, 23)]
+    zones = tables[0]
+    n = 1500
+    p, v = rng.uniform(-150, 150, (n, 2)), rng.normal(0, 50, (n, 2))
+    corner = rng.integers(0, zones.edges.shape[1], (2, 300))
+    p[:300] = zones.edges[:2, corner[0]].T
+    p[300:600] = zones.edges[:2, corner[1]].T
+    v[300:600] = zones.edges[2:4, corner[1]].T * rng.choice([0.5, 1.0, 2.0], (300, 1))
+    v[600:700] = 0.0
+    k = rng.integers(0, len(rings), n)
+    got = [zone_kernel.pair_distance(p, v, k, t.first, t.edges) for t in tables]
+    for other in got[1:]:
+        assert np.array_equal(got[0], other)
+    boundary = [Polygon(r).boundary for r in rings]
+    want = [boundary[j].distance(LineString([a, a + b]) if b.any() else shapely.Point(a))
+            for a, b, j in zip(p, v, k, strict=True)]
+    np.testing.assert_allclose(got[0], want, rtol=0, atol=1e-9)
+
+
 @settings(max_examples=8, deadline=None)
 @given(SEEDS, st.sampled_from([2, 3]))
 def test_indexed_distances_and_extents_are_the_full_kernels(seed: int, dim: int) -> None:

@@ -490,6 +490,26 @@ def segment_gap(px: float, py: float, vx: float, vy: float, ax: float, ay: float
     return math.sqrt(d2)
 
 
+@njit(cache=True, inline="always")
+def _edges_gap(px: float, py: float, vx: float, vy: float, lo: int, hi: int,
+               edges: np.ndarray) -> float:
+    """The least segment_gap from the segment p + t·v to the edges lo:hi, the edges whose
+    box lies farther from the segment's box than the least found so far (by more than the
+    rounding) skipped: they cannot give it, so the answer is the full scan's, bit for bit
+    (near-1000's polish: 28 → 14 ns an edge)."""
+    x0, x1 = min(px, px + vx), max(px, px + vx)
+    y0, y1 = min(py, py + vy), max(py, py + vy)
+    best = math.inf
+    for e in range(lo, hi):
+        ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
+        dx = max(max(min(ax, ax + wx) - x1, x0 - max(ax, ax + wx)), 0.0)
+        dy = max(max(min(ay, ay + wy) - y1, y0 - max(ay, ay + wy)), 0.0)
+        if dx * dx + dy * dy > best * best * (1.0 + 1e-9):
+            continue
+        best = min(best, segment_gap(px, py, vx, vy, ax, ay, wx, wy))
+    return best
+
+
 @njit(cache=True)
 def pair_distance(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndarray,
                   edges: np.ndarray) -> np.ndarray:
@@ -497,11 +517,7 @@ def pair_distance(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first: np.ndar
     out = np.empty(len(zone))
     for i in range(len(zone)):
         k = zone[i]
-        best = math.inf
-        for e in range(first[k], first[k + 1]):
-            best = min(best, segment_gap(p[i, 0], p[i, 1], v[i, 0], v[i, 1], edges[0, e],
-                                         edges[1, e], edges[2, e], edges[3, e]))
-        out[i] = best
+        out[i] = _edges_gap(p[i, 0], p[i, 1], v[i, 0], v[i, 1], first[k], first[k + 1], edges)
     return out
 
 
@@ -1330,13 +1346,10 @@ def pair_distance_indexed(p: np.ndarray, v: np.ndarray, zone: np.ndarray, first:
     for i in range(len(zone)):
         k, g = zone[i], grid_of[zone[i]]
         px, py, vx, vy = p[i, 0], p[i, 1], v[i, 0], v[i, 1]
-        best = math.inf
         if g < 0:
-            for e in range(first[k], first[k + 1]):
-                best = min(best, segment_gap(px, py, vx, vy, edges[0, e], edges[1, e],
-                                             edges[2, e], edges[3, e]))
-            out[i] = best
+            out[i] = _edges_gap(px, py, vx, vy, first[k], first[k + 1], edges)
             continue
+        best = math.inf
         x0, y0, size, margin = grid_f[0, g], grid_f[1, g], grid_f[2, g], grid_f[3, g]
         nx, ny, base = grid_i[0, g], grid_i[1, g], grid_i[2, g]
         reach = 0.0
