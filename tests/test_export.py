@@ -379,3 +379,24 @@ def test_multirotor_missions_are_unchanged_by_the_fixed_wing_legs(
                       sort_keys=True).encode()
     assert hashlib.sha256(part).hexdigest()[:20] == plan_digest
     assert hashlib.sha256(files["waypoints"].read_bytes()).hexdigest()[:20] == waypoints_digest
+
+
+def test_plan_text_puts_each_fence_polygon_on_one_line() -> None:
+    """The .plan text: the document indented by 4, each fence polygon's vertex list on one
+    line, the same JSON; a plan whose text holds the line mark itself is written all
+    indented (the same JSON too)."""
+    from uavplan.export.qgc import plan_text
+
+    polygons = [{"inclusion": k == 0, "polygon": [[51.0 + k, 10.0], [51.0 + k, 10.1],
+                                                  [51.1 + k, 10.05]], "version": 1}
+                for k in range(3)]
+    doc = {"fileType": "Plan", "geoFence": {"circles": [], "polygons": polygons, "version": 2},
+           "mission": {"items": [{"command": 16, "params": [0, 0, 0, None, 51.0, 10.0, 30.0]}]}}
+    text = plan_text(doc)
+    assert json.loads(text) == doc and text.startswith('{\n    "fileType": "Plan",')
+    lines = [line.strip() for line in text.splitlines()]
+    assert '"polygon": [[52.0, 10.0], [52.0, 10.1], [52.1, 10.05]],' in lines
+    assert sum(line.startswith('"polygon": [[') for line in lines) == 3
+    doc["mission"]["name"] = "\x01vertices-0"
+    tricky = plan_text(doc)
+    assert json.loads(tricky) == doc and '"polygon": [\n' in tricky

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -151,5 +152,26 @@ def write_qgc_plan(path: str | Path, route: Route, options: ExportOptions) -> Pa
     about = about_route(route, options, item_schedule(route, mission))
     doc = plan_document(mission, options, fence, about, rally_points(route))
     p = Path(path)
-    write_atomic(p, json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n")
+    write_atomic(p, plan_text(doc))
     return p
+
+
+def plan_text(doc: dict[str, Any]) -> str:
+    """The .plan document as JSON text, indented by 4 as QGroundControl writes it, but each
+    fence polygon's vertices on one line: the indenting encoder is pure Python, and near-1000's
+    20 000 fence vertices took it 0.16 CPU s (one line each: 0.04 s, and 2.4 → 0.7 MB)."""
+    polygons = doc.get("geoFence", {}).get("polygons", [])
+    inline = [json.dumps(poly["polygon"], allow_nan=False) for poly in polygons]
+    marked = {**doc, "geoFence": {**doc["geoFence"], "polygons": [
+        {**poly, "polygon": f"{_VERTICES}{k}"} for k, poly in enumerate(polygons)]}} \
+        if polygons else doc
+    text = json.dumps(marked, indent=4, sort_keys=True, allow_nan=False)
+    mark = re.compile(f'"{re.escape(json.dumps(_VERTICES)[1:-1])}(\\d+)"')
+    if len(mark.findall(text)) != len(polygons):  # a text of the plan holds the mark itself
+        return json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n"
+    return mark.sub(lambda m: inline[int(m.group(1))], text) + "\n"
+
+
+#: Marks where plan_text puts a fence polygon's vertex list (a control character, which no
+#: text of a plan holds unescaped).
+_VERTICES = "\x01vertices-"
