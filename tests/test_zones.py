@@ -249,3 +249,24 @@ def test_orientation_and_closing_vertex() -> None:
     assert np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y) > 0
     cw = np.array(oriented(ring, ccw=False))
     assert np.dot(cw[:, 0], np.roll(cw[:, 1], -1)) - np.dot(np.roll(cw[:, 0], -1), cw[:, 1]) < 0
+
+
+def test_tables_of_a_zone_tuple_are_made_once() -> None:
+    """PolygonZones.of keeps the tables of the last few zone tuples: the same tuple and origin
+    give the same table; another origin, an equal tuple that is another object, or a list
+    give a table of their own, with the same arrays where the frame is the same."""
+    from uavplan.airspace.zones import RECENT_TABLES
+
+    square = ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))
+    zones = (Zone(square), Zone(tuple((x + 5, y) for x, y in square)))
+    table = PolygonZones.of(zones, (1.0, 1.0))
+    assert PolygonZones.of(zones, (1.0, 1.0)) is table
+    assert PolygonZones.of(zones, (0.0, 1.0)) is not table
+    twin = PolygonZones.of(tuple(zones), (1.0, 1.0))  # tuple() of a tuple: the same object
+    assert twin is table
+    other = PolygonZones.of(tuple(list(zones)), (1.0, 1.0))
+    assert other is not table and np.array_equal(other.edges, table.edges)
+    assert PolygonZones.of(list(zones), (1.0, 1.0)) is not table
+    for k in range(RECENT_TABLES):  # the oldest tables go
+        PolygonZones.of(tuple(Zone(tuple((x + 9 * k, y) for x, y in square)) for _ in range(1)))
+    assert PolygonZones.of(zones, (1.0, 1.0)) is not table

@@ -43,6 +43,7 @@ a segment's question can reach (the same per-edge arithmetic: the same answers, 
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -186,6 +187,13 @@ class ZoneIndex:
                 self.long_first, self.longs)
 
 
+#: How many tables of zone tuples PolygonZones.of keeps, each with its tuple (so that an id is
+#: not reused while its table is kept).
+RECENT_TABLES = 4
+_RECENT: OrderedDict[tuple[int, tuple[float, ...]], tuple[tuple[Zone, ...], PolygonZones]] = \
+    OrderedDict()
+
+
 @dataclass(frozen=True, eq=False)
 class PolygonZones:
     """Polygonal prisms as edge tables, zone after zone (zone k's edges are
@@ -210,7 +218,24 @@ class PolygonZones:
     @classmethod
     def of(cls, zones: Sequence[Zone], origin: Sequence[float] = (0.0, 0.0)) -> PolygonZones:
         """Prepare zones (rings in local metres, exteriors counter-clockwise) in the frame
-        centred on ``origin`` (x, y[, z]: floors and tops shift by its z)."""
+        centred on ``origin`` (x, y[, z]: floors and tops shift by its z). The tables of the
+        last RECENT_TABLES tuples of zones are kept (a plan makes the same one for its cost
+        model, flown path, report and export: near-1000, 6 makings of 13–26 ms)."""
+        if not isinstance(zones, tuple):
+            return cls._make(zones, origin)
+        key = (id(zones), tuple(np.asarray(origin, dtype=float).tolist()))
+        held = _RECENT.get(key)
+        if held is None or held[0] is not zones:
+            held = (zones, cls._make(zones, origin))
+            _RECENT[key] = held
+            while len(_RECENT) > RECENT_TABLES:
+                _RECENT.popitem(last=False)
+        _RECENT.move_to_end(key)
+        return held[1]
+
+    @classmethod
+    def _make(cls, zones: Sequence[Zone], origin: Sequence[float]) -> PolygonZones:
+        """PolygonZones.of, made."""
         origin = np.asarray(origin, dtype=float)
         shift = origin[:2]
         lift = float(origin[2]) if len(origin) > 2 else 0.0
