@@ -494,17 +494,19 @@ def segment_gap(px: float, py: float, vx: float, vy: float, ax: float, ay: float
 def _edges_gap(px: float, py: float, vx: float, vy: float, lo: int, hi: int,
                edges: np.ndarray) -> float:
     """The least segment_gap from the segment p + t·v to the edges lo:hi, the edges whose
-    box lies farther from the segment's box than the least found so far (by more than the
-    rounding) skipped: they cannot give it, so the answer is the full scan's, bit for bit
-    (near-1000's polish: 28 → 14 ns an edge)."""
+    box lies farther from the segment's box than the least found so far, by more than 1e-9
+    of their coordinates (far beyond the rounding of either), skipped: they cannot give it,
+    so the answer is the full scan's, bit for bit (near-1000's polish: 28 → 15 ns an edge)."""
     x0, x1 = min(px, px + vx), max(px, px + vx)
     y0, y1 = min(py, py + vy), max(py, py + vy)
+    size = abs(px) + abs(py) + abs(vx) + abs(vy) + 1.0
     best = math.inf
     for e in range(lo, hi):
         ax, ay, wx, wy = edges[0, e], edges[1, e], edges[2, e], edges[3, e]
         dx = max(max(min(ax, ax + wx) - x1, x0 - max(ax, ax + wx)), 0.0)
         dy = max(max(min(ay, ay + wy) - y1, y0 - max(ay, ay + wy)), 0.0)
-        if dx * dx + dy * dy > best * best * (1.0 + 1e-9):
+        slack = best + 1e-9 * (size + abs(ax) + abs(ay) + abs(wx) + abs(wy))
+        if dx * dx + dy * dy > slack * slack:
             continue
         best = min(best, segment_gap(px, py, vx, vy, ax, ay, wx, wy))
     return best

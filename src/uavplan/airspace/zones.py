@@ -43,6 +43,7 @@ a segment's question can reach (the same per-edge arithmetic: the same answers, 
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -192,6 +193,7 @@ class ZoneIndex:
 RECENT_TABLES = 4
 _RECENT: OrderedDict[tuple[int, tuple[float, ...]], tuple[tuple[Zone, ...], PolygonZones]] = \
     OrderedDict()
+_RECENT_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,13 +226,13 @@ class PolygonZones:
         if not isinstance(zones, tuple):
             return cls._make(zones, origin)
         key = (id(zones), tuple(np.asarray(origin, dtype=float).tolist()))
-        held = _RECENT.get(key)
-        if held is None or held[0] is not zones:
-            held = (zones, cls._make(zones, origin))
+        with _RECENT_LOCK:  # (threads of a user's own may share them)
+            held = _RECENT.pop(key, None)
+            if held is None or held[0] is not zones:
+                held = (zones, cls._make(zones, origin))
             _RECENT[key] = held
             while len(_RECENT) > RECENT_TABLES:
                 _RECENT.popitem(last=False)
-        _RECENT.move_to_end(key)
         return held[1]
 
     @classmethod
