@@ -261,3 +261,54 @@ def test_plan_beside_a_zone_of_8000_vertices_forms_its_geodesic(tmp_path: Path) 
     hull = shapely.geometry.polygon.orient(zone.convex_hull)
     exact = shortest_among([0, 500], [1000, 500], [hull], None, np.inf)
     assert out["flown"]["path_length"] <= 1.01 * exact
+
+
+@settings(max_examples=10, deadline=None)
+@given(SEEDS, st.sampled_from([2, 3]), st.sampled_from([0.0, 7.5]))
+def test_zones_found_through_their_cells_are_the_full_scans(seed: int, dim: int,
+                                                            reach: float) -> None:
+    """Over CELL_ZONES zones, the depth sums and the candidate pairs take each segment's zones
+    from the cells its box meets: the same sums bit for bit as the scan over every zone, and
+    the same pairs in the same order but for pairs within rounding of the widened circle (the
+    two distance formulas round differently there: a segment from the vertex that sets a
+    bounding circle touches it); short, long (past the cell count: every zone), zero-length
+    segments and segments from vertices among them, 2D and 3D bands."""
+    from uavplan.airspace.zones import CELL_ZONES
+
+    rng = np.random.default_rng(seed)
+    zones = []
+    for _ in range(CELL_ZONES + int(rng.integers(1, 120))):
+        floor = float(rng.uniform(0, 40)) if dim == 3 and rng.random() < 0.5 else None
+        zones.append(Zone(tuple(map(tuple, star(rng, rng.uniform(-2000, 2000, 2),
+                                                 rng.uniform(10, 120), int(rng.integers(3, 25))))),
+                          floor=floor, top=None if floor is None else floor + 30))
+    table = PolygonZones.of(tuple(zones))
+    assert table.cells is not None
+    n = 1500
+    starts = rng.uniform(-2200, 2200, (dim, n))
+    steps = rng.normal(0, 150, (dim, n)) * rng.choice([0.0, 1.0, 1.0, 12.0], n)
+    vertex = table.edges[:2, rng.integers(0, table.edges.shape[1], 200)]
+    starts[:2, :200] = vertex
+    if dim == 3:
+        starts[2], steps[2] = rng.uniform(0, 80, n), rng.normal(0, 20, n)
+    args = (table.convex, table.first, table.lines, table.edges, table.frames,
+            table.circles.centers, table.circles.radii, table.box, table.floor, table.top)
+    full = zone_kernel.depth_sum(starts, steps, *args)
+    assert np.array_equal(table.depth(starts, steps), full) and np.count_nonzero(full) > 0
+    cells = table.cells
+    object.__setattr__(table, "cells", None)  # the scan over every zone, for the reference
+    try:
+        want = table.pairs(starts, steps, reach)
+    finally:
+        object.__setattr__(table, "cells", cells)
+    got = table.pairs(starts, steps, reach)
+    got_set, want_set = (set(zip(*pairs, strict=True)) for pairs in (got, want))
+    both = got_set & want_set
+    for m, k in got_set ^ want_set:  # only where the circle is touched
+        c, p, v = table.circles.centers[k], starts[:2, m], steps[:2, m]
+        t = np.clip(np.dot(c - p, v) / max(float(np.dot(v, v)), 1e-300), 0.0, 1.0)
+        gap = np.linalg.norm(p + t * v - c) - table.circles.radii[k] - reach
+        assert abs(gap) <= 1e-9 * 5000
+    kept = [[(m, k) for m, k in zip(*pairs, strict=True) if (m, k) in both]
+            for pairs in (got, want)]
+    assert kept[0] == kept[1] and len(both) > 0.99 * len(want[0]) > 0

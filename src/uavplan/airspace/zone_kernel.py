@@ -462,6 +462,121 @@ def depth_sum(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray, first: 
     return out
 
 
+@njit(cache=True)
+def _cell_zones(x0: float, x1: float, y0: float, y1: float, gx: float, gy: float, size: float,
+                nx: int, ny: int, first: np.ndarray, members: np.ndarray, stamp: np.ndarray,
+                tick: int, out: np.ndarray) -> int:
+    """The zones (ascending, into out; their count) filed in the cells (PolygonZones.cells)
+    that the box [x0, x1] × [y0, y1] meets, each once (``stamp`` against ``tick``): every
+    zone whose filed box meets it is among them; when the box covers more cells than there
+    are zones, every zone."""
+    c0 = int(min(max(math.floor((x0 - gx) / size), 0), nx - 1))
+    c1 = int(min(max(math.floor((x1 - gx) / size), 0), nx - 1))
+    r0 = int(min(max(math.floor((y0 - gy) / size), 0), ny - 1))
+    r1 = int(min(max(math.floor((y1 - gy) / size), 0), ny - 1))
+    if (c1 - c0 + 1) * (r1 - r0 + 1) > len(stamp):
+        for k in range(len(stamp)):
+            out[k] = k
+        return len(stamp)
+    n = 0
+    for row in range(r0, r1 + 1):
+        for col in range(c0, c1 + 1):
+            cell = row * nx + col
+            for m in range(first[cell], first[cell + 1]):
+                k = members[m]
+                if stamp[k] != tick:
+                    stamp[k] = tick
+                    out[n] = k
+                    n += 1
+    out[:n] = np.sort(out[:n])
+    return n
+
+
+@njit(cache=True)
+def circle_pairs(starts: np.ndarray, steps: np.ndarray, center: np.ndarray, reach: np.ndarray,
+                 floor: np.ndarray, top: np.ndarray, widen: float, gx: float, gy: float,
+                 size: float, nx: int, ny: int, cell_first: np.ndarray,
+                 cell_members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (segment, zone) pairs, segment after segment and zone after zone, whose segment,
+    rows (dim, M), passes within reach[k] of zone k's centre and, in 3D, through its band
+    floor[k]–top[k]: the candidates from the cells (PolygonZones.cells, by the circles'
+    boxes) that the segment's box widened by ``widen`` (≥ every reach less its radius) meets.
+    The distance is the direct formula, the arrays' was a product of frames: a pair at the
+    circle itself (within rounding) may go either way. near-1000's guidance: 11 → 3 ms."""
+    M = starts.shape[1]
+    three = starts.shape[0] == 3
+    Z = len(reach)
+    stamp = np.full(Z, -1, dtype=np.int64)
+    found = np.empty(Z, dtype=np.int64)
+    seg = np.empty(256, dtype=np.int64)
+    zone = np.empty(256, dtype=np.int64)
+    n = 0
+    for m in range(M):
+        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+        count = _cell_zones(min(px, px + vx) - widen, max(px, px + vx) + widen,
+                            min(py, py + vy) - widen, max(py, py + vy) + widen, gx, gy, size,
+                            nx, ny, cell_first, cell_members, stamp, m, found)
+        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
+        for i in range(count):
+            k = found[i]
+            cx, cy = center[k, 0] - px, center[k, 1] - py
+            t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            dx, dy = cx - t * vx, cy - t * vy
+            if dx * dx + dy * dy > reach[k] * reach[k]:
+                continue
+            if three:
+                z0, z1 = starts[2, m], starts[2, m] + steps[2, m]
+                if max(z0, z1) <= floor[k] or min(z0, z1) >= top[k]:
+                    continue
+            if n == len(seg):
+                seg = np.concatenate((seg, np.empty(n, dtype=np.int64)))
+                zone = np.concatenate((zone, np.empty(n, dtype=np.int64)))
+            seg[n], zone[n] = m, k
+            n += 1
+    return seg[:n], zone[:n]
+
+
+@njit(cache=True)
+def depth_sum_cells(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray,
+                    first: np.ndarray, lines: np.ndarray, edges: np.ndarray, frames: np.ndarray,
+                    center: np.ndarray, radius: np.ndarray, box: np.ndarray, floor: np.ndarray,
+                    top: np.ndarray, gx: float, gy: float, size: float, nx: int, ny: int,
+                    cell_first: np.ndarray, cell_members: np.ndarray) -> np.ndarray:
+    """depth_sum with the candidate zones of each segment taken from the cells its box meets
+    (PolygonZones.cells) before the same prefilter, in the same order: the same sums, bit for bit
+    (near-1000's search: the prefilter over all 979 zones took 0.15 of the 0.21 CPU s)."""
+    M = starts.shape[1]
+    three = starts.shape[0] == 3
+    out = np.zeros(M)
+    E = _most_edges(first)
+    alpha, beta, events = np.empty(E + 2), np.empty(E + 2), np.empty((4, E))
+    Z = len(radius)
+    stamp = np.full(Z, -1, dtype=np.int64)
+    found = np.empty(Z, dtype=np.int64)
+    for m in range(M):
+        px, py, vx, vy = starts[0, m], starts[1, m], steps[0, m], steps[1, m]
+        pz = starts[2, m] if three else 0.0
+        vz = steps[2, m] if three else 0.0
+        x0, x1 = min(px, px + vx), max(px, px + vx)
+        y0, y1 = min(py, py + vy), max(py, py + vy)
+        z0, z1 = min(pz, pz + vz), max(pz, pz + vz)
+        inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
+        n = _cell_zones(x0, x1, y0, y1, gx, gy, size, nx, ny, cell_first, cell_members, stamp,
+                        m, found)
+        for i in range(n):
+            k = found[i]
+            cx, cy = center[k, 0] - px, center[k, 1] - py
+            t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)
+            dx, dy = cx - t * vx, cy - t * vy
+            if not ((box[0, k] <= x1) & (box[1, k] >= x0) & (box[2, k] <= y1)
+                    & (box[3, k] >= y0) & (dx * dx + dy * dy <= radius[k] * radius[k])
+                    & (z1 > floor[k]) & (z0 < top[k])):
+                continue
+            out[m] += _pair(px, py, pz, vx, vy, vz, k, three, convex, first, lines, edges,
+                            frames, center, floor, top, alpha, beta, events)[0]
+    return out
+
+
 @njit(cache=True, inline="always")
 def _point_segment2(qx: float, qy: float, ax: float, ay: float, wx: float, wy: float,
                     w2: float) -> float:

@@ -52,7 +52,7 @@ from itertools import chain
 
 import numpy as np
 
-from .geometry import RoundZones, row_blocks, segment_distance
+from .geometry import CHUNK_ELEMENTS, RoundZones, row_blocks, segment_distance
 from .types import Ring, Zone
 
 
@@ -188,6 +188,9 @@ class ZoneIndex:
                 self.long_first, self.longs)
 
 
+#: More zones than this are filed in cells (PolygonZones.cells) for the depth sums; the cells
+#: are at most CELL_SIDE a side.
+CELL_ZONES, CELL_SIDE = 64, 512
 #: How many tables of zone tuples PolygonZones.of keeps, each with its tuple (so that an id is
 #: not reused while its table is kept).
 RECENT_TABLES = 4
@@ -308,8 +311,21 @@ class PolygonZones:
         """Candidate (segment, zone) index pairs for segments given as rows (dim, M): the
         segment passes within ``reach`` of the zone's bounding circle and, in 3D, through the
         altitude band widened by ``reach``."""
-        seg_parts, zone_parts = [], []
         c = self.circles
+        if self.cells is not None and starts.shape[1]:  # many zones: candidates from cells
+            from . import zone_kernel  # here, not at the top: numba takes tenths of a second
+            radius = c.radii + reach
+            seg, zone = zone_kernel.circle_pairs(
+                np.ascontiguousarray(starts, dtype=float),
+                np.ascontiguousarray(steps, dtype=float),
+                np.ascontiguousarray(c.centers[:, :2], dtype=float),
+                np.asarray(radius, dtype=float), self.floor - reach, self.top + reach,
+                max(float(np.max(radius - c.radii)), 0.0), *self.cells)
+            # in the order of the blocks below: block by block, zone by zone in each
+            block = max(1, CHUNK_ELEMENTS // len(self))
+            order = np.lexsort((seg, zone, seg // block))
+            return seg[order].astype(np.intp), zone[order].astype(np.intp)
+        seg_parts, zone_parts = [], []
         for cols in row_blocks(starts.shape[1], len(self)):
             dist = segment_distance(starts[:2, cols], steps[:2, cols], c.centers, c.weights)
             near = dist <= (c.radii + reach)[:, None]
@@ -357,6 +373,36 @@ class PolygonZones:
                          np.r_[0, np.cumsum([len(x) for x in longs])].astype(np.int64),
                          np.concatenate(longs).astype(np.int64))
 
+    @cached_property
+    def cells(self) -> tuple | None:
+        """The zones filed by their bounding circles' boxes (which hold their boxes) in square
+        cells of about a zone's size, for zone_kernel's candidate lists: (x0, y0, size, nx,
+        ny, first, members), a cell's members ascending; None up to CELL_ZONES zones (the full
+        scan is as fast). near-1000's search, cells of 0.5, 1, 2 and 4 zones' sizes: depth
+        sums in 0.13, 0.12, 0.15, 0.14 CPU s (all zones scanned: 0.21)."""
+        Z = len(self)
+        if Z <= CELL_ZONES:
+            return None
+        c, r = self.circles.centers[:, :2], self.circles.radii
+        box = np.stack([c[:, 0] - r, c[:, 0] + r, c[:, 1] - r, c[:, 1] + r])
+        low, high = np.array([box[0].min(), box[2].min()]), np.array([box[1].max(),
+                                                                      box[3].max()])
+        span = np.maximum(high - low, 1e-9 * max(1.0, float(np.abs(box).max())))
+        typical = float(np.median(np.maximum(box[1] - box[0], box[3] - box[2])))
+        size = max(typical, float(span.max()) / CELL_SIDE)
+        nx, ny = (int(v) for v in np.minimum(np.floor(span / size) + 1, CELL_SIDE))
+        x0, y0 = float(low[0]), float(low[1])
+        col = [np.clip(np.floor((box[j] - x0) / size), 0, nx - 1).astype(np.int64) for j in (0, 1)]
+        row = [np.clip(np.floor((box[j] - y0) / size), 0, ny - 1).astype(np.int64) for j in (2, 3)]
+        width = col[1] - col[0] + 1
+        count = width * (row[1] - row[0] + 1)
+        owner = np.repeat(np.arange(Z), count)
+        at = np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)
+        cell = (row[0][owner] + at // width[owner]) * nx + col[0][owner] + at % width[owner]
+        order = np.argsort(cell, kind="stable")  # (zones ascending in each cell)
+        first = np.r_[0, np.cumsum(np.bincount(cell, minlength=nx * ny))].astype(np.int64)
+        return x0, y0, size, nx, ny, first, owner[order].astype(np.int64)
+
     def depth(self, starts: np.ndarray, steps: np.ndarray) -> np.ndarray:
         """Σ over zones of each segment's penetration depth (M,), segments as rows (dim, M)."""
         if not len(self) or not starts.shape[1]:
@@ -368,6 +414,12 @@ class PolygonZones:
                 np.ascontiguousarray(steps, dtype=float), self.convex, self.first, self.lines,
                 self.edges, self.frames, self.circles.centers, self.circles.radii, self.box,
                 self.floor, self.top, *self.index.arrays)
+        if self.cells is not None:  # many zones: each segment's candidates from its cells
+            return zone_kernel.depth_sum_cells(
+                np.ascontiguousarray(starts, dtype=float),
+                np.ascontiguousarray(steps, dtype=float), self.convex, self.first, self.lines,
+                self.edges, self.frames, self.circles.centers, self.circles.radii, self.box,
+                self.floor, self.top, *self.cells)
         return zone_kernel.depth_sum(
             np.ascontiguousarray(starts, dtype=float), np.ascontiguousarray(steps, dtype=float),
             self.convex, self.first, self.lines, self.edges, self.frames, self.circles.centers,
