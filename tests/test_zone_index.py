@@ -312,3 +312,22 @@ def test_zones_found_through_their_cells_are_the_full_scans(seed: int, dim: int,
     kept = [[(m, k) for m, k in zip(*pairs, strict=True) if (m, k) in both]
             for pairs in (got, want)]
     assert kept[0] == kept[1] and len(both) > 0.99 * len(want[0]) > 0
+
+
+def test_cells_stay_small_beside_zones_far_larger_than_the_others() -> None:
+    """Cells are about a typical zone's size, but a few zones thousands of times larger do not
+    each fill the grid: the cells grow until the filing holds at most CELL_ENTRIES a zone, and
+    the depth sums stay the full scan's."""
+    from uavplan.airspace.zones import CELL_ENTRIES
+
+    rng = np.random.default_rng(4)
+    small = [star(rng, rng.uniform(-50_000, 50_000, 2), 30.0, 12) for _ in range(200)]
+    huge = [star(rng, rng.uniform(-50_000, 50_000, 2), 40_000.0, 12) for _ in range(40)]
+    table = PolygonZones.of(tuple(Zone(tuple(map(tuple, r))) for r in small + huge))
+    x0, y0, size, nx, ny, first, members = table.cells
+    assert len(members) <= CELL_ENTRIES * len(table) and size > 60.0
+    starts, steps = rng.uniform(-60_000, 60_000, (2, 800)), rng.normal(0, 500, (2, 800))
+    full = zone_kernel.depth_sum(starts, steps, table.convex, table.first, table.lines,
+                                 table.edges, table.frames, table.circles.centers,
+                                 table.circles.radii, table.box, table.floor, table.top)
+    assert np.array_equal(table.depth(starts, steps), full) and np.count_nonzero(full) > 0

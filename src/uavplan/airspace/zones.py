@@ -191,6 +191,9 @@ class ZoneIndex:
 #: More zones than this are filed in cells (PolygonZones.cells) for the depth sums; the cells
 #: are at most CELL_SIDE a side.
 CELL_ZONES, CELL_SIDE = 64, 512
+#: At most this many cells a zone on average (memory: a few zones far larger than the others
+#: would each fill most cells; the cells then grow).
+CELL_ENTRIES = 16
 #: How many tables of zone tuples PolygonZones.of keeps, each with its tuple (so that an id is
 #: not reused while its table is kept).
 RECENT_TABLES = 4
@@ -390,12 +393,18 @@ class PolygonZones:
         span = np.maximum(high - low, 1e-9 * max(1.0, float(np.abs(box).max())))
         typical = float(np.median(np.maximum(box[1] - box[0], box[3] - box[2])))
         size = max(typical, float(span.max()) / CELL_SIDE)
-        nx, ny = (int(v) for v in np.minimum(np.floor(span / size) + 1, CELL_SIDE))
         x0, y0 = float(low[0]), float(low[1])
-        col = [np.clip(np.floor((box[j] - x0) / size), 0, nx - 1).astype(np.int64) for j in (0, 1)]
-        row = [np.clip(np.floor((box[j] - y0) / size), 0, ny - 1).astype(np.int64) for j in (2, 3)]
-        width = col[1] - col[0] + 1
-        count = width * (row[1] - row[0] + 1)
+        while True:  # cells twice as wide while zones far larger than most fill too many
+            nx, ny = (int(v) for v in np.minimum(np.floor(span / size) + 1, CELL_SIDE))
+            col = [np.clip(np.floor((box[j] - x0) / size), 0, nx - 1).astype(np.int64)
+                   for j in (0, 1)]
+            row = [np.clip(np.floor((box[j] - y0) / size), 0, ny - 1).astype(np.int64)
+                   for j in (2, 3)]
+            width = col[1] - col[0] + 1
+            count = width * (row[1] - row[0] + 1)
+            if int(count.sum()) <= CELL_ENTRIES * Z:
+                break
+            size *= 2.0
         owner = np.repeat(np.arange(Z), count)
         at = np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)
         cell = (row[0][owner] + at // width[owner]) * nx + col[0][owner] + at % width[owner]
