@@ -563,7 +563,8 @@ def depth_sum_cells(starts: np.ndarray, steps: np.ndarray, convex: np.ndarray,
         inv = 1.0 / max(vx * vx + vy * vy, 1e-300)
         n = _cell_zones(x0, x1, y0, y1, gx, gy, size, nx, ny, cell_first, cell_members, stamp,
                         m, found)
-        for i in range(n):
+        for i in range(n):  # depth_sum's prefilter, written out as there (an inlined
+            # function for the three copies cut depth_sum's vectorised pass to half speed)
             k = found[i]
             cx, cy = center[k, 0] - px, center[k, 1] - py
             t = min(max((cx * vx + cy * vy) * inv, 0.0), 1.0)

@@ -188,8 +188,9 @@ class ZoneIndex:
                 self.long_first, self.longs)
 
 
-#: More zones than this are filed in cells (PolygonZones.cells) for the depth sums; the cells
-#: are at most CELL_SIDE a side.
+#: More zones than this are filed in cells (PolygonZones.cells) for the depth sums and the
+#: candidate pairs (not tuned on how densely they are packed: see there); the cells are at
+#: most CELL_SIDE a side.
 CELL_ZONES, CELL_SIDE = 64, 512
 #: At most this many cells a zone on average (memory: a few zones far larger than the others
 #: would each fill most cells; the cells then grow).
@@ -380,9 +381,11 @@ class PolygonZones:
     def cells(self) -> tuple | None:
         """The zones filed by their bounding circles' boxes (which hold their boxes) in square
         cells of about a zone's size, for zone_kernel's candidate lists: (x0, y0, size, nx,
-        ny, first, members), a cell's members ascending; None up to CELL_ZONES zones (the full
-        scan is as fast). near-1000's search, cells of 0.5, 1, 2 and 4 zones' sizes: depth
-        sums in 0.13, 0.12, 0.15, 0.14 CPU s (all zones scanned: 0.21)."""
+        ny, first, members), a cell's members ascending; None up to CELL_ZONES zones.
+        near-1000's search, cells of 0.5, 1, 2 and 4 zones' sizes: depth sums in 0.13, 0.12,
+        0.15, 0.14 CPU s (every zone scanned: 0.21). The cells cost ~0.5 µs a segment: 1 890
+        segments among 128–384 zones spread over 400 m took 0.5–1.1 ms (scanned: 0.7–1.9),
+        but packed into 100 m, where most zones are candidates anyway, 2.8–7.0 (1.8–6.0)."""
         Z = len(self)
         if Z <= CELL_ZONES:
             return None
