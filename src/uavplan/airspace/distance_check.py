@@ -36,15 +36,14 @@ def swapped(points: np.ndarray) -> np.ndarray | None:
     return out if out.size and bool(np.all(np.abs(out[..., 0]) <= 90.0)) else None
 
 
-def feature_distances(frame: LocalFrame, end: np.ndarray, rings: Sequence[np.ndarray],
-                      owner: np.ndarray, count: int) -> np.ndarray:
+def feature_distances(frame: LocalFrame, end: np.ndarray, points: np.ndarray,
+                      sizes: np.ndarray, owner: np.ndarray, count: int) -> np.ndarray:
     """Distance (m) from the segment (0, 0)–end of the frame to each of ``count`` features, the
-    union of its (lat, lon) rings (``owner``: the feature of each ring); 0 where the segment
-    touches or enters one.  One vectorised pass over every edge: a ring of one vertex is a
-    point, of two a line, of three or more a polygon."""
-    sizes = np.array([len(r) for r in rings], dtype=np.int64)
-    pts = np.concatenate([np.asarray(r, dtype=float).reshape(-1, 2) for r in rings])
-    x, y = frame.local(pts[:, 0], pts[:, 1])
+    union of its (lat, lon) rings: ``points`` (V, 2) the rings' vertices one ring after the
+    other, ``sizes`` each ring's count and ``owner`` its feature; 0 where the segment touches
+    or enters one.  One vectorised pass over every edge: a ring of one vertex is a point, of
+    two a line, of three or more a polygon."""
+    x, y = frame.local(points[:, 0], points[:, 1])
     a = np.column_stack([x, y])
     first = np.repeat(np.cumsum(sizes) - sizes, sizes)
     index = np.arange(len(a))
@@ -62,8 +61,8 @@ def feature_distances(frame: LocalFrame, end: np.ndarray, rings: Sequence[np.nda
         up = (a[:, 1] > p[1]) != (b[:, 1] > p[1])
         with np.errstate(divide="ignore", invalid="ignore"):
             xs = a[:, 0] + (p[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-        hits = np.zeros(len(rings), dtype=np.int64)
-        np.add.at(hits, np.repeat(np.arange(len(rings)), sizes), up & (p[0] < xs) & polygon)
+        hits = np.zeros(len(sizes), dtype=np.int64)
+        np.add.at(hits, np.repeat(np.arange(len(sizes)), sizes), up & (p[0] < xs) & polygon)
         inside = np.zeros(count, dtype=bool)
         inside[np.asarray(owner)[hits % 2 == 1]] = True
         out[inside] = 0.0
@@ -96,20 +95,30 @@ def distant_zones_problem(features: Sequence[tuple[str, Sequence[np.ndarray], fl
         return ""
     frame = LocalFrame(start)
     end = np.array(frame.local(goal[0], goal[1]), dtype=float)
-    rings = [r for _, feature_rings, _ in features for r in feature_rings]
+    # every ring's vertices in one array, swapped in one pass (a swap per ring of a national
+    # file's 4 060 zones took a third of its 0.3 s check)
+    rings = [np.asarray(r, dtype=float).reshape(-1, 2) for _, feature_rings, _ in features
+             for r in feature_rings]
+    sizes = np.array([len(r) for r in rings], dtype=np.int64)
+    points = np.concatenate(rings)
     owner = np.repeat(np.arange(len(features)), [len(f[1]) for f in features])
     radius = np.array([f[2] for f in features], dtype=float)
-    written = np.maximum(0.0, feature_distances(frame, end, rings, owner, len(features)) - radius)
+    written = np.maximum(0.0, feature_distances(frame, end, points, sizes, owner,
+                                                len(features)) - radius)
     far = np.flatnonzero(written > NEAR_ROUTE)
-    turned = [swapped(r) for r in rings]
+    turned = points[:, ::-1]
+    ring_of = np.repeat(np.arange(len(rings)), sizes)
+    # a ring can be swapped when it has vertices and no swapped latitude lies beyond ±90°
+    can_swap = (sizes > 0) & (np.bincount(ring_of[np.abs(turned[:, 0]) > 90.0],
+                                          minlength=len(rings)) == 0)
     valid = np.ones(len(features), dtype=bool)  # every ring of the feature can be swapped
-    np.logical_and.at(valid, owner, np.array([t is not None for t in turned]))
+    np.logical_and.at(valid, owner, can_swap)
     usable = far[valid[far]]
     if usable.size:
-        picked = np.flatnonzero(np.isin(owner, usable))
+        picked = np.isin(owner, usable)
         near = np.full(len(features), np.inf)
         near[usable] = np.maximum(0.0, feature_distances(
-            frame, end, [turned[j] for j in picked], owner[picked],  # type: ignore[misc]
+            frame, end, turned[picked[ring_of]], sizes[picked], owner[picked],
             len(features))[usable] - radius[usable])
         k = int(np.argmin(near))
         if near[k] <= SWAPPED_NEAR:

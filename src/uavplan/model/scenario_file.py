@@ -11,6 +11,7 @@ import tomllib
 from collections.abc import Iterator
 from dataclasses import replace
 from importlib import resources
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -271,14 +272,17 @@ class _Parser:
         x, y, _ = geodetic_to_local(lat, lon, np.zeros_like(lat), self.origin)
         return [(float(a), float(b)) for a, b in zip(x, y, strict=True)]
 
-    def rings_to_local(self, rings: list[Any]) -> Iterator[list[tuple[float, float]]]:
-        """Rings of (lat, lon) degrees → local (x, y) metres, converted in one call (a national
-        file's thousands of rings)."""
-        sizes = [len(r) for r in rings]
-        if not rings:
-            return iter(())
-        flat = iter(self.to_local([p for r in rings for p in r]))
-        return iter([[next(flat) for _ in range(n)] for n in sizes])
+    def rings_to_local(self, rings: list[Ring]) -> Iterator[np.ndarray]:
+        """Rings of (lat, lon) degrees → local (x, y) metres (V, 2), converted in one call and
+        kept as arrays for the checks that follow (a national file's 4 060 zones: lists of
+        pairs converted to arrays again by each check took 0.3 of its 1.8 s of loading)."""
+        assert self.origin is not None
+        sizes = np.array([len(r) for r in rings], dtype=np.int64)
+        lat_lon = np.fromiter(chain.from_iterable(chain.from_iterable(rings)), dtype=float,
+                              count=2 * int(sizes.sum())).reshape(-1, 2)
+        x, y, _ = geodetic_to_local(lat_lon[:, 0], lat_lon[:, 1], np.zeros(len(lat_lon)),
+                                    self.origin)
+        return iter(np.split(np.column_stack([x, y]), np.cumsum(sizes)[:-1]))
 
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
@@ -779,20 +783,19 @@ class _Parser:
             zones[index] = replace(zone, floor=floor, top=top)
         return zones
 
-    def ring_problems(self, zones: list[list[list[tuple[float, float]]]]
-                      ) -> list[tuple[int, str] | None]:
-        """Per imported zone (its rings), its first ring that is no simple polygon (index,
-        ring_problem's reason) or None, at the zone exterior's tolerance; all zones' rings
-        checked in one call (ring_problems: near-1000's 1 040 zones, 33 → 8 ms)."""
+    def ring_problems(self, zones: list[list[np.ndarray]]) -> list[tuple[int, str] | None]:
+        """Per imported zone (its rings (V, 2)), its first ring that is no simple polygon
+        (index, ring_problem's reason) or None, at the zone exterior's tolerance; all zones'
+        rings checked in one call (ring_problems: near-1000's 1 040 zones, 33 → 8 ms)."""
         tols = [self.tolerance(rings[0]) for rings in zones for _ in rings]
-        found = iter(ring_problems([np.array(r) for rings in zones for r in rings], tols))
+        found = iter(ring_problems([r for rings in zones for r in rings], tols))
         out: list[tuple[int, str] | None] = []
         for rings in zones:
             reasons = [next(found) for _ in rings]
             out.append(next(((j, p) for j, p in enumerate(reasons) if p), None))
         return out
 
-    def check_imported(self, rings: list[list[tuple[float, float]]], where: str,
+    def check_imported(self, rings: list[np.ndarray], where: str,
                        problem: tuple[int, str] | None) -> None:
         """An imported zone's rings: simple (``problem``: its first ring that is not, from
         ring_problems), holes inside the exterior and apart (UserError naming the file and
@@ -801,14 +804,14 @@ class _Parser:
             j, reason = problem
             part = "polygon" if j == 0 else f"hole {j}"
             raise UserError(f"{where}: {part} {reason}")
+        if len(rings) == 1:
+            return
         tol = self.tolerance(rings[0])
-        arrays = [np.array(r) for r in rings]
-        outer = PolygonZones.of([Zone(oriented(rings[0]))]) if len(rings) > 1 else None
-        for j, hole in enumerate(arrays[1:], 1):
-            assert outer is not None
-            if rings_cross(arrays[0], hole, tol) or outer.points_depth(hole[:1])[0] <= 0.0:
+        outer = PolygonZones.of([Zone(oriented(rings[0]))])
+        for j, hole in enumerate(rings[1:], 1):
+            if rings_cross(rings[0], hole, tol) or outer.points_depth(hole[:1])[0] <= 0.0:
                 raise UserError(f"{where}: hole {j} must lie inside the polygon")
-            for m, other in enumerate(arrays[j + 1:], j + 1):
+            for m, other in enumerate(rings[j + 1:], j + 1):
                 if rings_cross(hole, other, tol):
                     raise UserError(f"{where}: holes {j} and {m} overlap")
 

@@ -37,10 +37,16 @@ if TYPE_CHECKING:
     from ..planning.planner import Plan
 
 
+#: zlib's level for the PNG figures: 3 instead of Pillow's 6 encodes near-1000's plan figure
+#: in 28 instead of 46 ms, and the file is 7 % smaller (paper-2d's 7 % larger).
+PNG_COMPRESS_LEVEL = 3
+
+
 def png_bytes(fig: Figure, **savefig: object) -> bytes:
     """A figure rendered to PNG bytes (a Figure needs no pyplot backend)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, **savefig)
+    fig.savefig(buf, format="png", dpi=110, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL},
+                **savefig)
     return buf.getvalue()
 
 
