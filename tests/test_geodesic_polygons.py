@@ -201,3 +201,24 @@ def test_polygons_entered_answers_as_each_polygon_alone(seed: int) -> None:
         np.testing.assert_array_equal(entered, alone)
         counts.append(int(entered.sum()))
     assert counts[2] < len(polygons) and counts[3] > 0  # along edges: few; chords: some
+
+
+def test_rings_opened_together_as_alone():
+    """_open_rings (the zones' tuple rings in one conversion) gives _open_ring's arrays ring by
+    ring: closing vertices dropped, open rings kept, other inputs taken ring by ring."""
+    from uavplan.airspace.geodesic import _open_ring, _open_rings
+
+    rng = np.random.default_rng(7)
+    rings = []
+    for k in range(60):
+        ring = [tuple(p) for p in rng.uniform(-1e5, 1e5, (int(rng.integers(1, 30)), 2)).tolist()]
+        if k % 3 == 0:
+            ring.append(ring[0])  # closed
+        rings.append(tuple(ring))
+    rings.append(((1.0, 2.0), (1.0, 2.0)))  # two equal vertices: one left
+    for given in (rings, [np.asarray(r) for r in rings], [*rings[:5], [[0, 0], [1, 0], [1, 1]]]):
+        together = _open_rings(given)
+        assert len(together) == len(given)
+        for ring, opened in zip(given, together, strict=True):
+            np.testing.assert_array_equal(opened, _open_ring(ring))
+    assert sum(len(r) < len(g) for r, g in zip(_open_rings(rings), rings, strict=True)) == 21

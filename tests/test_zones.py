@@ -9,7 +9,7 @@ import shapely
 from scipy.spatial import ConvexHull
 from shapely.geometry import LineString, Point, Polygon
 
-from uavplan.airspace.zones import PolygonZones, oriented, ring_problem, rings_cross
+from uavplan.airspace.zones import PolygonZones, oriented, ring_arrays, ring_problem, rings_cross
 from uavplan.model.scenario import Zone
 
 #: Depths at most this count as touching (the cost's FEASIBILITY_TOL).
@@ -270,3 +270,20 @@ def test_tables_of_a_zone_tuple_are_made_once() -> None:
     for k in range(RECENT_TABLES):  # the oldest tables go
         PolygonZones.of(tuple(Zone(tuple((x + 9 * k, y) for x, y in square)) for _ in range(1)))
     assert PolygonZones.of(zones, (1.0, 1.0)) is not table
+
+
+def test_ring_arrays_convert_together_as_alone():
+    """ring_arrays gives each ring's np.asarray(ring).reshape(-1, 2), read-only; rings that are
+    not all pairs of numbers (a 3-column ring) are converted ring by ring."""
+    rng = np.random.default_rng(3)
+    rings = [tuple(map(tuple, rng.normal(0, 1e4, (int(rng.integers(3, 40)), 2)).tolist()))
+             for _ in range(50)]
+    together = ring_arrays(rings)
+    assert len(together) == len(rings)
+    for ring, array in zip(rings, together, strict=True):
+        np.testing.assert_array_equal(array, np.asarray(ring, dtype=float))
+        assert not array.flags.writeable
+    odd = [*rings[:3], ((0.0, 1.0, 2.0), (3.0, 4.0, 5.0))]
+    for ring, array in zip(odd, ring_arrays(odd), strict=True):
+        np.testing.assert_array_equal(array, np.asarray(ring, dtype=float).reshape(-1, 2))
+    assert ring_arrays([]) == []

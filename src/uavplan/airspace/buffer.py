@@ -32,7 +32,7 @@ import numpy as np
 
 from .ring_union import strictly_inside_each
 from .types import Ring, Zone
-from .zones import PolygonZones, interior_point, oriented, ring_problems
+from .zones import PolygonZones, interior_point, oriented, ring_arrays, ring_problems
 
 #: The largest turn between two tangent lines of a circumscribed arc (radians).
 ARC_STEP = math.radians(22.5)
@@ -310,8 +310,8 @@ def buffer_zones(zones: Sequence[Zone], d: float) -> tuple[Zone, ...]:
     offset at once (offset_rings)."""
     if d <= 0.0:
         return tuple(_grown_band(zone, d, zone.polygon, zone.holes) for zone in zones)
-    rings = [[np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
-             for zone in zones]
+    flat = iter(ring_arrays([r for zone in zones for r in (zone.polygon, *zone.holes)]))
+    rings = [[next(flat) for _ in range(1 + len(zone.holes))] for zone in zones]
     grown = iter(offset_rings([r for zone_rings in rings for r in zone_rings], d))
     return tuple(piece for zone, zone_rings in zip(zones, rings, strict=True)
                  for piece in _zone_pieces(zone, zone_rings, [next(grown) for _ in zone_rings],

@@ -61,7 +61,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from ..errors import UserError
-from .zones import edge_grid
+from .zones import edge_grid, ring_arrays
 
 TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
@@ -1075,7 +1075,8 @@ class _Obstacles:
     def of(cls, polygons: Sequence[Sequence[ArrayLike]], area: Sequence[ArrayLike] | None
            ) -> _Obstacles:
         """The zones' rings (closing vertices dropped) and the area's frame polygon."""
-        rings = [tuple(_open_ring(ring) for ring in rs) for rs in polygons]
+        opened = iter(_open_rings([ring for rs in polygons for ring in rs]))
+        rings = [tuple(next(opened) for _ in rs) for rs in polygons]
         zones = len(rings)
         own = [ring for rs in rings for ring in rs]
         if area is not None:
@@ -1089,8 +1090,16 @@ class _Obstacles:
         depths = [(0,) + (1,) * (len(rs) - 1) for rs in rings]
         if area is not None:  # the frame, the area's exterior in it, the holes in that
             depths[-1] = (0, 1) + (2,) * (len(rings[-1]) - 2)
-        boxes = np.array([[rs[0][:, 0].min(), rs[0][:, 0].max(), rs[0][:, 1].min(),
-                           rs[0][:, 1].max()] for rs in rings]).reshape(-1, 4)
+        # the exteriors' boxes in one pass (a reduction per ring: 40 of a national file's 140 ms)
+        size = np.array([len(rs[0]) for rs in rings], dtype=np.int64)
+        boxes = np.zeros((0, 4))
+        if len(rings):
+            outer = np.concatenate([rs[0] for rs in rings])
+            start = np.r_[0, np.cumsum(size)[:-1]]
+            boxes = np.column_stack([np.minimum.reduceat(outer[:, 0], start),
+                                     np.maximum.reduceat(outer[:, 0], start),
+                                     np.minimum.reduceat(outer[:, 1], start),
+                                     np.maximum.reduceat(outer[:, 1], start)])
         vertices = np.concatenate(own) if own else np.zeros((0, 2))
         return cls(tuple(rings), tuple(depths), counts, boxes, zones, vertices)
 
@@ -1173,6 +1182,17 @@ def _open_ring(ring: ArrayLike) -> np.ndarray:
     """A ring (V, 2) without a repeated closing vertex."""
     r = np.asarray(ring, dtype=float).reshape(-1, 2)
     return r[:-1] if len(r) > 1 and np.array_equal(r[0], r[-1]) else r
+
+
+def _open_rings(rings: Sequence[ArrayLike]) -> list[np.ndarray]:
+    """_open_ring of each ring; rings given as tuples of pairs (the zones') converted together
+    (zones.ring_arrays), not one np.asarray each."""
+    if not rings or not all(isinstance(r, tuple) and r and isinstance(r[0], tuple)
+                            for r in rings):
+        return [_open_ring(ring) for ring in rings]
+    arrays = ring_arrays(rings)  # type: ignore[arg-type]
+    closed = [len(r) > 1 and bool(np.all(r[0] == r[-1])) for r in arrays]
+    return [r[:-1] if c else r for r, c in zip(arrays, closed, strict=True)]
 
 
 def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,

@@ -66,6 +66,23 @@ def ring_area(ring: np.ndarray) -> float:
                   + float(x[-1] * y[0] - x[0] * y[-1]))
 
 
+def ring_arrays(rings: Sequence[Sequence[Sequence[float]]]) -> list[np.ndarray]:
+    """The rings (each a sequence of (x, y) pairs, as zones hold them) as float arrays (V, 2),
+    converted in one np.fromiter and split (read-only views of one array), not one np.asarray
+    a ring: a national file's 4 296 rings, 65 → 12 ms. Rings that are not all pairs of numbers
+    are converted one by one, as np.asarray(ring).reshape(-1, 2)."""
+    size = np.array([len(r) for r in rings], dtype=np.int64)
+    try:
+        flat = np.fromiter(chain.from_iterable(chain.from_iterable(rings)), dtype=float)
+    except (TypeError, ValueError):
+        flat = None
+    if flat is None or len(flat) != 2 * int(size.sum()):  # not all pairs: ring by ring
+        return [np.asarray(r, dtype=float).reshape(-1, 2) for r in rings]
+    flat = flat.reshape(-1, 2)
+    flat.flags.writeable = False  # views of one array: a write would reach the other rings
+    return np.split(flat, np.cumsum(size)[:-1]) if len(rings) else []
+
+
 def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:
     """The ring without a repeated closing vertex, counter-clockwise (or clockwise)."""
     r = np.asarray(ring, dtype=float).reshape(-1, 2)
@@ -536,8 +553,10 @@ def interior_points(zones: Sequence[Zone]) -> np.ndarray:
         out[k] = interior_point([zones[k].polygon, *zones[k].holes])
     if not small:
         return out
-    table = PolygonZones.of([zones[k] for k in small])
-    rings = [np.asarray(zones[k].polygon, dtype=float) for k in small]
+    # every zone small (the usual case): the tuple itself, whose table the cost model shares
+    table = PolygonZones.of(zones if len(small) == len(zones) and isinstance(zones, tuple)
+                            else [zones[k] for k in small])
+    rings = ring_arrays([zones[k].polygon for k in small])
     # each ring's mean, then the midpoints of its vertices' neighbours, all rings' midpoints
     # in one pass (np.roll per ring: near-1000's 979 grown zones, interior_points 98 → 56 ms)
     size = np.array([len(r) for r in rings])

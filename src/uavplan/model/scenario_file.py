@@ -11,7 +11,6 @@ import tomllib
 from collections.abc import Iterator
 from dataclasses import replace
 from importlib import resources
-from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +21,14 @@ from ..airspace.distance_check import ALLOW_KEY, distant_zones_problem, swapped_
 from ..airspace.intents import Volume4D, read_intents, rfc3339_seconds
 from ..airspace.ring_union import Face
 from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone, applicability_windows
-from ..airspace.zones import PolygonZones, oriented, ring_problem, ring_problems, rings_cross
+from ..airspace.zones import (
+    PolygonZones,
+    oriented,
+    ring_arrays,
+    ring_problem,
+    ring_problems,
+    rings_cross,
+)
 from ..errors import ScenarioError, UserError, shorten
 from ..limits import (
     HOME_ALTITUDE_RANGE,
@@ -277,9 +283,10 @@ class _Parser:
         kept as arrays for the checks that follow (a national file's 4 060 zones: lists of
         pairs converted to arrays again by each check took 0.3 of its 1.8 s of loading)."""
         assert self.origin is not None
+        if not rings:
+            return iter(())
         sizes = np.array([len(r) for r in rings], dtype=np.int64)
-        lat_lon = np.fromiter(chain.from_iterable(chain.from_iterable(rings)), dtype=float,
-                              count=2 * int(sizes.sum())).reshape(-1, 2)
+        lat_lon = np.concatenate(ring_arrays(rings))
         x, y, _ = geodetic_to_local(lat_lon[:, 0], lat_lon[:, 1], np.zeros(len(lat_lon)),
                                     self.origin)
         return iter(np.split(np.column_stack([x, y]), np.cumsum(sizes)[:-1]))
