@@ -9,7 +9,14 @@ import shapely
 from scipy.spatial import ConvexHull
 from shapely.geometry import LineString, Point, Polygon
 
-from uavplan.airspace.zones import PolygonZones, oriented, ring_arrays, ring_problem, rings_cross
+from uavplan.airspace.zones import (
+    PolygonZones,
+    oriented,
+    ring_arrays,
+    ring_problem,
+    ring_vertices,
+    rings_cross,
+)
 from uavplan.model.scenario import Zone
 
 #: Depths at most this count as touching (the cost's FEASIBILITY_TOL).
@@ -273,8 +280,8 @@ def test_tables_of_a_zone_tuple_are_made_once() -> None:
 
 
 def test_ring_arrays_convert_together_as_alone():
-    """ring_arrays gives each ring's np.asarray(ring).reshape(-1, 2), read-only; rings that are
-    not all pairs of numbers (a 3-column ring) are converted ring by ring."""
+    """ring_vertices and ring_arrays give each ring's np.asarray(ring).reshape(-1, 2),
+    read-only; rings that are not all pairs of numbers (a 3-column ring) ring by ring."""
     rng = np.random.default_rng(3)
     rings = [tuple(map(tuple, rng.normal(0, 1e4, (int(rng.integers(3, 40)), 2)).tolist()))
              for _ in range(50)]
@@ -283,7 +290,11 @@ def test_ring_arrays_convert_together_as_alone():
     for ring, array in zip(rings, together, strict=True):
         np.testing.assert_array_equal(array, np.asarray(ring, dtype=float))
         assert not array.flags.writeable
+    flat, size = ring_vertices(rings)
+    np.testing.assert_array_equal(flat, np.concatenate([np.asarray(r) for r in rings]))
+    assert size.tolist() == [len(r) for r in rings]
     odd = [*rings[:3], ((0.0, 1.0, 2.0), (3.0, 4.0, 5.0))]
     for ring, array in zip(odd, ring_arrays(odd), strict=True):
         np.testing.assert_array_equal(array, np.asarray(ring, dtype=float).reshape(-1, 2))
-    assert ring_arrays([]) == []
+    assert ring_vertices(odd)[1].tolist() == [*size[:3].tolist(), 3]
+    assert ring_arrays([]) == [] and ring_vertices([])[0].shape == (0, 2)

@@ -61,7 +61,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from ..errors import UserError
-from .zones import edge_grid, ring_arrays
+from .zones import edge_grid, ring_vertices
 
 TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
@@ -1190,9 +1190,12 @@ def _open_rings(rings: Sequence[ArrayLike]) -> list[np.ndarray]:
     if not rings or not all(isinstance(r, tuple) and r and isinstance(r[0], tuple)
                             for r in rings):
         return [_open_ring(ring) for ring in rings]
-    arrays = ring_arrays(rings)  # type: ignore[arg-type]
-    closed = [len(r) > 1 and bool(np.all(r[0] == r[-1])) for r in arrays]
-    return [r[:-1] if c else r for r, c in zip(arrays, closed, strict=True)]
+    flat, size = ring_vertices(rings)  # type: ignore[arg-type]
+    first = np.r_[0, np.cumsum(size)[:-1]]
+    last = first + size - 1
+    closed = (size > 1) & np.all(flat[first] == flat[last], axis=1)
+    ends = (last + 1 - closed).tolist()
+    return [flat[a:b] for a, b in zip(first.tolist(), ends, strict=True)]
 
 
 def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol: float,

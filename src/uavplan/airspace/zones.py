@@ -66,21 +66,31 @@ def ring_area(ring: np.ndarray) -> float:
                   + float(x[-1] * y[0] - x[0] * y[-1]))
 
 
-def ring_arrays(rings: Sequence[Sequence[Sequence[float]]]) -> list[np.ndarray]:
-    """The rings (each a sequence of (x, y) pairs, as zones hold them) as float arrays (V, 2),
-    converted in one np.fromiter and split (read-only views of one array), not one np.asarray
-    a ring: a national file's 4 296 rings, 65 → 12 ms. Rings that are not all pairs of numbers
-    are converted one by one, as np.asarray(ring).reshape(-1, 2)."""
+def ring_vertices(rings: Sequence[Sequence[Sequence[float]]]) -> tuple[np.ndarray, np.ndarray]:
+    """Every vertex of the rings (each a sequence of (x, y) pairs, as zones hold them) in one
+    read-only float array (V, 2), ring after ring, and each ring's vertex count: one
+    np.fromiter, not one np.asarray a ring (a national file's 4 296 rings: 65 → 12 ms). Rings
+    that are not all pairs of numbers are converted one by one, as
+    np.asarray(ring).reshape(-1, 2)."""
     size = np.array([len(r) for r in rings], dtype=np.int64)
     try:
         flat = np.fromiter(chain.from_iterable(chain.from_iterable(rings)), dtype=float)
     except (TypeError, ValueError):
         flat = None
     if flat is None or len(flat) != 2 * int(size.sum()):  # not all pairs: ring by ring
-        return [np.asarray(r, dtype=float).reshape(-1, 2) for r in rings]
+        arrays = [np.asarray(r, dtype=float).reshape(-1, 2) for r in rings]
+        size = np.array([len(r) for r in arrays], dtype=np.int64)
+        flat = np.concatenate(arrays) if arrays else np.zeros((0, 2))
     flat = flat.reshape(-1, 2)
-    flat.flags.writeable = False  # views of one array: a write would reach the other rings
-    return np.split(flat, np.cumsum(size)[:-1]) if len(rings) else []
+    flat.flags.writeable = False  # the rings' views share it: a write would reach the others
+    return flat, size
+
+
+def ring_arrays(rings: Sequence[Sequence[Sequence[float]]]) -> list[np.ndarray]:
+    """The rings as float arrays (V, 2): read-only views of ring_vertices' one array."""
+    flat, size = ring_vertices(rings)
+    ends = np.cumsum(size)
+    return [flat[a:b] for a, b in zip((ends - size).tolist(), ends.tolist(), strict=True)]
 
 
 def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:

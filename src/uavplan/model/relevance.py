@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..airspace.geodesic import shortest_path
-from ..airspace.zones import ring_arrays
+from ..airspace.zones import ring_vertices
 from ..errors import UserError
 from .scenario import Area, Threat, Zone
 
@@ -52,9 +52,8 @@ def zone_boxes(zones: Sequence[Zone]) -> np.ndarray:
     """Each zone's exterior's box (Z, 4): x_min, x_max, y_min, y_max."""
     if not zones:
         return np.zeros((0, 4))
-    counts = np.array([len(z.polygon) for z in zones], dtype=np.int64)
     # converted together (np.array of the pairs: a national file's 4 060 zones in 42 ms)
-    xy = np.concatenate(ring_arrays([z.polygon for z in zones]))
+    xy, counts = ring_vertices([z.polygon for z in zones])
     first = np.r_[0, np.cumsum(counts)[:-1]]
     return np.column_stack([np.minimum.reduceat(xy[:, 0], first),
                             np.maximum.reduceat(xy[:, 0], first),

@@ -24,9 +24,9 @@ from ..airspace.timed import ALWAYS, Dynamic, MovingThreat, TimedZone, applicabi
 from ..airspace.zones import (
     PolygonZones,
     oriented,
-    ring_arrays,
     ring_problem,
     ring_problems,
+    ring_vertices,
     rings_cross,
 )
 from ..errors import ScenarioError, UserError, shorten
@@ -285,11 +285,13 @@ class _Parser:
         assert self.origin is not None
         if not rings:
             return iter(())
-        sizes = np.array([len(r) for r in rings], dtype=np.int64)
-        lat_lon = np.concatenate(ring_arrays(rings))
+        lat_lon, sizes = ring_vertices(rings)
         x, y, _ = geodetic_to_local(lat_lon[:, 0], lat_lon[:, 1], np.zeros(len(lat_lon)),
                                     self.origin)
-        return iter(np.split(np.column_stack([x, y]), np.cumsum(sizes)[:-1]))
+        local = np.column_stack([x, y])
+        ends = np.cumsum(sizes)
+        return iter([local[a:b] for a, b in zip((ends - sizes).tolist(), ends.tolist(),
+                                                strict=True)])
 
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
