@@ -298,3 +298,9 @@ def test_ring_arrays_convert_together_as_alone():
         np.testing.assert_array_equal(array, np.asarray(ring, dtype=float).reshape(-1, 2))
     assert ring_vertices(odd)[1].tolist() == [*size[:3].tolist(), 3]
     assert ring_arrays([]) == [] and ring_vertices([])[0].shape == (0, 2)
+    as_arrays = ring_vertices([np.asarray(r) for r in rings])  # joined as they are
+    np.testing.assert_array_equal(as_arrays[0], flat)
+    assert as_arrays[1].tolist() == size.tolist()
+    tables = [PolygonZones.of([Zone(oriented(r) if kind else np.asarray(oriented(r)))
+                               for r in rings]) for kind in (True, False)]
+    np.testing.assert_array_equal(tables[0].edges, tables[1].edges)

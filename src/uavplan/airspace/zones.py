@@ -73,10 +73,12 @@ def ring_vertices(rings: Sequence[Sequence[Sequence[float]]]) -> tuple[np.ndarra
     that are not all pairs of numbers are converted one by one, as
     np.asarray(ring).reshape(-1, 2)."""
     size = np.array([len(r) for r in rings], dtype=np.int64)
-    try:
-        flat = np.fromiter(chain.from_iterable(chain.from_iterable(rings)), dtype=float)
-    except (TypeError, ValueError):
-        flat = None
+    flat = None
+    if not any(isinstance(r, np.ndarray) for r in rings):  # (arrays: joined as they are)
+        try:
+            flat = np.fromiter(chain.from_iterable(chain.from_iterable(rings)), dtype=float)
+        except (TypeError, ValueError):
+            pass
     if flat is None or len(flat) != 2 * int(size.sum()):  # not all pairs: ring by ring
         arrays = [np.asarray(r, dtype=float).reshape(-1, 2) for r in rings]
         size = np.array([len(r) for r in arrays], dtype=np.int64)
@@ -279,9 +281,8 @@ class PolygonZones:
         # (one np.fromiter, no np.asarray and np.roll per ring: near-1000's 979 grown zones,
         # 30 → 13 ms a table, built some ten times a plan)
         flat = [r for z in zones for r in (z.polygon, *z.holes)]
-        size = np.array([len(r) for r in flat], dtype=np.int64)
-        a = np.fromiter(chain.from_iterable(chain.from_iterable(flat)), dtype=float,
-                        count=2 * int(size.sum())).reshape(-1, 2) - shift
+        vertices, size = ring_vertices(flat)  # (arrays, as _covering's: 50 → 17 ms a table)
+        a = vertices - shift
         ring_first = np.r_[0, np.cumsum(size)[:-1]].astype(np.int64)
         after = np.arange(1, len(a) + 1)
         after[ring_first + size - 1] = ring_first
