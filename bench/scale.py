@@ -3,9 +3,11 @@ of zones across 500 km, seeded) with a flight of a few km, planned through the c
 CPU time, exit code, and the flown length against the exact shortest length computed
 independently with shapely (a visibility graph over the zones that touch the area).
 
-    PYTHONPATH=src python bench/scale.py [--case NAME] [--keep DIR]
+    PYTHONPATH=src python bench/scale.py [--case NAME] [--keep DIR] [--repeat N]
 
-Each case is run twice (the first compiles the kernels, if needed); the second is reported.
+Each case is run once to compile the kernels (if needed) and write the interpreter's bytecode,
+as a user's first run does, then ``--repeat`` times (default 3): the median CPU is reported,
+each run's beside it.
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -211,20 +215,28 @@ def exact_length(plan: dict, scenario: Path) -> tuple[float | None, bool]:
     return float(dijkstra(graph, directed=False, indices=0)[1]), bool(clear)
 
 
-def run(name: str, folder: Path) -> dict:
-    """Plan the case twice; the second run's CPU, exit code and length ratio."""
+def run(name: str, folder: Path, repeat: int = 3) -> dict:
+    """Plan the case once to warm up, then ``repeat`` times: the median CPU and wall seconds
+    (each run's CPU beside them), the last run's exit code and length ratio."""
     scenario = write_case(folder, name)
     out = folder / f"{name}-out"
     command = [sys.executable, "-m", "uavplan", "plan", str(scenario), "--out", str(out),
                "--export", "plan"]
-    for _ in range(2):
+    # the interpreter's default: bytecode written on the first run and read after it (an
+    # environment that turns it off would compile uavplan's sources on every run)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    cpus, walls = [], []
+    for k in range(1 + repeat):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         wall = time.perf_counter()
-        proc = subprocess.run(command, capture_output=True, text=True)
+        proc = subprocess.run(command, capture_output=True, text=True, env=env)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    row = {"case": name, "exit": proc.returncode, "cpu_s": round(cpu, 2),
-           "wall_s": round(time.perf_counter() - wall, 2),
+        if k:
+            cpus.append((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime))
+            walls.append(time.perf_counter() - wall)
+    row = {"case": name, "exit": proc.returncode, "cpu_s": round(statistics.median(cpus), 2),
+           "cpu_runs": [round(c, 2) for c in cpus],
+           "wall_s": round(statistics.median(walls), 2),
            "max_rss_mb": round(after.ru_maxrss / 1024, 1)}
     if proc.returncode in (0, 3):
         plan = json.loads((out / "plan.json").read_text(encoding="utf-8"))
@@ -242,11 +254,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--case", choices=sorted(CASES), action="append")
     parser.add_argument("--keep", type=Path, help="Write the cases here (else a temp dir).")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="Measured runs of each case after the warm-up (the median is kept).")
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat: at least 1")
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.keep or Path(tmp)
         for name in args.case or list(CASES):
-            row = run(name, folder)
+            row = run(name, folder, args.repeat)
             print(json.dumps({k: round(v, 4) if isinstance(v, float) and math.isfinite(v)
                               else v for k, v in row.items()}), flush=True)
 
