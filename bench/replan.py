@@ -125,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plan-runs", type=int, default=20,
                         help="seeds of plan() per built-in scenario and deadline")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=TABLES,
+                        help="where replan.md goes (default bench/tables, the quoted table)")
     args = parser.parse_args(argv)
     setup_process()
     rng = np.random.default_rng(args.seed)
@@ -198,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     lines += _overrun_rows("replan (replan's own time_s)", replan_runs)
     for name, runs in plan_runs.items():
         lines += _overrun_rows(f"plan {name} (around the call)", runs)
-    print(write_result("replan", "\n".join(lines), out=TABLES))
+    print(write_result("replan", "\n".join(lines), out=args.out))
     return 0
 
 

@@ -21,6 +21,12 @@ if (( quick )); then
   run python -m bench.quality --runs 2
   run python -m bench.peers --quick --out bench/results/peers-quick --no-create-venv
   run python -m bench.fuzz --minutes 1
+  run python -m bench.time --quick
+  run python -m bench.replan --cases 5 --unhurried 2 --overrun-cases 2 --plan-runs 2 \
+      --out bench/results
+  run python -m bench.fleet --flights 5 --workers 2 --result fleet-quick
+  run python -m bench.terrain3d --maps 1 --runs 1 --half held-out
+  run python bench/scale.py --case national-900 --repeat 1
 else
   run python -m bench.throughput --repeats 5
   run python -m bench.pipeline --runs 30 ${BASELINE:+--baseline "$BASELINE"}
@@ -36,5 +42,11 @@ else
   run python -m bench.peers --scenario paper-2d --scenario paper-3d --runs 10 --budget cpu \
       --no-ompl --out bench/results/peers-cpu
   run python -m bench.fuzz --minutes 10
+  run python -m bench.time --skip-family --repeats 7
+  run python -m bench.time --timed-seeds
+  run python -m bench.replan --cases 100 --unhurried 10 --overrun-cases 20 --plan-runs 20
+  run python -m bench.fleet --flights 20 50 100 --workers 2
+  run python -m bench.terrain3d --maps 12 --runs 30 --half held-out
+  run python bench/scale.py --repeat 3
 fi
 echo "results in bench/results/" >&2
