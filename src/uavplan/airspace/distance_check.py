@@ -95,8 +95,8 @@ def distant_zones_problem(features: Sequence[tuple[str, Sequence[np.ndarray], fl
         return ""
     frame = LocalFrame(start)
     end = np.array(frame.local(goal[0], goal[1]), dtype=float)
-    # every ring's vertices in one array, swapped in one pass (a swap per ring of a national
-    # file's 4 060 zones took a third of its 0.3 s check)
+    # every ring's vertices in one array, swapped in one pass (not a conversion and a swap a
+    # ring)
     rings = [np.asarray(r, dtype=float).reshape(-1, 2) for _, feature_rings, _ in features
              for r in feature_rings]
     sizes = np.array([len(r) for r in rings], dtype=np.int64)

@@ -1090,7 +1090,8 @@ class _Obstacles:
         depths = [(0,) + (1,) * (len(rs) - 1) for rs in rings]
         if area is not None:  # the frame, the area's exterior in it, the holes in that
             depths[-1] = (0, 1) + (2,) * (len(rings[-1]) - 2)
-        # the exteriors' boxes in one pass (a reduction per ring: 40 of a national file's 140 ms)
+        # the exteriors' boxes in one pass, not four reductions a ring (with _open_rings: a
+        # national file's obstacles 141 → 16–24 ms)
         size = np.array([len(rs[0]) for rs in rings], dtype=np.int64)
         boxes = np.zeros((0, 4))
         if len(rings):

@@ -281,7 +281,7 @@ class PolygonZones:
         # (one np.fromiter, no np.asarray and np.roll per ring: near-1000's 979 grown zones,
         # 30 → 13 ms a table, built some ten times a plan)
         flat = [r for z in zones for r in (z.polygon, *z.holes)]
-        vertices, size = ring_vertices(flat)  # (arrays, as _covering's: 50 → 17 ms a table)
+        vertices, size = ring_vertices(flat)  # (array rings, as _covering's: 50 → 11 ms a table)
         a = vertices - shift
         ring_first = np.r_[0, np.cumsum(size)[:-1]].astype(np.int64)
         after = np.arange(1, len(a) + 1)

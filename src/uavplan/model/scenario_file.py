@@ -280,8 +280,8 @@ class _Parser:
 
     def rings_to_local(self, rings: list[Ring]) -> Iterator[np.ndarray]:
         """Rings of (lat, lon) degrees → local (x, y) metres (V, 2), converted in one call and
-        kept as arrays for the checks that follow (a national file's 4 060 zones: lists of
-        pairs converted to arrays again by each check took 0.3 of its 1.8 s of loading)."""
+        kept as arrays for the checks that follow, which took lists of pairs and converted
+        them again each (a national file's warm load, with those checks: 1.60 → 0.90 CPU s)."""
         assert self.origin is not None
         if not rings:
             return iter(())
