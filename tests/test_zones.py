@@ -13,6 +13,7 @@ from uavplan.airspace.zones import (
     PolygonZones,
     oriented,
     ring_arrays,
+    ring_boxes,
     ring_problem,
     ring_vertices,
     rings_cross,
@@ -298,6 +299,10 @@ def test_ring_arrays_convert_together_as_alone():
         np.testing.assert_array_equal(array, np.asarray(ring, dtype=float).reshape(-1, 2))
     assert ring_vertices(odd)[1].tolist() == [*size[:3].tolist(), 3]
     assert ring_arrays([]) == [] and ring_vertices([])[0].shape == (0, 2)
+    boxes = [[min(x for x, _ in r), max(x for x, _ in r), min(y for _, y in r),
+              max(y for _, y in r)] for r in rings]
+    np.testing.assert_array_equal(ring_boxes(flat, size), boxes)
+    assert ring_boxes(*ring_vertices([])).shape == (0, 4)
     as_arrays = ring_vertices([np.asarray(r) for r in rings])  # joined as they are
     np.testing.assert_array_equal(as_arrays[0], flat)
     assert as_arrays[1].tolist() == size.tolist()

@@ -32,7 +32,7 @@ import numpy as np
 
 from .ring_union import strictly_inside_each
 from .types import Ring, Zone
-from .zones import PolygonZones, interior_point, oriented, ring_arrays, ring_problems
+from .zones import PolygonZones, interior_point, oriented, ring_problems, zone_ring_arrays
 
 #: The largest turn between two tangent lines of a circumscribed arc (radians).
 ARC_STEP = math.radians(22.5)
@@ -310,8 +310,7 @@ def buffer_zones(zones: Sequence[Zone], d: float) -> tuple[Zone, ...]:
     offset at once (offset_rings)."""
     if d <= 0.0:
         return tuple(_grown_band(zone, d, zone.polygon, zone.holes) for zone in zones)
-    flat = iter(ring_arrays([r for zone in zones for r in (zone.polygon, *zone.holes)]))
-    rings = [[next(flat) for _ in range(1 + len(zone.holes))] for zone in zones]
+    rings = zone_ring_arrays(zones)
     grown = iter(offset_rings([r for zone_rings in rings for r in zone_rings], d))
     return tuple(piece for zone, zone_rings in zip(zones, rings, strict=True)
                  for piece in _zone_pieces(zone, zone_rings, [next(grown) for _ in zone_rings],
@@ -325,7 +324,7 @@ def _grown_band(zone: Zone, d: float, polygon: Ring, holes: tuple[Ring, ...]) ->
                    top=None if zone.top is None else zone.top + d)
 
 
-def _zone_pieces(zone: Zone, rings: list[np.ndarray], grown: list[np.ndarray | None],
+def _zone_pieces(zone: Zone, rings: Sequence[np.ndarray], grown: list[np.ndarray | None],
                  d: float) -> tuple[Zone, ...]:
     """buffer_zone's pieces of one zone (d > 0) from the offsets of its rings."""
     grown[1:] = [None if g is not None and not len(g) and _deeper(h, d) else g

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..terrain.wgs84 import LocalFrame
+from .zones import ring_vertices
 
 LatLon = tuple[float, float]
 
@@ -86,31 +87,28 @@ def _crosses(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.n
     return (orient(a, b, c) * orient(a, b, d) < 0) & (orient(c, d, a) * orient(c, d, b) < 0)
 
 
-def distant_zones_problem(features: Sequence[tuple[str, Sequence[np.ndarray], float]],
+def distant_zones_problem(features: Sequence[tuple[str, Sequence[Sequence[LatLon]], float]],
                           start: LatLon, goal: LatLon) -> str:
     """Why a zone file's features look misplaced ("" when they do not).  ``features`` are
     (label, (lat, lon) rings, radius): polygons with radius 0, circles as their centre with
-    their radius."""
+    their radius; rings as the readers give them (tuples of pairs, converted together)."""
     if not features:
         return ""
     frame = LocalFrame(start)
     end = np.array(frame.local(goal[0], goal[1]), dtype=float)
     # every ring's vertices in one array, swapped in one pass (not a conversion and a swap a
     # ring)
-    rings = [np.asarray(r, dtype=float).reshape(-1, 2) for _, feature_rings, _ in features
-             for r in feature_rings]
-    sizes = np.array([len(r) for r in rings], dtype=np.int64)
-    points = np.concatenate(rings)
+    points, sizes = ring_vertices([r for _, feature_rings, _ in features for r in feature_rings])
     owner = np.repeat(np.arange(len(features)), [len(f[1]) for f in features])
     radius = np.array([f[2] for f in features], dtype=float)
     written = np.maximum(0.0, feature_distances(frame, end, points, sizes, owner,
                                                 len(features)) - radius)
     far = np.flatnonzero(written > NEAR_ROUTE)
     turned = points[:, ::-1]
-    ring_of = np.repeat(np.arange(len(rings)), sizes)
+    ring_of = np.repeat(np.arange(len(sizes)), sizes)
     # a ring can be swapped when it has vertices and no swapped latitude lies beyond ±90°
     can_swap = (sizes > 0) & (np.bincount(ring_of[np.abs(turned[:, 0]) > 90.0],
-                                          minlength=len(rings)) == 0)
+                                          minlength=len(sizes)) == 0)
     valid = np.ones(len(features), dtype=bool)  # every ring of the feature can be swapped
     np.logical_and.at(valid, owner, can_swap)
     usable = far[valid[far]]

@@ -61,7 +61,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from ..errors import UserError
-from .zones import edge_grid, ring_vertices
+from .zones import edge_grid, ring_boxes, ring_vertices
 
 TWO_PI = 2.0 * np.pi
 ARC_STEP = np.deg2rad(2.0)
@@ -1092,15 +1092,8 @@ class _Obstacles:
             depths[-1] = (0, 1) + (2,) * (len(rings[-1]) - 2)
         # the exteriors' boxes in one pass, not four reductions a ring (with _open_rings: a
         # national file's obstacles 141 → 16–24 ms)
-        size = np.array([len(rs[0]) for rs in rings], dtype=np.int64)
-        boxes = np.zeros((0, 4))
-        if len(rings):
-            outer = np.concatenate([rs[0] for rs in rings])
-            start = np.r_[0, np.cumsum(size)[:-1]]
-            boxes = np.column_stack([np.minimum.reduceat(outer[:, 0], start),
-                                     np.maximum.reduceat(outer[:, 0], start),
-                                     np.minimum.reduceat(outer[:, 1], start),
-                                     np.maximum.reduceat(outer[:, 1], start)])
+        boxes = ring_boxes(np.concatenate([rs[0] for rs in rings]) if rings else np.zeros((0, 2)),
+                           np.array([len(rs[0]) for rs in rings], dtype=np.int64))
         vertices = np.concatenate(own) if own else np.zeros((0, 2))
         return cls(tuple(rings), tuple(depths), counts, boxes, zones, vertices)
 

@@ -88,11 +88,35 @@ def ring_vertices(rings: Sequence[Sequence[Sequence[float]]]) -> tuple[np.ndarra
     return flat, size
 
 
+def ring_views(vertices: np.ndarray, size: np.ndarray) -> list[np.ndarray]:
+    """The rings of ``vertices`` (V, ...), ring after ring of ``size`` each, as views (slices;
+    np.split's cost 4 µs each)."""
+    ends = np.cumsum(size)
+    return [vertices[a:b] for a, b in zip((ends - size).tolist(), ends.tolist(), strict=True)]
+
+
 def ring_arrays(rings: Sequence[Sequence[Sequence[float]]]) -> list[np.ndarray]:
     """The rings as float arrays (V, 2): read-only views of ring_vertices' one array."""
-    flat, size = ring_vertices(rings)
-    ends = np.cumsum(size)
-    return [flat[a:b] for a, b in zip((ends - size).tolist(), ends.tolist(), strict=True)]
+    return ring_views(*ring_vertices(rings))
+
+
+def zone_ring_arrays(zones: Sequence[Zone]) -> list[tuple[np.ndarray, ...]]:
+    """Each zone's rings (exterior, then holes) as arrays (V, 2), all zones' converted
+    together (ring_arrays)."""
+    rings = iter(ring_arrays([r for z in zones for r in (z.polygon, *z.holes)]))
+    return [tuple(next(rings) for _ in range(1 + len(z.holes))) for z in zones]
+
+
+def ring_boxes(vertices: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """The box (n, 4) of each ring of ``vertices`` (V, 2), ring after ring of ``size`` (each
+    ≥ 1) vertices: x_min, x_max, y_min, y_max, all rings in one pass."""
+    if not len(size):
+        return np.zeros((0, 4))
+    start = np.r_[0, np.cumsum(size)[:-1]]
+    return np.column_stack([np.minimum.reduceat(vertices[:, 0], start),
+                            np.maximum.reduceat(vertices[:, 0], start),
+                            np.minimum.reduceat(vertices[:, 1], start),
+                            np.maximum.reduceat(vertices[:, 1], start)])
 
 
 def oriented(ring: Sequence[Sequence[float]], ccw: bool = True) -> Ring:
@@ -303,11 +327,8 @@ class PolygonZones:
             outer_size = size[exterior]
             start = np.r_[0, np.cumsum(outer_size)[:-1]]
             owner = np.repeat(np.arange(Z), outer_size)
-            lo = np.column_stack([np.minimum.reduceat(outer[:, 0], start),
-                                  np.minimum.reduceat(outer[:, 1], start)])
-            hi = np.column_stack([np.maximum.reduceat(outer[:, 0], start),
-                                  np.maximum.reduceat(outer[:, 1], start)])
-            box[:] = lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]
+            box[:] = ring_boxes(outer, outer_size).T
+            lo, hi = box[[0, 2]].T, box[[1, 3]].T
             centers[:] = (lo + hi) / 2
             radii[:] = np.sqrt(np.maximum.reduceat(np.sum((outer - centers[owner]) ** 2, axis=1),
                                                    start))

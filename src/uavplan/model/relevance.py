@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..airspace.geodesic import shortest_path
-from ..airspace.zones import ring_vertices
+from ..airspace.zones import ring_boxes, ring_vertices
 from ..errors import UserError
 from .scenario import Area, Threat, Zone
 
@@ -53,12 +53,7 @@ def zone_boxes(zones: Sequence[Zone]) -> np.ndarray:
     if not zones:
         return np.zeros((0, 4))
     # converted together (np.array of the pairs: a national file's 4 060 zones in 42 ms)
-    xy, counts = ring_vertices([z.polygon for z in zones])
-    first = np.r_[0, np.cumsum(counts)[:-1]]
-    return np.column_stack([np.minimum.reduceat(xy[:, 0], first),
-                            np.maximum.reduceat(xy[:, 0], first),
-                            np.minimum.reduceat(xy[:, 1], first),
-                            np.maximum.reduceat(xy[:, 1], first)])
+    return ring_boxes(*ring_vertices([z.polygon for z in zones]))
 
 
 def default_area(start: Sequence[float], goal: Sequence[float], threats: Sequence[Threat],

@@ -27,6 +27,7 @@ from ..airspace.zones import (
     ring_problem,
     ring_problems,
     ring_vertices,
+    ring_views,
     rings_cross,
 )
 from ..errors import ScenarioError, UserError, shorten
@@ -288,10 +289,7 @@ class _Parser:
         lat_lon, sizes = ring_vertices(rings)
         x, y, _ = geodetic_to_local(lat_lon[:, 0], lat_lon[:, 1], np.zeros(len(lat_lon)),
                                     self.origin)
-        local = np.column_stack([x, y])
-        ends = np.cumsum(sizes)
-        return iter([local[a:b] for a, b in zip((ends - sizes).tolist(), ends.tolist(),
-                                                strict=True)])
+        return iter(ring_views(np.column_stack([x, y]), sizes))
 
     def choice(self, value: Any, key: str, options: tuple[str, ...]) -> str:
         """One of the named options."""
@@ -1133,12 +1131,11 @@ class _Parser:
             return
         ends = np.array([p[:2] for p in self.route], dtype=float)
         lat, lon, _ = local_to_geodetic(ends[:, 0], ends[:, 1], 0.0, self.origin)
-        features = [(geo.name or f"zone {k + 1}", [np.array(r, dtype=float).reshape(-1, 2)
-                                                   for r in (geo.exterior,)], 0.0)
+        features = [(geo.name or f"zone {k + 1}", [geo.exterior], 0.0)
                     for k, geo in enumerate(airspace.zones)]
-        features += [(c.name or f"circle {k + 1}", [np.array([c.center], dtype=float)],
-                      c.radius) for k, c in enumerate(airspace.circles)]
-        features += [(f"inclusion area {k}", [np.array(ring, dtype=float).reshape(-1, 2)], 0.0)
+        features += [(c.name or f"circle {k + 1}", [(c.center,)], c.radius)
+                     for k, c in enumerate(airspace.circles)]
+        features += [(f"inclusion area {k}", [ring], 0.0)
                      for k, ring in enumerate(airspace.inclusions, start=1)]
         problem = distant_zones_problem(features, (float(lat[0]), float(lon[0])),
                                         (float(lat[1]), float(lon[1])))

@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..airspace.geodesic import MAX_EXACT_DISKS, Geodesic, OutOfTime, shortest_path
-from ..airspace.zones import interior_points, ring_arrays
+from ..airspace.zones import interior_points, zone_ring_arrays
 from ..errors import UserError
 from ..model.problem import PathProblem
 from ..model.scenario import Scenario
@@ -139,9 +139,7 @@ class PlanarObstacles:
         """The scenario's disks and zone polygons (3D prisms included, whatever their band)."""
         centers = np.array([t.center[:2] for t in scenario.threats], float).reshape(-1, 2)
         radii = np.array([t.radius for t in scenario.threats], dtype=float)
-        rings = iter(ring_arrays([r for z in scenario.zones for r in (z.polygon, *z.holes)]))
-        polygons = tuple(tuple(next(rings) for _ in range(1 + len(z.holes)))
-                         for z in scenario.zones)
+        polygons = tuple(zone_ring_arrays(scenario.zones))
         anchors = np.vstack([centers, interior_points(scenario.zones).reshape(-1, 2)])
         return cls(centers, radii, polygons, anchors, area_rings(scenario))
 
