@@ -18,7 +18,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry import LineString, Polygon
 
-from bench.scale import national_zones, write_rings
+from bench.scale import national_zones, write_case, write_rings
 from uavplan.airspace.geodesic import shortest_path
 from uavplan.model.scenario_file import load_scenario
 from uavplan.terrain.wgs84 import geodetic_to_local
@@ -202,3 +202,16 @@ def test_a_time_limit_holds_with_many_zones(tmp_path) -> None:
     plan = json.loads((out / "plan.json").read_text(encoding="utf-8"))
     assert plan["time_s"] <= 2.4
     assert time.perf_counter() - started < 60
+
+
+def test_a_time_limit_holds_beside_one_zone_of_100_000_vertices(tmp_path) -> None:
+    """`--time-limit 0.5` beside bench/scale.py's big-ring (one meandering zone of 99 999
+    vertices across the flight): the tangent pairs of its ~14 000 corners, one kernel call of
+    ~0.45 s before, are sought in blocks with the deadline checked between them, so the
+    pipeline's wall time stays within 20 % of the limit."""
+    scenario = write_case(tmp_path, "big-ring")
+    out = tmp_path / "out"
+    proc = run_cli("plan", scenario, "--out", out, "--time-limit", "0.5")
+    assert proc.returncode in (0, 3), proc.stderr[-800:]
+    plan = json.loads((out / "plan.json").read_text(encoding="utf-8"))
+    assert plan["time_s"] <= 0.6

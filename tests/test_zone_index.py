@@ -8,9 +8,11 @@ shortest path (shapely)."""
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import shapely
 from helpers import run_bounded, warnings_of
 from hypothesis import given, settings
@@ -18,7 +20,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 from test_scale import shortest_among
 
-from uavplan.airspace import zone_kernel
+from uavplan.airspace import geodesic, zone_kernel
 from uavplan.airspace.geodesic import Polygons, shortest_path
 from uavplan.airspace.types import Zone
 from uavplan.airspace.zones import INDEXED_EDGES, PolygonZones
@@ -52,7 +54,7 @@ def test_tangent_pairs_are_the_brute_force_ones(seed: int) -> None:
     free = rng.random(n) < 0.2
     before[free], after[free] = np.nan, np.nan
     new = rng.random(n) < 0.7
-    got = zone_kernel.tangent_pairs(points, before, after, 1e-9, new)
+    got = zone_kernel.tangent_pairs(points, before, after, 1e-9, new, 0, n)
     i, j = np.triu_indices(n, k=1)
 
     def tangent(p, q, a, b):
@@ -66,6 +68,16 @@ def test_tangent_pairs_are_the_brute_force_ones(seed: int) -> None:
     keep = (new[i] | new[j]) & tangent(points[i], points[j], before[i], after[i]) \
         & tangent(points[j], points[i], before[j], after[j])
     assert np.array_equal(got, np.stack([i[keep], j[keep]], axis=1).reshape(-1, 2))
+    # in blocks of rows (the deadline checked between them): the same pairs, in the same order
+    turns = geodesic._Turns(before, after)
+    for block in (1, 7, 10 ** 9):
+        geodesic.TANGENT_BLOCK = block
+        try:
+            assert np.array_equal(turns.pairs(points, 1e-9, new, time.perf_counter() + 60), got)
+        finally:
+            geodesic.TANGENT_BLOCK = 2 ** 21
+    with pytest.raises(geodesic.OutOfTime):
+        turns.pairs(points, 1e-9, new, time.perf_counter() - 1)
 
 
 @settings(max_examples=10, deadline=None)

@@ -76,6 +76,9 @@ MAX_EXACT_DISKS = 1500
 #: big-ring's 14 100 corners 0.8 s. Beyond this no geodesic is formed (``info`` says so, the
 #: planner's seed stage and taut flown path are skipped).
 MAX_POLYGON_VERTICES = 20_000
+#: The tangent pairs are sought in blocks of rows of about this many point pairs, the deadline
+#: checked between them (~10 ms a block at ~4 ns a pair).
+TANGENT_BLOCK = 2 ** 21
 #: Up to this many zone vertices in all, every zone joins the tangent graph at once; beyond,
 #: only the zones the paths found enter (round after round, as disks join), so that zones far
 #: from the way cost nothing. Both give the exact answer.
@@ -606,17 +609,28 @@ class _Turns:
     before: np.ndarray
     after: np.ndarray
 
-    def pairs(self, points: np.ndarray, tol: float, new: np.ndarray | None = None
-              ) -> np.ndarray:
+    def pairs(self, points: np.ndarray, tol: float, new: np.ndarray | None = None,
+              deadline: float | None = None) -> np.ndarray:
         """The point pairs (P, 2), i < j in row-major order, tangent at both ends (with
-        ``new``, a mask (n,): only those with a new end)."""
+        ``new``, a mask (n,): only those with a new end); OutOfTime after ``deadline``, which
+        is checked between blocks of rows of about TANGENT_BLOCK pairs (one kernel call over
+        big-ring's corners took 0.45 s, past a --time-limit of 0.5)."""
         from . import zone_kernel  # here, not at the top: numba takes tenths of a second
         if new is None:
             new = np.ones(len(points), dtype=bool)
-        return zone_kernel.tangent_pairs(np.ascontiguousarray(points, dtype=float),
-                                         np.ascontiguousarray(self.before, dtype=float),
-                                         np.ascontiguousarray(self.after, dtype=float),
-                                         float(tol), new)
+        n = len(points)
+        args = (np.ascontiguousarray(points, dtype=float),
+                np.ascontiguousarray(self.before, dtype=float),
+                np.ascontiguousarray(self.after, dtype=float), float(tol), new)
+        work = np.cumsum(np.arange(n - 1, -1, -1))  # pairs up to each row (n − 1 − i a row)
+        cuts = np.searchsorted(work, np.arange(TANGENT_BLOCK, int(work[-1]) if n else 0,
+                                               TANGENT_BLOCK))
+        rows = np.unique(np.r_[0, cuts, n])
+        parts = [np.zeros((0, 2), dtype=np.int64)]
+        for lo, hi in zip(rows[:-1].tolist(), rows[1:].tolist(), strict=True):
+            _check(deadline)
+            parts.append(zone_kernel.tangent_pairs(*args, lo, hi))
+        return np.concatenate(parts)
 
 
 @dataclass(frozen=True)
@@ -889,7 +903,8 @@ class _LazyGraph:
         none = np.zeros((0, 2), dtype=int)
         no_disk = index.subset(self.chosen)
         if memo is None:
-            self.u, self.v = _valid_segments(_Pairs(turns.pairs(points, tol), none, none),
+            self.u, self.v = _valid_segments(_Pairs(turns.pairs(points, tol,
+                                                            deadline=deadline), none, none),
                                              points, index.c, index.r, no_disk, polys, tol,
                                              deadline)
         else:  # the memo's valid pairs need testing against the newcomers only
@@ -897,7 +912,7 @@ class _LazyGraph:
             parts = [_valid_segments(_Pairs(pp, none, none), points, index.c, index.r, no_disk,
                                      against, tol, deadline)
                      for pp, against in ((kept, memo.fresh),
-                                         (turns.pairs(points, tol, at < 0), polys))]
+                                         (turns.pairs(points, tol, at < 0, deadline), polys))]
             u, v = (_Ends.concat([part[m] for part in parts]) for m in (0, 1))
             order = np.argsort(u.point * len(points) + v.point, kind="stable")
             self.u, self.v = u[order], v[order]
@@ -935,13 +950,13 @@ class _LazyGraph:
         return _shortest(graph, self.index.c, self.index.r, self.tol)
 
 
-def _neighbour_pairs(points: np.ndarray, index: _DiskIndex, turns: _Turns, tol: float
-                     ) -> _Pairs:
+def _neighbour_pairs(points: np.ndarray, index: _DiskIndex, turns: _Turns, tol: float,
+                     deadline: float | None = None) -> _Pairs:
     """The restricted graph's pairs: every point pair tangent at both ends, each point with
     its NEAR_POINT_DISKS nearest disks, each disk with its NEAR_DISKS nearest, its Delaunay
     neighbours and the disks overlapping it."""
     c, k = index.c, len(index.r)
-    pp = turns.pairs(points, tol)
+    pp = turns.pairs(points, tol, deadline=deadline)
     near = index.tree.query(points, k=min(k, NEAR_POINT_DISKS))[1].reshape(len(points), -1)
     pc = np.stack([np.repeat(np.arange(len(points)), near.shape[1]), near.ravel()], axis=1)
     nbr = index.tree.query(c, k=min(k, NEAR_DISKS + 1))[1].reshape(k, -1)
@@ -1243,7 +1258,7 @@ def _among(s: np.ndarray, g: np.ndarray, index: _DiskIndex, polys: Polygons, tol
         new = new[~graph.chosen[new]]
     # the restricted graph, with the exact graph's segments that no other disk blocks
     ok = ~index.blocked(graph.u.xy, graph.v.xy)
-    u, v = _valid_segments(_neighbour_pairs(points, index, turns, tol), points, index.c,
+    u, v = _valid_segments(_neighbour_pairs(points, index, turns, tol, deadline), points, index.c,
                            index.r, index, polys, tol, deadline, turns)
     u, v = _Ends.concat([graph.u[ok], u]), _Ends.concat([graph.v[ok], v])
     found = _shortest(_build_graph(points, u, v, index.c, index.r, index.overlap, polys, tol),

@@ -761,17 +761,17 @@ def _tangent_at(px: float, py: float, qx: float, qy: float, ax: float, ay: float
 
 @njit(cache=True)
 def tangent_pairs(points: np.ndarray, before: np.ndarray, after: np.ndarray, tol: float,
-                  new: np.ndarray) -> np.ndarray:
-    """The pairs (i, j), i < j, in row-major order, of points (n, 2) with at least one end
-    ``new`` (n,) whose segment is tangent at both ends: at a ring vertex (neighbours
-    before/after (n, 2), NaN at free points) both neighbours on one side of its line, else a
-    path bending there could cut the corner, so no shortest path uses it (the reduced
-    visibility graph: the same shortest paths). On near-1000's 3 722 buffered corners it
-    keeps 1.9 % of the 6.9 M pairs."""
+                  new: np.ndarray, rows_from: int, rows_to: int) -> np.ndarray:
+    """The pairs (i, j), i < j, i in rows_from:rows_to, in row-major order, of points (n, 2)
+    with at least one end ``new`` (n,) whose segment is tangent at both ends: at a ring vertex
+    (neighbours before/after (n, 2), NaN at free points) both neighbours on one side of its
+    line, else a path bending there could cut the corner, so no shortest path uses it (the
+    reduced visibility graph: the same shortest paths). On near-1000's 3 722 buffered
+    corners it keeps 1.9 % of the 6.9 M pairs."""
     n = len(points)
-    out = np.empty((max(16, 4 * n), 2), dtype=np.int64)
+    out = np.empty((max(16, 4 * (rows_to - rows_from)), 2), dtype=np.int64)
     count = 0
-    for i in range(n):
+    for i in range(rows_from, rows_to):
         px, py = points[i, 0], points[i, 1]
         ax, ay, bx, by = before[i, 0], before[i, 1], after[i, 0], after[i, 1]
         fresh = new[i]
